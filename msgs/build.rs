@@ -1,0 +1,321 @@
+//! Generates the Rust message types and their rosbag2 schema text from the `.msg`/`.srv` files,
+//! so the wire types and the schemas can never drift apart from the definitions.
+
+#[path = "src/msgdef.rs"]
+#[allow(dead_code)]
+mod msgdef;
+
+use msgdef::{Arity, BaseType, MsgSpec, Primitive};
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One generated type: a message, or one half of a service.
+struct Item {
+    spec: MsgSpec,
+    /// `msg` or `srv`.
+    interface: &'static str,
+    /// Name in ROS and DDS type names (`Trigger_Request` for a service request).
+    ros_name: String,
+}
+
+const RUST_KEYWORDS: &[&str] = &[
+    "as", "break", "const", "continue", "crate", "else", "enum", "extern", "false", "fn", "for",
+    "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut", "pub", "ref", "return",
+    "self", "static", "struct", "super", "trait", "true", "type", "unsafe", "use", "where",
+    "while", "async", "await", "dyn", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "try",
+];
+
+fn main() {
+    let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").unwrap());
+    let mut package_dirs: Vec<(String, PathBuf)> = Vec::new();
+    for dir in [root.join("interfaces")] {
+        println!("cargo:rerun-if-changed={}", dir.display());
+        for entry in sorted_dir(&dir) {
+            if entry.is_dir() {
+                let name = entry.file_name().unwrap().to_string_lossy().into_owned();
+                package_dirs.push((name, entry));
+            }
+        }
+    }
+    package_dirs.push(("agree_msgs".into(), root.join("agree_msgs")));
+
+    let mut items: Vec<Item> = Vec::new();
+    for (package, dir) in &package_dirs {
+        for sub in ["msg", "srv"] {
+            let d = dir.join(sub);
+            println!("cargo:rerun-if-changed={}", d.display());
+            if !d.is_dir() {
+                continue;
+            }
+            for file in sorted_dir(&d) {
+                println!("cargo:rerun-if-changed={}", file.display());
+                let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("");
+                let stem = file.file_stem().unwrap().to_string_lossy().into_owned();
+                let text = std::fs::read_to_string(&file)
+                    .unwrap_or_else(|e| panic!("cannot read {}: {e}", file.display()));
+                let source = file.display().to_string();
+                match (sub, ext) {
+                    ("msg", "msg") => {
+                        let spec = parse(package, &stem, &text, &source);
+                        items.push(Item {
+                            spec,
+                            interface: "msg",
+                            ros_name: stem,
+                        });
+                    }
+                    ("srv", "srv") => {
+                        let (req, resp) =
+                            msgdef::split_srv(&text, &source).unwrap_or_else(|e| panic!("{e}"));
+                        for (suffix, part) in [("Request", req), ("Response", resp)] {
+                            let spec = parse(package, &format!("{stem}{suffix}"), &part, &source);
+                            items.push(Item {
+                                spec,
+                                interface: "srv",
+                                ros_name: format!("{stem}_{suffix}"),
+                            });
+                        }
+                    }
+                    _ => {}
+                }
+            }
+        }
+    }
+
+    let specs: BTreeMap<String, MsgSpec> = items
+        .iter()
+        .filter(|i| i.interface == "msg")
+        .map(|i| (i.spec.full_name(), i.spec.clone()))
+        .collect();
+
+    let mut out = String::new();
+    let mut by_package: BTreeMap<&str, Vec<&Item>> = BTreeMap::new();
+    for item in &items {
+        by_package.entry(&item.spec.package).or_default().push(item);
+    }
+    let mut registry = String::new();
+    for (package, items) in &by_package {
+        writeln!(out, "pub mod {package} {{").unwrap();
+        for interface in ["msg", "srv"] {
+            let these: Vec<&&Item> = items.iter().filter(|i| i.interface == interface).collect();
+            if these.is_empty() {
+                continue;
+            }
+            writeln!(out, "pub mod {interface} {{").unwrap();
+            for item in these {
+                let schema = if interface == "msg" {
+                    msgdef::schema_text(&item.spec.full_name(), &specs)
+                        .unwrap_or_else(|e| panic!("{}: {e}", item.spec.full_name()))
+                } else {
+                    check_deps(&item.spec, &specs);
+                    item.spec.text.clone()
+                };
+                gen_type(&mut out, item, &schema);
+                writeln!(
+                    registry,
+                    "crate::TypeInfo {{ ros_type: <crate::{package}::{interface}::{name} as crate::RosMessage>::ROS_TYPE, dds_type: <crate::{package}::{interface}::{name} as crate::RosMessage>::DDS_TYPE, schema: <crate::{package}::{interface}::{name} as crate::RosMessage>::SCHEMA }},",
+                    name = item.spec.name
+                )
+                .unwrap();
+            }
+            writeln!(out, "}}").unwrap();
+        }
+        writeln!(out, "}}").unwrap();
+    }
+    let mut visits = String::new();
+    for item in &items {
+        writeln!(
+            visits,
+            "    v.visit::<crate::{}::{}::{}>();",
+            item.spec.package, item.interface, item.spec.name
+        )
+        .unwrap();
+    }
+    writeln!(
+        out,
+        "/// Calls `v.visit::<T>()` for every type this crate defines.\npub fn visit_all_types<V: crate::TypeVisitor>(v: &mut V) {{\n{visits}}}"
+    )
+    .unwrap();
+    writeln!(
+        out,
+        "/// Every type this crate defines.\npub const ALL_TYPES: &[crate::TypeInfo] = &[\n{registry}];"
+    )
+    .unwrap();
+
+    let dest = Path::new(&std::env::var("OUT_DIR").unwrap()).join("generated.rs");
+    std::fs::write(&dest, out).unwrap();
+}
+
+fn sorted_dir(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()))
+        .map(|e| e.unwrap().path())
+        .collect();
+    v.sort();
+    v
+}
+
+fn parse(package: &str, name: &str, text: &str, source: &str) -> MsgSpec {
+    msgdef::parse_msg(package, name, text, source).unwrap_or_else(|e| panic!("{e}"))
+}
+
+fn check_deps(spec: &MsgSpec, specs: &BTreeMap<String, MsgSpec>) {
+    for dep in spec.dependencies() {
+        assert!(
+            specs.contains_key(&dep),
+            "{}: message `{dep}` is used but not defined",
+            spec.full_name()
+        );
+    }
+}
+
+fn rust_ident(name: &str) -> String {
+    if RUST_KEYWORDS.contains(&name) {
+        format!("r#{name}")
+    } else {
+        name.to_string()
+    }
+}
+
+fn field_type(base: &BaseType, arity: Arity, owner: &str) -> String {
+    let elem = match base {
+        BaseType::Primitive(p) => p.rust_type().to_string(),
+        BaseType::Message { package, name } => format!("crate::{package}::msg::{name}"),
+    };
+    match arity {
+        Arity::Single => elem,
+        Arity::Sequence | Arity::BoundedSequence(_) => format!("::std::vec::Vec<{elem}>"),
+        Arity::Array(n) => {
+            // serde (and Default) implement arrays up to 32 elements.
+            assert!(
+                n <= 32,
+                "{owner}: fixed arrays longer than 32 elements are not supported"
+            );
+            format!("[{elem}; {n}]")
+        }
+    }
+}
+
+fn constant_literal(ty: Primitive, value: &str, owner: &str, name: &str) -> (String, String) {
+    fn fail(owner: &str, name: &str, value: &str, ty: Primitive) -> ! {
+        panic!("{owner}: constant {name}: `{value}` is not a valid {ty:?}")
+    }
+    let rust_ty = ty.rust_type();
+    let lit: String = match ty {
+        Primitive::String => return ("&'static str".into(), format!("{value:?}")),
+        Primitive::Bool => match value {
+            "true" | "True" | "1" => "true".into(),
+            "false" | "False" | "0" => "false".into(),
+            _ => fail(owner, name, value, ty),
+        },
+        Primitive::Float32 | Primitive::Float64 => {
+            let v: f64 = value
+                .parse()
+                .unwrap_or_else(|_| fail(owner, name, value, ty));
+            format!("{v:?}")
+        }
+        _ => {
+            let v: i128 = value
+                .parse()
+                .unwrap_or_else(|_| fail(owner, name, value, ty));
+            let (lo, hi): (i128, i128) = match rust_ty {
+                "u8" => (0, u8::MAX.into()),
+                "i8" => (i8::MIN.into(), i8::MAX.into()),
+                "u16" => (0, u16::MAX.into()),
+                "i16" => (i16::MIN.into(), i16::MAX.into()),
+                "u32" => (0, u32::MAX.into()),
+                "i32" => (i32::MIN.into(), i32::MAX.into()),
+                "u64" => (0, u64::MAX.into()),
+                _ => (i64::MIN.into(), i64::MAX.into()),
+            };
+            if v < lo || v > hi {
+                fail(owner, name, value, ty);
+            }
+            v.to_string()
+        }
+    };
+    (rust_ty.into(), lit)
+}
+
+fn gen_type(out: &mut String, item: &Item, schema: &str) {
+    let spec = &item.spec;
+    let owner = format!("{}/{}/{}", spec.package, item.interface, item.ros_name);
+    writeln!(out, "/// ROS 2 type `{owner}`.\n///\n/// ```text").unwrap();
+    for line in spec.text.lines() {
+        writeln!(out, "/// {line}").unwrap();
+    }
+    writeln!(out, "/// ```").unwrap();
+    writeln!(
+        out,
+        "#[derive(Debug, Clone, PartialEq, Default, serde::Serialize, serde::Deserialize)]\npub struct {} {{",
+        spec.name
+    )
+    .unwrap();
+    if spec.fields.is_empty() {
+        // rosidl gives empty structures this member, so the CDR is one byte (as ROS sends it).
+        writeln!(out, "    pub structure_needs_at_least_one_member: u8,").unwrap();
+    }
+    for f in &spec.fields {
+        writeln!(
+            out,
+            "    pub {}: {},",
+            rust_ident(&f.name),
+            field_type(&f.base, f.arity, &owner)
+        )
+        .unwrap();
+    }
+    writeln!(out, "}}").unwrap();
+    gen_random(out, spec);
+    if !spec.constants.is_empty() {
+        writeln!(out, "impl {} {{", spec.name).unwrap();
+        for c in &spec.constants {
+            let (ty, lit) = constant_literal(c.ty, &c.value, &owner, &c.name);
+            writeln!(out, "    pub const {}: {ty} = {lit};", c.name).unwrap();
+        }
+        writeln!(out, "}}").unwrap();
+    }
+    writeln!(
+        out,
+        "impl crate::RosMessage for {name} {{
+    const PACKAGE: &'static str = {package:?};
+    const NAME: &'static str = {ros_name:?};
+    const ROS_TYPE: &'static str = {ros_type:?};
+    const DDS_TYPE: &'static str = {dds_type:?};
+    const DEFINITION: &'static str = {text:?};
+    const SCHEMA: &'static str = {schema:?};
+}}",
+        name = spec.name,
+        package = spec.package,
+        ros_name = item.ros_name,
+        ros_type = format!("{}/{}/{}", spec.package, item.interface, item.ros_name),
+        dds_type = format!(
+            "{}::{}::dds_::{}_",
+            spec.package, item.interface, item.ros_name
+        ),
+        text = spec.text,
+    )
+    .unwrap();
+}
+
+/// `testgen::Random` for the type: random values for round-trip property tests.
+fn gen_random(out: &mut String, spec: &MsgSpec) {
+    writeln!(
+        out,
+        "impl crate::testgen::Random for {} {{\n    #[allow(unused_variables)]\n    fn random(g: &mut crate::testgen::Gen) -> Self {{\n        Self {{",
+        spec.name
+    )
+    .unwrap();
+    if spec.fields.is_empty() {
+        writeln!(out, "            structure_needs_at_least_one_member: 0,").unwrap();
+    }
+    for f in &spec.fields {
+        writeln!(
+            out,
+            "            {}: crate::testgen::Random::random(g),",
+            rust_ident(&f.name)
+        )
+        .unwrap();
+    }
+    writeln!(out, "        }}\n    }}\n}}").unwrap();
+}
