@@ -1,1 +1,26 @@
+//! ROS 2 conventions shared by every node of the AGREE suite: command line and parameters,
+//! DDS context (domain, localhost-only discovery), QoS profiles, the topic contract, name
+//! resolution, ROS time, logging and shutdown.
 
+pub mod args;
+pub mod clock;
+pub mod context;
+pub mod log;
+pub mod names;
+pub mod node;
+pub mod params;
+pub mod qos;
+pub mod shutdown;
+pub mod topics;
+
+pub use args::RosArgs;
+pub use clock::{Clock, PeriodStats, PeriodicLoop};
+pub use context::{DdsConfig, DiscoveryRange};
+pub use node::{NodeConfig, NodeInfo, RosNode, RuntimeError};
+pub use params::{check_range, NodeParams, ParamError};
+pub use qos::QosSpec;
+pub use shutdown::Shutdown;
+
+/// Re-exported so node crates use the same versions.
+pub use ros2_client;
+pub use rustdds;

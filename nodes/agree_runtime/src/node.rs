@@ -1,0 +1,243 @@
+//! A ROS 2 node with the suite's conventions: parsed ROS arguments, typed parameters, absolute
+//! remapped topic names, the topic contract's QoS, ROS time and shutdown on signals.
+
+use crate::args::{ArgsError, RosArgs};
+use crate::clock::Clock;
+use crate::context::{DdsConfig, EnvError};
+use crate::names::{self, NameError};
+use crate::params::{NodeParams, Origin, ParamError, ParamSet, USE_SIM_TIME};
+use crate::qos::QosSpec;
+use crate::shutdown::Shutdown;
+use crate::topics::{TopicSpec, CLOCK};
+use agree_msgs::RosMessage;
+use futures::StreamExt;
+use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, Subscription};
+
+#[derive(Debug, thiserror::Error)]
+pub enum RuntimeError {
+    #[error(transparent)]
+    Args(#[from] ArgsError),
+    #[error(transparent)]
+    Params(#[from] ParamError),
+    #[error(transparent)]
+    Env(#[from] EnvError),
+    #[error(transparent)]
+    Name(#[from] NameError),
+    #[error("DDS: {0}")]
+    Dds(String),
+    #[error("cannot install signal handlers: {0}")]
+    Signals(#[from] std::io::Error),
+}
+
+/// What a node binary tells the runtime about itself.
+#[derive(Debug, Clone, Copy)]
+pub struct NodeInfo {
+    /// Default node name (`-r __node:=` overrides it).
+    pub name: &'static str,
+    /// The node's `config/` file, embedded at build time: it sets every parameter.
+    pub defaults_yaml: &'static str,
+    /// That file's name, for messages.
+    pub defaults_file: &'static str,
+}
+
+/// Arguments and parameters resolved for one node, before any DDS entity exists.
+#[derive(Debug, Clone)]
+pub struct NodeConfig<P> {
+    pub args: RosArgs,
+    pub name: String,
+    pub namespace: String,
+    pub params: P,
+    pub use_sim_time: bool,
+    pub dds: DdsConfig,
+}
+
+impl<P: NodeParams> NodeConfig<P> {
+    /// Resolve the command line (program name first) against the node's defaults.
+    pub fn from_args<I, S>(info: &NodeInfo, argv: I) -> Result<NodeConfig<P>, RuntimeError>
+    where
+        I: IntoIterator<Item = S>,
+        S: Into<String>,
+    {
+        let args = RosArgs::parse(argv)?;
+        let name = args
+            .node_name
+            .clone()
+            .unwrap_or_else(|| info.name.to_string());
+        let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
+        let fqn = format!("{}/{}", namespace.trim_end_matches('/'), name);
+        let mut set = ParamSet::new();
+        set.add_yaml(
+            info.defaults_yaml,
+            Origin::Defaults(info.defaults_file.to_string()),
+            &fqn,
+        )?;
+        for file in &args.params_files {
+            set.add_file(file, &fqn)?;
+        }
+        for (k, v) in &args.params {
+            set.set_from_command_line(k, v)?;
+        }
+        let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
+        let params: P = set.resolve()?;
+        params.validate()?;
+        let dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
+        Ok(NodeConfig {
+            args,
+            name,
+            namespace,
+            params,
+            use_sim_time,
+            dds,
+        })
+    }
+
+    pub fn fully_qualified_name(&self) -> String {
+        format!("{}/{}", self.namespace.trim_end_matches('/'), self.name)
+    }
+}
+
+/// A running node. Create it inside a tokio runtime (it spawns the ROS graph spinner and, with
+/// `use_sim_time`, the `/clock` reader).
+pub struct RosNode {
+    node: ros2_client::Node,
+    name: String,
+    namespace: String,
+    remaps: Vec<crate::args::Remap>,
+    clock: Clock,
+    shutdown: Shutdown,
+    _context: ros2_client::Context,
+}
+
+fn dds_err(e: impl std::fmt::Debug) -> RuntimeError {
+    RuntimeError::Dds(format!("{e:?}"))
+}
+
+impl RosNode {
+    pub fn new<P>(config: &NodeConfig<P>) -> Result<RosNode, RuntimeError> {
+        let context = config.dds.context().map_err(dds_err)?;
+        let node_name = NodeName::new(&config.namespace, &config.name).map_err(dds_err)?;
+        let options = NodeOptions::new()
+            .enable_rosout(false)
+            .start_parameter_services(false);
+        let mut node = context.new_node(node_name, options).map_err(dds_err)?;
+        let spinner = node.spinner().map_err(dds_err)?;
+        tokio::spawn(async move {
+            if let Err(e) = spinner.spin().await {
+                tracing::warn!("ROS graph spinner stopped: {e:?}");
+            }
+        });
+        let shutdown = Shutdown::new();
+        shutdown.install_signal_handlers()?;
+        let clock = if config.use_sim_time {
+            Clock::sim()
+        } else {
+            Clock::system()
+        };
+        let mut me = RosNode {
+            node,
+            name: config.name.clone(),
+            namespace: config.namespace.clone(),
+            remaps: config.args.remaps.clone(),
+            clock,
+            shutdown,
+            _context: context,
+        };
+        if me.clock.is_sim() {
+            let sub = me.subscription(CLOCK)?;
+            let clock = me.clock.clone();
+            tokio::spawn(async move {
+                let mut stream = Box::pin(sub.async_stream());
+                while let Some(r) = stream.next().await {
+                    match r {
+                        Ok((msg, _)) => clock.set_sim_time(&msg.clock),
+                        Err(e) => tracing::warn!("/clock: {e:?}"),
+                    }
+                }
+            });
+        }
+        tracing::info!(
+            "node {} up (domain {}, discovery {:?}, {} time)",
+            me.fully_qualified_name(),
+            config.dds.domain_id,
+            config.dds.range,
+            if me.clock.is_sim() { "sim" } else { "system" }
+        );
+        Ok(me)
+    }
+
+    pub fn fully_qualified_name(&self) -> String {
+        format!("{}/{}", self.namespace.trim_end_matches('/'), self.name)
+    }
+
+    pub fn clock(&self) -> Clock {
+        self.clock.clone()
+    }
+
+    pub fn shutdown(&self) -> Shutdown {
+        self.shutdown.clone()
+    }
+
+    /// The absolute, remapped name a topic of this node has on the graph.
+    pub fn resolve(&self, topic: &str) -> Result<String, NameError> {
+        names::resolve_topic(topic, &self.namespace, &self.name, &self.remaps)
+    }
+
+    fn topic<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosSpec,
+    ) -> Result<rustdds::Topic, RuntimeError> {
+        let resolved = self.resolve(name)?;
+        let ros_name = Name::parse(&resolved).map_err(dds_err)?;
+        self.node
+            .create_topic(
+                &ros_name,
+                MessageTypeName::new(M::PACKAGE, M::NAME),
+                &qos.profile(),
+            )
+            .map_err(dds_err)
+    }
+
+    /// A publisher on a topic of the contract.
+    pub fn publisher<M: RosMessage>(
+        &mut self,
+        spec: TopicSpec<M>,
+    ) -> Result<Publisher<M>, RuntimeError> {
+        self.publisher_on(spec.name, spec.qos)
+    }
+
+    pub fn publisher_on<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosSpec,
+    ) -> Result<Publisher<M>, RuntimeError> {
+        let topic = self.topic::<M>(name, qos)?;
+        self.node
+            .create_publisher(&topic, Some(qos.profile()))
+            .map_err(dds_err)
+    }
+
+    /// A subscription on a topic of the contract.
+    pub fn subscription<M: RosMessage>(
+        &mut self,
+        spec: TopicSpec<M>,
+    ) -> Result<Subscription<M>, RuntimeError> {
+        self.subscription_on(spec.name, spec.qos)
+    }
+
+    pub fn subscription_on<M: RosMessage>(
+        &mut self,
+        name: &str,
+        qos: QosSpec,
+    ) -> Result<Subscription<M>, RuntimeError> {
+        let topic = self.topic::<M>(name, qos)?;
+        self.node
+            .create_subscription(&topic, Some(qos.profile()))
+            .map_err(dds_err)
+    }
+
+    /// The underlying ros2-client node, for what the wrapper does not cover.
+    pub fn inner(&mut self) -> &mut ros2_client::Node {
+        &mut self.node
+    }
+}

@@ -1,0 +1,74 @@
+//! The suite's topic contract: name, message type and QoS of every topic, in one place.
+//! Keep the README's topic table in step with this file.
+
+use crate::qos::QosSpec;
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand,
+    LearnedTrajectory, ModeCommand, PatientProfile,
+};
+use agree_msgs::rosgraph_msgs::msg::Clock;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Bool;
+use agree_msgs::trajectory_msgs::msg::JointTrajectory;
+use agree_msgs::RosMessage;
+use std::marker::PhantomData;
+
+/// A topic of the contract: its default (absolute) name and QoS, typed by its message.
+#[derive(Debug)]
+pub struct TopicSpec<M> {
+    pub name: &'static str,
+    pub qos: QosSpec,
+    message: PhantomData<fn() -> M>,
+}
+
+impl<M> Clone for TopicSpec<M> {
+    fn clone(&self) -> Self {
+        *self
+    }
+}
+impl<M> Copy for TopicSpec<M> {}
+
+impl<M: RosMessage> TopicSpec<M> {
+    pub const fn new(name: &'static str, qos: QosSpec) -> TopicSpec<M> {
+        TopicSpec {
+            name,
+            qos,
+            message: PhantomData,
+        }
+    }
+
+    pub fn ros_type(&self) -> &'static str {
+        M::ROS_TYPE
+    }
+}
+
+/// 1 kHz device state. Reliable with 100 ms of history so a briefly late reader loses nothing.
+pub const JOINT_STATES: TopicSpec<JointState> =
+    TopicSpec::new("/joint_states", QosSpec::reliable_stream(100));
+pub const STATUS: TopicSpec<ExoStatus> = TopicSpec::new("/agree/status", QosSpec::LATCHED);
+pub const MODE: TopicSpec<ModeCommand> = TopicSpec::new("/agree/mode", QosSpec::DEFAULT);
+pub const IMPEDANCE_COMMAND: TopicSpec<ImpedanceCommand> =
+    TopicSpec::new("/agree/impedance_command", QosSpec::reliable_stream(100));
+pub const ESTOP: TopicSpec<Bool> = TopicSpec::new("/agree/estop", QosSpec::DEFAULT);
+pub const DEMONSTRATIONS: TopicSpec<DemonstrationSet> =
+    TopicSpec::new("/agree/demonstrations", QosSpec::DEFAULT);
+pub const LEARNED_TRAJECTORY: TopicSpec<LearnedTrajectory> =
+    TopicSpec::new("/agree/learned_trajectory", QosSpec::DEFAULT);
+pub const PATIENT_PROFILE: TopicSpec<PatientProfile> =
+    TopicSpec::new("/agree/patient_profile", QosSpec::LATCHED);
+pub const EXERCISE_TARGET: TopicSpec<ExerciseTarget> =
+    TopicSpec::new("/agree/exercise_target", QosSpec::DEFAULT);
+pub const PLANNED_TRAJECTORY: TopicSpec<JointTrajectory> =
+    TopicSpec::new("/agree/planned_trajectory", QosSpec::DEFAULT);
+pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
+    TopicSpec::new("/agree/exercise_outcome", QosSpec::DEFAULT);
+/// Simulation time. rclcpp's ClockQoS is best effort, keep last 1; a best-effort reader also
+/// matches reliable publishers.
+pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(
+    "/clock",
+    QosSpec {
+        reliable: false,
+        transient_local: false,
+        depth: Some(1),
+    },
+);

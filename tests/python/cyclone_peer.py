@@ -1,0 +1,142 @@
+#!/usr/bin/env python3
+"""Independent DDS peer for the ROS 2 wire-compatibility test.
+
+Uses Eclipse Cyclone DDS (Python binding, `pip install cyclonedds==11.0.1`) to
+publish or subscribe ROS 2 sensor_msgs/JointState on DDS topic "rt/joint_states",
+so the Rust (RustDDS) node can be checked against a second DDS implementation.
+Cyclone is restricted to loopback and given RustDDS's same-host SPDP unicast
+ports as peers. Run it only inside /work/shared/bin/netns-run.
+
+  cyclone_peer.py sub --domain D --count N --timeout S
+  cyclone_peer.py pub --domain D --count N --rate HZ --wait-match S
+
+Each mode prints exactly one JSON line on stdout.
+"""
+import argparse
+import dataclasses
+import json
+import os
+import sys
+import time
+
+from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleState, ViewState, WaitSet
+from cyclonedds.domain import DomainParticipant
+from cyclonedds.idl import IdlStruct
+from cyclonedds.idl.annotations import final
+from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.pub import DataWriter
+from cyclonedds.sub import DataReader
+from cyclonedds.topic import Topic
+from cyclonedds.util import duration
+
+NAMES = ["shoulder_abduction", "shoulder_flexion", "shoulder_rotation", "elbow_flexion"]
+TOPIC = "rt/joint_states"
+MAX_PID = 11  # RustDDS participant ids probed as unicast peers: 0..MAX_PID
+
+
+
+# ROS 2 message types under their DDS type names (rosidl "dds_" mangling), fields in .msg order.
+@dataclasses.dataclass
+@final
+class Time(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
+    sec: int32
+    nanosec: uint32
+
+
+@dataclasses.dataclass
+@final
+class Header(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
+    stamp: Time
+    frame_id: str
+
+
+@dataclasses.dataclass
+@final
+class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
+    header: Header
+    name: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    effort: sequence[float64]
+
+
+def cyclone_uri(domain: int) -> str:
+    """Loopback-only config; peers = RustDDS SPDP unicast ports 7400+250d+10+2*pid."""
+    base = 7400 + 250 * domain + 10
+    peers = "".join(f'<Peer address="127.0.0.1:{base + 2 * pid}"/>' for pid in range(MAX_PID + 1))
+    return ("<CycloneDDS><Domain><General><Interfaces><NetworkInterface name=\"lo\"/>"
+            "</Interfaces></General><Discovery><ParticipantIndex>auto</ParticipantIndex>"
+            f"<MaxAutoParticipantIndex>{MAX_PID}</MaxAutoParticipantIndex>"
+            f"<Peers>{peers}</Peers></Discovery></Domain></CycloneDDS>")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sp = ap.add_subparsers(dest="mode", required=True)
+    s = sp.add_parser("sub")
+    s.add_argument("--timeout", type=float, default=20.0)
+    p = sp.add_parser("pub")
+    p.add_argument("--rate", type=float, default=100.0)
+    p.add_argument("--wait-match", type=float, default=10.0)
+    for x in (s, p):
+        x.add_argument("--domain", type=int, default=0)
+        x.add_argument("--count", type=int, default=100)
+    args = ap.parse_args()
+
+    # Must be set before the first DomainParticipant is created.
+    os.environ.setdefault("CYCLONEDDS_URI", cyclone_uri(args.domain))
+
+    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(seconds=1)),
+              Policy.History.KeepAll,
+              Policy.DataRepresentation(use_cdrv0_representation=True))  # XCDR1, as ROS 2 uses
+    dp = DomainParticipant(args.domain)
+    topic = Topic(dp, TOPIC, JointState, qos=qos)
+
+    if args.mode == "sub":
+        reader = DataReader(dp, topic, qos=qos)
+        cond = ReadCondition(reader, ViewState.Any | InstanceState.Any | SampleState.NotRead)
+        ws = WaitSet(dp)
+        ws.attach(cond)
+        got, first, last, names_ok = 0, None, None, True
+        deadline = time.monotonic() + args.timeout
+        while got < args.count and (left := deadline - time.monotonic()) > 0:
+            ws.wait(duration(seconds=min(left, 0.5)))
+            for m in reader.take(N=1000, condition=cond):
+                if not hasattr(m, "header"):  # InvalidSample (e.g. writer disposed)
+                    continue
+                got += 1
+                d = dataclasses.asdict(m)
+                first = first or d
+                last = d
+                names_ok = names_ok and list(m.name) == NAMES
+        print(json.dumps({"received": got, "first": first, "last": last,
+                          "names_ok": names_ok and got > 0}), flush=True)
+        return 0 if got == args.count else 1
+
+    writer = DataWriter(dp, topic, qos=qos)
+    deadline = time.monotonic() + args.wait_match
+    while not writer.get_matched_subscriptions() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if not writer.get_matched_subscriptions():
+        print(json.dumps({"published": 0, "matched": False}), flush=True)
+        return 2
+    period, t0 = 1.0 / args.rate, time.monotonic()
+    for i in range(args.count):
+        writer.write(JointState(
+            header=Header(stamp=Time(sec=1700000000 + i // 1000, nanosec=(i % 1000) * 1_000_000),
+                          frame_id="cyclone"),
+            name=NAMES,
+            position=[i * 0.001, -i * 0.001, 0.5, 1.0 + i * 1e-6],
+            velocity=[0.1, 0.2, 0.3, 0.4],
+            effort=[]))
+        delay = t0 + (i + 1) * period - time.monotonic()
+        if delay > 0:
+            time.sleep(delay)
+    writer.wait_for_acks(duration(seconds=1))
+    time.sleep(1.0)  # keep the writer alive so reliable repairs can finish
+    print(json.dumps({"published": args.count, "matched": True}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
