@@ -5,6 +5,7 @@
 pub mod args;
 pub mod clock;
 pub mod context;
+pub mod cpu;
 pub mod log;
 pub mod names;
 pub mod node;
@@ -17,7 +18,7 @@ pub use args::RosArgs;
 pub use clock::{Clock, PeriodStats, PeriodicLoop};
 pub use context::{DdsConfig, DiscoveryRange};
 pub use node::{NodeConfig, NodeInfo, RosNode, RuntimeError};
-pub use params::{check_range, NodeParams, ParamError};
+pub use params::{check_range, NoParams, NodeParams, ParamError};
 pub use qos::QosSpec;
 pub use shutdown::Shutdown;
 

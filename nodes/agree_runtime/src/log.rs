@@ -39,12 +39,15 @@ where
 }
 
 /// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG` refines it.
-/// DDS library chatter is kept at `warn` unless asked for.
+/// DDS library chatter is kept at `warn` unless asked for; RustDDS's endpoint-removal errors at
+/// shutdown (a known harmless race when a remote writer leaves) are hidden.
 pub fn init(node_name: &str, level: Option<&str>) {
     let _ = NODE_NAME.set(node_name.to_string());
     let base = level.unwrap_or("info");
     let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new(format!("{base},rustdds=warn,ros2_client=warn")));
+        .unwrap_or_else(|_| EnvFilter::new(format!(
+            "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off"
+        )));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)
         .with_writer(std::io::stderr)

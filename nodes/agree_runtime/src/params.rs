@@ -300,6 +300,13 @@ pub trait NodeParams: DeserializeOwned {
     }
 }
 
+/// For tools that take no parameters of their own: any parameter given is an error.
+#[derive(Debug, Clone, Default, serde::Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields)]
+pub struct NoParams {}
+
+impl NodeParams for NoParams {}
+
 #[cfg(test)]
 mod tests {
     use super::*;

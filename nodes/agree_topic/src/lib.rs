@@ -1,1 +1,5 @@
+//! `agree_topic`: rate, gap and latency statistics of a topic ([`stats`], pure) and the
+//! subscriber that feeds them ([`node`]).
 
+pub mod node;
+pub mod stats;
