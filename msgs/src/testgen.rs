@@ -24,7 +24,7 @@ impl Gen {
     }
 
     /// A length for a sequence or string: mostly short, sometimes empty.
-    pub fn len(&mut self) -> usize {
+    pub fn length(&mut self) -> usize {
         (self.next_u64() % 5) as usize
     }
 }
@@ -74,7 +74,7 @@ impl Random for f32 {
 impl Random for String {
     fn random(g: &mut Gen) -> Self {
         const CHARS: &[char] = &['a', 'z', '_', '/', ' ', '0', 'é', '→', '𝛉'];
-        (0..g.len())
+        (0..g.length())
             .map(|_| CHARS[(g.next_u64() % CHARS.len() as u64) as usize])
             .collect()
     }
@@ -82,7 +82,7 @@ impl Random for String {
 
 impl<T: Random> Random for Vec<T> {
     fn random(g: &mut Gen) -> Self {
-        (0..g.len()).map(|_| T::random(g)).collect()
+        (0..g.length()).map(|_| T::random(g)).collect()
     }
 }
 

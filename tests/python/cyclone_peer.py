@@ -5,7 +5,7 @@ Uses Eclipse Cyclone DDS (Python binding, `pip install cyclonedds==11.0.1`) to
 publish or subscribe ROS 2 sensor_msgs/JointState on DDS topic "rt/joint_states",
 so the Rust (RustDDS) node can be checked against a second DDS implementation.
 Cyclone is restricted to loopback and given RustDDS's same-host SPDP unicast
-ports as peers. Run it only inside /work/shared/bin/netns-run.
+ports as peers. Run it only inside scripts/netns-run (a private network namespace with only loopback).
 
   cyclone_peer.py sub --domain D --count N --timeout S
   cyclone_peer.py pub --domain D --count N --rate HZ --wait-match S

@@ -1,1 +1,215 @@
-//! Helpers for the system tests.
+//! Helpers for the system tests in `tests/`: find the suite's binaries, run nodes as separate
+//! processes on a test's own DDS domain, and clean them up whatever happens.
+//!
+//! Run these tests through `scripts/netns-run` (the README's test command does) so DDS traffic
+//! cannot leave the machine; outside it they still only use loopback (the suite's default).
+
+use std::io::Read;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// `target/<profile>/` of the running test binary (which lives in `target/<profile>/deps/`).
+pub fn target_dir() -> PathBuf {
+    let exe = std::env::current_exe().expect("current_exe");
+    let deps = exe.parent().expect("test binary has a directory");
+    deps.parent().expect("deps/ has a parent").to_path_buf()
+}
+
+/// Path of one of the suite's executables, built by `cargo build --workspace --bins`
+/// (the test script does that before the tests).
+pub fn bin(name: &str) -> PathBuf {
+    let p = target_dir().join(name);
+    assert!(
+        p.exists(),
+        "{} is missing: build the binaries first (`cargo build --workspace --bins`, or scripts/test)",
+        p.display()
+    );
+    p
+}
+
+/// Are we inside the isolated network namespace of `scripts/netns-run`?
+pub fn in_netns() -> bool {
+    std::env::var("AGREE_IN_NETNS").as_deref() == Ok("1")
+}
+
+/// A command for a suite binary on a given DDS domain, localhost only.
+pub fn node_command(name: &str, domain: u16) -> Command {
+    let mut c = Command::new(bin(name));
+    c.env("ROS_DOMAIN_ID", domain.to_string())
+        .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        .env_remove("ROS_LOCALHOST_ONLY")
+        .stdin(Stdio::null());
+    c
+}
+
+/// A running child process that is killed when dropped (a failing test leaves no node behind).
+pub struct Proc {
+    pub name: String,
+    child: Option<Child>,
+}
+
+impl Proc {
+    /// Spawn with stdout and stderr captured.
+    pub fn spawn(name: &str, mut cmd: Command) -> Proc {
+        let child = cmd
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("cannot start {name}: {e}"));
+        Proc {
+            name: name.to_string(),
+            child: Some(child),
+        }
+    }
+
+    pub fn pid(&self) -> u32 {
+        self.child.as_ref().expect("running").id()
+    }
+
+    /// Send a signal (e.g. `libc::SIGTERM`).
+    pub fn signal(&self, sig: i32) {
+        // SAFETY: kill(2) with a pid we own; failure only means it already exited.
+        unsafe {
+            libc::kill(self.pid() as i32, sig);
+        }
+    }
+
+    /// Wait for exit up to `timeout`, then return status and output; kills it on timeout.
+    pub fn wait(mut self, timeout: Duration) -> ProcOutput {
+        let mut child = self.child.take().expect("running");
+        let mut out = child.stdout.take().expect("piped");
+        let mut err = child.stderr.take().expect("piped");
+        // Drain the pipes on threads so a chatty child never blocks on a full pipe.
+        let t_out = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = out.read_to_string(&mut s);
+            s
+        });
+        let t_err = std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = err.read_to_string(&mut s);
+            s
+        });
+        let deadline = Instant::now() + timeout;
+        let (status, timed_out) = loop {
+            if let Some(st) = child.try_wait().expect("try_wait") {
+                break (st, false);
+            }
+            if Instant::now() > deadline {
+                let _ = child.kill();
+                break (child.wait().expect("wait"), true);
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        };
+        ProcOutput {
+            name: self.name.clone(),
+            status,
+            timed_out,
+            stdout: t_out.join().unwrap_or_default(),
+            stderr: t_err.join().unwrap_or_default(),
+        }
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// What a finished child left behind.
+#[derive(Debug)]
+pub struct ProcOutput {
+    pub name: String,
+    pub status: ExitStatus,
+    pub timed_out: bool,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+impl ProcOutput {
+    /// Panic with both outputs unless it exited 0 in time.
+    pub fn expect_success(&self) -> &Self {
+        assert!(
+            self.status.success() && !self.timed_out,
+            "{} failed ({}{}):\n--- stdout\n{}\n--- stderr\n{}",
+            self.name,
+            self.status,
+            if self.timed_out { ", timed out" } else { "" },
+            self.stdout,
+            self.stderr
+        );
+        self
+    }
+
+    /// The last line of stdout that parses as JSON.
+    pub fn json(&self) -> serde_json::Value {
+        self.stdout
+            .lines()
+            .rev()
+            .find_map(|l| serde_json::from_str(l).ok())
+            .unwrap_or_else(|| {
+                panic!(
+                    "{} printed no JSON line:\n--- stdout\n{}\n--- stderr\n{}",
+                    self.name, self.stdout, self.stderr
+                )
+            })
+    }
+}
+
+/// Run a command to completion (for commands that fail before opening DDS, or short tools).
+pub fn run(mut cmd: Command, timeout: Duration) -> ProcOutput {
+    let name = format!("{:?}", cmd.get_program());
+    let _ = &mut cmd;
+    Proc::spawn(&name, cmd).wait(timeout)
+}
+
+/// Output of a command, for quick checks.
+pub fn output_of(cmd: &mut Command) -> Output {
+    cmd.output().expect("run command")
+}
+
+/// The project's root directory (where the workspace Cargo.toml is).
+pub fn project_root() -> &'static Path {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A Python interpreter that has `module`, preferring the project's `.venv` (set up by `.ci/run`),
+/// or the reason there is none (printed by tests that then skip).
+pub fn python_with(module: &str) -> Result<PathBuf, String> {
+    let mut candidates = vec![project_root().join(".venv/bin/python")];
+    if let Ok(p) = std::env::var("AGREE_PYTHON") {
+        candidates.insert(0, PathBuf::from(p));
+    }
+    candidates.push(PathBuf::from("python3"));
+    for py in &candidates {
+        let ok = Command::new(py)
+            .args(["-c", &format!("import {module}")])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .status()
+            .map(|s| s.success())
+            .unwrap_or(false);
+        if ok {
+            return Ok(py.clone());
+        }
+    }
+    Err(format!(
+        "no Python with `{module}` (tried {}); `.ci/run` installs it into .venv",
+        candidates
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
+/// Print why a test is skipped, so a skip is never silent.
+pub fn skip(test: &str, reason: &str) {
+    eprintln!("SKIPPED {test}: {reason}");
+    println!("SKIPPED {test}: {reason}");
+}

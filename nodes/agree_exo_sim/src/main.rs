@@ -1,7 +1,12 @@
 use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
 use agree_runtime::NodeConfig;
+use std::process::ExitCode;
 
-fn main() -> anyhow::Result<()> {
+fn main() -> ExitCode {
+    agree_runtime::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, std::env::args())?;
     agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     tokio::runtime::Builder::new_multi_thread()

@@ -25,3 +25,15 @@ pub use shutdown::Shutdown;
 /// Re-exported so node crates use the same versions.
 pub use ros2_client;
 pub use rustdds;
+
+/// The end of every node's `main`: print an error with its causes as one readable message
+/// (no backtrace dump for a bad parameter) and exit non-zero.
+pub fn exit_code(result: anyhow::Result<()>) -> std::process::ExitCode {
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}

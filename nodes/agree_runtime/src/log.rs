@@ -46,7 +46,7 @@ pub fn init(node_name: &str, level: Option<&str>) {
     let base = level.unwrap_or("info");
     let filter = EnvFilter::try_from_default_env()
         .unwrap_or_else(|_| EnvFilter::new(format!(
-            "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off"
+            "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off,rustdds::network::udp_sender=error"
         )));
     let _ = tracing_subscriber::fmt()
         .with_env_filter(filter)

@@ -114,6 +114,9 @@ fn dds_err(e: impl std::fmt::Debug) -> RuntimeError {
 
 impl RosNode {
     pub fn new<P>(config: &NodeConfig<P>) -> Result<RosNode, RuntimeError> {
+        // Signals first, so a stop request during start-up is still a clean shutdown.
+        let shutdown = Shutdown::new();
+        shutdown.install_signal_handlers()?;
         let context = config.dds.context().map_err(dds_err)?;
         let node_name = NodeName::new(&config.namespace, &config.name).map_err(dds_err)?;
         let options = NodeOptions::new()
@@ -126,8 +129,6 @@ impl RosNode {
                 tracing::warn!("ROS graph spinner stopped: {e:?}");
             }
         });
-        let shutdown = Shutdown::new();
-        shutdown.install_signal_handlers()?;
         let clock = if config.use_sim_time {
             Clock::sim()
         } else {

@@ -1,5 +1,9 @@
 //! The suite's topic contract: name, message type and QoS of every topic, in one place.
 //! Keep the README's topic table in step with this file.
+//!
+//! Names are relative, as ROS 2 drivers name them, so `-r __ns:=/left` moves a whole device to
+//! `/left/joint_states`; in the root namespace they are the table's `/joint_states` etc. They are
+//! resolved to absolute names before reaching ros2-client. `/clock` is absolute, as in ROS 2.
 
 use crate::qos::QosSpec;
 use agree_msgs::agree_msgs::msg::{
@@ -44,24 +48,24 @@ impl<M: RosMessage> TopicSpec<M> {
 
 /// 1 kHz device state. Reliable with 100 ms of history so a briefly late reader loses nothing.
 pub const JOINT_STATES: TopicSpec<JointState> =
-    TopicSpec::new("/joint_states", QosSpec::reliable_stream(100));
-pub const STATUS: TopicSpec<ExoStatus> = TopicSpec::new("/agree/status", QosSpec::LATCHED);
-pub const MODE: TopicSpec<ModeCommand> = TopicSpec::new("/agree/mode", QosSpec::DEFAULT);
+    TopicSpec::new("joint_states", QosSpec::reliable_stream(100));
+pub const STATUS: TopicSpec<ExoStatus> = TopicSpec::new("agree/status", QosSpec::LATCHED);
+pub const MODE: TopicSpec<ModeCommand> = TopicSpec::new("agree/mode", QosSpec::DEFAULT);
 pub const IMPEDANCE_COMMAND: TopicSpec<ImpedanceCommand> =
-    TopicSpec::new("/agree/impedance_command", QosSpec::reliable_stream(100));
-pub const ESTOP: TopicSpec<Bool> = TopicSpec::new("/agree/estop", QosSpec::DEFAULT);
+    TopicSpec::new("agree/impedance_command", QosSpec::reliable_stream(100));
+pub const ESTOP: TopicSpec<Bool> = TopicSpec::new("agree/estop", QosSpec::DEFAULT);
 pub const DEMONSTRATIONS: TopicSpec<DemonstrationSet> =
-    TopicSpec::new("/agree/demonstrations", QosSpec::DEFAULT);
+    TopicSpec::new("agree/demonstrations", QosSpec::DEFAULT);
 pub const LEARNED_TRAJECTORY: TopicSpec<LearnedTrajectory> =
-    TopicSpec::new("/agree/learned_trajectory", QosSpec::DEFAULT);
+    TopicSpec::new("agree/learned_trajectory", QosSpec::DEFAULT);
 pub const PATIENT_PROFILE: TopicSpec<PatientProfile> =
-    TopicSpec::new("/agree/patient_profile", QosSpec::LATCHED);
+    TopicSpec::new("agree/patient_profile", QosSpec::LATCHED);
 pub const EXERCISE_TARGET: TopicSpec<ExerciseTarget> =
-    TopicSpec::new("/agree/exercise_target", QosSpec::DEFAULT);
+    TopicSpec::new("agree/exercise_target", QosSpec::DEFAULT);
 pub const PLANNED_TRAJECTORY: TopicSpec<JointTrajectory> =
-    TopicSpec::new("/agree/planned_trajectory", QosSpec::DEFAULT);
+    TopicSpec::new("agree/planned_trajectory", QosSpec::DEFAULT);
 pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
-    TopicSpec::new("/agree/exercise_outcome", QosSpec::DEFAULT);
+    TopicSpec::new("agree/exercise_outcome", QosSpec::DEFAULT);
 /// Simulation time. rclcpp's ClockQoS is best effort, keep last 1; a best-effort reader also
 /// matches reliable publishers.
 pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(

@@ -57,6 +57,9 @@ enum Command {
         /// Print the summary as one JSON line.
         #[arg(long)]
         json: bool,
+        /// Include the last sample in the summary.
+        #[arg(long)]
+        last: bool,
     },
 }
 
@@ -78,7 +81,11 @@ impl TypeVisitor for Dispatch {
     }
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
+    agree_runtime::exit_code(run())
+}
+
+fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<NoParams>::from_args(&NODE_INFO, std::env::args())?;
     agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
@@ -91,6 +98,7 @@ fn main() -> anyhow::Result<()> {
         qos,
         depth,
         json,
+        last,
     } = cli.command;
     let spec = match qos {
         Reliability::Reliable => QosSpec::reliable_stream(depth),
@@ -107,6 +115,7 @@ fn main() -> anyhow::Result<()> {
         duration: duration.map(Duration::from_secs_f64),
         timeout: timeout.map(Duration::from_secs_f64),
         progress: !json,
+        keep_last: last,
     };
     let mut d = Dispatch {
         ros_type: ty.clone(),

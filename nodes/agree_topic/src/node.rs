@@ -19,6 +19,8 @@ pub struct HzOptions {
     pub timeout: Option<Duration>,
     /// Print a rate line every second.
     pub progress: bool,
+    /// Keep the last sample for the summary.
+    pub keep_last: bool,
 }
 
 pub async fn hz<M: RosMessage>(
@@ -33,6 +35,7 @@ pub async fn hz<M: RosMessage>(
     let start = Instant::now();
     let mut first: Option<Instant> = None;
     let mut window = (Instant::now(), 0u64);
+    let mut last: Option<M> = None;
     let mut stream = Box::pin(sub.async_stream());
     loop {
         let deadline = match (first, opts.duration, opts.timeout) {
@@ -52,7 +55,7 @@ pub async fn hz<M: RosMessage>(
             _ = shutdown.wait() => break,
         };
         let Some(item) = item else { break };
-        let (_msg, info) = match item {
+        let (msg, info) = match item {
             Ok(x) => x,
             Err(e) => {
                 tracing::warn!("{topic}: {e:?}");
@@ -64,6 +67,9 @@ pub async fn hz<M: RosMessage>(
         let source = info.source_timestamp().map(|t| t.to_nanos());
         let publisher = format!("{:?}", info.publisher_gid());
         stats.record(recv, source, &publisher, info.sequence_number());
+        if opts.keep_last {
+            last = Some(msg);
+        }
         if opts.progress && window.0.elapsed() >= Duration::from_secs(1) {
             let n = stats.received() - window.1;
             println!(
@@ -77,5 +83,7 @@ pub async fn hz<M: RosMessage>(
         }
     }
     let cpu = agree_runtime::cpu::process_cpu_seconds().unwrap_or(f64::NAN);
-    Ok(stats.summary(&topic, cpu))
+    let mut summary = stats.summary(&topic, cpu);
+    summary.last = last.map(|m| serde_json::to_value(m)).transpose()?;
+    Ok(summary)
 }

@@ -32,6 +32,9 @@ pub struct Summary {
     pub latency_p99_ms: f64,
     pub latency_max_ms: f64,
     pub cpu_s: f64,
+    /// The last sample as JSON, with `--last`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub last: Option<serde_json::Value>,
 }
 
 impl TopicStats {
@@ -86,6 +89,7 @@ impl TopicStats {
             latency_p99_ms: lat.map_or(f64::NAN, |l| l.p99 * 1e3),
             latency_max_ms: lat.map_or(f64::NAN, |l| l.max * 1e3),
             cpu_s,
+            last: None,
         }
     }
 }

@@ -1,0 +1,477 @@
+//! The YAML launch format of `ros2 launch` (the subset the suite uses), parsed into plain data.
+//!
+//! ```yaml
+//! launch:
+//! - arg: {name: duration, default: "5", description: "..."}
+//! - node:
+//!     pkg: agree_exo_sim
+//!     exec: agree_exo_sim
+//!     name: exo
+//!     namespace: /
+//!     args: "simulate --reps 5"
+//!     param:
+//!     - {name: rate_hz, value: 1000.0}
+//!     - {from: "$(dirname)/../config/exo_sim.yaml"}
+//!     remap:
+//!     - {from: /joint_states, to: /js}
+//!     respawn: false
+//!     on_exit: shutdown
+//! ```
+//! Substitutions: `$(var NAME)`, `$(env NAME)`, `$(env NAME DEFAULT)`, `$(dirname)`.
+
+use serde_yaml_ng::{Mapping, Value};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error, PartialEq, Eq)]
+pub enum LaunchError {
+    #[error("{file}: {message}")]
+    Invalid { file: String, message: String },
+}
+
+/// One parameter entry of a node: a value or a parameter file.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ParamEntry {
+    Value { name: String, value: Value },
+    File(PathBuf),
+}
+
+/// A node to start, with every substitution already done.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NodeSpec {
+    pub pkg: String,
+    pub exec: String,
+    pub name: Option<String>,
+    pub namespace: Option<String>,
+    pub args: Vec<String>,
+    pub params: Vec<ParamEntry>,
+    pub remaps: Vec<(String, String)>,
+    /// Restart it when it exits (ROS `respawn`).
+    pub respawn: bool,
+    pub respawn_delay_s: f64,
+    /// When it exits, shut the whole launch down (ROS `on_exit: shutdown`).
+    pub shutdown_on_exit: bool,
+}
+
+impl NodeSpec {
+    /// The name used in output prefixes: the node name, else the executable.
+    pub fn label(&self) -> &str {
+        self.name.as_deref().unwrap_or(&self.exec)
+    }
+}
+
+/// A parsed launch file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaunchDescription {
+    pub args: BTreeMap<String, String>,
+    pub nodes: Vec<NodeSpec>,
+}
+
+struct Ctx<'a> {
+    file: &'a str,
+    dir: PathBuf,
+    vars: BTreeMap<String, String>,
+    env: &'a dyn Fn(&str) -> Option<String>,
+}
+
+impl Ctx<'_> {
+    fn err(&self, message: impl Into<String>) -> LaunchError {
+        LaunchError::Invalid {
+            file: self.file.to_string(),
+            message: message.into(),
+        }
+    }
+
+    /// Replace every `$(...)` in `s`.
+    fn subst(&self, s: &str) -> Result<String, LaunchError> {
+        let mut out = String::new();
+        let mut rest = s;
+        while let Some(start) = rest.find("$(") {
+            out.push_str(&rest[..start]);
+            let after = &rest[start + 2..];
+            let end = after
+                .find(')')
+                .ok_or_else(|| self.err(format!("unclosed `$(` in `{s}`")))?;
+            let expr = after[..end].trim();
+            let mut words = expr.split_whitespace();
+            let value = match (words.next(), words.next(), words.next()) {
+                (Some("var"), Some(name), None) => self
+                    .vars
+                    .get(name)
+                    .cloned()
+                    .ok_or_else(|| self.err(format!("`$(var {name})`: no argument `{name}`")))?,
+                (Some("env"), Some(name), default) => match (self.env)(name) {
+                    Some(v) => v,
+                    None => default
+                        .map(str::to_string)
+                        .ok_or_else(|| self.err(format!("`$(env {name})`: `{name}` is not set")))?,
+                },
+                (Some("dirname"), None, None) => self.dir.display().to_string(),
+                _ => {
+                    return Err(self.err(format!(
+                        "unsupported substitution `$({expr})` (supported: var, env, dirname)"
+                    )))
+                }
+            };
+            out.push_str(&value);
+            rest = &after[end + 1..];
+        }
+        out.push_str(rest);
+        Ok(out)
+    }
+
+    /// Substitute inside every string of a YAML value.
+    fn subst_value(&self, v: &Value) -> Result<Value, LaunchError> {
+        Ok(match v {
+            Value::String(s) => {
+                let replaced = self.subst(s)?;
+                if replaced == *s {
+                    v.clone()
+                } else {
+                    // A substituted value is typed again as YAML (`$(var rate)` -> 500.0).
+                    serde_yaml_ng::from_str(&replaced).unwrap_or(Value::String(replaced))
+                }
+            }
+            Value::Sequence(items) => Value::Sequence(
+                items
+                    .iter()
+                    .map(|i| self.subst_value(i))
+                    .collect::<Result<_, _>>()?,
+            ),
+            Value::Mapping(m) => {
+                let mut out = Mapping::new();
+                for (k, v) in m {
+                    out.insert(k.clone(), self.subst_value(v)?);
+                }
+                Value::Mapping(out)
+            }
+            other => other.clone(),
+        })
+    }
+
+    fn string(&self, m: &Mapping, key: &str, what: &str) -> Result<Option<String>, LaunchError> {
+        match m.get(key) {
+            None => Ok(None),
+            Some(Value::String(s)) => Ok(Some(self.subst(s)?)),
+            Some(v @ (Value::Number(_) | Value::Bool(_))) => Ok(Some(
+                serde_yaml_ng::to_string(v)
+                    .unwrap_or_default()
+                    .trim()
+                    .to_string(),
+            )),
+            Some(_) => Err(self.err(format!("{what}: `{key}` must be a string"))),
+        }
+    }
+
+    fn bool(&self, m: &Mapping, key: &str, what: &str) -> Result<bool, LaunchError> {
+        match self.string(m, key, what)?.as_deref() {
+            None | Some("false") | Some("False") => Ok(false),
+            Some("true") | Some("True") => Ok(true),
+            Some(other) => Err(self.err(format!("{what}: `{key}: {other}` must be true or false"))),
+        }
+    }
+}
+
+fn check_keys(ctx: &Ctx, m: &Mapping, allowed: &[&str], what: &str) -> Result<(), LaunchError> {
+    for k in m.keys() {
+        let k = k.as_str().unwrap_or("?");
+        if !allowed.contains(&k) {
+            return Err(ctx.err(format!(
+                "{what}: unknown key `{k}` (known: {})",
+                allowed.join(", ")
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Parse a launch file's text. `file` names it in errors and gives `$(dirname)`; `overrides` are
+/// the `name:=value` arguments of the command line; `env` reads environment variables.
+pub fn parse(
+    text: &str,
+    file: &Path,
+    overrides: &BTreeMap<String, String>,
+    env: &dyn Fn(&str) -> Option<String>,
+) -> Result<LaunchDescription, LaunchError> {
+    let file_name = file.display().to_string();
+    let dir = file
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| PathBuf::from("."));
+    let mut ctx = Ctx {
+        file: &file_name,
+        dir,
+        vars: BTreeMap::new(),
+        env,
+    };
+    let doc: Value = serde_yaml_ng::from_str(text).map_err(|e| ctx.err(e.to_string()))?;
+    let entries = doc
+        .get("launch")
+        .and_then(Value::as_sequence)
+        .ok_or_else(|| ctx.err("expected a top-level `launch:` list"))?;
+    let mut nodes = Vec::new();
+    let mut declared = BTreeMap::new();
+    for (i, entry) in entries.iter().enumerate() {
+        let map = entry.as_mapping().filter(|m| m.len() == 1).ok_or_else(|| {
+            ctx.err(format!(
+                "launch entry {}: expected one of `arg:`, `let:`, `node:`",
+                i + 1
+            ))
+        })?;
+        let (kind, body) = map.iter().next().unwrap();
+        let kind = kind.as_str().unwrap_or("?");
+        let body = body.as_mapping().ok_or_else(|| {
+            ctx.err(format!(
+                "launch entry {} (`{kind}`): expected a mapping",
+                i + 1
+            ))
+        })?;
+        match kind {
+            "arg" => {
+                check_keys(&ctx, body, &["name", "default", "description"], "arg")?;
+                let name = ctx
+                    .string(body, "name", "arg")?
+                    .ok_or_else(|| ctx.err("arg: `name` is required"))?;
+                let value = match overrides.get(&name) {
+                    Some(v) => v.clone(),
+                    None => ctx.string(body, "default", "arg")?.ok_or_else(|| {
+                        ctx.err(format!(
+                            "argument `{name}` has no default: pass {name}:=VALUE"
+                        ))
+                    })?,
+                };
+                declared.insert(name.clone(), value.clone());
+                ctx.vars.insert(name, value);
+            }
+            "let" => {
+                check_keys(&ctx, body, &["name", "value"], "let")?;
+                let name = ctx
+                    .string(body, "name", "let")?
+                    .ok_or_else(|| ctx.err("let: `name` is required"))?;
+                let value = ctx.string(body, "value", "let")?.unwrap_or_default();
+                ctx.vars.insert(name, value);
+            }
+            "node" => nodes.push(parse_node(&ctx, body)?),
+            other => {
+                return Err(ctx.err(format!(
+                    "launch entry {}: `{other}` is not supported (supported: arg, let, node)",
+                    i + 1
+                )))
+            }
+        }
+    }
+    for name in overrides.keys() {
+        if !declared.contains_key(name) {
+            return Err(ctx.err(format!(
+                "argument `{name}` is not declared in the launch file (declared: {})",
+                declared.keys().cloned().collect::<Vec<_>>().join(", ")
+            )));
+        }
+    }
+    Ok(LaunchDescription {
+        args: declared,
+        nodes,
+    })
+}
+
+fn parse_node(ctx: &Ctx, body: &Mapping) -> Result<NodeSpec, LaunchError> {
+    check_keys(
+        ctx,
+        body,
+        &[
+            "pkg",
+            "exec",
+            "name",
+            "namespace",
+            "args",
+            "param",
+            "remap",
+            "respawn",
+            "respawn_delay",
+            "on_exit",
+            "output",
+        ],
+        "node",
+    )?;
+    let exec = ctx
+        .string(body, "exec", "node")?
+        .ok_or_else(|| ctx.err("node: `exec` is required"))?;
+    let what = format!("node `{exec}`");
+    let pkg = ctx
+        .string(body, "pkg", &what)?
+        .unwrap_or_else(|| exec.clone());
+    let args = match ctx.string(body, "args", &what)? {
+        Some(a) => a.split_whitespace().map(str::to_string).collect(),
+        None => Vec::new(),
+    };
+    let mut params = Vec::new();
+    if let Some(list) = body.get("param") {
+        let list = list
+            .as_sequence()
+            .ok_or_else(|| ctx.err(format!("{what}: `param` must be a list")))?;
+        for p in list {
+            let m = p
+                .as_mapping()
+                .ok_or_else(|| ctx.err(format!("{what}: each `param` is a mapping")))?;
+            if let Some(from) = ctx.string(m, "from", &what)? {
+                check_keys(ctx, m, &["from"], &what)?;
+                params.push(ParamEntry::File(PathBuf::from(from)));
+            } else {
+                check_keys(ctx, m, &["name", "value"], &what)?;
+                let name = ctx
+                    .string(m, "name", &what)?
+                    .ok_or_else(|| ctx.err(format!("{what}: a `param` needs `name` or `from`")))?;
+                let value = m
+                    .get("value")
+                    .ok_or_else(|| ctx.err(format!("{what}: param `{name}` has no `value`")))?;
+                params.push(ParamEntry::Value {
+                    name,
+                    value: ctx.subst_value(value)?,
+                });
+            }
+        }
+    }
+    let mut remaps = Vec::new();
+    if let Some(list) = body.get("remap") {
+        let list = list
+            .as_sequence()
+            .ok_or_else(|| ctx.err(format!("{what}: `remap` must be a list")))?;
+        for r in list {
+            let m = r
+                .as_mapping()
+                .ok_or_else(|| ctx.err(format!("{what}: each `remap` is a mapping")))?;
+            check_keys(ctx, m, &["from", "to"], &what)?;
+            let from = ctx.string(m, "from", &what)?;
+            let to = ctx.string(m, "to", &what)?;
+            match (from, to) {
+                (Some(f), Some(t)) => remaps.push((f, t)),
+                _ => return Err(ctx.err(format!("{what}: a `remap` needs `from` and `to`"))),
+            }
+        }
+    }
+    let on_exit = ctx.string(body, "on_exit", &what)?;
+    let shutdown_on_exit = match on_exit.as_deref() {
+        None => false,
+        Some("shutdown") => true,
+        Some(other) => {
+            return Err(ctx.err(format!("{what}: `on_exit: {other}` (supported: shutdown)")))
+        }
+    };
+    let respawn_delay_s = match ctx.string(body, "respawn_delay", &what)? {
+        None => 0.0,
+        Some(s) => s
+            .parse()
+            .map_err(|_| ctx.err(format!("{what}: `respawn_delay: {s}` is not a number")))?,
+    };
+    Ok(NodeSpec {
+        pkg,
+        name: ctx.string(body, "name", &what)?,
+        namespace: ctx.string(body, "namespace", &what)?,
+        args,
+        params,
+        remaps,
+        respawn: ctx.bool(body, "respawn", &what)?,
+        respawn_delay_s,
+        shutdown_on_exit,
+        exec,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const FILE: &str = r#"
+launch:
+- arg: {name: duration, default: "5"}
+- arg: {name: rate}
+- let: {name: cycles, value: "$(var duration)000"}
+- node:
+    pkg: agree_exo_sim
+    exec: agree_exo_sim
+    name: exo
+    namespace: /agree
+    param:
+    - {name: rate_hz, value: "$(var rate)"}
+    - {name: max_cycles, value: "$(var cycles)"}
+    - {name: joint_names, value: [a, b]}
+    - {from: "$(dirname)/exo.yaml"}
+    remap:
+    - {from: /joint_states, to: /js}
+    respawn: "true"
+- node:
+    pkg: agree_topic
+    exec: agree_topic
+    args: "hz /js --duration $(var duration) --home $(env HOME_X /tmp)"
+    on_exit: shutdown
+"#;
+
+    fn parse_with(over: &[(&str, &str)]) -> Result<LaunchDescription, LaunchError> {
+        let o = over
+            .iter()
+            .map(|(k, v)| (k.to_string(), v.to_string()))
+            .collect();
+        parse(FILE, Path::new("/x/demo.launch.yaml"), &o, &|_| None)
+    }
+
+    #[test]
+    fn parses_nodes_args_and_substitutions() {
+        let d = parse_with(&[("rate", "500.0")]).unwrap();
+        assert_eq!(d.args["duration"], "5");
+        let exo = &d.nodes[0];
+        assert_eq!(exo.name.as_deref(), Some("exo"));
+        assert_eq!(exo.namespace.as_deref(), Some("/agree"));
+        assert!(exo.respawn);
+        assert_eq!(
+            exo.params[0],
+            ParamEntry::Value {
+                name: "rate_hz".into(),
+                value: Value::from(500.0)
+            }
+        );
+        assert_eq!(
+            exo.params[1],
+            ParamEntry::Value {
+                name: "max_cycles".into(),
+                value: Value::from(5000)
+            }
+        );
+        assert_eq!(
+            exo.params[3],
+            ParamEntry::File(PathBuf::from("/x/exo.yaml"))
+        );
+        assert_eq!(
+            exo.remaps,
+            [("/joint_states".to_string(), "/js".to_string())]
+        );
+        let hz = &d.nodes[1];
+        assert_eq!(hz.args, ["hz", "/js", "--duration", "5", "--home", "/tmp"]);
+        assert!(hz.shutdown_on_exit);
+        assert_eq!(hz.label(), "agree_topic");
+    }
+
+    #[test]
+    fn errors_name_the_problem() {
+        let e = parse_with(&[]).unwrap_err().to_string();
+        assert!(e.contains("`rate` has no default"), "{e}");
+        let e = parse_with(&[("rate", "1"), ("nope", "2")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`nope` is not declared"), "{e}");
+        let bad = |text: &str| {
+            parse(text, Path::new("f.yaml"), &BTreeMap::new(), &|_| None)
+                .unwrap_err()
+                .to_string()
+        };
+        assert!(bad("nodes: []").contains("`launch:`"));
+        assert!(bad("launch:\n- node: {exec: x, colour: red}").contains("unknown key `colour`"));
+        assert!(bad("launch:\n- include: {file: x}").contains("`include` is not supported"));
+        assert!(bad("launch:\n- node: {pkg: x}").contains("`exec` is required"));
+        assert!(
+            bad("launch:\n- node: {exec: x, args: \"$(find-pkg-share x)\"}")
+                .contains("unsupported substitution")
+        );
+        assert!(bad("launch:\n- node: {exec: x, on_exit: restart}").contains("on_exit"));
+        assert!(bad("launch: [").starts_with("f.yaml:"));
+    }
+}

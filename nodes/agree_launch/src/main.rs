@@ -1,0 +1,89 @@
+//! `agree_launch [FILE] [name:=value ...]`: like `ros2 launch` for a YAML launch file.
+
+use agree_launch::{launch_file, supervisor, DEFAULT_LAUNCH, DEFAULT_LAUNCH_NAME};
+use anyhow::Context;
+use clap::Parser;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(version, about = "Start AGREE nodes from a ROS 2 YAML launch file")]
+struct Cli {
+    /// Launch file (default: the suite's main job, built in).
+    file: Option<PathBuf>,
+    /// Launch arguments, `name:=value`.
+    #[arg(value_name = "NAME:=VALUE")]
+    launch_args: Vec<String>,
+    /// Print the commands that would run, and exit.
+    #[arg(long)]
+    print: bool,
+    /// List the launch file's arguments and their values, and exit.
+    #[arg(long)]
+    show_args: bool,
+}
+
+fn main() -> ExitCode {
+    match run() {
+        Ok(code) => ExitCode::from(code as u8),
+        Err(e) => agree_runtime::exit_code(Err(e)),
+    }
+}
+
+fn run() -> anyhow::Result<i32> {
+    let mut cli = Cli::parse();
+    // `agree_launch rate:=5` (no file): the first positional is an argument, not a file.
+    if let Some(f) = &cli.file {
+        if f.to_string_lossy().contains(":=") {
+            cli.launch_args.insert(0, f.to_string_lossy().into_owned());
+            cli.file = None;
+        }
+    }
+    let mut overrides = BTreeMap::new();
+    for a in &cli.launch_args {
+        let (k, v) = a
+            .split_once(":=")
+            .with_context(|| format!("launch argument `{a}`: expected name:=value"))?;
+        overrides.insert(k.to_string(), v.to_string());
+    }
+    let (text, path) = match &cli.file {
+        Some(p) => (
+            std::fs::read_to_string(p)
+                .with_context(|| format!("cannot read launch file {}", p.display()))?,
+            p.clone(),
+        ),
+        None => (
+            DEFAULT_LAUNCH.to_string(),
+            PathBuf::from(DEFAULT_LAUNCH_NAME),
+        ),
+    };
+    let desc = launch_file::parse(&text, &path, &overrides, &|k| std::env::var(k).ok())?;
+    let own_dir = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.to_path_buf()));
+    if cli.show_args {
+        for (k, v) in &desc.args {
+            println!("{k}:={v}");
+        }
+        return Ok(0);
+    }
+    if cli.print {
+        let dir = std::env::temp_dir().join(format!("agree_launch_print_{}", std::process::id()));
+        std::fs::create_dir_all(&dir)?;
+        for (i, n) in desc.nodes.iter().enumerate() {
+            let exe = supervisor::resolve_executable(&n.exec, own_dir.as_deref())
+                .map_err(anyhow::Error::msg)?;
+            println!(
+                "{} {}",
+                exe.display(),
+                supervisor::command_args(n, i, &dir)?.join(" ")
+            );
+        }
+        return Ok(0);
+    }
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(1)
+        .enable_all()
+        .build()?;
+    rt.block_on(supervisor::run(desc, own_dir))
+}

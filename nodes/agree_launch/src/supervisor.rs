@@ -1,0 +1,329 @@
+//! Runs a launch description: one process per node, output prefixed with the node's name,
+//! SIGINT/SIGTERM forwarded, children reaped, respawn, and the launch's exit status.
+
+use crate::launch_file::{LaunchDescription, NodeSpec, ParamEntry};
+use serde_yaml_ng::{Mapping, Value};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::process::Stdio;
+use std::time::Duration;
+use tokio::io::{AsyncBufReadExt, BufReader};
+use tokio::process::Command;
+use tokio::sync::mpsc;
+
+/// How long children get after SIGINT before SIGTERM, and again before SIGKILL (as ros2 launch).
+const ESCALATION: Duration = Duration::from_secs(5);
+
+/// Find a node's executable: next to `agree_launch` itself first, then on PATH.
+pub fn resolve_executable(exec: &str, own_dir: Option<&Path>) -> Result<PathBuf, String> {
+    if let Some(dir) = own_dir {
+        let p = dir.join(exec);
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        for dir in std::env::split_paths(&path) {
+            let p = dir.join(exec);
+            if p.is_file() {
+                return Ok(p);
+            }
+        }
+    }
+    Err(format!(
+        "cannot find executable `{exec}` (looked in {} and on PATH); build it with `cargo build --release`",
+        own_dir.map_or("-".into(), |d| d.display().to_string())
+    ))
+}
+
+/// The node's command line after the executable: its own args, then `--ros-args` with name,
+/// namespace, parameter files (inline values are written to `param_dir` in order) and remaps.
+pub fn command_args(
+    spec: &NodeSpec,
+    index: usize,
+    param_dir: &Path,
+) -> std::io::Result<Vec<String>> {
+    let mut out = spec.args.clone();
+    let mut ros = Vec::new();
+    if let Some(name) = &spec.name {
+        ros.extend(["-r".to_string(), format!("__node:={name}")]);
+    }
+    if let Some(ns) = &spec.namespace {
+        let ns = if ns.starts_with('/') {
+            ns.clone()
+        } else {
+            format!("/{ns}")
+        };
+        ros.extend(["-r".to_string(), format!("__ns:={ns}")]);
+    }
+    // Consecutive inline values go into one file, so the order of files and values is kept.
+    let mut pending = Mapping::new();
+    let mut files = 0;
+    let mut flush = |pending: &mut Mapping, ros: &mut Vec<String>| -> std::io::Result<()> {
+        if pending.is_empty() {
+            return Ok(());
+        }
+        files += 1;
+        let path = param_dir.join(format!("{index}_{}_{files}.yaml", spec.label()));
+        let mut body = Mapping::new();
+        body.insert(
+            "ros__parameters".into(),
+            Value::Mapping(std::mem::take(pending)),
+        );
+        let mut doc = Mapping::new();
+        doc.insert("/**".into(), Value::Mapping(body));
+        let text = serde_yaml_ng::to_string(&doc).map_err(std::io::Error::other)?;
+        std::fs::File::create(&path)?.write_all(text.as_bytes())?;
+        ros.extend(["--params-file".to_string(), path.display().to_string()]);
+        Ok(())
+    };
+    for p in &spec.params {
+        match p {
+            ParamEntry::Value { name, value } => {
+                pending.insert(Value::String(name.clone()), value.clone());
+            }
+            ParamEntry::File(path) => {
+                flush(&mut pending, &mut ros)?;
+                ros.extend(["--params-file".to_string(), path.display().to_string()]);
+            }
+        }
+    }
+    flush(&mut pending, &mut ros)?;
+    for (from, to) in &spec.remaps {
+        ros.extend(["-r".to_string(), format!("{from}:={to}")]);
+    }
+    if !ros.is_empty() {
+        out.push("--ros-args".into());
+        out.extend(ros);
+    }
+    Ok(out)
+}
+
+fn log(msg: &str) {
+    eprintln!("[agree_launch] {msg}");
+}
+
+struct Running {
+    spec: NodeSpec,
+    program: PathBuf,
+    args: Vec<String>,
+    pid: Option<u32>,
+}
+
+enum Event {
+    Exited(usize, std::process::ExitStatus),
+}
+
+fn spawn(i: usize, r: &mut Running, tx: &mpsc::UnboundedSender<Event>) -> std::io::Result<()> {
+    let mut cmd = Command::new(&r.program);
+    cmd.args(&r.args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        // Its own process group: a terminal's Ctrl-C reaches only the launcher, which forwards
+        // it once (a node that got SIGINT twice would exit at once).
+        .process_group(0)
+        .kill_on_drop(true);
+    let mut child = cmd.spawn()?;
+    let label = r.spec.label().to_string();
+    for stream in [
+        child
+            .stdout
+            .take()
+            .map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+        child
+            .stderr
+            .take()
+            .map(|s| Box::new(s) as Box<dyn tokio::io::AsyncRead + Unpin + Send>),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        let label = label.clone();
+        tokio::spawn(async move {
+            let mut lines = BufReader::new(stream).lines();
+            while let Ok(Some(line)) = lines.next_line().await {
+                println!("[{label}] {line}");
+            }
+        });
+    }
+    r.pid = child.id();
+    log(&format!(
+        "process started [{label}, pid {}]",
+        r.pid.unwrap_or(0)
+    ));
+    let tx = tx.clone();
+    // The wait runs in its own task; `Running` keeps only the pid for signals.
+    tokio::spawn(async move {
+        let status = child.wait().await;
+        if let Ok(st) = status {
+            let _ = tx.send(Event::Exited(i, st));
+        }
+    });
+    Ok(())
+}
+
+fn signal_all(procs: &[Running], sig: i32) {
+    for r in procs {
+        if let Some(pid) = r.pid {
+            // SAFETY: kill(2) on a child we started; an exited child gives ESRCH, which is fine.
+            unsafe {
+                libc::kill(pid as i32, sig);
+            }
+        }
+    }
+}
+
+/// Start every node and supervise until all have exited. Returns the launch's exit code:
+/// 0 when every node that ended did so cleanly (or was asked to stop), 1 otherwise.
+pub async fn run(desc: LaunchDescription, own_dir: Option<PathBuf>) -> anyhow::Result<i32> {
+    let param_dir = std::env::temp_dir().join(format!("agree_launch_{}", std::process::id()));
+    std::fs::create_dir_all(&param_dir)?;
+    let mut procs = Vec::new();
+    for (i, spec) in desc.nodes.iter().enumerate() {
+        let program =
+            resolve_executable(&spec.exec, own_dir.as_deref()).map_err(anyhow::Error::msg)?;
+        let args = command_args(spec, i, &param_dir)?;
+        procs.push(Running {
+            spec: spec.clone(),
+            program,
+            args,
+            pid: None,
+        });
+    }
+    let (tx, mut rx) = mpsc::unbounded_channel();
+    for (i, r) in procs.iter_mut().enumerate() {
+        spawn(i, r, &tx)?;
+    }
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut sigint = signal(SignalKind::interrupt())?;
+    let mut sigterm = signal(SignalKind::terminate())?;
+    let mut failed = false;
+    let mut shutting_down = false;
+    let mut escalation = 0u8;
+    let mut next_escalation = tokio::time::Instant::now() + Duration::from_secs(3600 * 24 * 365);
+    while procs.iter().any(|r| r.pid.is_some()) {
+        tokio::select! {
+            Some(Event::Exited(i, status)) = rx.recv() => {
+                let r = &mut procs[i];
+                r.pid = None;
+                let label = r.spec.label().to_string();
+                let clean = status.success();
+                use std::os::unix::process::ExitStatusExt;
+                let by_signal = matches!(status.signal(), Some(libc::SIGINT | libc::SIGTERM | libc::SIGKILL));
+                if clean {
+                    log(&format!("process has finished cleanly [{label}]"));
+                } else if shutting_down && by_signal {
+                    log(&format!("process stopped by signal [{label}, {status}]"));
+                } else {
+                    log(&format!("process has died [{label}, {status}, cmd '{} {}']",
+                        r.program.display(), r.args.join(" ")));
+                }
+                if shutting_down {
+                    // Ending by the signal we sent (a node still starting has no handler yet),
+                    // or after an escalation, is what was asked for; an error exit is not.
+                    if !clean && !by_signal && escalation == 0 {
+                        failed = true;
+                    }
+                } else if r.spec.respawn {
+                    tokio::time::sleep(Duration::from_secs_f64(r.spec.respawn_delay_s)).await;
+                    log(&format!("respawning [{label}]"));
+                    spawn(i, r, &tx)?;
+                } else if !clean || r.spec.shutdown_on_exit {
+                    if clean {
+                        log(&format!("[{label}] exited with on_exit: shutdown: stopping all nodes"));
+                    } else {
+                        failed = true;
+                        log(&format!("[{label}] is not restartable: stopping all nodes"));
+                    }
+                    shutting_down = true;
+                    signal_all(&procs, libc::SIGINT);
+                    next_escalation = tokio::time::Instant::now() + ESCALATION;
+                }
+            }
+            name = async {
+                tokio::select! {
+                    _ = sigint.recv() => "SIGINT",
+                    _ = sigterm.recv() => "SIGTERM",
+                }
+            } => {
+                if shutting_down {
+                    log(&format!("{name} again: killing all nodes"));
+                    escalation = 2;
+                    signal_all(&procs, libc::SIGKILL);
+                } else {
+                    log(&format!("{name}: stopping all nodes"));
+                    shutting_down = true;
+                    signal_all(&procs, libc::SIGINT);
+                    next_escalation = tokio::time::Instant::now() + ESCALATION;
+                }
+            }
+            _ = tokio::time::sleep_until(next_escalation), if shutting_down => {
+                escalation += 1;
+                let sig = if escalation == 1 { libc::SIGTERM } else { libc::SIGKILL };
+                log(&format!("nodes still running after {} s: sending {}", ESCALATION.as_secs(),
+                    if sig == libc::SIGTERM { "SIGTERM" } else { "SIGKILL" }));
+                signal_all(&procs, sig);
+                next_escalation = tokio::time::Instant::now() + ESCALATION;
+            }
+        }
+    }
+    let _ = std::fs::remove_dir_all(&param_dir);
+    Ok(if failed { 1 } else { 0 })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn command_line_carries_name_namespace_params_and_remaps() {
+        let dir = std::env::temp_dir().join(format!("agree_launch_test_{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let spec = NodeSpec {
+            pkg: "p".into(),
+            exec: "agree_exo_sim".into(),
+            name: Some("exo".into()),
+            namespace: Some("left".into()),
+            args: vec!["simulate".into()],
+            params: vec![
+                ParamEntry::Value {
+                    name: "rate_hz".into(),
+                    value: Value::from(500.0),
+                },
+                ParamEntry::File("/cfg/a.yaml".into()),
+                ParamEntry::Value {
+                    name: "motion.center".into(),
+                    value: Value::from(vec![1.0, 2.0]),
+                },
+            ],
+            remaps: vec![("/joint_states".into(), "/js".into())],
+            respawn: false,
+            respawn_delay_s: 0.0,
+            shutdown_on_exit: false,
+        };
+        let a = command_args(&spec, 0, &dir).unwrap();
+        assert_eq!(&a[..4], ["simulate", "--ros-args", "-r", "__node:=exo"]);
+        assert_eq!(&a[4..6], ["-r", "__ns:=/left"]);
+        assert_eq!(a[6], "--params-file");
+        assert_eq!(&a[8..10], ["--params-file", "/cfg/a.yaml"]);
+        assert_eq!(&a[12..], ["-r", "/joint_states:=/js"]);
+        // The written files are ROS 2 parameter files the runtime reads back.
+        let mut set = agree_runtime::params::ParamSet::new();
+        set.add_file(Path::new(&a[7]), "/left/exo").unwrap();
+        set.add_file(Path::new(&a[11]), "/left/exo").unwrap();
+        assert_eq!(set.get("rate_hz"), Some(&Value::from(500.0)));
+        assert_eq!(set.get("motion.center"), Some(&Value::from(vec![1.0, 2.0])));
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn missing_executable_is_named() {
+        let e =
+            resolve_executable("agree_no_such_node", Some(Path::new("/nonexistent"))).unwrap_err();
+        assert!(
+            e.contains("agree_no_such_node") && e.contains("/nonexistent"),
+            "{e}"
+        );
+    }
+}

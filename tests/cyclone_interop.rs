@@ -1,0 +1,139 @@
+//! Wire compatibility with an independent DDS implementation: Eclipse Cyclone DDS (the Python
+//! binding, `cyclonedds` on PyPI, the DDS under rmw_cyclonedds), using ROS 2's DDS topic and type
+//! names. JointState both ways at 1 kHz, and the CDR bytes of one message compared directly.
+//! Skips with a printed reason where Python or the package is missing (`.ci/run` installs it).
+
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Header;
+use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
+use std::path::PathBuf;
+use std::process::Command;
+use std::time::Duration;
+
+const COUNT: u64 = 2000;
+
+fn peer() -> Option<(PathBuf, PathBuf)> {
+    match python_with("cyclonedds") {
+        Ok(py) => Some((py, project_root().join("tests/python/cyclone_peer.py"))),
+        Err(reason) => {
+            skip("cyclone_interop", &reason);
+            None
+        }
+    }
+}
+
+#[test]
+fn rust_publisher_to_cyclone_subscriber() {
+    let Some((py, script)) = peer() else { return };
+    const DOMAIN: u16 = 21;
+    let mut sub = Command::new(&py);
+    sub.arg(&script)
+        .args(["sub", "--domain", &DOMAIN.to_string()]);
+    sub.args(["--count", &COUNT.to_string(), "--timeout", "60"]);
+    let sub = Proc::spawn("cyclone sub", sub);
+    let mut exo = node_command("agree_exo_sim", DOMAIN);
+    exo.args(["--ros-args", "-p", &format!("max_cycles:={COUNT}")]);
+    exo.args(["-p", "wait_for_subscribers:=1", "-p", "frame_id:=rust"]);
+    let exo = Proc::spawn("agree_exo_sim", exo);
+
+    let exo_out = exo.wait(Duration::from_secs(60));
+    let sub_out = sub.wait(Duration::from_secs(70));
+    exo_out.expect_success();
+    sub_out.expect_success();
+    let r = sub_out.json();
+    assert_eq!(r["received"], COUNT, "{r}");
+    assert_eq!(r["names_ok"], true, "{r}");
+    assert_eq!(r["last"]["header"]["frame_id"], "rust", "{r}");
+    assert_eq!(r["last"]["position"].as_array().unwrap().len(), 4, "{r}");
+}
+
+#[test]
+fn cyclone_publisher_to_rust_subscriber() {
+    let Some((py, script)) = peer() else { return };
+    const DOMAIN: u16 = 22;
+    let mut hz = node_command("agree_topic", DOMAIN);
+    hz.args(["hz", "/joint_states", "--count", &COUNT.to_string()]);
+    hz.args(["--timeout", "60", "--json", "--last"]);
+    let hz = Proc::spawn("agree_topic", hz);
+    let mut publisher = Command::new(&py);
+    publisher
+        .arg(&script)
+        .args(["pub", "--domain", &DOMAIN.to_string()]);
+    publisher.args([
+        "--count",
+        &COUNT.to_string(),
+        "--rate",
+        "1000",
+        "--wait-match",
+        "30",
+    ]);
+    let publisher = Proc::spawn("cyclone pub", publisher);
+
+    let pub_out = publisher.wait(Duration::from_secs(60));
+    let hz_out = hz.wait(Duration::from_secs(70));
+    pub_out.expect_success();
+    hz_out.expect_success();
+    let s = hz_out.json();
+    assert_eq!(s["received"], COUNT, "{s}");
+    assert_eq!(s["lost"], 0, "{s}");
+    // The last sample decodes to exactly what Cyclone wrote (i = COUNT - 1).
+    let i = (COUNT - 1) as f64;
+    let last = &s["last"];
+    assert_eq!(last["header"]["frame_id"], "cyclone", "{s}");
+    assert_eq!(
+        last["header"]["stamp"]["sec"],
+        1_700_000_000 + (COUNT - 1) / 1000
+    );
+    assert_eq!(
+        last["header"]["stamp"]["nanosec"],
+        ((COUNT - 1) % 1000) * 1_000_000
+    );
+    assert_eq!(last["name"], serde_json::json!(agree_msgs::JOINT_NAMES));
+    assert_eq!(
+        last["position"],
+        serde_json::json!([i * 0.001, -i * 0.001, 0.5, 1.0 + i * 1e-6])
+    );
+    assert_eq!(last["velocity"], serde_json::json!([0.1, 0.2, 0.3, 0.4]));
+    assert_eq!(last["effort"], serde_json::json!([]));
+}
+
+#[test]
+fn cdr_bytes_equal_cyclone_serialization() {
+    let Some((py, _)) = peer() else { return };
+    let code = "import sys; sys.path.insert(0, 'tests/python'); \
+        from cyclone_peer import JointState, Header, Time; \
+        m = JointState(header=Header(stamp=Time(sec=1700000000, nanosec=500), frame_id='base'), \
+        name=['j1', 'j2'], position=[1.0, 2.0], velocity=[0.5, -0.5], effort=[]); \
+        print(m.serialize().hex())";
+    let out = Command::new(&py)
+        .current_dir(project_root())
+        .args(["-c", code])
+        .output()
+        .expect("python");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let theirs = String::from_utf8(out.stdout).unwrap().trim().to_string();
+    let msg = JointState {
+        header: Header {
+            stamp: Time {
+                sec: 1_700_000_000,
+                nanosec: 500,
+            },
+            frame_id: "base".into(),
+        },
+        name: vec!["j1".into(), "j2".into()],
+        position: vec![1.0, 2.0],
+        velocity: vec![0.5, -0.5],
+        effort: vec![],
+    };
+    let ours: String = agree_msgs::encode(&msg)
+        .unwrap()
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(ours, theirs);
+}

@@ -1,0 +1,119 @@
+//! agree_launch: the built-in main job runs to completion; node output is prefixed; a dying node
+//! stops the launch with a non-zero exit; SIGINT is forwarded and every child reaped; respawn.
+
+use agree_system_tests::{node_command, Proc};
+use std::time::Duration;
+
+fn write_launch(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("agree_launch_t_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+#[test]
+fn default_main_job_completes() {
+    let mut c = node_command("agree_launch", 51);
+    c.arg("duration:=2");
+    let out = Proc::spawn("agree_launch", c).wait(Duration::from_secs(60));
+    out.expect_success();
+    assert!(
+        out.stdout
+            .lines()
+            .any(|l| l.starts_with("[joint_state_monitor] /joint_states: ")
+                && l.contains(" received, 0 lost")),
+        "{}",
+        out.stdout
+    );
+    assert!(out.stdout.contains("[agree_exo_sim] "), "{}", out.stdout);
+    assert!(
+        out.stderr
+            .contains("process has finished cleanly [agree_exo_sim]"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn a_dying_node_stops_the_launch_with_failure() {
+    let f = write_launch(
+        "dies.launch.yaml",
+        "launch:\n- node: {pkg: agree_exo_sim, exec: agree_exo_sim, name: healthy}\n\
+         - node:\n    exec: agree_exo_sim\n    name: broken\n    param:\n    - {name: rate_hz, value: -1.0}\n",
+    );
+    let mut c = node_command("agree_launch", 52);
+    c.arg(&f);
+    let out = Proc::spawn("agree_launch", c).wait(Duration::from_secs(60));
+    assert!(!out.status.success() && !out.timed_out, "{out:?}");
+    assert!(
+        out.stderr.contains("process has died [broken"),
+        "{}",
+        out.stderr
+    );
+    assert!(
+        out.stdout.contains("[broken] error: parameter `rate_hz`"),
+        "{}",
+        out.stdout
+    );
+    assert!(
+        out.stderr
+            .contains("process has finished cleanly [healthy]")
+            || out.stderr.contains("process stopped by signal [healthy"),
+        "{}",
+        out.stderr
+    );
+}
+
+#[test]
+fn sigint_is_forwarded_and_children_reaped() {
+    let f = write_launch(
+        "run.launch.yaml",
+        "launch:\n- node: {exec: agree_exo_sim, name: exo_a}\n- node: {exec: agree_exo_sim, name: exo_b}\n",
+    );
+    let mut c = node_command("agree_launch", 53);
+    c.arg(&f);
+    let p = Proc::spawn("agree_launch", c);
+    std::thread::sleep(Duration::from_millis(1500));
+    p.signal(libc::SIGINT);
+    let out = p.wait(Duration::from_secs(30));
+    out.expect_success();
+    for n in ["exo_a", "exo_b"] {
+        assert!(
+            out.stdout.contains(&format!("[{n}] [INFO]")),
+            "{}",
+            out.stdout
+        );
+        assert!(
+            out.stdout.contains("SIGINT received: shutting down"),
+            "{}",
+            out.stdout
+        );
+        assert!(
+            out.stderr
+                .contains(&format!("process has finished cleanly [{n}]")),
+            "{}",
+            out.stderr
+        );
+    }
+}
+
+#[test]
+fn respawn_restarts_a_node() {
+    let f = write_launch(
+        "respawn.launch.yaml",
+        "launch:\n- node:\n    exec: agree_exo_sim\n    name: short\n    respawn: true\n    respawn_delay: 0.2\n    param:\n    - {name: max_cycles, value: 50}\n",
+    );
+    let mut c = node_command("agree_launch", 54);
+    c.arg(&f);
+    let p = Proc::spawn("agree_launch", c);
+    std::thread::sleep(Duration::from_millis(3000));
+    p.signal(libc::SIGTERM);
+    let out = p.wait(Duration::from_secs(30));
+    out.expect_success();
+    assert!(
+        out.stderr.matches("respawning [short]").count() >= 1,
+        "{}",
+        out.stderr
+    );
+}
