@@ -1,0 +1,71 @@
+//! `use_sim_time:=true`: a node stamps its messages with the time published on `/clock`
+//! (rosgraph_msgs/Clock), not with the system clock.
+
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::rosgraph_msgs::msg::Clock;
+use agree_runtime::topics::CLOCK;
+use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
+use agree_system_tests::{node_command, Proc};
+use std::time::Duration;
+
+const DOMAIN: u16 = 61;
+const INFO: NodeInfo = NodeInfo {
+    name: "test_clock",
+    defaults_yaml: "/**:\n  ros__parameters: {}\n",
+    defaults_file: "inline",
+};
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn node_follows_clock_topic() {
+    std::env::set_var("ROS_DOMAIN_ID", DOMAIN.to_string());
+    let config = NodeConfig::<NoParams>::from_args(&INFO, ["test_clock"]).unwrap();
+    let mut node = RosNode::new(&config).unwrap();
+    let clock_pub = node.publisher(CLOCK).unwrap();
+
+    let mut hz = node_command("agree_topic", DOMAIN);
+    hz.args([
+        "hz",
+        "/joint_states",
+        "--count",
+        "300",
+        "--timeout",
+        "40",
+        "--json",
+        "--last",
+    ]);
+    let hz = Proc::spawn("agree_topic", hz);
+    let mut exo = node_command("agree_exo_sim", DOMAIN);
+    exo.args([
+        "--ros-args",
+        "-p",
+        "use_sim_time:=true",
+        "-p",
+        "max_cycles:=300",
+    ]);
+    exo.args(["-p", "wait_for_subscribers:=1"]);
+    let exo = Proc::spawn("agree_exo_sim", exo);
+
+    // Publish simulation time 1000.5 s, ticking, until the nodes are done.
+    let ticker = tokio::spawn(async move {
+        for i in 0..4000u32 {
+            let t = Time {
+                sec: 1000,
+                nanosec: 500_000_000 + i * 100_000,
+            };
+            let _ = clock_pub.publish(Clock { clock: t });
+            tokio::time::sleep(Duration::from_millis(5)).await;
+        }
+    });
+    let hz_out = tokio::task::spawn_blocking(move || hz.wait(Duration::from_secs(60)))
+        .await
+        .unwrap();
+    let exo_out = tokio::task::spawn_blocking(move || exo.wait(Duration::from_secs(30)))
+        .await
+        .unwrap();
+    ticker.abort();
+    exo_out.expect_success();
+    hz_out.expect_success();
+    let s = hz_out.json();
+    assert_eq!(s["last"]["header"]["stamp"]["sec"], 1000, "{s}");
+    assert!(exo_out.stderr.contains("sim time"), "{}", exo_out.stderr);
+}
