@@ -1,0 +1,40 @@
+# AGREE exoskeleton + human arm model, shared by every node that needs kinematics or dynamics
+# (agree_exo_sim, agree_hmm_learner, agree_rl_scheduler, agree_impedance_player).
+# AGREE's link masses and exact geometry are not public: the robot values below are plausible
+# estimates for a 4-DOF upper-limb exoskeleton, kept here so they can be changed without code.
+#
+# Base frame (seed 000): origin at the shoulder joint centre, z up (feet to head), x to the patient's
+# left, y posterior. Right arm. At q = 0 the arm hangs straight down.
+# Joint signs follow the HuG-MP demonstrations: negative abduction raises the arm sideways, negative
+# flexion raises it forward, negative rotation is internal rotation, positive elbow is flexion.
+/**:
+  ros__parameters:
+    model:
+      joint_names: [shoulder_abduction, shoulder_flexion, shoulder_rotation, elbow_flexion]
+      gravity: 9.81                       # m/s^2
+      # Modified DH (Craig): T = RotX(alpha) TransX(a) RotZ(sign q + offset) TransZ(d).
+      # Joint 3's d is the upper-arm length and the hand point lies forearm + hand_offset along the
+      # forearm: AGREE's links are adjusted to the patient, so these come from `human` below.
+      dh:
+        alpha_deg: [-90.0, -90.0, 90.0, -90.0]
+        a: [0.0, 0.0, 0.0, 0.0]           # m
+        d: [0.0, 0.0, 0.0, 0.0]           # m, added to the patient-derived lengths
+        offset_deg: [90.0, 90.0, 0.0, -90.0]
+        sign: [-1.0, -1.0, 1.0, 1.0]
+      # Robot links, each in its own DH frame: mass kg, centre of mass m, principal inertia kg m^2.
+      links:
+        shoulder_abduction: {mass: 1.2, com: [0.0, -0.05, -0.05], inertia: [0.006, 0.006, 0.004]}
+        shoulder_flexion:   {mass: 1.0, com: [0.0, 0.0, 0.04],  inertia: [0.004, 0.004, 0.003]}
+        shoulder_rotation:  {mass: 0.9, com: [0.0, 0.0, -0.15], inertia: [0.008, 0.008, 0.002]}
+        elbow_flexion:      {mass: 0.6, com: [0.12, 0.0, 0.0],  inertia: [0.001, 0.004, 0.004]}
+      # Reflected motor + gearbox inertia per joint, kg m^2.
+      armature: [0.02, 0.02, 0.01, 0.01]
+    human:
+      height_m: 1.75
+      mass_kg: 75.0
+      hand_offset_m: 0.07                 # wrist to the hand's grip point
+      # Winter's anthropometric tables: length as a fraction of height, mass as a fraction of body
+      # mass, centre of mass from the proximal joint and radius of gyration about it as fractions of
+      # the segment length; axial_rg: radius of gyration about the long axis.
+      upper_arm:    {length: 0.186, mass: 0.028, com: 0.436, rg: 0.322, axial_rg: 0.10}
+      forearm_hand: {length: 0.146, mass: 0.022, com: 0.682, rg: 0.468, axial_rg: 0.10}
