@@ -1,21 +1,80 @@
 # agree_exo_sim: documented defaults (embedded in the binary; override with --params-file or -p).
-# Units are SI: rad, rad/s, s, Hz.
+# Units SI unless a name says _deg (degrees, converted on load) or _s / _hz. Per-joint arrays are in
+# device order: shoulder_abduction, shoulder_flexion, shoulder_rotation, elbow_flexion, with the
+# HuG-MP signs (see config/agree_model.yaml). The arm and human model itself is agree_model.yaml.
 /**:
   ros__parameters:
-    # Control and publishing rate of /joint_states.
-    rate_hz: 1000.0
-    # Joint names in device order (HuG-MP order and sign conventions).
-    joint_names: [shoulder_abduction, shoulder_flexion, shoulder_rotation, elbow_flexion]
-    # frame_id of the published JointState headers.
+    rate_hz: 1000.0              # control loop and /joint_states rate
+    status_rate_hz: 10.0         # /agree/status rate (also sent at once on every change)
     frame_id: agree_base
-    # Stop after this many control cycles (0 = run until SIGINT/SIGTERM).
-    max_cycles: 0
-    # Start the clock only when this many /joint_states subscribers have matched (0 = at once).
-    wait_for_subscribers: 0
-    # How long to wait for them before giving up with an error, s.
+    seed: 1                      # every random choice of the simulation (sensor noise, human variability)
+    max_cycles: 0                # stop after this many control cycles (0 = run until SIGINT/SIGTERM)
+    wait_for_subscribers: 0      # start the clock when this many /joint_states readers matched
     wait_timeout_s: 30.0
-    # Placeholder motion until the dynamic model lands: a slow sinusoid per joint around `center`.
-    motion:
-      center: [0.3, 0.4, 0.0, 1.0]
-      amplitude: [0.2, 0.3, 0.1, 0.4]
-      period_s: [6.0, 5.0, 7.0, 4.0]
+    initial_position_deg: [-18.0, -8.0, -13.0, 35.0]   # HuG-MP mean rest posture
+    initial_mode: hold           # transparent | impedance | hold
+    physics_substeps: 4          # RK4 steps of the arm dynamics per control period
+
+    joints:
+      stop_min_deg: [-100.0, -100.0, -75.0, 0.0]      # mechanical hard stops
+      stop_max_deg: [10.0, 10.0, 45.0, 128.0]
+      soft_margin_deg: 3.0                             # software limits lie this far inside
+      max_velocity: [3.5, 3.5, 3.5, 3.5]              # rad/s: above it the device faults to hold
+      max_torque: [40.0, 40.0, 20.0, 20.0]            # N m, actuator saturation
+      viscous_friction: [0.3, 0.3, 0.15, 0.15]        # N m s/rad
+      coulomb_friction: [0.4, 0.4, 0.2, 0.2]          # N m
+      coulomb_velocity: 0.002                          # rad/s, smoothing of the Coulomb term (~stiction)
+      stop_stiffness: 2000.0                           # N m/rad, hard-stop contact
+      stop_damping: 20.0                               # N m s/rad
+
+    sensors:
+      encoder_counts_per_rev: 2048   # at the joint
+      velocity_cutoff_hz: 25.0       # bandwidth of the alpha-beta velocity estimate
+      torque_noise: 0.02             # N m, standard deviation of the torque sensors
+      torque_resolution: 0.005       # N m
+
+    controller:
+      max_stiffness: [300.0, 300.0, 150.0, 150.0]    # N m/rad: a command above it is rejected
+      max_damping: [30.0, 30.0, 15.0, 15.0]          # N m s/rad
+      hold_stiffness: [120.0, 120.0, 60.0, 60.0]
+      hold_damping: [6.0, 6.0, 3.0, 3.0]
+      wall_stiffness: 150.0          # N m/rad, software-limit wall
+      wall_damping: 5.0
+      command_timeout_s: 0.05        # impedance command watchdog: missing longer -> hold
+      friction_compensation: 0.9     # share of the joint friction compensated in transparent mode
+      friction_velocity: 0.05        # rad/s: compensation fades in over this speed (no chatter from noise)
+      estop_behaviour: damped        # damped (brake by damping) | off (motors off)
+      estop_damping: [4.0, 4.0, 2.0, 2.0]
+
+    # Virtual therapist: in transparent mode, guides the arm through an exercise like a person.
+    therapist:
+      stiffness: [60.0, 60.0, 30.0, 30.0]   # N m/rad, how firmly the hand leads the arm
+      damping: [3.0, 3.0, 1.5, 1.5]         # N m s/rad
+      feedforward: 0.9                       # share of the arm's inertia the therapist anticipates
+      duration_std: 0.10            # relative spread of a repetition's duration (HuG-MP: CV 0.10)
+      amplitude_std: 0.06           # relative spread of each via posture's distance from rest
+      pause_max_s: 0.15             # pause at each via posture, uniform in [0, max]
+      rest_between_s: 0.8           # still time between repetitions
+      elbow_lead_s: 0.12            # the elbow starts before the shoulder (HuG-MP: 0.10-0.19 s)
+      start_spread_s: 0.06          # further random start offset per joint
+      tremor_torque: 0.04           # N m, physiological tremor amplitude
+      tremor_hz: 9.0
+      correction_probability: 0.3   # chance of a small corrective sub-movement at the end
+      correction_deg: 3.0
+      exercises:
+        reach_table:     {kind: via, via_deg: [-30.0, -55.0, -15.0, 50.0], segment_s: 1.8}
+        hand_to_mouth:   {kind: via, via_deg: [-28.0, -46.0, -24.0, 118.0], segment_s: 1.6}
+        reach_bottle:    {kind: via, via_deg: [-32.0, -72.0, -15.0, 60.0], segment_s: 1.9}
+        leg_to_shoulder: {kind: via, via_deg: [-22.0, -17.0, -29.0, 68.0, -32.0, -61.0, -51.0, 118.0], segment_s: 1.8}
+        circle:          {kind: loop, via_deg: [-26.0, -45.0, -15.0, 60.0], amplitude_deg: [8.0, 12.0, 0.0, 15.0], phase_deg: [0.0, 90.0, 0.0, 90.0], segment_s: 3.0}
+
+    # Virtual patient: in impedance mode, the arm of a patient with an impairment.
+    patient:
+      comfortable_min_deg: [-80.0, -85.0, -50.0, 5.0]   # range without resistance
+      comfortable_max_deg: [0.0, 0.0, 30.0, 120.0]
+      resistance_stiffness: 4.0      # N m/rad at the edge of the range, growing exponentially past it
+      resistance_width_deg: 6.0      # e-folding width of that growth
+      spasticity_damping: [0.4, 0.4, 0.2, 0.3]   # N m s/rad, added above the velocity threshold
+      spasticity_velocity: 0.8       # rad/s
+      voluntary_effort: 0.0          # > 0 helps toward the reference, < 0 resists (share of command stiffness)
+      fatigue_time_constant_s: 900.0 # voluntary effort decays with this time constant over the session

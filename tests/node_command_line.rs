@@ -62,12 +62,12 @@ fn missing_and_malformed_params_files_are_named() {
     let typo = dir.join("typo.yaml");
     std::fs::write(
         &typo,
-        "/**:\n  ros__parameters:\n    motion: {centre: [0, 0, 0, 0]}\n",
+        "/**:\n  ros__parameters:\n    controller: {max_stifness: [1.0, 1.0, 1.0, 1.0]}\n",
     )
     .unwrap();
     exo_fails_with(
         &["--ros-args", "--params-file", typo.to_str().unwrap()],
-        &["motion.centre", "typo.yaml"],
+        &["controller.max_stifness", "typo.yaml"],
     );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -11,8 +11,7 @@ use std::time::Duration;
 const DOMAIN: u16 = 61;
 const INFO: NodeInfo = NodeInfo {
     name: "test_clock",
-    defaults_yaml: "/**:\n  ros__parameters: {}\n",
-    defaults_file: "inline",
+    defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
 };
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

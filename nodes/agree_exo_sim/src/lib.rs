@@ -1,6 +1,13 @@
-//! Simulated AGREE exoskeleton: the pure model ([`motion`], [`params`]) and the node adapter
-//! ([`node`]) that publishes it over DDS.
+//! Simulated AGREE exoskeleton. Pure model: the arm ([`plant`]), sensors ([`sensors`]), AGREE's
+//! controller ([`device`]), the virtual therapist ([`therapist`]) and patient ([`patient`]), joined
+//! in [`sim`]; headless runs in [`headless`]. The DDS adapter is [`node`].
 
-pub mod motion;
+pub mod device;
+pub mod headless;
 pub mod node;
 pub mod params;
+pub mod patient;
+pub mod plant;
+pub mod sensors;
+pub mod sim;
+pub mod therapist;

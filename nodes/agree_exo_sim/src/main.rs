@@ -1,6 +1,46 @@
-use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
+//! `agree_exo_sim`: the simulated AGREE exoskeleton node; `simulate` and `bench` run headless.
+
+use agree_exo_sim::headless;
+use agree_exo_sim::params::{ExoSimParams, EXERCISES, NODE_INFO};
 use agree_runtime::NodeConfig;
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "Simulated AGREE exoskeleton (node by default; ROS args after --ros-args)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run the virtual therapist's demonstrations faster than real time and write them as a CSV in
+    /// the HuG-MP layout (DIR/demonstrations.csv).
+    Simulate {
+        /// reach_table, hand_to_mouth, reach_bottle, leg_to_shoulder or circle.
+        #[arg(long)]
+        exercise: String,
+        #[arg(long, default_value_t = 5)]
+        reps: usize,
+        #[arg(long)]
+        out: PathBuf,
+        /// Keep one sample in N (1 = the device rate; 10 at 1 kHz = HuG-MP's 100 Hz).
+        #[arg(long, default_value_t = 1)]
+        decimate: usize,
+    },
+    /// Print physics steps per second of the full model.
+    Bench {
+        /// Simulated seconds to run.
+        #[arg(long, default_value_t = 20.0)]
+        seconds: f64,
+    },
+}
 
 fn main() -> ExitCode {
     agree_runtime::exit_code(run())
@@ -9,9 +49,53 @@ fn main() -> ExitCode {
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, std::env::args())?;
     agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()?
-        .block_on(agree_exo_sim::node::run(config))
+    let cli = Cli::parse_from(&config.args.user_args);
+    match cli.command {
+        None => tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?
+            .block_on(agree_exo_sim::node::run(config)),
+        Some(Command::Simulate {
+            exercise,
+            reps,
+            out,
+            decimate,
+        }) => {
+            if !EXERCISES.contains(&exercise.as_str()) {
+                anyhow::bail!(
+                    "--exercise {exercise}: expected one of {}",
+                    EXERCISES.join(", ")
+                );
+            }
+            let d = headless::simulate(&config.params, &exercise, reps, decimate)
+                .map_err(anyhow::Error::msg)?;
+            std::fs::create_dir_all(&out)
+                .with_context(|| format!("cannot create {}", out.display()))?;
+            let file = out.join("demonstrations.csv");
+            agree_data::write_csv(&d.set, agree_data::Unit::Deg, &file)?;
+            println!(
+                "{} repetitions of {exercise}: {:.1} s simulated in {:.2} s ({:.0}x real time) -> {}",
+                d.set.repetitions.len(),
+                d.sim_seconds,
+                d.wall_seconds,
+                d.sim_seconds / d.wall_seconds,
+                file.display()
+            );
+            Ok(())
+        }
+        Some(Command::Bench { seconds }) => {
+            let (steps, wall) =
+                headless::bench(&config.params, seconds).map_err(anyhow::Error::msg)?;
+            println!(
+                "agree_exo_sim bench: {steps} steps of the 4-DOF model + sensors + controller + therapist at {} Hz, {} RK4 substeps: {:.0} steps/s ({:.1}x real time, {:.1} us/step)",
+                config.params.rate_hz,
+                config.params.physics_substeps,
+                steps as f64 / wall,
+                steps as f64 / wall / config.params.rate_hz,
+                wall / steps as f64 * 1e6
+            );
+            Ok(())
+        }
+    }
 }

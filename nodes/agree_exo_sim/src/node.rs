@@ -1,34 +1,109 @@
-//! The DDS side of agree_exo_sim: a fixed-rate loop on its own thread publishing `/joint_states`.
+//! The DDS side of agree_exo_sim. Subscriptions forward what arrives to the control thread over a
+//! channel; the control thread runs the simulation at the configured rate on the steady clock and
+//! publishes `/joint_states` every cycle and `/agree/status` at its rate and on every change.
 
-use crate::motion;
 use crate::params::ExoSimParams;
+use crate::sim::{SimEvent, Simulation};
+use agree_msgs::agree_msgs::msg::{DemonstrationRequest, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
-use agree_msgs::std_msgs::msg::Header;
-use agree_runtime::topics::JOINT_STATES;
-use agree_runtime::{NodeConfig, PeriodicLoop, RosNode};
+use agree_msgs::std_msgs::msg::{Bool, Header};
+use agree_msgs::RosMessage;
+use agree_runtime::topics::{
+    ESTOP, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
+};
+use agree_runtime::{NodeConfig, PeriodicLoop, RosNode, Shutdown};
+use futures::StreamExt;
+use ros2_client::Subscription;
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
+
+/// What the subscriptions hand to the control thread.
+#[derive(Debug)]
+enum Input {
+    Mode(ModeCommand),
+    Command(ImpedanceCommand),
+    Estop(bool),
+    Demonstrate(DemonstrationRequest),
+}
+
+fn forward<M: RosMessage>(
+    sub: Subscription<M>,
+    tx: mpsc::Sender<Input>,
+    wrap: fn(M) -> Input,
+    topic: &'static str,
+    shutdown: Shutdown,
+) {
+    tokio::spawn(async move {
+        let mut stream = Box::pin(sub.async_stream());
+        loop {
+            tokio::select! {
+                item = stream.next() => match item {
+                    Some(Ok((msg, _))) => {
+                        if tx.send(wrap(msg)).is_err() {
+                            return;
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("{topic}: {e:?}"),
+                    None => return,
+                },
+                _ = shutdown.wait() => return,
+            }
+        }
+    });
+}
 
 pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     let p = config.params.clone();
+    let mut sim = Simulation::new(&p).map_err(anyhow::Error::msg)?;
     let mut node = RosNode::new(&config)?;
-    let publisher = node.publisher(JOINT_STATES)?;
+    let js_pub = node.publisher(JOINT_STATES)?;
+    let status_pub = node.publisher(STATUS)?;
     let shutdown = node.shutdown();
     let clock = node.clock();
+    let (tx, rx) = mpsc::channel();
+    forward(
+        node.subscription(MODE)?,
+        tx.clone(),
+        Input::Mode,
+        "/agree/mode",
+        shutdown.clone(),
+    );
+    forward(
+        node.subscription(IMPEDANCE_COMMAND)?,
+        tx.clone(),
+        Input::Command,
+        "/agree/impedance_command",
+        shutdown.clone(),
+    );
+    forward(
+        node.subscription(ESTOP)?,
+        tx.clone(),
+        |b: Bool| Input::Estop(b.data),
+        "/agree/estop",
+        shutdown.clone(),
+    );
+    forward(
+        node.subscription(SIM_DEMONSTRATE)?,
+        tx,
+        Input::Demonstrate,
+        "/agree/sim/demonstrate",
+        shutdown.clone(),
+    );
 
     if p.wait_for_subscribers > 0 {
         let deadline = Instant::now() + Duration::from_secs_f64(p.wait_timeout_s);
+        let topic = node.resolve(JOINT_STATES.name)?;
         tracing::info!(
-            "waiting for {} /joint_states subscriber(s)",
+            "waiting for {} {topic} subscriber(s)",
             p.wait_for_subscribers
         );
-        let topic = node.resolve(JOINT_STATES.name)?;
         while node.inner().subscription_count(&topic) < p.wait_for_subscribers as usize {
             if shutdown.is_requested() {
                 return Ok(());
             }
             if Instant::now() > deadline {
                 anyhow::bail!(
-                    "no {} /joint_states subscriber(s) matched within {} s (wait_timeout_s)",
+                    "no {} {topic} subscriber(s) matched within {} s (wait_timeout_s)",
                     p.wait_for_subscribers,
                     p.wait_timeout_s
                 );
@@ -37,57 +112,130 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
         }
     }
 
-    // The 1 kHz loop runs on its own thread so the async runtime's scheduling cannot delay it.
-    let loop_thread = std::thread::Builder::new().name("exo_loop".into()).spawn(
-        move || -> anyhow::Result<(u64, u64)> {
-            let n = p.joint_names.len();
-            let mut msg = JointState {
-                header: Header {
-                    stamp: clock.now(),
-                    frame_id: p.frame_id.clone(),
-                },
-                name: p.joint_names.clone(),
-                position: vec![0.0; n],
-                velocity: vec![0.0; n],
-                effort: vec![0.0; n],
-            };
-            let period = Duration::from_secs_f64(1.0 / p.rate_hz);
-            let mut rate = PeriodicLoop::new(period);
-            let start = Instant::now();
-            let mut last_report = start;
+    // The control loop runs on its own thread so the async runtime's scheduling cannot delay it.
+    let loop_shutdown = shutdown.clone();
+    let loop_thread = std::thread::Builder::new()
+        .name("exo_control".into())
+        .spawn(move || {
+            let shutdown = loop_shutdown;
+            let names = p.model.joint_names.clone();
+            let mut rate = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
+            let status_every = Duration::from_secs_f64(1.0 / p.status_rate_hz);
+            let mut last_status = Instant::now() - status_every;
+            let mut published_revision = u64::MAX;
+            let mut period_stats = None;
+            let mut last_stats = Instant::now();
+            let mut last_position = sim.plant.q.clone();
             while !shutdown.is_requested() && (p.max_cycles == 0 || rate.cycles < p.max_cycles) {
-                let now = rate.wait();
-                let t = (now - start).as_secs_f64();
-                motion::sample(&p.motion, t, &mut msg.position, &mut msg.velocity);
-                msg.header.stamp = clock.now();
-                if let Err(e) = publisher.publish(msg.clone()) {
+                let woke = rate.wait();
+                let now = sim.time();
+                for input in rx.try_iter() {
+                    apply(&mut sim, input, &last_position, now);
+                }
+                let s = sim.step();
+                for e in sim.take_events() {
+                    log_event(&e);
+                }
+                last_position.clone_from(&s.position);
+                let msg = JointState {
+                    header: Header {
+                        stamp: clock.now(),
+                        frame_id: p.frame_id.clone(),
+                    },
+                    name: names.clone(),
+                    position: s.position,
+                    velocity: s.velocity,
+                    effort: s.effort,
+                };
+                if let Err(e) = js_pub.publish(msg) {
                     tracing::warn!("publishing /joint_states failed: {e:?}");
                 }
-                if now - last_report >= Duration::from_secs(5) {
-                    last_report = now;
-                    if let Some(s) = rate.take_period_stats() {
-                        tracing::info!(
-                            "loop period p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms; late cycles {}",
-                            s.p50 * 1e3,
-                            s.p99 * 1e3,
-                            s.max * 1e3,
-                            rate.late_cycles
-                        );
+                if woke - last_stats >= Duration::from_secs(1) {
+                    last_stats = woke;
+                    period_stats = rate.take_period_stats();
+                }
+                if woke - last_status >= status_every || sim.device.revision != published_revision {
+                    last_status = woke;
+                    published_revision = sim.device.revision;
+                    let mut st = sim.device.status();
+                    st.header = Header {
+                        stamp: clock.now(),
+                        frame_id: p.frame_id.clone(),
+                    };
+                    st.late_cycles = rate.late_cycles;
+                    if let Some(ps) = period_stats {
+                        (st.loop_period_p50, st.loop_period_p99, st.loop_period_max) =
+                            (ps.p50, ps.p99, ps.max);
+                    }
+                    if let Err(e) = status_pub.publish(st) {
+                        tracing::warn!("publishing /agree/status failed: {e:?}");
                     }
                 }
             }
-            // Let reliable retransmissions of the last samples finish before the writer goes.
+            if let Some(ps) = rate.take_period_stats().or(period_stats) {
+                tracing::info!(
+                    "loop period p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+                    ps.p50 * 1e3,
+                    ps.p99 * 1e3,
+                    ps.max * 1e3
+                );
+            }
+            // Let reliable retransmissions of the last samples finish before the writers go.
             std::thread::sleep(Duration::from_millis(300));
-            Ok((rate.cycles, rate.late_cycles))
-        },
-    )?;
+            (rate.cycles, rate.late_cycles)
+        })?;
     let (cycles, late) = tokio::task::spawn_blocking(move || loop_thread.join())
         .await?
-        .map_err(|_| anyhow::anyhow!("the control loop thread panicked"))??;
+        .map_err(|_| anyhow::anyhow!("the control loop thread panicked"))?;
     let cpu = agree_runtime::cpu::process_cpu_seconds();
     tracing::info!(
         "stopped after {cycles} cycles ({late} late); cpu {:.3} s",
         cpu.unwrap_or(f64::NAN)
     );
     Ok(())
+}
+
+fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) {
+    match input {
+        Input::Mode(m) => {
+            let by = if m.requested_by.is_empty() {
+                "unnamed"
+            } else {
+                m.requested_by.as_str()
+            };
+            match sim.device.request_mode(m.mode, by, q, now) {
+                Ok(()) => tracing::info!("mode {} requested by {by}", m.mode),
+                Err(e) => tracing::warn!("{e}"),
+            }
+        }
+        Input::Command(c) => {
+            if let Err(e) = sim.device.command(&c, now) {
+                tracing::warn!("impedance command rejected: {e}");
+            }
+        }
+        Input::Estop(engaged) => sim.device.set_estop(engaged, "/agree/estop", q, now),
+        Input::Demonstrate(d) => {
+            if let Err(e) = sim.start_demonstration(&d.exercise, d.repetitions as usize) {
+                tracing::warn!("demonstration request refused: {e}");
+            }
+        }
+    }
+}
+
+fn log_event(e: &SimEvent) {
+    match e {
+        SimEvent::DemonstrationStarted {
+            exercise,
+            repetitions,
+        } => {
+            tracing::info!("virtual therapist: demonstrating {exercise} x{repetitions}")
+        }
+        SimEvent::RepetitionStarted(r) => {
+            tracing::info!("virtual therapist: repetition {r} started")
+        }
+        SimEvent::RepetitionEnded(r) => tracing::info!("virtual therapist: repetition {r} done"),
+        SimEvent::DemonstrationFinished { exercise } => {
+            tracing::info!("virtual therapist: {exercise} finished")
+        }
+    }
 }

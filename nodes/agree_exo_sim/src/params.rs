@@ -1,66 +1,356 @@
-//! Parameters of agree_exo_sim (defaults: `config/exo_sim.yaml`).
+//! Parameters of agree_exo_sim (defaults: `config/exo_sim.yaml` and `config/agree_model.yaml`).
 
+use agree_model::{HumanParams, ModelParams};
 use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_exo_sim",
-    defaults_yaml: include_str!("../../../config/exo_sim.yaml"),
-    defaults_file: "config/exo_sim.yaml",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/exo_sim.yaml",
+            include_str!("../../../config/exo_sim.yaml"),
+        ),
+    ],
 };
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct MotionParams {
-    pub center: Vec<f64>,
-    pub amplitude: Vec<f64>,
-    pub period_s: Vec<f64>,
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum InitialMode {
+    Transparent,
+    Impedance,
+    Hold,
 }
 
-#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EstopBehaviour {
+    Damped,
+    Off,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointParams {
+    pub stop_min_deg: Vec<f64>,
+    pub stop_max_deg: Vec<f64>,
+    pub soft_margin_deg: f64,
+    pub max_velocity: Vec<f64>,
+    pub max_torque: Vec<f64>,
+    pub viscous_friction: Vec<f64>,
+    pub coulomb_friction: Vec<f64>,
+    pub coulomb_velocity: f64,
+    pub stop_stiffness: f64,
+    pub stop_damping: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorParams {
+    pub encoder_counts_per_rev: u32,
+    pub velocity_cutoff_hz: f64,
+    pub torque_noise: f64,
+    pub torque_resolution: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerParams {
+    pub max_stiffness: Vec<f64>,
+    pub max_damping: Vec<f64>,
+    pub hold_stiffness: Vec<f64>,
+    pub hold_damping: Vec<f64>,
+    pub wall_stiffness: f64,
+    pub wall_damping: f64,
+    pub command_timeout_s: f64,
+    pub friction_compensation: f64,
+    pub friction_velocity: f64,
+    pub estop_behaviour: EstopBehaviour,
+    pub estop_damping: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PathKind {
+    /// rest -> each via posture -> rest, minimum-jerk segments.
+    Via,
+    /// rest -> start of a closed loop around the via posture -> the loop -> rest.
+    Loop,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ExerciseParams {
+    pub kind: PathKind,
+    /// Via postures, 4 values each (deg).
+    pub via_deg: Vec<f64>,
+    /// Loop only: half-axes and phases per joint (deg).
+    #[serde(default)]
+    pub amplitude_deg: Vec<f64>,
+    #[serde(default)]
+    pub phase_deg: Vec<f64>,
+    /// Nominal duration of each segment (the loop: of the loop itself), s.
+    pub segment_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TherapistParams {
+    pub stiffness: Vec<f64>,
+    pub damping: Vec<f64>,
+    pub feedforward: f64,
+    pub duration_std: f64,
+    pub amplitude_std: f64,
+    pub pause_max_s: f64,
+    pub rest_between_s: f64,
+    pub elbow_lead_s: f64,
+    pub start_spread_s: f64,
+    pub tremor_torque: f64,
+    pub tremor_hz: f64,
+    pub correction_probability: f64,
+    pub correction_deg: f64,
+    pub exercises: BTreeMap<String, ExerciseParams>,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PatientParams {
+    pub comfortable_min_deg: Vec<f64>,
+    pub comfortable_max_deg: Vec<f64>,
+    pub resistance_stiffness: f64,
+    pub resistance_width_deg: f64,
+    pub spasticity_damping: Vec<f64>,
+    pub spasticity_velocity: f64,
+    pub voluntary_effort: f64,
+    pub fatigue_time_constant_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ExoSimParams {
     pub rate_hz: f64,
-    pub joint_names: Vec<String>,
+    pub status_rate_hz: f64,
     pub frame_id: String,
+    pub seed: u64,
     pub max_cycles: u64,
     pub wait_for_subscribers: u32,
     pub wait_timeout_s: f64,
-    pub motion: MotionParams,
+    pub initial_position_deg: Vec<f64>,
+    pub initial_mode: InitialMode,
+    pub physics_substeps: u32,
+    pub joints: JointParams,
+    pub sensors: SensorParams,
+    pub controller: ControllerParams,
+    pub therapist: TherapistParams,
+    pub patient: PatientParams,
+    pub model: ModelParams,
+    pub human: HumanParams,
+}
+
+/// The exercise names of seed 001, in the order the suite lists them.
+pub const EXERCISES: [&str; 5] = [
+    "reach_table",
+    "hand_to_mouth",
+    "reach_bottle",
+    "leg_to_shoulder",
+    "circle",
+];
+
+fn invalid(name: &str, message: impl Into<String>) -> ParamError {
+    ParamError::Invalid {
+        name: name.to_string(),
+        origin: "validation".into(),
+        message: message.into(),
+    }
+}
+
+fn per_joint(name: &str, v: &[f64], n: usize) -> Result<(), ParamError> {
+    if v.len() != n {
+        return Err(invalid(
+            name,
+            format!("has {} values for {n} joints", v.len()),
+        ));
+    }
+    if v.iter().any(|x| !x.is_finite()) {
+        return Err(invalid(name, "values must be finite"));
+    }
+    Ok(())
+}
+
+fn non_negative(name: &str, v: &[f64]) -> Result<(), ParamError> {
+    if v.iter().any(|x| *x < 0.0) {
+        return Err(invalid(name, "values must be >= 0"));
+    }
+    Ok(())
 }
 
 impl NodeParams for ExoSimParams {
     fn validate(&self) -> Result<(), ParamError> {
-        check_range("rate_hz", self.rate_hz, 1.0, 5000.0)?;
+        let n = self.model.joint_names.len();
+        check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
+        check_range("status_rate_hz", self.status_rate_hz, 0.1, 1000.0)?;
         check_range("wait_timeout_s", self.wait_timeout_s, 0.0, 3600.0)?;
-        let n = self.joint_names.len();
-        if n == 0 {
-            return Err(invalid("joint_names", "must name at least one joint"));
+        per_joint("initial_position_deg", &self.initial_position_deg, n)?;
+        let j = &self.joints;
+        for (name, v) in [
+            ("joints.stop_min_deg", &j.stop_min_deg),
+            ("joints.stop_max_deg", &j.stop_max_deg),
+            ("joints.max_velocity", &j.max_velocity),
+            ("joints.max_torque", &j.max_torque),
+            ("joints.viscous_friction", &j.viscous_friction),
+            ("joints.coulomb_friction", &j.coulomb_friction),
+            ("controller.max_stiffness", &self.controller.max_stiffness),
+            ("controller.max_damping", &self.controller.max_damping),
+            ("controller.hold_stiffness", &self.controller.hold_stiffness),
+            ("controller.hold_damping", &self.controller.hold_damping),
+            ("controller.estop_damping", &self.controller.estop_damping),
+            ("therapist.stiffness", &self.therapist.stiffness),
+            ("therapist.damping", &self.therapist.damping),
+            (
+                "patient.comfortable_min_deg",
+                &self.patient.comfortable_min_deg,
+            ),
+            (
+                "patient.comfortable_max_deg",
+                &self.patient.comfortable_max_deg,
+            ),
+            (
+                "patient.spasticity_damping",
+                &self.patient.spasticity_damping,
+            ),
+        ] {
+            per_joint(name, v, n)?;
         }
         for (name, v) in [
-            ("motion.center", &self.motion.center),
-            ("motion.amplitude", &self.motion.amplitude),
-            ("motion.period_s", &self.motion.period_s),
+            ("joints.max_velocity", &j.max_velocity),
+            ("joints.max_torque", &j.max_torque),
+            ("joints.viscous_friction", &j.viscous_friction),
+            ("joints.coulomb_friction", &j.coulomb_friction),
+            ("controller.max_stiffness", &self.controller.max_stiffness),
+            ("controller.max_damping", &self.controller.max_damping),
+            ("controller.hold_stiffness", &self.controller.hold_stiffness),
+            ("controller.hold_damping", &self.controller.hold_damping),
+            ("controller.estop_damping", &self.controller.estop_damping),
         ] {
-            if v.len() != n {
+            non_negative(name, v)?;
+        }
+        for k in 0..n {
+            let margin = 2.0 * j.soft_margin_deg;
+            if j.stop_max_deg[k] - j.stop_min_deg[k] <= margin {
                 return Err(invalid(
-                    name,
-                    &format!("has {} values for {n} joints", v.len()),
+                    "joints.stop_min_deg",
+                    format!("joint {k}: the range must be wider than twice soft_margin_deg"),
+                ));
+            }
+            let (lo, hi) = (
+                j.stop_min_deg[k] + j.soft_margin_deg,
+                j.stop_max_deg[k] - j.soft_margin_deg,
+            );
+            if !(lo..=hi).contains(&self.initial_position_deg[k]) {
+                return Err(invalid(
+                    "initial_position_deg",
+                    format!(
+                        "joint {k}: {} deg is outside the software limits [{lo}, {hi}]",
+                        self.initial_position_deg[k]
+                    ),
                 ));
             }
         }
-        for p in &self.motion.period_s {
-            check_range("motion.period_s", *p, 0.1, 3600.0)?;
+        check_range("physics_substeps", self.physics_substeps, 1, 100)?;
+        check_range(
+            "controller.friction_velocity",
+            self.controller.friction_velocity,
+            1e-4,
+            10.0,
+        )?;
+        check_range("joints.soft_margin_deg", j.soft_margin_deg, 0.0, 30.0)?;
+        check_range("joints.coulomb_velocity", j.coulomb_velocity, 1e-4, 1.0)?;
+        check_range(
+            "sensors.encoder_counts_per_rev",
+            self.sensors.encoder_counts_per_rev,
+            16,
+            1 << 30,
+        )?;
+        check_range(
+            "sensors.velocity_cutoff_hz",
+            self.sensors.velocity_cutoff_hz,
+            1.0,
+            self.rate_hz / 4.0,
+        )?;
+        check_range("sensors.torque_noise", self.sensors.torque_noise, 0.0, 10.0)?;
+        check_range(
+            "sensors.torque_resolution",
+            self.sensors.torque_resolution,
+            0.0,
+            10.0,
+        )?;
+        check_range(
+            "controller.command_timeout_s",
+            self.controller.command_timeout_s,
+            0.002,
+            1.0,
+        )?;
+        check_range(
+            "controller.friction_compensation",
+            self.controller.friction_compensation,
+            0.0,
+            1.0,
+        )?;
+        check_range(
+            "therapist.feedforward",
+            self.therapist.feedforward,
+            0.0,
+            1.5,
+        )?;
+        check_range(
+            "therapist.duration_std",
+            self.therapist.duration_std,
+            0.0,
+            0.5,
+        )?;
+        check_range(
+            "therapist.correction_probability",
+            self.therapist.correction_probability,
+            0.0,
+            1.0,
+        )?;
+        for name in EXERCISES {
+            let e = self
+                .therapist
+                .exercises
+                .get(name)
+                .ok_or_else(|| invalid(&format!("therapist.exercises.{name}"), "missing"))?;
+            let field = |f: &str| format!("therapist.exercises.{name}.{f}");
+            if e.via_deg.is_empty() || e.via_deg.len() % n != 0 {
+                return Err(invalid(
+                    &field("via_deg"),
+                    format!("needs a multiple of {n} values"),
+                ));
+            }
+            if e.kind == PathKind::Loop {
+                per_joint(&field("amplitude_deg"), &e.amplitude_deg, n)?;
+                per_joint(&field("phase_deg"), &e.phase_deg, n)?;
+            }
+            check_range(&field("segment_s"), e.segment_s, 0.2, 30.0)?;
         }
+        check_range(
+            "patient.fatigue_time_constant_s",
+            self.patient.fatigue_time_constant_s,
+            1.0,
+            1e7,
+        )?;
+        check_range(
+            "patient.resistance_width_deg",
+            self.patient.resistance_width_deg,
+            0.1,
+            90.0,
+        )?;
         Ok(())
-    }
-}
-
-fn invalid(name: &str, message: &str) -> ParamError {
-    ParamError::Invalid {
-        name: name.to_string(),
-        origin: "validation".into(),
-        message: message.to_string(),
     }
 }
 
@@ -73,17 +363,33 @@ mod tests {
     fn embedded_defaults_are_complete_and_valid() {
         let c = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"]).unwrap();
         assert_eq!(c.params.rate_hz, 1000.0);
-        assert_eq!(c.params.joint_names, agree_msgs::JOINT_NAMES);
+        assert_eq!(c.params.model.joint_names, agree_msgs::JOINT_NAMES);
+        assert_eq!(c.params.therapist.exercises.len(), EXERCISES.len());
     }
 
     #[test]
-    fn mismatched_lengths_are_rejected() {
-        let e = NodeConfig::<ExoSimParams>::from_args(
-            &NODE_INFO,
-            ["x", "--ros-args", "-p", "motion.center:=[0.0]"],
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("motion.center"), "{e}");
+    fn bad_values_are_named() {
+        for (arg, needle) in [
+            ("initial_position_deg:=[0.0]", "initial_position_deg"),
+            (
+                "initial_position_deg:=[-18.0, -8.0, -13.0, 200.0]",
+                "software limits",
+            ),
+            (
+                "controller.max_damping:=[1.0, -1.0, 1.0, 1.0]",
+                "controller.max_damping",
+            ),
+            (
+                "therapist.exercises.circle.segment_s:=0.0",
+                "circle.segment_s",
+            ),
+            ("initial_mode:=floating", "initial_mode"),
+        ] {
+            let e =
+                NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["x", "--ros-args", "-p", arg])
+                    .unwrap_err()
+                    .to_string();
+            assert!(e.contains(needle), "{arg}: {e}");
+        }
     }
 }

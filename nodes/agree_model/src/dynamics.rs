@@ -3,7 +3,7 @@
 //! The mass matrix comes from RNEA with unit accelerations (n calls; n = 4 here).
 
 use crate::kinematics::Chain;
-use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
+use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
 
 /// Mass properties of one link, in its own DH frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -68,8 +68,29 @@ impl Dynamics {
         self.chain.dof()
     }
 
+    /// `T(i-1, i)` of every joint at `q`: computed once and shared by the RNEA passes of a step.
+    pub fn joint_transforms(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
+        self.chain
+            .rows
+            .iter()
+            .zip(q)
+            .map(|(row, &qi)| row.transform(qi))
+            .collect()
+    }
+
     /// Inverse dynamics: the joint torques that give `qdd` at (`q`, `qd`); gravity optional.
     pub fn rnea(&self, q: &[f64], qd: &[f64], qdd: &[f64], with_gravity: bool) -> DVector<f64> {
+        self.rnea_with(&self.joint_transforms(q), qd, qdd, with_gravity)
+    }
+
+    /// RNEA on precomputed joint transforms.
+    pub fn rnea_with(
+        &self,
+        transforms: &[Isometry3<f64>],
+        qd: &[f64],
+        qdd: &[f64],
+        with_gravity: bool,
+    ) -> DVector<f64> {
         let n = self.dof();
         let z = Vector3::z();
         let mut w = Vector3::zeros();
@@ -82,10 +103,9 @@ impl Dynamics {
         };
         let mut forces = Vec::with_capacity(n);
         let mut moments = Vec::with_capacity(n);
-        let mut transforms = Vec::with_capacity(n);
         for i in 0..n {
             let row = &self.chain.rows[i];
-            let t = row.transform(q[i]);
+            let t = transforms[i];
             let rt = t.rotation.inverse();
             let p = t.translation.vector;
             let (thd, thdd) = (row.sign * qd[i], row.sign * qdd[i]);
@@ -97,7 +117,6 @@ impl Dynamics {
             let vdc = wd_new.cross(&c) + w_new.cross(&w_new.cross(&c)) + vd_new;
             forces.push(vdc * link.mass);
             moments.push(link.inertia * wd_new + w_new.cross(&(link.inertia * w_new)));
-            transforms.push(t);
             (w, wd, vd) = (w_new, wd_new, vd_new);
         }
         let mut tau = DVector::zeros(n);
@@ -127,13 +146,17 @@ impl Dynamics {
 
     /// Joint-space mass matrix M(q).
     pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
+        self.mass_matrix_with(&self.joint_transforms(q))
+    }
+
+    fn mass_matrix_with(&self, transforms: &[Isometry3<f64>]) -> DMatrix<f64> {
         let n = self.dof();
         let zero = vec![0.0; n];
         let mut m = DMatrix::zeros(n, n);
         let mut e = vec![0.0; n];
         for j in 0..n {
             e[j] = 1.0;
-            m.set_column(j, &self.rnea(q, &zero, &e, false));
+            m.set_column(j, &self.rnea_with(transforms, &zero, &e, false));
             e[j] = 0.0;
         }
         // Symmetric by construction; average away rounding.
@@ -154,8 +177,11 @@ impl Dynamics {
 
     /// Forward dynamics: qdd = M(q)^-1 (tau - h(q, qd)).
     pub fn forward(&self, q: &[f64], qd: &[f64], tau: &[f64]) -> DVector<f64> {
-        let m = self.mass_matrix(q);
-        let rhs = DVector::from_column_slice(tau) - self.bias_torque(q, qd);
+        let transforms = self.joint_transforms(q);
+        let m = self.mass_matrix_with(&transforms);
+        let zero = vec![0.0; self.dof()];
+        let bias = self.rnea_with(&transforms, qd, &zero, true);
+        let rhs = DVector::from_column_slice(tau) - bias;
         match m.clone().cholesky() {
             Some(ch) => ch.solve(&rhs),
             // M is positive definite for any physical parameters; LU only guards bad config.

@@ -138,7 +138,8 @@ impl ArmModel {
                 .links
                 .get(name)
                 .ok_or_else(|| invalid(&format!("model.links.{name}"), "missing"))?;
-            if !(l.mass >= 0.0) || l.inertia.iter().any(|x| !(*x >= 0.0)) {
+            let valid = |x: f64| x.is_finite() && x >= 0.0;
+            if !valid(l.mass) || !l.inertia.iter().all(|x| valid(*x)) {
                 return Err(invalid(
                     &format!("model.links.{name}"),
                     "mass and inertia must be >= 0",

@@ -34,10 +34,9 @@ pub enum RuntimeError {
 pub struct NodeInfo {
     /// Default node name (`-r __node:=` overrides it).
     pub name: &'static str,
-    /// The node's `config/` file, embedded at build time: it sets every parameter.
-    pub defaults_yaml: &'static str,
-    /// That file's name, for messages.
-    pub defaults_file: &'static str,
+    /// The node's `config/` files as `(file name, text)`, embedded at build time; together they
+    /// set every parameter (e.g. the node's own file and the shared `agree_model.yaml`).
+    pub defaults: &'static [(&'static str, &'static str)],
 }
 
 /// Arguments and parameters resolved for one node, before any DDS entity exists.
@@ -66,11 +65,9 @@ impl<P: NodeParams> NodeConfig<P> {
         let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
         let fqn = format!("{}/{}", namespace.trim_end_matches('/'), name);
         let mut set = ParamSet::new();
-        set.add_yaml(
-            info.defaults_yaml,
-            Origin::Defaults(info.defaults_file.to_string()),
-            &fqn,
-        )?;
+        for (file, yaml) in info.defaults {
+            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
+        }
         for file in &args.params_files {
             set.add_file(file, &fqn)?;
         }

@@ -7,8 +7,8 @@
 
 use crate::qos::QosSpec;
 use agree_msgs::agree_msgs::msg::{
-    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand,
-    LearnedTrajectory, ModeCommand, PatientProfile,
+    DemonstrationRequest, DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus,
+    ImpedanceCommand, LearnedTrajectory, ModeCommand, PatientProfile,
 };
 use agree_msgs::rosgraph_msgs::msg::Clock;
 use agree_msgs::sensor_msgs::msg::JointState;
@@ -66,6 +66,9 @@ pub const PLANNED_TRAJECTORY: TopicSpec<JointTrajectory> =
     TopicSpec::new("agree/planned_trajectory", QosSpec::DEFAULT);
 pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
     TopicSpec::new("agree/exercise_outcome", QosSpec::DEFAULT);
+/// Simulator only: ask the virtual therapist for a demonstration.
+pub const SIM_DEMONSTRATE: TopicSpec<DemonstrationRequest> =
+    TopicSpec::new("agree/sim/demonstrate", QosSpec::DEFAULT);
 /// Simulation time. rclcpp's ClockQoS is best effort, keep last 1; a best-effort reader also
 /// matches reliable publishers.
 pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(

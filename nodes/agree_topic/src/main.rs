@@ -11,8 +11,10 @@ use std::time::Duration;
 
 const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_topic",
-    defaults_yaml: include_str!("../../../config/topic.yaml"),
-    defaults_file: "config/topic.yaml",
+    defaults: &[(
+        "config/topic.yaml",
+        include_str!("../../../config/topic.yaml"),
+    )],
 };
 
 #[derive(Parser)]

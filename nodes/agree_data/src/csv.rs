@@ -1,0 +1,249 @@
+//! Reading and writing the HuG-MP CSV layout, with errors that name the file, line and column.
+
+use crate::{DemoSet, Repetition};
+use std::fmt::Write as _;
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum CsvError {
+    #[error("{file}: cannot read: {message}")]
+    Io { file: String, message: String },
+    #[error("{file}:{line}: {message}")]
+    Format {
+        file: String,
+        line: usize,
+        message: String,
+    },
+}
+
+/// Angle unit of the joint columns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Unit {
+    Deg,
+    Rad,
+}
+
+impl Unit {
+    fn suffix(self) -> &'static str {
+        match self {
+            Unit::Deg => "_deg",
+            Unit::Rad => "_rad",
+        }
+    }
+}
+
+/// Read a demonstration CSV file.
+pub fn read_csv(path: &Path) -> Result<DemoSet, CsvError> {
+    let text = std::fs::read_to_string(path).map_err(|e| CsvError::Io {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    read_csv_str(&text, &path.display().to_string())
+}
+
+/// Parse CSV text; `file` names it in errors.
+pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
+    let err = |line: usize, message: String| CsvError::Format {
+        file: file.to_string(),
+        line,
+        message,
+    };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or_else(|| {
+        err(
+            1,
+            "empty file: expected a header `rep,t_s,<joint>_deg,...`".into(),
+        )
+    })?;
+    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
+    if cols.len() < 3 || cols[0] != "rep" || cols[1] != "t_s" {
+        return Err(err(
+            1,
+            format!("header must start with `rep,t_s` and name at least one joint, got `{header}`"),
+        ));
+    }
+    let mut joint_names = Vec::new();
+    let mut scale = Vec::new();
+    for c in &cols[2..] {
+        if let Some(name) = c.strip_suffix("_deg") {
+            joint_names.push(name.to_string());
+            scale.push(std::f64::consts::PI / 180.0);
+        } else if let Some(name) = c.strip_suffix("_rad") {
+            joint_names.push(name.to_string());
+            scale.push(1.0);
+        } else {
+            return Err(err(
+                1,
+                format!("column `{c}`: a joint column ends with `_deg` or `_rad`"),
+            ));
+        }
+        if joint_names.last().is_some_and(|n| n.is_empty()) {
+            return Err(err(1, format!("column `{c}` has no joint name")));
+        }
+    }
+    let mut reps: Vec<Repetition> = Vec::new();
+    for (i, line) in lines {
+        let lineno = i + 1;
+        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+        if fields.len() != cols.len() {
+            return Err(err(
+                lineno,
+                format!("{} fields, the header has {}", fields.len(), cols.len()),
+            ));
+        }
+        let rep: u32 = fields[0].parse().map_err(|_| {
+            err(
+                lineno,
+                format!("column rep: `{}` is not a whole number", fields[0]),
+            )
+        })?;
+        let t: f64 = fields[1].parse().map_err(|_| {
+            err(
+                lineno,
+                format!("column t_s: `{}` is not a number", fields[1]),
+            )
+        })?;
+        if !t.is_finite() {
+            return Err(err(
+                lineno,
+                format!("column t_s: `{}` is not finite", fields[1]),
+            ));
+        }
+        let mut row = Vec::with_capacity(joint_names.len());
+        for (k, f) in fields[2..].iter().enumerate() {
+            let v: f64 = f.parse().map_err(|_| {
+                err(
+                    lineno,
+                    format!("column {}: `{f}` is not a number", cols[k + 2]),
+                )
+            })?;
+            if !v.is_finite() {
+                return Err(err(
+                    lineno,
+                    format!("column {}: `{f}` is not finite", cols[k + 2]),
+                ));
+            }
+            row.push(v * scale[k]);
+        }
+        match reps.last_mut() {
+            Some(r) if r.rep == rep => {
+                if t <= *r.time.last().expect("non-empty") {
+                    return Err(err(
+                        lineno,
+                        format!("t_s {t} does not increase within repetition {rep}"),
+                    ));
+                }
+                r.time.push(t);
+                r.position.push(row);
+            }
+            _ => {
+                if reps.iter().any(|r| r.rep == rep) {
+                    return Err(err(
+                        lineno,
+                        format!("repetition {rep} appears again after other repetitions"),
+                    ));
+                }
+                reps.push(Repetition {
+                    rep,
+                    time: vec![t],
+                    position: vec![row],
+                });
+            }
+        }
+    }
+    if reps.is_empty() {
+        return Err(err(2, "no samples after the header".into()));
+    }
+    Ok(DemoSet {
+        joint_names,
+        repetitions: reps,
+    })
+}
+
+/// Write a demonstration set in the HuG-MP layout.
+pub fn write_csv(set: &DemoSet, unit: Unit, path: &Path) -> Result<(), CsvError> {
+    let mut out = String::from("rep,t_s");
+    for name in &set.joint_names {
+        out.push(',');
+        out.push_str(name);
+        out.push_str(unit.suffix());
+    }
+    out.push('\n');
+    for r in &set.repetitions {
+        for (t, row) in r.time.iter().zip(&r.position) {
+            write!(out, "{},{:.4}", r.rep, t).expect("write to String");
+            for v in row {
+                match unit {
+                    Unit::Deg => write!(out, ",{:.6}", v.to_degrees()),
+                    Unit::Rad => write!(out, ",{:.8}", v),
+                }
+                .expect("write to String");
+            }
+            out.push('\n');
+        }
+    }
+    std::fs::write(path, out).map_err(|e| CsvError::Io {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SAMPLE: &str = "rep,t_s,shoulder_abduction_deg,elbow_flexion_rad\n1,0.00,-20.0,0.5\n1,0.01,-20.5,0.6\n2,0.00,10.0,1.0\n";
+
+    #[test]
+    fn reads_the_hugmp_layout() {
+        let s = read_csv_str(SAMPLE, "s.csv").unwrap();
+        assert_eq!(s.joint_names, ["shoulder_abduction", "elbow_flexion"]);
+        assert_eq!(s.repetitions.len(), 2);
+        assert!((s.repetitions[0].position[1][0] - (-20.5f64).to_radians()).abs() < 1e-12);
+        assert_eq!(s.repetitions[0].position[1][1], 0.6);
+        assert!((s.repetitions[0].duration() - 0.01).abs() < 1e-12);
+    }
+
+    #[test]
+    fn round_trips_through_a_file() {
+        let s = read_csv_str(SAMPLE, "s.csv").unwrap();
+        let path = std::env::temp_dir().join(format!("agree_data_rt_{}.csv", std::process::id()));
+        write_csv(&s, Unit::Deg, &path).unwrap();
+        let back = read_csv(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(back.joint_names, s.joint_names);
+        for (a, b) in back.repetitions.iter().zip(&s.repetitions) {
+            for (ra, rb) in a.position.iter().zip(&b.position) {
+                for (x, y) in ra.iter().zip(rb) {
+                    assert!((x - y).abs() < 1e-7);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn bad_input_names_line_and_column() {
+        let cases = [
+            ("", "empty file"),
+            ("time,t_s,a_deg\n", "header must start"),
+            ("rep,t_s,a_deg,b\n1,0,1,2\n", "column `b`"),
+            ("rep,t_s,a_deg\n1,0,x\n", "s.csv:2: column a_deg: `x`"),
+            ("rep,t_s,a_deg\n1,0,1\n1,0,2\n", "does not increase"),
+            ("rep,t_s,a_deg\n1,0,1\n2,0,1\n1,0.1,1\n", "appears again"),
+            ("rep,t_s,a_deg\n1,0\n", "2 fields"),
+            ("rep,t_s,a_deg\n1,0,NaN\n", "not finite"),
+            ("rep,t_s,a_deg\n", "no samples"),
+        ];
+        for (text, needle) in cases {
+            let e = read_csv_str(text, "s.csv").unwrap_err().to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+        assert!(read_csv(Path::new("/nonexistent.csv"))
+            .unwrap_err()
+            .to_string()
+            .contains("/nonexistent.csv"));
+    }
+}

@@ -1,0 +1,153 @@
+//! The virtual patient: the arm of a person with an impairment, as torques on the joints.
+//! Reduced range with resistance growing past its edges, velocity-dependent spasticity, voluntary
+//! effort toward (or against) the device's reference, and fatigue that wears the effort down.
+
+use crate::params::PatientParams;
+
+#[derive(Debug, Clone)]
+pub struct Patient {
+    min: Vec<f64>,
+    max: Vec<f64>,
+    k_resist: f64,
+    width: f64,
+    spasticity: Vec<f64>,
+    spasticity_velocity: f64,
+    pub voluntary_effort: f64,
+    fatigue_tau: f64,
+    /// Seconds of active exercise so far (fatigue clock).
+    pub active_time: f64,
+}
+
+impl Patient {
+    pub fn new(p: &PatientParams) -> Patient {
+        Patient {
+            min: p
+                .comfortable_min_deg
+                .iter()
+                .map(|d| d.to_radians())
+                .collect(),
+            max: p
+                .comfortable_max_deg
+                .iter()
+                .map(|d| d.to_radians())
+                .collect(),
+            k_resist: p.resistance_stiffness,
+            width: p.resistance_width_deg.to_radians(),
+            spasticity: p.spasticity_damping.clone(),
+            spasticity_velocity: p.spasticity_velocity,
+            voluntary_effort: p.voluntary_effort,
+            fatigue_tau: p.fatigue_time_constant_s,
+            active_time: 0.0,
+        }
+    }
+
+    /// Passive resistance past the comfortable range: k w (exp(excess / w) - 1), capped so a
+    /// runaway posture cannot produce unbounded torque.
+    pub fn resistance(&self, j: usize, q: f64) -> f64 {
+        let grow =
+            |excess: f64| self.k_resist * self.width * ((excess / self.width).min(6.0).exp() - 1.0);
+        if q > self.max[j] {
+            -grow(q - self.max[j])
+        } else if q < self.min[j] {
+            grow(self.min[j] - q)
+        } else {
+            0.0
+        }
+    }
+
+    /// Spasticity: extra damping on the part of the speed above the threshold.
+    pub fn spasticity(&self, j: usize, qd: f64) -> f64 {
+        let excess = qd.abs() - self.spasticity_velocity;
+        if excess > 0.0 {
+            -self.spasticity[j] * excess * qd.signum()
+        } else {
+            0.0
+        }
+    }
+
+    /// Effort share left after fatigue.
+    pub fn effort_now(&self) -> f64 {
+        self.voluntary_effort * (-self.active_time / self.fatigue_tau).exp()
+    }
+
+    /// Torque of the patient's arm. `reference` is the device's setpoint (position, stiffness) the
+    /// patient follows (effort > 0) or works against (effort < 0); `None` outside impedance mode.
+    pub fn torque(
+        &mut self,
+        q: &[f64],
+        qd: &[f64],
+        reference: Option<(&[f64], &[f64])>,
+        dt: f64,
+    ) -> Vec<f64> {
+        if reference.is_some() {
+            self.active_time += dt;
+        }
+        let effort = self.effort_now();
+        (0..q.len())
+            .map(|j| {
+                let voluntary = match reference {
+                    Some((qr, k)) => effort * k[j] * (qr[j] - q[j]),
+                    None => 0.0,
+                };
+                self.resistance(j, q[j]) + self.spasticity(j, qd[j]) + voluntary
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> PatientParams {
+        PatientParams {
+            comfortable_min_deg: vec![-10.0],
+            comfortable_max_deg: vec![10.0],
+            resistance_stiffness: 4.0,
+            resistance_width_deg: 6.0,
+            spasticity_damping: vec![0.5],
+            spasticity_velocity: 1.0,
+            voluntary_effort: 0.5,
+            fatigue_time_constant_s: 100.0,
+        }
+    }
+
+    #[test]
+    fn resistance_is_zero_inside_and_grows_outside() {
+        let p = Patient::new(&params());
+        assert_eq!(p.resistance(0, 0.1), 0.0);
+        let edge = 10f64.to_radians();
+        let r1 = p.resistance(0, edge + 0.01);
+        let r2 = p.resistance(0, edge + 0.1);
+        assert!(r1 < 0.0 && r2 < r1 * 10.0, "{r1} {r2}");
+        // Slope 4 N m/rad at the edge.
+        assert!((r1 / 0.01 + 4.0).abs() < 0.5);
+        assert!(p.resistance(0, -edge - 0.05) > 0.0);
+        assert!(p.resistance(0, 100.0).is_finite());
+    }
+
+    #[test]
+    fn spasticity_only_above_threshold() {
+        let p = Patient::new(&params());
+        assert_eq!(p.spasticity(0, 0.9), 0.0);
+        assert!((p.spasticity(0, 1.5) + 0.25).abs() < 1e-12);
+        assert!((p.spasticity(0, -1.5) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn effort_helps_then_fades_with_fatigue() {
+        let mut p = Patient::new(&params());
+        let t0 = p.torque(&[0.0], &[0.0], Some((&[0.1], &[50.0])), 0.001)[0];
+        assert!((t0 - 0.5 * 50.0 * 0.1).abs() < 0.01);
+        for _ in 0..100_000 {
+            p.torque(&[0.0], &[0.0], Some((&[0.1], &[50.0])), 0.001);
+        }
+        let later = p.torque(&[0.0], &[0.0], Some((&[0.1], &[50.0])), 0.001)[0];
+        assert!(later < t0 * 0.4, "{later} vs {t0}");
+        let mut resist = Patient::new(&PatientParams {
+            voluntary_effort: -0.5,
+            ..params()
+        });
+        assert!(resist.torque(&[0.0], &[0.0], Some((&[0.1], &[50.0])), 0.001)[0] < 0.0);
+    }
+}

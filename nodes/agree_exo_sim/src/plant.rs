@@ -1,0 +1,118 @@
+//! The physical arm: rigid-body dynamics of robot + human arm, joint friction and mechanical hard
+//! stops, integrated with classical Runge-Kutta (RK4) at the control period.
+
+use agree_model::ArmModel;
+
+/// Mechanical properties beyond the rigid bodies, per joint (rad, N m, s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantParams {
+    /// Mechanical hard stops, rad.
+    pub stop_min: Vec<f64>,
+    pub stop_max: Vec<f64>,
+    /// Viscous friction, N m s/rad.
+    pub viscous: Vec<f64>,
+    /// Coulomb friction, N m (smoothed by tanh over `coulomb_velocity` rad/s).
+    pub coulomb: Vec<f64>,
+    pub coulomb_velocity: f64,
+    /// Hard-stop contact: stiffness N m/rad and damping N m s/rad while in contact.
+    pub stop_stiffness: f64,
+    pub stop_damping: f64,
+}
+
+impl PlantParams {
+    /// Joint friction torque opposing `qd` (N m).
+    pub fn friction(&self, j: usize, qd: f64) -> f64 {
+        self.viscous[j] * qd + self.coulomb[j] * (qd / self.coulomb_velocity).tanh()
+    }
+
+    /// Contact torque of the mechanical stops (N m); zero between them.
+    pub fn hard_stop(&self, j: usize, q: f64, qd: f64) -> f64 {
+        if q > self.stop_max[j] {
+            -self.stop_stiffness * (q - self.stop_max[j]) - self.stop_damping * qd.max(0.0)
+        } else if q < self.stop_min[j] {
+            self.stop_stiffness * (self.stop_min[j] - q) - self.stop_damping * qd.min(0.0)
+        } else {
+            0.0
+        }
+    }
+}
+
+/// True state of the arm (what sensors measure, imperfectly).
+#[derive(Debug, Clone)]
+pub struct Plant {
+    pub model: ArmModel,
+    pub params: PlantParams,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Last acceleration, rad/s^2.
+    pub qdd: Vec<f64>,
+    pub time: f64,
+    /// Switch off friction and stops (energy checks of the rigid-body model).
+    pub ideal: bool,
+}
+
+impl Plant {
+    pub fn new(model: ArmModel, params: PlantParams, q0: &[f64]) -> Plant {
+        let n = q0.len();
+        Plant {
+            model,
+            params,
+            q: q0.to_vec(),
+            qd: vec![0.0; n],
+            qdd: vec![0.0; n],
+            time: 0.0,
+            ideal: false,
+        }
+    }
+
+    fn accel(&self, q: &[f64], qd: &[f64], tau_in: &[f64]) -> Vec<f64> {
+        let tau: Vec<f64> = (0..q.len())
+            .map(|j| {
+                if self.ideal {
+                    tau_in[j]
+                } else {
+                    tau_in[j] - self.params.friction(j, qd[j])
+                        + self.params.hard_stop(j, q[j], qd[j])
+                }
+            })
+            .collect();
+        self.model.dynamics.forward(q, qd, &tau).as_slice().to_vec()
+    }
+
+    /// Advance by `dt` in `substeps` RK4 steps, the torques held over the period.
+    pub fn advance(&mut self, tau_motor: &[f64], tau_human: &[f64], dt: f64, substeps: u32) {
+        let h = dt / f64::from(substeps.max(1));
+        for _ in 0..substeps.max(1) {
+            self.step(tau_motor, tau_human, h);
+        }
+    }
+
+    /// One RK4 step of `dt` with the motor and human torques held over it.
+    pub fn step(&mut self, tau_motor: &[f64], tau_human: &[f64], dt: f64) {
+        let n = self.q.len();
+        let tau: Vec<f64> = (0..n).map(|j| tau_motor[j] + tau_human[j]).collect();
+        let add = |a: &[f64], b: &[f64], h: f64| -> Vec<f64> {
+            a.iter().zip(b).map(|(x, y)| x + h * y).collect()
+        };
+        let (q0, v0) = (self.q.clone(), self.qd.clone());
+        let a1 = self.accel(&q0, &v0, &tau);
+        let (q2, v2) = (add(&q0, &v0, dt / 2.0), add(&v0, &a1, dt / 2.0));
+        let a2 = self.accel(&q2, &v2, &tau);
+        let (q3, v3) = (add(&q0, &v2, dt / 2.0), add(&v0, &a2, dt / 2.0));
+        let a3 = self.accel(&q3, &v3, &tau);
+        let (q4, v4) = (add(&q0, &v3, dt), add(&v0, &a3, dt));
+        let a4 = self.accel(&q4, &v4, &tau);
+        for j in 0..n {
+            self.q[j] = q0[j] + dt / 6.0 * (v0[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
+            self.qd[j] = v0[j] + dt / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]);
+            self.qdd[j] = (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]) / 6.0;
+        }
+        self.time += dt;
+    }
+
+    /// Kinetic + potential energy of the rigid bodies, J.
+    pub fn energy(&self) -> f64 {
+        let d = &self.model.dynamics;
+        d.kinetic_energy(&self.q, &self.qd) + d.potential_energy(&self.q)
+    }
+}

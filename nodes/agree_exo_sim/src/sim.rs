@@ -1,0 +1,242 @@
+//! One simulated device: sensors -> device controller -> motors + human -> arm dynamics, one
+//! control period per [`Simulation::step`]. Deterministic for a given seed and input sequence.
+
+use crate::device::{Device, Mode};
+use crate::params::{ExoSimParams, InitialMode};
+use crate::patient::Patient;
+use crate::plant::{Plant, PlantParams};
+use crate::sensors::{quantize, TorqueSensor, VelocityEstimator};
+use crate::therapist::Demonstration;
+use agree_model::ArmModel;
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+
+/// What the device measured in one cycle (rad, rad/s, N m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sample {
+    /// Device time, s.
+    pub time: f64,
+    pub position: Vec<f64>,
+    pub velocity: Vec<f64>,
+    /// Interaction torque measured by the joint torque sensors.
+    pub effort: Vec<f64>,
+}
+
+/// Things that happened during a step, for logs and recorders.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SimEvent {
+    DemonstrationStarted {
+        exercise: String,
+        repetitions: usize,
+    },
+    RepetitionStarted(usize),
+    RepetitionEnded(usize),
+    DemonstrationFinished {
+        exercise: String,
+    },
+}
+
+pub struct Simulation {
+    pub plant: Plant,
+    pub device: Device,
+    pub patient: Patient,
+    model: ArmModel,
+    params: ExoSimParams,
+    estimators: Vec<VelocityEstimator>,
+    encoder_resolution: f64,
+    torque_sensor: TorqueSensor,
+    rng: StdRng,
+    dt: f64,
+    time: f64,
+    rest: Vec<f64>,
+    demo: Option<(Demonstration, f64, Option<usize>)>,
+    events: Vec<SimEvent>,
+    human_torque: Vec<f64>,
+}
+
+fn to_rad(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|d| d.to_radians()).collect()
+}
+
+impl Simulation {
+    pub fn new(p: &ExoSimParams) -> Result<Simulation, String> {
+        let model = ArmModel::new(&p.model, &p.human).map_err(|e| e.to_string())?;
+        let j = &p.joints;
+        let plant_params = PlantParams {
+            stop_min: to_rad(&j.stop_min_deg),
+            stop_max: to_rad(&j.stop_max_deg),
+            viscous: j.viscous_friction.clone(),
+            coulomb: j.coulomb_friction.clone(),
+            coulomb_velocity: j.coulomb_velocity,
+            stop_stiffness: j.stop_stiffness,
+            stop_damping: j.stop_damping,
+        };
+        let q0 = to_rad(&p.initial_position_deg);
+        let dt = 1.0 / p.rate_hz;
+        let mode = match p.initial_mode {
+            InitialMode::Transparent => Mode::Transparent,
+            InitialMode::Impedance => Mode::Impedance,
+            InitialMode::Hold => Mode::Hold,
+        };
+        let encoder_resolution =
+            std::f64::consts::TAU / f64::from(p.sensors.encoder_counts_per_rev);
+        let estimators = q0
+            .iter()
+            .map(|&q| {
+                VelocityEstimator::new(
+                    p.sensors.velocity_cutoff_hz,
+                    dt,
+                    quantize(q, encoder_resolution),
+                )
+            })
+            .collect();
+        Ok(Simulation {
+            device: Device::new(p, model.clone(), plant_params.clone(), mode, &q0),
+            plant: Plant::new(model.clone(), plant_params, &q0),
+            patient: Patient::new(&p.patient),
+            model,
+            params: p.clone(),
+            estimators,
+            encoder_resolution,
+            torque_sensor: TorqueSensor::new(p.sensors.torque_noise, p.sensors.torque_resolution),
+            rng: StdRng::seed_from_u64(p.seed),
+            dt,
+            time: 0.0,
+            rest: q0,
+            demo: None,
+            events: Vec::new(),
+            human_torque: vec![0.0; p.model.joint_names.len()],
+        })
+    }
+
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    /// Start the virtual therapist on `reps` repetitions of `exercise` from the current posture.
+    pub fn start_demonstration(
+        &mut self,
+        exercise: &str,
+        reps: usize,
+    ) -> Result<&Demonstration, String> {
+        if self.demo.is_some() {
+            return Err("a demonstration is already running".into());
+        }
+        if reps == 0 || reps > 100 {
+            return Err(format!("repetitions must be 1 to 100, got {reps}"));
+        }
+        let d = Demonstration::plan(
+            &self.params.therapist,
+            exercise,
+            reps,
+            &self.rest,
+            &self.plant.q,
+            &mut self.rng,
+        )?;
+        self.events.push(SimEvent::DemonstrationStarted {
+            exercise: exercise.into(),
+            repetitions: reps,
+        });
+        self.demo = Some((d, self.time, None));
+        Ok(&self.demo.as_ref().expect("just set").0)
+    }
+
+    pub fn demonstrating(&self) -> bool {
+        self.demo.is_some()
+    }
+
+    /// Events since the last call.
+    pub fn take_events(&mut self) -> Vec<SimEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// The human torque applied in the last step (therapist or patient), N m.
+    pub fn human_torque(&self) -> &[f64] {
+        &self.human_torque
+    }
+
+    /// One control period.
+    pub fn step(&mut self) -> Sample {
+        let n = self.plant.q.len();
+        let t = self.time;
+        let position: Vec<f64> = self
+            .plant
+            .q
+            .iter()
+            .map(|&q| quantize(q, self.encoder_resolution))
+            .collect();
+        let velocity: Vec<f64> = position
+            .iter()
+            .zip(&mut self.estimators)
+            .map(|(&z, e)| e.update(z).1)
+            .collect();
+        let effort = self
+            .human_torque
+            .iter()
+            .map(|&h| self.torque_sensor.measure(h, &mut self.rng))
+            .collect();
+        let tau_motor = self.device.update(&position, &velocity, t);
+
+        // Humans act on the true state, not on the device's measurements.
+        let (q, qd) = (self.plant.q.clone(), self.plant.qd.clone());
+        self.human_torque = match &mut self.demo {
+            Some((demo, start, current)) => {
+                let td = t - *start;
+                let rep = demo.repetition_at(td);
+                if rep != *current {
+                    if let Some(r) = *current {
+                        self.events.push(SimEvent::RepetitionEnded(r));
+                    }
+                    if let Some(r) = rep {
+                        self.events.push(SimEvent::RepetitionStarted(r));
+                    }
+                    *current = rep;
+                }
+                let tau = demo.torque(&self.model, td, &q, &qd);
+                if td >= demo.duration {
+                    self.events.push(SimEvent::DemonstrationFinished {
+                        exercise: demo.exercise.clone(),
+                    });
+                    self.demo = None;
+                }
+                tau
+            }
+            None => {
+                let reference = match (self.device.mode(), self.device.setpoint()) {
+                    (Mode::Impedance, Some(s)) => Some((s.position.clone(), s.stiffness.clone())),
+                    _ => None,
+                };
+                self.patient.torque(
+                    &q,
+                    &qd,
+                    reference
+                        .as_ref()
+                        .map(|(a, b)| (a.as_slice(), b.as_slice())),
+                    self.dt,
+                )
+            }
+        };
+        debug_assert_eq!(self.human_torque.len(), n);
+        self.plant.advance(
+            &tau_motor,
+            &self.human_torque,
+            self.dt,
+            self.params.physics_substeps,
+        );
+        self.time += self.dt;
+        Sample {
+            time: t,
+            position,
+            velocity,
+            effort,
+        }
+    }
+}

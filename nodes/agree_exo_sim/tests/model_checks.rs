@@ -1,0 +1,230 @@
+//! Checks of the simulated device's physics and of its controller, without DDS.
+
+use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
+use agree_exo_sim::sim::Simulation;
+use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
+use agree_runtime::NodeConfig;
+
+fn params(extra: &[&str]) -> ExoSimParams {
+    let mut argv = vec!["agree_exo_sim", "--ros-args"];
+    for e in extra {
+        argv.push("-p");
+        argv.push(e);
+    }
+    NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, argv)
+        .unwrap()
+        .params
+}
+
+#[test]
+fn energy_is_conserved_without_friction_input_or_compensation() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let plant = &mut sim.plant;
+    plant.ideal = true;
+    plant.q = vec![-0.6, -0.9, -0.3, 1.0];
+    plant.qd = vec![1.0, -0.8, 1.5, -2.0];
+    let zero = [0.0; 4];
+    let e0 = plant.energy();
+    let mut max_kinetic: f64 = 0.0;
+    let mut max_drift: f64 = 0.0;
+    for _ in 0..10_000 {
+        plant.advance(&zero, &zero, 0.001, p.physics_substeps);
+        let ke = plant.model.dynamics.kinetic_energy(&plant.q, &plant.qd);
+        max_kinetic = max_kinetic.max(ke);
+        max_drift = max_drift.max((plant.energy() - e0).abs());
+    }
+    // Relative to the energy that moves between kinetic and potential during the run.
+    let rel = max_drift / max_kinetic;
+    eprintln!("energy drift over 10 s: {max_drift:.3e} J, {rel:.3e} of the peak kinetic energy {max_kinetic:.3} J");
+    assert!(rel < 1e-6, "relative drift {rel:e}");
+}
+
+#[test]
+fn transparent_mode_holds_the_arm_against_gravity() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q0 = sim.plant.q.clone();
+    sim.device
+        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q0, 0.0)
+        .unwrap();
+    for _ in 0..10_000 {
+        sim.step();
+    }
+    for j in 0..4 {
+        let drift_deg_s = (sim.plant.q[j] - q0[j]).to_degrees().abs() / 10.0;
+        assert!(
+            drift_deg_s < 0.1,
+            "joint {j} drifted {drift_deg_s:.4} deg/s"
+        );
+    }
+}
+
+#[test]
+fn without_compensation_the_arm_falls() {
+    // The control case of the test above: the e-stop with motors off lets gravity act.
+    let p = params(&[
+        "controller.estop_behaviour:=off",
+        "initial_position_deg:=[-40.0, -50.0, -13.0, 35.0]",
+    ]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q0 = sim.plant.q.clone();
+    sim.device.set_estop(true, "test", &q0, 0.0);
+    for _ in 0..1000 {
+        sim.step();
+    }
+    assert!(
+        (sim.plant.q[1] - q0[1]).abs() > 0.05,
+        "flexion stayed at {}",
+        sim.plant.q[1]
+    );
+}
+
+fn command(sim: &Simulation, position: Vec<f64>) -> ImpedanceCommand {
+    ImpedanceCommand {
+        joint_names: sim.device.limits.joint_names.clone(),
+        position,
+        velocity: vec![0.0; 4],
+        stiffness: vec![150.0, 150.0, 80.0, 80.0],
+        damping: vec![8.0, 8.0, 4.0, 4.0],
+        feedforward_torque: vec![0.0; 4],
+        ..Default::default()
+    }
+}
+
+#[test]
+fn impedance_mode_tracks_a_setpoint_and_the_watchdog_holds() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q0 = sim.plant.q.clone();
+    sim.device
+        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+        .unwrap();
+    let target = vec![q0[0] - 0.2, q0[1] - 0.3, q0[2], q0[3] + 0.3];
+    for _ in 0..1500 {
+        let c = command(&sim, target.clone());
+        let now = sim.time();
+        sim.device.command(&c, now).unwrap();
+        sim.step();
+    }
+    for j in 0..4 {
+        assert!(
+            (sim.plant.q[j] - target[j]).abs() < 0.5f64.to_radians(),
+            "joint {j}: {} vs {}",
+            sim.plant.q[j],
+            target[j]
+        );
+    }
+    // Commands stop: after 50 ms the device holds where it is.
+    for _ in 0..60 {
+        sim.step();
+    }
+    let st = sim.device.status();
+    assert_eq!(st.mode, ExoStatus::MODE_HOLD);
+    assert_eq!(st.watchdog_trips, 1);
+    assert!(st.fault_history & ExoStatus::FAULT_COMMAND_TIMEOUT != 0);
+}
+
+#[test]
+fn bad_commands_are_rejected_and_never_applied() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q0 = sim.plant.q.clone();
+    sim.device
+        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+        .unwrap();
+    let good = command(&sim, q0.clone());
+    sim.device.command(&good, 0.0).unwrap();
+    let mut nan = good.clone();
+    nan.position[1] = f64::NAN;
+    let mut far = good.clone();
+    far.position[3] = 3.0; // beyond the elbow's hard stop
+    let mut stiff = good.clone();
+    stiff.stiffness[0] = 1e6;
+    let mut names = good.clone();
+    names.joint_names.swap(0, 1);
+    for (c, needle) in [
+        (nan, "not finite"),
+        (far, "software limits"),
+        (stiff, "stiffness[0]"),
+        (names, "joint_names"),
+    ] {
+        let e = sim.device.command(&c, 0.001).unwrap_err();
+        assert!(e.contains(needle), "{e}");
+        assert_eq!(
+            sim.device.setpoint().unwrap().position,
+            q0,
+            "a rejected command was applied"
+        );
+    }
+    let st = sim.device.status();
+    assert_eq!(st.rejected_commands, 4);
+    assert!(st.faults & ExoStatus::FAULT_COMMAND_REJECTED != 0);
+    assert!(st.message.contains("joint_names"), "{}", st.message);
+}
+
+#[test]
+fn estop_latches_until_released() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q = sim.plant.q.clone();
+    sim.device
+        .request_mode(ModeCommand::MODE_ESTOP, "test", &q, 0.0)
+        .unwrap();
+    assert_eq!(sim.device.status().mode, ExoStatus::MODE_ESTOP);
+    assert!(sim
+        .device
+        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q, 0.1)
+        .is_err());
+    assert_eq!(sim.device.status().mode, ExoStatus::MODE_ESTOP);
+    sim.device.set_estop(false, "test", &q, 0.2);
+    assert_eq!(sim.device.status().mode, ExoStatus::MODE_HOLD);
+    sim.device
+        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.3)
+        .unwrap();
+    // Damped e-stop: the joints brake, torque opposes motion only.
+    sim.plant.qd = vec![0.5, -0.5, 0.2, 0.3];
+    sim.device.set_estop(true, "test", &q, 0.4);
+    let tau = sim.device.update(&q, &sim.plant.qd.clone(), 0.4);
+    for j in 0..4 {
+        assert!(tau[j] * sim.plant.qd[j] < 0.0);
+    }
+}
+
+#[test]
+fn software_limits_and_torque_saturation() {
+    let p = params(&[]);
+    let mut sim = Simulation::new(&p).unwrap();
+    let q = sim.plant.q.clone();
+    sim.device
+        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.0)
+        .unwrap();
+    let mut beyond = q.clone();
+    beyond[3] = 127f64.to_radians(); // past the elbow's software limit (125 deg)
+    let tau = sim.device.update(&beyond, &[0.0; 4], 0.0);
+    let st = sim.device.status();
+    assert!(st.faults & ExoStatus::FAULT_JOINT_LIMIT != 0);
+    let grav = sim.model().dynamics.gravity_torque(&beyond);
+    assert!(tau[3] < grav[3], "the wall pushes the elbow back");
+    let tau = sim.device.update(&q, &[0.0, 0.0, 0.0, 0.0], 0.001);
+    assert!(tau
+        .iter()
+        .zip(&sim.device.limits.max_torque)
+        .all(|(t, m)| t.abs() <= *m));
+    // Velocity above the limit: safe stop into hold.
+    sim.device.update(&q, &[0.0, 5.0, 0.0, 0.0], 0.002);
+    let st = sim.device.status();
+    assert_eq!(st.mode, ExoStatus::MODE_HOLD);
+    assert!(st.fault_history & ExoStatus::FAULT_VELOCITY_LIMIT != 0);
+}
+
+#[test]
+fn same_seed_same_demonstration() {
+    let p = params(&[]);
+    let a = agree_exo_sim::headless::simulate(&p, "hand_to_mouth", 2, 10).unwrap();
+    let b = agree_exo_sim::headless::simulate(&p, "hand_to_mouth", 2, 10).unwrap();
+    assert_eq!(a.set, b.set);
+    let c =
+        agree_exo_sim::headless::simulate(&params(&["seed:=2"]), "hand_to_mouth", 2, 10).unwrap();
+    assert_ne!(a.set, c.set);
+}
