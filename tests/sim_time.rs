@@ -16,8 +16,8 @@ const INFO: NodeInfo = NodeInfo {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn node_follows_clock_topic() {
-    std::env::set_var("ROS_DOMAIN_ID", DOMAIN.to_string());
-    let config = NodeConfig::<NoParams>::from_args(&INFO, ["test_clock"]).unwrap();
+    let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_clock"]).unwrap();
+    config.dds.domain_id = DOMAIN;
     let mut node = RosNode::new(&config).unwrap();
     let clock_pub = node.publisher(CLOCK).unwrap();
 
