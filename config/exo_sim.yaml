@@ -55,16 +55,16 @@
       amplitude_std: 0.06           # relative spread of each via posture's distance from rest
       pause_max_s: 0.15             # pause at each via posture, uniform in [0, max]
       rest_between_s: 0.8           # still time between repetitions
-      elbow_lead_s: 0.12            # the elbow starts before the shoulder (HuG-MP: 0.10-0.19 s)
+      elbow_lead_s: 0.15            # the elbow starts before the shoulder (HuG-MP: 0.10-0.19 s)
       start_spread_s: 0.06          # further random start offset per joint
       tremor_torque: 0.04           # N m, physiological tremor amplitude
       tremor_hz: 9.0
-      correction_probability: 0.3   # chance of a small corrective sub-movement at the end
+      correction_probability: 0.5   # chance of a small corrective sub-movement at the end
       correction_deg: 3.0
       exercises:
-        reach_table:     {kind: via, via_deg: [-30.0, -55.0, -15.0, 50.0], segment_s: 1.8}
+        reach_table:     {kind: via, via_deg: [-40.0, -60.0, -35.0, 60.0], segment_s: 1.7}
         hand_to_mouth:   {kind: via, via_deg: [-28.0, -46.0, -24.0, 118.0], segment_s: 1.6}
-        reach_bottle:    {kind: via, via_deg: [-32.0, -72.0, -15.0, 60.0], segment_s: 1.9}
+        reach_bottle:    {kind: via, via_deg: [-38.0, -75.0, -32.0, 68.0], segment_s: 1.8}
         leg_to_shoulder: {kind: via, via_deg: [-22.0, -17.0, -29.0, 68.0, -32.0, -61.0, -51.0, 118.0], segment_s: 1.8}
         circle:          {kind: loop, via_deg: [-26.0, -45.0, -15.0, 60.0], amplitude_deg: [8.0, 12.0, 0.0, 15.0], phase_deg: [0.0, 90.0, 0.0, 90.0], segment_s: 3.0}
 

@@ -11,7 +11,10 @@ use futures::StreamExt;
 use ros2_client::{Publisher, Subscription};
 use std::time::{Duration, Instant};
 
-const INFO: NodeInfo = NodeInfo { name: "test_operator", defaults: &[("inline", "/**:\n  ros__parameters: {}\n")] };
+const INFO: NodeInfo = NodeInfo {
+    name: "test_operator",
+    defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
+};
 
 struct Operator {
     _node: RosNode,
@@ -40,18 +43,28 @@ impl Operator {
         };
         // The device is up once it streams state and our publishers are matched.
         op.joint_state().await;
-        op.wait_status("startup hold", |s| s.mode == ExoStatus::MODE_HOLD).await;
+        op.wait_status("startup hold", |s| s.mode == ExoStatus::MODE_HOLD)
+            .await;
         tokio::time::sleep(Duration::from_millis(500)).await;
         op
     }
 
     async fn joint_state(&self) -> JointState {
         let mut s = Box::pin(self.joints.async_stream());
-        tokio::time::timeout(Duration::from_secs(30), s.next()).await.expect("joint state in time").unwrap().unwrap().0
+        tokio::time::timeout(Duration::from_secs(30), s.next())
+            .await
+            .expect("joint state in time")
+            .unwrap()
+            .unwrap()
+            .0
     }
 
     /// Wait for a status that satisfies `pred` (the latest one counts).
-    async fn wait_status(&self, what: &str, pred: impl Fn(&ExoStatus) -> bool) -> (ExoStatus, Instant) {
+    async fn wait_status(
+        &self,
+        what: &str,
+        pred: impl Fn(&ExoStatus) -> bool,
+    ) -> (ExoStatus, Instant) {
         let mut s = Box::pin(self.status.async_stream());
         let deadline = tokio::time::Instant::now() + Duration::from_secs(20);
         loop {
@@ -64,13 +77,22 @@ impl Operator {
     }
 
     fn set_mode(&self, mode: u8) {
-        self.mode.publish(ModeCommand { mode, requested_by: "test_operator".into(), ..Default::default() }).unwrap();
+        self.mode
+            .publish(ModeCommand {
+                mode,
+                requested_by: "test_operator".into(),
+                ..Default::default()
+            })
+            .unwrap();
     }
 }
 
 fn hold_command(q: &[f64]) -> ImpedanceCommand {
     ImpedanceCommand {
-        joint_names: agree_msgs::JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+        joint_names: agree_msgs::JOINT_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
         position: q.to_vec(),
         velocity: vec![0.0; 4],
         stiffness: vec![100.0, 100.0, 50.0, 50.0],
@@ -84,16 +106,23 @@ fn hold_command(q: &[f64]) -> ImpedanceCommand {
 async fn estop_latches_and_releases_into_hold() {
     let op = Operator::start(71).await;
     op.set_mode(ModeCommand::MODE_TRANSPARENT);
-    op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT).await;
+    op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT)
+        .await;
     op.estop.publish(Bool { data: true }).unwrap();
-    let (st, _) = op.wait_status("e-stop", |s| s.mode == ExoStatus::MODE_ESTOP).await;
+    let (st, _) = op
+        .wait_status("e-stop", |s| s.mode == ExoStatus::MODE_ESTOP)
+        .await;
     assert!(st.faults & ExoStatus::FAULT_ESTOP != 0, "{st:?}");
     // Latched: a mode request is refused.
     op.set_mode(ModeCommand::MODE_TRANSPARENT);
-    let (st, _) = op.wait_status("refusal", |s| s.message.contains("e-stop latched")).await;
+    let (st, _) = op
+        .wait_status("refusal", |s| s.message.contains("e-stop latched"))
+        .await;
     assert_eq!(st.mode, ExoStatus::MODE_ESTOP);
     op.estop.publish(Bool { data: false }).unwrap();
-    let (st, _) = op.wait_status("release", |s| s.mode == ExoStatus::MODE_HOLD).await;
+    let (st, _) = op
+        .wait_status("release", |s| s.mode == ExoStatus::MODE_HOLD)
+        .await;
     assert_eq!(st.faults & ExoStatus::FAULT_ESTOP, 0, "{st:?}");
 }
 
@@ -117,12 +146,19 @@ async fn watchdog_holds_when_commands_stop() {
     }
     drop(s);
     let stopped = Instant::now();
-    let (st, at) = op.wait_status("watchdog hold", |s| s.mode == ExoStatus::MODE_HOLD && s.watchdog_trips > 0).await;
+    let (st, at) = op
+        .wait_status("watchdog hold", |s| {
+            s.mode == ExoStatus::MODE_HOLD && s.watchdog_trips > 0
+        })
+        .await;
     assert!(seen_impedance, "the device never reported impedance mode");
     assert_eq!(st.watchdog_trips, 1);
     assert!(st.fault_history & ExoStatus::FAULT_COMMAND_TIMEOUT != 0);
     let latency = at - stopped;
-    eprintln!("hold reported {:.1} ms after the last command", latency.as_secs_f64() * 1e3);
+    eprintln!(
+        "hold reported {:.1} ms after the last command",
+        latency.as_secs_f64() * 1e3
+    );
     assert!(latency < Duration::from_millis(500), "{latency:?}");
 }
 
@@ -147,13 +183,24 @@ async fn nan_and_out_of_range_commands_are_rejected_and_not_applied() {
         };
         op.command.publish(c).unwrap();
     }
-    let (st, _) = op.wait_status("two rejections", |s| s.rejected_commands >= 2).await;
+    let (st, _) = op
+        .wait_status("two rejections", |s| s.rejected_commands >= 2)
+        .await;
     assert_eq!(st.rejected_commands, 2, "{st:?}");
     assert!(st.fault_history & ExoStatus::FAULT_COMMAND_REJECTED != 0);
-    assert_eq!(st.mode, ExoStatus::MODE_IMPEDANCE, "valid commands kept it in impedance: {st:?}");
+    assert_eq!(
+        st.mode,
+        ExoStatus::MODE_IMPEDANCE,
+        "valid commands kept it in impedance: {st:?}"
+    );
     let now = op.joint_state().await.position;
     for j in 0..4 {
-        assert!((now[j] - q[j]).abs() < 2f64.to_radians(), "joint {j} moved from {} to {}", q[j], now[j]);
+        assert!(
+            (now[j] - q[j]).abs() < 2f64.to_radians(),
+            "joint {j} moved from {} to {}",
+            q[j],
+            now[j]
+        );
     }
 }
 
@@ -162,10 +209,13 @@ async fn a_demonstration_request_moves_the_arm_in_transparent_mode() {
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_operator"]).unwrap();
     config.dds.domain_id = 74;
     let mut node = RosNode::new(&config).unwrap();
-    let request = node.publisher(agree_runtime::topics::SIM_DEMONSTRATE).unwrap();
+    let request = node
+        .publisher(agree_runtime::topics::SIM_DEMONSTRATE)
+        .unwrap();
     let op = Operator::start(74).await;
     op.set_mode(ModeCommand::MODE_TRANSPARENT);
-    op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT).await;
+    op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT)
+        .await;
     let start = op.joint_state().await.position;
     request
         .publish(agree_msgs::agree_msgs::msg::DemonstrationRequest {
@@ -184,5 +234,9 @@ async fn a_demonstration_request_moves_the_arm_in_transparent_mode() {
             return;
         }
     }
-    panic!("flexion went only from {:.1} to {:.1} deg", start[1].to_degrees(), lowest.to_degrees());
+    panic!(
+        "flexion went only from {:.1} to {:.1} deg",
+        start[1].to_degrees(),
+        lowest.to_degrees()
+    );
 }

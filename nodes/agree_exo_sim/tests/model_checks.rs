@@ -228,3 +228,86 @@ fn same_seed_same_demonstration() {
         agree_exo_sim::headless::simulate(&params(&["seed:=2"]), "hand_to_mouth", 2, 10).unwrap();
     assert_ne!(a.set, c.set);
 }
+
+/// The virtual therapist's demonstrations stay in the range of the real HuG-MP ones. Reference
+/// figures (7 subjects, 100 Hz, 5-sample smoothing; `examples/compare_hugmp.rs` recomputes them):
+/// one-way reaching segments last 1.75 +- 0.48 s with flexion peaks of ~62 deg/s, knee-to-mouth
+/// 1.57 s with elbow peaks of ~83 deg/s, 1.2-1.7 sub-movements per segment, the elbow starting
+/// 0.10-0.23 s before the shoulder, duration CV 0.10 within a subject. A simulated repetition is
+/// out and back (two segments).
+#[test]
+fn demonstrations_resemble_hugmp() {
+    use agree_data::stats::{mean_std, rep_stats};
+    let p = params(&[]);
+    for (exercise, joint, peak_range) in [
+        ("reach_table", 1, (35.0, 110.0)),
+        ("hand_to_mouth", 3, (55.0, 150.0)),
+    ] {
+        let d = agree_exo_sim::headless::simulate(&p, exercise, 8, 10).unwrap();
+        assert_eq!(d.set.repetitions.len(), 8);
+        let s: Vec<_> = d.set.repetitions.iter().map(|r| rep_stats(r, 5)).collect();
+        let (dur, dur_sd) = mean_std(&s.iter().map(|x| x.duration).collect::<Vec<_>>());
+        assert!((2.5..6.5).contains(&dur), "{exercise}: mean duration {dur}");
+        assert!(
+            (0.04..0.25).contains(&(dur_sd / dur)),
+            "{exercise}: duration CV {}",
+            dur_sd / dur
+        );
+        let (peak, _) = mean_std(
+            &s.iter()
+                .map(|x| x.peak_speed[joint].to_degrees())
+                .collect::<Vec<_>>(),
+        );
+        assert!(
+            peak > peak_range.0 && peak < peak_range.1,
+            "{exercise}: peak speed {peak} deg/s"
+        );
+        let (sub, _) = mean_std(&s.iter().map(|x| x.submovements as f64).collect::<Vec<_>>());
+        assert!(
+            (1.8..4.0).contains(&sub),
+            "{exercise}: {sub} sub-movements per repetition"
+        );
+        let (lead, _) = mean_std(
+            &s.iter()
+                .filter_map(|x| x.elbow_minus_shoulder_onset)
+                .collect::<Vec<_>>(),
+        );
+        assert!(
+            (-0.4..0.0).contains(&lead),
+            "{exercise}: elbow - shoulder onset {lead} s"
+        );
+    }
+}
+
+/// In impedance mode the virtual patient changes how well the arm follows: a resisting patient
+/// pulls it away from the setpoint, a helping one toward it, a spastic one brakes fast motion.
+#[test]
+fn virtual_patient_resists_or_helps_in_impedance_mode() {
+    let error_with = |effort: &str| {
+        let p = params(&[&format!("patient.voluntary_effort:={effort}")]);
+        let mut sim = Simulation::new(&p).unwrap();
+        let q0 = sim.plant.q.clone();
+        sim.device
+            .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+            .unwrap();
+        let target = vec![q0[0], q0[1] - 0.5, q0[2], q0[3] + 0.5];
+        let mut c = command(&sim, target.clone());
+        c.stiffness = vec![40.0, 40.0, 20.0, 20.0];
+        let mut worst: f64 = 0.0;
+        for i in 0..3000 {
+            let now = sim.time();
+            sim.device.command(&c, now).unwrap();
+            sim.step();
+            if i > 1500 {
+                worst = worst.max((sim.plant.q[1] - target[1]).abs());
+            }
+        }
+        worst
+    };
+    let (passive, resisting, helping) = (error_with("0.0"), error_with("-0.6"), error_with("0.6"));
+    assert!(
+        resisting > 2.0 * passive,
+        "resisting {resisting} vs passive {passive}"
+    );
+    assert!(helping < passive, "helping {helping} vs passive {passive}");
+}
