@@ -70,6 +70,16 @@ fn main() {
         s["latency_p99_ms"].as_f64().unwrap_or(f64::NAN),
         s["latency_max_ms"].as_f64().unwrap_or(f64::NAN)
     );
+    if let Some(l) = exo_out
+        .stderr
+        .lines()
+        .find(|l| l.contains("loop period over the run"))
+    {
+        println!(
+            "  publisher control loop: {}",
+            l.split("loop period over the run: ").nth(1).unwrap_or(l)
+        );
+    }
     let sub_cpu = s["cpu_s"].as_f64().unwrap_or(f64::NAN);
     println!(
         "  cpu: publisher (agree_exo_sim) {exo_cpu:.2} s = {:.1} % of a core, subscriber (agree_topic) {sub_cpu:.2} s = {:.1} %",

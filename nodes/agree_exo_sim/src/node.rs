@@ -172,12 +172,15 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
                     }
                 }
             }
-            if let Some(ps) = rate.take_period_stats().or(period_stats) {
+            if let Some(ps) = rate.run_period_stats() {
                 tracing::info!(
-                    "loop period p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms",
+                    "loop period over the run: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} periods, {} late, {} skipped)",
                     ps.p50 * 1e3,
                     ps.p99 * 1e3,
-                    ps.max * 1e3
+                    ps.max * 1e3,
+                    ps.count,
+                    rate.late_cycles,
+                    rate.skipped_cycles
                 );
             }
             // Let reliable retransmissions of the last samples finish before the writers go.

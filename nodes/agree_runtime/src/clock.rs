@@ -67,27 +67,43 @@ impl Clock {
     }
 }
 
-/// A fixed-rate loop on the steady clock with absolute deadlines, so the period never drifts.
-/// Counts cycles that started more than one period late and keeps period statistics.
+/// A fixed-rate loop on the steady clock with absolute deadlines, so the rate never drifts: a
+/// late cycle is followed by prompt ones until the loop is back on its grid (up to
+/// [`PeriodicLoop::MAX_CATCH_UP`] periods; beyond that it resynchronizes and counts the skipped
+/// cycles). Keeps period statistics for the last window and, in a fixed histogram, for the run.
 #[derive(Debug)]
 pub struct PeriodicLoop {
     period: Duration,
     next: Instant,
     last: Option<Instant>,
+    /// Cycles that started more than one period after their deadline.
     pub late_cycles: u64,
+    /// Deadlines dropped because the loop fell more than MAX_CATCH_UP periods behind.
+    pub skipped_cycles: u64,
     pub cycles: u64,
     periods_ns: Vec<u64>,
+    histogram: Vec<u64>,
+    max_ns: u64,
 }
 
+/// Histogram bins of the whole-run period statistics: 10 us wide, up to 20 ms.
+const BIN_NS: u64 = 10_000;
+const BINS: usize = 2_000;
+
 impl PeriodicLoop {
+    pub const MAX_CATCH_UP: u32 = 10;
+
     pub fn new(period: Duration) -> PeriodicLoop {
         PeriodicLoop {
             period,
             next: Instant::now() + period,
             last: None,
             late_cycles: 0,
+            skipped_cycles: 0,
             cycles: 0,
             periods_ns: Vec::with_capacity(1024),
+            histogram: vec![0; BINS + 1],
+            max_ns: 0,
         }
     }
 
@@ -100,13 +116,18 @@ impl PeriodicLoop {
         let woke = Instant::now();
         if woke > self.next + self.period {
             self.late_cycles += 1;
-            // Skip the missed deadlines rather than bursting to catch up.
-            let missed = (woke - self.next).as_nanos() / self.period.as_nanos();
-            self.next += self.period * missed as u32;
+            let behind = ((woke - self.next).as_nanos() / self.period.as_nanos()) as u32;
+            if behind > Self::MAX_CATCH_UP {
+                self.next += self.period * behind;
+                self.skipped_cycles += u64::from(behind);
+            }
         }
         self.next += self.period;
         if let Some(last) = self.last {
-            self.periods_ns.push((woke - last).as_nanos() as u64);
+            let ns = (woke - last).as_nanos() as u64;
+            self.periods_ns.push(ns);
+            self.histogram[((ns / BIN_NS) as usize).min(BINS)] += 1;
+            self.max_ns = self.max_ns.max(ns);
         }
         self.last = Some(woke);
         self.cycles += 1;
@@ -121,6 +142,31 @@ impl PeriodicLoop {
         let stats = PeriodStats::from_nanos(&mut self.periods_ns);
         self.periods_ns.clear();
         Some(stats)
+    }
+
+    /// Period percentiles over the whole run (10 us resolution; exact maximum).
+    pub fn run_period_stats(&self) -> Option<PeriodStats> {
+        let count: u64 = self.histogram.iter().sum();
+        if count == 0 {
+            return None;
+        }
+        let pick = |q: f64| {
+            let rank = ((count as f64 - 1.0) * q).round() as u64;
+            let mut seen = 0;
+            for (i, c) in self.histogram.iter().enumerate() {
+                seen += c;
+                if seen > rank {
+                    return (i as u64 * BIN_NS + BIN_NS / 2) as f64 * 1e-9;
+                }
+            }
+            self.max_ns as f64 * 1e-9
+        };
+        Some(PeriodStats {
+            p50: pick(0.5),
+            p99: pick(0.99),
+            max: self.max_ns as f64 * 1e-9,
+            count: count as usize,
+        })
     }
 }
 
@@ -181,6 +227,25 @@ mod tests {
         let b = a.clone();
         a.set_sim_time(&Time { sec: 3, nanosec: 0 });
         assert_eq!(b.now().sec, 3);
+    }
+
+    #[test]
+    fn loop_keeps_its_rate_after_a_late_cycle() {
+        let period = Duration::from_millis(2);
+        let mut l = PeriodicLoop::new(period);
+        let start = Instant::now();
+        l.wait();
+        std::thread::sleep(Duration::from_millis(7)); // miss three deadlines
+        for _ in 0..20 {
+            l.wait();
+        }
+        // 21 cycles on the 2 ms grid: about 42 ms, not 42 + 7.
+        let elapsed = start.elapsed();
+        assert!(elapsed < Duration::from_millis(48), "{elapsed:?}");
+        assert!(l.late_cycles >= 1 && l.skipped_cycles == 0);
+        let run = l.run_period_stats().unwrap();
+        assert_eq!(run.count, 20);
+        assert!(run.max >= 0.006, "{run:?}");
     }
 
     #[test]
