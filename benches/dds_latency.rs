@@ -6,7 +6,7 @@
 //!
 //! Uses the binaries of the profile the bench itself was built with (release under `cargo bench`).
 
-use agree_system_tests::{node_command, Proc};
+use agree_system_tests::{spawn_exo_for_cycles, spawn_hz};
 use std::time::Duration;
 
 const DOMAIN: u16 = 41;
@@ -17,14 +17,8 @@ fn main() {
         .and_then(|s| s.parse().ok())
         .unwrap_or(10);
     let count = seconds * 1000;
-    let mut hz = node_command("agree_topic", DOMAIN);
-    hz.args(["hz", "/joint_states", "--count", &count.to_string()]);
-    hz.args(["--timeout", &(seconds + 60).to_string(), "--json"]);
-    let hz = Proc::spawn("agree_topic", hz);
-    let mut exo = node_command("agree_exo_sim", DOMAIN);
-    exo.args(["--ros-args", "-p", &format!("max_cycles:={count}")]);
-    exo.args(["-p", "wait_for_subscribers:=1"]);
-    let exo = Proc::spawn("agree_exo_sim", exo);
+    let hz = spawn_hz(DOMAIN, "/joint_states", count, seconds + 60);
+    let exo = spawn_exo_for_cycles(DOMAIN, count, &[]);
     let exo_out = exo.wait(Duration::from_secs(seconds + 60));
     let hz_out = hz.wait(Duration::from_secs(seconds + 70));
     exo_out.expect_success();

@@ -3,10 +3,7 @@
 //! names. JointState both ways at 1 kHz, and the CDR bytes of one message compared directly.
 //! Skips with a printed reason where Python or the package is missing (`.ci/run` installs it).
 
-use agree_msgs::builtin_interfaces::msg::Time;
-use agree_msgs::sensor_msgs::msg::JointState;
-use agree_msgs::std_msgs::msg::Header;
-use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
+use agree_system_tests::{project_root, python_with, skip, spawn_exo_for_cycles, spawn_hz, Proc};
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
@@ -32,10 +29,7 @@ fn rust_publisher_to_cyclone_subscriber() {
         .args(["sub", "--domain", &DOMAIN.to_string()]);
     sub.args(["--count", &COUNT.to_string(), "--timeout", "60"]);
     let sub = Proc::spawn("cyclone sub", sub);
-    let mut exo = node_command("agree_exo_sim", DOMAIN);
-    exo.args(["--ros-args", "-p", &format!("max_cycles:={COUNT}")]);
-    exo.args(["-p", "wait_for_subscribers:=1", "-p", "frame_id:=rust"]);
-    let exo = Proc::spawn("agree_exo_sim", exo);
+    let exo = spawn_exo_for_cycles(DOMAIN, COUNT, &["-p", "frame_id:=rust"]);
 
     let exo_out = exo.wait(Duration::from_secs(60));
     let sub_out = sub.wait(Duration::from_secs(70));
@@ -52,10 +46,7 @@ fn rust_publisher_to_cyclone_subscriber() {
 fn cyclone_publisher_to_rust_subscriber() {
     let Some((py, script)) = peer() else { return };
     const DOMAIN: u16 = 22;
-    let mut hz = node_command("agree_topic", DOMAIN);
-    hz.args(["hz", "/joint_states", "--count", &COUNT.to_string()]);
-    hz.args(["--timeout", "60", "--json", "--last"]);
-    let hz = Proc::spawn("agree_topic", hz);
+    let hz = spawn_hz(DOMAIN, "/joint_states", COUNT, 60);
     let mut publisher = Command::new(&py);
     publisher
         .arg(&script)
@@ -117,19 +108,7 @@ fn cdr_bytes_equal_cyclone_serialization() {
         String::from_utf8_lossy(&out.stderr)
     );
     let theirs = String::from_utf8(out.stdout).unwrap().trim().to_string();
-    let msg = JointState {
-        header: Header {
-            stamp: Time {
-                sec: 1_700_000_000,
-                nanosec: 500,
-            },
-            frame_id: "base".into(),
-        },
-        name: vec!["j1".into(), "j2".into()],
-        position: vec![1.0, 2.0],
-        velocity: vec![0.5, -0.5],
-        effort: vec![],
-    };
+    let msg = agree_msgs::testgen::wire_example_joint_state();
     let ours: String = agree_msgs::encode(&msg)
         .unwrap()
         .iter()

@@ -1,34 +1,15 @@
 //! Two nodes in separate processes exchange JointState at 1 kHz for 10 s over reliable QoS:
 //! every sample arrives, at 1000 +- 10 Hz, with the four AGREE joint names.
 
-use agree_system_tests::{node_command, Proc};
+use agree_system_tests::{spawn_exo_for_cycles, spawn_hz};
 use std::time::Duration;
 
 const DOMAIN: u16 = 11;
 
 #[test]
 fn ten_thousand_of_ten_thousand_at_1khz() {
-    let mut hz = node_command("agree_topic", DOMAIN);
-    hz.args([
-        "hz",
-        "/joint_states",
-        "--count",
-        "10000",
-        "--timeout",
-        "60",
-        "--json",
-        "--last",
-    ]);
-    let hz = Proc::spawn("agree_topic", hz);
-    let mut exo = node_command("agree_exo_sim", DOMAIN);
-    exo.args([
-        "--ros-args",
-        "-p",
-        "max_cycles:=10000",
-        "-p",
-        "wait_for_subscribers:=1",
-    ]);
-    let exo = Proc::spawn("agree_exo_sim", exo);
+    let hz = spawn_hz(DOMAIN, "/joint_states", 10_000, 60);
+    let exo = spawn_exo_for_cycles(DOMAIN, 10_000, &[]);
 
     let hz_out = hz.wait(Duration::from_secs(90));
     let exo_out = exo.wait(Duration::from_secs(30));

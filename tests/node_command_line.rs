@@ -1,7 +1,7 @@
 //! ROS command-line handling of a real node binary: bad input fails fast with a message naming
 //! what was wrong; remaps and namespaces move topics on the DDS graph.
 
-use agree_system_tests::{node_command, run, Proc};
+use agree_system_tests::{node_command, run, spawn_hz, Proc};
 use std::io::Write;
 use std::time::Duration;
 
@@ -98,18 +98,7 @@ fn params_file_wildcard_and_node_keys_apply() {
     .unwrap();
     // Remapped node name and namespace, and a topic remap, seen from another process.
     const DOMAIN: u16 = 32;
-    let mut hz = node_command("agree_topic", DOMAIN);
-    hz.args([
-        "hz",
-        "/left/js",
-        "--count",
-        "200",
-        "--timeout",
-        "40",
-        "--json",
-        "--last",
-    ]);
-    let hz = Proc::spawn("agree_topic", hz);
+    let hz = spawn_hz(DOMAIN, "/left/js", 200, 40);
     let mut exo = node_command("agree_exo_sim", DOMAIN);
     exo.args(["--ros-args", "--params-file", f.to_str().unwrap()]);
     exo.args([

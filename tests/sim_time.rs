@@ -5,7 +5,7 @@ use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::rosgraph_msgs::msg::Clock;
 use agree_runtime::topics::CLOCK;
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_system_tests::{node_command, Proc};
+use agree_system_tests::{spawn_exo_for_cycles, spawn_hz};
 use std::time::Duration;
 
 const DOMAIN: u16 = 61;
@@ -21,28 +21,8 @@ async fn node_follows_clock_topic() {
     let mut node = RosNode::new(&config).unwrap();
     let clock_pub = node.publisher(CLOCK).unwrap();
 
-    let mut hz = node_command("agree_topic", DOMAIN);
-    hz.args([
-        "hz",
-        "/joint_states",
-        "--count",
-        "300",
-        "--timeout",
-        "40",
-        "--json",
-        "--last",
-    ]);
-    let hz = Proc::spawn("agree_topic", hz);
-    let mut exo = node_command("agree_exo_sim", DOMAIN);
-    exo.args([
-        "--ros-args",
-        "-p",
-        "use_sim_time:=true",
-        "-p",
-        "max_cycles:=300",
-    ]);
-    exo.args(["-p", "wait_for_subscribers:=1"]);
-    let exo = Proc::spawn("agree_exo_sim", exo);
+    let hz = spawn_hz(DOMAIN, "/joint_states", 300, 40);
+    let exo = spawn_exo_for_cycles(DOMAIN, 300, &["-p", "use_sim_time:=true"]);
 
     // Publish simulation time 1000.5 s, ticking, until the nodes are done.
     let ticker = tokio::spawn(async move {

@@ -91,3 +91,23 @@ impl<T: Random, const N: usize> Random for [T; N] {
         std::array::from_fn(|_| T::random(g))
     }
 }
+
+/// The 96-byte JointState worked example of the ROS 2 wire notes (stamp 1700000000 s / 500 ns,
+/// frame "base", names j1 j2, positions 1 2, velocities 0.5 -0.5, no efforts), as a message.
+pub fn wire_example_joint_state() -> crate::sensor_msgs::msg::JointState {
+    use crate::builtin_interfaces::msg::Time;
+    use crate::std_msgs::msg::Header;
+    crate::sensor_msgs::msg::JointState {
+        header: Header {
+            stamp: Time {
+                sec: 1_700_000_000,
+                nanosec: 500,
+            },
+            frame_id: "base".into(),
+        },
+        name: vec!["j1".into(), "j2".into()],
+        position: vec![1.0, 2.0],
+        velocity: vec![0.5, -0.5],
+        effort: vec![],
+    }
+}

@@ -2,7 +2,6 @@
 
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::sensor_msgs::msg::JointState;
-use agree_msgs::std_msgs::msg::Header;
 use agree_msgs::testgen::{Gen, Random};
 use agree_msgs::{decode, encode, CdrError, RosMessage, TypeVisitor};
 use proptest::prelude::*;
@@ -17,19 +16,7 @@ fn hex(s: &str) -> Vec<u8> {
 
 /// The 96-byte worked example of ../shared/docs/ros2-wire.md.
 fn golden_joint_state() -> (JointState, Vec<u8>) {
-    let msg = JointState {
-        header: Header {
-            stamp: Time {
-                sec: 1_700_000_000,
-                nanosec: 500,
-            },
-            frame_id: "base".into(),
-        },
-        name: vec!["j1".into(), "j2".into()],
-        position: vec![1.0, 2.0],
-        velocity: vec![0.5, -0.5],
-        effort: vec![],
-    };
+    let msg = agree_msgs::testgen::wire_example_joint_state();
     let bytes = hex(
         "00010000 00f15365 f4010000 05000000 62617365 00 000000 02000000 03000000 6a3100 00 03000000 6a3200 00
          02000000 00000000 000000000000f03f 0000000000000040 02000000 00000000 000000000000e03f 000000000000e0bf 00000000",

@@ -213,3 +213,34 @@ pub fn skip(test: &str, reason: &str) {
     eprintln!("SKIPPED {test}: {reason}");
     println!("SKIPPED {test}: {reason}");
 }
+
+/// `agree_topic hz TOPIC` on `domain`: counts `count` samples (or gives up after `timeout_s`) and
+/// prints one JSON summary with the last sample.
+pub fn spawn_hz(domain: u16, topic: &str, count: u64, timeout_s: u64) -> Proc {
+    let mut c = node_command("agree_topic", domain);
+    c.args([
+        "hz",
+        topic,
+        "--count",
+        &count.to_string(),
+        "--timeout",
+        &timeout_s.to_string(),
+    ]);
+    c.args(["--json", "--last"]);
+    Proc::spawn("agree_topic", c)
+}
+
+/// `agree_exo_sim` on `domain` that starts when one `/joint_states` reader matched and stops after
+/// `cycles` control cycles; `ros_args` go after `--ros-args` (e.g. `-p`, `-r`).
+pub fn spawn_exo_for_cycles(domain: u16, cycles: u64, ros_args: &[&str]) -> Proc {
+    let mut c = node_command("agree_exo_sim", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("max_cycles:={cycles}"),
+        "-p",
+        "wait_for_subscribers:=1",
+    ]);
+    c.args(ros_args);
+    Proc::spawn("agree_exo_sim", c)
+}
