@@ -53,6 +53,7 @@ fn transparent_mode_holds_the_arm_against_gravity() {
     }
     for j in 0..4 {
         let drift_deg_s = (sim.plant.q[j] - q0[j]).to_degrees().abs() / 10.0;
+        eprintln!("joint {j}: transparent-mode drift {drift_deg_s:.5} deg/s");
         assert!(
             drift_deg_s < 0.1,
             "joint {j} drifted {drift_deg_s:.4} deg/s"
