@@ -34,23 +34,46 @@ fn tmp(name: &str) -> std::path::PathBuf {
 fn suite_bags_open_in_rosbags_and_mcap_ros2() {
     let Some(py) = python() else { return };
     let dir = tmp("ours");
-    let mut w = BagWriter::create(&dir, WriterOptions { max_file_duration_ns: Some(2_000_000_000), ..WriterOptions::default() }).unwrap();
-    let js = w.add_typed_topic::<JointState>("/joint_states", vec![JOINT_STATES.qos]).unwrap();
-    let st = w.add_typed_topic::<ExoStatus>("/agree/status", vec![STATUS.qos]).unwrap();
-    let lt = w.add_typed_topic::<LearnedTrajectory>("/agree/learned_trajectory", vec![LEARNED_TRAJECTORY.qos]).unwrap();
+    let mut w = BagWriter::create(
+        &dir,
+        WriterOptions {
+            max_file_duration_ns: Some(2_000_000_000),
+            ..WriterOptions::default()
+        },
+    )
+    .unwrap();
+    let js = w
+        .add_typed_topic::<JointState>("/joint_states", vec![JOINT_STATES.qos])
+        .unwrap();
+    let st = w
+        .add_typed_topic::<ExoStatus>("/agree/status", vec![STATUS.qos])
+        .unwrap();
+    let lt = w
+        .add_typed_topic::<LearnedTrajectory>(
+            "/agree/learned_trajectory",
+            vec![LEARNED_TRAJECTORY.qos],
+        )
+        .unwrap();
     let mut g = Gen::new(3);
     let mut expected = Vec::new();
     let t0: i64 = 1_700_000_000_000_000_000;
     for i in 0..3000i64 {
         let t = t0 + i * 1_000_000;
         let m = JointState {
-            header: Header { stamp: Time::from_nanos(t), frame_id: "agree_base".into() },
-            name: agree_msgs::JOINT_NAMES.iter().map(|s| s.to_string()).collect(),
+            header: Header {
+                stamp: Time::from_nanos(t),
+                frame_id: "agree_base".into(),
+            },
+            name: agree_msgs::JOINT_NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
             position: vec![i as f64 * 1e-3, -0.5, 0.25 + i as f64 * 1e-6, 1.0],
             velocity: vec![0.1, -0.2, 0.3, -0.4],
             effort: vec![0.01 * i as f64, 0.0, -1.5, 2.25],
         };
-        w.write(js, t as u64, t as u64, &agree_msgs::encode(&m).unwrap()).unwrap();
+        w.write(js, t as u64, t as u64, &agree_msgs::encode(&m).unwrap())
+            .unwrap();
         expected.push(serde_json::json!({
             "sec": m.header.stamp.sec, "nanosec": m.header.stamp.nanosec, "frame_id": m.header.frame_id,
             "name": m.name, "position": m.position, "velocity": m.velocity, "effort": m.effort,
@@ -61,18 +84,31 @@ fn suite_bags_open_in_rosbags_and_mcap_ros2() {
             s.loop_period_p50 = 0.001;
             s.loop_period_p99 = 0.0012;
             s.loop_period_max = 0.002;
-            w.write(st, t as u64, t as u64, &agree_msgs::encode(&s).unwrap()).unwrap();
+            w.write(st, t as u64, t as u64, &agree_msgs::encode(&s).unwrap())
+                .unwrap();
         }
     }
-    let mut learned = LearnedTrajectory::default();
-    learned.method = "hmm".into();
+    let mut learned = LearnedTrajectory {
+        method: "hmm".into(),
+        ..Default::default()
+    };
     learned.trajectory.joint_names = vec!["a".into()];
     learned.metrics.njs = vec![18.97];
-    w.write(lt, (t0 + 3_000_000_000) as u64, (t0 + 3_000_000_000) as u64, &agree_msgs::encode(&learned).unwrap()).unwrap();
+    w.write(
+        lt,
+        (t0 + 3_000_000_000) as u64,
+        (t0 + 3_000_000_000) as u64,
+        &agree_msgs::encode(&learned).unwrap(),
+    )
+    .unwrap();
     w.finish().unwrap();
     let exp = dir.with_extension("expected.json");
     let counts = serde_json::json!({"/joint_states": 3000, "/agree/status": 30, "/agree/learned_trajectory": 1});
-    std::fs::write(&exp, serde_json::json!({"counts": counts, "joint_states": expected}).to_string()).unwrap();
+    std::fs::write(
+        &exp,
+        serde_json::json!({"counts": counts, "joint_states": expected}).to_string(),
+    )
+    .unwrap();
 
     let out = Command::new(&py)
         .arg(project_root().join("tests/python/check_bag.py"))
@@ -80,7 +116,11 @@ fn suite_bags_open_in_rosbags_and_mcap_ros2() {
         .output()
         .unwrap();
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     assert!(stdout.contains("\"ok\": true"), "{stdout}");
     std::fs::remove_dir_all(&dir).ok();
     std::fs::remove_file(&exp).ok();
@@ -95,14 +135,27 @@ fn a_rosbags_bag_reads_back_and_plays() {
         .args(["write", dir.to_str().unwrap(), "300"])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
 
     let mut info = node_command("agree_bag", 81);
     info.args(["info", dir.to_str().unwrap()]);
     let info = run(info, Duration::from_secs(30));
     info.expect_success();
-    assert!(info.stdout.contains("Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: 300"), "{}", info.stdout);
-    assert!(info.stdout.contains("Duration:          2.990000000s"), "{}", info.stdout);
+    assert!(
+        info.stdout
+            .contains("Topic: /joint_states | Type: sensor_msgs/msg/JointState | Count: 300"),
+        "{}",
+        info.stdout
+    );
+    assert!(
+        info.stdout.contains("Duration:          2.990000000s"),
+        "{}",
+        info.stdout
+    );
 
     let r = agree_bag::BagReader::open(&dir).unwrap();
     let msgs = r.messages(&agree_bag::Filter::default()).unwrap();
@@ -113,7 +166,14 @@ fn a_rosbags_bag_reads_back_and_plays() {
     // Played onto DDS at 3x: a subscriber gets every message.
     let hz = spawn_hz(82, "/joint_states", 300, 40);
     let mut play = node_command("agree_bag", 82);
-    play.args(["play", dir.to_str().unwrap(), "--rate", "3", "--delay", "1.5"]);
+    play.args([
+        "play",
+        dir.to_str().unwrap(),
+        "--rate",
+        "3",
+        "--delay",
+        "1.5",
+    ]);
     let play = run(play, Duration::from_secs(40));
     play.expect_success();
     let s = hz.wait(Duration::from_secs(40));
@@ -122,6 +182,9 @@ fn a_rosbags_bag_reads_back_and_plays() {
     assert_eq!(j["received"], 300, "{j}");
     assert_eq!(j["last"]["header"]["frame_id"], "rosbags", "{j}");
     let rate = j["rate_hz"].as_f64().unwrap();
-    assert!((rate - 300.0).abs() < 30.0, "played at {rate} Hz, expected 3 x 100 Hz");
+    assert!(
+        (rate - 300.0).abs() < 30.0,
+        "played at {rate} Hz, expected 3 x 100 Hz"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

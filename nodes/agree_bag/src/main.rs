@@ -14,7 +14,10 @@ mod play;
 
 const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_bag",
-    defaults: &[("config/topic.yaml", include_str!("../../../config/topic.yaml"))],
+    defaults: &[(
+        "config/topic.yaml",
+        include_str!("../../../config/topic.yaml"),
+    )],
 };
 
 #[derive(Parser)]
@@ -97,13 +100,35 @@ fn run() -> anyhow::Result<()> {
         Command::Info { bag } => {
             let r = BagReader::open(&bag)?;
             let i = r.info();
-            println!("Files:             {}", i.files.iter().map(|f| f.path.as_str()).collect::<Vec<_>>().join(", "));
+            println!(
+                "Files:             {}",
+                i.files
+                    .iter()
+                    .map(|f| f.path.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
             println!("Bag size:          {} B", bag_size(&bag));
             println!("Storage id:        mcap");
-            println!("ROS Distro:        {}", if i.ros_distro.is_empty() { "unknown" } else { &i.ros_distro });
+            println!(
+                "ROS Distro:        {}",
+                if i.ros_distro.is_empty() {
+                    "unknown"
+                } else {
+                    &i.ros_distro
+                }
+            );
             println!("Duration:          {:.9}s", secs(i.duration_ns));
-            println!("Start:             {:.9} (ns {})", secs(i.starting_time_ns), i.starting_time_ns);
-            println!("End:               {:.9} (ns {})", secs(i.starting_time_ns + i.duration_ns), i.starting_time_ns + i.duration_ns);
+            println!(
+                "Start:             {:.9} (ns {})",
+                secs(i.starting_time_ns),
+                i.starting_time_ns
+            );
+            println!(
+                "End:               {:.9} (ns {})",
+                secs(i.starting_time_ns + i.duration_ns),
+                i.starting_time_ns + i.duration_ns
+            );
             println!("Messages:          {}", i.message_count);
             println!("Topic information:");
             for t in &i.topics {
@@ -113,9 +138,18 @@ fn run() -> anyhow::Result<()> {
                     .map(|q| {
                         format!(
                             "{} {} {}",
-                            if q.reliable { "reliable" } else { "best_effort" },
-                            if q.transient_local { "transient_local" } else { "volatile" },
-                            q.depth.map_or("keep_all".to_string(), |d| format!("keep_last {d}"))
+                            if q.reliable {
+                                "reliable"
+                            } else {
+                                "best_effort"
+                            },
+                            if q.transient_local {
+                                "transient_local"
+                            } else {
+                                "volatile"
+                            },
+                            q.depth
+                                .map_or("keep_all".to_string(), |d| format!("keep_last {d}"))
                         )
                     })
                     .collect();
@@ -130,11 +164,26 @@ fn run() -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Play { bag, rate, looping, topics, start_offset, clock, delay } => {
+        Command::Play {
+            bag,
+            rate,
+            looping,
+            topics,
+            start_offset,
+            clock,
+            delay,
+        } => {
             if !(rate > 0.0 && rate.is_finite()) {
                 anyhow::bail!("--rate {rate}: must be a positive number");
             }
-            let opts = play::PlayOptions { rate, looping, topics, start_offset, clock, delay };
+            let opts = play::PlayOptions {
+                rate,
+                looping,
+                topics,
+                start_offset,
+                clock,
+                delay,
+            };
             tokio::runtime::Builder::new_multi_thread()
                 .worker_threads(2)
                 .enable_all()
@@ -142,32 +191,69 @@ fn run() -> anyhow::Result<()> {
                 .block_on(play::play(config, &bag, opts))
         }
         Command::Recover { bag, humble } => {
-            let version = if humble { BagVersion::V8 } else { BagVersion::V9 };
+            let version = if humble {
+                BagVersion::V8
+            } else {
+                BagVersion::V9
+            };
             let rec = recover(&bag, version)?;
             for (file, n) in &rec.rebuilt {
                 println!("rebuilt {file}: {n} messages kept (the original is {file}.orig)");
             }
-            println!("{}: {} messages, {:.3} s, metadata.yaml written", bag.display(), rec.info.message_count, secs(rec.info.duration_ns));
+            println!(
+                "{}: {} messages, {:.3} s, metadata.yaml written",
+                bag.display(),
+                rec.info.message_count,
+                secs(rec.info.duration_ns)
+            );
             Ok(())
         }
         Command::ImportCsv { csv, out, exercise } => {
             let set = agree_data::read_csv(&csv)?;
             let exercise = if exercise.is_empty() {
-                csv.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
+                csv.file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+                    .unwrap_or_default()
             } else {
                 exercise
             };
             let start = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos();
-            let n = import_demoset(&set, &exercise, &csv.display().to_string(), &out, start, 1.0)
-                .with_context(|| format!("importing {}", csv.display()))?;
-            println!("{}: {} repetitions, {n} messages -> {}", csv.display(), set.repetitions.len(), out.display());
+            let n = import_demoset(
+                &set,
+                &exercise,
+                &csv.display().to_string(),
+                &out,
+                start,
+                1.0,
+            )
+            .with_context(|| format!("importing {}", csv.display()))?;
+            println!(
+                "{}: {} repetitions, {n} messages -> {}",
+                csv.display(),
+                set.repetitions.len(),
+                out.display()
+            );
             Ok(())
         }
-        Command::ExportCsv { bag, topic, out, degrees } => {
+        Command::ExportCsv {
+            bag,
+            topic,
+            out,
+            degrees,
+        } => {
             let set = export_demoset(&bag, &topic)?;
-            let unit = if degrees { agree_data::Unit::Deg } else { agree_data::Unit::Rad };
+            let unit = if degrees {
+                agree_data::Unit::Deg
+            } else {
+                agree_data::Unit::Rad
+            };
             agree_data::write_csv(&set, unit, &out)?;
-            println!("{} {topic}: {} repetitions -> {}", bag.display(), set.repetitions.len(), out.display());
+            println!(
+                "{} {topic}: {} repetitions -> {}",
+                bag.display(),
+                set.repetitions.len(),
+                out.display()
+            );
             Ok(())
         }
     }
@@ -176,7 +262,11 @@ fn run() -> anyhow::Result<()> {
 fn bag_size(bag: &std::path::Path) -> u64 {
     if bag.is_dir() {
         std::fs::read_dir(bag)
-            .map(|d| d.filter_map(|e| e.ok()?.metadata().ok()).map(|m| m.len()).sum())
+            .map(|d| {
+                d.filter_map(|e| e.ok()?.metadata().ok())
+                    .map(|m| m.len())
+                    .sum()
+            })
             .unwrap_or(0)
     } else {
         std::fs::metadata(bag).map(|m| m.len()).unwrap_or(0)

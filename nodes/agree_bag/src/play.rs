@@ -57,7 +57,11 @@ impl TypeVisitor for MakePublisher<'_> {
     }
 }
 
-pub async fn play(config: NodeConfig<NoParams>, bag: &Path, opts: PlayOptions) -> anyhow::Result<()> {
+pub async fn play(
+    config: NodeConfig<NoParams>,
+    bag: &Path,
+    opts: PlayOptions,
+) -> anyhow::Result<()> {
     let reader = BagReader::open(bag)?;
     let info = reader.info();
     let mut node = RosNode::new(&config)?;
@@ -68,28 +72,52 @@ pub async fn play(config: NodeConfig<NoParams>, bag: &Path, opts: PlayOptions) -
             continue;
         }
         let qos = t.offered_qos.first().copied().unwrap_or(QosSpec::DEFAULT);
-        let mut make = MakePublisher { node: &mut node, ros_type: &t.ros_type, topic: &t.name, qos, made: None };
+        let mut make = MakePublisher {
+            node: &mut node,
+            ros_type: &t.ros_type,
+            topic: &t.name,
+            qos,
+            made: None,
+        };
         agree_msgs::visit_all_types(&mut make);
         match make.made {
             Some(Ok(p)) => {
                 publishers.insert(t.name.clone(), p);
             }
             Some(Err(e)) => return Err(e.context(format!("cannot publish {}", t.name))),
-            None => tracing::warn!("{} has type {}, which this build does not know: skipped", t.name, t.ros_type),
+            None => tracing::warn!(
+                "{} has type {}, which this build does not know: skipped",
+                t.name,
+                t.ros_type
+            ),
         }
     }
-    let clock_pub = if opts.clock { Some(node.publisher(CLOCK)?) } else { None };
+    let clock_pub = if opts.clock {
+        Some(node.publisher(CLOCK)?)
+    } else {
+        None
+    };
     let start_ns = info.starting_time_ns + (opts.start_offset * 1e9) as u64;
-    let filter = Filter { topics: publishers.keys().cloned().collect(), start_ns: Some(start_ns), end_ns: None };
+    let filter = Filter {
+        topics: publishers.keys().cloned().collect(),
+        start_ns: Some(start_ns),
+        end_ns: None,
+    };
     let messages: Vec<BagMessage> = reader.messages(&filter)?;
-    tracing::info!("playing {} messages of {} topics from {}", messages.len(), publishers.len(), bag.display());
+    tracing::info!(
+        "playing {} messages of {} topics from {}",
+        messages.len(),
+        publishers.len(),
+        bag.display()
+    );
     // Give subscribers time to match, as `ros2 bag play --delay` does.
     tokio::time::sleep(Duration::from_secs_f64(opts.delay.max(0.0))).await;
     loop {
         let wall0 = Instant::now();
         let mut last_clock = None::<Instant>;
         for m in &messages {
-            let due = wall0 + Duration::from_secs_f64((m.log_time - start_ns) as f64 * 1e-9 / opts.rate);
+            let due =
+                wall0 + Duration::from_secs_f64((m.log_time - start_ns) as f64 * 1e-9 / opts.rate);
             let now = Instant::now();
             if due > now {
                 tokio::select! {
@@ -102,7 +130,8 @@ pub async fn play(config: NodeConfig<NoParams>, bag: &Path, opts: PlayOptions) -
             }
             if let Some(cp) = &clock_pub {
                 if last_clock.is_none_or(|t| t.elapsed() >= Duration::from_millis(10)) {
-                    let t = agree_msgs::builtin_interfaces::msg::Time::from_nanos(m.log_time as i64);
+                    let t =
+                        agree_msgs::builtin_interfaces::msg::Time::from_nanos(m.log_time as i64);
                     let _ = cp.publish(Clock { clock: t });
                     last_clock = Some(Instant::now());
                 }

@@ -79,18 +79,22 @@ fn decode_chunk(
     Ok(out)
 }
 
-/// Message records of a decoded chunk: (channel, log time, publish time, data).
-fn chunk_messages(path: &Path, decoded: &[u8]) -> Result<Vec<(u16, u64, u64, Vec<u8>)>, BagError> {
+/// A message record: (channel, log time, publish time, data).
+type RawRecord = (u16, u64, u64, Vec<u8>);
+
+/// Message records of a decoded chunk.
+fn chunk_messages(path: &Path, decoded: &[u8]) -> Result<Vec<RawRecord>, BagError> {
     let mut out = Vec::new();
     for rec in mcap::read::LinearReader::sans_magic(decoded) {
-        match rec.map_err(|e| mcap_err(path, e))? {
-            mcap::records::Record::Message { header, data } => out.push((
+        if let mcap::records::Record::Message { header, data } =
+            rec.map_err(|e| mcap_err(path, e))?
+        {
+            out.push((
                 header.channel_id,
                 header.log_time,
                 header.publish_time,
                 data.into_owned(),
-            )),
-            _ => {}
+            ));
         }
     }
     Ok(out)
@@ -411,7 +415,7 @@ impl BagReader {
                 continue;
             }
             let channels = &f.summary.channels;
-            let mut push = |(channel, log_time, publish_time, data): (u16, u64, u64, Vec<u8>)| {
+            let mut push = |(channel, log_time, publish_time, data): RawRecord| {
                 let Some(c) = channels.get(&channel) else {
                     return;
                 };

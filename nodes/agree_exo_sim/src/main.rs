@@ -20,16 +20,20 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Run the virtual therapist's demonstrations faster than real time and write them as a CSV in
-    /// the HuG-MP layout (DIR/demonstrations.csv).
+    /// Run the virtual therapist's demonstrations faster than real time and write them as a
+    /// rosbag2 MCAP bag (JointState on /joint_states, the DemonstrationSet on /agree/demonstrations).
     Simulate {
         /// reach_table, hand_to_mouth, reach_bottle, leg_to_shoulder or circle.
         #[arg(long)]
         exercise: String,
         #[arg(long, default_value_t = 5)]
         reps: usize,
+        /// Bag directory to create.
         #[arg(long)]
         out: PathBuf,
+        /// Also write the repetitions as a CSV in the HuG-MP layout (degrees).
+        #[arg(long)]
+        csv: Option<PathBuf>,
         /// Keep one sample in N (1 = the device rate; 10 at 1 kHz = HuG-MP's 100 Hz).
         #[arg(long, default_value_t = 1)]
         decimate: usize,
@@ -60,6 +64,7 @@ fn run() -> anyhow::Result<()> {
             exercise,
             reps,
             out,
+            csv,
             decimate,
         }) => {
             if !EXERCISES.contains(&exercise.as_str()) {
@@ -70,17 +75,19 @@ fn run() -> anyhow::Result<()> {
             }
             let d = headless::simulate(&config.params, &exercise, reps, decimate)
                 .map_err(anyhow::Error::msg)?;
-            std::fs::create_dir_all(&out)
-                .with_context(|| format!("cannot create {}", out.display()))?;
-            let file = out.join("demonstrations.csv");
-            agree_data::write_csv(&d.set, agree_data::Unit::Deg, &file)?;
+            let source = format!("agree_exo_sim simulate (seed {})", config.params.seed);
+            let n = agree_bag::convert::import_demoset(&d.set, &exercise, &source, &out, 0, 1.0)
+                .with_context(|| format!("writing the bag {}", out.display()))?;
+            if let Some(file) = &csv {
+                agree_data::write_csv(&d.set, agree_data::Unit::Deg, file)?;
+            }
             println!(
-                "{} repetitions of {exercise}: {:.1} s simulated in {:.2} s ({:.0}x real time) -> {}",
+                "{} repetitions of {exercise}: {:.1} s simulated in {:.2} s ({:.0}x real time) -> {} ({n} messages)",
                 d.set.repetitions.len(),
                 d.sim_seconds,
                 d.wall_seconds,
                 d.sim_seconds / d.wall_seconds,
-                file.display()
+                out.display()
             );
             Ok(())
         }
