@@ -148,8 +148,11 @@ fn run() -> anyhow::Result<()> {
                             } else {
                                 "volatile"
                             },
-                            q.depth
-                                .map_or("keep_all".to_string(), |d| format!("keep_last {d}"))
+                            match q.depth {
+                                None => "keep_all".to_string(),
+                                Some(0) => "history unknown".to_string(),
+                                Some(d) => format!("keep_last {d}"),
+                            }
                         )
                     })
                     .collect();

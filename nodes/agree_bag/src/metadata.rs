@@ -39,6 +39,8 @@ pub struct BagInfo {
     pub topics: Vec<TopicInfo>,
     pub files: Vec<FileInfo>,
     pub ros_distro: String,
+    /// Free-form key/values (rosbag2's `custom_data`), e.g. the recorder's loss counts.
+    pub custom_data: std::collections::BTreeMap<String, String>,
 }
 
 fn quoted(s: &str) -> String {
@@ -120,7 +122,14 @@ impl BagInfo {
             ));
             y.push_str(&format!("    message_count: {}\n", f.message_count));
         }
-        y.push_str("custom_data: ~\n");
+        if self.custom_data.is_empty() {
+            y.push_str("custom_data: ~\n");
+        } else {
+            y.push_str("custom_data:\n");
+            for (k, v) in &self.custom_data {
+                y.push_str(&format!("  {}: {}\n", quoted(k), quoted(v)));
+            }
+        }
         y.push_str(&format!("ros_distro: {}\n", self.ros_distro));
         y
     }
@@ -213,6 +222,25 @@ impl BagInfo {
             topics,
             files,
             ros_distro: s(b.get("ros_distro")),
+            custom_data: b
+                .get("custom_data")
+                .and_then(Value::as_mapping)
+                .map(|m| {
+                    m.iter()
+                        .filter_map(|(k, v)| {
+                            Some((
+                                k.as_str()?.to_string(),
+                                v.as_str().map(str::to_string).unwrap_or_else(|| {
+                                    serde_yaml_ng::to_string(v)
+                                        .unwrap_or_default()
+                                        .trim()
+                                        .to_string()
+                                }),
+                            ))
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
         })
     }
 }
@@ -251,6 +279,7 @@ mod tests {
                 message_count: 6,
             }],
             ros_distro: "jazzy".into(),
+            custom_data: [("agree_recorder.lost".to_string(), "0".to_string())].into(),
         }
     }
 
@@ -272,7 +301,12 @@ mod tests {
             "  topics_with_message_count:\n    - topic_metadata:\n        name: /joint_states\n"
         ));
         assert!(y.contains("        offered_qos_profiles:\n          - history: keep_last\n            depth: 100\n"));
-        assert!(y.ends_with("  custom_data: ~\n  ros_distro: jazzy\n"));
+        assert!(
+            y.ends_with(
+                "  custom_data:\n    \"agree_recorder.lost\": \"0\"\n  ros_distro: jazzy\n"
+            ),
+            "{y}"
+        );
     }
 
     #[test]

@@ -39,9 +39,13 @@ pub fn qos_yaml(profiles: &[QosSpec], version: BagVersion, indent: usize) -> Str
         )
     };
     for q in profiles {
+        // Depth 0 stands for a history DDS did not announce (remote writers): rosbag2's "unknown".
+        let unknown = q.depth == Some(0);
         let (history, reliability, durability, liveliness) = match version {
             BagVersion::V9 => (
-                if q.depth.is_some() {
+                if unknown {
+                    "unknown"
+                } else if q.depth.is_some() {
                     "keep_last"
                 } else {
                     "keep_all"
@@ -62,7 +66,14 @@ pub fn qos_yaml(profiles: &[QosSpec], version: BagVersion, indent: usize) -> Str
                 "automatic".to_string(),
             ),
             BagVersion::V8 => (
-                if q.depth.is_some() { "1" } else { "2" }.to_string(),
+                if unknown {
+                    "3"
+                } else if q.depth.is_some() {
+                    "1"
+                } else {
+                    "2"
+                }
+                .to_string(),
                 if q.reliable { "1" } else { "2" }.to_string(),
                 if q.transient_local { "1" } else { "2" }.to_string(),
                 "1".to_string(),

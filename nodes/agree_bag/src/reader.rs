@@ -395,6 +395,11 @@ impl BagReader {
                 .as_ref()
                 .map(|y| y.ros_distro.clone())
                 .unwrap_or_default(),
+            custom_data: self
+                .yaml
+                .as_ref()
+                .map(|y| y.custom_data.clone())
+                .unwrap_or_default(),
         }
     }
 

@@ -75,6 +75,7 @@ pub struct BagWriter {
     last_ns: u64,
     count: u64,
     failed: bool,
+    custom_data: BTreeMap<String, String>,
 }
 
 fn werr(e: impl std::fmt::Display) -> BagError {
@@ -107,6 +108,7 @@ impl BagWriter {
             last_ns: 0,
             count: 0,
             failed: false,
+            custom_data: BTreeMap::new(),
         })
     }
 
@@ -317,6 +319,11 @@ impl BagWriter {
         Ok(())
     }
 
+    /// Set a `custom_data` entry of metadata.yaml (e.g. the recorder's loss counts).
+    pub fn set_custom(&mut self, key: &str, value: &str) {
+        self.custom_data.insert(key.to_string(), value.to_string());
+    }
+
     /// Close the open chunk now (e.g. on a timer while no messages arrive).
     pub fn flush(&mut self) -> Result<(), BagError> {
         if let Some(f) = self.file.as_mut() {
@@ -336,6 +343,7 @@ impl BagWriter {
             topics: self.topics.iter().map(|t| t.info.clone()).collect(),
             files,
             ros_distro: self.opts.ros_distro.clone(),
+            custom_data: self.custom_data.clone(),
         }
     }
 

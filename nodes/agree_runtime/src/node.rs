@@ -234,6 +234,11 @@ impl RosNode {
             .map_err(dds_err)
     }
 
+    /// The DDS context (discovered topics and endpoints).
+    pub fn context(&self) -> &ros2_client::Context {
+        &self._context
+    }
+
     /// The underlying ros2-client node, for what the wrapper does not cover.
     pub fn inner(&mut self) -> &mut ros2_client::Node {
         &mut self.node

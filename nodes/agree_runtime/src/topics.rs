@@ -79,3 +79,30 @@ pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(
         depth: Some(1),
     },
 );
+
+/// The contract as data: (absolute name in the root namespace, ROS type, QoS) of every topic.
+pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
+    fn row<M: RosMessage>(t: TopicSpec<M>) -> (String, &'static str, QosSpec) {
+        let name = if t.name.starts_with('/') {
+            t.name.to_string()
+        } else {
+            format!("/{}", t.name)
+        };
+        (name, M::ROS_TYPE, t.qos)
+    }
+    vec![
+        row(JOINT_STATES),
+        row(STATUS),
+        row(MODE),
+        row(IMPEDANCE_COMMAND),
+        row(ESTOP),
+        row(DEMONSTRATIONS),
+        row(LEARNED_TRAJECTORY),
+        row(PATIENT_PROFILE),
+        row(EXERCISE_TARGET),
+        row(PLANNED_TRAJECTORY),
+        row(EXERCISE_OUTCOME),
+        row(SIM_DEMONSTRATE),
+        row(CLOCK),
+    ]
+}

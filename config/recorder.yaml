@@ -1,0 +1,25 @@
+# agree_recorder: documented defaults (embedded in the binary; override with --params-file or -p).
+/**:
+  ros__parameters:
+    # Bag directory to create; empty = agree_bag_YYYY_MM_DD-HH_MM_SS in the working directory.
+    output: ""
+    # Topics to record (absolute names).
+    topics: [/joint_states, /agree/status]
+    storage:
+      flush_interval_s: 1.0     # chunks are closed at least this often: a SIGKILL loses at most this
+      max_file_size_mb: 0.0     # split files beyond this size (0 = never)
+      max_file_duration_s: 0.0  # split files beyond this duration (0 = never)
+      humble: false             # metadata version 8 (Humble) instead of 9 (Jazzy)
+    # Transparent-mode teaching session: put the device in transparent mode, cut the therapist's
+    # repetitions out of /joint_states, and publish them as a DemonstrationSet.
+    session:
+      enabled: false
+      exercise: reach_table
+      repetitions: 5
+      start_speed: 0.15         # rad/s (norm over the joints): a repetition starts above this...
+      stop_speed: 0.06          # ...and ends below this (hysteresis)
+      start_hold_s: 0.03        # speed must stay above start_speed this long to start
+      still_s: 0.35             # and below stop_speed this long to end
+      min_duration_s: 0.6       # shorter movements are not repetitions
+      pre_roll_s: 0.1           # samples kept from before the detected start
+      ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate

@@ -1,0 +1,6 @@
+//! agree_recorder: records topics into a rosbag2 MCAP bag ([`node`]) and, in a transparent-mode
+//! teaching session, cuts the therapist's repetitions out of `/joint_states` ([`segment`]).
+
+pub mod node;
+pub mod params;
+pub mod segment;

@@ -1,0 +1,388 @@
+//! The DDS side of agree_recorder. One subscription per topic forwards each sample (CDR, receive
+//! time, source time, publisher, sequence number) to the writer thread, which owns the bag, counts
+//! losses from sequence gaps, closes chunks on time, and runs the teaching session.
+
+use crate::params::RecorderParams;
+use crate::segment::Segmenter;
+use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
+use agree_data::DemoSet;
+use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ModeCommand};
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::testgen::Random;
+use agree_msgs::{RosMessage, TypeVisitor};
+use agree_runtime::topics::{contract, DEMONSTRATIONS, MODE, SIM_DEMONSTRATE};
+use agree_runtime::{NodeConfig, QosSpec, RosNode, Shutdown};
+use futures::StreamExt;
+use ros2_client::Publisher;
+use std::collections::HashMap;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+/// One received sample.
+struct Sample {
+    topic: usize,
+    log_ns: u64,
+    publish_ns: u64,
+    publisher: String,
+    seq: i64,
+    data: Vec<u8>,
+}
+
+enum Event {
+    Sample(Sample),
+    Finish,
+}
+
+/// Subscribes a topic of the type whose ROS name matches, forwarding re-encoded samples.
+struct Subscribe<'a> {
+    node: &'a mut RosNode,
+    topic: &'a str,
+    index: usize,
+    ros_type: &'a str,
+    qos: QosSpec,
+    tx: mpsc::Sender<Event>,
+    shutdown: Shutdown,
+    done: Option<anyhow::Result<()>>,
+}
+
+impl TypeVisitor for Subscribe<'_> {
+    fn visit<T: RosMessage + Random>(&mut self) {
+        if self.done.is_some() || T::ROS_TYPE != self.ros_type {
+            return;
+        }
+        let sub = match self.node.subscription_on::<T>(self.topic, self.qos) {
+            Ok(s) => s,
+            Err(e) => {
+                self.done = Some(Err(e.into()));
+                return;
+            }
+        };
+        let (tx, index, shutdown, topic) = (
+            self.tx.clone(),
+            self.index,
+            self.shutdown.clone(),
+            self.topic.to_string(),
+        );
+        tokio::spawn(async move {
+            let mut stream = Box::pin(sub.async_stream());
+            loop {
+                let item = tokio::select! {
+                    item = stream.next() => item,
+                    _ = shutdown.wait() => return,
+                };
+                match item {
+                    Some(Ok((msg, info))) => {
+                        let log_ns = agree_msgs::builtin_interfaces::msg::Time::now_system()
+                            .to_nanos() as u64;
+                        let publish_ns = info
+                            .source_timestamp()
+                            .map_or(log_ns, |t| t.to_nanos() as u64);
+                        // The CDR of what arrived: the same fields and layout the publisher sent.
+                        let data = match agree_msgs::encode(&msg) {
+                            Ok(d) => d,
+                            Err(e) => {
+                                tracing::error!("{topic}: cannot encode a received sample: {e}");
+                                continue;
+                            }
+                        };
+                        let s = Sample {
+                            topic: index,
+                            log_ns,
+                            publish_ns,
+                            publisher: format!("{:?}", info.publisher_gid()),
+                            seq: info.sequence_number(),
+                            data,
+                        };
+                        if tx.send(Event::Sample(s)).is_err() {
+                            return;
+                        }
+                    }
+                    Some(Err(e)) => tracing::warn!("{topic}: {e:?}"),
+                    None => return,
+                }
+            }
+        });
+        self.done = Some(Ok(()));
+    }
+}
+
+/// ROS type and QoS of a topic: the contract, else what discovery shows.
+async fn topic_type(node: &RosNode, topic: &str) -> anyhow::Result<(String, QosSpec)> {
+    if let Some((_, ty, qos)) = contract().into_iter().find(|(n, _, _)| n == topic) {
+        return Ok((ty.to_string(), qos));
+    }
+    let deadline = Instant::now() + Duration::from_secs(5);
+    loop {
+        let dds = format!("rt{topic}");
+        if let Some(t) = node
+            .context()
+            .discovered_topics()
+            .into_iter()
+            .find(|t| t.name == topic || t.name == dds)
+        {
+            let info = agree_msgs::ALL_TYPES
+                .iter()
+                .find(|i| i.dds_type == t.type_name)
+                .ok_or_else(|| {
+                    anyhow::anyhow!(
+                        "{topic} has DDS type {}, which this build does not know",
+                        t.type_name
+                    )
+                })?;
+            return Ok((info.ros_type.to_string(), QosSpec::DEFAULT));
+        }
+        if Instant::now() > deadline {
+            anyhow::bail!("{topic} is not in the topic contract and no publisher of it was discovered within 5 s");
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+}
+
+/// QoS offered by the publishers discovery knows on `topic` (history is not announced: depth 0).
+fn offered_qos(
+    dp: &agree_runtime::rustdds::DomainParticipant,
+    topic: &str,
+    fallback: QosSpec,
+) -> Vec<QosSpec> {
+    use agree_runtime::rustdds::policy::{Durability, Reliability};
+    let dds = format!("rt{topic}");
+    let list: Vec<QosSpec> = dp
+        .discovered_writers()
+        .into_iter()
+        .filter(|w| w.publication_topic_data.topic_name == dds)
+        .map(|w| {
+            let p = &w.publication_topic_data;
+            QosSpec {
+                reliable: !matches!(p.reliability, Some(Reliability::BestEffort)),
+                transient_local: matches!(
+                    p.durability,
+                    Some(
+                        Durability::TransientLocal | Durability::Transient | Durability::Persistent
+                    )
+                ),
+                depth: Some(0),
+            }
+        })
+        .collect();
+    if list.is_empty() {
+        vec![fallback]
+    } else {
+        list
+    }
+}
+
+fn default_output() -> String {
+    let t = agree_msgs::builtin_interfaces::msg::Time::now_system();
+    // UTC, like ros2 bag's default name (which uses local time).
+    let days = t.sec.div_euclid(86_400) as i64;
+    let secs = t.sec.rem_euclid(86_400);
+    let (y, m, d) = civil_from_days(days);
+    format!(
+        "agree_bag_{y:04}_{m:02}_{d:02}-{:02}_{:02}_{:02}",
+        secs / 3600,
+        secs / 60 % 60,
+        secs % 60
+    )
+}
+
+/// Days since 1970-01-01 to (year, month, day) (H. Hinnant's algorithm).
+fn civil_from_days(z: i64) -> (i64, u32, u32) {
+    let z = z + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = (doy - (153 * mp + 2) / 5 + 1) as u32;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 } as u32;
+    (yoe + era * 400 + i64::from(m <= 2), m, d)
+}
+
+pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
+    let p = config.params.clone();
+    let mut node = RosNode::new(&config)?;
+    let shutdown = node.shutdown();
+    let out = if p.output.is_empty() {
+        default_output()
+    } else {
+        p.output.clone()
+    };
+    let opts = WriterOptions {
+        version: if p.storage.humble {
+            BagVersion::V8
+        } else {
+            BagVersion::V9
+        },
+        flush_interval_ns: (p.storage.flush_interval_s * 1e9) as u64,
+        max_file_size: (p.storage.max_file_size_mb > 0.0)
+            .then_some((p.storage.max_file_size_mb * 1e6) as u64),
+        max_file_duration_ns: (p.storage.max_file_duration_s > 0.0)
+            .then_some((p.storage.max_file_duration_s * 1e9) as u64),
+        ..WriterOptions::default()
+    };
+    let mut writer = BagWriter::create(std::path::Path::new(&out), opts)?;
+    let (tx, rx) = mpsc::channel();
+    let mut topics = Vec::new();
+    for (i, t) in p.topics.iter().enumerate() {
+        let (ros_type, qos) = topic_type(&node, t).await?;
+        let mut s = Subscribe {
+            node: &mut node,
+            topic: t,
+            index: i,
+            ros_type: &ros_type,
+            qos,
+            tx: tx.clone(),
+            shutdown: shutdown.clone(),
+            done: None,
+        };
+        agree_msgs::visit_all_types(&mut s);
+        s.done.unwrap_or_else(|| {
+            Err(anyhow::anyhow!(
+                "{t}: type {ros_type} is not known to this build"
+            ))
+        })?;
+        let schema = agree_msgs::type_info(&ros_type)
+            .map(|i| i.schema)
+            .unwrap_or_default();
+        topics.push((t.clone(), ros_type, schema, qos));
+    }
+    tracing::info!("recording {} topic(s) into {out}", topics.len());
+    let mode_pub: Publisher<ModeCommand> = node.publisher(MODE)?;
+    let demo_pub: Publisher<DemonstrationSet> = node.publisher(DEMONSTRATIONS)?;
+    let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;
+    if p.session.enabled {
+        start_session(&node, &p, &mode_pub, &request_pub).await;
+    }
+    // Asked when a topic's first sample arrives: by then its publishers are discovered.
+    let participant = node.context().domain_participant();
+    let name = config.name.clone();
+    let writer_thread = std::thread::Builder::new().name("bag_writer".into()).spawn(move || -> anyhow::Result<()> {
+        let mut ids: HashMap<usize, TopicId> = HashMap::new();
+        let mut received = vec![0u64; topics.len()];
+        let mut lost = vec![0u64; topics.len()];
+        let mut last_seq: HashMap<(usize, String), i64> = HashMap::new();
+        let mut session = p.session.enabled.then(|| (Segmenter::new(p.session.segmenter()), Vec::new()));
+        let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
+        let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
+        loop {
+            let ev = match rx.recv_timeout(flush_every) {
+                Ok(ev) => ev,
+                Err(mpsc::RecvTimeoutError::Timeout) => {
+                    writer.flush()?;
+                    continue;
+                }
+                Err(mpsc::RecvTimeoutError::Disconnected) => Event::Finish,
+            };
+            let s = match ev {
+                Event::Sample(s) => s,
+                Event::Finish => break,
+            };
+            let id = match ids.get(&s.topic) {
+                Some(id) => *id,
+                None => {
+                    let (t, ty, schema, qos) = &topics[s.topic];
+                    let id = writer.add_topic(t, ty, schema, offered_qos(&participant, t, *qos))?;
+                    ids.insert(s.topic, id);
+                    id
+                }
+            };
+            writer.write(id, s.log_ns, s.publish_ns, &s.data)?;
+            received[s.topic] += 1;
+            match last_seq.insert((s.topic, s.publisher), s.seq) {
+                Some(prev) if s.seq > prev + 1 => lost[s.topic] += (s.seq - prev - 1) as u64,
+                _ => {}
+            }
+            if let (Some((seg, reps)), Some(j)) = (session.as_mut(), js_index) {
+                if s.topic == j {
+                    if let Ok(js) = agree_msgs::decode::<JointState>(&s.data) {
+                        let t = js.header.stamp.to_secs_f64();
+                        if let Some(rep) = seg.push(t, &js.position, &js.velocity) {
+                            tracing::info!("repetition {} recorded: {:.2} s, {} samples", rep.rep, rep.duration(), rep.time.len());
+                            let start_ns = s.log_ns as i64 - (rep.duration() * 1e9) as i64;
+                            reps.push((rep, start_ns));
+                            if reps.len() == p.session.repetitions as usize {
+                                let set = DemoSet { joint_names: js.name.clone(), repetitions: reps.iter().map(|(r, _)| r.clone()).collect() };
+                                let starts: Vec<i64> = reps.iter().map(|(_, s)| *s).collect();
+                                let msg = agree_bag::convert::to_message(&set, &p.session.exercise, &format!("{name} teaching session"), s.log_ns as i64, &starts);
+                                let topic = format!("/{}", DEMONSTRATIONS.name);
+                                let id = writer.add_topic(&topic, DemonstrationSet::ROS_TYPE, DemonstrationSet::SCHEMA, vec![DEMONSTRATIONS.qos])?;
+                                writer.write(id, s.log_ns, s.log_ns, &agree_msgs::encode(&msg)?)?;
+                                if let Err(e) = demo_pub.publish(msg) {
+                                    tracing::error!("publishing the DemonstrationSet failed: {e:?}");
+                                }
+                                tracing::info!("{} repetitions of {}: DemonstrationSet published on {topic}", reps.len(), p.session.exercise);
+                                let _ = mode_pub.publish(ModeCommand { mode: ModeCommand::MODE_HOLD, requested_by: name.clone(), ..Default::default() });
+                                reps.clear();
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (i, (t, _, _, _)) in topics.iter().enumerate() {
+            tracing::info!("{t}: {} received, {} lost (sequence gaps)", received[i], lost[i]);
+            writer.set_custom(&format!("agree_recorder.received.{t}"), &received[i].to_string());
+            writer.set_custom(&format!("agree_recorder.lost.{t}"), &lost[i].to_string());
+        }
+        let info = writer.finish()?;
+        tracing::info!("bag finished: {} messages, {:.3} s", info.message_count, info.duration_ns as f64 * 1e-9);
+        Ok(())
+    })?;
+    shutdown.wait().await;
+    let _ = tx.send(Event::Finish);
+    tokio::task::spawn_blocking(move || writer_thread.join())
+        .await?
+        .map_err(|_| anyhow::anyhow!("the bag writer thread panicked"))??;
+    Ok(())
+}
+
+/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate).
+async fn start_session(
+    node: &RosNode,
+    p: &RecorderParams,
+    mode: &Publisher<ModeCommand>,
+    request: &Publisher<DemonstrationRequest>,
+) {
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let mode_topic = format!("/{}", MODE.name);
+    while node
+        .context()
+        .domain_participant()
+        .discovered_readers()
+        .iter()
+        .all(|r| r.subscription_topic_data.topic_name() != &format!("rt{mode_topic}"))
+    {
+        if Instant::now() > deadline {
+            tracing::warn!("no subscriber on {mode_topic} after 10 s: is the device running?");
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+    let _ = mode.publish(ModeCommand {
+        mode: ModeCommand::MODE_TRANSPARENT,
+        requested_by: "agree_recorder".into(),
+        ..Default::default()
+    });
+    tracing::info!(
+        "teaching session: device in transparent mode, waiting for {} repetitions of {}",
+        p.session.repetitions,
+        p.session.exercise
+    );
+    if p.session.ask_simulator {
+        tokio::time::sleep(Duration::from_millis(300)).await;
+        let _ = request.publish(DemonstrationRequest {
+            exercise: p.session.exercise.clone(),
+            repetitions: p.session.repetitions,
+            ..Default::default()
+        });
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn civil_dates() {
+        assert_eq!(super::civil_from_days(0), (1970, 1, 1));
+        assert_eq!(super::civil_from_days(20_801), (2026, 12, 14));
+    }
+}

@@ -1,0 +1,205 @@
+//! Cutting a therapist's repetitions out of a joint-state stream: a repetition starts when the
+//! joint speed norm stays above a start threshold for a moment, and ends when it stays below a
+//! lower stop threshold (hysteresis) for a while; too-short movements are dropped. Explicit
+//! start/stop markers override the detector.
+
+use agree_data::Repetition;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct SegmentParams {
+    pub start_speed: f64,
+    pub stop_speed: f64,
+    pub start_hold_s: f64,
+    pub still_s: f64,
+    pub min_duration_s: f64,
+    pub pre_roll_s: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum State {
+    Idle,
+    /// Above the start speed since this time.
+    Arming(f64),
+    Moving,
+    /// Below the stop speed since this time.
+    Settling(f64),
+}
+
+/// Streaming segmenter. Feed samples in time order; finished repetitions come out.
+#[derive(Debug, Clone)]
+pub struct Segmenter {
+    p: SegmentParams,
+    state: State,
+    /// Recent samples (time, position) for the pre-roll and the repetition being recorded.
+    buffer: Vec<(f64, Vec<f64>)>,
+    start: f64,
+    /// Set by an explicit start marker: only a stop marker ends the repetition.
+    marked: bool,
+    next_rep: u32,
+}
+
+impl Segmenter {
+    pub fn new(p: SegmentParams) -> Segmenter {
+        Segmenter {
+            p,
+            state: State::Idle,
+            buffer: Vec::new(),
+            start: 0.0,
+            marked: false,
+            next_rep: 1,
+        }
+    }
+
+    pub fn recording(&self) -> bool {
+        matches!(self.state, State::Moving | State::Settling(_))
+    }
+
+    fn begin(&mut self, t: f64) {
+        self.start = t - self.p.pre_roll_s;
+        self.buffer.retain(|(ts, _)| *ts >= self.start);
+        self.state = State::Moving;
+    }
+
+    /// Close the repetition at time `end` (samples after it are dropped).
+    fn end(&mut self, end: f64) -> Option<Repetition> {
+        self.state = State::Idle;
+        self.marked = false;
+        let samples: Vec<(f64, Vec<f64>)> =
+            self.buffer.drain(..).filter(|(t, _)| *t <= end).collect();
+        let (first, last) = (samples.first()?.0, samples.last()?.0);
+        if last - first < self.p.min_duration_s {
+            return None;
+        }
+        let rep = Repetition {
+            rep: self.next_rep,
+            time: samples.iter().map(|(t, _)| t - first).collect(),
+            position: samples.into_iter().map(|(_, q)| q).collect(),
+        };
+        self.next_rep += 1;
+        Some(rep)
+    }
+
+    /// Explicit start marker at time t.
+    pub fn mark_start(&mut self, t: f64) {
+        self.marked = true;
+        self.begin(t + self.p.pre_roll_s);
+    }
+
+    /// Explicit stop marker at time t.
+    pub fn mark_stop(&mut self, t: f64) -> Option<Repetition> {
+        if self.recording() {
+            self.end(t)
+        } else {
+            None
+        }
+    }
+
+    /// One sample: time (s), positions (rad), velocities (rad/s).
+    pub fn push(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Option<Repetition> {
+        let speed = qd.iter().map(|v| v * v).sum::<f64>().sqrt();
+        self.buffer.push((t, q.to_vec()));
+        if !self.recording() {
+            // Keep only the pre-roll while idle.
+            let keep = t - self.p.pre_roll_s - self.p.start_hold_s;
+            if self.buffer.first().is_some_and(|(t0, _)| *t0 < keep) {
+                self.buffer.retain(|(ts, _)| *ts >= keep);
+            }
+        }
+        if self.marked {
+            return None;
+        }
+        match self.state {
+            State::Idle if speed > self.p.start_speed => self.state = State::Arming(t),
+            State::Arming(since) if speed <= self.p.start_speed => {
+                let _ = since;
+                self.state = State::Idle;
+            }
+            State::Arming(since) if t - since >= self.p.start_hold_s => self.begin(since),
+            State::Moving if speed < self.p.stop_speed => self.state = State::Settling(t),
+            State::Settling(_) if speed >= self.p.stop_speed => self.state = State::Moving,
+            State::Settling(since) if t - since >= self.p.still_s => return self.end(since),
+            _ => {}
+        }
+        None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn params() -> SegmentParams {
+        SegmentParams {
+            start_speed: 0.15,
+            stop_speed: 0.06,
+            start_hold_s: 0.03,
+            still_s: 0.35,
+            min_duration_s: 0.6,
+            pre_roll_s: 0.1,
+        }
+    }
+
+    /// Rest, then `moves` bell-shaped movements of `dur` s separated by `rest` s, at 1 kHz.
+    fn feed(s: &mut Segmenter, moves: &[(f64, f64)], rest: f64) -> Vec<Repetition> {
+        let mut out = Vec::new();
+        let mut t = 0.0;
+        let mut q = 0.0;
+        let dt = 0.001;
+        let mut schedule = vec![(rest, 0.0)];
+        for &(dur, amp) in moves {
+            schedule.push((dur, amp));
+            schedule.push((rest, 0.0));
+        }
+        for (dur, amp) in schedule {
+            let n = (dur / dt) as usize;
+            for i in 0..n {
+                let x = i as f64 / n as f64;
+                // Minimum-jerk speed profile of amplitude `amp`.
+                let v = amp / dur * 30.0 * x * x * (1.0 - x) * (1.0 - x);
+                q += v * dt;
+                t += dt;
+                if let Some(r) = s.push(t, &[q, 0.0], &[v, 0.0]) {
+                    out.push(r);
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn finds_each_repetition_and_drops_twitches() {
+        let mut s = Segmenter::new(params());
+        let reps = feed(
+            &mut s,
+            &[(1.5, 1.0), (0.2, 0.05), (2.0, -1.2), (1.2, 0.8)],
+            1.0,
+        );
+        assert_eq!(
+            reps.len(),
+            3,
+            "{:?}",
+            reps.iter().map(|r| r.duration()).collect::<Vec<_>>()
+        );
+        assert_eq!(reps.iter().map(|r| r.rep).collect::<Vec<_>>(), [1, 2, 3]);
+        // Durations close to the movements (the speed is below threshold near both ends).
+        for (r, d) in reps.iter().zip([1.5, 2.0, 1.2]) {
+            assert!((r.duration() - d).abs() < 0.4, "{} vs {d}", r.duration());
+            assert_eq!(r.time[0], 0.0);
+        }
+    }
+
+    #[test]
+    fn markers_override_the_detector() {
+        let mut s = Segmenter::new(params());
+        s.mark_start(0.0);
+        for i in 0..1000 {
+            let t = i as f64 * 0.001;
+            assert!(
+                s.push(t, &[0.0], &[0.0]).is_none(),
+                "a still arm does not end a marked repetition"
+            );
+        }
+        let r = s.mark_stop(1.0).unwrap();
+        assert!((r.duration() - 0.999).abs() < 1e-9);
+    }
+}

@@ -1,0 +1,177 @@
+//! agree_recorder against the simulated device: zero loss at 1 kHz for 60 s, a SIGKILL followed by
+//! `agree_bag recover` keeps all but the last chunk interval, and a teaching session cuts the
+//! virtual therapist's repetitions into a DemonstrationSet.
+
+use agree_bag::{BagReader, Filter};
+use agree_msgs::agree_msgs::msg::DemonstrationSet;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_system_tests::{node_command, run, spawn_exo_for_cycles, Proc};
+use std::time::{Duration, Instant};
+
+fn tmp(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("agree_rec_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
+    let mut c = node_command("agree_recorder", domain);
+    c.args(["--ros-args", "-p", &format!("output:={}", out.display())]);
+    c.args(extra);
+    Proc::spawn("agree_recorder", c)
+}
+
+#[test]
+fn records_60_000_of_60_000_at_1khz() {
+    let bag = tmp("60s");
+    let rec = recorder(91, &bag, &[]);
+    let exo = spawn_exo_for_cycles(91, 60_000, &[]);
+    exo.wait(Duration::from_secs(120)).expect_success();
+    std::thread::sleep(Duration::from_millis(500));
+    rec.signal(libc::SIGINT);
+    let out = rec.wait(Duration::from_secs(30));
+    out.expect_success();
+    assert!(
+        out.stderr.contains("/joint_states: 60000 received, 0 lost"),
+        "{}",
+        out.stderr
+    );
+    let r = BagReader::open(&bag).unwrap();
+    let info = r.info();
+    let js = info
+        .topics
+        .iter()
+        .find(|t| t.name == "/joint_states")
+        .unwrap();
+    assert_eq!(js.message_count, 60_000);
+    let y = r.metadata_yaml().unwrap();
+    assert_eq!(y.custom_data["agree_recorder.lost./joint_states"], "0");
+    assert_eq!(
+        y.custom_data["agree_recorder.received./joint_states"],
+        "60000"
+    );
+    // Receive time as log time, source time as publish time.
+    let msgs = r
+        .messages(&Filter {
+            topics: vec!["/joint_states".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    assert!(msgs
+        .iter()
+        .all(|m| m.publish_time <= m.log_time + 1_000_000));
+    std::fs::remove_dir_all(&bag).ok();
+}
+
+#[test]
+fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
+    let bag = tmp("kill");
+    let rec = recorder(92, &bag, &[]);
+    let exo = spawn_exo_for_cycles(92, 8_000, &[]);
+    std::thread::sleep(Duration::from_millis(5_000));
+    let killed_at = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64;
+    let start = Instant::now();
+    rec.signal(libc::SIGKILL);
+    let _ = rec.wait(Duration::from_secs(10));
+    let _ = exo.wait(Duration::from_secs(30));
+    assert!(start.elapsed() < Duration::from_secs(30));
+    assert!(
+        BagReader::open(&bag).is_err(),
+        "a killed recorder leaves no summary"
+    );
+    let mut c = node_command("agree_bag", 92);
+    c.args(["recover", bag.to_str().unwrap()]);
+    let out = run(c, Duration::from_secs(30));
+    out.expect_success();
+    let r = BagReader::open(&bag).unwrap();
+    let msgs = r
+        .messages(&Filter {
+            topics: vec!["/joint_states".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    let last = msgs.last().expect("messages kept").log_time;
+    // Everything up to at most one flush interval (1 s) before the kill is kept, without gaps.
+    assert!(
+        killed_at - last < 1_300_000_000,
+        "last kept message {} ms before the kill",
+        (killed_at - last) / 1_000_000
+    );
+    let stamps: Vec<i64> = msgs
+        .iter()
+        .map(|m| {
+            agree_msgs::decode::<JointState>(&m.data)
+                .unwrap()
+                .header
+                .stamp
+                .to_nanos()
+        })
+        .collect();
+    let gaps = stamps
+        .windows(2)
+        .filter(|w| w[1] - w[0] > 20_000_000)
+        .count();
+    assert_eq!(gaps, 0, "kept messages are contiguous");
+    eprintln!(
+        "kept {} messages; last {} ms before the kill",
+        msgs.len(),
+        (killed_at - last) / 1_000_000
+    );
+    std::fs::remove_dir_all(&bag).ok();
+}
+
+#[test]
+fn teaching_session_segments_the_therapists_repetitions() {
+    let bag = tmp("session");
+    let mut exo = node_command("agree_exo_sim", 93);
+    exo.args(["--ros-args", "-p", "max_cycles:=40000"]);
+    let exo = Proc::spawn("agree_exo_sim", exo);
+    let rec = recorder(
+        93,
+        &bag,
+        &[
+            "-p",
+            "session.enabled:=true",
+            "-p",
+            "session.exercise:=hand_to_mouth",
+            "-p",
+            "session.repetitions:=2",
+            "-p",
+            "session.ask_simulator:=true",
+        ],
+    );
+    // Approach, rests and two repetitions take about 12 s of simulated time.
+    std::thread::sleep(Duration::from_secs(18));
+    rec.signal(libc::SIGINT);
+    let out = rec.wait(Duration::from_secs(30));
+    drop(exo);
+    out.expect_success();
+    assert!(
+        out.stderr.contains("DemonstrationSet published"),
+        "{}",
+        out.stderr
+    );
+    let r = BagReader::open(&bag).unwrap();
+    let m = r
+        .messages(&Filter {
+            topics: vec!["/agree/demonstrations".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    assert_eq!(m.len(), 1);
+    let set: DemonstrationSet = agree_msgs::decode(&m[0].data).unwrap();
+    assert_eq!(set.exercise, "hand_to_mouth");
+    assert_eq!(set.demonstrations.len(), 2);
+    for d in &set.demonstrations {
+        let dur = d.sample_time.last().unwrap() - d.sample_time[0];
+        assert!((2.5..7.0).contains(&dur), "repetition of {dur} s");
+        // The elbow reaches the mouth posture (about 118 deg) in every repetition.
+        let elbow_max = d.position.chunks(4).map(|q| q[3]).fold(f64::MIN, f64::max);
+        assert!(
+            elbow_max.to_degrees() > 100.0,
+            "elbow only to {}",
+            elbow_max.to_degrees()
+        );
+    }
+    std::fs::remove_dir_all(&bag).ok();
+}
