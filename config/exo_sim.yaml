@@ -54,7 +54,7 @@
       duration_std: 0.10            # relative spread of a repetition's duration (HuG-MP: CV 0.10)
       amplitude_std: 0.06           # relative spread of each via posture's distance from rest
       pause_max_s: 0.15             # pause at each via posture, uniform in [0, max]
-      rest_between_s: 0.8           # still time between repetitions
+      rest_between_s: 1.0           # still time between repetitions
       elbow_lead_s: 0.15            # the elbow starts before the shoulder (HuG-MP: 0.10-0.19 s)
       start_spread_s: 0.06          # further random start offset per joint
       tremor_torque: 0.04           # N m, physiological tremor amplitude

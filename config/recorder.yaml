@@ -19,7 +19,7 @@
       start_speed: 0.15         # rad/s (norm over the joints): a repetition starts above this...
       stop_speed: 0.06          # ...and ends below this (hysteresis)
       start_hold_s: 0.03        # speed must stay above start_speed this long to start
-      still_s: 0.35             # and below stop_speed this long to end
+      still_s: 0.6              # and below stop_speed this long to end (longer than a pause at a via posture)
       min_duration_s: 0.6       # shorter movements are not repetitions
       pre_roll_s: 0.1           # samples kept from before the detected start
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate

@@ -175,3 +175,71 @@ fn teaching_session_segments_the_therapists_repetitions() {
     }
     std::fs::remove_dir_all(&bag).ok();
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn explicit_markers_cut_repetitions() {
+    use agree_msgs::std_msgs::msg::String as StringMsg;
+    use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
+    const INFO: NodeInfo = NodeInfo {
+        name: "test_marker",
+        defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
+    };
+    let bag = tmp("markers");
+    let mut exo = node_command("agree_exo_sim", 94);
+    exo.args(["--ros-args", "-p", "max_cycles:=20000"]);
+    let _exo = Proc::spawn("agree_exo_sim", exo);
+    let rec = recorder(
+        94,
+        &bag,
+        &[
+            "-p",
+            "session.enabled:=true",
+            "-p",
+            "session.repetitions:=2",
+            "-p",
+            "session.exercise:=marked",
+        ],
+    );
+    let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_marker"]).unwrap();
+    config.dds.domain_id = 94;
+    let mut node = RosNode::new(&config).unwrap();
+    let marker = node
+        .publisher(agree_runtime::topics::RECORDER_MARKER)
+        .unwrap();
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    for _ in 0..2 {
+        marker
+            .publish(StringMsg {
+                data: "start".into(),
+            })
+            .unwrap();
+        tokio::time::sleep(Duration::from_millis(1200)).await;
+        marker
+            .publish(StringMsg {
+                data: "stop".into(),
+            })
+            .unwrap();
+        tokio::time::sleep(Duration::from_millis(300)).await;
+    }
+    tokio::time::sleep(Duration::from_millis(500)).await;
+    rec.signal(libc::SIGINT);
+    let out = tokio::task::spawn_blocking(move || rec.wait(Duration::from_secs(30)))
+        .await
+        .unwrap();
+    out.expect_success();
+    let r = BagReader::open(&bag).unwrap();
+    let m = r
+        .messages(&Filter {
+            topics: vec!["/agree/demonstrations".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    assert_eq!(m.len(), 1, "{}", out.stderr);
+    let set: DemonstrationSet = agree_msgs::decode(&m[0].data).unwrap();
+    assert_eq!(set.demonstrations.len(), 2);
+    for d in &set.demonstrations {
+        let dur = d.sample_time.last().unwrap() - d.sample_time[0];
+        assert!((1.0..1.5).contains(&dur), "a marked repetition of {dur} s");
+    }
+    std::fs::remove_dir_all(&bag).ok();
+}

@@ -10,7 +10,7 @@ use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ModeCo
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
-use agree_runtime::topics::{contract, DEMONSTRATIONS, MODE, SIM_DEMONSTRATE};
+use agree_runtime::topics::{contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE};
 use agree_runtime::{NodeConfig, QosSpec, RosNode, Shutdown};
 use futures::StreamExt;
 use ros2_client::Publisher;
@@ -30,6 +30,8 @@ struct Sample {
 
 enum Event {
     Sample(Sample),
+    /// An explicit repetition marker (`start` / `stop`) at a receive time, ns.
+    Marker(String, u64),
     Finish,
 }
 
@@ -103,6 +105,183 @@ impl TypeVisitor for Subscribe<'_> {
             }
         });
         self.done = Some(Ok(()));
+    }
+}
+
+/// The teaching session's state: the segmenter and the repetitions so far.
+struct Session {
+    seg: Segmenter,
+    reps: Vec<(agree_data::Repetition, i64)>,
+    joint_names: Vec<String>,
+}
+
+/// Everything the writer thread owns.
+struct Recording {
+    writer: BagWriter,
+    /// (name, ROS type, schema, contract QoS) per recorded topic.
+    topics: Vec<(String, String, &'static str, QosSpec)>,
+    ids: HashMap<usize, TopicId>,
+    received: Vec<u64>,
+    lost: Vec<u64>,
+    last_seq: HashMap<(usize, String), i64>,
+    session: Option<Session>,
+    js_index: Option<usize>,
+    participant: agree_runtime::rustdds::DomainParticipant,
+    demo_pub: Publisher<DemonstrationSet>,
+    mode_pub: Publisher<ModeCommand>,
+    name: String,
+    p: RecorderParams,
+}
+
+impl Recording {
+    fn on_sample(&mut self, s: Sample) -> anyhow::Result<()> {
+        let id = match self.ids.get(&s.topic) {
+            Some(id) => *id,
+            None => {
+                // Asked at the first sample: by then the topic's publishers are discovered.
+                let (t, ty, schema, qos) = &self.topics[s.topic];
+                let id = self.writer.add_topic(
+                    t,
+                    ty,
+                    schema,
+                    offered_qos(&self.participant, t, *qos),
+                )?;
+                self.ids.insert(s.topic, id);
+                id
+            }
+        };
+        self.writer.write(id, s.log_ns, s.publish_ns, &s.data)?;
+        self.received[s.topic] += 1;
+        if let Some(prev) = self.last_seq.insert((s.topic, s.publisher.clone()), s.seq) {
+            if s.seq > prev + 1 {
+                self.lost[s.topic] += (s.seq - prev - 1) as u64;
+            }
+        }
+        if Some(s.topic) != self.js_index {
+            return Ok(());
+        }
+        let Some(session) = self.session.as_mut() else {
+            return Ok(());
+        };
+        let Ok(js) = agree_msgs::decode::<JointState>(&s.data) else {
+            return Ok(());
+        };
+        if session.joint_names.is_empty() {
+            session.joint_names = js.name.clone();
+        }
+        if let Some(rep) =
+            session
+                .seg
+                .push(js.header.stamp.to_secs_f64(), &js.position, &js.velocity)
+        {
+            tracing::info!(
+                "repetition {} recorded: {:.2} s, {} samples",
+                rep.rep,
+                rep.duration(),
+                rep.time.len()
+            );
+            let start_ns = s.log_ns as i64 - (rep.duration() * 1e9) as i64;
+            session.reps.push((rep, start_ns));
+            self.complete_if_done(s.log_ns)?;
+        }
+        Ok(())
+    }
+
+    fn on_marker(&mut self, marker: &str, at: u64) -> anyhow::Result<()> {
+        let Some(session) = self.session.as_mut() else {
+            return Ok(());
+        };
+        let t = at as f64 * 1e-9;
+        match marker.trim() {
+            "start" => session.seg.mark_start(t),
+            "stop" => {
+                if let Some(rep) = session.seg.mark_stop(t) {
+                    tracing::info!(
+                        "repetition {} recorded by marker: {:.2} s",
+                        rep.rep,
+                        rep.duration()
+                    );
+                    let start_ns = at as i64 - (rep.duration() * 1e9) as i64;
+                    session.reps.push((rep, start_ns));
+                    self.complete_if_done(at)?;
+                }
+            }
+            other => tracing::warn!("marker `{other}`: expected start or stop"),
+        }
+        Ok(())
+    }
+
+    /// With all repetitions in: publish the DemonstrationSet, write it into the bag, hold.
+    fn complete_if_done(&mut self, now_ns: u64) -> anyhow::Result<()> {
+        let Some(session) = self.session.as_mut() else {
+            return Ok(());
+        };
+        if session.reps.len() < self.p.session.repetitions as usize {
+            return Ok(());
+        }
+        let reps: Vec<_> = session.reps.drain(..).collect();
+        let set = DemoSet {
+            joint_names: session.joint_names.clone(),
+            repetitions: reps.iter().map(|(r, _)| r.clone()).collect(),
+        };
+        let starts: Vec<i64> = reps.iter().map(|(_, s)| *s).collect();
+        let source = format!("{} teaching session", self.name);
+        let msg = agree_bag::convert::to_message(
+            &set,
+            &self.p.session.exercise,
+            &source,
+            now_ns as i64,
+            &starts,
+        );
+        let topic = format!("/{}", DEMONSTRATIONS.name);
+        let id = self.writer.add_topic(
+            &topic,
+            DemonstrationSet::ROS_TYPE,
+            DemonstrationSet::SCHEMA,
+            vec![DEMONSTRATIONS.qos],
+        )?;
+        self.writer
+            .write(id, now_ns, now_ns, &agree_msgs::encode(&msg)?)?;
+        if let Err(e) = self.demo_pub.publish(msg) {
+            tracing::error!("publishing the DemonstrationSet failed: {e:?}");
+        }
+        tracing::info!(
+            "{} repetitions of {}: DemonstrationSet published on {topic}",
+            reps.len(),
+            self.p.session.exercise
+        );
+        let hold = ModeCommand {
+            mode: ModeCommand::MODE_HOLD,
+            requested_by: self.name.clone(),
+            ..Default::default()
+        };
+        let _ = self.mode_pub.publish(hold);
+        Ok(())
+    }
+
+    fn finish(mut self) -> anyhow::Result<()> {
+        for (i, (t, _, _, _)) in self.topics.iter().enumerate() {
+            tracing::info!(
+                "{t}: {} received, {} lost (sequence gaps)",
+                self.received[i],
+                self.lost[i]
+            );
+            self.writer.set_custom(
+                &format!("agree_recorder.received.{t}"),
+                &self.received[i].to_string(),
+            );
+            self.writer.set_custom(
+                &format!("agree_recorder.lost.{t}"),
+                &self.lost[i].to_string(),
+            );
+        }
+        let info = self.writer.finish()?;
+        tracing::info!(
+            "bag finished: {} messages, {:.3} s",
+            info.message_count,
+            info.duration_ns as f64 * 1e-9
+        );
+        Ok(())
     }
 }
 
@@ -220,7 +399,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
             .then_some((p.storage.max_file_duration_s * 1e9) as u64),
         ..WriterOptions::default()
     };
-    let mut writer = BagWriter::create(std::path::Path::new(&out), opts)?;
+    let writer = BagWriter::create(std::path::Path::new(&out), opts)?;
     let (tx, rx) = mpsc::channel();
     let mut topics = Vec::new();
     for (i, t) in p.topics.iter().enumerate() {
@@ -251,83 +430,66 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let demo_pub: Publisher<DemonstrationSet> = node.publisher(DEMONSTRATIONS)?;
     let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;
     if p.session.enabled {
-        start_session(&node, &p, &mode_pub, &request_pub).await;
-    }
-    // Asked when a topic's first sample arrives: by then its publishers are discovered.
-    let participant = node.context().domain_participant();
-    let name = config.name.clone();
-    let writer_thread = std::thread::Builder::new().name("bag_writer".into()).spawn(move || -> anyhow::Result<()> {
-        let mut ids: HashMap<usize, TopicId> = HashMap::new();
-        let mut received = vec![0u64; topics.len()];
-        let mut lost = vec![0u64; topics.len()];
-        let mut last_seq: HashMap<(usize, String), i64> = HashMap::new();
-        let mut session = p.session.enabled.then(|| (Segmenter::new(p.session.segmenter()), Vec::new()));
-        let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
-        let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
-        loop {
-            let ev = match rx.recv_timeout(flush_every) {
-                Ok(ev) => ev,
-                Err(mpsc::RecvTimeoutError::Timeout) => {
-                    writer.flush()?;
-                    continue;
-                }
-                Err(mpsc::RecvTimeoutError::Disconnected) => Event::Finish,
-            };
-            let s = match ev {
-                Event::Sample(s) => s,
-                Event::Finish => break,
-            };
-            let id = match ids.get(&s.topic) {
-                Some(id) => *id,
-                None => {
-                    let (t, ty, schema, qos) = &topics[s.topic];
-                    let id = writer.add_topic(t, ty, schema, offered_qos(&participant, t, *qos))?;
-                    ids.insert(s.topic, id);
-                    id
-                }
-            };
-            writer.write(id, s.log_ns, s.publish_ns, &s.data)?;
-            received[s.topic] += 1;
-            match last_seq.insert((s.topic, s.publisher), s.seq) {
-                Some(prev) if s.seq > prev + 1 => lost[s.topic] += (s.seq - prev - 1) as u64,
-                _ => {}
-            }
-            if let (Some((seg, reps)), Some(j)) = (session.as_mut(), js_index) {
-                if s.topic == j {
-                    if let Ok(js) = agree_msgs::decode::<JointState>(&s.data) {
-                        let t = js.header.stamp.to_secs_f64();
-                        if let Some(rep) = seg.push(t, &js.position, &js.velocity) {
-                            tracing::info!("repetition {} recorded: {:.2} s, {} samples", rep.rep, rep.duration(), rep.time.len());
-                            let start_ns = s.log_ns as i64 - (rep.duration() * 1e9) as i64;
-                            reps.push((rep, start_ns));
-                            if reps.len() == p.session.repetitions as usize {
-                                let set = DemoSet { joint_names: js.name.clone(), repetitions: reps.iter().map(|(r, _)| r.clone()).collect() };
-                                let starts: Vec<i64> = reps.iter().map(|(_, s)| *s).collect();
-                                let msg = agree_bag::convert::to_message(&set, &p.session.exercise, &format!("{name} teaching session"), s.log_ns as i64, &starts);
-                                let topic = format!("/{}", DEMONSTRATIONS.name);
-                                let id = writer.add_topic(&topic, DemonstrationSet::ROS_TYPE, DemonstrationSet::SCHEMA, vec![DEMONSTRATIONS.qos])?;
-                                writer.write(id, s.log_ns, s.log_ns, &agree_msgs::encode(&msg)?)?;
-                                if let Err(e) = demo_pub.publish(msg) {
-                                    tracing::error!("publishing the DemonstrationSet failed: {e:?}");
-                                }
-                                tracing::info!("{} repetitions of {}: DemonstrationSet published on {topic}", reps.len(), p.session.exercise);
-                                let _ = mode_pub.publish(ModeCommand { mode: ModeCommand::MODE_HOLD, requested_by: name.clone(), ..Default::default() });
-                                reps.clear();
-                            }
+        let markers = node.subscription(RECORDER_MARKER)?;
+        let (tx, shutdown) = (tx.clone(), shutdown.clone());
+        tokio::spawn(async move {
+            let mut stream = Box::pin(markers.async_stream());
+            loop {
+                let item = tokio::select! {
+                    item = stream.next() => item,
+                    _ = shutdown.wait() => return,
+                };
+                match item {
+                    Some(Ok((m, _))) => {
+                        let now = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos()
+                            as u64;
+                        if tx.send(Event::Marker(m.data, now)).is_err() {
+                            return;
                         }
                     }
+                    Some(Err(e)) => tracing::warn!("/agree/recorder/marker: {e:?}"),
+                    None => return,
                 }
             }
-        }
-        for (i, (t, _, _, _)) in topics.iter().enumerate() {
-            tracing::info!("{t}: {} received, {} lost (sequence gaps)", received[i], lost[i]);
-            writer.set_custom(&format!("agree_recorder.received.{t}"), &received[i].to_string());
-            writer.set_custom(&format!("agree_recorder.lost.{t}"), &lost[i].to_string());
-        }
-        let info = writer.finish()?;
-        tracing::info!("bag finished: {} messages, {:.3} s", info.message_count, info.duration_ns as f64 * 1e-9);
-        Ok(())
-    })?;
+        });
+        start_session(&node, &p, &mode_pub, &request_pub).await;
+    }
+    let participant = node.context().domain_participant();
+    let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
+    let mut rec = Recording {
+        session: p.session.enabled.then(|| Session {
+            seg: Segmenter::new(p.session.segmenter()),
+            reps: Vec::new(),
+            joint_names: Vec::new(),
+        }),
+        ids: HashMap::new(),
+        received: vec![0; topics.len()],
+        lost: vec![0; topics.len()],
+        last_seq: HashMap::new(),
+        writer,
+        topics,
+        js_index,
+        participant,
+        demo_pub,
+        mode_pub,
+        name: config.name.clone(),
+        p: p.clone(),
+    };
+    let writer_thread = std::thread::Builder::new()
+        .name("bag_writer".into())
+        .spawn(move || -> anyhow::Result<()> {
+            let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
+            loop {
+                match rx.recv_timeout(flush_every) {
+                    Ok(Event::Sample(s)) => rec.on_sample(s)?,
+                    Ok(Event::Marker(m, at)) => rec.on_marker(&m, at)?,
+                    // Nothing arrived for a flush interval: close the chunk anyway.
+                    Err(mpsc::RecvTimeoutError::Timeout) => rec.writer.flush()?,
+                    Ok(Event::Finish) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                }
+            }
+            rec.finish()
+        })?;
     shutdown.wait().await;
     let _ = tx.send(Event::Finish);
     tokio::task::spawn_blocking(move || writer_thread.join())

@@ -12,7 +12,7 @@ use agree_msgs::agree_msgs::msg::{
 };
 use agree_msgs::rosgraph_msgs::msg::Clock;
 use agree_msgs::sensor_msgs::msg::JointState;
-use agree_msgs::std_msgs::msg::Bool;
+use agree_msgs::std_msgs::msg::{Bool, String as StringMsg};
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use agree_msgs::RosMessage;
 use std::marker::PhantomData;
@@ -69,6 +69,9 @@ pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
 /// Simulator only: ask the virtual therapist for a demonstration.
 pub const SIM_DEMONSTRATE: TopicSpec<DemonstrationRequest> =
     TopicSpec::new("agree/sim/demonstrate", QosSpec::DEFAULT);
+/// Recorder: explicit repetition markers, `start` / `stop` (std_msgs/String).
+pub const RECORDER_MARKER: TopicSpec<StringMsg> =
+    TopicSpec::new("agree/recorder/marker", QosSpec::DEFAULT);
 /// Simulation time. rclcpp's ClockQoS is best effort, keep last 1; a best-effort reader also
 /// matches reliable publishers.
 pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(
@@ -103,6 +106,7 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(PLANNED_TRAJECTORY),
         row(EXERCISE_OUTCOME),
         row(SIM_DEMONSTRATE),
+        row(RECORDER_MARKER),
         row(CLOCK),
     ]
 }
