@@ -11,8 +11,7 @@ use agree_msgs::RosMessage;
 use agree_runtime::topics::{
     ESTOP, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
 };
-use agree_runtime::{NodeConfig, PeriodicLoop, RosNode, Shutdown};
-use futures::StreamExt;
+use agree_runtime::{on_each, NodeConfig, PeriodicLoop, RosNode, Shutdown};
 use ros2_client::Subscription;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -33,22 +32,8 @@ fn forward<M: RosMessage>(
     topic: &'static str,
     shutdown: Shutdown,
 ) {
-    tokio::spawn(async move {
-        let mut stream = Box::pin(sub.async_stream());
-        loop {
-            tokio::select! {
-                item = stream.next() => match item {
-                    Some(Ok((msg, _))) => {
-                        if tx.send(wrap(msg)).is_err() {
-                            return;
-                        }
-                    }
-                    Some(Err(e)) => tracing::warn!("{topic}: {e:?}"),
-                    None => return,
-                },
-                _ = shutdown.wait() => return,
-            }
-        }
+    on_each(sub, topic, shutdown, move |msg, _| {
+        tx.send(wrap(msg)).is_ok()
     });
 }
 

@@ -11,8 +11,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
 use agree_runtime::topics::{contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE};
-use agree_runtime::{NodeConfig, QosSpec, RosNode, Shutdown};
-use futures::StreamExt;
+use agree_runtime::{on_each, NodeConfig, QosSpec, RosNode, Shutdown};
 use ros2_client::Publisher;
 use std::collections::HashMap;
 use std::sync::mpsc;
@@ -59,50 +58,29 @@ impl TypeVisitor for Subscribe<'_> {
                 return;
             }
         };
-        let (tx, index, shutdown, topic) = (
-            self.tx.clone(),
-            self.index,
-            self.shutdown.clone(),
-            self.topic.to_string(),
-        );
-        tokio::spawn(async move {
-            let mut stream = Box::pin(sub.async_stream());
-            loop {
-                let item = tokio::select! {
-                    item = stream.next() => item,
-                    _ = shutdown.wait() => return,
-                };
-                match item {
-                    Some(Ok((msg, info))) => {
-                        let log_ns = agree_msgs::builtin_interfaces::msg::Time::now_system()
-                            .to_nanos() as u64;
-                        let publish_ns = info
-                            .source_timestamp()
-                            .map_or(log_ns, |t| t.to_nanos() as u64);
-                        // The CDR of what arrived: the same fields and layout the publisher sent.
-                        let data = match agree_msgs::encode(&msg) {
-                            Ok(d) => d,
-                            Err(e) => {
-                                tracing::error!("{topic}: cannot encode a received sample: {e}");
-                                continue;
-                            }
-                        };
-                        let s = Sample {
-                            topic: index,
-                            log_ns,
-                            publish_ns,
-                            publisher: format!("{:?}", info.publisher_gid()),
-                            seq: info.sequence_number(),
-                            data,
-                        };
-                        if tx.send(Event::Sample(s)).is_err() {
-                            return;
-                        }
-                    }
-                    Some(Err(e)) => tracing::warn!("{topic}: {e:?}"),
-                    None => return,
+        let (tx, index, topic) = (self.tx.clone(), self.index, self.topic.to_string());
+        on_each(sub, self.topic, self.shutdown.clone(), move |msg, info| {
+            let log_ns = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64;
+            let publish_ns = info
+                .source_timestamp()
+                .map_or(log_ns, |t| t.to_nanos() as u64);
+            // The CDR of what arrived: the same fields and layout the publisher sent.
+            let data = match agree_msgs::encode(&msg) {
+                Ok(d) => d,
+                Err(e) => {
+                    tracing::error!("{topic}: cannot encode a received sample: {e}");
+                    return true;
                 }
-            }
+            };
+            let s = Sample {
+                topic: index,
+                log_ns,
+                publish_ns,
+                publisher: format!("{:?}", info.publisher_gid()),
+                seq: info.sequence_number(),
+                data,
+            };
+            tx.send(Event::Sample(s)).is_ok()
         });
         self.done = Some(Ok(()));
     }
@@ -431,27 +409,16 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;
     if p.session.enabled {
         let markers = node.subscription(RECORDER_MARKER)?;
-        let (tx, shutdown) = (tx.clone(), shutdown.clone());
-        tokio::spawn(async move {
-            let mut stream = Box::pin(markers.async_stream());
-            loop {
-                let item = tokio::select! {
-                    item = stream.next() => item,
-                    _ = shutdown.wait() => return,
-                };
-                match item {
-                    Some(Ok((m, _))) => {
-                        let now = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos()
-                            as u64;
-                        if tx.send(Event::Marker(m.data, now)).is_err() {
-                            return;
-                        }
-                    }
-                    Some(Err(e)) => tracing::warn!("/agree/recorder/marker: {e:?}"),
-                    None => return,
-                }
-            }
-        });
+        let tx = tx.clone();
+        on_each(
+            markers,
+            "/agree/recorder/marker",
+            shutdown.clone(),
+            move |m, _| {
+                let now = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64;
+                tx.send(Event::Marker(m.data, now)).is_ok()
+            },
+        );
         start_session(&node, &p, &mode_pub, &request_pub).await;
     }
     let participant = node.context().domain_participant();

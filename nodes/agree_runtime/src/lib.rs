@@ -17,7 +17,7 @@ pub mod topics;
 pub use args::RosArgs;
 pub use clock::{Clock, PeriodStats, PeriodicLoop};
 pub use context::{DdsConfig, DiscoveryRange};
-pub use node::{NodeConfig, NodeInfo, RosNode, RuntimeError};
+pub use node::{on_each, NodeConfig, NodeInfo, RosNode, RuntimeError};
 pub use params::{check_range, NoParams, NodeParams, ParamError};
 pub use qos::QosSpec;
 pub use shutdown::Shutdown;

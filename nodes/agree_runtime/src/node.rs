@@ -93,6 +93,35 @@ impl<P: NodeParams> NodeConfig<P> {
     }
 }
 
+/// Spawn a task that hands every sample of `sub` to `handle`, until shutdown, the end of the
+/// subscription, or `handle` returning false. Read errors are logged with the topic name.
+pub fn on_each<M: RosMessage>(
+    sub: Subscription<M>,
+    topic: impl Into<String>,
+    shutdown: Shutdown,
+    mut handle: impl FnMut(M, ros2_client::MessageInfo) -> bool + Send + 'static,
+) {
+    let topic = topic.into();
+    tokio::spawn(async move {
+        let mut stream = Box::pin(sub.async_stream());
+        loop {
+            let item = tokio::select! {
+                item = stream.next() => item,
+                _ = shutdown.wait() => return,
+            };
+            match item {
+                Some(Ok((msg, info))) => {
+                    if !handle(msg, info) {
+                        return;
+                    }
+                }
+                Some(Err(e)) => tracing::warn!("{topic}: {e:?}"),
+                None => return,
+            }
+        }
+    });
+}
+
 /// A running node. Create it inside a tokio runtime (it spawns the ROS graph spinner and, with
 /// `use_sim_time`, the `/clock` reader).
 pub struct RosNode {
@@ -143,14 +172,9 @@ impl RosNode {
         if me.clock.is_sim() {
             let sub = me.subscription(CLOCK)?;
             let clock = me.clock.clone();
-            tokio::spawn(async move {
-                let mut stream = Box::pin(sub.async_stream());
-                while let Some(r) = stream.next().await {
-                    match r {
-                        Ok((msg, _)) => clock.set_sim_time(&msg.clock),
-                        Err(e) => tracing::warn!("/clock: {e:?}"),
-                    }
-                }
+            on_each(sub, "/clock", me.shutdown.clone(), move |msg, _| {
+                clock.set_sim_time(&msg.clock);
+                true
             });
         }
         tracing::info!(
