@@ -1,8 +1,11 @@
-//! Learning by demonstration for AGREE (seed 001). So far the pieces the methods are built from and
-//! judged by: trajectory metrics ([`metrics`]), the zero-phase Butterworth filter of the TeP
-//! baseline ([`filter`]) and seed 002's polynomial regression ([`poly`]). The HMM learner and the
-//! node follow.
+//! Learning by demonstration for AGREE (seed 001). So far the building blocks, each tested on its
+//! own: trajectory metrics ([`metrics`]), the zero-phase Butterworth filter of the TeP baseline
+//! ([`filter`]), seed 002's polynomial regression ([`poly`]), LBG vector quantization ([`lbg`]) and
+//! the Bakis HMM with scaled multi-sequence Baum-Welch ([`hmm`]). The learner that joins them and
+//! the node follow.
 
 pub mod filter;
+pub mod hmm;
+pub mod lbg;
 pub mod metrics;
 pub mod poly;
