@@ -87,9 +87,25 @@ impl Hmm {
         }
     }
 
+    /// For each row, the range of columns holding its non-zero transitions (a Bakis row is a
+    /// band), and the same per column. The recursions only visit these: O(T N delta), not O(T N^2).
+    fn support(&self) -> (Vec<std::ops::Range<usize>>, Vec<std::ops::Range<usize>>) {
+        let n = self.states();
+        let span = |nz: &dyn Fn(usize) -> bool| -> std::ops::Range<usize> {
+            match ((0..n).find(|&k| nz(k)), (0..n).rev().find(|&k| nz(k))) {
+                (Some(lo), Some(hi)) => lo..hi + 1,
+                _ => 0..0,
+            }
+        };
+        let rows = (0..n).map(|i| span(&|j| self.a[(i, j)] != 0.0)).collect();
+        let cols = (0..n).map(|j| span(&|i| self.a[(i, j)] != 0.0)).collect();
+        (rows, cols)
+    }
+
     /// Scaled forward procedure (eq. 19-20 with 91-92).
     pub fn forward(&self, obs: &[usize]) -> Result<Forward, HmmError> {
         self.check(obs)?;
+        let (_, cols) = self.support();
         let (n, t_len) = (self.states(), obs.len());
         let mut alpha = DMatrix::zeros(t_len, n);
         let mut c = vec![0.0; t_len];
@@ -98,7 +114,10 @@ impl Hmm {
                 let pred = if t == 0 {
                     self.pi[j]
                 } else {
-                    (0..n).map(|i| alpha[(t - 1, i)] * self.a[(i, j)]).sum()
+                    cols[j]
+                        .clone()
+                        .map(|i| alpha[(t - 1, i)] * self.a[(i, j)])
+                        .sum()
                 };
                 alpha[(t, j)] = pred * self.b[(j, obs[t])];
             }
@@ -119,6 +138,7 @@ impl Hmm {
 
     /// Scaled backward procedure (eq. 24-25) with the forward pass's scale factors.
     fn backward(&self, obs: &[usize], c: &[f64]) -> DMatrix<f64> {
+        let (rows, _) = self.support();
         let (n, t_len) = (self.states(), obs.len());
         let mut beta = DMatrix::zeros(t_len, n);
         for i in 0..n {
@@ -126,7 +146,8 @@ impl Hmm {
         }
         for t in (0..t_len - 1).rev() {
             for i in 0..n {
-                let s: f64 = (0..n)
+                let s: f64 = rows[i]
+                    .clone()
                     .map(|j| self.a[(i, j)] * self.b[(j, obs[t + 1])] * beta[(t + 1, j)])
                     .sum();
                 beta[(t, i)] = s * c[t];
@@ -147,6 +168,7 @@ impl Hmm {
         let mut b_num: DMatrix<f64> = DMatrix::zeros(n, m);
         let mut b_den = vec![0.0; n];
         let mut total = 0.0;
+        let (rows, _) = self.support();
         for obs in seqs {
             let f = self.forward(obs)?;
             total += f.log_likelihood();
@@ -160,7 +182,7 @@ impl Hmm {
                     b_den[i] += gamma;
                     if t + 1 < t_len {
                         a_den[i] += gamma;
-                        for j in 0..n {
+                        for j in rows[i].clone() {
                             if self.a[(i, j)] > 0.0 {
                                 // xi_t(i, j) (eq. 37), scaled.
                                 a_num[(i, j)] += f.alpha[(t, i)]

@@ -1,11 +1,34 @@
-//! Learning by demonstration for AGREE (seed 001). So far the building blocks, each tested on its
-//! own: trajectory metrics ([`metrics`]), the zero-phase Butterworth filter of the TeP baseline
-//! ([`filter`]), seed 002's polynomial regression ([`poly`]), LBG vector quantization ([`lbg`]) and
-//! the Bakis HMM with scaled multi-sequence Baum-Welch ([`hmm`]). The learner that joins them and
-//! the node follow.
+//! Learning by demonstration for AGREE (seed 001) with the TeP and polynomial-regression (seed 002)
+//! baselines, and the metrics that compare them.
+//!
+//! The library modules are pure (no DDS): [`learn::learn`] runs one method on [`input::Demos`]; [`evaluate::evaluate`] scores the result
+//! against the demonstrations. The building blocks are tested on their own: [`metrics`], [`filter`],
+//! [`poly`], [`lbg`], [`hmm`], [`stft`], [`sync`] (Algorithm 1) and [`smooth`] (jerk minimization).
+//! [`run::run`] learns and scores; [`report`] writes what the command leaves on disk, [`plot`] the
+//! plots; [`node`] and [`load`] are the ROS and file adapters.
 
+pub mod config;
+pub mod evaluate;
 pub mod filter;
 pub mod hmm;
+pub mod input;
 pub mod lbg;
+pub mod learn;
+pub mod load;
 pub mod metrics;
+pub mod node;
+pub mod params;
+pub mod plot;
 pub mod poly;
+pub mod report;
+pub mod run;
+pub mod smooth;
+pub mod stft;
+pub mod sync;
+pub mod trajectory;
+
+pub use evaluate::{evaluate, Metrics};
+pub use input::{Demos, InputError};
+pub use learn::{learn, LearnError, Learned, Method};
+pub use params::LearnParams;
+pub use trajectory::Trajectory;

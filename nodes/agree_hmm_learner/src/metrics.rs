@@ -121,14 +121,36 @@ fn jerk(x: &[f64], fs: f64) -> Vec<f64> {
 /// Normalized jerk score of a position profile (seed 001 Eq. 1): sqrt(1/2 * integral j^2 dt *
 /// T^5 / L^2), L the path length. A minimum-jerk reach scores sqrt(360) = 18.97.
 pub fn njs(position: &[f64], fs: f64) -> Result<f64, MetricError> {
-    check("NJS", position, fs, 5)?;
+    njs_path(&[position], fs)
+}
+
+/// NJS of a path with several components (the hand in x, y, z): j^2 = sum of the components'
+/// squared jerks, L = the length of the path.
+pub fn njs_path(components: &[&[f64]], fs: f64) -> Result<f64, MetricError> {
+    let first = components.first().copied().unwrap_or(&[]);
+    for c in components {
+        check("NJS", c, fs, 5)?;
+    }
+    let n = first.len();
     let dt = 1.0 / fs;
-    let length: f64 = position.windows(2).map(|w| (w[1] - w[0]).abs()).sum();
+    let length: f64 = (1..n)
+        .map(|i| {
+            components
+                .iter()
+                .map(|c| (c[i] - c[i - 1]).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .sum();
     if length == 0.0 {
         return Err(MetricError::Zero { metric: "NJS" });
     }
-    let t = (position.len() - 1) as f64 * dt;
-    let integral: f64 = jerk(position, fs).iter().map(|j| j * j).sum::<f64>() * dt;
+    let t = (n - 1) as f64 * dt;
+    let integral: f64 = components
+        .iter()
+        .map(|c| jerk(c, fs).iter().map(|j| j * j).sum::<f64>())
+        .sum::<f64>()
+        * dt;
     Ok((0.5 * integral * t.powi(5) / (length * length)).sqrt())
 }
 

@@ -1,0 +1,38 @@
+# agree_hmm_learner: documented defaults (embedded in the binary; override with --params-file or -p).
+# The model and human groups come from agree_model.yaml (the hand end-point error uses them).
+/**:
+  ros__parameters:
+    method: hmm               # what the node publishes on /agree/learned_trajectory: hmm | tep | poly
+    max_demonstrations: 0     # use the first N repetitions of a set (0 = all; seed 001 used 5)
+    learner:
+      subintervals: 32        # seed 001
+      codebook_size: 16       # LBG codewords per joint (power of two; not given in seed 001)
+      lbg_eps: 0.01           # split factor and relative distortion threshold
+      lbg_max_iter: 100
+      states: 0               # HMM states; 0 = the STFT's key points (clamped to [2, subintervals])
+      stft_window_subintervals: 2
+      stft_hop_subintervals: 1
+      stft_energy_floor: 0.05 # a column with less energy than this fraction of the largest is a pause
+      bakis_delta: 2          # a_ij = 0 unless i <= j <= i + delta
+      baum_welch_max_iter: 100
+      baum_welch_tol: 1.0e-6  # stop when the log-likelihood gains less than this
+      emission_floor: 1.0e-4
+      init_noise: 0.05        # seeded perturbation of the initial emissions
+      onset_fraction: 0.05    # Algorithm 1: a joint starts moving above 5 % of its peak speed
+      shoulder_joints: [shoulder_abduction, shoulder_flexion]
+      elbow_joint: elbow_flexion
+      knot_spacing_s: 0.02    # jerk minimization: quintic spline knots...
+      jerk_cutoff_hz: 2.0     # ...and the frequency the jerk penalty halves (TeP's cut-off)
+      tep_order: 4            # TeP: 4th-order Butterworth, 2 Hz, zero phase (seed 001)
+      tep_cutoff_hz: 2.0
+      tep_demo: 1             # the one demonstration TeP filters (1-based)
+      poly_min_reduction: 5.0e-5  # seed 002: stop raising the order below 0.005 % error reduction
+      poly_max_order: 20
+      # Lead-in/lead-out for a demonstration or result that starts or ends in motion: at most
+      # settle_max_s, long enough to stay under settle_acceleration (rad/s^2) and settle_jerk (rad/s^3).
+      settle_max_s: 0.5
+      settle_acceleration: 2.0
+      settle_jerk: 20.0
+      rest_velocity: 1.0e-4   # rad/s: at rest below this...
+      rest_acceleration: 1.0e-3  # ...and this (rad/s^2)
+      seed: 0

@@ -1,0 +1,85 @@
+//! The issue's benchmark: 5 demonstrations x 4 joints x 5 s at 1 kHz learned end to end (HMM
+//! pipeline: time scaling, codebooks, STFT, Baum-Welch, composition, synchronization, jerk
+//! minimization, settling), plus the baselines and the scoring for comparison. Prints figures.
+//!
+//! cargo bench -p agree_hmm_learner --bench learn
+
+use agree_hmm_learner::learn::{learn, Method};
+use agree_hmm_learner::{evaluate, Demos, LearnParams};
+use rand::{Rng, SeedableRng};
+use std::time::Instant;
+
+/// A reach out and back per joint: two minimum-jerk segments with per-demo amplitude, timing and
+/// a small tremor, so that the demonstrations differ as a therapist's do.
+fn demos(n: usize, seconds: f64, fs: f64, seed: u64) -> Demos {
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let samples = (seconds * fs) as usize;
+    let mj = |s: f64| {
+        let s = s.clamp(0.0, 1.0);
+        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
+    };
+    let demos = (0..n)
+        .map(|_| {
+            (0..4)
+                .map(|j| {
+                    let amp = (0.4 + 0.2 * j as f64) * (1.0 + 0.1 * rng.random::<f64>());
+                    let start = 0.3 + 0.1 * j as f64 + 0.1 * rng.random::<f64>();
+                    let mid = 2.4 + 0.2 * rng.random::<f64>();
+                    let tremor = 0.002 * rng.random::<f64>();
+                    (0..samples)
+                        .map(|i| {
+                            let t = i as f64 / fs;
+                            amp * (mj((t - start) / 1.8) - mj((t - mid) / 1.8))
+                                + tremor * (2.0 * std::f64::consts::PI * 9.0 * t).sin()
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    Demos {
+        joint_names: agree_msgs::JOINT_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        fs,
+        demos,
+    }
+}
+
+fn main() {
+    let d = demos(5, 5.0, 1000.0, 1);
+    let p = LearnParams::default();
+    let reps = 20;
+    for method in Method::ALL {
+        let mut times = Vec::new();
+        let mut last = None;
+        for _ in 0..reps {
+            let t0 = Instant::now();
+            let l = learn(&d, method, &p, &mut |_| {}).expect("learns");
+            times.push(t0.elapsed().as_secs_f64() * 1e3);
+            last = Some(l);
+        }
+        times.sort_by(f64::total_cmp);
+        let l = last.unwrap();
+        let t0 = Instant::now();
+        let m = evaluate(
+            &l.trajectory,
+            &d,
+            None,
+            Some((&[0, 1], 3)),
+            p.onset_fraction,
+        );
+        let eval_ms = t0.elapsed().as_secs_f64() * 1e3;
+        println!(
+            "{:>4}: 5 demos x 4 joints x 5 s at 1 kHz: median {:.1} ms, min {:.1} ms, max {:.1} ms \
+             over {reps} runs (target < 100 ms for hmm); scoring {:.1} ms; mean NJS {:.1}",
+            method.name(),
+            times[reps / 2],
+            times[0],
+            times[reps - 1],
+            eval_ms,
+            m.mean_njs().unwrap_or(f64::NAN)
+        );
+    }
+}

@@ -1,0 +1,93 @@
+//! Parameters of the agree_hmm_learner node and command (defaults: `config/hmm_learner.yaml` and
+//! `config/agree_model.yaml`).
+
+use crate::learn::Method;
+use crate::params::LearnParams;
+use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
+use serde::Deserialize;
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "agree_hmm_learner",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/hmm_learner.yaml",
+            include_str!("../../../config/hmm_learner.yaml"),
+        ),
+    ],
+};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnerNodeParams {
+    pub method: String,
+    pub max_demonstrations: usize,
+    pub learner: LearnParams,
+    pub model: ModelParams,
+    pub human: HumanParams,
+}
+
+impl LearnerNodeParams {
+    pub fn method(&self) -> Method {
+        Method::parse(&self.method).expect("validated")
+    }
+
+    pub fn arm_model(&self) -> ArmModel {
+        ArmModel::new(&self.model, &self.human).expect("validated")
+    }
+}
+
+impl NodeParams for LearnerNodeParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        let invalid = |name: &str, message: String| ParamError::Invalid {
+            name: name.to_string(),
+            origin: "the merged parameters".to_string(),
+            message,
+        };
+        if Method::parse(&self.method).is_none() {
+            return Err(invalid(
+                "method",
+                format!("{:?}: expected hmm, tep or poly", self.method),
+            ));
+        }
+        self.learner
+            .check()
+            .map_err(|e| invalid(&format!("learner.{}", e.field), e.message))?;
+        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_config_file_holds_the_library_defaults() {
+        let c =
+            NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, ["agree_hmm_learner"]).unwrap();
+        assert_eq!(c.params.learner, LearnParams::default());
+        assert_eq!(c.params.method(), Method::Hmm);
+    }
+
+    #[test]
+    fn a_bad_value_is_named() {
+        let e = NodeConfig::<LearnerNodeParams>::from_args(
+            &NODE_INFO,
+            ["x", "--ros-args", "-p", "learner.codebook_size:=12"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("learner.codebook_size"), "{e}");
+        let e = NodeConfig::<LearnerNodeParams>::from_args(
+            &NODE_INFO,
+            ["x", "--ros-args", "-p", "method:=dmp"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("method"), "{e}");
+    }
+}

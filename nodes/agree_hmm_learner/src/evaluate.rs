@@ -1,0 +1,149 @@
+//! Scores of a learned trajectory against the demonstrations it came from (seed 001 section IV):
+//! end-point error in joint space and at the hand (through the AGREE kinematics), NJS, mean jerk,
+//! SPARC and LDLJ per joint and at the hand, and the shoulder-elbow start difference.
+
+use crate::input::Demos;
+use crate::metrics::{ldlj, mean_jerk, njs, njs_path, sal};
+use crate::sync::shoulder_elbow_delay;
+use crate::trajectory::Trajectory;
+use agree_model::ArmModel;
+use serde::Serialize;
+
+/// A metric that cannot be computed (a joint that does not move has no NJS) is None.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    pub duration_s: f64,
+    /// Final point minus the demonstrations' mean final point, rad, per joint.
+    pub end_point_error: Vec<f64>,
+    /// The same for the first point.
+    pub start_point_error: Vec<f64>,
+    /// Distance of the final hand position from the demonstrations' mean final hand position, m.
+    pub hand_end_point_error: Option<f64>,
+    pub njs: Vec<Option<f64>>,
+    /// rad/s^3.
+    pub mean_jerk: Vec<Option<f64>>,
+    /// SPARC of each joint's speed (20 Hz, threshold 0.05, padding 4).
+    pub sparc: Vec<Option<f64>>,
+    pub ldlj: Vec<Option<f64>>,
+    pub hand_njs: Option<f64>,
+    pub hand_sparc: Option<f64>,
+    /// Elbow start minus shoulder start, s, in this trajectory and on average in the demonstrations.
+    pub shoulder_elbow_delay: Option<f64>,
+    pub demo_shoulder_elbow_delay: Option<f64>,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+impl Metrics {
+    /// Mean over the joints where the metric exists.
+    pub fn mean_njs(&self) -> Option<f64> {
+        mean(self.njs.iter().flatten().copied())
+    }
+
+    pub fn mean_sparc(&self) -> Option<f64> {
+        mean(self.sparc.iter().flatten().copied())
+    }
+}
+
+/// The model's joint order for the trajectory's names; None when the names are not the model's.
+fn model_order(names: &[String], model: &ArmModel) -> Option<Vec<usize>> {
+    model
+        .joint_names
+        .iter()
+        .map(|m| names.iter().position(|n| n == m))
+        .collect()
+}
+
+/// `sync` = Algorithm 1's (shoulder joints, elbow joint), when the input has them.
+pub fn evaluate(
+    t: &Trajectory,
+    demos: &Demos,
+    model: Option<&ArmModel>,
+    sync: Option<(&[usize], usize)>,
+    onset_fraction: f64,
+) -> Metrics {
+    let fs = t.fs;
+    let joints = t.position.len();
+    let n_demos = demos.demos.len() as f64;
+    let mean_at = |j: usize, last: bool| -> f64 {
+        demos
+            .demos
+            .iter()
+            .map(|d| if last { d[j][d[j].len() - 1] } else { d[j][0] })
+            .sum::<f64>()
+            / n_demos
+    };
+    let end = t.len().saturating_sub(1);
+    let end_point_error = (0..joints)
+        .map(|j| t.position[j][end] - mean_at(j, true))
+        .collect();
+    let start_point_error = (0..joints)
+        .map(|j| t.position[j][0] - mean_at(j, false))
+        .collect();
+    let speed = |j: usize| -> Vec<f64> { t.velocity[j].iter().map(|v| v.abs()).collect() };
+    let njs_j = (0..joints).map(|j| njs(&t.position[j], fs).ok()).collect();
+    let mean_jerk_j = (0..joints)
+        .map(|j| mean_jerk(&t.position[j], fs).ok())
+        .collect();
+    let sparc_j = (0..joints).map(|j| sal(&speed(j), fs).ok()).collect();
+    let ldlj_j = (0..joints).map(|j| ldlj(&speed(j), fs).ok()).collect();
+
+    let order = model.and_then(|m| model_order(&t.joint_names, m).map(|o| (m, o)));
+    let (mut hand_end_point_error, mut hand_njs, mut hand_sparc) = (None, None, None);
+    if let Some((m, order)) = order {
+        let q_of =
+            |get: &dyn Fn(usize) -> f64| -> Vec<f64> { order.iter().map(|&j| get(j)).collect() };
+        let hand: Vec<[f64; 3]> = (0..t.len())
+            .map(|i| {
+                let p = m.hand_position(&q_of(&|j| t.position[j][i]));
+                [p.x, p.y, p.z]
+            })
+            .collect();
+        let demo_end = demos
+            .demos
+            .iter()
+            .map(|d| m.hand_position(&q_of(&|j| d[j][d[j].len() - 1])))
+            .fold(nalgebra::Vector3::zeros(), |acc, p| acc + p)
+            / n_demos;
+        let last = hand[end];
+        hand_end_point_error =
+            Some((nalgebra::Vector3::new(last[0], last[1], last[2]) - demo_end).norm());
+        let comps: Vec<Vec<f64>> = (0..3)
+            .map(|c| hand.iter().map(|p| p[c]).collect())
+            .collect();
+        let refs: Vec<&[f64]> = comps.iter().map(|c| c.as_slice()).collect();
+        hand_njs = njs_path(&refs, fs).ok();
+        let hand_speed: Vec<f64> = (0..t.len())
+            .map(|i| m.hand_speed(&q_of(&|j| t.position[j][i]), &q_of(&|j| t.velocity[j][i])))
+            .collect();
+        hand_sparc = sal(&hand_speed, fs).ok();
+    }
+    let (mut delay, mut demo_delay) = (None, None);
+    if let Some((shoulder, elbow)) = sync {
+        delay = shoulder_elbow_delay(&t.position, shoulder, elbow, onset_fraction).map(|d| d / fs);
+        demo_delay = mean(
+            demos
+                .demos
+                .iter()
+                .filter_map(|d| shoulder_elbow_delay(d, shoulder, elbow, onset_fraction)),
+        )
+        .map(|d| d / demos.fs);
+    }
+    Metrics {
+        duration_s: t.duration(),
+        end_point_error,
+        start_point_error,
+        hand_end_point_error,
+        njs: njs_j,
+        mean_jerk: mean_jerk_j,
+        sparc: sparc_j,
+        ldlj: ldlj_j,
+        hand_njs,
+        hand_sparc,
+        shoulder_elbow_delay: delay,
+        demo_shoulder_elbow_delay: demo_delay,
+    }
+}

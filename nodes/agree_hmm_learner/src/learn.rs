@@ -1,0 +1,427 @@
+//! The three methods on one set of demonstrations: HMM learning by demonstration (seed 001), TeP
+//! (one filtered demonstration) and polynomial regression (seed 002).
+
+use crate::filter::{butterworth_lowpass, filtfilt};
+use crate::hmm::{Hmm, HmmError};
+use crate::input::{Demos, InputError};
+use crate::lbg::{lbg, LbgError};
+use crate::params::{LearnParams, ParamsError};
+use crate::poly::fit_auto;
+use crate::smooth::{min_jerk_spline, SmoothParams};
+use crate::stft::key_points;
+use crate::sync::{synchronize, SyncReport};
+use crate::trajectory::{differentiate, Settling, Trajectory};
+use rand::{Rng, SeedableRng};
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Hmm,
+    Tep,
+    Poly,
+}
+
+impl Method {
+    pub const ALL: [Method; 3] = [Method::Hmm, Method::Tep, Method::Poly];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Hmm => "hmm",
+            Method::Tep => "tep",
+            Method::Poly => "poly",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Method> {
+        Method::ALL.into_iter().find(|m| m.name() == s)
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum LearnError {
+    #[error(transparent)]
+    Input(#[from] InputError),
+    #[error(transparent)]
+    Params(#[from] ParamsError),
+    #[error("joint {joint}: {source}")]
+    Codebook { joint: String, source: LbgError },
+    #[error("joint {joint}: {source}")]
+    Hmm { joint: String, source: HmmError },
+    #[error("joint {joint}: the jerk minimization has no solution")]
+    Smoothing { joint: String },
+    #[error("joint {joint}: too few samples for a polynomial fit")]
+    Poly { joint: String },
+    #[error("learner.tep_demo: demonstration {want} does not exist ({have} given)")]
+    TepDemo { want: usize, have: usize },
+}
+
+/// The trained model of one joint and what it concluded, as report.json shows it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JointModel {
+    pub joint: String,
+    pub states: usize,
+    /// Active STFT columns (key points) before clamping to [2, subintervals].
+    pub stft_key_points: usize,
+    pub stft_columns: usize,
+    pub codebook: Vec<Vec<f64>>,
+    /// LBG distortion at 1, 2, 4, ... codewords.
+    pub codebook_distortion: Vec<f64>,
+    /// Symbol sequence of every demonstration.
+    pub symbols: Vec<Vec<usize>>,
+    pub pi: Vec<f64>,
+    pub a: Vec<Vec<f64>>,
+    pub b: Vec<Vec<f64>>,
+    /// Baum-Welch total log-likelihood per iteration.
+    pub training_log_likelihood: Vec<f64>,
+    /// log P(O_n | lambda) of every demonstration.
+    pub log_likelihood: Vec<f64>,
+    /// 1-based.
+    pub preferred_demo: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HmmReport {
+    /// Samples of every demonstration after time scaling.
+    pub mean_length: usize,
+    pub joints: Vec<JointModel>,
+    /// Algorithm 1, delays in s (elbow onset minus shoulder onset).
+    pub sync: Option<SyncSeconds>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SyncSeconds {
+    pub demo_delay_s: Option<f64>,
+    pub composed_delay_s: Option<f64>,
+    pub elbow_shift_s: f64,
+}
+
+/// What a method did beyond its trajectory.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Details {
+    Hmm(Box<HmmReport>),
+    Tep { demo: usize },
+    Poly { orders: Vec<usize>, mse: Vec<f64> },
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Learned {
+    pub method: Method,
+    pub trajectory: Trajectory,
+    pub details: Details,
+    pub settling: Settling,
+}
+
+/// Run one method. `progress` is told each finished step (name), for a command-line progress bar.
+pub fn learn(
+    demos: &Demos,
+    method: Method,
+    p: &LearnParams,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Learned, LearnError> {
+    p.check()?;
+    demos.validate(p.subintervals)?;
+    let mut out = match method {
+        Method::Hmm => learn_hmm(demos, p, progress)?,
+        Method::Tep => tep(demos, p)?,
+        Method::Poly => poly(demos, p)?,
+    };
+    out.settling = out.trajectory.settle(&p.settle());
+    progress(method.name());
+    Ok(out)
+}
+
+/// Demonstrations that start or end in motion (a recording cut without its rest, as HuG-MP's with
+/// idle time removed) get the same quintic lead-in from rest and lead-out to rest that a played
+/// trajectory gets, before any method sees them: every method then learns a movement from rest to
+/// rest. End velocity and acceleration are read from a low-passed copy (the TeP filter), so sensor
+/// noise does not set them. Returns the prepared demonstrations and what was added to each.
+pub fn bring_to_rest(demos: &Demos, p: &LearnParams) -> (Demos, Vec<Settling>) {
+    let sections = butterworth_lowpass(p.tep_order, p.tep_cutoff_hz, demos.fs);
+    let mut out = demos.clone();
+    let mut added = Vec::new();
+    for d in out.demos.iter_mut() {
+        let smooth: Vec<Vec<f64>> = d.iter().map(|x| filtfilt(&sections, x)).collect();
+        let velocity: Vec<Vec<f64>> = smooth.iter().map(|x| differentiate(x, demos.fs)).collect();
+        let acceleration = velocity
+            .iter()
+            .map(|v| differentiate(v, demos.fs))
+            .collect();
+        let mut t = Trajectory {
+            joint_names: demos.joint_names.clone(),
+            fs: demos.fs,
+            position: std::mem::take(d),
+            velocity,
+            acceleration,
+        };
+        added.push(t.settle(&p.settle()));
+        *d = t.position;
+    }
+    (out, added)
+}
+
+/// One feature vector per subinterval of one joint: mean position (normalized by the joint's range
+/// over all demonstrations) and mean velocity (normalized by its peak speed).
+fn features(scaled: &[Vec<Vec<f64>>], joint: usize, k: usize) -> Vec<Vec<Vec<f64>>> {
+    let (mut lo, mut hi, mut vmax) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    let vel: Vec<Vec<f64>> = scaled
+        .iter()
+        .map(|d| differentiate(&d[joint], 1.0))
+        .collect();
+    for (d, v) in scaled.iter().zip(&vel) {
+        for x in &d[joint] {
+            lo = lo.min(*x);
+            hi = hi.max(*x);
+        }
+        vmax = v.iter().fold(vmax, |m, x| m.max(x.abs()));
+    }
+    let range = if hi - lo > 0.0 { hi - lo } else { 1.0 };
+    let vmax = if vmax > 0.0 { vmax } else { 1.0 };
+    scaled
+        .iter()
+        .zip(&vel)
+        .map(|(d, v)| {
+            let n = d[joint].len();
+            (0..k)
+                .map(|s| {
+                    let (a, b) = (s * n / k, ((s + 1) * n / k).max(s * n / k + 1));
+                    let len = (b - a) as f64;
+                    let pos = d[joint][a..b].iter().map(|x| (x - lo) / range).sum::<f64>() / len;
+                    let vel = v[a..b].iter().sum::<f64>() / len / vmax;
+                    vec![pos, vel]
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Initial emissions: subintervals spread evenly over the states (left to right), each state's
+/// symbol histogram, floored, perturbed by the seeded noise and normalized.
+fn initial_model(
+    states: usize,
+    symbols: usize,
+    seqs: &[Vec<usize>],
+    p: &LearnParams,
+    rng: &mut impl Rng,
+) -> Hmm {
+    let mut h = Hmm::bakis(states, symbols, p.bakis_delta);
+    let mut counts = vec![vec![0.0; symbols]; states];
+    for seq in seqs {
+        for (t, s) in seq.iter().enumerate() {
+            counts[t * states / seq.len()][*s] += 1.0;
+        }
+    }
+    for (i, row) in counts.iter().enumerate() {
+        let total: f64 = row.iter().sum();
+        let mut probs: Vec<f64> = row
+            .iter()
+            .map(|c| {
+                let base = (c + 1e-3) / (total + 1e-3 * symbols as f64);
+                base * (1.0 + p.init_noise * rng.random::<f64>())
+            })
+            .collect();
+        let sum: f64 = probs.iter().sum();
+        probs.iter_mut().for_each(|x| *x /= sum);
+        for (k, v) in probs.into_iter().enumerate() {
+            h.b[(i, k)] = v;
+        }
+    }
+    h
+}
+
+fn learn_hmm(
+    demos: &Demos,
+    p: &LearnParams,
+    progress: &mut dyn FnMut(&str),
+) -> Result<Learned, LearnError> {
+    let scaled = demos.time_scaled();
+    let mean_length = scaled[0][0].len();
+    let k = p.subintervals;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
+    let mut joints = Vec::new();
+    for (j, name) in demos.joint_names.iter().enumerate() {
+        let feats = features(&scaled, j, k);
+        let all: Vec<Vec<f64>> = feats.iter().flatten().cloned().collect();
+        let (cb, distortion) =
+            lbg(&all, p.codebook_size, p.lbg_eps, p.lbg_max_iter).map_err(|source| {
+                LearnError::Codebook {
+                    joint: name.clone(),
+                    source,
+                }
+            })?;
+        let symbols: Vec<Vec<usize>> = feats
+            .iter()
+            .map(|f| f.iter().map(|v| cb.quantize(v)).collect())
+            .collect();
+        // States from the STFT of the mean velocity over the demonstrations.
+        let mean_vel: Vec<f64> = {
+            let vels: Vec<Vec<f64>> = scaled
+                .iter()
+                .map(|d| differentiate(&d[j], demos.fs))
+                .collect();
+            (0..mean_length)
+                .map(|i| vels.iter().map(|v| v[i]).sum::<f64>() / vels.len() as f64)
+                .collect()
+        };
+        let sub = (mean_length / k).max(1);
+        let kp = key_points(
+            &mean_vel,
+            sub * p.stft_window_subintervals,
+            sub * p.stft_hop_subintervals,
+            p.stft_energy_floor,
+        );
+        let states = if p.states > 0 {
+            p.states
+        } else {
+            kp.active.clamp(2, k)
+        };
+        let hmm_err = |source| LearnError::Hmm {
+            joint: name.clone(),
+            source,
+        };
+        let mut h = initial_model(states, p.codebook_size, &symbols, p, &mut rng);
+        let history = h
+            .train(
+                &symbols,
+                p.baum_welch_max_iter,
+                p.baum_welch_tol,
+                p.emission_floor,
+            )
+            .map_err(hmm_err)?;
+        let ll: Vec<f64> = symbols
+            .iter()
+            .map(|s| h.log_likelihood(s))
+            .collect::<Result<_, _>>()
+            .map_err(hmm_err)?;
+        // argmax, the first on ties.
+        let preferred = ll
+            .iter()
+            .enumerate()
+            .fold(0, |best, (n, v)| if *v > ll[best] { n } else { best });
+        joints.push(JointModel {
+            joint: name.clone(),
+            states,
+            stft_key_points: kp.active,
+            stft_columns: kp.columns,
+            codebook: cb.codewords.clone(),
+            codebook_distortion: distortion,
+            symbols,
+            pi: h.pi.clone(),
+            a: (0..states)
+                .map(|r| h.a.row(r).iter().copied().collect())
+                .collect(),
+            b: (0..states)
+                .map(|r| h.b.row(r).iter().copied().collect())
+                .collect(),
+            training_log_likelihood: history,
+            log_likelihood: ll,
+            preferred_demo: preferred + 1,
+        });
+        progress(name);
+    }
+    // Composition of the per-joint preferences, then Algorithm 1.
+    let mut composed: Vec<Vec<f64>> = joints
+        .iter()
+        .enumerate()
+        .map(|(j, m)| scaled[m.preferred_demo - 1][j].clone())
+        .collect();
+    let sync = sync_indices(&demos.joint_names, p).map(|(shoulder, elbow)| {
+        let r: SyncReport = synchronize(&mut composed, &scaled, &shoulder, elbow, p.onset_fraction);
+        SyncSeconds {
+            demo_delay_s: r.demo_delay.map(|d| d / demos.fs),
+            composed_delay_s: r.composed_delay.map(|d| d / demos.fs),
+            elbow_shift_s: r.elbow_shift as f64 / demos.fs,
+        }
+    });
+    // Jerk minimization keeping the end points.
+    let sp = SmoothParams::from_cutoff(p.knot_spacing_s, p.jerk_cutoff_hz);
+    let splines = composed
+        .iter()
+        .zip(&demos.joint_names)
+        .map(|(x, name)| {
+            min_jerk_spline(x, demos.fs, &sp).ok_or_else(|| LearnError::Smoothing {
+                joint: name.clone(),
+            })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = composed[0].len();
+    let trajectory = Trajectory::from_splines(demos.joint_names.clone(), demos.fs, &splines, n);
+    Ok(Learned {
+        method: Method::Hmm,
+        trajectory,
+        details: Details::Hmm(Box::new(HmmReport {
+            mean_length,
+            joints,
+            sync,
+        })),
+        settling: Settling::default(),
+    })
+}
+
+/// Algorithm 1's joints by name; None when the input lacks them (synchronization is skipped).
+pub fn sync_indices(names: &[String], p: &LearnParams) -> Option<(Vec<usize>, usize)> {
+    let find = |n: &str| names.iter().position(|x| x == n);
+    let shoulder = p
+        .shoulder_joints
+        .iter()
+        .map(|n| find(n))
+        .collect::<Option<Vec<_>>>()?;
+    Some((shoulder, find(&p.elbow_joint)?))
+}
+
+/// TeP: one demonstration through the zero-phase Butterworth filter.
+fn tep(demos: &Demos, p: &LearnParams) -> Result<Learned, LearnError> {
+    let d = demos.demos.get(p.tep_demo - 1).ok_or(LearnError::TepDemo {
+        want: p.tep_demo,
+        have: demos.demos.len(),
+    })?;
+    let sections = butterworth_lowpass(p.tep_order, p.tep_cutoff_hz, demos.fs);
+    let position = d.iter().map(|x| filtfilt(&sections, x)).collect();
+    Ok(Learned {
+        method: Method::Tep,
+        trajectory: Trajectory::from_positions(demos.joint_names.clone(), demos.fs, position),
+        details: Details::Tep { demo: p.tep_demo },
+        settling: Settling::default(),
+    })
+}
+
+/// Seed 002: per joint one polynomial in normalized time through all demonstrations, played over
+/// the demonstrations' mean duration.
+fn poly(demos: &Demos, p: &LearnParams) -> Result<Learned, LearnError> {
+    let scaled = demos.time_scaled();
+    let n = scaled[0][0].len();
+    let duration = (n - 1) as f64 / demos.fs;
+    let (mut orders, mut mse) = (Vec::new(), Vec::new());
+    let mut tr = Trajectory {
+        joint_names: demos.joint_names.clone(),
+        fs: demos.fs,
+        position: Vec::new(),
+        velocity: Vec::new(),
+        acceleration: Vec::new(),
+    };
+    for (j, name) in demos.joint_names.iter().enumerate() {
+        // Each demonstration with its own normalized time (seed 002), not the time-scaled copy.
+        let per_demo: Vec<Vec<f64>> = demos.demos.iter().map(|d| d[j].clone()).collect();
+        let fit = fit_auto(&per_demo, p.poly_min_reduction, p.poly_max_order).ok_or_else(|| {
+            LearnError::Poly {
+                joint: name.clone(),
+            }
+        })?;
+        let s_of = |i: usize| i as f64 / (n - 1) as f64;
+        let pva: Vec<[f64; 3]> = (0..n).map(|i| fit.eval_derivatives(s_of(i))).collect();
+        tr.position.push(pva.iter().map(|v| v[0]).collect());
+        tr.velocity
+            .push(pva.iter().map(|v| v[1] / duration).collect());
+        tr.acceleration
+            .push(pva.iter().map(|v| v[2] / (duration * duration)).collect());
+        orders.push(fit.order());
+        mse.push(fit.mse);
+    }
+    Ok(Learned {
+        method: Method::Poly,
+        trajectory: tr,
+        details: Details::Poly { orders, mse },
+        settling: Settling::default(),
+    })
+}

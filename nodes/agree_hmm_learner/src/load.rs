@@ -1,0 +1,124 @@
+//! Reading demonstrations for `agree_hmm_learner learn`: a HuG-MP-layout CSV, or a rosbag2 bag
+//! holding a DemonstrationSet (what the recorder publishes) or a raw JointState stream (cut into
+//! repetitions by the recorder's segmenter, with its default thresholds).
+
+use agree_bag::{BagReader, Filter};
+use agree_data::{DemoSet, Repetition};
+use agree_msgs::agree_msgs::msg::DemonstrationSet;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::RosMessage;
+use agree_recorder::segment::{SegmentParams, Segmenter};
+use anyhow::{bail, Context};
+use std::path::Path;
+
+/// Where the demonstrations came from, for the report.
+pub struct Loaded {
+    pub set: DemoSet,
+    pub source: String,
+}
+
+pub fn load(path: &Path, segment: &SegmentParams) -> anyhow::Result<Loaded> {
+    let is_csv = path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
+    if is_csv {
+        let set = agree_data::read_csv(path)?;
+        return Ok(Loaded {
+            set,
+            source: format!("CSV {}", path.display()),
+        });
+    }
+    if !path.exists() {
+        bail!("--input {}: no such file or directory", path.display());
+    }
+    let bag = BagReader::open(path).with_context(|| {
+        format!(
+            "--input {}: not a CSV and not a readable bag",
+            path.display()
+        )
+    })?;
+    let info = bag.info();
+    if let Some(t) = info
+        .topics
+        .iter()
+        .find(|t| t.ros_type == DemonstrationSet::ROS_TYPE)
+    {
+        let set = agree_bag::convert::export_demoset(path, &t.name)?;
+        return Ok(Loaded {
+            set,
+            source: format!("bag {} ({})", path.display(), t.name),
+        });
+    }
+    let Some(t) = info
+        .topics
+        .iter()
+        .find(|t| t.ros_type == JointState::ROS_TYPE)
+    else {
+        bail!(
+            "--input {}: the bag has neither a DemonstrationSet nor a JointState topic",
+            path.display()
+        );
+    };
+    let msgs = bag.messages(&Filter {
+        topics: vec![t.name.clone()],
+        ..Filter::default()
+    })?;
+    let mut seg = Segmenter::new(segment.clone());
+    let mut names: Vec<String> = Vec::new();
+    let mut reps: Vec<Repetition> = Vec::new();
+    let mut prev: Option<(f64, Vec<f64>)> = None;
+    let t0 = msgs.first().map_or(0, |m| m.log_time);
+    for m in &msgs {
+        let js: JointState = agree_msgs::decode(&m.data)
+            .with_context(|| format!("{}: message at log time {}", t.name, m.log_time))?;
+        if names.is_empty() {
+            names = js.name.clone();
+        } else if js.name != names {
+            bail!("{}: joint names change at log time {}", t.name, m.log_time);
+        }
+        let time = (m.log_time - t0) as f64 * 1e-9;
+        // The published velocity when there is one, else a backward difference.
+        let qd = if js.velocity.len() == js.position.len() {
+            js.velocity.clone()
+        } else {
+            match &prev {
+                Some((tp, qp)) if time > *tp => js
+                    .position
+                    .iter()
+                    .zip(qp)
+                    .map(|(a, b)| (a - b) / (time - tp))
+                    .collect(),
+                _ => vec![0.0; js.position.len()],
+            }
+        };
+        if let Some(r) = seg.push(time, &js.position, &qd) {
+            reps.push(r);
+        }
+        prev = Some((time, js.position));
+    }
+    if reps.is_empty() {
+        bail!(
+            "{}: no repetition found in {} JointState samples (the recorder's segmenter found no movement)",
+            t.name,
+            msgs.len()
+        );
+    }
+    Ok(Loaded {
+        set: DemoSet {
+            joint_names: names,
+            repetitions: reps,
+        },
+        source: format!("bag {} ({}, segmented)", path.display(), t.name),
+    })
+}
+
+/// The recorder's segmentation thresholds (its `session.*` defaults), so a JointState bag is cut
+/// into repetitions exactly as the recorder would have cut it live.
+pub fn recorder_segmenter() -> anyhow::Result<SegmentParams> {
+    let info = &agree_recorder::params::NODE_INFO;
+    let c = agree_runtime::NodeConfig::<agree_recorder::params::RecorderParams>::from_args(
+        info,
+        [info.name],
+    )?;
+    Ok(c.params.session.segmenter())
+}

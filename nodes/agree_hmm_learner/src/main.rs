@@ -1,0 +1,187 @@
+//! `agree_hmm_learner`: the learning node (by default; ROS args after --ros-args) and the `learn`
+//! command that learns from a bag or CSV into a directory of results.
+
+use agree_hmm_learner::config::{LearnerNodeParams, NODE_INFO};
+use agree_hmm_learner::report::{summary_line, write_comparison, write_method, RunInfo};
+use agree_hmm_learner::run::run;
+use agree_hmm_learner::{Demos, Method};
+use agree_runtime::NodeConfig;
+use anyhow::Context;
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "HMM learning by demonstration for AGREE, with the TeP and regression baselines \
+             (node by default; ROS args after --ros-args)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum MethodArg {
+    Hmm,
+    Tep,
+    Poly,
+    All,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Learn from demonstrations and write trajectory.csv, report.json and plot.svg.
+    Learn {
+        /// A bag (DemonstrationSet, or JointState cut into repetitions) or a CSV in the HuG-MP
+        /// layout (rep, t_s, one column per joint with _deg or _rad).
+        #[arg(long)]
+        input: PathBuf,
+        /// `all` writes one subdirectory per method and a comparison.
+        #[arg(long, value_enum, default_value_t = MethodArg::Hmm)]
+        method: MethodArg,
+        /// Seed of the learner (default: the learner.seed parameter).
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Use the first N repetitions (default: the max_demonstrations parameter; 0 = all).
+        #[arg(long)]
+        demos: Option<usize>,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    agree_runtime::exit_code(run_main())
+}
+
+/// A bar that appears only once a run has taken more than a second.
+struct Progress {
+    start: Instant,
+    total: u64,
+    done: u64,
+    bar: Option<ProgressBar>,
+}
+
+impl Progress {
+    fn step(&mut self, what: &str) {
+        self.done += 1;
+        if self.bar.is_none() && self.start.elapsed() > Duration::from_secs(1) {
+            let bar = ProgressBar::new(self.total);
+            bar.set_style(
+                ProgressStyle::with_template("{elapsed:>4} [{bar:30}] {pos}/{len} {msg}")
+                    .expect("valid template"),
+            );
+            self.bar = Some(bar);
+        }
+        if let Some(b) = &self.bar {
+            b.set_position(self.done);
+            b.set_message(what.to_string());
+        }
+    }
+}
+
+fn run_main() -> anyhow::Result<()> {
+    let config = NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, std::env::args())?;
+    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let cli = Cli::parse_from(&config.args.user_args);
+    let Some(Command::Learn {
+        input,
+        method,
+        seed,
+        demos,
+        out,
+    }) = cli.command
+    else {
+        return tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?
+            .block_on(agree_hmm_learner::node::run_node(config));
+    };
+    let p = &config.params;
+    let mut learner = p.learner.clone();
+    if let Some(s) = seed {
+        learner.seed = s;
+    }
+    let segment = agree_hmm_learner::load::recorder_segmenter()?;
+    let loaded = agree_hmm_learner::load::load(&input, &segment)?;
+    let mut set = loaded.set;
+    let max = demos.unwrap_or(p.max_demonstrations);
+    if max > 0 {
+        set.repetitions.truncate(max);
+    }
+    let demos =
+        Demos::from_demoset(&set).with_context(|| format!("--input {}", input.display()))?;
+    let methods: Vec<Method> = match method {
+        MethodArg::Hmm => vec![Method::Hmm],
+        MethodArg::Tep => vec![Method::Tep],
+        MethodArg::Poly => vec![Method::Poly],
+        MethodArg::All => Method::ALL.to_vec(),
+    };
+    let model = p.arm_model();
+    let mut progress = Progress {
+        start: Instant::now(),
+        total: methods
+            .iter()
+            .map(|m| {
+                if *m == Method::Hmm {
+                    demos.joint_names.len() as u64 + 1
+                } else {
+                    1
+                }
+            })
+            .sum(),
+        done: 0,
+        bar: None,
+    };
+    let input_text = input.display().to_string();
+    let info = RunInfo {
+        input: &input_text,
+        source: &loaded.source,
+        params: &learner,
+    };
+    let mut outcomes = Vec::new();
+    for m in &methods {
+        let o = run(&demos, *m, &learner, Some(&model), &mut |s| {
+            progress.step(s)
+        })
+        .with_context(|| format!("{} on {}", m.name(), input.display()))?;
+        let dir = if methods.len() > 1 {
+            out.join(m.name())
+        } else {
+            out.clone()
+        };
+        write_method(&dir, &info, &demos, &o)?;
+        outcomes.push(o);
+    }
+    if let Some(b) = progress.bar.take() {
+        b.finish_and_clear();
+    }
+    if methods.len() > 1 {
+        std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+        write_comparison(&out, &info, &demos, &outcomes)?;
+    }
+    println!(
+        "{} demonstrations of {} joints at {} Hz from {}",
+        demos.demos.len(),
+        demos.joint_names.len(),
+        demos.fs,
+        loaded.source
+    );
+    for o in &outcomes {
+        println!(
+            "{:>4}: {:.2} s trajectory in {:.1} ms: {}",
+            o.learned.method.name(),
+            o.learned.trajectory.duration(),
+            o.computation_time_s * 1e3,
+            summary_line(o)
+        );
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}

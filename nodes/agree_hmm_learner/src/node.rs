@@ -1,0 +1,125 @@
+//! The DDS side of agree_hmm_learner: every DemonstrationSet on `/agree/demonstrations` is learned
+//! on a worker thread (learning must not stall the DDS callbacks) and the result is published on
+//! `/agree/learned_trajectory` with its method and metrics. A set that cannot be learned is logged
+//! with the reason and nothing is published: the player keeps the last good trajectory.
+
+use crate::config::LearnerNodeParams;
+use crate::input::Demos;
+use crate::run::{run, Outcome};
+use agree_msgs::agree_msgs::msg::{DemonstrationSet, LearnedTrajectory, TrajectoryMetrics};
+use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
+use agree_msgs::std_msgs::msg::Header;
+use agree_msgs::trajectory_msgs::msg::{JointTrajectory, JointTrajectoryPoint};
+use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
+use agree_runtime::{on_each, NodeConfig, RosNode};
+use std::sync::mpsc;
+
+/// The trajectory as a JointTrajectory: one point per sample with positions, velocities and
+/// accelerations, times from the start.
+pub fn joint_trajectory(o: &Outcome, header: Header) -> JointTrajectory {
+    let t = &o.learned.trajectory;
+    JointTrajectory {
+        header,
+        joint_names: t.joint_names.clone(),
+        points: (0..t.len())
+            .map(|i| JointTrajectoryPoint {
+                positions: t.position.iter().map(|x| x[i]).collect(),
+                velocities: t.velocity.iter().map(|x| x[i]).collect(),
+                accelerations: t.acceleration.iter().map(|x| x[i]).collect(),
+                effort: Vec::new(),
+                time_from_start: RosDuration::from_secs_f64(i as f64 / t.fs),
+            })
+            .collect(),
+    }
+}
+
+/// Metrics on the wire; a metric that does not exist is NaN.
+pub fn metrics_message(o: &Outcome) -> TrajectoryMetrics {
+    let m = &o.metrics;
+    let nan = |v: &[Option<f64>]| v.iter().map(|x| x.unwrap_or(f64::NAN)).collect();
+    TrajectoryMetrics {
+        end_point_error: m.end_point_error.clone(),
+        hand_end_point_error: m.hand_end_point_error.unwrap_or(f64::NAN),
+        njs: nan(&m.njs),
+        mean_jerk: nan(&m.mean_jerk),
+        sparc: nan(&m.sparc),
+        ldlj: nan(&m.ldlj),
+        shoulder_elbow_delay: m.shoulder_elbow_delay.unwrap_or(f64::NAN),
+        computation_time: o.computation_time_s,
+    }
+}
+
+/// Learn one received set; Err is a message for the log.
+pub fn learn_set(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Outcome, String> {
+    let mut demo_set = agree_bag::convert::from_message(set)?;
+    if p.max_demonstrations > 0 {
+        demo_set.repetitions.truncate(p.max_demonstrations);
+    }
+    let demos = Demos::from_demoset(&demo_set).map_err(|e| e.to_string())?;
+    let model = p.arm_model();
+    run(&demos, p.method(), &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
+}
+
+pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
+    let mut node = RosNode::new(&config)?;
+    let publisher = node.publisher(LEARNED_TRAJECTORY)?;
+    let sub = node.subscription(DEMONSTRATIONS)?;
+    let shutdown = node.shutdown();
+    let clock = node.clock();
+    let topic = node.resolve(DEMONSTRATIONS.name)?;
+    let (tx, rx) = mpsc::channel::<DemonstrationSet>();
+    on_each(sub, topic.clone(), shutdown.clone(), move |msg, _| {
+        tx.send(msg).is_ok()
+    });
+    let p = config.params.clone();
+    let out_topic = node.resolve(LEARNED_TRAJECTORY.name)?;
+    tracing::info!(
+        "learning {} from {topic}, publishing on {out_topic}",
+        p.method
+    );
+    let worker_shutdown = shutdown.clone();
+    let worker = std::thread::Builder::new()
+        .name("learner".into())
+        .spawn(move || {
+            while !worker_shutdown.is_requested() {
+                let Ok(set) = rx.recv_timeout(std::time::Duration::from_millis(100)) else {
+                    continue;
+                };
+                let n = set.demonstrations.len();
+                match learn_set(&p, &set) {
+                    Ok(o) => {
+                        let header = Header {
+                            stamp: clock.now(),
+                            frame_id: String::new(),
+                        };
+                        let msg = LearnedTrajectory {
+                            header: header.clone(),
+                            exercise: set.exercise.clone(),
+                            method: o.learned.method.name().to_string(),
+                            trajectory: joint_trajectory(&o, header),
+                            metrics: metrics_message(&o),
+                        };
+                        tracing::info!(
+                            "{}: {} from {n} demonstrations in {:.0} ms ({:.1} s, {})",
+                            set.exercise,
+                            p.method,
+                            o.computation_time_s * 1e3,
+                            o.learned.trajectory.duration(),
+                            crate::report::summary_line(&o)
+                        );
+                        if let Err(e) = publisher.publish(msg) {
+                            tracing::error!("{out_topic}: publish failed: {e:?}");
+                        }
+                    }
+                    Err(e) => {
+                        tracing::error!("{}: {n} demonstrations not learned: {e}", set.exercise)
+                    }
+                }
+            }
+        })?;
+    shutdown.wait().await;
+    worker
+        .join()
+        .map_err(|_| anyhow::anyhow!("the learner thread panicked"))?;
+    Ok(())
+}

@@ -1,0 +1,198 @@
+//! Every parameter of the learner, with seed 001's values where the paper gives one. The node reads
+//! them from `config/hmm_learner.yaml` (group `learner`); the library defaults are the same values.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct LearnParams {
+    /// Subintervals per joint trajectory (seed 001: 32).
+    pub subintervals: usize,
+    /// Codewords per joint, a power of two (not given in seed 001).
+    pub codebook_size: usize,
+    /// LBG splitting factor and relative distortion threshold (0.01).
+    pub lbg_eps: f64,
+    pub lbg_max_iter: usize,
+    /// HMM states; 0 = from the STFT (seed 001: the number of STFT columns).
+    pub states: usize,
+    /// STFT window and hop in subintervals of the time-scaled trajectory.
+    pub stft_window_subintervals: usize,
+    pub stft_hop_subintervals: usize,
+    /// A column counts as a key point when its energy is at least this fraction of the largest.
+    pub stft_energy_floor: f64,
+    /// Bakis band: a_ij = 0 unless i <= j <= i + delta.
+    pub bakis_delta: usize,
+    pub baum_welch_max_iter: usize,
+    /// Stop when the total log-likelihood improves by less than this.
+    pub baum_welch_tol: f64,
+    /// Floor of the emission probabilities (keeps an unseen symbol possible).
+    pub emission_floor: f64,
+    /// Seeded relative perturbation of the initial emission probabilities.
+    pub init_noise: f64,
+    /// A joint starts moving when its speed exceeds this fraction of its peak (seed 001: 5 %).
+    pub onset_fraction: f64,
+    /// Algorithm 1's shoulder joints (abduction and flexion) and elbow joint, by name.
+    pub shoulder_joints: Vec<String>,
+    pub elbow_joint: String,
+    /// Jerk minimization: spline knot spacing (s) and the frequency the jerk penalty halves (Hz).
+    pub knot_spacing_s: f64,
+    pub jerk_cutoff_hz: f64,
+    /// TeP: Butterworth order and cut-off (seed 001: 4th order, 2 Hz), demonstration used (1-based).
+    pub tep_order: usize,
+    pub tep_cutoff_hz: f64,
+    pub tep_demo: usize,
+    /// Regression (seed 002): stop raising the order below this relative error reduction.
+    pub poly_min_reduction: f64,
+    pub poly_max_order: usize,
+    /// Lead-in/lead-out for a demonstration or result that starts or ends in motion: longest
+    /// duration (s), and the deceleration (rad/s^2) and jerk (rad/s^3) that set its length.
+    pub settle_max_s: f64,
+    pub settle_acceleration: f64,
+    pub settle_jerk: f64,
+    /// Largest |velocity| (rad/s) and |acceleration| (rad/s^2) that counts as rest at the ends.
+    pub rest_velocity: f64,
+    pub rest_acceleration: f64,
+    /// Seed of the initial emission perturbation.
+    pub seed: u64,
+}
+
+impl Default for LearnParams {
+    fn default() -> Self {
+        LearnParams {
+            subintervals: 32,
+            codebook_size: 16,
+            lbg_eps: 0.01,
+            lbg_max_iter: 100,
+            states: 0,
+            stft_window_subintervals: 2,
+            stft_hop_subintervals: 1,
+            stft_energy_floor: 0.05,
+            bakis_delta: 2,
+            baum_welch_max_iter: 100,
+            baum_welch_tol: 1e-6,
+            emission_floor: 1e-4,
+            init_noise: 0.05,
+            onset_fraction: 0.05,
+            shoulder_joints: vec!["shoulder_abduction".into(), "shoulder_flexion".into()],
+            elbow_joint: "elbow_flexion".into(),
+            knot_spacing_s: 0.02,
+            jerk_cutoff_hz: 2.0,
+            tep_order: 4,
+            tep_cutoff_hz: 2.0,
+            tep_demo: 1,
+            poly_min_reduction: 5e-5,
+            poly_max_order: 20,
+            settle_max_s: 0.5,
+            settle_acceleration: 2.0,
+            settle_jerk: 20.0,
+            rest_velocity: 1e-4,
+            rest_acceleration: 1e-3,
+            seed: 0,
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+#[error("learner.{field}: {message}")]
+pub struct ParamsError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl LearnParams {
+    pub fn settle(&self) -> crate::trajectory::SettleParams {
+        crate::trajectory::SettleParams {
+            max_s: self.settle_max_s,
+            acceleration: self.settle_acceleration,
+            jerk: self.settle_jerk,
+            rest_velocity: self.rest_velocity,
+            rest_acceleration: self.rest_acceleration,
+        }
+    }
+
+    /// Values the algorithms cannot work with, named by their parameter.
+    pub fn check(&self) -> Result<(), ParamsError> {
+        let bad = |field: &'static str, message: String| Err(ParamsError { field, message });
+        if self.subintervals < 2 {
+            return bad(
+                "subintervals",
+                format!("{} must be at least 2", self.subintervals),
+            );
+        }
+        if self.codebook_size == 0 || !self.codebook_size.is_power_of_two() {
+            return bad(
+                "codebook_size",
+                format!("{} must be a power of two", self.codebook_size),
+            );
+        }
+        for (field, v) in [
+            ("lbg_eps", self.lbg_eps),
+            ("stft_energy_floor", self.stft_energy_floor),
+            ("onset_fraction", self.onset_fraction),
+        ] {
+            if !(v > 0.0 && v < 1.0) {
+                return bad(field, format!("{v} must be in (0, 1)"));
+            }
+        }
+        for (field, v) in [
+            ("knot_spacing_s", self.knot_spacing_s),
+            ("jerk_cutoff_hz", self.jerk_cutoff_hz),
+            ("tep_cutoff_hz", self.tep_cutoff_hz),
+            ("settle_max_s", self.settle_max_s),
+            ("settle_acceleration", self.settle_acceleration),
+            ("settle_jerk", self.settle_jerk),
+        ] {
+            if !(v > 0.0 && v.is_finite()) {
+                return bad(field, format!("{v} must be positive"));
+            }
+        }
+        for (field, v) in [
+            ("emission_floor", self.emission_floor),
+            ("init_noise", self.init_noise),
+            ("baum_welch_tol", self.baum_welch_tol),
+            ("poly_min_reduction", self.poly_min_reduction),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return bad(field, format!("{v} must be zero or positive"));
+            }
+        }
+        if self.stft_window_subintervals == 0 || self.stft_hop_subintervals == 0 {
+            return bad(
+                "stft_window_subintervals",
+                "window and hop must be at least one subinterval".into(),
+            );
+        }
+        if self.jerk_cutoff_hz * self.knot_spacing_s >= 0.5 {
+            return bad(
+                "jerk_cutoff_hz",
+                format!(
+                    "{} Hz is above the knots' Nyquist frequency {} Hz (knot_spacing_s)",
+                    self.jerk_cutoff_hz,
+                    0.5 / self.knot_spacing_s
+                ),
+            );
+        }
+        if self.bakis_delta == 0 {
+            return bad(
+                "bakis_delta",
+                "0 would forbid leaving the first state".into(),
+            );
+        }
+        if self.tep_order == 0 || !self.tep_order.is_multiple_of(2) {
+            return bad(
+                "tep_order",
+                format!("{} must be even and positive", self.tep_order),
+            );
+        }
+        if self.tep_demo == 0 {
+            return bad("tep_demo", "demonstrations are numbered from 1".into());
+        }
+        if self.states == 1 {
+            return bad(
+                "states",
+                "a left-right model needs at least 2 states (0 = from the STFT)".into(),
+            );
+        }
+        Ok(())
+    }
+}
