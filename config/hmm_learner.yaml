@@ -35,4 +35,9 @@
       settle_jerk: 20.0
       rest_velocity: 1.0e-4   # rad/s: at rest below this...
       rest_acceleration: 1.0e-3  # ...and this (rad/s^2)
+      # Screening: leave out a demonstration whose duration is outside [min, max] x the median,
+      # or whose start or end posture is further than this from the median posture on any joint.
+      min_duration_ratio: 0.5
+      max_duration_ratio: 2.0
+      max_posture_deviation_deg: 30.0
       seed: 0

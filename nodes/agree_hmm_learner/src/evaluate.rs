@@ -147,3 +147,67 @@ pub fn evaluate(
         demo_shoulder_elbow_delay: demo_delay,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{LearnerNodeParams, NODE_INFO};
+    use agree_runtime::NodeConfig;
+
+    fn model() -> ArmModel {
+        NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, ["t"])
+            .unwrap()
+            .params
+            .arm_model()
+    }
+
+    fn reach(elbow_end: f64) -> Vec<Vec<f64>> {
+        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let ends = [-0.3, -0.8, 0.1, elbow_end];
+        ends.iter()
+            .map(|e| (0..=150).map(|i| e * mj(i as f64 / 150.0)).collect())
+            .collect()
+    }
+
+    #[test]
+    fn end_point_errors_in_joint_and_hand_space() {
+        let m = model();
+        let names: Vec<String> = m.joint_names.clone();
+        let demos = Demos {
+            joint_names: names.clone(),
+            fs: 100.0,
+            demos: vec![reach(1.0), reach(1.2)],
+        };
+        // A trajectory ending at the mean posture has no error.
+        let t = Trajectory::from_positions(names.clone(), 100.0, reach(1.1));
+        let e = evaluate(&t, &demos, Some(&m), Some((&[0, 1], 3)), 0.05);
+        assert!(e.end_point_error.iter().all(|v| v.abs() < 1e-12));
+        // The hand error of the demos' two end points averages their hand positions.
+        let hand = |q: &[f64]| m.hand_position(q);
+        let mean = (hand(&[-0.3, -0.8, 0.1, 1.0]) + hand(&[-0.3, -0.8, 0.1, 1.2])) / 2.0;
+        let want = (hand(&[-0.3, -0.8, 0.1, 1.1]) - mean).norm();
+        assert!((e.hand_end_point_error.unwrap() - want).abs() < 1e-12);
+        // An elbow 0.1 rad short: the joint error says so, and the hand misses by centimetres.
+        let short = Trajectory::from_positions(names, 100.0, reach(1.0));
+        let e = evaluate(&short, &demos, Some(&m), Some((&[0, 1], 3)), 0.05);
+        assert!((e.end_point_error[3] + 0.1).abs() < 1e-12);
+        let miss = e.hand_end_point_error.unwrap();
+        assert!(miss > 0.01 && miss < 0.05, "{miss}");
+        // Minimum-jerk joints: NJS near 18.97 each; all joints start together.
+        for v in e.njs.iter().flatten() {
+            assert!((v - 18.97).abs() < 1.0, "{v}");
+        }
+        assert_eq!(e.shoulder_elbow_delay, Some(0.0));
+    }
+
+    #[test]
+    fn hand_njs_of_a_straight_reach_is_the_one_dimensional_value() {
+        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let x: Vec<f64> = (0..=1000).map(|i| 0.3 * mj(i as f64 / 1000.0)).collect();
+        let y: Vec<f64> = x.iter().map(|v| 0.5 * v).collect();
+        let z: Vec<f64> = x.iter().map(|v| -0.2 * v).collect();
+        let one = njs(&x, 1000.0).unwrap();
+        let three = njs_path(&[&x, &y, &z], 1000.0).unwrap();
+        assert!((one - three).abs() < 1e-9 * one, "{one} vs {three}");
+    }
+}

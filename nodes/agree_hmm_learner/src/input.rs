@@ -32,6 +32,8 @@ pub enum InputError {
     Constant { demo: usize },
     #[error("demonstration {demo}: sample times must increase strictly (sample {sample})")]
     Time { demo: usize, sample: usize },
+    #[error("fewer than 2 demonstrations are left after screening: {0}")]
+    Screened(String),
     #[error("there are no joint names")]
     NoJoints,
 }
@@ -181,6 +183,92 @@ impl Demos {
     }
 }
 
+/// A demonstration left out by [`Demos::screen`], numbered from 1 in the input.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Excluded {
+    pub demo: usize,
+    pub reason: String,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+impl Demos {
+    /// Leave out repetitions that are not the exercise: a duration outside [min_ratio, max_ratio]
+    /// times the median, or a start or end posture further than `max_dev` (rad) from the median
+    /// posture on some joint. Returns the kept demonstrations, their input numbers (1-based) and
+    /// the reasons for the others.
+    pub fn screen(
+        &self,
+        min_ratio: f64,
+        max_ratio: f64,
+        max_dev: f64,
+    ) -> (Demos, Vec<usize>, Vec<Excluded>) {
+        let n = self.demos.len();
+        let med_len = median((0..n).map(|k| self.len(k) as f64).collect());
+        let joints = self.joint_names.len();
+        let med_at = |j: usize, last: bool| {
+            median(
+                self.demos
+                    .iter()
+                    .map(|d| if last { d[j][d[j].len() - 1] } else { d[j][0] })
+                    .collect(),
+            )
+        };
+        let starts: Vec<f64> = (0..joints).map(|j| med_at(j, false)).collect();
+        let ends: Vec<f64> = (0..joints).map(|j| med_at(j, true)).collect();
+        let (mut kept, mut numbers, mut excluded) = (Vec::new(), Vec::new(), Vec::new());
+        for (k, d) in self.demos.iter().enumerate() {
+            let ratio = self.len(k) as f64 / med_len;
+            let mut reason = None;
+            if ratio < min_ratio || ratio > max_ratio {
+                reason = Some(format!(
+                    "lasts {:.2} s, {:.0} % of the median {:.2} s",
+                    (self.len(k) - 1) as f64 / self.fs,
+                    ratio * 100.0,
+                    (med_len - 1.0) / self.fs
+                ));
+            }
+            for j in 0..joints {
+                if reason.is_some() {
+                    break;
+                }
+                for (what, x, m) in [
+                    ("starts", d[j][0], starts[j]),
+                    ("ends", d[j][d[j].len() - 1], ends[j]),
+                ] {
+                    if (x - m).abs() > max_dev {
+                        reason = Some(format!(
+                            "{what} {:.0} deg from the median {} posture",
+                            (x - m).abs().to_degrees(),
+                            self.joint_names[j]
+                        ));
+                        break;
+                    }
+                }
+            }
+            match reason {
+                Some(reason) => excluded.push(Excluded {
+                    demo: k + 1,
+                    reason,
+                }),
+                None => {
+                    kept.push(d.clone());
+                    numbers.push(k + 1);
+                }
+            }
+        }
+        let out = Demos {
+            joint_names: self.joint_names.clone(),
+            fs: self.fs,
+            demos: kept,
+        };
+        (out, numbers, excluded)
+    }
+}
+
 /// Linear resampling of x to n samples spanning the same interval (first and last kept).
 pub fn resample(x: &[f64], n: usize) -> Vec<f64> {
     if x.len() == n || x.len() < 2 || n < 2 {
@@ -277,6 +365,32 @@ mod tests {
         let mut still = demos(&[100, 100]);
         still.demos[1][0] = vec![0.2; 100];
         assert_eq!(still.validate(32), Err(InputError::Constant { demo: 2 }));
+    }
+
+    #[test]
+    fn screening_leaves_out_a_repetition_cut_short() {
+        let mut d = demos(&[100, 104, 98, 30, 101]);
+        // Demonstration 5 ends elsewhere.
+        d.demos[4][0].iter_mut().for_each(|x| *x += 0.0);
+        let last = d.demos[4][0].len() - 1;
+        d.demos[4][0][last] = 2.0;
+        let (kept, numbers, excluded) = d.screen(0.5, 2.0, 30f64.to_radians());
+        assert_eq!(numbers, vec![1, 2, 3]);
+        assert_eq!(kept.demos.len(), 3);
+        assert_eq!(excluded[0].demo, 4);
+        assert!(
+            excluded[0].reason.contains("lasts 0.29 s"),
+            "{}",
+            excluded[0].reason
+        );
+        assert_eq!(excluded[1].demo, 5);
+        assert!(
+            excluded[1]
+                .reason
+                .starts_with("ends 58 deg from the median a"),
+            "{}",
+            excluded[1].reason
+        );
     }
 
     #[test]

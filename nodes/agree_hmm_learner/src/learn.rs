@@ -76,7 +76,8 @@ pub struct JointModel {
     pub training_log_likelihood: Vec<f64>,
     /// log P(O_n | lambda) of every demonstration.
     pub log_likelihood: Vec<f64>,
-    /// 1-based.
+    /// 1-based among the demonstrations used (report.json's `used_demonstrations` gives their
+    /// numbers in the input).
     pub preferred_demo: usize,
 }
 
@@ -424,4 +425,121 @@ fn poly(demos: &Demos, p: &LearnParams) -> Result<Learned, LearnError> {
         details: Details::Poly { orders, mse },
         settling: Settling::default(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Five reaches of four joints; demonstration `odd` gets an extra back-and-forth in the middle.
+    fn reaches(odd: usize) -> Demos {
+        let fs = 100.0;
+        let mj = |s: f64| {
+            let s = s.clamp(0.0, 1.0);
+            10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
+        };
+        let demos = (0..5)
+            .map(|n| {
+                let len = 200 + 7 * n;
+                (0..4)
+                    .map(|j| {
+                        (0..len)
+                            .map(|i| {
+                                let s = i as f64 / (len - 1) as f64;
+                                let amp = 0.5 + 0.1 * j as f64 + 0.01 * n as f64;
+                                let bump = if n == odd {
+                                    0.25 * (-((s - 0.5) / 0.06).powi(2)).exp()
+                                } else {
+                                    0.0
+                                };
+                                amp * mj((s - 0.1 - 0.02 * j as f64) / 0.7) + bump
+                            })
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect();
+        Demos {
+            joint_names: agree_msgs::JOINT_NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            fs,
+            demos,
+        }
+    }
+
+    fn hmm_report(l: &Learned) -> &HmmReport {
+        match &l.details {
+            Details::Hmm(h) => h,
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn the_odd_demonstration_is_never_preferred() {
+        let p = LearnParams::default();
+        for odd in [0, 2, 4] {
+            let l = learn(&reaches(odd), Method::Hmm, &p, &mut |_| {}).unwrap();
+            for j in &hmm_report(&l).joints {
+                assert_ne!(
+                    j.preferred_demo,
+                    odd + 1,
+                    "joint {}: {:?}",
+                    j.joint,
+                    j.log_likelihood
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn deterministic_for_a_seed_and_from_rest_to_rest() {
+        let d = reaches(1);
+        let p = LearnParams::default();
+        let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
+        let b = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
+        assert_eq!(a, b);
+        let t = &a.trajectory;
+        assert!(t.starts_and_ends_at_rest(1e-9, 1e-9));
+        // Jerk minimization keeps the composed end points: the preferred demonstrations' ends.
+        for (j, m) in hmm_report(&a).joints.iter().enumerate() {
+            let demo = &d.demos[m.preferred_demo - 1][j];
+            assert!((t.position[j][0] - demo[0]).abs() < 1e-12);
+            assert!((t.position[j][t.len() - 1] - demo[demo.len() - 1]).abs() < 1e-12);
+        }
+        // Every method ends at rest after settling.
+        for m in Method::ALL {
+            let l = learn(&d, m, &p, &mut |_| {}).unwrap();
+            assert!(
+                l.trajectory
+                    .starts_and_ends_at_rest(p.rest_velocity, p.rest_acceleration),
+                "{}",
+                m.name()
+            );
+        }
+    }
+
+    #[test]
+    fn a_different_seed_trains_from_a_different_start() {
+        let d = reaches(3);
+        let p = LearnParams::default();
+        let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
+        let b = learn(&d, Method::Hmm, &LearnParams { seed: 9, ..p }, &mut |_| {}).unwrap();
+        assert_ne!(hmm_report(&a).joints[0].b, hmm_report(&b).joints[0].b);
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let d = reaches(0);
+        let p = LearnParams {
+            codebook_size: 12,
+            ..LearnParams::default()
+        };
+        let e = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "learner.codebook_size: 12 must be a power of two"
+        );
+    }
 }

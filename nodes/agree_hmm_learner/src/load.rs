@@ -17,7 +17,9 @@ pub struct Loaded {
     pub source: String,
 }
 
-pub fn load(path: &Path, segment: &SegmentParams) -> anyhow::Result<Loaded> {
+/// `topic`: which bag topic to read; None = the first DemonstrationSet topic, else the first
+/// JointState topic.
+pub fn load(path: &Path, topic: Option<&str>, segment: &SegmentParams) -> anyhow::Result<Loaded> {
     let is_csv = path
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
@@ -38,25 +40,33 @@ pub fn load(path: &Path, segment: &SegmentParams) -> anyhow::Result<Loaded> {
         )
     })?;
     let info = bag.info();
-    if let Some(t) = info
-        .topics
-        .iter()
-        .find(|t| t.ros_type == DemonstrationSet::ROS_TYPE)
-    {
+    if let Some(name) = topic {
+        if !info.topics.iter().any(|t| t.name == name) {
+            let names: Vec<&str> = info.topics.iter().map(|t| t.name.as_str()).collect();
+            bail!(
+                "--topic {name}: not in the bag {} (it has {})",
+                path.display(),
+                names.join(", ")
+            );
+        }
+    }
+    let chosen = |ros_type: &str| {
+        info.topics
+            .iter()
+            .find(|t| t.ros_type == ros_type && topic.is_none_or(|n| n == t.name))
+    };
+    if let Some(t) = chosen(DemonstrationSet::ROS_TYPE) {
         let set = agree_bag::convert::export_demoset(path, &t.name)?;
         return Ok(Loaded {
             set,
             source: format!("bag {} ({})", path.display(), t.name),
         });
     }
-    let Some(t) = info
-        .topics
-        .iter()
-        .find(|t| t.ros_type == JointState::ROS_TYPE)
-    else {
+    let Some(t) = chosen(JointState::ROS_TYPE) else {
         bail!(
-            "--input {}: the bag has neither a DemonstrationSet nor a JointState topic",
-            path.display()
+            "--input {}: {} is neither a DemonstrationSet nor a JointState topic",
+            path.display(),
+            topic.unwrap_or("the bag has no topic that")
         );
     };
     let msgs = bag.messages(&Filter {

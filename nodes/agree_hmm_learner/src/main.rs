@@ -40,6 +40,9 @@ enum Command {
         /// layout (rep, t_s, one column per joint with _deg or _rad).
         #[arg(long)]
         input: PathBuf,
+        /// Bag topic to read (default: the DemonstrationSet topic, else the JointState topic).
+        #[arg(long)]
+        topic: Option<String>,
         /// `all` writes one subdirectory per method and a comparison.
         #[arg(long, value_enum, default_value_t = MethodArg::Hmm)]
         method: MethodArg,
@@ -91,6 +94,7 @@ fn run_main() -> anyhow::Result<()> {
     let cli = Cli::parse_from(&config.args.user_args);
     let Some(Command::Learn {
         input,
+        topic,
         method,
         seed,
         demos,
@@ -109,7 +113,7 @@ fn run_main() -> anyhow::Result<()> {
         learner.seed = s;
     }
     let segment = agree_hmm_learner::load::recorder_segmenter()?;
-    let loaded = agree_hmm_learner::load::load(&input, &segment)?;
+    let loaded = agree_hmm_learner::load::load(&input, topic.as_deref(), &segment)?;
     let mut set = loaded.set;
     let max = demos.unwrap_or(p.max_demonstrations);
     if max > 0 {

@@ -128,8 +128,16 @@ pub fn njs(position: &[f64], fs: f64) -> Result<f64, MetricError> {
 /// squared jerks, L = the length of the path.
 pub fn njs_path(components: &[&[f64]], fs: f64) -> Result<f64, MetricError> {
     let first = components.first().copied().unwrap_or(&[]);
+    check("NJS", first, fs, 5)?;
     for c in components {
         check("NJS", c, fs, 5)?;
+        if c.len() != first.len() {
+            return Err(MetricError::TooShort {
+                metric: "NJS (components of different lengths)",
+                min: first.len(),
+                got: c.len(),
+            });
+        }
     }
     let n = first.len();
     let dt = 1.0 / fs;

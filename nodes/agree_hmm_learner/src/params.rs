@@ -52,6 +52,12 @@ pub struct LearnParams {
     /// Largest |velocity| (rad/s) and |acceleration| (rad/s^2) that counts as rest at the ends.
     pub rest_velocity: f64,
     pub rest_acceleration: f64,
+    /// Screening: a demonstration is left out when its duration is outside [min, max] times the
+    /// median duration, or its start or end posture is further than `max_posture_deviation_deg`
+    /// from the median posture on any joint (a repetition cut short, or a different movement).
+    pub min_duration_ratio: f64,
+    pub max_duration_ratio: f64,
+    pub max_posture_deviation_deg: f64,
     /// Seed of the initial emission perturbation.
     pub seed: u64,
 }
@@ -87,6 +93,9 @@ impl Default for LearnParams {
             settle_jerk: 20.0,
             rest_velocity: 1e-4,
             rest_acceleration: 1e-3,
+            min_duration_ratio: 0.5,
+            max_duration_ratio: 2.0,
+            max_posture_deviation_deg: 30.0,
             seed: 0,
         }
     }
@@ -141,6 +150,8 @@ impl LearnParams {
             ("settle_max_s", self.settle_max_s),
             ("settle_acceleration", self.settle_acceleration),
             ("settle_jerk", self.settle_jerk),
+            ("max_duration_ratio", self.max_duration_ratio),
+            ("max_posture_deviation_deg", self.max_posture_deviation_deg),
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return bad(field, format!("{v} must be positive"));
@@ -151,6 +162,7 @@ impl LearnParams {
             ("init_noise", self.init_noise),
             ("baum_welch_tol", self.baum_welch_tol),
             ("poly_min_reduction", self.poly_min_reduction),
+            ("min_duration_ratio", self.min_duration_ratio),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(field, format!("{v} must be zero or positive"));

@@ -68,6 +68,8 @@ pub fn report_json(info: &RunInfo, demos: &Demos, o: &Outcome) -> Value {
         "metrics": o.metrics,
         "settling": l.settling,
         "demonstration_settling": o.demo_settling,
+        "used_demonstrations": o.used,
+        "excluded_demonstrations": o.excluded,
         "params": info.params,
     });
     let detail = match &l.details {

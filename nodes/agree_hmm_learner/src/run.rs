@@ -1,7 +1,7 @@
 //! One method on one set of demonstrations, scored: what both the node and the command do.
 
 use crate::evaluate::{evaluate, Metrics};
-use crate::input::Demos;
+use crate::input::{Demos, Excluded, InputError};
 use crate::learn::{bring_to_rest, learn, sync_indices, LearnError, Learned, Method};
 use crate::params::LearnParams;
 use crate::trajectory::Settling;
@@ -14,8 +14,11 @@ pub struct Outcome {
     pub metrics: Metrics,
     /// Wall time of the learning itself (not the scoring), s.
     pub computation_time_s: f64,
-    /// The demonstrations as the method saw them (brought to rest), and what each got added.
+    /// The demonstrations as the method saw them (screened, brought to rest), their numbers in
+    /// the input (1-based), the ones left out, and what each kept one got added at its ends.
     pub prepared: Demos,
+    pub used: Vec<usize>,
+    pub excluded: Vec<Excluded>,
     pub demo_settling: Vec<Settling>,
 }
 
@@ -29,7 +32,19 @@ pub fn run(
     let start = Instant::now();
     p.check()?;
     demos.validate(p.subintervals)?;
-    let (prepared, demo_settling) = bring_to_rest(demos, p);
+    let (kept, used, excluded) = demos.screen(
+        p.min_duration_ratio,
+        p.max_duration_ratio,
+        p.max_posture_deviation_deg.to_radians(),
+    );
+    if kept.demos.len() < 2 {
+        let reasons: Vec<String> = excluded
+            .iter()
+            .map(|e| format!("demonstration {}: {}", e.demo, e.reason))
+            .collect();
+        return Err(InputError::Screened(reasons.join("; ")).into());
+    }
+    let (prepared, demo_settling) = bring_to_rest(&kept, p);
     let learned = learn(&prepared, method, p, progress)?;
     let computation_time_s = start.elapsed().as_secs_f64();
     let sync = sync_indices(&demos.joint_names, p);
@@ -46,6 +61,8 @@ pub fn run(
         metrics,
         computation_time_s,
         prepared,
+        used,
+        excluded,
         demo_settling,
     })
 }

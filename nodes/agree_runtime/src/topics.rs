@@ -57,7 +57,7 @@ pub const ESTOP: TopicSpec<Bool> = TopicSpec::new("agree/estop", QosSpec::DEFAUL
 pub const DEMONSTRATIONS: TopicSpec<DemonstrationSet> =
     TopicSpec::new("agree/demonstrations", QosSpec::DEFAULT);
 pub const LEARNED_TRAJECTORY: TopicSpec<LearnedTrajectory> =
-    TopicSpec::new("agree/learned_trajectory", QosSpec::DEFAULT);
+    TopicSpec::new("agree/learned_trajectory", QosSpec::LATCHED);
 pub const PATIENT_PROFILE: TopicSpec<PatientProfile> =
     TopicSpec::new("agree/patient_profile", QosSpec::LATCHED);
 pub const EXERCISE_TARGET: TopicSpec<ExerciseTarget> =
