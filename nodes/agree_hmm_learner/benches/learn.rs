@@ -51,6 +51,22 @@ fn main() {
     let d = demos(5, 5.0, 1000.0, 1);
     let p = LearnParams::default();
     let reps = 20;
+    // The demonstrations' own smoothness, for reading the methods' NJS.
+    let raw: Vec<String> = d
+        .demos
+        .iter()
+        .map(|demo| {
+            let njs: Vec<f64> = demo
+                .iter()
+                .filter_map(|x| agree_hmm_learner::metrics::njs(x, d.fs).ok())
+                .collect();
+            format!("{:.1}", njs.iter().sum::<f64>() / njs.len() as f64)
+        })
+        .collect();
+    println!(
+        "mean NJS of each demonstration as given: {}",
+        raw.join(", ")
+    );
     for method in Method::ALL {
         let mut times = Vec::new();
         let mut last = None;
