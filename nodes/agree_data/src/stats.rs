@@ -34,14 +34,16 @@ pub fn joint_speeds(r: &Repetition, smooth: usize) -> Vec<Vec<f64>> {
 
 /// First time (s from the start) a joint's speed exceeds `fraction` of its peak.
 pub fn onset(time: &[f64], speed: &[f64], fraction: f64) -> Option<f64> {
+    onset_index(speed, fraction).map(|i| time[i] - time[0])
+}
+
+/// First sample whose |speed| exceeds `fraction` of the peak; None for a signal that never moves.
+pub fn onset_index(speed: &[f64], fraction: f64) -> Option<usize> {
     let peak = speed.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     if peak <= 0.0 {
         return None;
     }
-    speed
-        .iter()
-        .position(|v| v.abs() > fraction * peak)
-        .map(|i| time[i] - time[0])
+    speed.iter().position(|v| v.abs() > fraction * peak)
 }
 
 /// Local maxima of `x` above `floor` * max with a prominence of at least `prominence` * max.

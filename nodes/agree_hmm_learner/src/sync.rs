@@ -8,12 +8,7 @@ use serde::Serialize;
 /// First sample whose speed exceeds `fraction` of the signal's maximum speed (seed 001: 5 %).
 /// Speeds come from central differences; None for a signal that does not move.
 pub fn onset(x: &[f64], fraction: f64) -> Option<usize> {
-    let speed = speed(x);
-    let max = speed.iter().fold(0.0f64, |m, v| m.max(*v));
-    if max <= 0.0 {
-        return None;
-    }
-    speed.iter().position(|v| *v > fraction * max)
+    agree_data::stats::onset_index(&speed(x), fraction)
 }
 
 /// |dx/dsample| by central differences (one-sided at the ends).
