@@ -77,6 +77,19 @@ impl Chain {
         (last * Point3::from(self.tool)).coords
     }
 
+    /// Hand position Jacobian (3 x dof, m/rad): column i is the hand velocity for a unit rate of
+    /// joint i, the same geometry as [`Chain::hand_velocity`].
+    pub fn hand_jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
+        let frames = self.frames(q);
+        let p = self.hand_position(q);
+        let mut j = nalgebra::DMatrix::zeros(3, frames.len());
+        for (i, (f, row)) in frames.iter().zip(&self.rows).enumerate() {
+            let z = f.rotation * Vector3::z();
+            j.set_column(i, &(z.cross(&(p - f.translation.vector)) * row.sign));
+        }
+        j
+    }
+
     /// Hand linear velocity, m/s, by the geometric Jacobian: v = sum_i sign_i qd_i z_i x (p - o_i).
     pub fn hand_velocity(&self, q: &[f64], qd: &[f64]) -> Vector3<f64> {
         let frames = self.frames(q);
@@ -136,5 +149,18 @@ mod tests {
         let qp = [q[0] + qd[0] * h, q[1] + qd[1] * h];
         let fd = (c.hand_position(&qp) - c.hand_position(&q)) / h;
         assert!((fd - c.hand_velocity(&q, &qd)).norm() < 1e-5);
+    }
+
+    #[test]
+    fn jacobian_columns_are_unit_rate_velocities() {
+        let c = planar2(0.3, 0.2);
+        let q = [0.4, 0.9];
+        let j = c.hand_jacobian(&q);
+        for i in 0..2 {
+            let mut qd = [0.0; 2];
+            qd[i] = 1.0;
+            let v = c.hand_velocity(&q, &qd);
+            assert!((j.column(i) - v).norm() < 1e-12);
+        }
     }
 }

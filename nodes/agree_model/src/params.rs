@@ -202,6 +202,11 @@ impl ArmModel {
         self.dynamics.chain.hand_position(q)
     }
 
+    /// Hand position Jacobian, 3 x 4, m/rad.
+    pub fn hand_jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
+        self.dynamics.chain.hand_jacobian(q)
+    }
+
     pub fn hand_speed(&self, q: &[f64], qd: &[f64]) -> f64 {
         self.dynamics.chain.hand_velocity(q, qd).norm()
     }

@@ -1,4 +1,17 @@
-//! RL target scheduling for AGREE (seed 000). So far the integrated reward ([`reward`]); the
-//! target lattice, the agents and the node follow.
+//! RL target scheduling for AGREE (seed 000): the patient profile, the target lattice and its
+//! difficulty ladder, the integrated reward, a goal-conditioned reaching environment on the
+//! shared arm model, DDPG and TD3 on nalgebra, planning, and the progression rules.
 
+pub mod agent;
+pub mod env;
+pub mod kin;
+pub mod lattice;
+pub mod nn;
+pub mod profile;
 pub mod reward;
+#[cfg(test)]
+mod testing;
+
+/// The case-study patient shipped in `config/`.
+pub const CASE_STUDY_FILE: &str = "config/patient_case_study.yaml";
+pub const CASE_STUDY_YAML: &str = include_str!("../../../config/patient_case_study.yaml");

@@ -1,0 +1,368 @@
+//! Off-policy actor-critic agents: DDPG (Lillicrap et al. 2015, as seed 000 uses) and TD3
+//! (Fujimoto et al. 2018: twin critics, target policy smoothing, delayed actor updates).
+
+use crate::nn::{Adam, Mlp, Output};
+use nalgebra::DMatrix;
+use rand::Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Algo {
+    Ddpg,
+    Td3,
+}
+
+impl Algo {
+    pub fn parse(s: &str) -> Option<Algo> {
+        match s {
+            "ddpg" => Some(Algo::Ddpg),
+            "td3" => Some(Algo::Td3),
+            _ => None,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Algo::Ddpg => "ddpg",
+            Algo::Td3 => "td3",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AgentParams {
+    /// Hidden layer widths of the actor and the critic(s).
+    pub hidden: Vec<usize>,
+    pub actor_lr: f64,
+    pub critic_lr: f64,
+    pub gamma: f64,
+    pub tau: f64,
+    pub batch: usize,
+    pub buffer: usize,
+    /// TD3: actor and target updates every this many critic updates.
+    pub policy_delay: usize,
+    /// TD3 target policy smoothing: noise sigma and clip, in action units.
+    pub target_noise: f64,
+    pub target_noise_clip: f64,
+    /// Exploration noise sigma (Gaussian for TD3, Ornstein-Uhlenbeck for DDPG).
+    pub exploration_sigma: f64,
+    pub ou_theta: f64,
+}
+
+impl Default for AgentParams {
+    fn default() -> Self {
+        AgentParams {
+            hidden: vec![64, 64],
+            actor_lr: 1e-3,
+            critic_lr: 1e-3,
+            gamma: 0.98,
+            tau: 5e-3,
+            batch: 64,
+            buffer: 100_000,
+            policy_delay: 2,
+            target_noise: 0.2,
+            target_noise_clip: 0.5,
+            exploration_sigma: 0.2,
+            ou_theta: 0.15,
+        }
+    }
+}
+
+/// A transition ring buffer, flat: s, a, r, s', done.
+pub struct Replay {
+    s_dim: usize,
+    a_dim: usize,
+    capacity: usize,
+    data: Vec<f64>,
+    len: usize,
+    next: usize,
+}
+
+impl Replay {
+    pub fn new(s_dim: usize, a_dim: usize, capacity: usize) -> Replay {
+        Replay {
+            s_dim,
+            a_dim,
+            capacity,
+            data: vec![0.0; capacity * (2 * s_dim + a_dim + 2)],
+            len: 0,
+            next: 0,
+        }
+    }
+
+    fn width(&self) -> usize {
+        2 * self.s_dim + self.a_dim + 2
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    pub fn push(&mut self, s: &[f64], a: &[f64], r: f64, s2: &[f64], done: bool) {
+        let w = self.width();
+        let row = &mut self.data[self.next * w..(self.next + 1) * w];
+        row[..self.s_dim].copy_from_slice(s);
+        row[self.s_dim..self.s_dim + self.a_dim].copy_from_slice(a);
+        row[self.s_dim + self.a_dim] = r;
+        row[self.s_dim + self.a_dim + 1..w - 1].copy_from_slice(s2);
+        row[w - 1] = if done { 1.0 } else { 0.0 };
+        self.next = (self.next + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    /// A batch: (s, a, r, s', done), one sample per column.
+    pub fn sample(&self, n: usize, rng: &mut impl Rng) -> Batch {
+        let (sd, ad, w) = (self.s_dim, self.a_dim, self.width());
+        let mut b = Batch {
+            s: DMatrix::zeros(sd, n),
+            a: DMatrix::zeros(ad, n),
+            r: DMatrix::zeros(1, n),
+            s2: DMatrix::zeros(sd, n),
+            done: DMatrix::zeros(1, n),
+        };
+        for j in 0..n {
+            let i = rng.random_range(0..self.len);
+            let row = &self.data[i * w..(i + 1) * w];
+            b.s.column_mut(j).copy_from_slice(&row[..sd]);
+            b.a.column_mut(j).copy_from_slice(&row[sd..sd + ad]);
+            b.r[j] = row[sd + ad];
+            b.s2.column_mut(j).copy_from_slice(&row[sd + ad + 1..w - 1]);
+            b.done[j] = row[w - 1];
+        }
+        b
+    }
+}
+
+pub struct Batch {
+    pub s: DMatrix<f64>,
+    pub a: DMatrix<f64>,
+    pub r: DMatrix<f64>,
+    pub s2: DMatrix<f64>,
+    pub done: DMatrix<f64>,
+}
+
+/// Exploration noise: independent Gaussian (TD3) or Ornstein-Uhlenbeck (DDPG, dt = 1).
+pub struct Noise {
+    algo: Algo,
+    sigma: f64,
+    theta: f64,
+    state: Vec<f64>,
+}
+
+impl Noise {
+    pub fn new(algo: Algo, params: &AgentParams, dim: usize) -> Noise {
+        Noise {
+            algo,
+            sigma: params.exploration_sigma,
+            theta: params.ou_theta,
+            state: vec![0.0; dim],
+        }
+    }
+
+    pub fn reset(&mut self) {
+        self.state.iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    pub fn sample(&mut self, rng: &mut impl Rng) -> Vec<f64> {
+        for x in self.state.iter_mut() {
+            let n: f64 = rng.sample(StandardNormal);
+            *x = match self.algo {
+                Algo::Td3 => self.sigma * n,
+                Algo::Ddpg => *x - self.theta * *x + self.sigma * n,
+            };
+        }
+        self.state.clone()
+    }
+}
+
+pub struct Agent {
+    pub algo: Algo,
+    pub params: AgentParams,
+    pub actor: Mlp,
+    actor_target: Mlp,
+    actor_opt: Adam,
+    critics: Vec<Mlp>,
+    critic_targets: Vec<Mlp>,
+    critic_opts: Vec<Adam>,
+    updates: usize,
+}
+
+/// Statistics of one update, for the learning curve.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct UpdateStats {
+    pub critic_loss: f64,
+    pub mean_q: f64,
+}
+
+impl Agent {
+    pub fn new(
+        algo: Algo,
+        params: &AgentParams,
+        s_dim: usize,
+        a_dim: usize,
+        rng: &mut impl Rng,
+    ) -> Agent {
+        let sizes = |i: usize, o: usize| {
+            let mut v = vec![i];
+            v.extend(&params.hidden);
+            v.push(o);
+            v
+        };
+        let actor = Mlp::new(&sizes(s_dim, a_dim), Output::Tanh, 3e-3, rng);
+        let n_critics = if algo == Algo::Td3 { 2 } else { 1 };
+        let critics: Vec<Mlp> = (0..n_critics)
+            .map(|_| Mlp::new(&sizes(s_dim + a_dim, 1), Output::Linear, 3e-3, rng))
+            .collect();
+        Agent {
+            algo,
+            params: params.clone(),
+            actor_target: actor.clone(),
+            actor_opt: Adam::new(&actor, params.actor_lr),
+            critic_targets: critics.clone(),
+            critic_opts: critics
+                .iter()
+                .map(|c| Adam::new(c, params.critic_lr))
+                .collect(),
+            critics,
+            actor,
+            updates: 0,
+        }
+    }
+
+    /// The deterministic action for one state.
+    pub fn act(&self, s: &[f64]) -> Vec<f64> {
+        act(&self.actor, s)
+    }
+
+    pub fn update(&mut self, b: &Batch, rng: &mut impl Rng) -> UpdateStats {
+        let p = &self.params;
+        let n = b.s.ncols();
+        let mut a2 = self.actor_target.forward(&b.s2);
+        if self.algo == Algo::Td3 {
+            let clip = p.target_noise_clip;
+            a2.apply(|x| {
+                let e: f64 = rng.sample(StandardNormal);
+                *x = (*x + (p.target_noise * e).clamp(-clip, clip)).clamp(-1.0, 1.0);
+            });
+        }
+        let sa2 = stack(&b.s2, &a2);
+        let q2 = self
+            .critic_targets
+            .iter()
+            .map(|c| c.forward(&sa2))
+            .reduce(|x, y| x.zip_map(&y, f64::min))
+            .expect("at least one critic");
+        let y = DMatrix::from_fn(1, n, |_, j| b.r[j] + p.gamma * (1.0 - b.done[j]) * q2[j]);
+        let sa = stack(&b.s, &b.a);
+        let mut stats = UpdateStats::default();
+        for (critic, opt) in self.critics.iter_mut().zip(&mut self.critic_opts) {
+            let cache = critic.forward_cached(&sa);
+            let q = cache.output();
+            let err = q - &y;
+            stats.critic_loss += err.map(|e| e * e).mean();
+            stats.mean_q = q.mean();
+            let (g, _) = critic.backward(&cache, &(err * (2.0 / n as f64)));
+            opt.step(critic, &g);
+        }
+        self.updates += 1;
+        let delay = if self.algo == Algo::Td3 {
+            p.policy_delay.max(1)
+        } else {
+            1
+        };
+        if self.updates % delay == 0 {
+            // Actor: ascend Q1(s, mu(s)); the critic passes dQ/da back to the actor.
+            let actor_cache = self.actor.forward_cached(&b.s);
+            let a = actor_cache.output();
+            let critic = &self.critics[0];
+            let cache = critic.forward_cached(&stack(&b.s, a));
+            let (_, d_in) = critic.backward(&cache, &DMatrix::repeat(1, n, -1.0 / n as f64));
+            let s_dim = b.s.nrows();
+            let da = d_in.rows(s_dim, a.nrows()).into_owned();
+            let (g, _) = self.actor.backward(&actor_cache, &da);
+            self.actor_opt.step(&mut self.actor, &g);
+            self.actor_target.soft_update_from(&self.actor, p.tau);
+            for (t, c) in self.critic_targets.iter_mut().zip(&self.critics) {
+                t.soft_update_from(c, p.tau);
+            }
+        }
+        stats
+    }
+}
+
+/// A policy's action for one state.
+pub fn act(actor: &Mlp, s: &[f64]) -> Vec<f64> {
+    actor
+        .forward(&DMatrix::from_column_slice(s.len(), 1, s))
+        .as_slice()
+        .to_vec()
+}
+
+/// [s; a] as one input matrix.
+fn stack(s: &DMatrix<f64>, a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut m = DMatrix::zeros(s.nrows() + a.nrows(), s.ncols());
+    m.rows_mut(0, s.nrows()).copy_from(s);
+    m.rows_mut(s.nrows(), a.nrows()).copy_from(a);
+    m
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// A one-step bandit, r = -(a - s)^2: the optimal policy is a = s.
+    fn bandit(algo: Algo) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let params = AgentParams {
+            hidden: vec![32, 32],
+            ..AgentParams::default()
+        };
+        let mut agent = Agent::new(algo, &params, 1, 1, &mut rng);
+        let mut replay = Replay::new(1, 1, 10_000);
+        for _ in 0..3000 {
+            let s: f64 = rng.random_range(-0.8..0.8);
+            let a =
+                (agent.act(&[s])[0] + 0.3 * rng.sample::<f64, _>(StandardNormal)).clamp(-1.0, 1.0);
+            replay.push(&[s], &[a], -(a - s).powi(2), &[0.0], true);
+            if replay.len() >= 64 {
+                let b = replay.sample(64, &mut rng);
+                agent.update(&b, &mut rng);
+            }
+        }
+        (0..9)
+            .map(|i| {
+                let s = -0.8 + 0.2 * i as f64;
+                (agent.act(&[s])[0] - s).abs()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn both_agents_learn_a_bandit() {
+        for algo in [Algo::Ddpg, Algo::Td3] {
+            let err = bandit(algo);
+            assert!(err < 0.1, "{algo:?}: worst action error {err}");
+        }
+    }
+
+    #[test]
+    fn replay_keeps_the_newest_transitions() {
+        let mut r = Replay::new(1, 1, 3);
+        for i in 0..5 {
+            r.push(&[i as f64], &[0.0], i as f64, &[0.0], false);
+        }
+        assert_eq!(r.len(), 3);
+        let mut rng = ChaCha8Rng::seed_from_u64(0);
+        let b = r.sample(50, &mut rng);
+        assert!(b.r.iter().all(|&x| x >= 2.0), "{:?}", b.r);
+    }
+}

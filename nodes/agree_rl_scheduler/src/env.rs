@@ -1,0 +1,280 @@
+//! The reaching task the agent learns (seed 000 §3.2, Fig. 2): the state is where the hand is
+//! relative to the target, the action moves the device, the reward is Eq. 9.
+//!
+//! One step of `dt`:
+//! - the action's first three components ask for a hand velocity (a unit cube scaled to
+//!   `speed_fraction * V_m`, norm clipped), the fourth for a rate along the arm's redundant
+//!   direction (the elbow swivel, which changes the posture but not the hand);
+//! - the hand velocity may change by at most `max_hand_accel * dt` (a gradual start, no jolt);
+//! - joint rates come from damped least squares, are limited to the device's joint speed, and
+//!   are scaled down if the hand would exceed the speed cap;
+//! - the posture is kept `limit_margin_deg` inside the patient's range (the safety shield: the
+//!   agent cannot command a posture past a limit, the reward still penalizes approaching it).
+//!
+//! The episode ends when the hand is within `capture_radius` of the target and slower than
+//! `capture_speed`. Seed 000's reward has no terminal term, and alone it pays more for moving
+//! on (R_s rises with speed) than for stopping at the target; so capture is an absorbing state
+//! worth the largest per-step reward (1) for ever after: arriving early beats any motion.
+
+use crate::kin;
+use crate::profile::Profile;
+use crate::reward::{self, Reward};
+use agree_model::ArmModel;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvParams {
+    /// Control period, s.
+    pub dt: f64,
+    /// Longest episode, steps.
+    pub max_steps: usize,
+    /// Fastest hand speed the agent may ask for, as a fraction of V_m.
+    pub speed_fraction: f64,
+    /// m/s^2.
+    pub max_hand_accel: f64,
+    /// Largest swivel rate, rad/s.
+    pub max_swivel_rate: f64,
+    /// Device joint speed limit, rad/s.
+    pub max_joint_speed: f64,
+    /// Posture kept this far inside each limit, deg.
+    pub limit_margin_deg: f64,
+    /// m.
+    pub capture_radius: f64,
+    /// m/s.
+    pub capture_speed: f64,
+    /// Random start offset per joint in training, deg (robustness to where the arm really is).
+    pub start_jitter_deg: f64,
+}
+
+impl Default for EnvParams {
+    fn default() -> Self {
+        EnvParams {
+            dt: 0.05,
+            max_steps: 80,
+            speed_fraction: 0.9,
+            max_hand_accel: 1.5,
+            max_swivel_rate: 0.8,
+            max_joint_speed: 1.5,
+            limit_margin_deg: 1.0,
+            capture_radius: 0.02,
+            capture_speed: 0.08,
+            start_jitter_deg: 3.0,
+        }
+    }
+}
+
+pub const STATE_DIM: usize = 13;
+pub const ACTION_DIM: usize = 4;
+/// Distance scale of the state, m (about the longest reach of a ladder).
+const DISTANCE_SCALE: f64 = 0.3;
+/// Scale of the fine error features, m: they resolve the last centimetres.
+const FINE_SCALE: f64 = 0.03;
+
+/// Where an episode is: posture, hand velocity, target, and the start distance (Eq. 8's max d).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnvState {
+    pub q: Vec<f64>,
+    pub hand: Vector3<f64>,
+    pub hand_velocity: Vector3<f64>,
+    pub joint_rates: Vec<f64>,
+    pub target: Vector3<f64>,
+    pub start_distance: f64,
+    pub steps: usize,
+}
+
+/// Result of one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub reward: Reward,
+    /// Reward used for learning: Eq. 9, or the absorbing value at capture.
+    pub learning_reward: f64,
+    pub captured: bool,
+    /// The episode ran out of steps (not a terminal state: the critic bootstraps).
+    pub truncated: bool,
+}
+
+pub struct ReachEnv<'a> {
+    pub model: &'a ArmModel,
+    pub profile: &'a Profile,
+    pub params: &'a EnvParams,
+    pub gamma: f64,
+}
+
+impl ReachEnv<'_> {
+    pub fn reset(&self, start: &[f64], target: Vector3<f64>) -> EnvState {
+        let mut q = start.to_vec();
+        kin::clamp(
+            self.profile,
+            &mut q,
+            self.params.limit_margin_deg.to_radians(),
+        );
+        let hand = self.model.hand_position(&q);
+        EnvState {
+            start_distance: (target - hand).norm(),
+            joint_rates: vec![0.0; q.len()],
+            q,
+            hand,
+            hand_velocity: Vector3::zeros(),
+            target,
+            steps: 0,
+        }
+    }
+
+    /// The agent's view: error to the target (coarse and fine), hand velocity, posture in range.
+    pub fn observe(&self, s: &EnvState) -> [f64; STATE_DIM] {
+        let e = s.target - s.hand;
+        let v = s.hand_velocity / self.profile.max_hand_speed;
+        let mut o = [0.0; STATE_DIM];
+        for k in 0..3 {
+            o[k] = e[k] / DISTANCE_SCALE;
+            o[3 + k] = (e[k] / FINE_SCALE).tanh();
+            o[6 + k] = v[k];
+        }
+        for i in 0..4 {
+            let (lo, hi) = (self.profile.min[i], self.profile.max[i]);
+            o[9 + i] = 2.0 * (s.q[i] - lo) / (hi - lo) - 1.0;
+        }
+        o
+    }
+
+    pub fn step(&self, s: &mut EnvState, action: &[f64]) -> Step {
+        let p = self.params;
+        let v_cap = p.speed_fraction * self.profile.max_hand_speed;
+        let mut ask = Vector3::new(action[0], action[1], action[2]);
+        if ask.norm() > 1.0 {
+            ask /= ask.norm();
+        }
+        let ask = ask * v_cap;
+        let mut dv = ask - s.hand_velocity;
+        let dv_max = p.max_hand_accel * p.dt;
+        if dv.norm() > dv_max {
+            dv *= dv_max / dv.norm();
+        }
+        let v = s.hand_velocity + dv;
+        let j = self.model.hand_jacobian(&s.q);
+        let swivel = action[3].clamp(-1.0, 1.0) * p.max_swivel_rate;
+        let mut qd = kin::dls_rates(&j, &v, 0.02) + kin::null_direction(&j) * swivel;
+        let peak = qd.amax();
+        if peak > p.max_joint_speed {
+            qd *= p.max_joint_speed / peak;
+        }
+        let margin = p.limit_margin_deg.to_radians();
+        let mut q_next: Vec<f64> = (0..4).map(|i| s.q[i] + qd[i] * p.dt).collect();
+        kin::clamp(self.profile, &mut q_next, margin);
+        let mut hand = self.model.hand_position(&q_next);
+        // The realized hand speed over the step (curvature and clamping included) stays under
+        // the cap: shorten the step if it does not.
+        for _ in 0..5 {
+            let moved = (hand - s.hand).norm() / p.dt;
+            if moved <= v_cap {
+                break;
+            }
+            let k = 0.999 * v_cap / moved;
+            q_next = (0..4).map(|i| s.q[i] + (q_next[i] - s.q[i]) * k).collect();
+            hand = self.model.hand_position(&q_next);
+        }
+        let rates: Vec<f64> = (0..4).map(|i| (q_next[i] - s.q[i]) / p.dt).collect();
+        s.hand_velocity = (hand - s.hand) / p.dt;
+        s.joint_rates = rates;
+        s.q = q_next;
+        s.hand = hand;
+        s.steps += 1;
+        let d = (s.target - s.hand).norm();
+        let speed = s.hand_velocity.norm();
+        let r = self.reward(&s.q, speed, d, s.start_distance);
+        let captured = d < p.capture_radius && speed < p.capture_speed;
+        let learning_reward = if captured {
+            r.total + self.gamma / (1.0 - self.gamma)
+        } else {
+            r.total
+        };
+        Step {
+            reward: r,
+            learning_reward,
+            captured,
+            truncated: !captured && s.steps >= p.max_steps,
+        }
+    }
+
+    /// Eq. 9 at a posture, hand speed and distance.
+    pub fn reward(&self, q: &[f64], speed: f64, d: f64, d_max: f64) -> Reward {
+        let azimuth = self.profile.azimuth_rewards(q);
+        let mean_a = azimuth.iter().sum::<f64>() / azimuth.len() as f64;
+        let r_s = reward::speed(
+            speed,
+            self.profile.max_hand_speed,
+            self.profile.healthy_hand_speed,
+        );
+        let r_p = reward::position(d, d_max);
+        Reward {
+            total: (mean_a + r_s + r_p) / 3.0,
+            azimuth,
+            speed: r_s,
+            position: r_p,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{case_study, model};
+
+    #[test]
+    fn the_shield_keeps_speed_acceleration_and_range_whatever_the_action() {
+        let (m, p, params) = (model(), case_study(), EnvParams::default());
+        let env = ReachEnv {
+            model: &m,
+            profile: &p,
+            params: &params,
+            gamma: 0.98,
+        };
+        let target = m.hand_position(&p.limiting_posture);
+        let mut s = env.reset(&p.start_posture, target);
+        let v_cap = params.speed_fraction * p.max_hand_speed;
+        let mut prev_v = Vector3::zeros();
+        // Full speed upward and full swivel: the arm runs into its limits.
+        for k in 0..200 {
+            env.step(&mut s, &[0.0, 0.0, 1.0, 1.0]);
+            assert!(s.hand_velocity.norm() <= v_cap + 1e-9);
+            assert!(p.within_limits(&s.q, 0.0), "{:?}", s.q);
+            assert!(s
+                .joint_rates
+                .iter()
+                .all(|r| r.abs() <= params.max_joint_speed + 1e-9));
+            // The acceleration bound holds in free motion (a limit stops a joint at once).
+            let dv = (s.hand_velocity - prev_v).norm() / params.dt;
+            if k < 5 {
+                assert!(dv <= params.max_hand_accel + 1e-6, "step {k}: {dv} m/s^2");
+            }
+            prev_v = s.hand_velocity;
+        }
+    }
+
+    #[test]
+    fn a_proportional_controller_captures_and_is_paid_the_absorbing_value() {
+        let (m, p, params) = (model(), case_study(), EnvParams::default());
+        let env = ReachEnv {
+            model: &m,
+            profile: &p,
+            params: &params,
+            gamma: 0.98,
+        };
+        let target = m.hand_position(&p.limiting_posture);
+        let mut s = env.reset(&p.start_posture, target);
+        let mut last = None;
+        for _ in 0..params.max_steps {
+            let e = (s.target - s.hand) * 4.0;
+            let step = env.step(&mut s, &[e.x, e.y, e.z, 0.0]);
+            if step.captured || step.truncated {
+                last = Some(step);
+                break;
+            }
+        }
+        let step = last.unwrap();
+        assert!(step.captured, "{:?}", s.hand - s.target);
+        assert!(step.learning_reward > 40.0);
+    }
+}

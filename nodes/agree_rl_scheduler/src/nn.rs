@@ -1,0 +1,311 @@
+//! Small multilayer perceptrons on nalgebra: ReLU hidden layers, a linear or tanh output,
+//! backpropagation to the weights and to the input (the actor's update needs dQ/da), and Adam.
+//! A batch is a matrix with one sample per column.
+
+use nalgebra::{DMatrix, DVector};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Output {
+    Linear,
+    Tanh,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Layer {
+    pub w: DMatrix<f64>,
+    pub b: DVector<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Mlp {
+    pub layers: Vec<Layer>,
+    pub output: Output,
+}
+
+/// What the forward pass keeps for the backward one: each layer's input and pre-activation.
+pub struct Cache {
+    inputs: Vec<DMatrix<f64>>,
+    pre: Vec<DMatrix<f64>>,
+    out: DMatrix<f64>,
+}
+
+impl Cache {
+    pub fn output(&self) -> &DMatrix<f64> {
+        &self.out
+    }
+}
+
+#[derive(Debug, Clone)]
+pub struct Grads {
+    pub w: Vec<DMatrix<f64>>,
+    pub b: Vec<DVector<f64>>,
+}
+
+impl Mlp {
+    /// Layer sizes from input to output. Hidden layers start uniform in +-1/sqrt(fan_in), the
+    /// last one in +-`last_scale` (Lillicrap et al.: near-zero initial outputs).
+    pub fn new(sizes: &[usize], output: Output, last_scale: f64, rng: &mut impl Rng) -> Mlp {
+        let n = sizes.len() - 1;
+        let layers = (0..n)
+            .map(|k| {
+                let (fan_in, fan_out) = (sizes[k], sizes[k + 1]);
+                let s = if k + 1 == n {
+                    last_scale
+                } else {
+                    1.0 / (fan_in as f64).sqrt()
+                };
+                Layer {
+                    w: DMatrix::from_fn(fan_out, fan_in, |_, _| rng.random_range(-s..s)),
+                    b: DVector::from_fn(fan_out, |_, _| rng.random_range(-s..s)),
+                }
+            })
+            .collect();
+        Mlp { layers, output }
+    }
+
+    pub fn input_dim(&self) -> usize {
+        self.layers[0].w.ncols()
+    }
+
+    pub fn output_dim(&self) -> usize {
+        self.layers.last().map_or(0, |l| l.w.nrows())
+    }
+
+    pub fn forward(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+        self.forward_cached(x).out
+    }
+
+    pub fn forward_cached(&self, x: &DMatrix<f64>) -> Cache {
+        let n = self.layers.len();
+        let mut inputs = Vec::with_capacity(n);
+        let mut pre = Vec::with_capacity(n);
+        let mut h = x.clone();
+        for (k, layer) in self.layers.iter().enumerate() {
+            let mut z = &layer.w * &h;
+            for mut col in z.column_iter_mut() {
+                col += &layer.b;
+            }
+            inputs.push(h);
+            h = if k + 1 < n {
+                z.map(|v| v.max(0.0))
+            } else {
+                match self.output {
+                    Output::Linear => z.clone(),
+                    Output::Tanh => z.map(f64::tanh),
+                }
+            };
+            pre.push(z);
+        }
+        Cache {
+            inputs,
+            pre,
+            out: h,
+        }
+    }
+
+    /// Gradients of a loss whose derivative with respect to the output is `dy`: to every weight
+    /// and bias, and to the input.
+    pub fn backward(&self, cache: &Cache, dy: &DMatrix<f64>) -> (Grads, DMatrix<f64>) {
+        let n = self.layers.len();
+        let mut dz = match self.output {
+            Output::Linear => dy.clone(),
+            Output::Tanh => dy.zip_map(&cache.out, |g, y| g * (1.0 - y * y)),
+        };
+        let mut gw = vec![DMatrix::zeros(0, 0); n];
+        let mut gb = vec![DVector::zeros(0); n];
+        for k in (0..n).rev() {
+            gw[k] = &dz * cache.inputs[k].transpose();
+            gb[k] = dz.column_sum();
+            let dh = self.layers[k].w.transpose() * &dz;
+            if k == 0 {
+                return (Grads { w: gw, b: gb }, dh);
+            }
+            dz = dh.zip_map(&cache.pre[k - 1], |g, z| if z > 0.0 { g } else { 0.0 });
+        }
+        unreachable!("a network has at least one layer")
+    }
+
+    /// target <- tau * source + (1 - tau) * target.
+    pub fn soft_update_from(&mut self, source: &Mlp, tau: f64) {
+        for (t, s) in self.layers.iter_mut().zip(&source.layers) {
+            t.w.zip_apply(&s.w, |a, b| *a = tau * b + (1.0 - tau) * *a);
+            t.b.zip_apply(&s.b, |a, b| *a = tau * b + (1.0 - tau) * *a);
+        }
+    }
+
+    /// All weights and biases, layer by layer (w column-major, then b): the saved form.
+    pub fn parameters(&self) -> Vec<f64> {
+        let mut out = Vec::new();
+        for l in &self.layers {
+            out.extend_from_slice(l.w.as_slice());
+            out.extend_from_slice(l.b.as_slice());
+        }
+        out
+    }
+
+    /// Layer sizes from input to output.
+    pub fn sizes(&self) -> Vec<usize> {
+        let mut s = vec![self.input_dim()];
+        s.extend(self.layers.iter().map(|l| l.w.nrows()));
+        s
+    }
+
+    /// The inverse of [`Mlp::parameters`]; `None` when the count does not fit the sizes.
+    pub fn from_parameters(sizes: &[usize], output: Output, values: &[f64]) -> Option<Mlp> {
+        let mut layers = Vec::new();
+        let mut at = 0;
+        for k in 0..sizes.len().checked_sub(1)? {
+            let (i, o) = (sizes[k], sizes[k + 1]);
+            let w = values.get(at..at + i * o)?;
+            at += i * o;
+            let b = values.get(at..at + o)?;
+            at += o;
+            layers.push(Layer {
+                w: DMatrix::from_column_slice(o, i, w),
+                b: DVector::from_column_slice(b),
+            });
+        }
+        (at == values.len() && !layers.is_empty()).then_some(Mlp { layers, output })
+    }
+}
+
+/// Adam (Kingma & Ba) with the usual betas.
+#[derive(Debug, Clone)]
+pub struct Adam {
+    pub lr: f64,
+    m: Grads,
+    v: Grads,
+    t: i32,
+}
+
+impl Adam {
+    pub fn new(net: &Mlp, lr: f64) -> Adam {
+        let zeros = Grads {
+            w: net.layers.iter().map(|l| l.w.map(|_| 0.0)).collect(),
+            b: net.layers.iter().map(|l| l.b.map(|_| 0.0)).collect(),
+        };
+        Adam {
+            lr,
+            m: zeros.clone(),
+            v: zeros,
+            t: 0,
+        }
+    }
+
+    pub fn step(&mut self, net: &mut Mlp, g: &Grads) {
+        const B1: f64 = 0.9;
+        const B2: f64 = 0.999;
+        const EPS: f64 = 1e-8;
+        self.t += 1;
+        let c1 = 1.0 - B1.powi(self.t);
+        let c2 = 1.0 - B2.powi(self.t);
+        let lr = self.lr;
+        let update = |p: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64]| {
+            for i in 0..p.len() {
+                m[i] = B1 * m[i] + (1.0 - B1) * g[i];
+                v[i] = B2 * v[i] + (1.0 - B2) * g[i] * g[i];
+                p[i] -= lr * (m[i] / c1) / ((v[i] / c2).sqrt() + EPS);
+            }
+        };
+        for k in 0..net.layers.len() {
+            update(
+                net.layers[k].w.as_mut_slice(),
+                g.w[k].as_slice(),
+                self.m.w[k].as_mut_slice(),
+                self.v.w[k].as_mut_slice(),
+            );
+            update(
+                net.layers[k].b.as_mut_slice(),
+                g.b[k].as_slice(),
+                self.m.b[k].as_mut_slice(),
+                self.v.b[k].as_mut_slice(),
+            );
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    /// loss = sum(c .* net(x)): its gradient with respect to the output is c.
+    fn loss(net: &Mlp, x: &DMatrix<f64>, c: &DMatrix<f64>) -> f64 {
+        net.forward(x).component_mul(c).sum()
+    }
+
+    #[test]
+    fn backpropagation_matches_finite_differences() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        for output in [Output::Linear, Output::Tanh] {
+            let net = Mlp::new(&[5, 7, 6, 3], output, 0.5, &mut rng);
+            let x = DMatrix::from_fn(5, 4, |_, _| rng.random_range(-1.0..1.0));
+            let c = DMatrix::from_fn(3, 4, |_, _| rng.random_range(-1.0..1.0));
+            let cache = net.forward_cached(&x);
+            let (g, dx) = net.backward(&cache, &c);
+            let h = 1e-6;
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()));
+            for k in 0..net.layers.len() {
+                for idx in 0..net.layers[k].w.len() {
+                    let (mut p, mut m) = (net.clone(), net.clone());
+                    p.layers[k].w.as_mut_slice()[idx] += h;
+                    m.layers[k].w.as_mut_slice()[idx] -= h;
+                    let fd = (loss(&p, &x, &c) - loss(&m, &x, &c)) / (2.0 * h);
+                    assert!(close(fd, g.w[k].as_slice()[idx]), "w{k}[{idx}] {fd}");
+                }
+                for idx in 0..net.layers[k].b.len() {
+                    let (mut p, mut m) = (net.clone(), net.clone());
+                    p.layers[k].b[idx] += h;
+                    m.layers[k].b[idx] -= h;
+                    let fd = (loss(&p, &x, &c) - loss(&m, &x, &c)) / (2.0 * h);
+                    assert!(close(fd, g.b[k][idx]), "b{k}[{idx}] {fd}");
+                }
+            }
+            for idx in 0..x.len() {
+                let (mut xp, mut xm) = (x.clone(), x.clone());
+                xp.as_mut_slice()[idx] += h;
+                xm.as_mut_slice()[idx] -= h;
+                let fd = (loss(&net, &xp, &c) - loss(&net, &xm, &c)) / (2.0 * h);
+                assert!(close(fd, dx.as_slice()[idx]), "x[{idx}] {fd}");
+            }
+        }
+    }
+
+    #[test]
+    fn adam_fits_a_small_regression() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut net = Mlp::new(&[1, 32, 1], Output::Linear, 0.1, &mut rng);
+        let mut adam = Adam::new(&net, 1e-2);
+        let x = DMatrix::from_fn(1, 64, |_, j| -1.0 + 2.0 * j as f64 / 63.0);
+        let y = x.map(|v| (2.0 * v).sin());
+        let mse = |net: &Mlp| (net.forward(&x) - &y).map(|e| e * e).mean();
+        let before = mse(&net);
+        for _ in 0..2000 {
+            let cache = net.forward_cached(&x);
+            let dy = (&cache.out - &y) * (2.0 / 64.0);
+            let (g, _) = net.backward(&cache, &dy);
+            adam.step(&mut net, &g);
+        }
+        let after = mse(&net);
+        assert!(after < 0.01 * before && after < 1e-3, "{before} -> {after}");
+    }
+
+    #[test]
+    fn parameters_round_trip_and_soft_update_interpolates() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2);
+        let a = Mlp::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
+        let back = Mlp::from_parameters(&a.sizes(), Output::Tanh, &a.parameters()).unwrap();
+        assert_eq!(back, a);
+        assert!(Mlp::from_parameters(&[3, 4, 2], Output::Tanh, &[0.0; 5]).is_none());
+        let b = Mlp::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
+        let mut t = a.clone();
+        t.soft_update_from(&b, 0.25);
+        let (pa, pb, pt) = (a.parameters(), b.parameters(), t.parameters());
+        for i in 0..pa.len() {
+            assert!((pt[i] - (0.75 * pa[i] + 0.25 * pb[i])).abs() < 1e-12);
+        }
+    }
+}

@@ -1,0 +1,344 @@
+//! A patient's assessed limits (seed 000 §3.1): per-joint range, maximum and healthy hand speed,
+//! limb length, the limiting posture the target lattice is built around, and the start posture
+//! the exercises begin from. Read from a YAML file (degrees, for people) or a PatientProfile
+//! message (radians).
+
+use agree_msgs::agree_msgs::msg::PatientProfile;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+use thiserror::Error;
+
+#[derive(Debug, Error, PartialEq)]
+pub enum ProfileError {
+    #[error("{origin}: {field}: {message}")]
+    Invalid {
+        origin: String,
+        field: String,
+        message: String,
+    },
+    #[error("{origin}: {message}")]
+    Parse { origin: String, message: String },
+}
+
+/// One joint's range in the YAML file, degrees, signs as in `config/agree_model.yaml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RangeDeg {
+    pub min_deg: f64,
+    pub max_deg: f64,
+}
+
+/// The YAML layout of `config/patient_case_study.yaml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProfileFile {
+    pub patient_id: String,
+    pub joints: BTreeMap<String, RangeDeg>,
+    pub limiting_posture_deg: BTreeMap<String, f64>,
+    pub start_posture_deg: BTreeMap<String, f64>,
+    pub max_hand_speed: f64,
+    pub healthy_hand_speed: f64,
+    /// Shoulder to hand, m; absent = the arm model's.
+    #[serde(default)]
+    pub limb_length: Option<f64>,
+}
+
+/// A checked profile in radians, joints in the device's order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Profile {
+    pub patient_id: String,
+    pub joint_names: Vec<String>,
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    pub limiting_posture: Vec<f64>,
+    pub start_posture: Vec<f64>,
+    /// V_m, m/s.
+    pub max_hand_speed: f64,
+    /// V_a, m/s.
+    pub healthy_hand_speed: f64,
+    /// l, m.
+    pub limb_length: f64,
+}
+
+impl Profile {
+    /// Reads a profile file; `joint_names` is the device's order, `model_limb_length` is used
+    /// when the file gives none.
+    pub fn load(
+        path: &Path,
+        joint_names: &[String],
+        model_limb_length: f64,
+    ) -> Result<Profile, ProfileError> {
+        let origin = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| ProfileError::Parse {
+            origin: origin.clone(),
+            message: e.to_string(),
+        })?;
+        Profile::from_yaml(&text, &origin, joint_names, model_limb_length)
+    }
+
+    pub fn from_yaml(
+        text: &str,
+        origin: &str,
+        joint_names: &[String],
+        model_limb_length: f64,
+    ) -> Result<Profile, ProfileError> {
+        let file: ProfileFile = serde_yaml_ng::from_str(text).map_err(|e| ProfileError::Parse {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        let invalid = |field: &str, message: String| ProfileError::Invalid {
+            origin: origin.to_string(),
+            field: field.to_string(),
+            message,
+        };
+        let per_joint = |field: &str, map: &BTreeMap<String, f64>| -> Result<Vec<f64>, _> {
+            check_names(field, map.keys(), joint_names).map_err(|m| invalid(field, m))?;
+            Ok(joint_names
+                .iter()
+                .map(|n| map[n].to_radians())
+                .collect::<Vec<_>>())
+        };
+        check_names("joints", file.joints.keys(), joint_names).map_err(|m| invalid("joints", m))?;
+        let profile = Profile {
+            patient_id: file.patient_id,
+            joint_names: joint_names.to_vec(),
+            min: joint_names
+                .iter()
+                .map(|n| file.joints[n].min_deg.to_radians())
+                .collect(),
+            max: joint_names
+                .iter()
+                .map(|n| file.joints[n].max_deg.to_radians())
+                .collect(),
+            limiting_posture: per_joint("limiting_posture_deg", &file.limiting_posture_deg)?,
+            start_posture: per_joint("start_posture_deg", &file.start_posture_deg)?,
+            max_hand_speed: file.max_hand_speed,
+            healthy_hand_speed: file.healthy_hand_speed,
+            limb_length: file.limb_length.unwrap_or(model_limb_length),
+        };
+        profile.check().map_err(|(f, m)| invalid(&f, m))?;
+        Ok(profile)
+    }
+
+    /// From the message; `start_posture` is not part of it and comes from the caller (the
+    /// posture the device starts exercises from).
+    pub fn from_msg(msg: &PatientProfile, start_posture: &[f64]) -> Result<Profile, ProfileError> {
+        let profile = Profile {
+            patient_id: msg.patient_id.clone(),
+            joint_names: msg.joint_names.clone(),
+            min: msg.min_position.clone(),
+            max: msg.max_position.clone(),
+            limiting_posture: msg.limiting_posture.clone(),
+            start_posture: start_posture.to_vec(),
+            max_hand_speed: msg.max_hand_speed,
+            healthy_hand_speed: msg.healthy_hand_speed,
+            limb_length: msg.limb_length,
+        };
+        profile
+            .check()
+            .map_err(|(field, message)| ProfileError::Invalid {
+                origin: "PatientProfile message".into(),
+                field,
+                message,
+            })?;
+        Ok(profile)
+    }
+
+    pub fn to_msg(&self) -> PatientProfile {
+        PatientProfile {
+            patient_id: self.patient_id.clone(),
+            joint_names: self.joint_names.clone(),
+            min_position: self.min.clone(),
+            max_position: self.max.clone(),
+            limiting_posture: self.limiting_posture.clone(),
+            max_hand_speed: self.max_hand_speed,
+            healthy_hand_speed: self.healthy_hand_speed,
+            limb_length: self.limb_length,
+            ..Default::default()
+        }
+    }
+
+    /// The joint limit on the side `q` lies (seed 000's theta_max as an excursion from the
+    /// neutral posture q = 0).
+    pub fn limit_toward(&self, joint: usize, q: f64) -> f64 {
+        if q >= 0.0 {
+            self.max[joint]
+        } else {
+            -self.min[joint]
+        }
+    }
+
+    /// Seed 000 Eq. 5 for every joint at posture `q`.
+    pub fn azimuth_rewards(&self, q: &[f64]) -> Vec<f64> {
+        q.iter()
+            .enumerate()
+            .map(|(i, &qi)| {
+                let limit = self.limit_toward(i, qi);
+                if limit > 1e-9 {
+                    crate::reward::azimuth(qi, limit)
+                } else {
+                    // A range that ends at the neutral posture: any excursion to that side is
+                    // past the limit.
+                    -qi.abs() / (self.max[i] - self.min[i])
+                }
+            })
+            .collect()
+    }
+
+    pub fn within_limits(&self, q: &[f64], tolerance: f64) -> bool {
+        q.iter()
+            .enumerate()
+            .all(|(i, &x)| x >= self.min[i] - tolerance && x <= self.max[i] + tolerance)
+    }
+
+    fn check(&self) -> Result<(), (String, String)> {
+        let n = self.joint_names.len();
+        for (field, v) in [
+            ("min_position", &self.min),
+            ("max_position", &self.max),
+            ("limiting_posture", &self.limiting_posture),
+            ("start_posture", &self.start_posture),
+        ] {
+            if v.len() != n {
+                return Err((field.into(), format!("{} values for {n} joints", v.len())));
+            }
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err((field.into(), "values must be finite".into()));
+            }
+        }
+        for i in 0..n {
+            let name = &self.joint_names[i];
+            if !(self.min[i] <= 0.0 && self.max[i] >= 0.0 && self.max[i] > self.min[i]) {
+                return Err((
+                    format!("joints.{name}"),
+                    format!(
+                        "range {:.1}..{:.1} deg must contain the neutral posture 0",
+                        self.min[i].to_degrees(),
+                        self.max[i].to_degrees()
+                    ),
+                ));
+            }
+            for (field, v) in [
+                ("limiting_posture", &self.limiting_posture),
+                ("start_posture", &self.start_posture),
+            ] {
+                if v[i] < self.min[i] || v[i] > self.max[i] {
+                    return Err((
+                        format!("{field}.{name}"),
+                        format!(
+                            "{:.1} deg is outside the patient's range {:.1}..{:.1} deg",
+                            v[i].to_degrees(),
+                            self.min[i].to_degrees(),
+                            self.max[i].to_degrees()
+                        ),
+                    ));
+                }
+            }
+        }
+        for (field, v) in [
+            ("max_hand_speed", self.max_hand_speed),
+            ("healthy_hand_speed", self.healthy_hand_speed),
+        ] {
+            if !(v > 0.0 && v < 5.0) {
+                return Err((field.into(), format!("{v} m/s: expected 0 to 5 m/s")));
+            }
+        }
+        if !(self.limb_length > 0.1 && self.limb_length < 1.5) {
+            return Err((
+                "limb_length".into(),
+                format!("{} m: expected 0.1 to 1.5 m", self.limb_length),
+            ));
+        }
+        if self.patient_id.is_empty()
+            || !self
+                .patient_id
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            // It names the persisted state file.
+            return Err((
+                "patient_id".into(),
+                format!("{:?}: use letters, digits, _ and -", self.patient_id),
+            ));
+        }
+        Ok(())
+    }
+}
+
+fn check_names<'a>(
+    field: &str,
+    keys: impl Iterator<Item = &'a String>,
+    joint_names: &[String],
+) -> Result<(), String> {
+    let keys: Vec<&String> = keys.collect();
+    if let Some(k) = keys.iter().find(|k| !joint_names.contains(k)) {
+        return Err(format!(
+            "{k:?} is not a joint of the device {joint_names:?}"
+        ));
+    }
+    if let Some(n) = joint_names.iter().find(|n| !keys.contains(n)) {
+        return Err(format!("{field} has no entry for {n:?}"));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    pub fn names() -> Vec<String> {
+        agree_msgs::JOINT_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect()
+    }
+
+    const CASE: &str = include_str!("../../../config/patient_case_study.yaml");
+
+    #[test]
+    fn the_case_study_loads_with_seed_000s_limits() {
+        let p = Profile::from_yaml(CASE, "case", &names(), 0.65).unwrap();
+        let deg = |v: f64| v.to_degrees().round();
+        // Flexion 90 deg, abduction 120 deg (negative raises the arm), elbow 90 deg.
+        assert_eq!(deg(-p.min[1]), 90.0);
+        assert_eq!(deg(-p.min[0]), 120.0);
+        assert_eq!(deg(p.max[3]), 90.0);
+        assert_eq!((p.max_hand_speed, p.healthy_hand_speed), (0.45, 0.6));
+        let back = Profile::from_msg(&p.to_msg(), &p.start_posture).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn bad_profiles_name_the_field() {
+        let bad = CASE.replace("max_hand_speed: 0.45", "max_hand_speed: -1");
+        let e = Profile::from_yaml(&bad, "f.yaml", &names(), 0.65).unwrap_err();
+        assert!(e.to_string().contains("f.yaml: max_hand_speed"), "{e}");
+        let bad = CASE.replace("elbow_flexion:      {", "elbow: {");
+        let e = Profile::from_yaml(&bad, "f.yaml", &names(), 0.65).unwrap_err();
+        assert!(e.to_string().contains("\"elbow\""), "{e}");
+        let mut msg = Profile::from_yaml(CASE, "c", &names(), 0.65)
+            .unwrap()
+            .to_msg();
+        msg.limiting_posture[3] = 3.0;
+        let e = Profile::from_msg(&msg, &[0.0; 4]).unwrap_err();
+        assert!(
+            e.to_string().contains("limiting_posture.elbow_flexion"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn azimuth_uses_the_limit_on_the_joints_side() {
+        let p = Profile::from_yaml(CASE, "case", &names(), 0.65).unwrap();
+        // 80 % of the 90 deg flexion limit (negative side) earns the full reward.
+        let mut q = vec![0.0; 4];
+        q[1] = -(0.8 * 90f64).to_radians();
+        assert!((p.azimuth_rewards(&q)[1] - 1.0).abs() < 1e-9);
+        q[1] = -(95f64).to_radians();
+        assert!(p.azimuth_rewards(&q)[1] < 0.0);
+        // The elbow cannot hyperextend: any negative angle is past its limit.
+        q[3] = -0.1;
+        assert!(p.azimuth_rewards(&q)[3] < 0.0);
+    }
+}
