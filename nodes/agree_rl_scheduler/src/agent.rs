@@ -277,7 +277,7 @@ impl Agent {
         } else {
             1
         };
-        if self.updates % delay == 0 {
+        if self.updates.is_multiple_of(delay) {
             // Actor: ascend Q1(s, mu(s)); the critic passes dQ/da back to the actor.
             let actor_cache = self.actor.forward_cached(&b.s);
             let a = actor_cache.output();

@@ -88,7 +88,7 @@ pub struct EnvState {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
     pub reward: Reward,
-    /// Reward used for learning: Eq. 9, or the absorbing value at capture.
+    /// Reward used for learning: Eq. 9, plus the absorbing value at capture, times (1 - gamma).
     pub learning_reward: f64,
     pub captured: bool,
     /// The episode ran out of steps (not a terminal state: the critic bootstraps).
@@ -185,10 +185,11 @@ impl ReachEnv<'_> {
         let speed = s.hand_velocity.norm();
         let r = self.reward(&s.q, speed, d, s.start_distance);
         let captured = d < p.capture_radius && speed < p.capture_speed;
+        // Scaled by (1 - gamma) so values stay within about [-1, 1] for the critic.
         let learning_reward = if captured {
-            r.total + self.gamma / (1.0 - self.gamma)
+            (1.0 - self.gamma) * r.total + self.gamma
         } else {
-            r.total
+            (1.0 - self.gamma) * r.total
         };
         Step {
             reward: r,
@@ -275,6 +276,6 @@ mod tests {
         }
         let step = last.unwrap();
         assert!(step.captured, "{:?}", s.hand - s.target);
-        assert!(step.learning_reward > 40.0);
+        assert!(step.learning_reward > 0.98);
     }
 }

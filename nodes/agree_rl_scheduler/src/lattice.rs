@@ -50,6 +50,8 @@ pub struct Target {
 pub struct Ladder {
     pub center: [f64; 3],
     pub radius: f64,
+    /// Lattice step, m.
+    pub step: f64,
     /// Lattice points inside the sphere and the box.
     pub lattice_count: usize,
     /// Of those, the points outside the patient's reachable range.
@@ -98,6 +100,7 @@ impl Ladder {
         Ladder {
             center: [center.x, center.y, center.z],
             radius,
+            step: params.step_m,
             lattice_count,
             unreachable,
             targets,

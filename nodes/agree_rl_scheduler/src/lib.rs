@@ -3,14 +3,20 @@
 //! shared arm model, DDPG and TD3 on nalgebra, planning, and the progression rules.
 
 pub mod agent;
+pub mod config;
 pub mod env;
 pub mod kin;
 pub mod lattice;
 pub mod nn;
+pub mod node;
+pub mod plan;
+pub mod policy;
 pub mod profile;
+pub mod report;
 pub mod reward;
 #[cfg(test)]
 mod testing;
+pub mod train;
 
 /// The case-study patient shipped in `config/`.
 pub const CASE_STUDY_FILE: &str = "config/patient_case_study.yaml";

@@ -1,0 +1,52 @@
+# agree_rl_scheduler: documented defaults (embedded in the binary; override with --params-file or -p).
+/**:
+  ros__parameters:
+    # Patient profile read at start; a PatientProfile on /agree/patient_profile replaces it
+    # (a re-assessment). Relative paths are from the working directory.
+    profile_file: config/patient_case_study.yaml
+    # Trained policy directory (agree_rl_scheduler train --out DIR); empty = train at start.
+    policy_dir: ""
+    # Per-patient ladder state; empty = $ROS_HOME/agree_rl_scheduler (ROS_HOME defaults to ~/.ros).
+    state_dir: ""
+    exercise: reach_target
+    # Seed 000 Eq. 3-4: lattice points around the hand at the limiting posture, inside r = l / 5
+    # and |x - x0|, |y - y0|, |z - z0| <= box_steps * step_m.
+    lattice:
+      step_m: 0.05
+      box_steps: 2
+      limit_margin_deg: 2.0     # a target's posture keeps this far inside every limit
+    # The reaching task the agent learns and plans in.
+    env:
+      dt: 0.05                  # s, control period of the planner (20 Hz)
+      max_steps: 80             # longest reach, steps (4 s)
+      speed_fraction: 0.9       # fastest hand speed asked, as a share of V_m
+      max_hand_accel: 1.5       # m/s^2: gradual start, no jolt
+      max_swivel_rate: 0.8      # rad/s along the arm's redundant direction
+      max_joint_speed: 1.5      # rad/s, device limit
+      limit_margin_deg: 1.0     # the posture stays this far inside the patient's range
+      capture_radius: 0.02      # m: reached when this close...
+      capture_speed: 0.08       # m/s: ...and this slow; a quintic then stops on the target
+      start_jitter_deg: 3.0     # training only: random start offset per joint
+    train:
+      algo: td3                 # td3 | ddpg
+      seed: 1
+      episodes: 1500            # at most
+      warmup_steps: 2000        # steps before learning starts
+      guided_episodes: 50       # first episodes driven by a noisy proportional reach
+      guide_noise: 0.3
+      eval_every: 25            # greedy evaluation over every target, episodes
+      stop_when_all_reached: true
+      jitter_share: 0.3         # episodes aimed near (not at) a lattice point
+      agent:
+        hidden: [64, 64]
+        actor_lr: 0.001
+        critic_lr: 0.001
+        gamma: 0.98
+        tau: 0.005
+        batch: 64
+        buffer: 100000
+        policy_delay: 2         # TD3
+        target_noise: 0.2       # TD3 target smoothing sigma...
+        target_noise_clip: 0.5  # ...and clip
+        exploration_sigma: 0.2  # Gaussian (TD3) or Ornstein-Uhlenbeck (DDPG)
+        ou_theta: 0.15

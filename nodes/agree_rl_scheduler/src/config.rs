@@ -1,0 +1,167 @@
+//! Parameters of the agree_rl_scheduler node and commands (defaults: `config/rl_scheduler.yaml`
+//! and `config/agree_model.yaml`).
+
+use crate::agent::Algo;
+use crate::env::EnvParams;
+use crate::lattice::LatticeParams;
+use crate::train::TrainParams;
+use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
+use serde::Deserialize;
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "agree_rl_scheduler",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/rl_scheduler.yaml",
+            include_str!("../../../config/rl_scheduler.yaml"),
+        ),
+    ],
+};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SchedulerParams {
+    /// Patient profile YAML read at start (a PatientProfile message replaces it).
+    pub profile_file: String,
+    /// Directory of a trained policy; empty = train one at start (and keep it in the state).
+    pub policy_dir: String,
+    /// Where each patient's ladder position and history are kept; empty = $ROS_HOME or
+    /// ~/.ros, then agree_rl_scheduler.
+    pub state_dir: String,
+    /// Exercise name put on each ExerciseTarget.
+    pub exercise: String,
+    pub lattice: LatticeParams,
+    pub env: EnvParams,
+    pub train: TrainParams,
+    pub model: ModelParams,
+    pub human: HumanParams,
+}
+
+impl SchedulerParams {
+    pub fn arm_model(&self) -> ArmModel {
+        ArmModel::new(&self.model, &self.human).expect("validated")
+    }
+}
+
+fn invalid(name: &str, message: impl Into<String>) -> ParamError {
+    ParamError::Invalid {
+        name: name.to_string(),
+        origin: "the merged parameters".to_string(),
+        message: message.into(),
+    }
+}
+
+impl NodeParams for SchedulerParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        check(self)
+    }
+}
+
+/// The checks of every scheduler parameter group, also used by the commands.
+pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
+    let positive = |name: &str, v: f64| {
+        if v.is_finite() && v > 0.0 {
+            Ok(())
+        } else {
+            Err(invalid(name, format!("{v}: must be > 0")))
+        }
+    };
+    if Algo::parse(&p.train.algo).is_none() {
+        return Err(invalid(
+            "train.algo",
+            format!("{:?}: expected td3 or ddpg", p.train.algo),
+        ));
+    }
+    positive("lattice.step_m", p.lattice.step_m)?;
+    positive("env.dt", p.env.dt)?;
+    positive("env.max_hand_accel", p.env.max_hand_accel)?;
+    positive("env.max_joint_speed", p.env.max_joint_speed)?;
+    positive("env.capture_radius", p.env.capture_radius)?;
+    positive("env.capture_speed", p.env.capture_speed)?;
+    if !(p.env.speed_fraction > 0.0 && p.env.speed_fraction <= 1.0) {
+        return Err(invalid(
+            "env.speed_fraction",
+            format!(
+                "{}: must be in (0, 1]: V_m is a hard limit",
+                p.env.speed_fraction
+            ),
+        ));
+    }
+    if p.env.capture_radius > 0.05 {
+        return Err(invalid(
+            "env.capture_radius",
+            format!(
+                "{} m: at most 0.05 m (the final approach is not learned)",
+                p.env.capture_radius
+            ),
+        ));
+    }
+    if p.env.max_steps == 0 {
+        return Err(invalid("env.max_steps", "must be > 0"));
+    }
+    let a = &p.train.agent;
+    if !(a.gamma > 0.0 && a.gamma < 1.0) {
+        return Err(invalid(
+            "train.agent.gamma",
+            format!("{}: must be in (0, 1)", a.gamma),
+        ));
+    }
+    if !(a.tau > 0.0 && a.tau <= 1.0) {
+        return Err(invalid(
+            "train.agent.tau",
+            format!("{}: must be in (0, 1]", a.tau),
+        ));
+    }
+    positive("train.agent.actor_lr", a.actor_lr)?;
+    positive("train.agent.critic_lr", a.critic_lr)?;
+    if a.batch == 0 || a.buffer < a.batch {
+        return Err(invalid(
+            "train.agent.batch",
+            "must be > 0 and at most train.agent.buffer",
+        ));
+    }
+    if a.hidden.is_empty() || a.hidden.contains(&0) {
+        return Err(invalid(
+            "train.agent.hidden",
+            format!("{:?}: widths > 0", a.hidden),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_config_file_holds_the_library_defaults() {
+        let c = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, ["s"]).unwrap();
+        assert_eq!(c.params.lattice, LatticeParams::default());
+        assert_eq!(c.params.env, EnvParams::default());
+        assert_eq!(c.params.train, TrainParams::default());
+        assert_eq!(c.params.profile_file, crate::CASE_STUDY_FILE);
+    }
+
+    #[test]
+    fn a_bad_value_is_named() {
+        let e = NodeConfig::<SchedulerParams>::from_args(
+            &NODE_INFO,
+            ["s", "--ros-args", "-p", "env.speed_fraction:=1.5"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("env.speed_fraction"), "{e}");
+        let e = NodeConfig::<SchedulerParams>::from_args(
+            &NODE_INFO,
+            ["s", "--ros-args", "-p", "train.algo:=ppo"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("td3 or ddpg"), "{e}");
+    }
+}

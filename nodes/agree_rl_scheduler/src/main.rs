@@ -1,0 +1,300 @@
+//! `agree_rl_scheduler`: the scheduling node (by default; ROS args after --ros-args), and the
+//! `train` and `plan` commands.
+
+use agree_rl_scheduler::config::{self, SchedulerParams, NODE_INFO};
+use agree_rl_scheduler::env::ReachEnv;
+use agree_rl_scheduler::lattice::Ladder;
+use agree_rl_scheduler::plan::{plan_ladder, summarize};
+use agree_rl_scheduler::policy::Policy;
+use agree_rl_scheduler::profile::Profile;
+use agree_rl_scheduler::train::{train, EpisodeLog};
+use agree_rl_scheduler::{agent::Algo, report};
+use agree_runtime::NodeConfig;
+use anyhow::{anyhow, Context};
+use clap::{Parser, Subcommand, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "RL target scheduling for AGREE with seed 000's integrated reward \
+             (node by default; ROS args after --ros-args)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum AlgoArg {
+    Td3,
+    Ddpg,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Train a goal-conditioned policy for a patient's ladder; writes policy.json,
+    /// learning_curve.csv, learning_curve.svg and train.json.
+    Train {
+        /// Patient profile YAML (see config/patient_case_study.yaml).
+        #[arg(long)]
+        profile: PathBuf,
+        /// Default: the train.algo parameter (td3).
+        #[arg(long, value_enum)]
+        algo: Option<AlgoArg>,
+        /// Default: the train.seed parameter.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Most episodes (default: the train.episodes parameter).
+        #[arg(long)]
+        episodes: Option<usize>,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Plan a trajectory to every target of the ladder; writes targets.csv,
+    /// trajectories/target_<id>.csv, trajectories.svg and plan.json.
+    Plan {
+        #[arg(long)]
+        profile: PathBuf,
+        /// A directory written by `train` (or its policy.json).
+        #[arg(long)]
+        policy: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    agree_runtime::exit_code(run_main())
+}
+
+fn run_main() -> anyhow::Result<()> {
+    let config = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, std::env::args())?;
+    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let cli = Cli::parse_from(&config.args.user_args);
+    match cli.command {
+        None => tokio::runtime::Builder::new_multi_thread()
+            .worker_threads(2)
+            .enable_all()
+            .build()?
+            .block_on(agree_rl_scheduler::node::run_node(config)),
+        Some(Command::Train {
+            profile,
+            algo,
+            seed,
+            episodes,
+            out,
+        }) => {
+            let mut p = config.params;
+            if let Some(a) = algo {
+                p.train.algo = match a {
+                    AlgoArg::Td3 => Algo::Td3,
+                    AlgoArg::Ddpg => Algo::Ddpg,
+                }
+                .name()
+                .into();
+            }
+            if let Some(s) = seed {
+                p.train.seed = s;
+            }
+            if let Some(n) = episodes {
+                p.train.episodes = n;
+            }
+            config::check(&p)?;
+            run_train(&p, &profile, &out)
+        }
+        Some(Command::Plan {
+            profile,
+            policy,
+            out,
+        }) => run_plan(&config.params, &profile, &policy, &out),
+    }
+}
+
+fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
+    let model = p.arm_model();
+    Ok(Profile::load(
+        path,
+        &model.joint_names,
+        model.limb_length(),
+    )?)
+}
+
+fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let model = p.arm_model();
+    let profile = load_profile(p, profile_path)?;
+    let ladder = Ladder::build(&model, &profile, &p.lattice);
+    if ladder.targets.is_empty() {
+        return Err(anyhow!(
+            "{}: no lattice point is reachable inside the patient's range",
+            profile_path.display()
+        ));
+    }
+    let bar = ProgressBar::new(p.train.episodes as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed:>4} [{bar:30}] episode {pos}/{len} {msg}")
+            .expect("valid template"),
+    );
+    let mut recent = std::collections::VecDeque::new();
+    let mut last_eval = 0.0;
+    let trained = train(
+        &model,
+        &profile,
+        &ladder,
+        &p.env,
+        &p.train,
+        |e: &EpisodeLog| {
+            recent.push_back(e.reward);
+            if recent.len() > 25 {
+                recent.pop_front();
+            }
+            if let Some(r) = e.eval_reached {
+                last_eval = r;
+            }
+            bar.set_position(e.episode as u64);
+            bar.set_message(format!(
+                "reward {:.1} (mean of 25: {:.1}), greedy reaches {:.0} %",
+                e.reward,
+                recent.iter().sum::<f64>() / recent.len() as f64,
+                100.0 * last_eval
+            ));
+        },
+    );
+    bar.finish_and_clear();
+    let policy = Policy::new(
+        trained.actor.clone(),
+        trained.algo.name(),
+        p.train.seed,
+        &p.env,
+        &profile,
+        trained.episodes_run,
+        trained.steps_run,
+        trained.best_episode,
+        &trained.best,
+    );
+    policy.save(out)?;
+    report::write_curve_csv(&out.join("learning_curve.csv"), &trained.curve)
+        .map_err(|e| anyhow!(e))?;
+    let title = format!(
+        "{} on {}: {} episodes, best greedy {} / {} targets",
+        trained.algo.name(),
+        profile.patient_id,
+        trained.episodes_run,
+        trained.best.reached,
+        trained.best.targets
+    );
+    report::plot_curve(&out.join("learning_curve.svg"), &title, &trained.curve)
+        .map_err(|e| anyhow!(e))?;
+    let summary = serde_json::json!({
+        "algo": trained.algo.name(),
+        "seed": p.train.seed,
+        "patient_id": profile.patient_id,
+        "episodes": trained.episodes_run,
+        "steps": trained.steps_run,
+        "best_episode": trained.best_episode,
+        "reached": trained.best.reached,
+        "targets": trained.best.targets,
+        "mean_final_distance_m": trained.best.mean_final_distance,
+        "lattice_count": ladder.lattice_count,
+        "unreachable": ladder.unreachable,
+        "wall_time_s": start.elapsed().as_secs_f64(),
+        "params": p.train,
+        "env": p.env,
+    });
+    let path = out.join("train.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| path.display().to_string())?;
+    println!(
+        "{}: {} episodes ({} steps) in {:.1} s; the best policy (episode {}) reaches {} of {} targets",
+        trained.algo.name(),
+        trained.episodes_run,
+        trained.steps_run,
+        start.elapsed().as_secs_f64(),
+        trained.best_episode,
+        trained.best.reached,
+        trained.best.targets
+    );
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn run_plan(
+    p: &SchedulerParams,
+    profile_path: &Path,
+    policy_path: &Path,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let start = Instant::now();
+    let model = p.arm_model();
+    let profile = load_profile(p, profile_path)?;
+    let policy = Policy::load(policy_path)?;
+    if policy.file.profile != profile {
+        tracing::warn!(
+            "{} was trained for patient {:?} with other limits: plans are checked, but retrain \
+             for this profile",
+            policy_path.display(),
+            policy.file.profile.patient_id
+        );
+    }
+    let ladder = Ladder::build(&model, &profile, &p.lattice);
+    let env = ReachEnv {
+        model: &model,
+        profile: &profile,
+        params: &policy.file.env,
+        gamma: p.train.agent.gamma,
+    };
+    let plans = plan_ladder(&env, &policy.actor, &ladder);
+    let summary = summarize(&plans);
+    let dir = out.join("trajectories");
+    std::fs::create_dir_all(&dir).with_context(|| dir.display().to_string())?;
+    report::write_targets_csv(&out.join("targets.csv"), &ladder, &plans).map_err(|e| anyhow!(e))?;
+    for plan in plans.iter().flatten() {
+        let path = dir.join(format!("target_{}.csv", plan.target.id));
+        report::write_trajectory_csv(&path, &profile, plan).map_err(|e| anyhow!(e))?;
+    }
+    let ok: Vec<_> = plans.iter().flatten().collect();
+    report::plot_plans(&out.join("trajectories.svg"), &profile, &ok).map_err(|e| anyhow!(e))?;
+    let failures: Vec<String> = plans
+        .iter()
+        .filter_map(|r| r.as_ref().err().map(|e| e.to_string()))
+        .collect();
+    let wall = start.elapsed().as_secs_f64();
+    let json = serde_json::json!({
+        "patient_id": profile.patient_id,
+        "policy": policy_path.display().to_string(),
+        "algo": policy.file.algo,
+        "lattice_count": ladder.lattice_count,
+        "unreachable": ladder.unreachable,
+        "levels": ladder.targets.len(),
+        "radius_m": ladder.radius,
+        "summary": summary,
+        "failures": failures,
+        "wall_time_s": wall,
+    });
+    let path = out.join("plan.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&json)?)
+        .with_context(|| path.display().to_string())?;
+    for f in &failures {
+        tracing::warn!("{f}");
+    }
+    println!(
+        "{} lattice points, {} reachable levels; planned {} of {} in {:.2} s: end error max {:.1} mm, \
+         hand speed max {:.3} m/s (V_m {:.2}), closest to a limit {:.1} deg",
+        ladder.lattice_count,
+        ladder.targets.len(),
+        summary.planned,
+        summary.targets,
+        wall,
+        summary.max_final_error * 1e3,
+        summary.max_hand_speed,
+        profile.max_hand_speed,
+        summary.min_limit_margin.to_degrees()
+    );
+    println!("wrote {}", out.display());
+    Ok(())
+}

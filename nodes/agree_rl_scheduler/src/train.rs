@@ -1,0 +1,301 @@
+//! Training (seed 000 Algorithm 1): episodes from the start posture to the ladder's targets, one
+//! agent update per step, a greedy evaluation over every target now and then; the best evaluated
+//! policy is the result.
+
+use crate::agent::{self, Agent, AgentParams, Algo, Noise, Replay};
+use crate::env::{EnvParams, EnvState, ReachEnv, ACTION_DIM, STATE_DIM};
+use crate::kin;
+use crate::lattice::Ladder;
+use crate::nn::Mlp;
+use crate::profile::Profile;
+use agree_model::ArmModel;
+use nalgebra::Vector3;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainParams {
+    pub algo: String,
+    pub seed: u64,
+    /// Most episodes to run.
+    pub episodes: usize,
+    /// Steps before learning starts.
+    pub warmup_steps: usize,
+    /// The first episodes are driven by a noisy proportional reach instead of the actor, so the
+    /// replay buffer holds arrivals from the start (random actions almost never stop on a
+    /// target, and the critic would never see what arriving is worth).
+    pub guided_episodes: usize,
+    /// Noise sigma of the guided episodes, action units.
+    pub guide_noise: f64,
+    /// Greedy evaluation over all targets every this many episodes.
+    pub eval_every: usize,
+    /// Stop once an evaluation reaches every target.
+    pub stop_when_all_reached: bool,
+    /// Share of episodes whose target is moved off the lattice point by up to half a step
+    /// (so the policy is not tied to the exact points).
+    pub jitter_share: f64,
+    pub agent: AgentParams,
+}
+
+impl Default for TrainParams {
+    fn default() -> Self {
+        TrainParams {
+            algo: "td3".into(),
+            seed: 1,
+            episodes: 1500,
+            warmup_steps: 2000,
+            guided_episodes: 50,
+            guide_noise: 0.3,
+            eval_every: 25,
+            stop_when_all_reached: true,
+            jitter_share: 0.3,
+            agent: AgentParams::default(),
+        }
+    }
+}
+
+impl TrainParams {
+    pub fn algo(&self) -> Option<Algo> {
+        Algo::parse(&self.algo)
+    }
+}
+
+/// One row of the learning curve.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeLog {
+    pub episode: usize,
+    pub steps: usize,
+    /// Sum of Eq. 9 over the episode (without the absorbing value).
+    pub reward: f64,
+    pub final_distance: f64,
+    pub reached: bool,
+    /// Share of the ladder's targets the greedy policy reaches, when evaluated after this episode.
+    pub eval_reached: Option<f64>,
+    pub critic_loss: f64,
+}
+
+/// A greedy evaluation over the ladder.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Evaluation {
+    pub reached: usize,
+    pub targets: usize,
+    pub mean_final_distance: f64,
+}
+
+impl Evaluation {
+    fn better_than(&self, other: &Evaluation) -> bool {
+        (self.reached, -self.mean_final_distance) > (other.reached, -other.mean_final_distance)
+    }
+}
+
+pub struct Trained {
+    pub algo: Algo,
+    pub actor: Mlp,
+    pub curve: Vec<EpisodeLog>,
+    pub best: Evaluation,
+    pub best_episode: usize,
+    pub episodes_run: usize,
+    pub steps_run: usize,
+}
+
+pub fn train(
+    model: &ArmModel,
+    profile: &Profile,
+    ladder: &Ladder,
+    env_params: &EnvParams,
+    params: &TrainParams,
+    mut on_episode: impl FnMut(&EpisodeLog),
+) -> Trained {
+    let algo = params.algo().unwrap_or(Algo::Td3);
+    let env = ReachEnv {
+        model,
+        profile,
+        params: env_params,
+        gamma: params.agent.gamma,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
+    let mut agent = Agent::new(algo, &params.agent, STATE_DIM, ACTION_DIM, &mut rng);
+    let mut replay = Replay::new(STATE_DIM, ACTION_DIM, params.agent.buffer);
+    let mut noise = Noise::new(algo, &params.agent, ACTION_DIM);
+    let mut curve = Vec::with_capacity(params.episodes);
+    let mut best = Evaluation {
+        reached: 0,
+        targets: ladder.targets.len(),
+        mean_final_distance: f64::INFINITY,
+    };
+    let (mut best_actor, mut best_episode) = (agent.actor.clone(), 0);
+    let mut steps_run = 0;
+    let mut episodes_run = 0;
+    if ladder.targets.is_empty() {
+        return Trained {
+            algo,
+            actor: best_actor,
+            curve,
+            best,
+            best_episode,
+            episodes_run,
+            steps_run,
+        };
+    }
+    let jitter = env_params.start_jitter_deg.to_radians();
+    for episode in 1..=params.episodes {
+        episodes_run = episode;
+        let target = pick_target(model, profile, ladder, params.jitter_share, &mut rng);
+        let start: Vec<f64> = profile
+            .start_posture
+            .iter()
+            .map(|q| q + rng.random_range(-jitter..=jitter))
+            .collect();
+        let mut s = env.reset(&start, target);
+        noise.reset();
+        let (mut total, mut loss_sum, mut updates) = (0.0, 0.0, 0);
+        let reached;
+        loop {
+            let obs = env.observe(&s);
+            let a: Vec<f64> = if episode <= params.guided_episodes {
+                guide(&env, &s)
+                    .iter()
+                    .map(|x| {
+                        let e: f64 = rng.sample(StandardNormal);
+                        (x + params.guide_noise * e).clamp(-1.0, 1.0)
+                    })
+                    .collect()
+            } else if steps_run < params.warmup_steps {
+                (0..ACTION_DIM)
+                    .map(|_| rng.random_range(-1.0..1.0))
+                    .collect()
+            } else {
+                let n = noise.sample(&mut rng);
+                agent
+                    .act(&obs)
+                    .iter()
+                    .zip(n)
+                    .map(|(x, e)| (x + e).clamp(-1.0, 1.0))
+                    .collect()
+            };
+            let step = env.step(&mut s, &a);
+            steps_run += 1;
+            total += step.reward.total;
+            replay.push(
+                &obs,
+                &a,
+                step.learning_reward,
+                &env.observe(&s),
+                step.captured,
+            );
+            if steps_run >= params.warmup_steps && replay.len() >= params.agent.batch {
+                let b = replay.sample(params.agent.batch, &mut rng);
+                loss_sum += agent.update(&b, &mut rng).critic_loss;
+                updates += 1;
+            }
+            if step.captured || step.truncated {
+                reached = step.captured;
+                break;
+            }
+        }
+        let mut log = EpisodeLog {
+            episode,
+            steps: s.steps,
+            reward: total,
+            final_distance: (s.target - s.hand).norm(),
+            reached,
+            eval_reached: None,
+            critic_loss: if updates > 0 {
+                loss_sum / updates as f64
+            } else {
+                0.0
+            },
+        };
+        let mut done = false;
+        if steps_run >= params.warmup_steps
+            && (episode.is_multiple_of(params.eval_every.max(1)) || episode == params.episodes)
+        {
+            let e = evaluate(&env, &agent.actor, ladder);
+            log.eval_reached = Some(e.reached as f64 / e.targets as f64);
+            if e.better_than(&best) {
+                best = e;
+                best_actor = agent.actor.clone();
+                best_episode = episode;
+            }
+            done = params.stop_when_all_reached && e.reached == e.targets;
+        }
+        on_episode(&log);
+        curve.push(log);
+        if done {
+            break;
+        }
+    }
+    Trained {
+        algo,
+        actor: best_actor,
+        curve,
+        best,
+        best_episode,
+        episodes_run,
+        steps_run,
+    }
+}
+
+/// The guide: ask for a hand velocity proportional to the error, slow enough near the target
+/// to stop within the acceleration limit; no swivel.
+fn guide(env: &ReachEnv, s: &EnvState) -> [f64; ACTION_DIM] {
+    let e = s.target - s.hand;
+    let v_cap = env.params.speed_fraction * env.profile.max_hand_speed;
+    // Speed that can still brake to rest over the remaining distance.
+    let v = (2.0 * env.params.max_hand_accel * 0.7 * e.norm())
+        .sqrt()
+        .min(v_cap);
+    let dir = if e.norm() > 1e-9 { e / e.norm() } else { e };
+    let a = dir * (v / v_cap);
+    [a.x, a.y, a.z, 0.0]
+}
+
+/// A lattice target, or with probability `jitter_share` a reachable point near one.
+fn pick_target(
+    model: &ArmModel,
+    profile: &Profile,
+    ladder: &Ladder,
+    jitter_share: f64,
+    rng: &mut impl Rng,
+) -> Vector3<f64> {
+    let t = &ladder.targets[rng.random_range(0..ladder.targets.len())];
+    let p = Vector3::from(t.position);
+    if rng.random::<f64>() >= jitter_share {
+        return p;
+    }
+    let step = 0.5 * ladder.step;
+    let offset =
+        Vector3::from_fn(|_, _| step * rng.sample::<f64, _>(StandardNormal).clamp(-1.0, 1.0));
+    let q = kin::inverse(model, profile, &(p + offset), &t.posture, 0.02, 1e-4);
+    if q.is_some() {
+        p + offset
+    } else {
+        p
+    }
+}
+
+/// Greedy rollouts from the start posture to every target.
+pub fn evaluate(env: &ReachEnv, actor: &Mlp, ladder: &Ladder) -> Evaluation {
+    let mut reached = 0;
+    let mut dist = 0.0;
+    for t in &ladder.targets {
+        let mut s = env.reset(&env.profile.start_posture, Vector3::from(t.position));
+        loop {
+            let a = agent::act(actor, &env.observe(&s));
+            let step = env.step(&mut s, &a);
+            if step.captured || step.truncated {
+                reached += step.captured as usize;
+                break;
+            }
+        }
+        dist += (s.target - s.hand).norm();
+    }
+    Evaluation {
+        reached,
+        targets: ladder.targets.len(),
+        mean_final_distance: dist / ladder.targets.len().max(1) as f64,
+    }
+}
