@@ -9,6 +9,11 @@
     # Per-patient ladder state; empty = $ROS_HOME/agree_rl_scheduler (ROS_HOME defaults to ~/.ros).
     state_dir: ""
     exercise: reach_target
+    # A completed exercise moves the patient up (Eq. 11) when the hand ended this close to the
+    # target, m (seed 001's target circles are 6 cm across).
+    success_tolerance_m: 0.03
+    # Publish the profile in use on /agree/patient_profile (latched), for the player.
+    publish_profile: true
     # Seed 000 Eq. 3-4: lattice points around the hand at the limiting posture, inside r = l / 5
     # and |x - x0|, |y - y0|, |z - z0| <= box_steps * step_m.
     lattice:

@@ -35,6 +35,10 @@ pub struct SchedulerParams {
     pub state_dir: String,
     /// Exercise name put on each ExerciseTarget.
     pub exercise: String,
+    /// Largest final hand error of a completed exercise that still counts as reached, m.
+    pub success_tolerance_m: f64,
+    /// Publish the profile in use on /agree/patient_profile (latched) for the player.
+    pub publish_profile: bool,
     pub lattice: LatticeParams,
     pub env: EnvParams,
     pub train: TrainParams,
@@ -79,6 +83,7 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
         ));
     }
     positive("lattice.step_m", p.lattice.step_m)?;
+    positive("success_tolerance_m", p.success_tolerance_m)?;
     positive("env.dt", p.env.dt)?;
     positive("env.max_hand_accel", p.env.max_hand_accel)?;
     positive("env.max_joint_speed", p.env.max_joint_speed)?;

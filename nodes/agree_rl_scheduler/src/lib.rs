@@ -12,8 +12,10 @@ pub mod node;
 pub mod plan;
 pub mod policy;
 pub mod profile;
+pub mod progress;
 pub mod report;
 pub mod reward;
+pub mod schedule;
 #[cfg(test)]
 mod testing;
 pub mod train;

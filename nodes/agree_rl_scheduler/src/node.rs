@@ -1,7 +1,250 @@
-//! The scheduling node (filled in below).
-use crate::config::SchedulerParams;
-use agree_runtime::NodeConfig;
+//! The DDS side of agree_rl_scheduler. At start it loads the profile (or the patient's persisted
+//! assessment), loads or trains the policy, plans the ladder, and publishes the current
+//! ExerciseTarget and its JointTrajectory (both latched). Every ExerciseOutcome for the current
+//! target moves the patient (Eq. 11-12) and publishes the next; a new PatientProfile is a
+//! re-assessment. The work runs on one thread, so DDS callbacks never wait for planning.
 
-pub async fn run_node(_config: NodeConfig<SchedulerParams>) -> anyhow::Result<()> {
-    anyhow::bail!("the node is not written yet")
+use crate::config::SchedulerParams;
+use crate::env::EnvParams;
+use crate::lattice::Ladder;
+use crate::nn::Mlp;
+use crate::policy::Policy;
+use crate::profile::Profile;
+use crate::schedule::{Event, Scheduler};
+use crate::train::train;
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
+use agree_msgs::std_msgs::msg::Header;
+use agree_runtime::topics::{
+    EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
+};
+use agree_runtime::{on_each, Clock, NodeConfig, RosNode};
+use anyhow::{anyhow, Context};
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Duration;
+
+enum Input {
+    Outcome(ExerciseOutcome),
+    Profile(PatientProfile),
+}
+
+/// `state_dir`, or $ROS_HOME/agree_rl_scheduler (ROS_HOME defaulting to ~/.ros, as in ROS 2).
+pub fn state_dir(param: &str) -> PathBuf {
+    if !param.is_empty() {
+        return PathBuf::from(param);
+    }
+    let ros_home = std::env::var_os("ROS_HOME")
+        .map(PathBuf::from)
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".ros")))
+        .unwrap_or_else(|| PathBuf::from(".ros"));
+    ros_home.join("agree_rl_scheduler")
+}
+
+/// The policy to plan with: `policy_dir` when given; else the one trained earlier for exactly
+/// this profile and task (kept in the state directory); else one trained now and kept there.
+pub fn obtain_policy(
+    p: &SchedulerParams,
+    profile: &Profile,
+    state_dir: &Path,
+) -> anyhow::Result<(Mlp, EnvParams)> {
+    if !p.policy_dir.is_empty() {
+        let policy = Policy::load(Path::new(&p.policy_dir)).context("policy_dir")?;
+        tracing::info!("policy from {} ({})", p.policy_dir, policy.file.algo);
+        return Ok((policy.actor, policy.file.env));
+    }
+    let cached = state_dir.join(format!("{}_policy", profile.patient_id));
+    if let Ok(policy) = Policy::load(&cached) {
+        if &policy.file.profile == profile && policy.file.env == p.env {
+            tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
+            return Ok((policy.actor, policy.file.env));
+        }
+    }
+    let model = p.arm_model();
+    let ladder = Ladder::build(&model, profile, &p.lattice);
+    tracing::info!(
+        "training a {} policy for {} ({} targets)",
+        p.train.algo,
+        profile.patient_id,
+        ladder.targets.len()
+    );
+    let t0 = std::time::Instant::now();
+    let trained = train(&model, profile, &ladder, &p.env, &p.train, |e| {
+        if let Some(r) = e.eval_reached {
+            tracing::debug!("episode {}: greedy reaches {:.0} %", e.episode, 100.0 * r);
+        }
+    });
+    tracing::info!(
+        "trained in {:.1} s ({} episodes): reaches {} of {} targets",
+        t0.elapsed().as_secs_f64(),
+        trained.episodes_run,
+        trained.best.reached,
+        trained.best.targets
+    );
+    let policy = Policy::new(
+        trained.actor.clone(),
+        trained.algo.name(),
+        p.train.seed,
+        &p.env,
+        profile,
+        trained.episodes_run,
+        trained.steps_run,
+        trained.best_episode,
+        &trained.best,
+    );
+    if let Err(e) = policy.save(&cached) {
+        tracing::warn!("policy not kept: {e}");
+    }
+    Ok((trained.actor, p.env.clone()))
+}
+
+fn seconds(clock: &Clock) -> f64 {
+    let t = clock.now();
+    t.sec as f64 + t.nanosec as f64 * 1e-9
+}
+
+pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()> {
+    let mut node = RosNode::new(&config)?;
+    let target_pub = node.publisher(EXERCISE_TARGET)?;
+    let trajectory_pub = node.publisher(PLANNED_TRAJECTORY)?;
+    let profile_pub = if config.params.publish_profile {
+        Some(node.publisher(PATIENT_PROFILE)?)
+    } else {
+        None
+    };
+    let shutdown = node.shutdown();
+    let clock = node.clock();
+    let (tx, rx) = mpsc::channel::<Input>();
+    let topic = node.resolve(EXERCISE_OUTCOME.name)?;
+    let tx2 = tx.clone();
+    on_each(
+        node.subscription(EXERCISE_OUTCOME)?,
+        topic,
+        shutdown.clone(),
+        move |m, _| tx.send(Input::Outcome(m)).is_ok(),
+    );
+    on_each(
+        node.subscription(PATIENT_PROFILE)?,
+        node.resolve(PATIENT_PROFILE.name)?,
+        shutdown.clone(),
+        move |m, _| tx2.send(Input::Profile(m)).is_ok(),
+    );
+    let p = config.params.clone();
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<anyhow::Result<()>>();
+    let worker_shutdown = shutdown.clone();
+    std::thread::Builder::new()
+        .name("scheduler".into())
+        .spawn(move || {
+            let header = |clock: &Clock| Header {
+                stamp: clock.now(),
+                frame_id: String::new(),
+            };
+            let run = || -> anyhow::Result<()> {
+                let model = p.arm_model();
+                let profile = Profile::load(
+                    Path::new(&p.profile_file),
+                    &model.joint_names,
+                    model.limb_length(),
+                )
+                .context("profile_file")?;
+                let dir = state_dir(&p.state_dir);
+                let persisted = crate::progress::PatientState::load(&dir, &profile.patient_id)?;
+                let profile = persisted.map(|s| s.profile).unwrap_or(profile);
+                let (actor, env) = obtain_policy(&p, &profile, &dir)?;
+                let mut sched = Scheduler::new(p.clone(), profile, actor, env, dir.clone())?;
+                let publish = |sched: &Scheduler| {
+                    if let Some(pp) = &profile_pub {
+                        let mut m = sched.profile().to_msg();
+                        m.header = header(&clock);
+                        if let Err(e) = pp.publish(m) {
+                            tracing::error!("patient profile: publish failed: {e:?}");
+                        }
+                    }
+                    let (Some(t), Some(j)) = (
+                        sched.target_message(header(&clock)),
+                        sched.trajectory_message(header(&clock)),
+                    ) else {
+                        tracing::error!("{}: no target could be planned", sched.state.patient_id);
+                        return;
+                    };
+                    tracing::info!(
+                        "{}: level {} of {} (stage {}): target {} at ({:.3}, {:.3}, {:.3}) m, \
+                         difficulty {:.3} m, {:.2} s",
+                        t.patient_id,
+                        t.level,
+                        t.level_count,
+                        sched.state.stage,
+                        t.target_id,
+                        t.position.x,
+                        t.position.y,
+                        t.position.z,
+                        t.difficulty,
+                        sched.current().map_or(0.0, |c| c.checks.duration)
+                    );
+                    if let Err(e) = trajectory_pub.publish(j) {
+                        tracing::error!("planned trajectory: publish failed: {e:?}");
+                    }
+                    if let Err(e) = target_pub.publish(t) {
+                        tracing::error!("exercise target: publish failed: {e:?}");
+                    }
+                };
+                tracing::info!(
+                    "{}: {} lattice points, {} levels planned, state in {}",
+                    sched.state.patient_id,
+                    sched.lattice_count,
+                    sched.plans.len(),
+                    dir.display()
+                );
+                for u in &sched.unplanned {
+                    tracing::warn!("left off the ladder: {u}");
+                }
+                publish(&sched);
+                while !worker_shutdown.is_requested() {
+                    let Ok(input) = rx.recv_timeout(Duration::from_millis(100)) else {
+                        continue;
+                    };
+                    let event = match input {
+                        Input::Outcome(m) => sched.on_outcome(&m, seconds(&clock))?,
+                        Input::Profile(m) => {
+                            match Profile::from_msg(&m, &sched.profile().start_posture) {
+                                Ok(profile) => sched.on_profile(profile)?,
+                                Err(e) => Event::Ignored(e.to_string()),
+                            }
+                        }
+                    };
+                    match event {
+                        Event::Ignored(why) => tracing::debug!("ignored: {why}"),
+                        Event::Progressed(a) => {
+                            tracing::info!(
+                                "{:?}: level {} -> {}{}",
+                                a.verdict,
+                                a.level_before,
+                                a.level,
+                                if a.stage_complete {
+                                    " (stage complete: re-assess the patient)"
+                                } else {
+                                    ""
+                                }
+                            );
+                            publish(&sched);
+                        }
+                        Event::Reassessed { levels } => {
+                            tracing::info!(
+                                "re-assessed: stage {}, {levels} levels",
+                                sched.state.stage
+                            );
+                            for u in &sched.unplanned {
+                                tracing::warn!("left off the ladder: {u}");
+                            }
+                            publish(&sched);
+                        }
+                    }
+                }
+                Ok(())
+            };
+            let _ = done_tx.send(run());
+        })?;
+    tokio::select! {
+        _ = shutdown.wait() => Ok(()),
+        r = done_rx => r.map_err(|_| anyhow!("the scheduler thread panicked"))?,
+    }
 }

@@ -313,6 +313,65 @@ fn quintic(a: f64, v: f64, b: f64, duration: f64, t: f64) -> (f64, f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::testing::{case_study, model, params, trained};
+
+    #[test]
+    fn every_case_study_plan_is_safe_reaches_and_rests() {
+        let (m, p, sp) = (model(), case_study(), params());
+        let (actor, env_params) = trained();
+        let ladder = Ladder::build(&m, &p, &sp.lattice);
+        let env = ReachEnv {
+            model: &m,
+            profile: &p,
+            params: env_params,
+            gamma: 0.98,
+        };
+        let plans = plan_ladder(&env, actor, &ladder);
+        assert_eq!(plans.len(), ladder.targets.len());
+        for r in &plans {
+            let plan = r.as_ref().unwrap();
+            let first = &plan.points[0];
+            assert_eq!(first.q, p.start_posture);
+            assert!(first.qd.iter().all(|v| *v == 0.0));
+            for w in plan.points.windows(2) {
+                assert!(w[1].t > w[0].t);
+            }
+            for x in &plan.points {
+                assert!(p.within_limits(&x.q, 0.0), "target {}", plan.target.id);
+                assert!(x.hand_speed <= p.max_hand_speed);
+                assert!(x.reward.total <= 1.0);
+            }
+            let c = &plan.checks;
+            assert!(c.final_error <= END_TOLERANCE && c.ends_at_rest && c.min_limit_margin > 0.0);
+            assert!(c.max_hand_speed <= p.max_hand_speed);
+            // The final approach covers only what the capture radius leaves.
+            assert!(c.policy_final_error <= env_params.capture_radius);
+            let last = plan.points.last().unwrap();
+            assert!((last.reward.position - 1.0).abs() < 1e-3);
+        }
+        let s = summarize(&plans);
+        assert_eq!(s.planned, s.targets);
+    }
+
+    #[test]
+    fn a_policy_that_does_not_move_is_reported_not_planned() {
+        let (m, p, sp) = (model(), case_study(), params());
+        let ladder = Ladder::build(&m, &p, &sp.lattice);
+        let (actor, env_params) = trained();
+        let mut still = actor.clone();
+        for l in &mut still.layers {
+            l.w.fill(0.0);
+            l.b.fill(0.0);
+        }
+        let env = ReachEnv {
+            model: &m,
+            profile: &p,
+            params: env_params,
+            gamma: 0.98,
+        };
+        let e = plan(&env, &still, &ladder.targets[0]).unwrap_err();
+        assert!(matches!(e, PlanError::NotReached { .. }), "{e}");
+    }
 
     #[test]
     fn the_quintic_meets_its_end_conditions() {

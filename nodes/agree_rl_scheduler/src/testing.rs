@@ -36,3 +36,29 @@ pub fn case_study() -> Profile {
     )
     .unwrap()
 }
+
+/// The scheduler's default parameters (config/rl_scheduler.yaml).
+pub fn params() -> crate::config::SchedulerParams {
+    agree_runtime::NodeConfig::<crate::config::SchedulerParams>::from_args(
+        &crate::config::NODE_INFO,
+        ["t"],
+    )
+    .unwrap()
+    .params
+}
+
+/// A TD3 policy trained once for the case study with the default parameters.
+pub fn trained() -> &'static (crate::nn::Mlp, crate::env::EnvParams) {
+    static TRAINED: std::sync::OnceLock<(crate::nn::Mlp, crate::env::EnvParams)> =
+        std::sync::OnceLock::new();
+    TRAINED.get_or_init(|| {
+        let (m, p, sp) = (model(), case_study(), params());
+        let ladder = crate::lattice::Ladder::build(&m, &p, &sp.lattice);
+        let t = crate::train::train(&m, &p, &ladder, &sp.env, &sp.train, |_| {});
+        assert_eq!(
+            t.best.reached, t.best.targets,
+            "the fixture policy reaches every target"
+        );
+        (t.actor, sp.env)
+    })
+}

@@ -299,3 +299,29 @@ pub fn evaluate(env: &ReachEnv, actor: &Mlp, ladder: &Ladder) -> Evaluation {
         mean_final_distance: dist / ladder.targets.len().max(1) as f64,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{case_study, model, params};
+
+    fn short(seed: u64, algo: &str) -> Trained {
+        let (m, p, mut sp) = (model(), case_study(), params());
+        sp.train.episodes = 60;
+        sp.train.seed = seed;
+        sp.train.algo = algo.into();
+        let ladder = Ladder::build(&m, &p, &sp.lattice);
+        train(&m, &p, &ladder, &sp.env, &sp.train, |_| {})
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_policy() {
+        for algo in ["td3", "ddpg"] {
+            let (a, b, c) = (short(4, algo), short(4, algo), short(5, algo));
+            assert_eq!(a.actor.parameters(), b.actor.parameters(), "{algo}");
+            assert_eq!(a.curve, b.curve);
+            assert_ne!(a.actor.parameters(), c.actor.parameters(), "{algo}");
+            assert_eq!(a.curve.len(), 60);
+        }
+    }
+}

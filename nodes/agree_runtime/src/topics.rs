@@ -61,9 +61,9 @@ pub const LEARNED_TRAJECTORY: TopicSpec<LearnedTrajectory> =
 pub const PATIENT_PROFILE: TopicSpec<PatientProfile> =
     TopicSpec::new("agree/patient_profile", QosSpec::LATCHED);
 pub const EXERCISE_TARGET: TopicSpec<ExerciseTarget> =
-    TopicSpec::new("agree/exercise_target", QosSpec::DEFAULT);
+    TopicSpec::new("agree/exercise_target", QosSpec::LATCHED);
 pub const PLANNED_TRAJECTORY: TopicSpec<JointTrajectory> =
-    TopicSpec::new("agree/planned_trajectory", QosSpec::DEFAULT);
+    TopicSpec::new("agree/planned_trajectory", QosSpec::LATCHED);
 pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
     TopicSpec::new("agree/exercise_outcome", QosSpec::DEFAULT);
 /// Simulator only: ask the virtual therapist for a demonstration.

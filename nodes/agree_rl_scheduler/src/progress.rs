@@ -1,0 +1,317 @@
+//! Moving a patient along the difficulty ladder (seed 000 Eq. 11-12) and keeping where they are
+//! across restarts: one JSON file per patient.
+//!
+//! - Up (Eq. 11): the exercise completed, the patient did not resist, and the hand ended within
+//!   the tolerance of the target ("the patient can repeat the trajectory movement").
+//! - Down (Eq. 12): the patient resisted (discomfort), the player aborted (tracking or torque),
+//!   the e-stop was pressed, or the hand ended too far from the target.
+//! - Stay: the player rejected the trajectory (nothing moved: not the patient's doing) or the
+//!   exercise was cancelled.
+//! - Success at the top level completes the stage: the patient stays at the top and should be
+//!   re-assessed (§3.3). A re-assessment (a new profile) starts a new stage at the easiest level.
+
+use crate::profile::Profile;
+use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+pub const STATE_FORMAT: &str = "agree_rl_scheduler/patient_state";
+pub const STATE_VERSION: u32 = 1;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Verdict {
+    Up,
+    Down,
+    Stay,
+}
+
+/// Eq. 11 / Eq. 12 from one outcome; `tolerance` is the largest final hand error that counts as
+/// having reached the target, m.
+pub fn verdict(result: u8, behaviour: u8, final_hand_error: f64, tolerance: f64) -> Verdict {
+    match result {
+        ExerciseOutcome::RESULT_COMPLETED => {
+            let resisted = behaviour == ExerciseOutcome::PATIENT_RESISTED;
+            // NaN (not measured) does not count as reached.
+            if resisted || !(final_hand_error <= tolerance) {
+                Verdict::Down
+            } else {
+                Verdict::Up
+            }
+        }
+        ExerciseOutcome::RESULT_ABORTED_TRACKING
+        | ExerciseOutcome::RESULT_ABORTED_TORQUE
+        | ExerciseOutcome::RESULT_ESTOP => Verdict::Down,
+        // Rejected (nothing moved), cancelled, or a result this version does not know.
+        _ => Verdict::Stay,
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HistoryEntry {
+    /// Seconds since the Unix epoch (ROS time of the outcome).
+    pub time_s: f64,
+    pub stage: u32,
+    pub target_id: u32,
+    pub level_before: usize,
+    pub level_after: usize,
+    pub result: u8,
+    pub patient_behaviour: u8,
+    pub verdict: Verdict,
+    pub reason: String,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PatientState {
+    pub format: String,
+    pub version: u32,
+    pub patient_id: String,
+    /// The limits of the current stage (the last assessment).
+    pub profile: Profile,
+    pub stage: u32,
+    pub level: usize,
+    pub level_count: usize,
+    /// Success at the top level: re-assess before going on.
+    pub stage_complete: bool,
+    pub history: Vec<HistoryEntry>,
+}
+
+#[derive(Debug, Error)]
+pub enum StateError {
+    #[error("{path}: {message}")]
+    File { path: String, message: String },
+}
+
+/// The outcome as the ladder sees it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Applied {
+    pub verdict: Verdict,
+    pub level_before: usize,
+    pub level: usize,
+    pub stage_complete: bool,
+}
+
+impl PatientState {
+    pub fn new(profile: Profile, level_count: usize) -> PatientState {
+        PatientState {
+            format: STATE_FORMAT.into(),
+            version: STATE_VERSION,
+            patient_id: profile.patient_id.clone(),
+            profile,
+            stage: 1,
+            level: 0,
+            level_count,
+            stage_complete: false,
+            history: Vec::new(),
+        }
+    }
+
+    /// Applies one outcome for the target at the current level.
+    #[allow(clippy::too_many_arguments)]
+    pub fn apply(
+        &mut self,
+        time_s: f64,
+        target_id: u32,
+        result: u8,
+        behaviour: u8,
+        final_hand_error: f64,
+        tolerance: f64,
+        reason: &str,
+    ) -> Applied {
+        let v = verdict(result, behaviour, final_hand_error, tolerance);
+        let before = self.level;
+        let top = self.level_count.saturating_sub(1);
+        match v {
+            Verdict::Up if self.level >= top => self.stage_complete = true,
+            Verdict::Up => self.level += 1,
+            Verdict::Down => self.level = self.level.saturating_sub(1),
+            Verdict::Stay => {}
+        }
+        self.history.push(HistoryEntry {
+            time_s,
+            stage: self.stage,
+            target_id,
+            level_before: before,
+            level_after: self.level,
+            result,
+            patient_behaviour: behaviour,
+            verdict: v,
+            reason: reason.to_string(),
+        });
+        Applied {
+            verdict: v,
+            level_before: before,
+            level: self.level,
+            stage_complete: self.stage_complete,
+        }
+    }
+
+    /// A re-assessment: new limits, a new ladder, a new stage from its easiest level.
+    pub fn reassess(&mut self, profile: Profile, level_count: usize) {
+        self.profile = profile;
+        self.level_count = level_count;
+        self.stage += 1;
+        self.level = 0;
+        self.stage_complete = false;
+    }
+
+    /// A ladder of a different length for the same stage (e.g. fewer targets could be planned):
+    /// keep the level inside it.
+    pub fn fit_to(&mut self, level_count: usize) {
+        self.level_count = level_count;
+        self.level = self.level.min(level_count.saturating_sub(1));
+    }
+
+    pub fn path(dir: &Path, patient_id: &str) -> PathBuf {
+        dir.join(format!("{patient_id}.json"))
+    }
+
+    /// Loads the patient's state, `None` when there is none yet.
+    pub fn load(dir: &Path, patient_id: &str) -> Result<Option<PatientState>, StateError> {
+        let path = PatientState::path(dir, patient_id);
+        let err = |message: String| StateError::File {
+            path: path.display().to_string(),
+            message,
+        };
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(err(e.to_string())),
+        };
+        let state: PatientState = serde_json::from_str(&text).map_err(|e| err(e.to_string()))?;
+        if state.format != STATE_FORMAT || state.version != STATE_VERSION {
+            return Err(err(format!(
+                "format {:?} version {}; expected {STATE_FORMAT:?} version {STATE_VERSION}",
+                state.format, state.version
+            )));
+        }
+        if state.patient_id != patient_id {
+            return Err(err(format!("holds patient {:?}", state.patient_id)));
+        }
+        Ok(Some(state))
+    }
+
+    /// Writes atomically (temporary file, then rename): a crash never leaves half a state.
+    pub fn save(&self, dir: &Path) -> Result<(), StateError> {
+        let path = PatientState::path(dir, &self.patient_id);
+        let err = |message: String| StateError::File {
+            path: path.display().to_string(),
+            message,
+        };
+        std::fs::create_dir_all(dir).map_err(|e| err(e.to_string()))?;
+        let tmp = path.with_extension("json.tmp");
+        let text = serde_json::to_string_pretty(self).expect("a state serializes");
+        std::fs::write(&tmp, text).map_err(|e| err(e.to_string()))?;
+        std::fs::rename(&tmp, &path).map_err(|e| err(e.to_string()))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::case_study;
+    use ExerciseOutcome as O;
+
+    const TOL: f64 = 0.03;
+
+    fn state(levels: usize) -> PatientState {
+        PatientState::new(case_study(), levels)
+    }
+
+    fn ok(s: &mut PatientState) -> Applied {
+        s.apply(
+            0.0,
+            0,
+            O::RESULT_COMPLETED,
+            O::PATIENT_FOLLOWED,
+            0.01,
+            TOL,
+            "",
+        )
+    }
+
+    fn resisted(s: &mut PatientState) -> Applied {
+        s.apply(
+            0.0,
+            0,
+            O::RESULT_COMPLETED,
+            O::PATIENT_RESISTED,
+            0.01,
+            TOL,
+            "",
+        )
+    }
+
+    #[test]
+    fn verdicts_of_every_result() {
+        let v = |r, b, e| verdict(r, b, e, TOL);
+        assert_eq!(v(O::RESULT_COMPLETED, O::PATIENT_PASSIVE, 0.0), Verdict::Up);
+        assert_eq!(
+            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, TOL),
+            Verdict::Up
+        );
+        assert_eq!(
+            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, TOL + 1e-6),
+            Verdict::Down
+        );
+        assert_eq!(
+            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, f64::NAN),
+            Verdict::Down
+        );
+        assert_eq!(
+            v(O::RESULT_COMPLETED, O::PATIENT_RESISTED, 0.0),
+            Verdict::Down
+        );
+        assert_eq!(v(O::RESULT_ABORTED_TRACKING, 0, 0.0), Verdict::Down);
+        assert_eq!(v(O::RESULT_ABORTED_TORQUE, 0, 0.0), Verdict::Down);
+        assert_eq!(v(O::RESULT_ESTOP, 0, 0.0), Verdict::Down);
+        assert_eq!(v(O::RESULT_REJECTED, 0, 0.0), Verdict::Stay);
+        assert_eq!(v(O::RESULT_CANCELLED, 0, 0.0), Verdict::Stay);
+        assert_eq!(v(200, 0, 0.0), Verdict::Stay);
+    }
+
+    #[test]
+    fn up_and_down_at_the_ends_of_the_ladder() {
+        let mut s = state(3);
+        // Down at the bottom stays at the bottom.
+        let a = resisted(&mut s);
+        assert_eq!((a.verdict, a.level_before, a.level), (Verdict::Down, 0, 0));
+        assert_eq!((ok(&mut s).level, ok(&mut s).level), (1, 2));
+        assert!(!s.stage_complete);
+        // Success at the top completes the stage without leaving the ladder.
+        let a = ok(&mut s);
+        assert_eq!(
+            (a.verdict, a.level, a.stage_complete),
+            (Verdict::Up, 2, true)
+        );
+        assert_eq!(resisted(&mut s).level, 1);
+        assert_eq!(s.history.len(), 5);
+        s.reassess(case_study(), 10);
+        assert_eq!(
+            (s.stage, s.level, s.level_count, s.stage_complete),
+            (2, 0, 10, false)
+        );
+        // A one-level ladder: never moves, completes on success.
+        let mut one = state(1);
+        assert_eq!(ok(&mut one).level, 0);
+        assert!(one.stage_complete);
+    }
+
+    #[test]
+    fn state_survives_a_save_and_load() {
+        let dir = std::env::temp_dir().join(format!("agree_state_{}", std::process::id()));
+        let mut s = state(5);
+        ok(&mut s);
+        s.save(&dir).unwrap();
+        let back = PatientState::load(&dir, "case_study").unwrap().unwrap();
+        assert_eq!(back, s);
+        assert!(PatientState::load(&dir, "nobody").unwrap().is_none());
+        std::fs::write(PatientState::path(&dir, "case_study"), "{").unwrap();
+        let e = PatientState::load(&dir, "case_study")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("case_study.json"), "{e}");
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}
