@@ -34,7 +34,8 @@ pub fn verdict(result: u8, behaviour: u8, final_hand_error: f64, tolerance: f64)
         ExerciseOutcome::RESULT_COMPLETED => {
             let resisted = behaviour == ExerciseOutcome::PATIENT_RESISTED;
             // NaN (not measured) does not count as reached.
-            if resisted || !(final_hand_error <= tolerance) {
+            let reached = final_hand_error.is_finite() && final_hand_error <= tolerance;
+            if resisted || !reached {
                 Verdict::Down
             } else {
                 Verdict::Up
