@@ -155,6 +155,7 @@ fn bad_input_is_refused_with_a_clear_message() {
     )
     .unwrap();
     let out = dir.join("out");
+    let mut all = Vec::new();
     let o = scheduler(&[
         "train",
         "--profile",
@@ -174,6 +175,7 @@ fn bad_input_is_refused_with_a_clear_message() {
         "{}",
         o.stderr
     );
+    all.push(o);
     let o = scheduler(&[
         "plan",
         "--profile",
@@ -185,10 +187,12 @@ fn bad_input_is_refused_with_a_clear_message() {
     ]);
     assert!(!o.status.success());
     assert!(o.stderr.contains("no/such/dir"), "{}", o.stderr);
+    all.push(o);
     let o = scheduler(&["--ros-args", "-p", "train.algo:=ppo"]);
     assert!(!o.status.success());
     assert!(o.stderr.contains("train.algo"), "{}", o.stderr);
-    for o in [&o] {
+    all.push(o);
+    for o in &all {
         assert!(!o.stderr.contains("panicked"), "{}", o.stderr);
     }
 }
@@ -198,10 +202,7 @@ const INFO: NodeInfo = NodeInfo {
     defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
 };
 
-async fn next<M: 'static>(sub: &Subscription<M>, what: &str) -> M
-where
-    M: serde::de::DeserializeOwned,
-{
+async fn next<M: serde::de::DeserializeOwned + 'static>(sub: &Subscription<M>, what: &str) -> M {
     let mut s = Box::pin(sub.async_stream());
     tokio::time::timeout(Duration::from_secs(60), s.next())
         .await
