@@ -29,6 +29,14 @@
         elbow_flexion:      {mass: 0.6, com: [0.12, 0.0, 0.0],  inertia: [0.001, 0.004, 0.004]}
       # Reflected motor + gearbox inertia per joint, kg m^2.
       armature: [0.02, 0.02, 0.01, 0.01]
+      # The device's software limits, as its controller enforces them: what any planner or player
+      # may command. The simulator's mechanical stops (config/exo_sim.yaml) lie its soft_margin_deg
+      # outside these; the simulator refuses to start when the two files disagree.
+      limits:
+        min_deg: [-97.0, -97.0, -72.0, 3.0]
+        max_deg: [7.0, 7.0, 42.0, 125.0]
+        max_velocity: [3.5, 3.5, 3.5, 3.5]        # rad/s: above it the device faults to hold
+        max_acceleration: [15.0, 15.0, 15.0, 15.0] # rad/s^2 a trajectory may ask (chosen: about 3x a brisk reach)
     human:
       height_m: 1.75
       mass_kg: 75.0

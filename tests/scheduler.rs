@@ -104,8 +104,9 @@ fn train_then_plan_reaches_every_target_safely() {
     let profile_text = std::fs::read_to_string(project_root().join(CASE)).unwrap();
     assert!(profile_text.contains("max_hand_speed: 0.45"));
     let v_m = 0.45;
-    // The case study's ranges, deg (config/patient_case_study.yaml).
-    let range = [(-120.0, 10.0), (-90.0, 30.0), (-55.0, 79.0), (0.0, 90.0)];
+    // The case study's ranges (config/patient_case_study.yaml) cut to AGREE's software limits
+    // (config/agree_model.yaml), deg.
+    let range = [(-97.0, 7.0), (-90.0, 7.0), (-55.0, 42.0), (3.0, 90.0)];
     for row in &targets {
         let id = row[0] as u32;
         let path = out.join(format!("trajectories/target_{id}.csv"));

@@ -239,6 +239,14 @@ impl NodeParams for ExoSimParams {
         ] {
             non_negative(name, v)?;
         }
+        let l = &self.model.limits;
+        for (name, v) in [
+            ("model.limits.min_deg", &l.min_deg),
+            ("model.limits.max_deg", &l.max_deg),
+            ("model.limits.max_velocity", &l.max_velocity),
+        ] {
+            per_joint(name, v, n)?;
+        }
         for k in 0..n {
             let margin = 2.0 * j.soft_margin_deg;
             if j.stop_max_deg[k] - j.stop_min_deg[k] <= margin {
@@ -251,6 +259,24 @@ impl NodeParams for ExoSimParams {
                 j.stop_min_deg[k] + j.soft_margin_deg,
                 j.stop_max_deg[k] - j.soft_margin_deg,
             );
+            // Planners and the player read the device limits from the model: they must be the
+            // limits this simulated controller enforces.
+            if (lo - l.min_deg[k]).abs() > 1e-9 || (hi - l.max_deg[k]).abs() > 1e-9 {
+                return Err(invalid(
+                    "joints.stop_min_deg",
+                    format!(
+                        "joint {k}: software limits [{lo}, {hi}] deg (stops -+ soft_margin_deg) differ \
+                         from model.limits [{}, {}] in config/agree_model.yaml",
+                        l.min_deg[k], l.max_deg[k]
+                    ),
+                ));
+            }
+            if (j.max_velocity[k] - l.max_velocity[k]).abs() > 1e-9 {
+                return Err(invalid(
+                    "joints.max_velocity",
+                    format!("joint {k}: differs from model.limits.max_velocity"),
+                ));
+            }
             if !(lo..=hi).contains(&self.initial_position_deg[k]) {
                 return Err(invalid(
                     "initial_position_deg",

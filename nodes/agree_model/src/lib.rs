@@ -8,4 +8,4 @@ pub mod params;
 
 pub use dynamics::{Dynamics, Inertial};
 pub use kinematics::{Chain, DhRow};
-pub use params::{ArmModel, HumanParams, ModelParams};
+pub use params::{ArmModel, HumanParams, JointLimits, ModelParams};

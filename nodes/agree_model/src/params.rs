@@ -28,6 +28,16 @@ pub struct LinkParams {
     pub inertia: [f64; 3],
 }
 
+/// What the device lets anyone command, per joint (`model.limits`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitParams {
+    pub min_deg: Vec<f64>,
+    pub max_deg: Vec<f64>,
+    pub max_velocity: Vec<f64>,
+    pub max_acceleration: Vec<f64>,
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelParams {
@@ -36,6 +46,16 @@ pub struct ModelParams {
     pub dh: DhParams,
     pub links: BTreeMap<String, LinkParams>,
     pub armature: Vec<f64>,
+    pub limits: LimitParams,
+}
+
+/// The device's joint limits in SI units (rad, rad/s, rad/s^2).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointLimits {
+    pub min: Vec<f64>,
+    pub max: Vec<f64>,
+    pub max_velocity: Vec<f64>,
+    pub max_acceleration: Vec<f64>,
 }
 
 /// One body segment from Winter's tables, as fractions.
@@ -76,6 +96,8 @@ fn invalid(name: &str, message: impl Into<String>) -> ModelError {
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmModel {
     pub joint_names: Vec<String>,
+    /// The device's software limits: no planner or player may command beyond them.
+    pub limits: JointLimits,
     pub dynamics: Dynamics,
     /// Shoulder to elbow, m.
     pub upper_arm_length: f64,
@@ -108,6 +130,31 @@ impl ArmModel {
             }
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(invalid(name, "values must be finite"));
+            }
+        }
+        let l = &model.limits;
+        for (name, v) in [
+            ("model.limits.min_deg", &l.min_deg),
+            ("model.limits.max_deg", &l.max_deg),
+            ("model.limits.max_velocity", &l.max_velocity),
+            ("model.limits.max_acceleration", &l.max_acceleration),
+        ] {
+            if v.len() != n || v.iter().any(|x| !x.is_finite()) {
+                return Err(invalid(name, format!("needs {n} finite values")));
+            }
+        }
+        for i in 0..n {
+            if l.min_deg[i] >= l.max_deg[i] {
+                return Err(invalid(
+                    "model.limits.min_deg",
+                    format!("joint {i}: min must be below max"),
+                ));
+            }
+            if l.max_velocity[i] <= 0.0 || l.max_acceleration[i] <= 0.0 {
+                return Err(invalid(
+                    "model.limits.max_velocity",
+                    format!("joint {i}: speed and acceleration limits must be > 0"),
+                ));
             }
         }
         if model.dh.sign.iter().any(|s| s.abs() != 1.0) {
@@ -179,6 +226,12 @@ impl ArmModel {
         links[3] = links[3].combine(&forearm);
         Ok(ArmModel {
             joint_names: model.joint_names.clone(),
+            limits: JointLimits {
+                min: l.min_deg.iter().map(|d| d.to_radians()).collect(),
+                max: l.max_deg.iter().map(|d| d.to_radians()).collect(),
+                max_velocity: l.max_velocity.clone(),
+                max_acceleration: l.max_acceleration.clone(),
+            },
             dynamics: Dynamics {
                 chain: Chain {
                     rows,

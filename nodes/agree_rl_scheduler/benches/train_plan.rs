@@ -26,7 +26,10 @@ fn main() {
         &model.joint_names,
         model.limb_length(),
     )
-    .unwrap();
+    .unwrap()
+    .within_device(&model.limits)
+    .unwrap()
+    .0;
     let ladder = Ladder::build(&model, &profile, &base.lattice);
     println!(
         "case study: {} lattice points, {} reachable levels, V_m {} m/s",
@@ -35,7 +38,7 @@ fn main() {
         profile.max_hand_speed
     );
     println!(
-        "algo  seed  episodes  train_s  plan_s  reached  planned  end_err_mm  policy_err_mm  max_speed  min_margin_deg"
+        "algo  seed  episodes  train_s  plan_s  reached  planned  end_err_mm  policy_err_mm  max_speed  max_accel  min_margin_deg"
     );
     for algo in ["td3", "ddpg"] {
         let mut times = Vec::new();
@@ -58,7 +61,7 @@ fn main() {
             let s = summarize(&plans);
             times.push(train_s + plan_s);
             println!(
-                "{algo:<5} {seed:>4} {:>9} {train_s:>8.1} {plan_s:>7.3} {:>5}/{:<2} {:>5}/{:<2} {:>11.2} {:>14.1} {:>10.3} {:>15.1}",
+                "{algo:<5} {seed:>4} {:>9} {train_s:>8.1} {plan_s:>7.3} {:>5}/{:<2} {:>5}/{:<2} {:>11.2} {:>14.1} {:>10.3} {:>10.1} {:>15.1}",
                 trained.episodes_run,
                 trained.best.reached,
                 trained.best.targets,
@@ -67,6 +70,7 @@ fn main() {
                 s.max_final_error * 1e3,
                 s.max_policy_final_error * 1e3,
                 s.max_hand_speed,
+                s.max_joint_accel,
                 s.min_limit_margin.to_degrees()
             );
         }

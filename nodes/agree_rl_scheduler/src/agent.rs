@@ -354,6 +354,67 @@ mod tests {
         }
     }
 
+    /// A multi-step task: move a point on [-1, 1] to 0 (s' = s + 0.2 a), paid -|s'| per step
+    /// and 1 on arrival. Only bootstrapping through the target critics values moving early.
+    fn walk(algo: Algo) -> usize {
+        let mut rng = ChaCha8Rng::seed_from_u64(8);
+        let params = AgentParams {
+            hidden: vec![32, 32],
+            gamma: 0.9,
+            tau: 0.02,
+            ..AgentParams::default()
+        };
+        let mut agent = Agent::new(algo, &params, 1, 1, &mut rng);
+        let mut replay = Replay::new(1, 1, 20_000);
+        let step = |s: f64, a: f64| {
+            let s2 = (s + 0.2 * a).clamp(-1.0, 1.0);
+            let done = s2.abs() < 0.05;
+            (s2, if done { 1.0 } else { -0.1 * s2.abs() }, done)
+        };
+        for _ in 0..300 {
+            let mut s: f64 = rng.random_range(-1.0..1.0);
+            for _ in 0..20 {
+                let e: f64 = rng.sample(StandardNormal);
+                let a = (agent.act(&[s])[0] + 0.4 * e).clamp(-1.0, 1.0);
+                let (s2, r, done) = step(s, a);
+                replay.push(&[s], &[a], r, &[s2], done);
+                if replay.len() >= 64 {
+                    let b = replay.sample(64, &mut rng);
+                    agent.update(&b, &mut rng);
+                }
+                s = s2;
+                if done {
+                    break;
+                }
+            }
+        }
+        // Greedy episodes from the ends: steps to arrive (21 = never).
+        [-0.9, -0.5, 0.5, 0.9]
+            .iter()
+            .map(|&s0| {
+                let mut s = s0;
+                for k in 1..=20 {
+                    let (s2, _, done) = step(s, agent.act(&[s])[0]);
+                    if done {
+                        return k;
+                    }
+                    s = s2;
+                }
+                21
+            })
+            .max()
+            .unwrap()
+    }
+
+    #[test]
+    fn both_agents_learn_a_multi_step_task() {
+        for algo in [Algo::Ddpg, Algo::Td3] {
+            // 0.9 needs at least 5 steps of 0.2.
+            let worst = walk(algo);
+            assert!(worst <= 8, "{algo:?}: {worst} steps");
+        }
+    }
+
     #[test]
     fn replay_keeps_the_newest_transitions() {
         let mut r = Replay::new(1, 1, 3);

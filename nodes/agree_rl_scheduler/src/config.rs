@@ -62,7 +62,6 @@ fn invalid(name: &str, message: impl Into<String>) -> ParamError {
 
 impl NodeParams for SchedulerParams {
     fn validate(&self) -> Result<(), ParamError> {
-        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
         check(self)
     }
 }
@@ -84,32 +83,12 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
     }
     positive("lattice.step_m", p.lattice.step_m)?;
     positive("success_tolerance_m", p.success_tolerance_m)?;
-    positive("env.dt", p.env.dt)?;
-    positive("env.max_hand_accel", p.env.max_hand_accel)?;
-    positive("env.max_joint_speed", p.env.max_joint_speed)?;
-    positive("env.capture_radius", p.env.capture_radius)?;
-    positive("env.capture_speed", p.env.capture_speed)?;
-    if !(p.env.speed_fraction > 0.0 && p.env.speed_fraction <= 1.0) {
-        return Err(invalid(
-            "env.speed_fraction",
-            format!(
-                "{}: must be in (0, 1]: V_m is a hard limit",
-                p.env.speed_fraction
-            ),
-        ));
-    }
-    if p.env.capture_radius > 0.05 {
-        return Err(invalid(
-            "env.capture_radius",
-            format!(
-                "{} m: at most 0.05 m (the final approach is not learned)",
-                p.env.capture_radius
-            ),
-        ));
-    }
-    if p.env.max_steps == 0 {
-        return Err(invalid("env.max_steps", "must be > 0"));
-    }
+    let device = ArmModel::new(&p.model, &p.human)
+        .map_err(|e| invalid("model", e.to_string()))?
+        .limits;
+    p.env
+        .check(&device)
+        .map_err(|(name, message)| invalid(&name, message))?;
     let a = &p.train.agent;
     if !(a.gamma > 0.0 && a.gamma < 1.0) {
         return Err(invalid(

@@ -6,10 +6,10 @@
 //!   `speed_fraction * V_m`, norm clipped), the fourth for a rate along the arm's redundant
 //!   direction (the elbow swivel, which changes the posture but not the hand);
 //! - the hand velocity may change by at most `max_hand_accel * dt` (a gradual start, no jolt);
-//! - joint rates come from damped least squares, are limited to the device's joint speed, and
-//!   are scaled down if the hand would exceed the speed cap;
-//! - the posture is kept `limit_margin_deg` inside the patient's range (the safety shield: the
-//!   agent cannot command a posture past a limit, the reward still penalizes approaching it).
+//! - joint rates come from damped least squares; each is limited in speed and acceleration and
+//!   braked so the joint stops `limit_margin_deg` inside the patient's range (the safety shield:
+//!   the agent cannot command a posture past a limit, the reward still penalizes approaching it);
+//! - the step is shortened if the hand would exceed the speed cap.
 //!
 //! The episode ends when the hand is within `capture_radius` of the target and slower than
 //! `capture_speed`. Seed 000's reward has no terminal term, and alone it pays more for moving
@@ -36,8 +36,10 @@ pub struct EnvParams {
     pub max_hand_accel: f64,
     /// Largest swivel rate, rad/s.
     pub max_swivel_rate: f64,
-    /// Device joint speed limit, rad/s.
+    /// Joint speed limit, rad/s (at most the device's).
     pub max_joint_speed: f64,
+    /// Joint acceleration limit, rad/s^2 (at most the device's).
+    pub max_joint_accel: f64,
     /// Posture kept this far inside each limit, deg.
     pub limit_margin_deg: f64,
     /// m.
@@ -57,6 +59,7 @@ impl Default for EnvParams {
             max_hand_accel: 1.5,
             max_swivel_rate: 0.8,
             max_joint_speed: 1.5,
+            max_joint_accel: 8.0,
             limit_margin_deg: 1.0,
             capture_radius: 0.02,
             capture_speed: 0.08,
@@ -65,7 +68,80 @@ impl Default for EnvParams {
     }
 }
 
-pub const STATE_DIM: usize = 13;
+impl EnvParams {
+    /// Checks the values (also those read back from a policy file) against the device.
+    pub fn check(&self, device: &agree_model::JointLimits) -> Result<(), (String, String)> {
+        let bad = |f: &str, m: String| Err((format!("env.{f}"), m));
+        for (f, v) in [
+            ("dt", self.dt),
+            ("max_hand_accel", self.max_hand_accel),
+            ("max_joint_speed", self.max_joint_speed),
+            ("max_joint_accel", self.max_joint_accel),
+            ("capture_radius", self.capture_radius),
+            ("capture_speed", self.capture_speed),
+            ("max_swivel_rate", self.max_swivel_rate),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(f, format!("{v}: must be > 0"));
+            }
+        }
+        if !(self.limit_margin_deg >= 0.0 && self.start_jitter_deg >= 0.0) {
+            return bad("limit_margin_deg", "margins and jitter must be >= 0".into());
+        }
+        if !(self.speed_fraction > 0.0 && self.speed_fraction <= 1.0) {
+            return bad(
+                "speed_fraction",
+                format!(
+                    "{}: must be in (0, 1]: V_m is a hard limit",
+                    self.speed_fraction
+                ),
+            );
+        }
+        if self.capture_radius > 0.05 {
+            return bad(
+                "capture_radius",
+                format!(
+                    "{} m: at most 0.05 m (the final approach is not learned)",
+                    self.capture_radius
+                ),
+            );
+        }
+        if self.max_steps == 0 {
+            return bad("max_steps", "must be > 0".into());
+        }
+        let slowest = device
+            .max_velocity
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        if self.max_joint_speed > slowest {
+            return bad(
+                "max_joint_speed",
+                format!(
+                    "{} rad/s is above the device's {slowest} rad/s",
+                    self.max_joint_speed
+                ),
+            );
+        }
+        let weakest = device
+            .max_acceleration
+            .iter()
+            .cloned()
+            .fold(f64::INFINITY, f64::min);
+        if self.max_joint_accel > weakest {
+            return bad(
+                "max_joint_accel",
+                format!(
+                    "{} rad/s^2 is above the device's {weakest} rad/s^2",
+                    self.max_joint_accel
+                ),
+            );
+        }
+        Ok(())
+    }
+}
+
+pub const STATE_DIM: usize = 18;
 pub const ACTION_DIM: usize = 4;
 /// Distance scale of the state, m (about the longest reach of a ladder).
 const DISTANCE_SCALE: f64 = 0.3;
@@ -104,12 +180,7 @@ pub struct ReachEnv<'a> {
 
 impl ReachEnv<'_> {
     pub fn reset(&self, start: &[f64], target: Vector3<f64>) -> EnvState {
-        let mut q = start.to_vec();
-        kin::clamp(
-            self.profile,
-            &mut q,
-            self.params.limit_margin_deg.to_radians(),
-        );
+        let q = start.to_vec();
         let hand = self.model.hand_position(&q);
         EnvState {
             start_distance: (target - hand).norm(),
@@ -122,7 +193,8 @@ impl ReachEnv<'_> {
         }
     }
 
-    /// The agent's view: error to the target (coarse and fine), hand velocity, posture in range.
+    /// The agent's view: error to the target (coarse and fine), hand velocity, posture in range,
+    /// the episode's start distance, joint rates.
     pub fn observe(&self, s: &EnvState) -> [f64; STATE_DIM] {
         let e = s.target - s.hand;
         let v = s.hand_velocity / self.profile.max_hand_speed;
@@ -135,6 +207,12 @@ impl ReachEnv<'_> {
         for i in 0..4 {
             let (lo, hi) = (self.profile.min[i], self.profile.max[i]);
             o[9 + i] = 2.0 * (s.q[i] - lo) / (hi - lo) - 1.0;
+        }
+        // Eq. 8 normalizes by the start distance: the reward depends on it, so the state holds it.
+        o[13] = s.start_distance / DISTANCE_SCALE;
+        // The joints' rates carry over between steps (bounded acceleration): part of the state.
+        for i in 0..4 {
+            o[14 + i] = s.joint_rates[i] / self.params.max_joint_speed;
         }
         o
     }
@@ -155,27 +233,69 @@ impl ReachEnv<'_> {
         let v = s.hand_velocity + dv;
         let j = self.model.hand_jacobian(&s.q);
         let swivel = action[3].clamp(-1.0, 1.0) * p.max_swivel_rate;
-        let mut qd = kin::dls_rates(&j, &v, 0.02) + kin::null_direction(&j) * swivel;
-        let peak = qd.amax();
-        if peak > p.max_joint_speed {
-            qd *= p.max_joint_speed / peak;
-        }
+        let qd = kin::dls_rates(&j, &v, 0.02) + kin::null_direction(&j) * swivel;
         let margin = p.limit_margin_deg.to_radians();
-        let mut q_next: Vec<f64> = (0..4).map(|i| s.q[i] + qd[i] * p.dt).collect();
-        kin::clamp(self.profile, &mut q_next, margin);
-        let mut hand = self.model.hand_position(&q_next);
-        // The realized hand speed over the step (curvature and clamping included) stays under
-        // the cap: shorten the step if it does not.
-        for _ in 0..5 {
-            let moved = (hand - s.hand).norm() / p.dt;
-            if moved <= v_cap {
-                break;
-            }
-            let k = 0.999 * v_cap / moved;
-            q_next = (0..4).map(|i| s.q[i] + (q_next[i] - s.q[i]) * k).collect();
-            hand = self.model.hand_position(&q_next);
+        let (a_max, dt) = (p.max_joint_accel, p.dt);
+        // Each joint's rate changes linearly over the step (bounded acceleration), so the step
+        // moves it by the mean of the old and new rate: the positions and rates stay consistent
+        // for a player interpolating between them.
+        let mut rates = vec![0.0; 4];
+        for i in 0..4 {
+            // The band the joint may move in; a start inside the margin is not snapped out of it.
+            let lo = (self.profile.min[i] + margin).min(s.q[i]);
+            let hi = (self.profile.max[i] - margin).max(s.q[i]);
+            let prev = s.joint_rates[i];
+            let mut w = qd[i]
+                .clamp(-p.max_joint_speed, p.max_joint_speed)
+                .clamp(prev - a_max * dt, prev + a_max * dt);
+            // Brake so the joint can always stop at the band's edge: after this step (moving
+            // (prev + w) dt / 2) it must still be able to stop from w at a_max. The fastest
+            // such w solves w^2 / (2 a) + w dt / 2 + prev dt / 2 = room.
+            let fastest = |room: f64, prev: f64| {
+                let (qa, qb, qc) = (0.5 / a_max, 0.5 * dt, 0.5 * prev * dt - room);
+                let disc = qb * qb - 4.0 * qa * qc;
+                if disc >= 0.0 {
+                    (-qb + disc.sqrt()) / (2.0 * qa)
+                } else {
+                    f64::NEG_INFINITY
+                }
+            };
+            let (up, down) = (hi - s.q[i], s.q[i] - lo);
+            // Braking wins over the other limits except the acceleration bound.
+            w = w
+                .min(fastest(up, prev).max(prev - a_max * dt))
+                .max((-fastest(down, -prev)).min(prev + a_max * dt));
+            rates[i] = w;
         }
-        let rates: Vec<f64> = (0..4).map(|i| (q_next[i] - s.q[i]) / p.dt).collect();
+        let step_to = |k: f64| -> Vec<f64> {
+            (0..4)
+                .map(|i| s.q[i] + 0.5 * (s.joint_rates[i] + k * rates[i]) * dt)
+                .collect()
+        };
+        // The hand stays under the cap over the step (mean) and at its end (the new rates at the
+        // new posture, where the Jacobian has turned): lower the new rates in small steps until
+        // it does (small, so the acceleration bound still nearly holds).
+        let too_fast = |k: f64| {
+            let q = step_to(k);
+            let hand = self.model.hand_position(&q);
+            let w: Vec<f64> = rates.iter().map(|r| r * k).collect();
+            (hand - s.hand).norm() / dt > v_cap || self.model.hand_speed(&q, &w) > v_cap
+        };
+        let mut k: f64 = 1.0;
+        while k > 0.0 && too_fast(k) {
+            k = (k - 0.05).max(0.0);
+        }
+        let mut q_next = step_to(k);
+        for r in rates.iter_mut() {
+            *r *= k;
+        }
+        for i in 0..4 {
+            // Last guard; the braking above keeps the joint inside already.
+            let lo = (self.profile.min[i] + margin).min(s.q[i]);
+            let hi = (self.profile.max[i] - margin).max(s.q[i]);
+            q_next[i] = q_next[i].clamp(lo, hi);
+        }
+        let hand = self.model.hand_position(&q_next);
         s.hand_velocity = (hand - s.hand) / p.dt;
         s.joint_rates = rates;
         s.q = q_next;
@@ -236,6 +356,7 @@ mod tests {
         let mut s = env.reset(&p.start_posture, target);
         let v_cap = params.speed_fraction * p.max_hand_speed;
         let mut prev_v = Vector3::zeros();
+        let mut prev_rates = vec![0.0; 4];
         // Full speed upward and full swivel: the arm runs into its limits.
         for k in 0..200 {
             env.step(&mut s, &[0.0, 0.0, 1.0, 1.0]);
@@ -245,11 +366,20 @@ mod tests {
                 .joint_rates
                 .iter()
                 .all(|r| r.abs() <= params.max_joint_speed + 1e-9));
-            // The acceleration bound holds in free motion (a limit stops a joint at once).
+            // The hand's acceleration bound holds in free motion; the joints' always (braking
+            // at a limit included).
             let dv = (s.hand_velocity - prev_v).norm() / params.dt;
             if k < 5 {
                 assert!(dv <= params.max_hand_accel + 1e-6, "step {k}: {dv} m/s^2");
             }
+            for i in 0..4 {
+                let a = (s.joint_rates[i] - prev_rates[i]).abs() / params.dt;
+                assert!(
+                    a <= params.max_joint_accel + 1e-6,
+                    "step {k}, joint {i}: {a} rad/s^2"
+                );
+            }
+            prev_rates = s.joint_rates.clone();
             prev_v = s.hand_velocity;
         }
     }

@@ -115,13 +115,17 @@ fn run_main() -> anyhow::Result<()> {
     }
 }
 
+/// The assessed profile, cut to the device's limits (what can be planned on it).
 fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
     let model = p.arm_model();
-    Ok(Profile::load(
-        path,
-        &model.joint_names,
-        model.limb_length(),
-    )?)
+    let assessed = Profile::load(path, &model.joint_names, model.limb_length())?;
+    let (effective, cut) = assessed
+        .within_device(&model.limits)
+        .with_context(|| path.display().to_string())?;
+    for c in cut {
+        tracing::info!("device limits: {c}");
+    }
+    Ok(effective)
 }
 
 fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Result<()> {
@@ -233,6 +237,11 @@ fn run_plan(
     let model = p.arm_model();
     let profile = load_profile(p, profile_path)?;
     let policy = Policy::load(policy_path)?;
+    policy
+        .file
+        .env
+        .check(&model.limits)
+        .map_err(|(f, m)| anyhow!("{}: {f}: {m}", policy_path.display()))?;
     if policy.file.profile != profile {
         tracing::warn!(
             "{} was trained for patient {:?} with other limits: plans are checked, but retrain \

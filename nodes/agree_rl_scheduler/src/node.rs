@@ -10,10 +10,11 @@ use crate::lattice::Ladder;
 use crate::nn::Mlp;
 use crate::policy::Policy;
 use crate::profile::Profile;
-use crate::schedule::{Event, Scheduler};
+use crate::schedule::{Event, ScheduleError, Scheduler};
 use crate::train::train;
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
 use agree_msgs::std_msgs::msg::Header;
+use agree_runtime::ros2_client::Gid;
 use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
 };
@@ -50,6 +51,13 @@ pub fn obtain_policy(
     if !p.policy_dir.is_empty() {
         let policy = Policy::load(Path::new(&p.policy_dir)).context("policy_dir")?;
         tracing::info!("policy from {} ({})", p.policy_dir, policy.file.algo);
+        if &policy.file.profile != profile {
+            tracing::warn!(
+                "policy_dir {} was trained for other limits ({}): every plan is still checked",
+                p.policy_dir,
+                policy.file.profile.patient_id
+            );
+        }
         return Ok((policy.actor, policy.file.env));
     }
     let cached = state_dir.join(format!("{}_policy", profile.patient_id));
@@ -111,14 +119,15 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
     } else {
         None
     };
+    // Our own latched profile comes back to our reader: it is not a re-assessment.
+    let own_profile = profile_pub.as_ref().map(|p| Gid::from(p.guid()));
     let shutdown = node.shutdown();
     let clock = node.clock();
     let (tx, rx) = mpsc::channel::<Input>();
-    let topic = node.resolve(EXERCISE_OUTCOME.name)?;
     let tx2 = tx.clone();
     on_each(
         node.subscription(EXERCISE_OUTCOME)?,
-        topic,
+        node.resolve(EXERCISE_OUTCOME.name)?,
         shutdown.clone(),
         move |m, _| tx.send(Input::Outcome(m)).is_ok(),
     );
@@ -126,7 +135,9 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         node.subscription(PATIENT_PROFILE)?,
         node.resolve(PATIENT_PROFILE.name)?,
         shutdown.clone(),
-        move |m, _| tx2.send(Input::Profile(m)).is_ok(),
+        move |m, info| {
+            Some(info.publisher_gid()) == own_profile || tx2.send(Input::Profile(m)).is_ok()
+        },
     );
     let p = config.params.clone();
     let (done_tx, done_rx) = tokio::sync::oneshot::channel::<anyhow::Result<()>>();
@@ -134,35 +145,42 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
     std::thread::Builder::new()
         .name("scheduler".into())
         .spawn(move || {
-            let header = |clock: &Clock| Header {
-                stamp: clock.now(),
-                frame_id: String::new(),
-            };
             let run = || -> anyhow::Result<()> {
                 let model = p.arm_model();
-                let profile = Profile::load(
+                let file_profile = Profile::load(
                     Path::new(&p.profile_file),
                     &model.joint_names,
                     model.limb_length(),
                 )
                 .context("profile_file")?;
                 let dir = state_dir(&p.state_dir);
-                let persisted = crate::progress::PatientState::load(&dir, &profile.patient_id)?;
-                let profile = persisted.map(|s| s.profile).unwrap_or(profile);
-                let (actor, env) = obtain_policy(&p, &profile, &dir)?;
-                let mut sched = Scheduler::new(p.clone(), profile, actor, env, dir.clone())?;
-                let publish = |sched: &Scheduler| {
+                let mut source =
+                    |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
+                let mut sched =
+                    Scheduler::start(p.clone(), file_profile, dir.clone(), &mut source)?;
+                let publish = |sched: &mut Scheduler| {
+                    let header = Header {
+                        stamp: clock.now(),
+                        frame_id: String::new(),
+                    };
                     if let Some(pp) = &profile_pub {
                         let mut m = sched.profile().to_msg();
-                        m.header = header(&clock);
+                        m.header = header.clone();
                         if let Err(e) = pp.publish(m) {
                             tracing::error!("patient profile: publish failed: {e:?}");
                         }
                     }
-                    let (Some(t), Some(j)) = (
-                        sched.target_message(header(&clock)),
-                        sched.trajectory_message(header(&clock)),
-                    ) else {
+                    for c in &sched.cut {
+                        tracing::info!("device limits: {c}");
+                    }
+                    for u in &sched.unplanned {
+                        tracing::warn!("left off the ladder: {u}");
+                    }
+                    if let Err(e) = trajectory_pub.publish(sched.trajectory_message(header.clone()))
+                    {
+                        tracing::error!("planned trajectory: publish failed: {e:?}");
+                    }
+                    let Some(t) = sched.target_message(header.clone()) else {
                         tracing::error!("{}: no target could be planned", sched.state.patient_id);
                         return;
                     };
@@ -180,12 +198,10 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                         t.difficulty,
                         sched.current().map_or(0.0, |c| c.checks.duration)
                     );
-                    if let Err(e) = trajectory_pub.publish(j) {
-                        tracing::error!("planned trajectory: publish failed: {e:?}");
-                    }
                     if let Err(e) = target_pub.publish(t) {
                         tracing::error!("exercise target: publish failed: {e:?}");
                     }
+                    sched.mark_published(header.stamp);
                 };
                 tracing::info!(
                     "{}: {} lattice points, {} levels planned, state in {}",
@@ -194,10 +210,7 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                     sched.plans.len(),
                     dir.display()
                 );
-                for u in &sched.unplanned {
-                    tracing::warn!("left off the ladder: {u}");
-                }
-                publish(&sched);
+                publish(&mut sched);
                 while !worker_shutdown.is_requested() {
                     let Ok(input) = rx.recv_timeout(Duration::from_millis(100)) else {
                         continue;
@@ -205,14 +218,27 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                     let event = match input {
                         Input::Outcome(m) => sched.on_outcome(&m, seconds(&clock))?,
                         Input::Profile(m) => {
-                            match Profile::from_msg(&m, &sched.profile().start_posture) {
-                                Ok(profile) => sched.on_profile(profile)?,
-                                Err(e) => Event::Ignored(e.to_string()),
+                            let start = sched.profile().start_posture.clone();
+                            match Profile::from_msg(&m, &model.joint_names, &start) {
+                                Ok(profile) => match sched.on_profile(profile, &mut source) {
+                                    Ok(e) => e,
+                                    // A profile the device cannot serve is refused; the
+                                    // current assessment stays in force.
+                                    Err(ScheduleError::Profile(e)) => {
+                                        tracing::warn!("re-assessment refused: {e}");
+                                        continue;
+                                    }
+                                    Err(e) => return Err(e.into()),
+                                },
+                                Err(e) => {
+                                    tracing::warn!("re-assessment refused: {e}");
+                                    continue;
+                                }
                             }
                         }
                     };
                     match event {
-                        Event::Ignored(why) => tracing::debug!("ignored: {why}"),
+                        Event::Ignored(why) => tracing::info!("ignored: {why}"),
                         Event::Progressed(a) => {
                             tracing::info!(
                                 "{:?}: level {} -> {}{}",
@@ -225,17 +251,14 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                                     ""
                                 }
                             );
-                            publish(&sched);
+                            publish(&mut sched);
                         }
                         Event::Reassessed { levels } => {
                             tracing::info!(
                                 "re-assessed: stage {}, {levels} levels",
                                 sched.state.stage
                             );
-                            for u in &sched.unplanned {
-                                tracing::warn!("left off the ladder: {u}");
-                            }
-                            publish(&sched);
+                            publish(&mut sched);
                         }
                     }
                 }

@@ -121,15 +121,56 @@ impl Profile {
         Ok(profile)
     }
 
-    /// From the message; `start_posture` is not part of it and comes from the caller (the
-    /// posture the device starts exercises from).
-    pub fn from_msg(msg: &PatientProfile, start_posture: &[f64]) -> Result<Profile, ProfileError> {
+    /// From the message, its joints put in the device's order (`joint_names`); `start_posture`
+    /// is not part of the message and comes from the caller (the posture exercises start from).
+    pub fn from_msg(
+        msg: &PatientProfile,
+        joint_names: &[String],
+        start_posture: &[f64],
+    ) -> Result<Profile, ProfileError> {
+        let invalid = |field: &str, message: String| ProfileError::Invalid {
+            origin: "PatientProfile message".into(),
+            field: field.into(),
+            message,
+        };
+        let n = msg.joint_names.len();
+        for (field, v) in [
+            ("min_position", &msg.min_position),
+            ("max_position", &msg.max_position),
+            ("limiting_posture", &msg.limiting_posture),
+        ] {
+            if v.len() != n {
+                return Err(invalid(
+                    field,
+                    format!("{} values for {n} joint names", v.len()),
+                ));
+            }
+        }
+        let keys: Vec<String> = msg.joint_names.clone();
+        check_names("joint_names", keys.iter(), joint_names)
+            .map_err(|m| invalid("joint_names", m))?;
+        if n != joint_names.len() {
+            return Err(invalid(
+                "joint_names",
+                format!("{n} names for {} joints", joint_names.len()),
+            ));
+        }
+        let order: Vec<usize> = joint_names
+            .iter()
+            .map(|name| {
+                msg.joint_names
+                    .iter()
+                    .position(|k| k == name)
+                    .expect("checked")
+            })
+            .collect();
+        let pick = |v: &[f64]| order.iter().map(|&k| v[k]).collect::<Vec<f64>>();
         let profile = Profile {
             patient_id: msg.patient_id.clone(),
-            joint_names: msg.joint_names.clone(),
-            min: msg.min_position.clone(),
-            max: msg.max_position.clone(),
-            limiting_posture: msg.limiting_posture.clone(),
+            joint_names: joint_names.to_vec(),
+            min: pick(&msg.min_position),
+            max: pick(&msg.max_position),
+            limiting_posture: pick(&msg.limiting_posture),
             start_posture: start_posture.to_vec(),
             max_hand_speed: msg.max_hand_speed,
             healthy_hand_speed: msg.healthy_hand_speed,
@@ -157,6 +198,43 @@ impl Profile {
             limb_length: self.limb_length,
             ..Default::default()
         }
+    }
+
+    /// The range the device can move the patient in: the patient's range cut to the device's
+    /// software limits. Returns what was cut, for the log; an error when the limiting or start
+    /// posture lies outside what remains.
+    pub fn within_device(
+        &self,
+        device: &agree_model::JointLimits,
+    ) -> Result<(Profile, Vec<String>), ProfileError> {
+        let mut p = self.clone();
+        let mut cut = Vec::new();
+        for i in 0..p.joint_names.len() {
+            let name = &p.joint_names[i];
+            if p.min[i] < device.min[i] {
+                cut.push(format!(
+                    "{name}: patient min {:.1} deg is past the device's {:.1} deg",
+                    p.min[i].to_degrees(),
+                    device.min[i].to_degrees()
+                ));
+                p.min[i] = device.min[i];
+            }
+            if p.max[i] > device.max[i] {
+                cut.push(format!(
+                    "{name}: patient max {:.1} deg is past the device's {:.1} deg",
+                    p.max[i].to_degrees(),
+                    device.max[i].to_degrees()
+                ));
+                p.max[i] = device.max[i];
+            }
+        }
+        p.check()
+            .map_err(|(field, message)| ProfileError::Invalid {
+                origin: "the patient's range within the device's limits".into(),
+                field,
+                message,
+            })?;
+        Ok((p, cut))
     }
 
     /// The joint limit on the side `q` lies (seed 000's theta_max as an excursion from the
@@ -209,11 +287,11 @@ impl Profile {
         }
         for i in 0..n {
             let name = &self.joint_names[i];
-            if !(self.min[i] <= 0.0 && self.max[i] >= 0.0 && self.max[i] > self.min[i]) {
+            if self.max[i] <= self.min[i] {
                 return Err((
                     format!("joints.{name}"),
                     format!(
-                        "range {:.1}..{:.1} deg must contain the neutral posture 0",
+                        "range {:.1}..{:.1} deg: min must be below max",
                         self.min[i].to_degrees(),
                         self.max[i].to_degrees()
                     ),
@@ -305,8 +383,20 @@ mod tests {
         assert_eq!(deg(-p.min[0]), 120.0);
         assert_eq!(deg(p.max[3]), 90.0);
         assert_eq!((p.max_hand_speed, p.healthy_hand_speed), (0.45, 0.6));
-        let back = Profile::from_msg(&p.to_msg(), &p.start_posture).unwrap();
+        let back = Profile::from_msg(&p.to_msg(), &names(), &p.start_posture).unwrap();
         assert_eq!(back, p);
+        // Another joint order on the wire is put back in the device's order.
+        let mut msg = p.to_msg();
+        msg.joint_names.swap(0, 3);
+        msg.min_position.swap(0, 3);
+        msg.max_position.swap(0, 3);
+        msg.limiting_posture.swap(0, 3);
+        assert_eq!(
+            Profile::from_msg(&msg, &names(), &p.start_posture).unwrap(),
+            p
+        );
+        msg.joint_names.pop();
+        assert!(Profile::from_msg(&msg, &names(), &p.start_posture).is_err());
     }
 
     #[test]
@@ -321,11 +411,32 @@ mod tests {
             .unwrap()
             .to_msg();
         msg.limiting_posture[3] = 3.0;
-        let e = Profile::from_msg(&msg, &[0.0; 4]).unwrap_err();
+        let e = Profile::from_msg(&msg, &names(), &[0.0; 4]).unwrap_err();
         assert!(
             e.to_string().contains("limiting_posture.elbow_flexion"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn the_range_is_cut_to_the_device() {
+        let p = Profile::from_yaml(CASE, "case", &names(), 0.65).unwrap();
+        let device = crate::testing::model().limits;
+        let (cut, notes) = p.within_device(&device).unwrap();
+        // Abduction 120 deg and rotation 79 deg are beyond AGREE's software limits.
+        assert!(notes
+            .iter()
+            .any(|n| n.starts_with("shoulder_abduction: patient min")));
+        assert!(notes
+            .iter()
+            .any(|n| n.starts_with("shoulder_rotation: patient max")));
+        for i in 0..4 {
+            assert!(cut.min[i] >= device.min[i] && cut.max[i] <= device.max[i]);
+            assert!(cut.min[i] >= p.min[i] && cut.max[i] <= p.max[i]);
+        }
+        let mut narrow = p.clone();
+        narrow.start_posture[1] = 0.15; // flexion +8.6 deg: past the device's +7 deg
+        assert!(narrow.within_device(&device).is_err());
     }
 
     #[test]

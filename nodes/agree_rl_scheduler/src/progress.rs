@@ -73,8 +73,15 @@ pub struct PatientState {
     pub stage: u32,
     pub level: usize,
     pub level_count: usize,
+    /// The lattice id of the current target: a replanned ladder keeps the patient on it.
+    #[serde(default)]
+    pub target_id: Option<u32>,
     /// Success at the top level: re-assess before going on.
     pub stage_complete: bool,
+    /// The profile file as last read: an edited file is a re-assessment, an unchanged one
+    /// leaves a later assessment (received as a message) in force.
+    #[serde(default)]
+    pub file_profile: Option<Profile>,
     pub history: Vec<HistoryEntry>,
 }
 
@@ -103,7 +110,9 @@ impl PatientState {
             stage: 1,
             level: 0,
             level_count,
+            target_id: None,
             stage_complete: false,
+            file_profile: None,
             history: Vec::new(),
         }
     }
@@ -126,7 +135,10 @@ impl PatientState {
         match v {
             Verdict::Up if self.level >= top => self.stage_complete = true,
             Verdict::Up => self.level += 1,
-            Verdict::Down => self.level = self.level.saturating_sub(1),
+            Verdict::Down => {
+                self.level = self.level.saturating_sub(1);
+                self.stage_complete = false;
+            }
             Verdict::Stay => {}
         }
         self.history.push(HistoryEntry {
@@ -154,14 +166,22 @@ impl PatientState {
         self.level_count = level_count;
         self.stage += 1;
         self.level = 0;
+        self.target_id = None;
         self.stage_complete = false;
     }
 
-    /// A ladder of a different length for the same stage (e.g. fewer targets could be planned):
-    /// keep the level inside it.
-    pub fn fit_to(&mut self, level_count: usize) {
-        self.level_count = level_count;
-        self.level = self.level.min(level_count.saturating_sub(1));
+    /// A replanned ladder for the same stage (its targets as lattice ids, in order): the patient
+    /// stays on their target if it is still there, else at the same level inside the ladder.
+    pub fn fit_to(&mut self, ids: &[u32]) {
+        self.level_count = ids.len();
+        if let Some(k) = self
+            .target_id
+            .and_then(|id| ids.iter().position(|&x| x == id))
+        {
+            self.level = k;
+        }
+        self.level = self.level.min(ids.len().saturating_sub(1));
+        self.target_id = ids.get(self.level).copied();
     }
 
     pub fn path(dir: &Path, patient_id: &str) -> PathBuf {
@@ -287,7 +307,14 @@ mod tests {
             (Verdict::Up, 2, true)
         );
         assert_eq!(resisted(&mut s).level, 1);
+        assert!(!s.stage_complete, "a step down reopens the stage");
         assert_eq!(s.history.len(), 5);
+        // A replanned ladder keeps the patient on their target.
+        s.target_id = Some(7);
+        s.fit_to(&[3, 5, 7, 9]);
+        assert_eq!((s.level, s.level_count), (2, 4));
+        s.fit_to(&[3]);
+        assert_eq!((s.level, s.target_id), (0, Some(3)));
         s.reassess(case_study(), 10);
         assert_eq!(
             (s.stage, s.level, s.level_count, s.stage_complete),

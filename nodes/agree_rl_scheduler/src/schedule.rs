@@ -8,10 +8,12 @@ use crate::lattice::Ladder;
 use crate::nn::Mlp;
 use crate::plan::{plan_ladder, Plan};
 use crate::profile::Profile;
+use crate::profile::ProfileError;
 use crate::progress::{Applied, PatientState, StateError};
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExerciseTarget};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
+use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::geometry_msgs::msg::Point;
 use agree_msgs::std_msgs::msg::Header;
 use agree_msgs::trajectory_msgs::msg::{JointTrajectory, JointTrajectoryPoint};
@@ -22,6 +24,10 @@ pub struct Scheduler {
     pub model: ArmModel,
     actor: Mlp,
     env: EnvParams,
+    /// The assessed range cut to the device's limits: what planning uses.
+    pub effective: Profile,
+    /// What the device's limits cut from the assessed range (for the log).
+    pub cut: Vec<String>,
     /// The planned targets, easiest first: the ladder's levels.
     pub plans: Vec<Plan>,
     pub lattice_count: usize,
@@ -29,6 +35,8 @@ pub struct Scheduler {
     pub unplanned: Vec<String>,
     pub state: PatientState,
     pub state_dir: PathBuf,
+    /// Stamp of the current target's publication: older outcomes are stale.
+    published_at: Option<Time>,
 }
 
 /// What a handled message changed.
@@ -39,34 +47,57 @@ pub enum Event {
     Ignored(String),
 }
 
+#[derive(Debug, thiserror::Error)]
+pub enum ScheduleError {
+    #[error(transparent)]
+    State(#[from] StateError),
+    #[error(transparent)]
+    Profile(#[from] ProfileError),
+    #[error("policy: {0}")]
+    Policy(String),
+}
+
+/// Gives the policy for an (effective) profile: loaded, or trained.
+pub type PolicySource<'a> = dyn FnMut(&Profile) -> Result<(Mlp, EnvParams), String> + 'a;
+
 impl Scheduler {
-    /// `profile` is used unless the state directory holds a later assessment of the same patient.
-    pub fn new(
+    /// Starts from the profile file's assessment, or from the patient's persisted state when the
+    /// file has not changed since it was last read (a later assessment may have come by message).
+    pub fn start(
         params: SchedulerParams,
-        profile: Profile,
-        actor: Mlp,
-        env: EnvParams,
+        file_profile: Profile,
         state_dir: PathBuf,
-    ) -> Result<Scheduler, StateError> {
+        policy: &mut PolicySource,
+    ) -> Result<Scheduler, ScheduleError> {
         let model = params.arm_model();
-        let state = match PatientState::load(&state_dir, &profile.patient_id)? {
-            Some(s) => s,
-            None => PatientState::new(profile, 0),
+        let state = match PatientState::load(&state_dir, &file_profile.patient_id)? {
+            Some(mut s) => {
+                if s.file_profile.as_ref() != Some(&file_profile) {
+                    s.reassess(file_profile.clone(), 0);
+                }
+                s
+            }
+            None => PatientState::new(file_profile.clone(), 0),
         };
         let mut s = Scheduler {
+            effective: state.profile.clone(),
+            cut: Vec::new(),
             params,
             model,
-            actor,
-            env,
+            actor: Mlp {
+                layers: Vec::new(),
+                output: crate::nn::Output::Tanh,
+            },
+            env: EnvParams::default(),
             plans: Vec::new(),
             lattice_count: 0,
             unplanned: Vec::new(),
             state,
             state_dir,
+            published_at: None,
         };
-        s.replan();
-        s.state.fit_to(s.plans.len());
-        s.state.save(&s.state_dir)?;
+        s.state.file_profile = Some(file_profile);
+        s.adopt(policy)?;
         Ok(s)
     }
 
@@ -74,8 +105,23 @@ impl Scheduler {
         &self.state.profile
     }
 
+    /// Cuts the assessed range to the device, gets the policy, plans, fits the level, saves.
+    fn adopt(&mut self, policy: &mut PolicySource) -> Result<(), ScheduleError> {
+        let (effective, cut) = self.state.profile.within_device(&self.model.limits)?;
+        let (actor, env) = policy(&effective).map_err(ScheduleError::Policy)?;
+        env.check(&self.model.limits)
+            .map_err(|(f, m)| ScheduleError::Policy(format!("{f}: {m}")))?;
+        (self.effective, self.cut, self.actor, self.env) = (effective, cut, actor, env);
+        self.replan();
+        let ids: Vec<u32> = self.plans.iter().map(|p| p.target.id).collect();
+        self.state.fit_to(&ids);
+        self.published_at = None;
+        self.state.save(&self.state_dir)?;
+        Ok(())
+    }
+
     fn replan(&mut self) {
-        let profile = &self.state.profile;
+        let profile = &self.effective;
         let ladder = Ladder::build(&self.model, profile, &self.params.lattice);
         let env = ReachEnv {
             model: &self.model,
@@ -100,6 +146,11 @@ impl Scheduler {
         self.plans.get(self.state.level)
     }
 
+    /// The node published the current target with this stamp.
+    pub fn mark_published(&mut self, stamp: Time) {
+        self.published_at = Some(stamp);
+    }
+
     pub fn on_outcome(&mut self, msg: &ExerciseOutcome, time_s: f64) -> Result<Event, StateError> {
         let Some(current) = self.current() else {
             return Ok(Event::Ignored("the ladder is empty".into()));
@@ -116,6 +167,17 @@ impl Scheduler {
                 msg.target_id, current.target.id
             )));
         }
+        let stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec);
+        if let Some(p) = &self.published_at {
+            // A stamped outcome from before the current target was published belongs to an
+            // earlier exercise with the same target id (e.g. before a re-assessment).
+            if stamp != (0, 0) && stamp < (p.sec, p.nanosec) {
+                return Ok(Event::Ignored(format!(
+                    "outcome for target {} stamped before the target was published",
+                    msg.target_id
+                )));
+            }
+        }
         let applied = self.state.apply(
             time_s,
             msg.target_id,
@@ -125,21 +187,27 @@ impl Scheduler {
             self.params.success_tolerance_m,
             &msg.reason,
         );
+        self.state.target_id = self.plans.get(self.state.level).map(|p| p.target.id);
         self.state.save(&self.state_dir)?;
         Ok(Event::Progressed(applied))
     }
 
-    /// A new assessment: a profile equal to the current one (e.g. our own latched message
-    /// coming back) changes nothing.
-    pub fn on_profile(&mut self, profile: Profile) -> Result<Event, StateError> {
+    /// A new assessment. A profile equal to the current one changes nothing; another patient's
+    /// continues from their own persisted state (re-assessed if their limits changed).
+    pub fn on_profile(
+        &mut self,
+        profile: Profile,
+        policy: &mut PolicySource,
+    ) -> Result<Event, ScheduleError> {
         if profile == self.state.profile {
             return Ok(Event::Ignored("the profile is the current one".into()));
         }
         if profile.patient_id != self.state.patient_id {
-            // Another patient: their own state, or a fresh one.
             self.state = match PatientState::load(&self.state_dir, &profile.patient_id)? {
                 Some(mut s) => {
-                    s.reassess(profile, 0);
+                    if s.profile != profile {
+                        s.reassess(profile, 0);
+                    }
                     s
                 }
                 None => PatientState::new(profile, 0),
@@ -147,9 +215,7 @@ impl Scheduler {
         } else {
             self.state.reassess(profile, 0);
         }
-        self.replan();
-        self.state.fit_to(self.plans.len());
-        self.state.save(&self.state_dir)?;
+        self.adopt(policy)?;
         Ok(Event::Reassessed {
             levels: self.plans.len(),
         })
@@ -170,9 +236,17 @@ impl Scheduler {
         })
     }
 
-    pub fn trajectory_message(&self, header: Header) -> Option<JointTrajectory> {
-        self.current()
-            .map(|p| joint_trajectory(p, &self.state.profile.joint_names, header))
+    /// The current plan; with an empty ladder an empty trajectory, so a latched earlier one
+    /// (other limits, another patient) is not played.
+    pub fn trajectory_message(&self, header: Header) -> JointTrajectory {
+        match self.current() {
+            Some(p) => joint_trajectory(p, &self.model.joint_names, header),
+            None => JointTrajectory {
+                header,
+                joint_names: self.model.joint_names.clone(),
+                points: Vec::new(),
+            },
+        }
     }
 }
 
@@ -201,16 +275,13 @@ mod tests {
     use crate::progress::Verdict;
     use crate::testing::{case_study, params, trained};
 
-    fn scheduler(dir: &std::path::Path) -> Scheduler {
+    fn fixture_policy(_: &Profile) -> Result<(Mlp, EnvParams), String> {
         let (actor, env) = trained();
-        Scheduler::new(
-            params(),
-            case_study(),
-            actor.clone(),
-            env.clone(),
-            dir.into(),
-        )
-        .unwrap()
+        Ok((actor.clone(), env.clone()))
+    }
+
+    fn scheduler(dir: &std::path::Path) -> Scheduler {
+        Scheduler::start(params(), case_study(), dir.into(), &mut fixture_policy).unwrap()
     }
 
     fn outcome(s: &Scheduler, result: u8) -> ExerciseOutcome {
@@ -234,7 +305,7 @@ mod tests {
         assert_eq!((t0.level, t0.level_count as usize), (0, s.plans.len()));
         // The easiest target first (Eq. 10).
         assert!(s.plans.iter().all(|p| p.target.difficulty >= t0.difficulty));
-        let j = s.trajectory_message(Header::default()).unwrap();
+        let j = s.trajectory_message(Header::default());
         assert_eq!(j.points.len(), s.current().unwrap().points.len());
         for _ in 0..2 {
             let o = outcome(&s, ExerciseOutcome::RESULT_COMPLETED);
@@ -267,11 +338,16 @@ mod tests {
         let o = outcome(&s, ExerciseOutcome::RESULT_COMPLETED);
         s.on_outcome(&o, 1.0).unwrap();
         let same = s.profile().clone();
-        assert!(matches!(s.on_profile(same).unwrap(), Event::Ignored(_)));
+        assert!(matches!(
+            s.on_profile(same, &mut fixture_policy).unwrap(),
+            Event::Ignored(_)
+        ));
         let mut better = case_study();
         better.max[3] = 100f64.to_radians(); // the elbow now flexes to 100 deg
         better.limiting_posture[3] = 80f64.to_radians();
-        let Event::Reassessed { levels } = s.on_profile(better.clone()).unwrap() else {
+        let Event::Reassessed { levels } =
+            s.on_profile(better.clone(), &mut fixture_policy).unwrap()
+        else {
             panic!("not re-assessed");
         };
         assert_eq!((s.state.stage, s.state.level), (2, 0));
@@ -279,8 +355,54 @@ mod tests {
         assert!(levels > 0);
         assert_eq!(s.profile(), &better);
         for p in &s.plans {
-            assert!(better.within_limits(&p.points.last().unwrap().q, 0.0));
+            assert!(s.effective.within_limits(&p.points.last().unwrap().q, 0.0));
         }
+        // An edited profile file is a re-assessment at the next start; an unchanged one keeps
+        // the assessment received since.
+        let again = scheduler(&dir);
+        assert_eq!((again.state.stage, again.profile()), (2, &better));
+        let mut edited = case_study();
+        edited.max_hand_speed = 0.4;
+        let next =
+            Scheduler::start(params(), edited.clone(), dir.clone(), &mut fixture_policy).unwrap();
+        assert_eq!((next.state.stage, next.profile()), (3, &edited));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn stale_outcomes_are_ignored_and_the_device_cuts_the_range() {
+        let dir = std::env::temp_dir().join(format!("agree_stale_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mut s = scheduler(&dir);
+        assert!(
+            s.cut.iter().any(|c| c.starts_with("shoulder_abduction")),
+            "{:?}",
+            s.cut
+        );
+        for p in &s.plans {
+            for x in &p.points {
+                assert!(s.model.limits.min.iter().zip(&x.q).all(|(lo, q)| q >= lo));
+                assert!(s.model.limits.max.iter().zip(&x.q).all(|(hi, q)| q <= hi));
+            }
+        }
+        s.mark_published(Time {
+            sec: 100,
+            nanosec: 0,
+        });
+        let mut o = outcome(&s, ExerciseOutcome::RESULT_COMPLETED);
+        o.header.stamp = Time {
+            sec: 99,
+            nanosec: 0,
+        };
+        assert!(matches!(s.on_outcome(&o, 1.0).unwrap(), Event::Ignored(_)));
+        o.header.stamp = Time {
+            sec: 101,
+            nanosec: 0,
+        };
+        assert!(matches!(
+            s.on_outcome(&o, 1.0).unwrap(),
+            Event::Progressed(_)
+        ));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 }

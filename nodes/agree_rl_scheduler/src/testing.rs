@@ -37,6 +37,11 @@ pub fn case_study() -> Profile {
     .unwrap()
 }
 
+/// The case study cut to the device's limits: what the scheduler plans on.
+pub fn effective_case_study() -> Profile {
+    case_study().within_device(&model().limits).unwrap().0
+}
+
 /// The scheduler's default parameters (config/rl_scheduler.yaml).
 pub fn params() -> crate::config::SchedulerParams {
     agree_runtime::NodeConfig::<crate::config::SchedulerParams>::from_args(
@@ -52,7 +57,7 @@ pub fn trained() -> &'static (crate::nn::Mlp, crate::env::EnvParams) {
     static TRAINED: std::sync::OnceLock<(crate::nn::Mlp, crate::env::EnvParams)> =
         std::sync::OnceLock::new();
     TRAINED.get_or_init(|| {
-        let (m, p, sp) = (model(), case_study(), params());
+        let (m, p, sp) = (model(), effective_case_study(), params());
         let ladder = crate::lattice::Ladder::build(&m, &p, &sp.lattice);
         let t = crate::train::train(&m, &p, &ladder, &sp.env, &sp.train, |_| {});
         assert_eq!(

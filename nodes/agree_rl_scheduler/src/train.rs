@@ -2,7 +2,7 @@
 //! agent update per step, a greedy evaluation over every target now and then; the best evaluated
 //! policy is the result.
 
-use crate::agent::{self, Agent, AgentParams, Algo, Noise, Replay};
+use crate::agent::{Agent, AgentParams, Algo, Noise, Replay};
 use crate::env::{EnvParams, EnvState, ReachEnv, ACTION_DIM, STATE_DIM};
 use crate::kin;
 use crate::lattice::Ladder;
@@ -72,7 +72,8 @@ pub struct EpisodeLog {
     pub reward: f64,
     pub final_distance: f64,
     pub reached: bool,
-    /// Share of the ladder's targets the greedy policy reaches, when evaluated after this episode.
+    /// Share of the ladder's targets the greedy policy plans safely, when evaluated after this
+    /// episode.
     pub eval_reached: Option<f64>,
     pub critic_loss: f64,
 }
@@ -144,11 +145,12 @@ pub fn train(
     for episode in 1..=params.episodes {
         episodes_run = episode;
         let target = pick_target(model, profile, ladder, params.jitter_share, &mut rng);
-        let start: Vec<f64> = profile
+        let mut start: Vec<f64> = profile
             .start_posture
             .iter()
             .map(|q| q + rng.random_range(-jitter..=jitter))
             .collect();
+        kin::clamp(profile, &mut start, 0.0);
         let mut s = env.reset(&start, target);
         noise.reset();
         let (mut total, mut loss_sum, mut updates) = (0.0, 0.0, 0);
@@ -277,26 +279,22 @@ fn pick_target(
     }
 }
 
-/// Greedy rollouts from the start posture to every target.
+/// Greedy plans from the start posture to every target: a target counts when its plan passes
+/// every check (reached, within the limits, under V_m, at rest), so the best policy is the one
+/// that can be offered for the most targets. Ties go to the closer arrivals.
 pub fn evaluate(env: &ReachEnv, actor: &Mlp, ladder: &Ladder) -> Evaluation {
-    let mut reached = 0;
-    let mut dist = 0.0;
-    for t in &ladder.targets {
-        let mut s = env.reset(&env.profile.start_posture, Vector3::from(t.position));
-        loop {
-            let a = agent::act(actor, &env.observe(&s));
-            let step = env.step(&mut s, &a);
-            if step.captured || step.truncated {
-                reached += step.captured as usize;
-                break;
-            }
-        }
-        dist += (s.target - s.hand).norm();
-    }
+    let plans = crate::plan::plan_ladder(env, actor, ladder);
+    let ok: Vec<f64> = plans
+        .iter()
+        .flatten()
+        .map(|p| p.checks.policy_final_error)
+        .collect();
     Evaluation {
-        reached,
+        reached: ok.len(),
         targets: ladder.targets.len(),
-        mean_final_distance: dist / ladder.targets.len().max(1) as f64,
+        // Unplanned targets count as 1 m away.
+        mean_final_distance: (ok.iter().sum::<f64>() + (plans.len() - ok.len()) as f64)
+            / plans.len().max(1) as f64,
     }
 }
 
