@@ -82,6 +82,9 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
         ));
     }
     positive("lattice.step_m", p.lattice.step_m)?;
+    if p.lattice.limit_margin_deg.is_nan() || p.lattice.limit_margin_deg < 0.0 {
+        return Err(invalid("lattice.limit_margin_deg", "must be >= 0"));
+    }
     positive("success_tolerance_m", p.success_tolerance_m)?;
     let device = ArmModel::new(&p.model, &p.human)
         .map_err(|e| invalid("model", e.to_string()))?
