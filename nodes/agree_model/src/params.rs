@@ -92,6 +92,33 @@ fn invalid(name: &str, message: impl Into<String>) -> ModelError {
     }
 }
 
+/// The `model` and `human` groups of a parameter file (`/**: ros__parameters:`).
+#[derive(Deserialize)]
+struct DefaultsFile {
+    #[serde(rename = "/**")]
+    all: DefaultsNode,
+}
+#[derive(Deserialize)]
+struct DefaultsNode {
+    #[serde(rename = "ros__parameters")]
+    params: DefaultsGroups,
+}
+#[derive(Deserialize)]
+struct DefaultsGroups {
+    model: ModelParams,
+    human: HumanParams,
+}
+
+impl ArmModel {
+    /// The model of the embedded `config/agree_model.yaml` (tests and tools; nodes read their
+    /// merged parameters instead, so a user's file applies).
+    pub fn from_defaults() -> ArmModel {
+        let f: DefaultsFile =
+            serde_yaml_ng::from_str(DEFAULTS_YAML).expect("the embedded model file parses");
+        ArmModel::new(&f.all.params.model, &f.all.params.human).expect("the embedded model is valid")
+    }
+}
+
 /// The robot with the patient's arm in it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmModel {

@@ -1,0 +1,11 @@
+//! Impedance-control playback for AGREE (work in progress, issue 7): the pure library so far.
+//! A trajectory ([`trajectory`]) is checked against the patient and the device ([`limits`],
+//! [`validate`], with retiming), interpolated to setpoints ([`interp`]), commanded with the
+//! assistance mode's impedance ([`modes`]) and watched ([`monitor`]).
+
+pub mod interp;
+pub mod limits;
+pub mod modes;
+pub mod monitor;
+pub mod trajectory;
+pub mod validate;

@@ -1,0 +1,324 @@
+//! Nothing leaves the player that was not checked: a trajectory is rejected, naming its first
+//! offending point, when its joints do not match the device, its times do not increase, it has a
+//! NaN, or the spline that would be played leaves the patient's range or exceeds a joint's speed
+//! or acceleration or the hand speed V_m. A trajectory that is only too fast can be retimed
+//! (slowed uniformly) instead.
+
+use crate::interp::Spline;
+use crate::limits::SafetyLimits;
+use crate::trajectory::Trajectory;
+use agree_model::ArmModel;
+use std::fmt;
+
+/// Checks of the played spline per second of trajectory (1 kHz, the rate setpoints are sent at).
+pub const CHECK_RATE_HZ: f64 = 1000.0;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rejection {
+    /// Index of the first offending point of the input (the segment's start for a violation
+    /// between points).
+    pub point: usize,
+    pub t: f64,
+    pub what: String,
+    /// Only too fast: retiming would fix it.
+    pub retimable: bool,
+}
+
+impl fmt::Display for Rejection {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "point {} (t = {:.3} s): {}", self.point, self.t, self.what)
+    }
+}
+
+impl std::error::Error for Rejection {}
+
+/// A trajectory fit to play: in the device's joint order, with the spline that will be played.
+#[derive(Debug, Clone)]
+pub struct Validated {
+    pub trajectory: Trajectory,
+    pub spline: Spline,
+    /// 1 when played as given; > 1 when slowed down by this factor.
+    pub slowed_by: f64,
+}
+
+fn reject(point: usize, t: f64, what: String) -> Rejection {
+    Rejection {
+        point,
+        t,
+        what,
+        retimable: false,
+    }
+}
+
+/// The input's structure: joint names (reordered to the device's), times, finite values.
+pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rejection> {
+    let names = &limits.joint_names;
+    if tr.is_empty() {
+        return Err(reject(0, 0.0, "the trajectory has no points".into()));
+    }
+    let same_set = tr.joint_names.len() == names.len()
+        && names.iter().all(|n| tr.joint_names.contains(n));
+    if !same_set {
+        return Err(reject(
+            0,
+            tr.t[0],
+            format!(
+                "joints {:?} do not match the device's {:?}",
+                tr.joint_names, names
+            ),
+        ));
+    }
+    let order: Vec<usize> = names
+        .iter()
+        .map(|n| tr.joint_names.iter().position(|x| x == n).expect("same set"))
+        .collect();
+    let pick = |v: &Vec<f64>| order.iter().map(|&k| v[k]).collect::<Vec<f64>>();
+    for k in 0..tr.len() {
+        if !tr.t[k].is_finite() || (k > 0 && tr.t[k] <= tr.t[k - 1]) {
+            return Err(reject(
+                k,
+                tr.t[k],
+                "time does not increase from the previous point".into(),
+            ));
+        }
+        let finite = tr.q[k].iter().all(|x| x.is_finite())
+            && tr.qd.as_ref().is_none_or(|v| v[k].iter().all(|x| x.is_finite()));
+        if !finite {
+            return Err(reject(k, tr.t[k], "a position or velocity is NaN or infinite".into()));
+        }
+    }
+    Ok(Trajectory {
+        joint_names: names.clone(),
+        t: tr.t.iter().map(|t| t - tr.t[0]).collect(),
+        q: tr.q.iter().map(pick).collect(),
+        qd: tr.qd.as_ref().map(|v| v.iter().map(pick).collect()),
+    })
+}
+
+/// Checks the spline as played at `CHECK_RATE_HZ` (and every knot): the first violation, and the
+/// factor by which slowing down would remove every speed and acceleration violation.
+pub fn check_spline(
+    spline: &Spline,
+    limits: &SafetyLimits,
+    model: &ArmModel,
+) -> (Option<Rejection>, f64) {
+    let (t0, t1) = (spline.start_time(), spline.end_time());
+    let n = ((t1 - t0) * CHECK_RATE_HZ).ceil() as usize;
+    let mut first: Option<Rejection> = None;
+    let mut factor: f64 = 1.0;
+    let names = &limits.joint_names;
+    for k in 0..=n {
+        let t = (t0 + k as f64 / CHECK_RATE_HZ).min(t1);
+        let s = spline.sample(t);
+        let point = spline.knot_before(t);
+        let mut note = |r: Rejection| {
+            if first.is_none() {
+                first = Some(r);
+            }
+        };
+        for i in 0..names.len() {
+            let q = s.q[i];
+            if q < limits.min[i] || q > limits.max[i] {
+                note(reject(
+                    point,
+                    t,
+                    format!(
+                        "{} at {:.2} deg is outside {:.2}..{:.2} deg",
+                        names[i],
+                        q.to_degrees(),
+                        limits.min[i].to_degrees(),
+                        limits.max[i].to_degrees()
+                    ),
+                ));
+            }
+            let v = s.qd[i].abs() / limits.max_velocity[i];
+            let a = (s.qdd[i].abs() / limits.max_acceleration[i]).sqrt();
+            factor = factor.max(v).max(a);
+            if v > 1.0 {
+                note(Rejection {
+                    retimable: true,
+                    ..reject(
+                        point,
+                        t,
+                        format!(
+                            "{} speed {:.2} rad/s above {:.2} rad/s",
+                            names[i],
+                            s.qd[i].abs(),
+                            limits.max_velocity[i]
+                        ),
+                    )
+                });
+            }
+            if a > 1.0 {
+                note(Rejection {
+                    retimable: true,
+                    ..reject(
+                        point,
+                        t,
+                        format!(
+                            "{} acceleration {:.1} rad/s^2 above {:.1} rad/s^2",
+                            names[i],
+                            s.qdd[i].abs(),
+                            limits.max_acceleration[i]
+                        ),
+                    )
+                });
+            }
+        }
+        if let Some(v_m) = limits.max_hand_speed {
+            let hand = model.hand_speed(&s.q, &s.qd);
+            factor = factor.max(hand / v_m);
+            if hand > v_m {
+                note(Rejection {
+                    retimable: true,
+                    ..reject(
+                        point,
+                        t,
+                        format!("hand speed {hand:.3} m/s above V_m {v_m:.3} m/s"),
+                    )
+                });
+            }
+        }
+    }
+    (first, factor)
+}
+
+/// Validates a trajectory; with `retime`, a trajectory that is only too fast is slowed down
+/// uniformly (time stretched by the needed factor plus 2 %) and checked again.
+pub fn validate(
+    tr: &Trajectory,
+    limits: &SafetyLimits,
+    model: &ArmModel,
+    retime: bool,
+) -> Result<Validated, Rejection> {
+    let mut trajectory = conform(tr, limits)?;
+    let mut slowed_by = 1.0;
+    for _ in 0..4 {
+        let spline = Spline::from_trajectory(&trajectory);
+        let (first, factor) = check_spline(&spline, limits, model);
+        match first {
+            None => {
+                return Ok(Validated {
+                    trajectory,
+                    spline,
+                    slowed_by,
+                })
+            }
+            Some(r) if r.retimable && retime => {
+                let f = factor * 1.02;
+                slowed_by *= f;
+                trajectory.t.iter_mut().for_each(|t| *t *= f);
+                if let Some(v) = &mut trajectory.qd {
+                    v.iter_mut().flatten().for_each(|x| *x /= f);
+                }
+            }
+            Some(r) => return Err(r),
+        }
+    }
+    let spline = Spline::from_trajectory(&trajectory);
+    match check_spline(&spline, limits, model).0 {
+        None => Ok(Validated {
+            trajectory,
+            spline,
+            slowed_by,
+        }),
+        Some(r) => Err(r),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model() -> ArmModel {
+        ArmModel::from_defaults()
+    }
+
+    fn patient_limits(m: &ArmModel) -> SafetyLimits {
+        let mut p = agree_msgs::agree_msgs::msg::PatientProfile {
+            patient_id: "p".into(),
+            joint_names: m.joint_names.clone(),
+            min_position: vec![-1.5, -1.5, -0.9, 0.1],
+            max_position: vec![0.1, 0.1, 0.7, 1.6],
+            max_hand_speed: 0.45,
+            ..Default::default()
+        };
+        p.limiting_posture = vec![0.0; 4];
+        SafetyLimits::device(m, 0.5).with_patient(&p).unwrap()
+    }
+
+    /// A minimum-jerk reach between two postures over `duration`, at 100 Hz, from rest to rest.
+    fn reach(m: &ArmModel, from: [f64; 4], to: [f64; 4], duration: f64) -> Trajectory {
+        let n = (duration * 100.0) as usize;
+        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        Trajectory {
+            joint_names: m.joint_names.clone(),
+            t: (0..=n).map(|k| k as f64 / 100.0).collect(),
+            q: (0..=n)
+                .map(|k| {
+                    let s = mj(k as f64 / n as f64);
+                    (0..4).map(|i| from[i] + (to[i] - from[i]) * s).collect()
+                })
+                .collect(),
+            qd: None,
+        }
+    }
+
+    const FROM: [f64; 4] = [-0.3, -0.3, 0.0, 0.6];
+    const TO: [f64; 4] = [-0.5, -1.0, 0.2, 1.2];
+
+    #[test]
+    fn a_reach_inside_the_limits_is_accepted_in_device_order() {
+        let m = model();
+        let limits = patient_limits(&m);
+        let mut tr = reach(&m, FROM, TO, 3.0);
+        // Another joint order on input is put into the device's.
+        tr.joint_names.swap(0, 1);
+        for q in &mut tr.q {
+            q.swap(0, 1);
+        }
+        let v = validate(&tr, &limits, &m, false).unwrap();
+        assert_eq!(v.trajectory.joint_names, m.joint_names);
+        assert_eq!(v.trajectory.q[0], FROM.to_vec());
+        assert_eq!(v.slowed_by, 1.0);
+    }
+
+    #[test]
+    fn out_of_range_bad_time_nan_and_wrong_joints_name_the_first_offending_point() {
+        let m = model();
+        let limits = patient_limits(&m);
+        let mut far = TO;
+        far[3] = 1.8; // the patient's elbow stops at 1.6 rad
+        let e = validate(&reach(&m, FROM, far, 3.0), &limits, &m, true).unwrap_err();
+        assert!(e.what.contains("elbow_flexion at") && !e.retimable, "{e}");
+        assert!(e.point > 100 && e.point < 300, "{e}");
+        let mut tr = reach(&m, FROM, TO, 3.0);
+        tr.t[57] = tr.t[56];
+        assert_eq!(validate(&tr, &limits, &m, true).unwrap_err().point, 57);
+        let mut tr = reach(&m, FROM, TO, 3.0);
+        tr.q[12][2] = f64::NAN;
+        let e = validate(&tr, &limits, &m, true).unwrap_err();
+        assert_eq!(e.point, 12);
+        assert!(e.to_string().starts_with("point 12 (t = 0.120 s): a position"), "{e}");
+        let mut tr = reach(&m, FROM, TO, 3.0);
+        tr.joint_names[3] = "elbow".into();
+        assert!(validate(&tr, &limits, &m, true)
+            .unwrap_err()
+            .what
+            .contains("do not match the device"));
+    }
+
+    #[test]
+    fn a_too_fast_reach_is_rejected_or_slowed_down_to_fit() {
+        let m = model();
+        let limits = patient_limits(&m);
+        let fast = reach(&m, FROM, TO, 0.4);
+        let e = validate(&fast, &limits, &m, false).unwrap_err();
+        assert!(e.retimable, "{e}");
+        let v = validate(&fast, &limits, &m, true).unwrap();
+        assert!(v.slowed_by > 1.5, "{}", v.slowed_by);
+        // What is played now keeps every limit.
+        assert!(check_spline(&v.spline, &limits, &m).0.is_none());
+        assert!(v.spline.end_time() > 0.4 * v.slowed_by * 0.99);
+    }
+}
