@@ -54,8 +54,8 @@ pub struct Sample {
 #[derive(Debug, Clone, PartialEq)]
 pub struct Spline {
     segments: Vec<Segment>,
-    /// The spline's knots: (time, position, velocity, acceleration).
-    knots: Vec<(f64, Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// The spline's knots: time and state.
+    knots: Vec<(f64, Sample)>,
 }
 
 impl Spline {
@@ -77,10 +77,21 @@ impl Spline {
                     )
                 })
                 .collect();
-            segments.push(Segment { t0: t[k], h, joints });
+            segments.push(Segment {
+                t0: t[k],
+                h,
+                joints,
+            });
         }
         let knots = (0..t.len())
-            .map(|k| (t[k], q[k].clone(), qd[k].clone(), qdd[k].clone()))
+            .map(|k| {
+                let s = Sample {
+                    q: q[k].clone(),
+                    qd: qd[k].clone(),
+                    qdd: qdd[k].clone(),
+                };
+                (t[k], s)
+            })
             .collect();
         Spline { segments, knots }
     }
@@ -132,8 +143,11 @@ impl Spline {
     /// The spline at `t`, held at its ends outside [start, end].
     pub fn sample(&self, t: f64) -> Sample {
         if self.segments.is_empty() {
-            let (_, q, qd, qdd) = self.knots.first().cloned().unwrap_or_default();
-            return Sample { q, qd, qdd };
+            return self.knots.first().map(|k| k.1.clone()).unwrap_or(Sample {
+                q: Vec::new(),
+                qd: Vec::new(),
+                qdd: Vec::new(),
+            });
         }
         let t = t.clamp(self.start_time(), self.end_time());
         let k = self
@@ -162,16 +176,11 @@ impl Spline {
     pub fn after(self, other: Spline) -> Spline {
         let shift = other.end_time() - self.start_time();
         let mut knots = other.knots;
-        knots.extend(
-            self.knots
-                .into_iter()
-                .skip(1)
-                .map(|(t, q, qd, qdd)| (t + shift, q, qd, qdd)),
-        );
+        knots.extend(self.knots.into_iter().skip(1).map(|(t, s)| (t + shift, s)));
         let t: Vec<f64> = knots.iter().map(|k| k.0).collect();
-        let q: Vec<Vec<f64>> = knots.iter().map(|k| k.1.clone()).collect();
-        let qd: Vec<Vec<f64>> = knots.iter().map(|k| k.2.clone()).collect();
-        let qdd: Vec<Vec<f64>> = knots.iter().map(|k| k.3.clone()).collect();
+        let q: Vec<Vec<f64>> = knots.iter().map(|k| k.1.q.clone()).collect();
+        let qd: Vec<Vec<f64>> = knots.iter().map(|k| k.1.qd.clone()).collect();
+        let qdd: Vec<Vec<f64>> = knots.iter().map(|k| k.1.qdd.clone()).collect();
         Spline::through(&t, &q, &qd, &qdd)
     }
 

@@ -7,5 +7,6 @@ pub mod interp;
 pub mod limits;
 pub mod modes;
 pub mod monitor;
+pub mod player;
 pub mod trajectory;
 pub mod validate;

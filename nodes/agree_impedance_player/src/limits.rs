@@ -54,7 +54,10 @@ impl SafetyLimits {
             )));
         }
         if !(p.max_hand_speed.is_finite() && p.max_hand_speed > 0.0) {
-            return Err(bad(format!("max_hand_speed {} must be > 0", p.max_hand_speed)));
+            return Err(bad(format!(
+                "max_hand_speed {} must be > 0",
+                p.max_hand_speed
+            )));
         }
         let mut out = self.clone();
         for (i, name) in self.joint_names.iter().enumerate() {

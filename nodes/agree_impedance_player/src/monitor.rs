@@ -118,7 +118,10 @@ impl Monitor {
                 }
             };
             let p = &self.params;
-            if let Some(d) = over(&mut self.tracking_since[i], e.abs() > p.max_tracking_error[i]) {
+            if let Some(d) = over(
+                &mut self.tracking_since[i],
+                e.abs() > p.max_tracking_error[i],
+            ) {
                 if d >= p.tracking_hold_s && abort.is_none() {
                     abort = Some(Abort {
                         kind: AbortKind::Tracking,
@@ -201,9 +204,13 @@ mod tests {
         // Over the threshold for 0.15 s, back under: no abort.
         for k in 0..=150 {
             let t = k as f64 * 1e-3;
-            assert!(m.update(t, &[0.2, 0.0], &[0.0, 0.0], &[0.0; 2], &[0.0; 2]).is_none());
+            assert!(m
+                .update(t, &[0.2, 0.0], &[0.0, 0.0], &[0.0; 2], &[0.0; 2])
+                .is_none());
         }
-        assert!(m.update(0.151, &[0.0; 2], &[0.0; 2], &[0.0; 2], &[0.0; 2]).is_none());
+        assert!(m
+            .update(0.151, &[0.0; 2], &[0.0; 2], &[0.0; 2], &[0.0; 2])
+            .is_none());
         // Over again from 0.2 s: the abort comes at 0.4 s, not before.
         let mut fired = None;
         for k in 200..=500 {
@@ -216,7 +223,11 @@ mod tests {
         let (t, a) = fired.unwrap();
         assert!((t - 0.4).abs() < 1e-9, "{t}");
         assert_eq!((a.kind, a.joint), (AbortKind::Tracking, 1));
-        assert!(a.reason.starts_with("b: tracking error 8.6 deg"), "{}", a.reason);
+        assert!(
+            a.reason.starts_with("b: tracking error 8.6 deg"),
+            "{}",
+            a.reason
+        );
         let s = m.summary();
         assert!((s.max_tracking_error[0] - 0.2).abs() < 1e-12);
     }
@@ -242,7 +253,13 @@ mod tests {
         assert_eq!(s.peak_interaction_torque, 6.0);
         let mut helper = Monitor::new(params(), &names());
         for k in 0..1000 {
-            helper.update(k as f64 * 1e-3, &[0.0; 2], &[0.0; 2], &[1.0, 0.0], &[1.0, 0.0]);
+            helper.update(
+                k as f64 * 1e-3,
+                &[0.0; 2],
+                &[0.0; 2],
+                &[1.0, 0.0],
+                &[1.0, 0.0],
+            );
         }
         assert_eq!(helper.summary().behaviour, Behaviour::Followed);
     }

@@ -79,7 +79,10 @@ impl Trajectory {
             origin: origin.to_string(),
             message,
         };
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
+        let mut lines = text
+            .lines()
+            .enumerate()
+            .filter(|(_, l)| !l.trim().is_empty());
         let (_, header) = lines.next().ok_or_else(|| err("empty file".into()))?;
         let cols: Vec<&str> = header.split(',').map(str::trim).collect();
         let t_col = cols
@@ -110,11 +113,14 @@ impl Trajectory {
         for (line_no, line) in lines {
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
             let get = |i: usize, name: &str| -> Result<f64, TrajectoryError> {
-                let cell = cells.get(i).ok_or_else(|| {
-                    err(format!("line {}: no {name} value", line_no + 1))
-                })?;
+                let cell = cells
+                    .get(i)
+                    .ok_or_else(|| err(format!("line {}: no {name} value", line_no + 1)))?;
                 cell.parse::<f64>().map_err(|_| {
-                    err(format!("line {}: column {name}: `{cell}` is not a number", line_no + 1))
+                    err(format!(
+                        "line {}: column {name}: `{cell}` is not a number",
+                        line_no + 1
+                    ))
                 })
             };
             tr.t.push(get(t_col, "t_s")?);
@@ -145,7 +151,10 @@ mod tests {
         let t = Trajectory::from_csv(scheduler, "s.csv").unwrap();
         assert_eq!(t.joint_names, ["a"]);
         let e = Trajectory::from_csv("t_s,a_rad\n0,x\n", "bad.csv").unwrap_err();
-        assert_eq!(e.to_string(), "bad.csv: line 2: column a: `x` is not a number");
+        assert_eq!(
+            e.to_string(),
+            "bad.csv: line 2: column a: `x` is not a number"
+        );
     }
 
     #[test]

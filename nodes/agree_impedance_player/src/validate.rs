@@ -26,7 +26,11 @@ pub struct Rejection {
 
 impl fmt::Display for Rejection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "point {} (t = {:.3} s): {}", self.point, self.t, self.what)
+        write!(
+            f,
+            "point {} (t = {:.3} s): {}",
+            self.point, self.t, self.what
+        )
     }
 }
 
@@ -56,8 +60,8 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
     if tr.is_empty() {
         return Err(reject(0, 0.0, "the trajectory has no points".into()));
     }
-    let same_set = tr.joint_names.len() == names.len()
-        && names.iter().all(|n| tr.joint_names.contains(n));
+    let same_set =
+        tr.joint_names.len() == names.len() && names.iter().all(|n| tr.joint_names.contains(n));
     if !same_set {
         return Err(reject(
             0,
@@ -70,7 +74,12 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
     }
     let order: Vec<usize> = names
         .iter()
-        .map(|n| tr.joint_names.iter().position(|x| x == n).expect("same set"))
+        .map(|n| {
+            tr.joint_names
+                .iter()
+                .position(|x| x == n)
+                .expect("same set")
+        })
         .collect();
     let pick = |v: &Vec<f64>| order.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     for k in 0..tr.len() {
@@ -82,9 +91,16 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
             ));
         }
         let finite = tr.q[k].iter().all(|x| x.is_finite())
-            && tr.qd.as_ref().is_none_or(|v| v[k].iter().all(|x| x.is_finite()));
+            && tr
+                .qd
+                .as_ref()
+                .is_none_or(|v| v[k].iter().all(|x| x.is_finite()));
         if !finite {
-            return Err(reject(k, tr.t[k], "a position or velocity is NaN or infinite".into()));
+            return Err(reject(
+                k,
+                tr.t[k],
+                "a position or velocity is NaN or infinite".into(),
+            ));
         }
     }
     Ok(Trajectory {
@@ -299,7 +315,11 @@ mod tests {
         tr.q[12][2] = f64::NAN;
         let e = validate(&tr, &limits, &m, true).unwrap_err();
         assert_eq!(e.point, 12);
-        assert!(e.to_string().starts_with("point 12 (t = 0.120 s): a position"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("point 12 (t = 0.120 s): a position"),
+            "{e}"
+        );
         let mut tr = reach(&m, FROM, TO, 3.0);
         tr.joint_names[3] = "elbow".into();
         assert!(validate(&tr, &limits, &m, true)

@@ -115,7 +115,8 @@ impl ArmModel {
     pub fn from_defaults() -> ArmModel {
         let f: DefaultsFile =
             serde_yaml_ng::from_str(DEFAULTS_YAML).expect("the embedded model file parses");
-        ArmModel::new(&f.all.params.model, &f.all.params.human).expect("the embedded model is valid")
+        ArmModel::new(&f.all.params.model, &f.all.params.human)
+            .expect("the embedded model is valid")
     }
 }
 

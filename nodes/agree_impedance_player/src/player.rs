@@ -1,0 +1,398 @@
+//! One execution of a validated trajectory, as a state machine on plain data: a soft start from
+//! the arm's posture to the first point, the trajectory, a gradual stop if it does not end at
+//! rest; at every cycle the setpoint (checked once more against the limits) and the monitor's
+//! verdict. The node runs it at 1 kHz; tests run it against a model of the arm.
+
+use crate::interp::{Sample, Spline};
+use crate::limits::SafetyLimits;
+use crate::modes::{velocity_reference, AssistanceMode, Gains};
+use crate::monitor::{Abort, Monitor, MonitorParams, Summary};
+use crate::validate::{check_spline, Rejection, Validated};
+use agree_model::ArmModel;
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionParams {
+    /// Shortest soft start, s.
+    pub soft_start_min_s: f64,
+    /// Share of the speed and acceleration limits a soft start or stop may use.
+    pub transition_share: f64,
+}
+
+impl Default for MotionParams {
+    fn default() -> Self {
+        MotionParams {
+            soft_start_min_s: 1.0,
+            transition_share: 0.3,
+        }
+    }
+}
+
+/// One impedance setpoint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setpoint {
+    pub t: f64,
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    pub stiffness: Vec<f64>,
+    pub damping: Vec<f64>,
+}
+
+/// What the arm does now.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Measured {
+    pub q: Vec<f64>,
+    pub qd: Vec<f64>,
+    /// Interaction torque per joint (the device's torque sensors), N m.
+    pub tau: Vec<f64>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Step {
+    /// Send this setpoint.
+    Command(Setpoint),
+    /// The trajectory is done: hold at its end.
+    Finished(Summary),
+    /// A threshold was passed for too long: hold where the arm is.
+    Aborted(Abort, Summary),
+}
+
+pub struct Execution {
+    spline: Spline,
+    /// Spline time at which the trajectory proper starts (after the soft start).
+    pub trajectory_start: f64,
+    mode: AssistanceMode,
+    gains: Gains,
+    limits: SafetyLimits,
+    monitor: Monitor,
+    finished: bool,
+}
+
+impl Execution {
+    /// Prepares the motion from the arm's posture `q_now`: the soft start is sized to stay well
+    /// inside the limits and checked like the trajectory itself.
+    #[allow(clippy::too_many_arguments)]
+    pub fn prepare(
+        validated: &Validated,
+        q_now: &[f64],
+        limits: &SafetyLimits,
+        model: &ArmModel,
+        motion: &MotionParams,
+        mode: AssistanceMode,
+        gains: &Gains,
+        monitor: MonitorParams,
+    ) -> Result<Execution, Rejection> {
+        let names = &limits.joint_names;
+        if !limits.contains(q_now) {
+            let i = (0..names.len())
+                .find(|&i| q_now[i] < limits.min[i] || q_now[i] > limits.max[i])
+                .unwrap_or(0);
+            return Err(Rejection {
+                point: 0,
+                t: 0.0,
+                what: format!(
+                    "the arm is at {:.1} deg on {}, outside {:.1}..{:.1} deg: bring it into the \
+                     range first",
+                    q_now[i].to_degrees(),
+                    names[i],
+                    limits.min[i].to_degrees(),
+                    limits.max[i].to_degrees()
+                ),
+                retimable: false,
+            });
+        }
+        let main = &validated.spline;
+        let first = main.first();
+        let rest = Sample {
+            q: q_now.to_vec(),
+            qd: vec![0.0; q_now.len()],
+            qdd: vec![0.0; q_now.len()],
+        };
+        // Rest to rest a quintic peaks at 1.875 D/T in speed and 5.77 D/T^2 in acceleration.
+        let share = motion.transition_share;
+        let mut duration = motion.soft_start_min_s;
+        for i in 0..names.len() {
+            let d = (first.q[i] - q_now[i]).abs();
+            duration = duration
+                .max(1.875 * d / (share * limits.max_velocity[i]))
+                .max((5.77 * d / (share * limits.max_acceleration[i])).sqrt());
+        }
+        let mut lead = Spline::transition(&rest, &first, 0.0, duration);
+        for _ in 0..12 {
+            if check_spline(&lead, limits, model).0.is_none() {
+                break;
+            }
+            duration *= 1.25;
+            lead = Spline::transition(&rest, &first, 0.0, duration);
+        }
+        if let Some(r) = check_spline(&lead, limits, model).0 {
+            return Err(Rejection {
+                what: format!("soft start: {}", r.what),
+                ..r
+            });
+        }
+        let mut spline = main.clone().after(lead);
+        // A gradual stop when the trajectory ends in motion (seed 000: no sudden stop).
+        let last = spline.last();
+        if last.qd.iter().any(|v| v.abs() > 1e-6) {
+            let mut t_stop: f64 = 0.2;
+            for i in 0..names.len() {
+                t_stop = t_stop.max(2.0 * last.qd[i].abs() / (share * limits.max_acceleration[i]));
+            }
+            let end = Sample {
+                q: (0..names.len())
+                    .map(|i| last.q[i] + 0.5 * last.qd[i] * t_stop)
+                    .collect(),
+                qd: vec![0.0; names.len()],
+                qdd: vec![0.0; names.len()],
+            };
+            let stop = Spline::transition(&last, &end, 0.0, t_stop);
+            if let Some(r) = check_spline(&stop, limits, model).0 {
+                return Err(Rejection {
+                    what: format!("the trajectory ends in motion and cannot stop: {}", r.what),
+                    ..r
+                });
+            }
+            spline = stop.after(spline);
+        }
+        Ok(Execution {
+            trajectory_start: duration,
+            spline,
+            mode,
+            gains: gains.clone(),
+            limits: limits.clone(),
+            monitor: Monitor::new(monitor, names),
+            finished: false,
+        })
+    }
+
+    pub fn duration(&self) -> f64 {
+        self.spline.end_time()
+    }
+
+    /// The setpoint at `t` (s since the start of the motion), or why not.
+    pub fn setpoint(&self, t: f64) -> Result<Setpoint, String> {
+        let s = self.spline.sample(t);
+        // Validated already; this guard is for what reaches the wire.
+        if !self.limits.contains(&s.q) || s.q.iter().chain(&s.qd).any(|x| !x.is_finite()) {
+            return Err(format!(
+                "setpoint at t = {t:.3} s outside the limits: {:?}",
+                s.q
+            ));
+        }
+        Ok(Setpoint {
+            t,
+            qd: velocity_reference(self.mode, &s.qd),
+            q: s.q,
+            stiffness: self.gains.stiffness.clone(),
+            damping: self.gains.damping.clone(),
+        })
+    }
+
+    /// One cycle at `t` with the arm's measured state.
+    pub fn step(&mut self, t: f64, m: &Measured) -> Step {
+        if self.finished {
+            return Step::Finished(self.monitor.summary());
+        }
+        let setpoint = match self.setpoint(t) {
+            Ok(s) => s,
+            Err(reason) => {
+                let abort = Abort {
+                    kind: crate::monitor::AbortKind::Tracking,
+                    joint: 0,
+                    value: f64::NAN,
+                    reason,
+                };
+                return Step::Aborted(abort, self.monitor.summary());
+            }
+        };
+        // Track the trajectory proper only: during the soft start the arm is still arriving.
+        if t >= self.trajectory_start {
+            if let Some(a) = self.monitor.update(t, &setpoint.q, &m.q, &m.qd, &m.tau) {
+                self.finished = true;
+                return Step::Aborted(a, self.monitor.summary());
+            }
+        }
+        if t > self.duration() {
+            self.finished = true;
+            return Step::Finished(self.monitor.summary());
+        }
+        Step::Command(setpoint)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::monitor::AbortKind;
+    use crate::trajectory::Trajectory;
+    use crate::validate::validate;
+
+    fn setup() -> (ArmModel, SafetyLimits, Validated) {
+        let m = ArmModel::from_defaults();
+        let limits = SafetyLimits::device(&m, 0.5);
+        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let (a, b) = ([-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2]);
+        let tr = Trajectory {
+            joint_names: m.joint_names.clone(),
+            t: (0..=300).map(|k| k as f64 / 100.0).collect(),
+            q: (0..=300)
+                .map(|k| {
+                    (0..4)
+                        .map(|i| a[i] + (b[i] - a[i]) * mj(k as f64 / 300.0))
+                        .collect()
+                })
+                .collect(),
+            qd: None,
+        };
+        let v = validate(&tr, &limits, &m, false).unwrap();
+        (m, limits, v)
+    }
+
+    fn gains() -> Gains {
+        Gains {
+            stiffness: vec![200.0; 4],
+            damping: vec![10.0; 4],
+        }
+    }
+
+    fn monitor() -> MonitorParams {
+        MonitorParams {
+            max_tracking_error: vec![0.1; 4],
+            tracking_hold_s: 0.2,
+            max_interaction_torque: vec![8.0; 4],
+            torque_hold_s: 0.2,
+            behaviour_work_j: 0.5,
+        }
+    }
+
+    #[test]
+    fn soft_start_trajectory_and_finish_with_an_arm_that_follows() {
+        let (m, limits, v) = setup();
+        let q_now = vec![-0.1, -0.1, 0.1, 0.3];
+        let mut e = Execution::prepare(
+            &v,
+            &q_now,
+            &limits,
+            &m,
+            &MotionParams::default(),
+            AssistanceMode::PassiveAssisted,
+            &gains(),
+            monitor(),
+        )
+        .unwrap();
+        assert!(e.trajectory_start >= 1.0);
+        let first = e.setpoint(0.0).unwrap();
+        assert_eq!(first.q, q_now);
+        assert!(first.qd.iter().all(|v| v.abs() < 1e-12));
+        let mut t = 0.0;
+        let last;
+        let mut prev: Option<Setpoint> = None;
+        loop {
+            let s = e.setpoint(t).unwrap();
+            let arm = Measured {
+                q: s.q.clone(),
+                qd: s.qd.clone(),
+                tau: vec![0.0; 4],
+            };
+            match e.step(t, &arm) {
+                Step::Command(c) => {
+                    assert!(limits.contains(&c.q));
+                    // Continuous at 1 kHz: no jump in position or velocity.
+                    if let Some(p) = &prev {
+                        for i in 0..4 {
+                            assert!((c.q[i] - p.q[i]).abs() < 2e-3, "t = {t}");
+                            assert!((c.qd[i] - p.qd[i]).abs() < 2e-2, "t = {t}");
+                        }
+                    }
+                    prev = Some(c);
+                }
+                other => {
+                    last = other;
+                    break;
+                }
+            }
+            t += 1e-3;
+        }
+        let Step::Finished(summary) = last else {
+            panic!("{last:?}");
+        };
+        assert!(summary.max_tracking_error.iter().all(|e| *e < 1e-12));
+        assert!((t - e.duration()).abs() < 2e-3);
+        let end = e.setpoint(e.duration()).unwrap();
+        assert!(end.qd.iter().all(|v| v.abs() < 1e-9), "ends at rest");
+    }
+
+    #[test]
+    fn an_arm_that_does_not_move_aborts_on_tracking() {
+        let (m, limits, v) = setup();
+        let q0 = v.spline.first().q;
+        let mut e = Execution::prepare(
+            &v,
+            &q0,
+            &limits,
+            &m,
+            &MotionParams::default(),
+            AssistanceMode::PassiveAssisted,
+            &gains(),
+            monitor(),
+        )
+        .unwrap();
+        let still = Measured {
+            q: q0.clone(),
+            qd: vec![0.0; 4],
+            tau: vec![0.0; 4],
+        };
+        let mut t = 0.0;
+        let abort = loop {
+            match e.step(t, &still) {
+                Step::Command(_) => t += 1e-3,
+                Step::Aborted(a, s) => break (a, s),
+                Step::Finished(_) => panic!("finished without moving"),
+            }
+        };
+        assert_eq!(abort.0.kind, AbortKind::Tracking);
+        assert!(abort.1.max_tracking_error.iter().any(|e| *e > 0.1));
+        assert!(matches!(e.step(t + 1.0, &still), Step::Finished(_)));
+    }
+
+    #[test]
+    fn an_arm_outside_the_range_is_refused_before_any_motion() {
+        let (m, limits, v) = setup();
+        let mut q = v.spline.first().q;
+        q[3] = limits.max[3] + 0.05;
+        let e = Execution::prepare(
+            &v,
+            &q,
+            &limits,
+            &m,
+            &MotionParams::default(),
+            AssistanceMode::PassiveAssisted,
+            &gains(),
+            monitor(),
+        )
+        .err()
+        .unwrap();
+        assert!(e.what.contains("bring it into the range"), "{e}");
+    }
+
+    #[test]
+    fn the_resistive_mode_sends_no_velocity_reference() {
+        let (m, limits, v) = setup();
+        let e = Execution::prepare(
+            &v,
+            &v.spline.first().q,
+            &limits,
+            &m,
+            &MotionParams::default(),
+            AssistanceMode::ActiveResistive,
+            &gains(),
+            monitor(),
+        )
+        .unwrap();
+        let s = e.setpoint(e.trajectory_start + 1.5).unwrap();
+        assert!(s.qd.iter().all(|v| *v == 0.0));
+        assert!(s.q.iter().any(|q| q.abs() > 0.0));
+    }
+}
