@@ -3,10 +3,13 @@
 //! [`validate`], with retiming), interpolated to setpoints ([`interp`]), commanded with the
 //! assistance mode's impedance ([`modes`]) and watched ([`monitor`]).
 
+pub mod config;
 pub mod interp;
 pub mod limits;
+pub mod load;
 pub mod modes;
 pub mod monitor;
+pub mod node;
 pub mod player;
 pub mod trajectory;
 pub mod validate;

@@ -1,0 +1,30 @@
+# agree_impedance_player: documented defaults (embedded in the binary; override with --params-file or -p).
+/**:
+  ros__parameters:
+    # Play this trajectory once and exit with the outcome (the learner's trajectory.csv layout, the
+    # scheduler's trajectories/target_<id>.csv, or a bag with a LearnedTrajectory or a
+    # JointTrajectory); empty = run as a node and play what arrives.
+    trajectory_file: ""
+    trajectory_topic: ""          # bag topic (default: /agree/learned_trajectory, then /agree/planned_trajectory)
+    play_learned: true            # node: play each new /agree/learned_trajectory
+    play_planned: true            # node: play each new /agree/planned_trajectory
+    require_profile: true         # node: refuse to move before a PatientProfile is known
+    mode: passive_assisted        # passive_assisted | active_assisted | active_resistive
+    retime: true                  # slow a too-fast trajectory down instead of rejecting it
+    rate_hz: 1000.0               # setpoint rate
+    limit_share: 0.5              # share of the device's joint speed and acceleration limits a trajectory may use
+    motion:
+      soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long
+      transition_share: 0.3       # share of the limits the soft start and a final stop may use
+    # Impedance per mode, N m/rad and N m s/rad (the simulator rejects more than 300/30 on the
+    # shoulder, 150/15 on rotation and elbow).
+    gains:
+      passive_assisted: {stiffness: [250.0, 250.0, 120.0, 120.0], damping: [12.0, 12.0, 6.0, 6.0]}
+      active_assisted:  {stiffness: [80.0, 80.0, 40.0, 40.0],     damping: [5.0, 5.0, 2.5, 2.5]}
+      active_resistive: {stiffness: [20.0, 20.0, 10.0, 10.0],     damping: [10.0, 10.0, 5.0, 5.0]}
+    monitor:
+      max_tracking_error_deg: [8.0, 8.0, 8.0, 8.0]
+      tracking_hold_s: 0.3
+      max_interaction_torque: [6.0, 6.0, 3.0, 3.0]   # N m
+      torque_hold_s: 0.3
+      behaviour_work_j: 0.5       # net work of the patient that counts as following or resisting

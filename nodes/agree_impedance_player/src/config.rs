@@ -1,0 +1,171 @@
+//! Parameters of agree_impedance_player (defaults: `config/impedance_player.yaml` and
+//! `config/agree_model.yaml`).
+
+use crate::modes::{AssistanceMode, ModeGains};
+use crate::monitor::MonitorParams;
+use crate::player::MotionParams;
+use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
+use serde::Deserialize;
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "agree_impedance_player",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/impedance_player.yaml",
+            include_str!("../../../config/impedance_player.yaml"),
+        ),
+    ],
+};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MonitorConfig {
+    pub max_tracking_error_deg: Vec<f64>,
+    pub tracking_hold_s: f64,
+    pub max_interaction_torque: Vec<f64>,
+    pub torque_hold_s: f64,
+    pub behaviour_work_j: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlayerParams {
+    pub trajectory_file: String,
+    pub trajectory_topic: String,
+    pub play_learned: bool,
+    pub play_planned: bool,
+    pub require_profile: bool,
+    pub mode: String,
+    pub retime: bool,
+    pub rate_hz: f64,
+    pub limit_share: f64,
+    pub motion: MotionParams,
+    pub gains: ModeGains,
+    pub monitor: MonitorConfig,
+    pub model: ModelParams,
+    pub human: HumanParams,
+}
+
+impl PlayerParams {
+    pub fn arm_model(&self) -> ArmModel {
+        ArmModel::new(&self.model, &self.human).expect("validated")
+    }
+
+    pub fn mode(&self) -> AssistanceMode {
+        AssistanceMode::parse(&self.mode).expect("validated")
+    }
+
+    pub fn monitor(&self) -> MonitorParams {
+        let m = &self.monitor;
+        MonitorParams {
+            max_tracking_error: m
+                .max_tracking_error_deg
+                .iter()
+                .map(|d| d.to_radians())
+                .collect(),
+            tracking_hold_s: m.tracking_hold_s,
+            max_interaction_torque: m.max_interaction_torque.clone(),
+            torque_hold_s: m.torque_hold_s,
+            behaviour_work_j: m.behaviour_work_j,
+        }
+    }
+}
+
+fn invalid(name: &str, message: impl Into<String>) -> ParamError {
+    ParamError::Invalid {
+        name: name.to_string(),
+        origin: "the merged parameters".to_string(),
+        message: message.into(),
+    }
+}
+
+impl NodeParams for PlayerParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        let model =
+            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        let n = model.joint_names.len();
+        if AssistanceMode::parse(&self.mode).is_none() {
+            return Err(invalid(
+                "mode",
+                format!(
+                    "{:?}: expected passive_assisted, active_assisted or active_resistive",
+                    self.mode
+                ),
+            ));
+        }
+        agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
+        agree_runtime::check_range("limit_share", self.limit_share, 0.05, 1.0)?;
+        agree_runtime::check_range(
+            "motion.transition_share",
+            self.motion.transition_share,
+            0.05,
+            1.0,
+        )?;
+        agree_runtime::check_range(
+            "motion.soft_start_min_s",
+            self.motion.soft_start_min_s,
+            0.1,
+            30.0,
+        )?;
+        for (name, g) in [
+            ("gains.passive_assisted", &self.gains.passive_assisted),
+            ("gains.active_assisted", &self.gains.active_assisted),
+            ("gains.active_resistive", &self.gains.active_resistive),
+        ] {
+            if g.stiffness.len() != n || g.damping.len() != n {
+                return Err(invalid(
+                    name,
+                    format!("stiffness and damping need {n} values"),
+                ));
+            }
+            if g.stiffness
+                .iter()
+                .chain(&g.damping)
+                .any(|x| !(x.is_finite() && *x >= 0.0))
+            {
+                return Err(invalid(name, "stiffness and damping must be >= 0"));
+            }
+        }
+        let m = &self.monitor;
+        if m.max_tracking_error_deg.len() != n || m.max_interaction_torque.len() != n {
+            return Err(invalid(
+                "monitor",
+                format!("per-joint thresholds need {n} values"),
+            ));
+        }
+        if m.max_tracking_error_deg
+            .iter()
+            .chain(&m.max_interaction_torque)
+            .any(|x| !(x.is_finite() && *x > 0.0))
+        {
+            return Err(invalid("monitor", "thresholds must be > 0"));
+        }
+        agree_runtime::check_range("monitor.tracking_hold_s", m.tracking_hold_s, 0.0, 10.0)?;
+        agree_runtime::check_range("monitor.torque_hold_s", m.torque_hold_s, 0.0, 10.0)?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_defaults_load_and_a_bad_mode_is_named() {
+        let c = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, ["p"]).unwrap();
+        assert_eq!(c.params.mode(), AssistanceMode::PassiveAssisted);
+        assert_eq!(c.params.motion, MotionParams::default());
+        let e = NodeConfig::<PlayerParams>::from_args(
+            &NODE_INFO,
+            ["p", "--ros-args", "-p", "mode:=fast"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("passive_assisted"), "{e}");
+    }
+}

@@ -1,0 +1,67 @@
+//! `agree_impedance_player`: the player node (ROS args after --ros-args). With
+//! `-p trajectory_file:=PATH` it plays that trajectory once and exits: status 0 when the exercise
+//! completed, non-zero with the reason when it was rejected or aborted.
+
+use agree_impedance_player::config::{PlayerParams, NODE_INFO};
+use agree_impedance_player::node::{result_name, run_node};
+use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use agree_runtime::NodeConfig;
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    agree_runtime::exit_code(run_main())
+}
+
+fn run_main() -> anyhow::Result<()> {
+    let config = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, std::env::args())?;
+    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let file = config.params.trajectory_file.clone();
+    let job = if file.is_empty() {
+        None
+    } else {
+        Some(agree_impedance_player::load::load(
+            std::path::Path::new(&file),
+            &config.params.trajectory_topic,
+        )?)
+    };
+    let one_shot = job.is_some();
+    let outcome = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?
+        .block_on(run_node(config, job))?;
+    if !one_shot {
+        return Ok(());
+    }
+    let Some(o) = outcome else {
+        anyhow::bail!("{file}: stopped before the exercise ended");
+    };
+    let rms: Vec<f64> = o
+        .rms_tracking_error
+        .iter()
+        .map(|e| e.to_degrees())
+        .collect();
+    let max: Vec<f64> = o
+        .max_tracking_error
+        .iter()
+        .map(|e| e.to_degrees())
+        .collect();
+    println!(
+        "{}",
+        serde_json::json!({
+            "result": result_name(o.result),
+            "reason": o.reason,
+            "duration_s": o.duration.sec as f64 + o.duration.nanosec as f64 * 1e-9,
+            "rms_tracking_error_deg": rms,
+            "max_tracking_error_deg": max,
+            "peak_interaction_torque_nm": o.peak_interaction_torque,
+            "final_hand_error_m": o.final_hand_error,
+            "patient_behaviour": o.patient_behaviour,
+        })
+    );
+    if o.result == ExerciseOutcome::RESULT_COMPLETED {
+        Ok(())
+    } else {
+        anyhow::bail!("{file}: {}: {}", result_name(o.result), o.reason)
+    }
+}

@@ -1,0 +1,458 @@
+//! The DDS side of agree_impedance_player. Trajectories arrive on `/agree/learned_trajectory` and
+//! `/agree/planned_trajectory` (or from `trajectory_file`); each is validated against the device
+//! and the latest `/agree/patient_profile`, then played at `rate_hz` from a steady clock on its own
+//! thread: impedance mode, setpoints on `/agree/impedance_command`, hold at the end or on an
+//! abort, and an ExerciseOutcome on `/agree/exercise_outcome`.
+
+use crate::config::PlayerParams;
+use crate::limits::SafetyLimits;
+use crate::player::{Execution, Measured, Step};
+use crate::trajectory::Trajectory;
+use crate::validate::validate;
+use agree_model::ArmModel;
+use agree_msgs::agree_msgs::msg::{
+    ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
+    PatientProfile,
+};
+use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Header;
+use agree_runtime::ros2_client::Publisher;
+use agree_runtime::topics::{
+    EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, JOINT_STATES, LEARNED_TRAJECTORY, MODE,
+    PATIENT_PROFILE, PLANNED_TRAJECTORY, STATUS,
+};
+use agree_runtime::{on_each, Clock, NodeConfig, PeriodicLoop, RosNode, Shutdown};
+use anyhow::anyhow;
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// What the subscriptions last saw.
+#[derive(Default)]
+struct Latest {
+    joints: Option<(Instant, JointState)>,
+    profile: Option<PatientProfile>,
+    target: Option<ExerciseTarget>,
+    status: Option<ExoStatus>,
+}
+
+/// A trajectory to play and what to report it as.
+pub struct Job {
+    pub trajectory: Trajectory,
+    pub exercise: String,
+    /// The scheduler's target, for a planned trajectory.
+    pub target_id: Option<u32>,
+    pub origin: String,
+}
+
+struct Io {
+    mode: Publisher<ModeCommand>,
+    command: Publisher<ImpedanceCommand>,
+    outcome: Publisher<ExerciseOutcome>,
+    clock: Clock,
+    name: String,
+}
+
+/// The measured state, in the device's joint order.
+fn measured(js: &JointState, names: &[String]) -> Option<Measured> {
+    let idx: Option<Vec<usize>> = names
+        .iter()
+        .map(|n| js.name.iter().position(|x| x == n))
+        .collect();
+    let idx = idx?;
+    let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
+    Some(Measured {
+        q: idx.iter().map(|&k| get(&js.position, k)).collect(),
+        qd: idx.iter().map(|&k| get(&js.velocity, k)).collect(),
+        tau: idx.iter().map(|&k| get(&js.effort, k)).collect(),
+    })
+}
+
+fn outcome_base(job: &Job, latest: &Latest, names: &[String]) -> ExerciseOutcome {
+    ExerciseOutcome {
+        patient_id: latest
+            .profile
+            .as_ref()
+            .map(|p| p.patient_id.clone())
+            .unwrap_or_default(),
+        exercise: job.exercise.clone(),
+        target_id: job.target_id.unwrap_or(0),
+        joint_names: names.to_vec(),
+        rms_tracking_error: vec![0.0; names.len()],
+        max_tracking_error: vec![0.0; names.len()],
+        final_hand_error: f64::NAN,
+        ..Default::default()
+    }
+}
+
+/// Plays one job to its end; returns the outcome (also published).
+fn play(
+    p: &PlayerParams,
+    model: &ArmModel,
+    job: &Job,
+    latest: &Arc<Mutex<Latest>>,
+    io: &Io,
+    shutdown: &Shutdown,
+) -> ExerciseOutcome {
+    let names = &model.joint_names;
+    let header = |io: &Io| Header {
+        stamp: io.clock.now(),
+        frame_id: String::new(),
+    };
+    let snapshot =
+        |f: &dyn Fn(&Latest) -> ExerciseOutcome| f(&latest.lock().expect("not poisoned"));
+    let mut out = snapshot(&|l| outcome_base(job, l, names));
+    let finish = |mut o: ExerciseOutcome| {
+        o.header = header(io);
+        if let Err(e) = io.outcome.publish(o.clone()) {
+            tracing::error!("exercise outcome: publish failed: {e:?}");
+        }
+        o
+    };
+    let reject = |mut o: ExerciseOutcome, why: String| {
+        tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
+        o.result = ExerciseOutcome::RESULT_REJECTED;
+        o.reason = why;
+        finish(o)
+    };
+    let device = SafetyLimits::device(model, p.limit_share);
+    let (profile, q_now) = {
+        let l = latest.lock().expect("not poisoned");
+        let fresh = l
+            .joints
+            .as_ref()
+            .filter(|(at, _)| at.elapsed() < Duration::from_millis(200))
+            .and_then(|(_, js)| measured(js, names));
+        (l.profile.clone(), fresh)
+    };
+    let limits = match (&profile, p.require_profile) {
+        (Some(prof), _) => match device.with_patient(prof) {
+            Ok(l) => l,
+            Err(e) => return reject(out, e.to_string()),
+        },
+        (None, true) => return reject(out, "no patient profile received yet".into()),
+        (None, false) => device,
+    };
+    let Some(now) = q_now else {
+        return reject(
+            out,
+            "no recent /joint_states with the device's joints".into(),
+        );
+    };
+    let validated = match validate(&job.trajectory, &limits, model, p.retime) {
+        Ok(v) => v,
+        Err(r) => return reject(out, r.to_string()),
+    };
+    if validated.slowed_by > 1.0 {
+        tracing::info!(
+            "{}: too fast, slowed down by {:.2}x",
+            job.origin,
+            validated.slowed_by
+        );
+    }
+    let gains = p.gains.of(p.mode()).clone();
+    let mut exec = match Execution::prepare(
+        &validated,
+        &now.q,
+        &limits,
+        model,
+        &p.motion,
+        p.mode(),
+        &gains,
+        p.monitor(),
+    ) {
+        Ok(e) => e,
+        Err(r) => return reject(out, r.to_string()),
+    };
+    let set_mode = |mode: u8| {
+        let msg = ModeCommand {
+            header: header(io),
+            mode,
+            requested_by: io.name.clone(),
+        };
+        if let Err(e) = io.mode.publish(msg) {
+            tracing::error!("mode: publish failed: {e:?}");
+        }
+    };
+    tracing::info!(
+        "{}: playing {:.2} s ({:.2} s soft start) in {}",
+        job.origin,
+        exec.duration(),
+        exec.trajectory_start,
+        p.mode
+    );
+    set_mode(ModeCommand::MODE_IMPEDANCE);
+    let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
+    let start = Instant::now();
+    let final_q = validated.spline.last().q;
+    let (result, reason, summary) = loop {
+        clock.wait();
+        let t = start.elapsed().as_secs_f64();
+        let (m, estop) = {
+            let l = latest.lock().expect("not poisoned");
+            let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
+            let estop = l
+                .status
+                .as_ref()
+                .is_some_and(|s| s.mode == ExoStatus::MODE_ESTOP);
+            (m, estop)
+        };
+        let m = m.unwrap_or(Measured {
+            q: now.q.clone(),
+            qd: vec![0.0; names.len()],
+            tau: vec![0.0; names.len()],
+        });
+        if estop {
+            break (ExerciseOutcome::RESULT_ESTOP, "e-stop".to_string(), None);
+        }
+        if shutdown.is_requested() {
+            set_mode(ModeCommand::MODE_HOLD);
+            break (
+                ExerciseOutcome::RESULT_CANCELLED,
+                "shutdown".to_string(),
+                None,
+            );
+        }
+        match exec.step(t, &m) {
+            Step::Command(s) => {
+                let msg = ImpedanceCommand {
+                    header: header(io),
+                    joint_names: names.clone(),
+                    position: s.q,
+                    velocity: s.qd,
+                    stiffness: s.stiffness,
+                    damping: s.damping,
+                    feedforward_torque: vec![0.0; names.len()],
+                };
+                if let Err(e) = io.command.publish(msg) {
+                    tracing::error!("impedance command: publish failed: {e:?}");
+                }
+            }
+            Step::Finished(s) => {
+                set_mode(ModeCommand::MODE_HOLD);
+                let err = (model.hand_position(&m.q) - model.hand_position(&final_q)).norm();
+                out.final_hand_error = err;
+                break (ExerciseOutcome::RESULT_COMPLETED, String::new(), Some(s));
+            }
+            Step::Aborted(a, s) => {
+                set_mode(ModeCommand::MODE_HOLD);
+                let r = match a.kind {
+                    crate::monitor::AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
+                    crate::monitor::AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
+                };
+                break (r, a.reason, Some(s));
+            }
+        }
+    };
+    out.result = result;
+    out.reason = reason.clone();
+    out.duration = RosDuration::from_secs_f64(start.elapsed().as_secs_f64());
+    if let Some(s) = &summary {
+        out.rms_tracking_error = s.rms_tracking_error.clone();
+        out.max_tracking_error = s.max_tracking_error.clone();
+        out.peak_interaction_torque = s.peak_interaction_torque;
+        out.patient_behaviour = match s.behaviour {
+            crate::monitor::Behaviour::Passive => ExerciseOutcome::PATIENT_PASSIVE,
+            crate::monitor::Behaviour::Followed => ExerciseOutcome::PATIENT_FOLLOWED,
+            crate::monitor::Behaviour::Resisted => ExerciseOutcome::PATIENT_RESISTED,
+        };
+    }
+    let rms_deg: Vec<String> = out
+        .rms_tracking_error
+        .iter()
+        .map(|e| format!("{:.2}", e.to_degrees()))
+        .collect();
+    tracing::info!(
+        "{}: {} in {:.2} s; RMS tracking error [{}] deg, peak interaction torque {:.2} N m, \
+         late cycles {} of {}{}",
+        job.origin,
+        result_name(result),
+        start.elapsed().as_secs_f64(),
+        rms_deg.join(", "),
+        out.peak_interaction_torque,
+        clock.late_cycles,
+        clock.cycles,
+        if reason.is_empty() {
+            String::new()
+        } else {
+            format!(": {reason}")
+        }
+    );
+    finish(out)
+}
+
+pub fn result_name(r: u8) -> &'static str {
+    match r {
+        ExerciseOutcome::RESULT_COMPLETED => "completed",
+        ExerciseOutcome::RESULT_REJECTED => "rejected",
+        ExerciseOutcome::RESULT_ABORTED_TRACKING => "aborted (tracking)",
+        ExerciseOutcome::RESULT_ABORTED_TORQUE => "aborted (torque)",
+        ExerciseOutcome::RESULT_ESTOP => "e-stop",
+        _ => "cancelled",
+    }
+}
+
+/// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its
+/// outcome instead of waiting for trajectories.
+pub async fn run_node(
+    config: NodeConfig<PlayerParams>,
+    one_job: Option<Job>,
+) -> anyhow::Result<Option<ExerciseOutcome>> {
+    let mut node = RosNode::new(&config)?;
+    let p = config.params.clone();
+    let model = p.arm_model();
+    let io = Io {
+        mode: node.publisher(MODE)?,
+        command: node.publisher(IMPEDANCE_COMMAND)?,
+        outcome: node.publisher(EXERCISE_OUTCOME)?,
+        clock: node.clock(),
+        name: node.fully_qualified_name(),
+    };
+    let shutdown = node.shutdown();
+    let latest = Arc::new(Mutex::new(Latest::default()));
+    let (tx, rx) = mpsc::channel::<Job>();
+    let l = latest.clone();
+    on_each(
+        node.subscription(JOINT_STATES)?,
+        node.resolve(JOINT_STATES.name)?,
+        shutdown.clone(),
+        move |m, _| {
+            l.lock().expect("not poisoned").joints = Some((Instant::now(), m));
+            true
+        },
+    );
+    let l = latest.clone();
+    on_each(
+        node.subscription(STATUS)?,
+        node.resolve(STATUS.name)?,
+        shutdown.clone(),
+        move |m, _| {
+            l.lock().expect("not poisoned").status = Some(m);
+            true
+        },
+    );
+    let l = latest.clone();
+    on_each(
+        node.subscription(PATIENT_PROFILE)?,
+        node.resolve(PATIENT_PROFILE.name)?,
+        shutdown.clone(),
+        move |m, _| {
+            l.lock().expect("not poisoned").profile = Some(m);
+            true
+        },
+    );
+    let l = latest.clone();
+    on_each(
+        node.subscription(EXERCISE_TARGET)?,
+        node.resolve(EXERCISE_TARGET.name)?,
+        shutdown.clone(),
+        move |m, _| {
+            l.lock().expect("not poisoned").target = Some(m);
+            true
+        },
+    );
+    if one_job.is_none() {
+        if p.play_learned {
+            let tx = tx.clone();
+            on_each(
+                node.subscription(LEARNED_TRAJECTORY)?,
+                node.resolve(LEARNED_TRAJECTORY.name)?,
+                shutdown.clone(),
+                move |m: LearnedTrajectory, _| {
+                    let origin = format!("learned {} ({})", m.exercise, m.method);
+                    match Trajectory::from_msg(&m.trajectory, &origin) {
+                        Ok(trajectory) => tx
+                            .send(Job {
+                                trajectory,
+                                exercise: m.exercise,
+                                target_id: None,
+                                origin,
+                            })
+                            .is_ok(),
+                        Err(e) => {
+                            tracing::warn!("{e}");
+                            true
+                        }
+                    }
+                },
+            );
+        }
+        if p.play_planned {
+            let tx = tx.clone();
+            let l = latest.clone();
+            on_each(
+                node.subscription(PLANNED_TRAJECTORY)?,
+                node.resolve(PLANNED_TRAJECTORY.name)?,
+                shutdown.clone(),
+                move |m, _| {
+                    if m.points.is_empty() {
+                        return true;
+                    }
+                    let target = l.lock().expect("not poisoned").target.clone();
+                    let origin = match &target {
+                        Some(t) => format!("planned target {} (level {})", t.target_id, t.level),
+                        None => "planned trajectory".to_string(),
+                    };
+                    match Trajectory::from_msg(&m, &origin) {
+                        Ok(trajectory) => tx
+                            .send(Job {
+                                trajectory,
+                                exercise: target
+                                    .as_ref()
+                                    .map(|t| t.exercise.clone())
+                                    .unwrap_or_default(),
+                                target_id: target.map(|t| t.target_id),
+                                origin,
+                            })
+                            .is_ok(),
+                        Err(e) => {
+                            tracing::warn!("{e}");
+                            true
+                        }
+                    }
+                },
+            );
+        }
+    }
+    if let Some(job) = one_job {
+        tx.send(job).ok();
+    }
+    let node_mode = config.params.trajectory_file.is_empty();
+    let worker_shutdown = shutdown.clone();
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<Option<ExerciseOutcome>>();
+    std::thread::Builder::new()
+        .name("player".into())
+        .spawn(move || {
+            let mut last = None;
+            while !worker_shutdown.is_requested() {
+                let Ok(job) = rx.recv_timeout(Duration::from_millis(100)) else {
+                    continue;
+                };
+                if !node_mode {
+                    // One-shot: wait for the device's first state (up to 30 s).
+                    let t0 = Instant::now();
+                    while latest.lock().expect("not poisoned").joints.is_none()
+                        && t0.elapsed() < Duration::from_secs(30)
+                        && !worker_shutdown.is_requested()
+                    {
+                        std::thread::sleep(Duration::from_millis(20));
+                    }
+                }
+                last = Some(play(&p, &model, &job, &latest, &io, &worker_shutdown));
+                if !node_mode {
+                    break;
+                }
+            }
+            let _ = done_tx.send(last);
+        })?;
+    if node_mode {
+        shutdown.wait().await;
+        // Let a motion in progress end with a hold and its outcome.
+        let _ = tokio::time::timeout(Duration::from_secs(2), done_rx).await;
+        return Ok(None);
+    }
+    tokio::select! {
+        _ = shutdown.wait() => Ok(None),
+        r = done_rx => r.map_err(|_| anyhow!("the player thread panicked")),
+    }
+}
