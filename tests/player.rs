@@ -1,0 +1,234 @@
+//! agree_impedance_player on the simulated exoskeleton: a learned trajectory with a passive
+//! patient, trajectories refused before any motion or slowed down, a killed player (the device
+//! holds; every command it sent was inside the limits), and a resisting patient.
+
+use agree_bag::{BagReader, Filter};
+use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand};
+use agree_system_tests::{bin, node_command, project_root, run, Proc};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("agree_player_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The HMM trajectory learned from the repository's simulated demonstrations.
+fn learned(dir: &Path) -> PathBuf {
+    let mut c = Command::new(bin("agree_hmm_learner"));
+    c.current_dir(project_root()).args([
+        "learn",
+        "--input",
+        "bags/sim_reach_table",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    run(c, Duration::from_secs(120)).expect_success();
+    dir.join("trajectory.csv")
+}
+
+/// A minimum-jerk reach from the simulator's rest posture, as a CSV.
+fn reach_csv(path: &Path, to_deg: [f64; 4], duration: f64) -> PathBuf {
+    let from = [-18.0, -8.0, -13.0, 35.0];
+    let mut s = String::from(
+        "t_s,shoulder_abduction_rad,shoulder_flexion_rad,shoulder_rotation_rad,elbow_flexion_rad\n",
+    );
+    let n = (duration * 100.0) as usize;
+    for k in 0..=n {
+        let u = k as f64 / n as f64;
+        let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+        s += &format!("{:.3}", k as f64 / 100.0);
+        for i in 0..4 {
+            s += &format!(
+                ",{:.6}",
+                (from[i] + (to_deg[i] - from[i]) * mj).to_radians()
+            );
+        }
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+    path.to_path_buf()
+}
+
+fn exo(domain: u16, args: &[&str]) -> Proc {
+    let mut c = node_command("agree_exo_sim", domain);
+    c.args(["--ros-args"]).args(args);
+    let p = Proc::spawn("agree_exo_sim", c);
+    std::thread::sleep(Duration::from_millis(1500));
+    p
+}
+
+fn player(domain: u16, file: &Path, extra: &[&str]) -> agree_system_tests::ProcOutput {
+    let mut c = node_command("agree_impedance_player", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("trajectory_file:={}", file.display()),
+        "-p",
+        "require_profile:=false",
+    ])
+    .args(extra);
+    run(c, Duration::from_secs(60))
+}
+
+fn outcome(o: &agree_system_tests::ProcOutput) -> Value {
+    let line = o
+        .stdout
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
+    serde_json::from_str(line).unwrap()
+}
+
+#[test]
+fn a_learned_trajectory_is_tracked_within_a_degree_and_ends_at_its_final_point() {
+    let domain = 97;
+    let dir = tmp("learned");
+    let file = learned(&dir);
+    let sim = exo(domain, &[]);
+    let o = player(domain, &file, &[]);
+    sim.signal(libc::SIGINT);
+    sim.wait(Duration::from_secs(10));
+    o.expect_success();
+    let out = outcome(&o);
+    assert_eq!(out["result"], "completed");
+    for e in out["rms_tracking_error_deg"].as_array().unwrap() {
+        assert!(e.as_f64().unwrap() < 1.0, "{out}");
+    }
+    assert!(out["final_hand_error_m"].as_f64().unwrap() < 0.005, "{out}");
+    assert_eq!(out["patient_behaviour"], 0, "passive: {out}");
+}
+
+#[test]
+fn out_of_range_is_refused_before_any_motion_and_too_fast_is_slowed_down() {
+    let domain = 98;
+    let dir = tmp("refuse");
+    let sim = exo(domain, &[]);
+    // The elbow to 140 deg: past the device's 125 deg.
+    let far = reach_csv(&dir.join("far.csv"), [-30.0, -40.0, 0.0, 140.0], 3.0);
+    let o = player(domain, &far, &[]);
+    assert!(!o.status.success());
+    assert!(o.stderr.contains("rejected, nothing moved"), "{}", o.stderr);
+    assert!(o.stderr.contains("elbow_flexion at"), "{}", o.stderr);
+    assert!(!o.stderr.contains("playing"), "{}", o.stderr);
+    // 60 deg of flexion in 0.4 s: too fast for the player's share of the device limits.
+    let fast = reach_csv(&dir.join("fast.csv"), [-30.0, -68.0, -13.0, 60.0], 0.4);
+    let o = player(domain, &fast, &["-p", "retime:=false"]);
+    assert!(!o.status.success());
+    assert!(
+        o.stderr.contains("speed") || o.stderr.contains("acceleration"),
+        "{}",
+        o.stderr
+    );
+    assert!(!o.stderr.contains("playing"), "{}", o.stderr);
+    let o = player(domain, &fast, &[]);
+    sim.signal(libc::SIGINT);
+    sim.wait(Duration::from_secs(10));
+    o.expect_success();
+    assert!(o.stderr.contains("slowed down by"), "{}", o.stderr);
+    assert_eq!(outcome(&o)["result"], "completed");
+}
+
+#[test]
+fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_limits() {
+    let domain = 99;
+    let dir = tmp("kill");
+    let bag = dir.join("bag");
+    let mut rec = node_command("agree_recorder", domain);
+    rec.args([
+        "--ros-args",
+        "-p",
+        &format!("output:={}", bag.display()),
+        "-p",
+        "topics:=['/agree/impedance_command', '/agree/status']",
+    ]);
+    let rec = Proc::spawn("agree_recorder", rec);
+    let sim = exo(domain, &[]);
+    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
+    let mut c = node_command("agree_impedance_player", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("trajectory_file:={}", file.display()),
+        "-p",
+        "require_profile:=false",
+    ]);
+    let p = Proc::spawn("agree_impedance_player", c);
+    // Mid-motion: past the 1 s soft start, before the end.
+    std::thread::sleep(Duration::from_secs(4));
+    p.signal(libc::SIGKILL);
+    p.wait(Duration::from_secs(5));
+    std::thread::sleep(Duration::from_millis(1500));
+    rec.signal(libc::SIGINT);
+    sim.signal(libc::SIGINT);
+    rec.wait(Duration::from_secs(20)).expect_success();
+    sim.wait(Duration::from_secs(10));
+
+    let r = BagReader::open(&bag).unwrap();
+    let commands = r
+        .messages(&Filter {
+            topics: vec!["/agree/impedance_command".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    assert!(commands.len() > 1000, "{} commands", commands.len());
+    let model = agree_model::ArmModel::from_defaults();
+    for c in &commands {
+        let m: ImpedanceCommand = agree_msgs::decode(&c.data).unwrap();
+        for i in 0..4 {
+            let q = m.position[i];
+            assert!(
+                q >= model.limits.min[i] && q <= model.limits.max[i],
+                "{m:?}"
+            );
+        }
+    }
+    let last = commands.last().unwrap().log_time;
+    let statuses = r
+        .messages(&Filter {
+            topics: vec!["/agree/status".into()],
+            ..Filter::default()
+        })
+        .unwrap();
+    let hold = statuses
+        .iter()
+        .filter(|s| s.log_time > last)
+        .find(|s| {
+            let st: ExoStatus = agree_msgs::decode(&s.data).unwrap();
+            st.mode == ExoStatus::MODE_HOLD
+                && st.fault_history & ExoStatus::FAULT_COMMAND_TIMEOUT != 0
+        })
+        .expect("the device reports the watchdog hold");
+    let delay_ms = (hold.log_time - last) as f64 * 1e-6;
+    eprintln!("last command to watchdog hold: {delay_ms:.1} ms");
+    assert!(delay_ms < 100.0, "{delay_ms} ms");
+}
+
+#[test]
+fn a_resisting_patient_aborts_to_hold_and_the_outcome_says_so() {
+    let domain = 100;
+    let dir = tmp("resist");
+    let file = learned(&dir);
+    let sim = exo(domain, &["-p", "patient.voluntary_effort:=-1.0"]);
+    let o = player(domain, &file, &[]);
+    sim.signal(libc::SIGINT);
+    let s = sim.wait(Duration::from_secs(10));
+    assert!(!o.status.success());
+    let out = outcome(&o);
+    assert!(
+        out["result"].as_str().unwrap().starts_with("aborted"),
+        "{out}"
+    );
+    assert_eq!(out["patient_behaviour"], 2, "resisted: {out}");
+    // The device was put in hold by the player.
+    assert!(
+        s.stderr
+            .contains("mode 2 requested by /agree_impedance_player"),
+        "{}",
+        s.stderr
+    );
+}
