@@ -10,6 +10,7 @@
     play_planned: true            # node: play each new /agree/planned_trajectory
     require_profile: true         # node: refuse to move before a PatientProfile is known
     mode: passive_assisted        # passive_assisted | active_assisted | active_resistive
+    exercise_modes: []            # per exercise, e.g. ['circle:active_assisted', 'reach_target:passive_assisted']
     retime: true                  # slow a too-fast trajectory down instead of rejecting it
     rate_hz: 1000.0               # setpoint rate
     limit_share: 0.5              # share of the device's joint speed and acceleration limits a trajectory may use

@@ -232,3 +232,61 @@ fn a_resisting_patient_aborts_to_hold_and_the_outcome_says_so() {
         s.stderr
     );
 }
+
+const INFO: agree_runtime::NodeInfo = agree_runtime::NodeInfo {
+    name: "test_operator",
+    defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
+};
+
+/// The operator's e-stop during playback: the device stops (the e-stop passes through the
+/// player, which reports it and sends nothing more), and how long the device took to report it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_estop_during_playback_stops_the_device_and_the_outcome_says_so() {
+    use agree_msgs::std_msgs::msg::Bool;
+    use agree_runtime::topics::{ESTOP, STATUS};
+    use futures::StreamExt;
+    let domain = 101;
+    let dir = tmp("estop");
+    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
+    let mut config =
+        agree_runtime::NodeConfig::<agree_runtime::NoParams>::from_args(&INFO, ["test_operator"])
+            .unwrap();
+    config.dds.domain_id = domain;
+    let mut node = agree_runtime::RosNode::new(&config).unwrap();
+    let estop = node.publisher(ESTOP).unwrap();
+    let status = node.subscription(STATUS).unwrap();
+    let sim = exo(domain, &["-p", "controller.estop_behaviour:=off"]);
+    let mut c = node_command("agree_impedance_player", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("trajectory_file:={}", file.display()),
+        "-p",
+        "require_profile:=false",
+    ]);
+    let p = Proc::spawn("agree_impedance_player", c);
+    tokio::time::sleep(Duration::from_secs(3)).await;
+    let sent = std::time::Instant::now();
+    estop.publish(Bool { data: true }).unwrap();
+    let mut s = Box::pin(status.async_stream());
+    let latency = tokio::time::timeout(Duration::from_secs(5), async {
+        loop {
+            let (st, _) = s.next().await.unwrap().unwrap();
+            if st.mode == ExoStatus::MODE_ESTOP {
+                return sent.elapsed();
+            }
+        }
+    })
+    .await
+    .expect("the device reports the e-stop");
+    eprintln!(
+        "e-stop published -> device in e-stop (motors off) reported: {:.1} ms",
+        latency.as_secs_f64() * 1e3
+    );
+    let o = p.wait(Duration::from_secs(20));
+    sim.signal(libc::SIGINT);
+    sim.wait(Duration::from_secs(10));
+    assert!(!o.status.success());
+    assert_eq!(outcome(&o)["result"], "e-stop", "{}", o.stderr);
+    assert!(latency < Duration::from_millis(100), "{latency:?}");
+}

@@ -41,6 +41,8 @@ pub struct PlayerParams {
     pub play_planned: bool,
     pub require_profile: bool,
     pub mode: String,
+    /// `exercise:mode` entries: the assistance mode per exercise (others use `mode`).
+    pub exercise_modes: Vec<String>,
     pub retime: bool,
     pub rate_hz: f64,
     pub limit_share: f64,
@@ -58,6 +60,16 @@ impl PlayerParams {
 
     pub fn mode(&self) -> AssistanceMode {
         AssistanceMode::parse(&self.mode).expect("validated")
+    }
+
+    /// The assistance mode of an exercise.
+    pub fn mode_for(&self, exercise: &str) -> AssistanceMode {
+        self.exercise_modes
+            .iter()
+            .filter_map(|e| e.split_once(':'))
+            .find(|(name, _)| *name == exercise)
+            .and_then(|(_, m)| AssistanceMode::parse(m))
+            .unwrap_or_else(|| self.mode())
     }
 
     pub fn monitor(&self) -> MonitorParams {
@@ -97,6 +109,17 @@ impl NodeParams for PlayerParams {
                     self.mode
                 ),
             ));
+        }
+        for e in &self.exercise_modes {
+            let ok = e
+                .split_once(':')
+                .is_some_and(|(n, m)| !n.is_empty() && AssistanceMode::parse(m).is_some());
+            if !ok {
+                return Err(invalid(
+                    "exercise_modes",
+                    format!("{e:?}: expected exercise:passive_assisted|active_assisted|active_resistive"),
+                ));
+            }
         }
         agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
         agree_runtime::check_range("limit_share", self.limit_share, 0.05, 1.0)?;
@@ -167,5 +190,25 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.to_string().contains("passive_assisted"), "{e}");
+        let c = NodeConfig::<PlayerParams>::from_args(
+            &NODE_INFO,
+            [
+                "p",
+                "--ros-args",
+                "-p",
+                "exercise_modes:=['circle:active_assisted']",
+            ],
+        )
+        .unwrap();
+        assert_eq!(c.params.mode_for("circle"), AssistanceMode::ActiveAssisted);
+        assert_eq!(
+            c.params.mode_for("reach_table"),
+            AssistanceMode::PassiveAssisted
+        );
+        assert!(NodeConfig::<PlayerParams>::from_args(
+            &NODE_INFO,
+            ["p", "--ros-args", "-p", "exercise_modes:=['circle:fast']"],
+        )
+        .is_err());
     }
 }

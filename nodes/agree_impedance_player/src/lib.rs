@@ -1,7 +1,9 @@
-//! Impedance-control playback for AGREE (work in progress, issue 7): the pure library so far.
-//! A trajectory ([`trajectory`]) is checked against the patient and the device ([`limits`],
-//! [`validate`], with retiming), interpolated to setpoints ([`interp`]), commanded with the
-//! assistance mode's impedance ([`modes`]) and watched ([`monitor`]).
+//! Impedance-control playback for AGREE. The pure library: a trajectory ([`trajectory`]) is
+//! checked against the patient and the device ([`limits`], [`validate`], with retiming),
+//! interpolated to setpoints ([`interp`]), played from the arm's posture with a soft start and a
+//! gradual stop ([`player`]) in the assistance mode's impedance ([`modes`]) and watched
+//! ([`monitor`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
+//! file adapters.
 
 pub mod config;
 pub mod interp;

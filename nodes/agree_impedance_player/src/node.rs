@@ -150,14 +150,15 @@ fn play(
             validated.slowed_by
         );
     }
-    let gains = p.gains.of(p.mode()).clone();
+    let mode = p.mode_for(&job.exercise);
+    let gains = p.gains.of(mode).clone();
     let mut exec = match Execution::prepare(
         &validated,
         &now.q,
         &limits,
         model,
         &p.motion,
-        p.mode(),
+        mode,
         &gains,
         p.monitor(),
     ) {
@@ -175,11 +176,11 @@ fn play(
         }
     };
     tracing::info!(
-        "{}: playing {:.2} s ({:.2} s soft start) in {}",
+        "{}: playing {:.2} s ({:.2} s soft start) in {:?}",
         job.origin,
         exec.duration(),
         exec.trajectory_start,
-        p.mode
+        mode
     );
     set_mode(ModeCommand::MODE_IMPEDANCE);
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
