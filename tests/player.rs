@@ -290,3 +290,116 @@ async fn an_estop_during_playback_stops_the_device_and_the_outcome_says_so() {
     assert_eq!(outcome(&o)["result"], "e-stop", "{}", o.stderr);
     assert!(latency < Duration::from_millis(100), "{latency:?}");
 }
+
+/// The node as the scheduler drives it: a profile and a target arrive, then the planned
+/// trajectory; the player plays it within the patient's range and reports the outcome for that
+/// target. A trajectory beyond the patient's range is rejected with the reason.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
+    use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExerciseTarget, PatientProfile};
+    use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
+    use agree_msgs::trajectory_msgs::msg::{JointTrajectory, JointTrajectoryPoint};
+    use agree_runtime::topics::{
+        EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
+    };
+    use futures::StreamExt;
+    let domain = 102;
+    let mut config =
+        agree_runtime::NodeConfig::<agree_runtime::NoParams>::from_args(&INFO, ["test_scheduler"])
+            .unwrap();
+    config.dds.domain_id = domain;
+    let mut node = agree_runtime::RosNode::new(&config).unwrap();
+    let profiles = node.publisher(PATIENT_PROFILE).unwrap();
+    let targets = node.publisher(EXERCISE_TARGET).unwrap();
+    let plans = node.publisher(PLANNED_TRAJECTORY).unwrap();
+    let outcomes = node.subscription(EXERCISE_OUTCOME).unwrap();
+    let sim = exo(domain, &[]);
+    let player = Proc::spawn(
+        "agree_impedance_player",
+        node_command("agree_impedance_player", domain),
+    );
+    tokio::time::sleep(Duration::from_secs(2)).await;
+    let names: Vec<String> = agree_msgs::JOINT_NAMES
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    let deg = |v: [f64; 4]| v.iter().map(|d: &f64| d.to_radians()).collect::<Vec<f64>>();
+    profiles
+        .publish(PatientProfile {
+            patient_id: "p1".into(),
+            joint_names: names.clone(),
+            min_position: deg([-90.0, -90.0, -50.0, 5.0]),
+            max_position: deg([5.0, 5.0, 40.0, 100.0]),
+            limiting_posture: deg([-20.0, -70.0, 0.0, 70.0]),
+            max_hand_speed: 0.45,
+            healthy_hand_speed: 0.6,
+            limb_length: 0.65,
+            ..Default::default()
+        })
+        .unwrap();
+    let plan = |elbow_end: f64| {
+        let from = [-18.0, -8.0, -13.0, 35.0];
+        let to = [-30.0, -50.0, -13.0, elbow_end];
+        JointTrajectory {
+            joint_names: names.clone(),
+            points: (0..=60)
+                .map(|k| {
+                    let u = k as f64 / 60.0;
+                    let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+                    JointTrajectoryPoint {
+                        positions: (0..4)
+                            .map(|i| (from[i] + (to[i] - from[i]) * mj).to_radians())
+                            .collect(),
+                        time_from_start: RosDuration::from_secs_f64(3.0 * u),
+                        ..Default::default()
+                    }
+                })
+                .collect(),
+            ..Default::default()
+        }
+    };
+    let target = |id: u32| ExerciseTarget {
+        patient_id: "p1".into(),
+        exercise: "reach_target".into(),
+        target_id: id,
+        ..Default::default()
+    };
+    let mut s = Box::pin(outcomes.async_stream());
+    targets.publish(target(7)).unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    plans.publish(plan(80.0)).unwrap();
+    let o: ExerciseOutcome = tokio::time::timeout(Duration::from_secs(30), s.next())
+        .await
+        .expect("an outcome in time")
+        .unwrap()
+        .unwrap()
+        .0;
+    assert_eq!(o.result, ExerciseOutcome::RESULT_COMPLETED, "{o:?}");
+    assert_eq!(
+        (o.target_id, o.patient_id.as_str(), o.exercise.as_str()),
+        (7, "p1", "reach_target")
+    );
+    assert!(
+        o.rms_tracking_error.iter().all(|e| e.to_degrees() < 1.0),
+        "{o:?}"
+    );
+    assert!(o.final_hand_error < 0.005, "{o:?}");
+    // The elbow to 110 deg: inside the device, past this patient's 100 deg.
+    targets.publish(target(8)).unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    plans.publish(plan(110.0)).unwrap();
+    let o: ExerciseOutcome = tokio::time::timeout(Duration::from_secs(30), s.next())
+        .await
+        .expect("an outcome in time")
+        .unwrap()
+        .unwrap()
+        .0;
+    assert_eq!(o.result, ExerciseOutcome::RESULT_REJECTED, "{o:?}");
+    assert_eq!(o.target_id, 8);
+    assert!(o.reason.contains("elbow_flexion"), "{}", o.reason);
+    player.signal(libc::SIGINT);
+    let p = player.wait(Duration::from_secs(10));
+    sim.signal(libc::SIGINT);
+    sim.wait(Duration::from_secs(10));
+    p.expect_success();
+}

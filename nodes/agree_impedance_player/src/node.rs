@@ -27,6 +27,9 @@ use anyhow::anyhow;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
+/// Joint states older than this abort a motion to hold.
+const STALE_STATE: Duration = Duration::from_millis(100);
+
 /// What the subscriptions last saw.
 #[derive(Default)]
 struct Latest {
@@ -189,14 +192,15 @@ fn play(
     let (result, reason, summary) = loop {
         clock.wait();
         let t = start.elapsed().as_secs_f64();
-        let (m, estop) = {
+        let (m, age, estop) = {
             let l = latest.lock().expect("not poisoned");
             let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
+            let age = l.joints.as_ref().map(|(at, _)| at.elapsed());
             let estop = l
                 .status
                 .as_ref()
                 .is_some_and(|s| s.mode == ExoStatus::MODE_ESTOP);
-            (m, estop)
+            (m, age, estop)
         };
         let m = m.unwrap_or(Measured {
             q: now.q.clone(),
@@ -205,6 +209,15 @@ fn play(
         });
         if estop {
             break (ExerciseOutcome::RESULT_ESTOP, "e-stop".to_string(), None);
+        }
+        // Not moving an arm it cannot see: the device's state must keep arriving.
+        if age.is_none_or(|a| a > STALE_STATE) {
+            set_mode(ModeCommand::MODE_HOLD);
+            let why = format!(
+                "no /joint_states for more than {} ms",
+                STALE_STATE.as_millis()
+            );
+            break (ExerciseOutcome::RESULT_ABORTED_TRACKING, why, None);
         }
         if shutdown.is_requested() {
             set_mode(ModeCommand::MODE_HOLD);

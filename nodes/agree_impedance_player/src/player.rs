@@ -207,12 +207,11 @@ impl Execution {
                 return Step::Aborted(abort, self.monitor.summary());
             }
         };
-        // Track the trajectory proper only: during the soft start the arm is still arriving.
-        if t >= self.trajectory_start {
-            if let Some(a) = self.monitor.update(t, &setpoint.q, &m.q, &m.qd, &m.tau) {
-                self.finished = true;
-                return Step::Aborted(a, self.monitor.summary());
-            }
+        // Watched from the first cycle: the soft start begins where the arm is, so its error
+        // and the patient's torque mean the same as later.
+        if let Some(a) = self.monitor.update(t, &setpoint.q, &m.q, &m.qd, &m.tau) {
+            self.finished = true;
+            return Step::Aborted(a, self.monitor.summary());
         }
         if t > self.duration() {
             self.finished = true;
