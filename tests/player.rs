@@ -337,10 +337,16 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
             ..Default::default()
         })
         .unwrap();
+    let clock = node.clock();
     let plan = |elbow_end: f64| {
         let from = [-18.0, -8.0, -13.0, 35.0];
         let to = [-30.0, -50.0, -13.0, elbow_end];
         JointTrajectory {
+            // Stamped now: the player does not play what was stored before it started.
+            header: agree_msgs::std_msgs::msg::Header {
+                stamp: clock.now(),
+                frame_id: String::new(),
+            },
             joint_names: names.clone(),
             points: (0..=60)
                 .map(|k| {

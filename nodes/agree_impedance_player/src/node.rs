@@ -30,6 +30,14 @@ use std::time::{Duration, Instant};
 /// Joint states older than this abort a motion to hold.
 const STALE_STATE: Duration = Duration::from_millis(100);
 
+/// The device's status may take this long to show the switch to impedance mode, s.
+const MODE_GRACE_S: f64 = 0.3;
+/// The arm may differ this much from the posture the soft start was planned from, rad.
+const START_TOLERANCE_RAD: f64 = 0.02;
+/// ... and move at most this fast, rad/s (above the encoder-quantization noise of the velocity
+/// estimate, about 0.1 rad/s).
+const START_SPEED: f64 = 0.5;
+
 /// What the subscriptions last saw.
 #[derive(Default)]
 struct Latest {
@@ -185,14 +193,45 @@ fn play(
         exec.trajectory_start,
         mode
     );
+    // Preparing took time: the arm must still be where the soft start begins, and at rest.
+    let moved = {
+        let l = latest.lock().expect("not poisoned");
+        let fresh = l
+            .joints
+            .as_ref()
+            .filter(|(at, _)| at.elapsed() < STALE_STATE)
+            .and_then(|(_, js)| measured(js, names));
+        match fresh {
+            None => Some("no recent /joint_states before the start".to_string()),
+            Some(m) => (0..names.len())
+                .find(|&i| {
+                    (m.q[i] - now.q[i]).abs() > START_TOLERANCE_RAD || m.qd[i].abs() > START_SPEED
+                })
+                .map(|i| {
+                    format!(
+                        "{} moved while the motion was prepared ({:.2} deg from the start \
+                         posture, {:.3} rad/s)",
+                        names[i],
+                        (m.q[i] - now.q[i]).to_degrees(),
+                        m.qd[i]
+                    )
+                }),
+        }
+    };
+    if let Some(why) = moved {
+        return reject(out, why);
+    }
+    if latest.lock().expect("not poisoned").status.is_none() {
+        return reject(out, "no /agree/status from the device yet".into());
+    }
     set_mode(ModeCommand::MODE_IMPEDANCE);
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
     let final_q = validated.spline.last().q;
-    let (result, reason, summary) = loop {
+    let (result, reason) = loop {
         clock.wait();
         let t = start.elapsed().as_secs_f64();
-        let (m, age, estop) = {
+        let (m, age, estop, device_mode, device_message) = {
             let l = latest.lock().expect("not poisoned");
             let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
             let age = l.joints.as_ref().map(|(at, _)| at.elapsed());
@@ -200,32 +239,39 @@ fn play(
                 .status
                 .as_ref()
                 .is_some_and(|s| s.mode == ExoStatus::MODE_ESTOP);
-            (m, age, estop)
+            let mode = l.status.as_ref().map(|s| s.mode);
+            let message = l
+                .status
+                .as_ref()
+                .map(|s| s.message.clone())
+                .unwrap_or_default();
+            (m, age, estop, mode, message)
         };
-        let m = m.unwrap_or(Measured {
-            q: now.q.clone(),
-            qd: vec![0.0; names.len()],
-            tau: vec![0.0; names.len()],
-        });
         if estop {
-            break (ExerciseOutcome::RESULT_ESTOP, "e-stop".to_string(), None);
+            break (ExerciseOutcome::RESULT_ESTOP, "e-stop".to_string());
         }
-        // Not moving an arm it cannot see: the device's state must keep arriving.
-        if age.is_none_or(|a| a > STALE_STATE) {
+        // Not moving an arm it cannot see: the device's state must keep arriving, complete.
+        let stale = age.is_none_or(|a| a > STALE_STATE);
+        let Some(m) = m.filter(|_| !stale) else {
             set_mode(ModeCommand::MODE_HOLD);
             let why = format!(
-                "no /joint_states for more than {} ms",
+                "no complete /joint_states for more than {} ms",
                 STALE_STATE.as_millis()
             );
-            break (ExerciseOutcome::RESULT_ABORTED_TRACKING, why, None);
-        }
-        if shutdown.is_requested() {
+            break (ExerciseOutcome::RESULT_ABORTED_TRACKING, why);
+        };
+        // The device must be following: after a grace for the mode switch to show in its
+        // status, anything but impedance mode (watchdog, fault, another requester) ends it.
+        if t > MODE_GRACE_S && device_mode != Some(ExoStatus::MODE_IMPEDANCE) {
             set_mode(ModeCommand::MODE_HOLD);
             break (
                 ExerciseOutcome::RESULT_CANCELLED,
-                "shutdown".to_string(),
-                None,
+                format!("the device left impedance mode: {device_message}"),
             );
+        }
+        if shutdown.is_requested() {
+            set_mode(ModeCommand::MODE_HOLD);
+            break (ExerciseOutcome::RESULT_CANCELLED, "shutdown".to_string());
         }
         match exec.step(t, &m) {
             Step::Command(s) => {
@@ -242,26 +288,27 @@ fn play(
                     tracing::error!("impedance command: publish failed: {e:?}");
                 }
             }
-            Step::Finished(s) => {
+            Step::Finished(_) => {
                 set_mode(ModeCommand::MODE_HOLD);
                 let err = (model.hand_position(&m.q) - model.hand_position(&final_q)).norm();
                 out.final_hand_error = err;
-                break (ExerciseOutcome::RESULT_COMPLETED, String::new(), Some(s));
+                break (ExerciseOutcome::RESULT_COMPLETED, String::new());
             }
-            Step::Aborted(a, s) => {
+            Step::Aborted(a, _) => {
                 set_mode(ModeCommand::MODE_HOLD);
                 let r = match a.kind {
                     crate::monitor::AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
                     crate::monitor::AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
                 };
-                break (r, a.reason, Some(s));
+                break (r, a.reason);
             }
         }
     };
     out.result = result;
     out.reason = reason.clone();
     out.duration = RosDuration::from_secs_f64(start.elapsed().as_secs_f64());
-    if let Some(s) = &summary {
+    // Whatever ended it, the scheduler gets what was measured up to then.
+    if let Some(s) = Some(&exec.summary()) {
         out.rms_tracking_error = s.rms_tracking_error.clone();
         out.max_tracking_error = s.max_tracking_error.clone();
         out.peak_interaction_torque = s.peak_interaction_torque;
@@ -295,6 +342,13 @@ fn play(
     finish(out)
 }
 
+fn stamp_before(
+    a: &agree_msgs::builtin_interfaces::msg::Time,
+    b: &agree_msgs::builtin_interfaces::msg::Time,
+) -> bool {
+    (a.sec, a.nanosec) < (b.sec, b.nanosec)
+}
+
 pub fn result_name(r: u8) -> &'static str {
     match r {
         ExerciseOutcome::RESULT_COMPLETED => "completed",
@@ -325,6 +379,8 @@ pub async fn run_node(
     let shutdown = node.shutdown();
     let latest = Arc::new(Mutex::new(Latest::default()));
     let (tx, rx) = mpsc::channel::<Job>();
+    // Latched trajectories from before this start are not played on their own.
+    let started = io.clock.now();
     let l = latest.clone();
     on_each(
         node.subscription(JOINT_STATES)?,
@@ -368,12 +424,17 @@ pub async fn run_node(
     if one_job.is_none() {
         if p.play_learned {
             let tx = tx.clone();
+            let started = started.clone();
             on_each(
                 node.subscription(LEARNED_TRAJECTORY)?,
                 node.resolve(LEARNED_TRAJECTORY.name)?,
                 shutdown.clone(),
                 move |m: LearnedTrajectory, _| {
                     let origin = format!("learned {} ({})", m.exercise, m.method);
+                    if stamp_before(&m.header.stamp, &started) {
+                        tracing::info!("{origin}: stored before this player started: not played");
+                        return true;
+                    }
                     match Trajectory::from_msg(&m.trajectory, &origin) {
                         Ok(trajectory) => tx
                             .send(Job {
@@ -400,6 +461,12 @@ pub async fn run_node(
                 shutdown.clone(),
                 move |m, _| {
                     if m.points.is_empty() {
+                        return true;
+                    }
+                    if stamp_before(&m.header.stamp, &started) {
+                        tracing::info!(
+                            "planned trajectory stored before this player started: not played"
+                        );
                         return true;
                     }
                     let target = l.lock().expect("not poisoned").target.clone();
@@ -443,9 +510,15 @@ pub async fn run_node(
                     continue;
                 };
                 if !node_mode {
-                    // One-shot: wait for the device's first state (up to 30 s).
+                    // One-shot: wait for the device's state and status, and the profile when
+                    // one is required (up to 30 s).
                     let t0 = Instant::now();
-                    while latest.lock().expect("not poisoned").joints.is_none()
+                    let ready = |l: &Latest| {
+                        l.joints.is_some()
+                            && l.status.is_some()
+                            && (l.profile.is_some() || !p.require_profile)
+                    };
+                    while !ready(&latest.lock().expect("not poisoned"))
                         && t0.elapsed() < Duration::from_secs(30)
                         && !worker_shutdown.is_requested()
                     {
@@ -456,6 +529,11 @@ pub async fn run_node(
                 if !node_mode {
                     break;
                 }
+                // What arrived during the execution (or before an abort) is not played after
+                // it: the sender gets the outcome and sends again.
+                while let Ok(j) = rx.try_recv() {
+                    tracing::warn!("{}: arrived during an execution: not played", j.origin);
+                }
             }
             let _ = done_tx.send(last);
         })?;
@@ -465,8 +543,13 @@ pub async fn run_node(
         let _ = tokio::time::timeout(Duration::from_secs(2), done_rx).await;
         return Ok(None);
     }
+    let mut done_rx = done_rx;
     tokio::select! {
-        _ = shutdown.wait() => Ok(None),
-        r = done_rx => r.map_err(|_| anyhow!("the player thread panicked")),
+        _ = shutdown.wait() => {
+            // The motion in progress ends with a hold and its outcome.
+            let r = tokio::time::timeout(Duration::from_secs(2), &mut done_rx).await;
+            Ok(r.ok().and_then(|r| r.ok()).flatten())
+        }
+        r = &mut done_rx => r.map_err(|_| anyhow!("the player thread panicked")),
     }
 }

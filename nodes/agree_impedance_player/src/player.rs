@@ -67,7 +67,14 @@ pub struct Execution {
     limits: SafetyLimits,
     monitor: Monitor,
     finished: bool,
+    last_sent: Option<(f64, Vec<f64>)>,
 }
+
+/// After the last point the final setpoint is held until the arm is this close (rad) and this
+/// slow (rad/s), at most `SETTLE_MAX_S`; the device then holds a posture that is the target's.
+const SETTLE_ERROR: f64 = 0.005;
+const SETTLE_SPEED: f64 = 0.02;
+const SETTLE_MAX_S: f64 = 1.0;
 
 impl Execution {
     /// Prepares the motion from the arm's posture `q_now`: the soft start is sized to stay well
@@ -164,6 +171,7 @@ impl Execution {
             limits: limits.clone(),
             monitor: Monitor::new(monitor, names),
             finished: false,
+            last_sent: None,
         })
     }
 
@@ -171,14 +179,23 @@ impl Execution {
         self.spline.end_time()
     }
 
+    /// What the monitor measured so far.
+    pub fn summary(&self) -> Summary {
+        self.monitor.summary()
+    }
+
     /// The setpoint at `t` (s since the start of the motion), or why not.
     pub fn setpoint(&self, t: f64) -> Result<Setpoint, String> {
         let s = self.spline.sample(t);
         // Validated already; this guard is for what reaches the wire.
-        if !self.limits.contains(&s.q) || s.q.iter().chain(&s.qd).any(|x| !x.is_finite()) {
+        let too_fast = (0..s.qd.len()).any(|i| s.qd[i].abs() > self.limits.max_velocity[i] * 1.01);
+        if !self.limits.contains(&s.q)
+            || too_fast
+            || s.q.iter().chain(&s.qd).any(|x| !x.is_finite())
+        {
             return Err(format!(
-                "setpoint at t = {t:.3} s outside the limits: {:?}",
-                s.q
+                "setpoint at t = {t:.3} s outside the limits: q {:?}, qd {:?}",
+                s.q, s.qd
             ));
         }
         Ok(Setpoint {
@@ -214,9 +231,32 @@ impl Execution {
             return Step::Aborted(a, self.monitor.summary());
         }
         if t > self.duration() {
-            self.finished = true;
-            return Step::Finished(self.monitor.summary());
+            let settled = (0..m.q.len()).all(|i| {
+                (setpoint.q[i] - m.q[i]).abs() < SETTLE_ERROR && m.qd[i].abs() < SETTLE_SPEED
+            });
+            if settled || t > self.duration() + SETTLE_MAX_S {
+                self.finished = true;
+                return Step::Finished(self.monitor.summary());
+            }
         }
+        // No jump between consecutive setpoints: never more than the speed limit allows for
+        // the time between them.
+        if let Some((t0, q0)) = &self.last_sent {
+            let dt = (t - t0).max(0.0);
+            if let Some(i) = (0..q0.len())
+                .find(|&i| (setpoint.q[i] - q0[i]).abs() > self.limits.max_velocity[i] * dt + 1e-6)
+            {
+                self.finished = true;
+                let abort = Abort {
+                    kind: crate::monitor::AbortKind::Tracking,
+                    joint: i,
+                    value: setpoint.q[i] - q0[i],
+                    reason: format!("setpoint step on joint {i} faster than its limit"),
+                };
+                return Step::Aborted(abort, self.monitor.summary());
+            }
+        }
+        self.last_sent = Some((t, setpoint.q.clone()));
         Step::Command(setpoint)
     }
 }
@@ -321,6 +361,46 @@ mod tests {
         assert!((t - e.duration()).abs() < 2e-3);
         let end = e.setpoint(e.duration()).unwrap();
         assert!(end.qd.iter().all(|v| v.abs() < 1e-9), "ends at rest");
+    }
+
+    #[test]
+    fn a_trajectory_that_ends_in_motion_gets_a_gradual_stop() {
+        let m = ArmModel::from_defaults();
+        let limits = SafetyLimits::device(&m, 0.5);
+        // A constant 0.2 rad/s on the elbow for 1 s: it ends moving.
+        let tr = Trajectory {
+            joint_names: m.joint_names.clone(),
+            t: (0..=100).map(|k| k as f64 / 100.0).collect(),
+            q: (0..=100)
+                .map(|k| vec![-0.3, -0.3, 0.0, 0.6 + 0.2 * k as f64 / 100.0])
+                .collect(),
+            qd: Some(vec![vec![0.0, 0.0, 0.0, 0.2]; 101]),
+        };
+        let v = validate(&tr, &limits, &m, false).unwrap();
+        let e = Execution::prepare(
+            &v,
+            &v.spline.first().q,
+            &limits,
+            &m,
+            &MotionParams::default(),
+            AssistanceMode::PassiveAssisted,
+            &gains(),
+            monitor(),
+        )
+        .unwrap();
+        let end = e.setpoint(e.duration()).unwrap();
+        assert!(end.qd.iter().all(|x| x.abs() < 1e-9), "{end:?}");
+        assert!(e.duration() > e.trajectory_start + 1.0);
+        // The stop decelerates within the limits, without a jump.
+        let mut prev = e.setpoint(e.trajectory_start + 1.0).unwrap();
+        let mut t = e.trajectory_start + 1.0;
+        while t < e.duration() {
+            t += 1e-3;
+            let s = e.setpoint(t).unwrap();
+            assert!((s.qd[3] - prev.qd[3]).abs() <= limits.max_acceleration[3] * 1e-3 + 1e-9);
+            assert!(s.qd[3] >= -1e-9);
+            prev = s;
+        }
     }
 
     #[test]

@@ -90,6 +90,17 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
                 "time does not increase from the previous point".into(),
             ));
         }
+        // Points closer than the checks' grid could hide a knot between two checks.
+        if k > 0 && tr.t[k] - tr.t[k - 1] < 1.0 / CHECK_RATE_HZ {
+            return Err(reject(
+                k,
+                tr.t[k],
+                format!(
+                    "less than {:.0} ms after the previous point",
+                    1e3 / CHECK_RATE_HZ
+                ),
+            ));
+        }
         let finite = tr.q[k].iter().all(|x| x.is_finite())
             && tr
                 .qd
@@ -111,7 +122,7 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
     })
 }
 
-/// Checks the spline as played at `CHECK_RATE_HZ` (and every knot): the first violation, and the
+/// Checks the spline as played at `CHECK_RATE_HZ`: the first violation, and the
 /// factor by which slowing down would remove every speed and acceleration violation.
 pub fn check_spline(
     spline: &Spline,
