@@ -361,7 +361,6 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
                     }
                 })
                 .collect(),
-            ..Default::default()
         }
     };
     let target = |id: u32| ExerciseTarget {
