@@ -13,5 +13,7 @@ pub mod modes;
 pub mod monitor;
 pub mod node;
 pub mod player;
+#[cfg(test)]
+mod testing;
 pub mod trajectory;
 pub mod validate;

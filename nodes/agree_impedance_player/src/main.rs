@@ -51,7 +51,7 @@ fn run_main() -> anyhow::Result<()> {
         serde_json::json!({
             "result": result_name(o.result),
             "reason": o.reason,
-            "duration_s": o.duration.sec as f64 + o.duration.nanosec as f64 * 1e-9,
+            "duration_s": o.duration.to_secs_f64(),
             "rms_tracking_error_deg": rms,
             "max_tracking_error_deg": max,
             "peak_interaction_torque_nm": o.peak_interaction_torque,

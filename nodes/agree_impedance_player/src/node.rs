@@ -342,13 +342,6 @@ fn play(
     finish(out)
 }
 
-fn stamp_before(
-    a: &agree_msgs::builtin_interfaces::msg::Time,
-    b: &agree_msgs::builtin_interfaces::msg::Time,
-) -> bool {
-    (a.sec, a.nanosec) < (b.sec, b.nanosec)
-}
-
 pub fn result_name(r: u8) -> &'static str {
     match r {
         ExerciseOutcome::RESULT_COMPLETED => "completed",
@@ -380,7 +373,7 @@ pub async fn run_node(
     let latest = Arc::new(Mutex::new(Latest::default()));
     let (tx, rx) = mpsc::channel::<Job>();
     // Latched trajectories from before this start are not played on their own.
-    let started = io.clock.now();
+    let started = io.clock.now().to_nanos();
     let l = latest.clone();
     on_each(
         node.subscription(JOINT_STATES)?,
@@ -424,14 +417,13 @@ pub async fn run_node(
     if one_job.is_none() {
         if p.play_learned {
             let tx = tx.clone();
-            let started = started.clone();
             on_each(
                 node.subscription(LEARNED_TRAJECTORY)?,
                 node.resolve(LEARNED_TRAJECTORY.name)?,
                 shutdown.clone(),
                 move |m: LearnedTrajectory, _| {
                     let origin = format!("learned {} ({})", m.exercise, m.method);
-                    if stamp_before(&m.header.stamp, &started) {
+                    if m.header.stamp.to_nanos() < started {
                         tracing::info!("{origin}: stored before this player started: not played");
                         return true;
                     }
@@ -463,7 +455,7 @@ pub async fn run_node(
                     if m.points.is_empty() {
                         return true;
                     }
-                    if stamp_before(&m.header.stamp, &started) {
+                    if m.header.stamp.to_nanos() < started {
                         tracing::info!(
                             "planned trajectory stored before this player started: not played"
                         );

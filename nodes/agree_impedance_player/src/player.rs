@@ -265,28 +265,36 @@ impl Execution {
 mod tests {
     use super::*;
     use crate::monitor::AbortKind;
+    use crate::testing::reach;
     use crate::trajectory::Trajectory;
     use crate::validate::validate;
 
     fn setup() -> (ArmModel, SafetyLimits, Validated) {
         let m = ArmModel::from_defaults();
         let limits = SafetyLimits::device(&m, 0.5);
-        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
-        let (a, b) = ([-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2]);
-        let tr = Trajectory {
-            joint_names: m.joint_names.clone(),
-            t: (0..=300).map(|k| k as f64 / 100.0).collect(),
-            q: (0..=300)
-                .map(|k| {
-                    (0..4)
-                        .map(|i| a[i] + (b[i] - a[i]) * mj(k as f64 / 300.0))
-                        .collect()
-                })
-                .collect(),
-            qd: None,
-        };
+        let tr = reach(&m, [-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2], 3.0);
         let v = validate(&tr, &limits, &m, false).unwrap();
         (m, limits, v)
+    }
+
+    /// The execution of `v` from `q` with the tests' gains, monitor and default motion.
+    fn prepare(
+        m: &ArmModel,
+        limits: &SafetyLimits,
+        v: &Validated,
+        q: &[f64],
+        mode: AssistanceMode,
+    ) -> Result<Execution, Rejection> {
+        Execution::prepare(
+            v,
+            q,
+            limits,
+            m,
+            &MotionParams::default(),
+            mode,
+            &gains(),
+            monitor(),
+        )
     }
 
     fn gains() -> Gains {
@@ -310,17 +318,7 @@ mod tests {
     fn soft_start_trajectory_and_finish_with_an_arm_that_follows() {
         let (m, limits, v) = setup();
         let q_now = vec![-0.1, -0.1, 0.1, 0.3];
-        let mut e = Execution::prepare(
-            &v,
-            &q_now,
-            &limits,
-            &m,
-            &MotionParams::default(),
-            AssistanceMode::PassiveAssisted,
-            &gains(),
-            monitor(),
-        )
-        .unwrap();
+        let mut e = prepare(&m, &limits, &v, &q_now, AssistanceMode::PassiveAssisted).unwrap();
         assert!(e.trajectory_start >= 1.0);
         let first = e.setpoint(0.0).unwrap();
         assert_eq!(first.q, q_now);
@@ -377,15 +375,12 @@ mod tests {
             qd: Some(vec![vec![0.0, 0.0, 0.0, 0.2]; 101]),
         };
         let v = validate(&tr, &limits, &m, false).unwrap();
-        let e = Execution::prepare(
+        let e = prepare(
+            &m,
+            &limits,
             &v,
             &v.spline.first().q,
-            &limits,
-            &m,
-            &MotionParams::default(),
             AssistanceMode::PassiveAssisted,
-            &gains(),
-            monitor(),
         )
         .unwrap();
         let end = e.setpoint(e.duration()).unwrap();
@@ -407,17 +402,7 @@ mod tests {
     fn an_arm_that_does_not_move_aborts_on_tracking() {
         let (m, limits, v) = setup();
         let q0 = v.spline.first().q;
-        let mut e = Execution::prepare(
-            &v,
-            &q0,
-            &limits,
-            &m,
-            &MotionParams::default(),
-            AssistanceMode::PassiveAssisted,
-            &gains(),
-            monitor(),
-        )
-        .unwrap();
+        let mut e = prepare(&m, &limits, &v, &q0, AssistanceMode::PassiveAssisted).unwrap();
         let still = Measured {
             q: q0.clone(),
             qd: vec![0.0; 4],
@@ -441,33 +426,21 @@ mod tests {
         let (m, limits, v) = setup();
         let mut q = v.spline.first().q;
         q[3] = limits.max[3] + 0.05;
-        let e = Execution::prepare(
-            &v,
-            &q,
-            &limits,
-            &m,
-            &MotionParams::default(),
-            AssistanceMode::PassiveAssisted,
-            &gains(),
-            monitor(),
-        )
-        .err()
-        .unwrap();
+        let e = prepare(&m, &limits, &v, &q, AssistanceMode::PassiveAssisted)
+            .err()
+            .unwrap();
         assert!(e.what.contains("bring it into the range"), "{e}");
     }
 
     #[test]
     fn the_resistive_mode_sends_no_velocity_reference() {
         let (m, limits, v) = setup();
-        let e = Execution::prepare(
+        let e = prepare(
+            &m,
+            &limits,
             &v,
             &v.spline.first().q,
-            &limits,
-            &m,
-            &MotionParams::default(),
             AssistanceMode::ActiveResistive,
-            &gains(),
-            monitor(),
         )
         .unwrap();
         let s = e.setpoint(e.trajectory_start + 1.5).unwrap();

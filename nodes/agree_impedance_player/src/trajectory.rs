@@ -59,8 +59,7 @@ impl Trajectory {
                 m if m == n => {}
                 m => return Err(err(format!("point {k}: {m} velocities for {n} joints"))),
             }
-            let d = &p.time_from_start;
-            t.push(d.sec as f64 + d.nanosec as f64 * 1e-9);
+            t.push(p.time_from_start.to_secs_f64());
             q.push(p.positions.clone());
             qd.push(p.velocities.clone());
         }

@@ -306,28 +306,9 @@ fn segment_inertia(m: f64, length: f64, s: &Segment, axis: usize) -> Matrix3<f64
 #[cfg(test)]
 mod tests {
     use super::*;
-    use serde::Deserialize;
-
-    #[derive(Deserialize)]
-    struct Root {
-        #[serde(rename = "/**")]
-        all: Inner,
-    }
-    #[derive(Deserialize)]
-    struct Inner {
-        #[serde(rename = "ros__parameters")]
-        params: Groups,
-    }
-    #[derive(Deserialize)]
-    struct Groups {
-        model: ModelParams,
-        human: HumanParams,
-    }
 
     fn default_model() -> ArmModel {
-        let root: Root = serde_yaml_ng::from_str(DEFAULTS_YAML).unwrap();
-        let g = root.all.params;
-        ArmModel::new(&g.model, &g.human).unwrap()
+        ArmModel::from_defaults()
     }
 
     fn close(a: Vector3<f64>, b: Vector3<f64>) -> bool {
@@ -391,7 +372,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_named() {
-        let root: Root = serde_yaml_ng::from_str(DEFAULTS_YAML).unwrap();
+        let root: DefaultsFile = serde_yaml_ng::from_str(DEFAULTS_YAML).unwrap();
         let g = root.all.params;
         let mut model = g.model.clone();
         model.dh.sign[1] = 0.5;

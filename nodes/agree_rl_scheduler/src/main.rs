@@ -170,17 +170,7 @@ fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Re
         },
     );
     bar.finish_and_clear();
-    let policy = Policy::new(
-        trained.actor.clone(),
-        trained.algo.name(),
-        p.train.seed,
-        &p.env,
-        &profile,
-        trained.episodes_run,
-        trained.steps_run,
-        trained.best_episode,
-        &trained.best,
-    );
+    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, &profile);
     policy.save(out)?;
     report::write_curve_csv(&out.join("learning_curve.csv"), &trained.curve)
         .map_err(|e| anyhow!(e))?;

@@ -18,7 +18,7 @@ use agree_runtime::ros2_client::Gid;
 use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
 };
-use agree_runtime::{on_each, Clock, NodeConfig, RosNode};
+use agree_runtime::{on_each, NodeConfig, RosNode};
 use anyhow::{anyhow, Context};
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -88,26 +88,11 @@ pub fn obtain_policy(
         trained.best.reached,
         trained.best.targets
     );
-    let policy = Policy::new(
-        trained.actor.clone(),
-        trained.algo.name(),
-        p.train.seed,
-        &p.env,
-        profile,
-        trained.episodes_run,
-        trained.steps_run,
-        trained.best_episode,
-        &trained.best,
-    );
+    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, profile);
     if let Err(e) = policy.save(&cached) {
         tracing::warn!("policy not kept: {e}");
     }
     Ok((trained.actor, p.env.clone()))
-}
-
-fn seconds(clock: &Clock) -> f64 {
-    let t = clock.now();
-    t.sec as f64 + t.nanosec as f64 * 1e-9
 }
 
 pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()> {
@@ -216,7 +201,7 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                         continue;
                     };
                     let event = match input {
-                        Input::Outcome(m) => sched.on_outcome(&m, seconds(&clock))?,
+                        Input::Outcome(m) => sched.on_outcome(&m, clock.now().to_secs_f64())?,
                         Input::Profile(m) => {
                             let start = sched.profile().start_posture.clone();
                             match Profile::from_msg(&m, &model.joint_names, &start) {

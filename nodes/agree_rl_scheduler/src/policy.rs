@@ -85,6 +85,26 @@ impl Policy {
         }
     }
 
+    /// The best policy of a training run, with what it was trained for.
+    pub fn from_trained(
+        trained: &crate::train::Trained,
+        seed: u64,
+        env: &EnvParams,
+        profile: &Profile,
+    ) -> Policy {
+        Policy::new(
+            trained.actor.clone(),
+            trained.algo.name(),
+            seed,
+            env,
+            profile,
+            trained.episodes_run,
+            trained.steps_run,
+            trained.best_episode,
+            &trained.best,
+        )
+    }
+
     pub fn save(&self, dir: &Path) -> Result<(), PolicyError> {
         let path = dir.join(FILE_NAME);
         let io = |source| PolicyError::Io {

@@ -167,11 +167,11 @@ impl Scheduler {
                 msg.target_id, current.target.id
             )));
         }
-        let stamp = (msg.header.stamp.sec, msg.header.stamp.nanosec);
+        let stamp = msg.header.stamp.to_nanos();
         if let Some(p) = &self.published_at {
             // A stamped outcome from before the current target was published belongs to an
             // earlier exercise with the same target id (e.g. before a re-assessment).
-            if stamp != (0, 0) && stamp < (p.sec, p.nanosec) {
+            if stamp != 0 && stamp < p.to_nanos() {
                 return Ok(Event::Ignored(format!(
                     "outcome for target {} stamped before the target was published",
                     msg.target_id
