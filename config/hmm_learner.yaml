@@ -4,6 +4,9 @@
   ros__parameters:
     method: hmm               # what the node publishes on /agree/learned_trajectory: hmm | tep | poly
     max_demonstrations: 0     # use the first N repetitions of a set (0 = all; seed 001 used 5)
+    # Node: after publishing, also learn with the other methods and write what
+    # `learn --method all` writes into output_dir/<exercise>/ (empty = write nothing).
+    output_dir: ""
     learner:
       subintervals: 32        # seed 001
       codebook_size: 16       # LBG codewords per joint (power of two; not given in seed 001)

@@ -255,6 +255,7 @@ async fn the_node_schedules_progresses_and_resumes_over_dds() {
     tokio::time::sleep(Duration::from_secs(1)).await;
     let done = |t: &ExerciseTarget| ExerciseOutcome {
         patient_id: t.patient_id.clone(),
+        exercise: t.exercise.clone(),
         target_id: t.target_id,
         result: ExerciseOutcome::RESULT_COMPLETED,
         patient_behaviour: ExerciseOutcome::PATIENT_FOLLOWED,

@@ -26,6 +26,7 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 pub struct LearnerNodeParams {
     pub method: String,
     pub max_demonstrations: usize,
+    pub output_dir: String,
     pub learner: LearnParams,
     pub model: ModelParams,
     pub human: HumanParams,

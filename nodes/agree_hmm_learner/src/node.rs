@@ -5,6 +5,8 @@
 
 use crate::config::LearnerNodeParams;
 use crate::input::Demos;
+use crate::learn::Method;
+use crate::report::{write_comparison, write_method, RunInfo};
 use crate::run::{run, Outcome};
 use agree_msgs::agree_msgs::msg::{DemonstrationSet, LearnedTrajectory, TrajectoryMetrics};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
@@ -12,6 +14,7 @@ use agree_msgs::std_msgs::msg::Header;
 use agree_msgs::trajectory_msgs::msg::{JointTrajectory, JointTrajectoryPoint};
 use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
 use agree_runtime::{on_each, NodeConfig, RosNode};
+use std::path::Path;
 use std::sync::mpsc;
 
 /// The trajectory as a JointTrajectory: one point per sample with positions, velocities and
@@ -49,15 +52,49 @@ pub fn metrics_message(o: &Outcome) -> TrajectoryMetrics {
     }
 }
 
-/// Learn one received set; Err is a message for the log.
-pub fn learn_set(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Outcome, String> {
+/// The demonstrations of a received set that are learned; Err is a message for the log.
+pub fn demos_of(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Demos, String> {
     let mut demo_set = agree_bag::convert::from_message(set)?;
     if p.max_demonstrations > 0 {
         demo_set.repetitions.truncate(p.max_demonstrations);
     }
-    let demos = Demos::from_demoset(&demo_set).map_err(|e| e.to_string())?;
+    Demos::from_demoset(&demo_set).map_err(|e| e.to_string())
+}
+
+/// Learn one received set with `method`; Err is a message for the log.
+pub fn learn_set(p: &LearnerNodeParams, demos: &Demos, method: Method) -> Result<Outcome, String> {
     let model = p.arm_model();
-    run(&demos, p.method(), &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
+    run(demos, method, &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
+}
+
+/// After publishing: every method on the same demonstrations, written as `learn --method all`
+/// writes them (one subdirectory per method, `comparison.svg`, a summary `report.json`).
+fn write_outputs(
+    p: &LearnerNodeParams,
+    set: &DemonstrationSet,
+    demos: &Demos,
+    published: Outcome,
+    dir: &Path,
+) -> Result<(), String> {
+    let input = format!("{} on {}", set.source, DEMONSTRATIONS.name);
+    let info = RunInfo {
+        input: &input,
+        source: &set.source,
+        params: &p.learner,
+    };
+    let mut outcomes = vec![published];
+    for m in Method::ALL {
+        if m != p.method() {
+            outcomes.push(learn_set(p, demos, m)?);
+        }
+    }
+    // The comparison lists the methods in their usual order whichever was published.
+    outcomes.sort_by_key(|o| Method::ALL.iter().position(|m| *m == o.learned.method));
+    for o in &outcomes {
+        write_method(&dir.join(o.learned.method.name()), &info, demos, o)
+            .map_err(|e| e.to_string())?;
+    }
+    write_comparison(dir, &info, demos, &outcomes).map_err(|e| e.to_string())
 }
 
 pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
@@ -86,8 +123,10 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                     continue;
                 };
                 let n = set.demonstrations.len();
-                match learn_set(&p, &set) {
-                    Ok(o) => {
+                let learned = demos_of(&p, &set)
+                    .and_then(|demos| learn_set(&p, &demos, p.method()).map(|o| (demos, o)));
+                match learned {
+                    Ok((demos, o)) => {
                         let header = Header {
                             stamp: clock.now(),
                             frame_id: String::new(),
@@ -109,6 +148,17 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                         );
                         if let Err(e) = publisher.publish(msg) {
                             tracing::error!("{out_topic}: publish failed: {e:?}");
+                        }
+                        if !p.output_dir.is_empty() {
+                            let dir = Path::new(&p.output_dir).join(&set.exercise);
+                            match write_outputs(&p, &set, &demos, o, &dir) {
+                                Ok(()) => tracing::info!(
+                                    "{}: every method compared in {}",
+                                    set.exercise,
+                                    dir.display()
+                                ),
+                                Err(e) => tracing::error!("{}: {e}", dir.display()),
+                            }
                         }
                     }
                     Err(e) => {

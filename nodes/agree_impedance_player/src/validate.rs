@@ -91,7 +91,9 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
             ));
         }
         // Points closer than the checks' grid could hide a knot between two checks.
-        if k > 0 && tr.t[k] - tr.t[k - 1] < 1.0 / CHECK_RATE_HZ {
+        // A 1 kHz trajectory is fine: its times, through nanosecond Durations, may come out a
+        // rounding error under 1 ms apart.
+        if k > 0 && tr.t[k] - tr.t[k - 1] < 1.0 / CHECK_RATE_HZ - 1e-6 {
             return Err(reject(
                 k,
                 tr.t[k],
@@ -321,6 +323,26 @@ mod tests {
             .unwrap_err()
             .what
             .contains("do not match the device"));
+    }
+
+    #[test]
+    fn a_1khz_trajectory_is_accepted_and_denser_points_are_not() {
+        let m = model();
+        let limits = patient_limits(&m);
+        // The learner's layout: one point per millisecond, times through ROS Durations.
+        let mut tr = reach(&m, FROM, TO, 30.0);
+        for (k, t) in tr.t.iter_mut().enumerate() {
+            *t = agree_msgs::builtin_interfaces::msg::Duration::from_secs_f64(k as f64 / 1e3)
+                .to_secs_f64();
+        }
+        assert!(
+            tr.t.windows(2).any(|w| w[1] - w[0] < 1e-3),
+            "the rounding is exercised"
+        );
+        validate(&tr, &limits, &m, false).unwrap();
+        tr.t[40] = tr.t[39] + 0.9e-3;
+        let e = validate(&tr, &limits, &m, false).unwrap_err();
+        assert!(e.point == 40 && e.what.contains("less than 1 ms"), "{e}");
     }
 
     #[test]

@@ -17,7 +17,9 @@
 //!     respawn: false
 //!     on_exit: shutdown
 //! ```
-//! Substitutions: `$(var NAME)`, `$(env NAME)`, `$(env NAME DEFAULT)`, `$(dirname)`.
+//! Substitutions: `$(var NAME)`, `$(env NAME)`, `$(env NAME DEFAULT)`, `$(dirname)`,
+//! `$(anon NAME)` (a name unique to this launch, the same for every use of NAME: here
+//! `NAME_<UTC date-time>_<pid>`, so output directories sort by time).
 
 use serde_yaml_ng::{Mapping, Value};
 use std::collections::BTreeMap;
@@ -72,6 +74,8 @@ struct Ctx<'a> {
     dir: PathBuf,
     vars: BTreeMap<String, String>,
     env: &'a dyn Fn(&str) -> Option<String>,
+    /// The `$(anon)` suffix of this launch.
+    anon_suffix: String,
 }
 
 impl Ctx<'_> {
@@ -107,9 +111,10 @@ impl Ctx<'_> {
                         .ok_or_else(|| self.err(format!("`$(env {name})`: `{name}` is not set")))?,
                 },
                 (Some("dirname"), None, None) => self.dir.display().to_string(),
+                (Some("anon"), Some(name), None) => format!("{name}_{}", self.anon_suffix),
                 _ => {
                     return Err(self.err(format!(
-                        "unsupported substitution `$({expr})` (supported: var, env, dirname)"
+                        "unsupported substitution `$({expr})` (supported: var, env, dirname, anon)"
                     )))
                 }
             };
@@ -198,11 +203,21 @@ pub fn parse(
         .parent()
         .map(Path::to_path_buf)
         .unwrap_or_else(|| PathBuf::from("."));
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap_or_default();
     let mut ctx = Ctx {
         file: &file_name,
         dir,
         vars: BTreeMap::new(),
         env,
+        anon_suffix: format!(
+            "{}_{}",
+            chrono::DateTime::from_timestamp(now.as_secs() as i64, 0)
+                .unwrap_or_default()
+                .format("%Y%m%d-%H%M%S"),
+            std::process::id()
+        ),
     };
     let doc: Value = serde_yaml_ng::from_str(text).map_err(|e| ctx.err(e.to_string()))?;
     let entries = doc
@@ -448,6 +463,20 @@ launch:
         assert_eq!(hz.args, ["hz", "/js", "--duration", "5", "--home", "/tmp"]);
         assert!(hz.shutdown_on_exit);
         assert_eq!(hz.label(), "agree_topic");
+    }
+
+    #[test]
+    fn anon_names_are_unique_to_the_launch_and_stable_within_it() {
+        let text = r#"
+launch:
+- arg: {name: out, default: "sessions/$(anon run)"}
+- node: {pkg: p, exec: e, args: "$(var out) $(anon run) $(anon other)"}
+"#;
+        let d = parse(text, Path::new("x.yaml"), &BTreeMap::new(), &|_| None).unwrap();
+        let a = &d.nodes[0].args;
+        assert_eq!(a[0], format!("sessions/{}", a[1]));
+        assert!(a[1].starts_with("run_2") && a[1].ends_with(&format!("_{}", std::process::id())));
+        assert_eq!(a[2], a[1].replacen("run", "other", 1));
     }
 
     #[test]

@@ -158,7 +158,8 @@ impl Recording {
                 rep.duration(),
                 rep.time.len()
             );
-            let start_ns = s.log_ns as i64 - (rep.duration() * 1e9) as i64;
+            // The source time of its first sample: detection comes still_s after its end.
+            let start_ns = (session.seg.last_start() * 1e9).round() as i64;
             session.reps.push((rep, start_ns));
             self.complete_if_done(s.log_ns)?;
         }
@@ -234,6 +235,8 @@ impl Recording {
             ..Default::default()
         };
         let _ = self.mode_pub.publish(hold);
+        // Teaching is over: what the arm does next (exercises) is recorded, not segmented.
+        self.session = None;
         Ok(())
     }
 

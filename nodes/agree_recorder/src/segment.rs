@@ -36,6 +36,8 @@ pub struct Segmenter {
     /// Set by an explicit start marker: only a stop marker ends the repetition.
     marked: bool,
     next_rep: u32,
+    /// Time of the first sample of the last repetition out.
+    last_start: f64,
 }
 
 impl Segmenter {
@@ -47,7 +49,13 @@ impl Segmenter {
             start: 0.0,
             marked: false,
             next_rep: 1,
+            last_start: f64::NAN,
         }
+    }
+
+    /// When the last repetition out started, on the samples' clock (its times start at 0).
+    pub fn last_start(&self) -> f64 {
+        self.last_start
     }
 
     pub fn recording(&self) -> bool {
@@ -70,6 +78,7 @@ impl Segmenter {
         if last - first < self.p.min_duration_s {
             return None;
         }
+        self.last_start = first;
         let rep = Repetition {
             rep: self.next_rep,
             time: samples.iter().map(|(t, _)| t - first).collect(),
@@ -181,6 +190,9 @@ mod tests {
             reps.iter().map(|r| r.duration()).collect::<Vec<_>>()
         );
         assert_eq!(reps.iter().map(|r| r.rep).collect::<Vec<_>>(), [1, 2, 3]);
+        // The last one began with its movement at 7.7 s (less the pre-roll), not when it was
+        // found to have ended.
+        assert!((s.last_start() - 7.7).abs() < 0.3, "{}", s.last_start());
         // Durations close to the movements (the speed is below threshold near both ends).
         for (r, d) in reps.iter().zip([1.5, 2.0, 1.2]) {
             assert!((r.duration() - d).abs() < 0.4, "{} vs {d}", r.duration());

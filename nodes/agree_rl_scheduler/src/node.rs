@@ -161,11 +161,19 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                     for u in &sched.unplanned {
                         tracing::warn!("left off the ladder: {u}");
                     }
+                    // The target goes first: a player labels the trajectory with the latest
+                    // target, and both carry the same stamp.
+                    let target = sched.target_message(header.clone());
+                    if let Some(t) = &target {
+                        if let Err(e) = target_pub.publish(t.clone()) {
+                            tracing::error!("exercise target: publish failed: {e:?}");
+                        }
+                    }
                     if let Err(e) = trajectory_pub.publish(sched.trajectory_message(header.clone()))
                     {
                         tracing::error!("planned trajectory: publish failed: {e:?}");
                     }
-                    let Some(t) = sched.target_message(header.clone()) else {
+                    let Some(t) = target else {
                         tracing::error!("{}: no target could be planned", sched.state.patient_id);
                         return;
                     };
@@ -183,9 +191,6 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                         t.difficulty,
                         sched.current().map_or(0.0, |c| c.checks.duration)
                     );
-                    if let Err(e) = target_pub.publish(t) {
-                        tracing::error!("exercise target: publish failed: {e:?}");
-                    }
                     sched.mark_published(header.stamp);
                 };
                 tracing::info!(

@@ -161,6 +161,14 @@ impl Scheduler {
                 msg.patient_id, self.state.patient_id
             )));
         }
+        // Another exercise (e.g. the learned one played in the same session) may share the
+        // target id field's default.
+        if msg.exercise != self.params.exercise {
+            return Ok(Event::Ignored(format!(
+                "outcome of exercise {:?}, scheduling {:?}",
+                msg.exercise, self.params.exercise
+            )));
+        }
         if msg.target_id != current.target.id {
             return Ok(Event::Ignored(format!(
                 "outcome for target {}, the current target is {}",
@@ -287,6 +295,7 @@ mod tests {
     fn outcome(s: &Scheduler, result: u8) -> ExerciseOutcome {
         ExerciseOutcome {
             patient_id: s.state.patient_id.clone(),
+            exercise: s.params.exercise.clone(),
             target_id: s.current().unwrap().target.id,
             result,
             patient_behaviour: ExerciseOutcome::PATIENT_FOLLOWED,
@@ -320,6 +329,13 @@ mod tests {
         assert!(matches!(
             s.on_outcome(&stale, 2.0).unwrap(),
             Event::Ignored(_)
+        ));
+        // So is the outcome of another exercise with the same target id (a learned one).
+        let mut learned = outcome(&s, ExerciseOutcome::RESULT_ABORTED_TORQUE);
+        learned.exercise = "reach_table".into();
+        assert!(matches!(
+            s.on_outcome(&learned, 2.5).unwrap(),
+            Event::Ignored(m) if m.contains("reach_table")
         ));
         let o = outcome(&s, ExerciseOutcome::RESULT_ABORTED_TORQUE);
         s.on_outcome(&o, 3.0).unwrap();

@@ -66,6 +66,10 @@ pub const PLANNED_TRAJECTORY: TopicSpec<JointTrajectory> =
     TopicSpec::new("agree/planned_trajectory", QosSpec::LATCHED);
 pub const EXERCISE_OUTCOME: TopicSpec<ExerciseOutcome> =
     TopicSpec::new("agree/exercise_outcome", QosSpec::DEFAULT);
+/// Therapy session: the scheduler's planned trajectory once the session (the operator) approves
+/// it; the session's player is remapped to read it instead of `agree/planned_trajectory`.
+pub const SESSION_APPROVED_TRAJECTORY: TopicSpec<JointTrajectory> =
+    TopicSpec::new("agree/session/approved_trajectory", QosSpec::LATCHED);
 /// Simulator only: ask the virtual therapist for a demonstration.
 pub const SIM_DEMONSTRATE: TopicSpec<DemonstrationRequest> =
     TopicSpec::new("agree/sim/demonstrate", QosSpec::DEFAULT);
@@ -105,6 +109,7 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(EXERCISE_TARGET),
         row(PLANNED_TRAJECTORY),
         row(EXERCISE_OUTCOME),
+        row(SESSION_APPROVED_TRAJECTORY),
         row(SIM_DEMONSTRATE),
         row(RECORDER_MARKER),
         row(CLOCK),

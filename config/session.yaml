@@ -1,0 +1,19 @@
+# agree_session (the therapy session's conductor): documented defaults (embedded in the binary;
+# override with --params-file or -p). launch_scripts/therapy_session.launch.yaml sets the paths.
+/**:
+  ros__parameters:
+    # Where the report goes (report.md and its SVG plots); empty = ./therapy_session_report.
+    report_dir: ""
+    # The session bag the recorder writes (only named in the report and the summary).
+    bag: ""
+    # The learner's output_dir: its comparison of hmm, tep and poly for the report.
+    learner_output_dir: ""
+    # The script.
+    demonstrations: 5            # repetitions the therapist demonstrates (the recorder's session.repetitions)
+    play_learned: true           # play the learned exercise once before the scheduled ones
+    scheduled_exercises: 4       # exercises from the scheduler's ladder after the learned one
+    rest_between_s: 1.0          # the patient rests this long between exercises
+    # Waits. A session that runs out of time writes its report anyway and exits non-zero.
+    timeout_s: 170.0             # the whole session
+    closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level
+    comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files

@@ -1,0 +1,88 @@
+# A simulated therapy session on AGREE, the suite's main command:
+#   agree_launch launch_scripts/therapy_session.launch.yaml [output:=DIR] [scheduled_exercises:=N]
+# 1. The simulator's virtual therapist demonstrates `exercise` 5 times in transparent mode; the
+#    recorder cuts the repetitions out of /joint_states and publishes them as a DemonstrationSet.
+# 2. The learner learns them (hmm; tep and poly for the report's comparison).
+# 3. The scheduler trains a policy for the patient's profile and offers targets from its ladder.
+# 4. The player plays the learned exercise, then each target the session approves, on the
+#    simulator's virtual patient; each outcome moves the patient up or down the ladder.
+# 5. The recorder keeps every topic in one bag; the session writes the report and ends the launch.
+# Everything lands in `output`: bag/, learner/, scheduler/ (the patient's state), report/.
+# The same file runs under `ros2 launch` once the executables are on its path.
+launch:
+- arg: {name: output, default: "sessions/$(anon therapy)", description: "directory of this session's bag, learner output, patient state and report"}
+- arg: {name: exercise, default: reach_table, description: "what the therapist demonstrates (config/exo_sim.yaml: therapist.exercises)"}
+- arg: {name: scheduled_exercises, default: "8", description: "exercises from the scheduler's ladder after the learned one"}
+- arg: {name: profile, default: "$(dirname)/../config/patient_case_study.yaml", description: "the patient's assessed profile"}
+- arg: {name: state_dir, default: "$(var output)/scheduler", description: "the scheduler's patient state; point it at a lasting directory to continue a patient's progress across sessions"}
+- arg: {name: log_level, default: info, description: "log level of every node"}
+
+- node:
+    pkg: agree_exo_sim
+    exec: agree_exo_sim
+    name: agree_exo_sim
+    param:
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    args: "--ros-args --log-level $(var log_level)"
+
+- node:
+    pkg: agree_recorder
+    exec: agree_recorder
+    name: agree_recorder
+    param:
+    - {name: output, value: "$(var output)/bag"}
+    # Every topic of the suite; the recorder writes the DemonstrationSet it publishes itself.
+    - name: topics
+      value: [/joint_states, /agree/status, /agree/mode, /agree/impedance_command, /agree/estop,
+              /agree/learned_trajectory, /agree/patient_profile, /agree/exercise_target,
+              /agree/planned_trajectory, /agree/session/approved_trajectory,
+              /agree/exercise_outcome, /agree/sim/demonstrate]
+    - {name: session.enabled, value: true}
+    - {name: session.ask_simulator, value: true}
+    - {name: session.exercise, value: "$(var exercise)"}
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    args: "--ros-args --log-level $(var log_level)"
+
+- node:
+    pkg: agree_hmm_learner
+    exec: agree_hmm_learner
+    name: agree_hmm_learner
+    param:
+    - {name: output_dir, value: "$(var output)/learner"}
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    args: "--ros-args --log-level $(var log_level)"
+
+- node:
+    pkg: agree_rl_scheduler
+    exec: agree_rl_scheduler
+    name: agree_rl_scheduler
+    param:
+    - {name: profile_file, value: "$(var profile)"}
+    - {name: state_dir, value: "$(var state_dir)"}
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    args: "--ros-args --log-level $(var log_level)"
+
+- node:
+    pkg: agree_impedance_player
+    exec: agree_impedance_player
+    name: agree_impedance_player
+    param:
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    # Scheduled exercises start when the session approves them.
+    remap:
+    - {from: /agree/planned_trajectory, to: /agree/session/approved_trajectory}
+    args: "--ros-args --log-level $(var log_level)"
+
+- node:
+    pkg: agree_session
+    exec: agree_session
+    name: therapy_session
+    param:
+    - {name: report_dir, value: "$(var output)/report"}
+    - {name: bag, value: "$(var output)/bag"}
+    - {name: learner_output_dir, value: "$(var output)/learner"}
+    - {name: scheduled_exercises, value: "$(var scheduled_exercises)"}
+    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    args: "--ros-args --log-level $(var log_level)"
+    # The session's end is the launch's end.
+    on_exit: shutdown

@@ -1,0 +1,552 @@
+//! The session's script as a state machine on plain messages: teaching (the recorder and the
+//! simulator's therapist), learning, the learned exercise, then the scheduler's exercises one at a
+//! time, then closing. It decides when a scheduled exercise may start (the operator's approval:
+//! the player only plays what the conductor forwards) and when the session is over.
+
+use crate::config::Script;
+use crate::record::{ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord};
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
+};
+use agree_msgs::trajectory_msgs::msg::JointTrajectory;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    Teaching,
+    Learning,
+    LearnedExercise,
+    Scheduled,
+    Closing,
+    Done,
+}
+
+impl Phase {
+    pub fn name(self) -> &'static str {
+        match self {
+            Phase::Teaching => "teaching (5 demonstrations in transparent mode)",
+            Phase::Learning => "learning",
+            Phase::LearnedExercise => "learned exercise",
+            Phase::Scheduled => "scheduled exercises",
+            Phase::Closing => "closing",
+            Phase::Done => "done",
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Input {
+    Demonstrations(DemonstrationSet),
+    Learned(LearnedTrajectory),
+    Target(ExerciseTarget),
+    Planned(JointTrajectory),
+    Outcome(ExerciseOutcome),
+    Profile(PatientProfile),
+    /// The learner's comparison arrived (rows are in the log already).
+    ComparisonReady,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Forward this planned trajectory to the player.
+    Approve(JointTrajectory),
+    /// The session is over (the log says whether it ran to its end).
+    Finish,
+}
+
+/// A scheduled exercise on its way: approved, waiting for its outcome.
+#[derive(Debug, Clone)]
+struct InFlight {
+    target: ExerciseTarget,
+    approved_s: f64,
+}
+
+pub struct Conductor {
+    script: Script,
+    pub phase: Phase,
+    phase_start_s: f64,
+    pub log: SessionLog,
+    /// The latest target and plan from the scheduler (a plan is played only with its target:
+    /// both carry the same stamp).
+    target: Option<ExerciseTarget>,
+    plan: Option<JointTrajectory>,
+    in_flight: Option<InFlight>,
+    learned_started_s: Option<f64>,
+    rest_until_s: f64,
+    scheduled_done: u32,
+    closing_since_s: f64,
+    comparison_ready: bool,
+    /// Messages that arrived before the phase they belong to (topics are not ordered with
+    /// each other: the player may reject a learned trajectory before the conductor sees it).
+    pending: Vec<Input>,
+}
+
+fn rel(stamp_ns: i64, start_ns: i64) -> f64 {
+    (stamp_ns - start_ns) as f64 * 1e-9
+}
+
+impl Conductor {
+    /// `started_unix_ns`: the session's start on the clock the nodes stamp with.
+    pub fn new(script: Script, started_unix_ns: i64) -> Conductor {
+        Conductor {
+            script,
+            phase: Phase::Teaching,
+            phase_start_s: 0.0,
+            log: SessionLog {
+                started_unix_ns,
+                ..Default::default()
+            },
+            target: None,
+            plan: None,
+            in_flight: None,
+            learned_started_s: None,
+            rest_until_s: 0.0,
+            scheduled_done: 0,
+            closing_since_s: 0.0,
+            comparison_ready: false,
+            pending: Vec::new(),
+        }
+    }
+
+    fn enter(&mut self, phase: Phase, now_s: f64) {
+        if phase == self.phase {
+            return;
+        }
+        self.log.phases.push(PhaseRecord {
+            name: self.phase.name().to_string(),
+            start_s: self.phase_start_s,
+            end_s: now_s,
+        });
+        tracing::info!(
+            "session: {} done after {:.1} s; next: {}",
+            self.phase.name(),
+            now_s - self.phase_start_s,
+            phase.name()
+        );
+        self.phase = phase;
+        self.phase_start_s = now_s;
+        if phase == Phase::Closing {
+            self.closing_since_s = now_s;
+        }
+    }
+
+    fn finish(&mut self, now_s: f64, failure: Option<String>) -> Vec<Action> {
+        if let Some(f) = &failure {
+            tracing::error!("session: {f}");
+        }
+        self.log.failure = failure;
+        self.log.ended_s = now_s;
+        self.enter(Phase::Done, now_s);
+        vec![Action::Finish]
+    }
+
+    fn after_learned_exercise(&mut self, now_s: f64) {
+        self.rest_until_s = now_s + self.script.rest_between_s;
+        if self.script.scheduled_exercises == 0 {
+            self.enter(Phase::Closing, now_s);
+        } else {
+            self.enter(Phase::Scheduled, now_s);
+        }
+    }
+
+    pub fn on_input(&mut self, input: Input, now_s: f64) -> Vec<Action> {
+        let before = self.phase;
+        let mut actions = self.handle(input, now_s);
+        if self.phase != before && !self.pending.is_empty() {
+            for i in std::mem::take(&mut self.pending) {
+                actions.extend(self.on_input(i, now_s));
+            }
+        }
+        actions
+    }
+
+    fn handle(&mut self, input: Input, now_s: f64) -> Vec<Action> {
+        if self.phase == Phase::Done {
+            return Vec::new();
+        }
+        match input {
+            Input::Demonstrations(set) => {
+                if self.phase != Phase::Teaching {
+                    tracing::warn!(
+                        "session: a second DemonstrationSet ({}): not used",
+                        set.exercise
+                    );
+                    return Vec::new();
+                }
+                let n = set.demonstrations.len() as u32;
+                self.log.set_demonstrations(&set, now_s);
+                if n < self.script.demonstrations {
+                    return self.finish(
+                        now_s,
+                        Some(format!(
+                            "the recorder sent {n} demonstrations, the script needs {}",
+                            self.script.demonstrations
+                        )),
+                    );
+                }
+                self.enter(Phase::Learning, now_s);
+            }
+            Input::Learned(m) => {
+                // A learned trajectory latched from an earlier session is not this one's.
+                if m.header.stamp.to_nanos() < self.log.started_unix_ns {
+                    return Vec::new();
+                }
+                if self.phase == Phase::Teaching {
+                    self.pending.push(Input::Learned(m));
+                    return Vec::new();
+                }
+                if self.phase != Phase::Learning {
+                    return Vec::new();
+                }
+                self.log.set_learned(&m);
+                if self.script.play_learned {
+                    // The player plays every fresh learned trajectory on its own.
+                    self.learned_started_s = Some(now_s);
+                    self.enter(Phase::LearnedExercise, now_s);
+                } else {
+                    self.after_learned_exercise(now_s);
+                }
+            }
+            Input::Target(t) => {
+                if self.log.patient_id.is_empty() {
+                    self.log.patient_id = t.patient_id.clone();
+                }
+                self.log.ladder.push(LadderPoint {
+                    t_s: now_s,
+                    level: t.level,
+                    level_count: t.level_count,
+                    target_id: t.target_id,
+                });
+                // The target after an outcome is where that outcome moved the patient.
+                if let Some(last) = self
+                    .log
+                    .exercises
+                    .iter_mut()
+                    .rev()
+                    .find(|e| e.kind == "scheduled")
+                {
+                    if last.level_after.is_none() && last.ended_s <= now_s {
+                        last.level_after = Some(t.level);
+                    }
+                }
+                self.target = Some(t);
+            }
+            Input::Planned(p) => {
+                self.plan = (!p.points.is_empty()).then_some(p);
+            }
+            Input::Profile(p) => {
+                if self.log.patient_id.is_empty() {
+                    self.log.patient_id = p.patient_id;
+                }
+            }
+            Input::ComparisonReady => self.comparison_ready = true,
+            Input::Outcome(o) => return self.on_outcome(o, now_s),
+        }
+        self.tick(now_s)
+    }
+
+    fn on_outcome(&mut self, o: ExerciseOutcome, now_s: f64) -> Vec<Action> {
+        match self.phase {
+            Phase::LearnedExercise
+                if self.log.learned.as_ref().map(|l| &l.exercise) == Some(&o.exercise) =>
+            {
+                let started = self.learned_started_s.unwrap_or(now_s);
+                self.log
+                    .exercises
+                    .push(ExerciseRecord::new("learned", None, started, now_s, &o));
+                self.after_learned_exercise(now_s);
+            }
+            // The learned exercise's outcome before the learned trajectory reached us.
+            Phase::Teaching | Phase::Learning
+                if o.header.stamp.to_nanos() >= self.log.started_unix_ns
+                    && self.script.play_learned =>
+            {
+                self.pending.push(Input::Outcome(o));
+                return Vec::new();
+            }
+            Phase::Scheduled => {
+                let Some(f) = &self.in_flight else {
+                    return Vec::new();
+                };
+                if o.exercise != f.target.exercise || o.target_id != f.target.target_id {
+                    return Vec::new();
+                }
+                let f = self.in_flight.take().expect("checked");
+                self.log.exercises.push(ExerciseRecord::new(
+                    "scheduled",
+                    Some(TargetRecord::from_msg(&f.target)),
+                    f.approved_s,
+                    now_s,
+                    &o,
+                ));
+                self.scheduled_done += 1;
+                self.rest_until_s = now_s + self.script.rest_between_s;
+                if self.scheduled_done >= self.script.scheduled_exercises {
+                    self.enter(Phase::Closing, now_s);
+                }
+            }
+            _ => {}
+        }
+        self.tick(now_s)
+    }
+
+    /// Time-driven steps: approving the next exercise after the rest, closing, the timeout.
+    pub fn tick(&mut self, now_s: f64) -> Vec<Action> {
+        if self.phase == Phase::Done {
+            return Vec::new();
+        }
+        if now_s > self.script.timeout_s {
+            let why = format!(
+                "timed out after {:.0} s in {} ({} of {} scheduled exercises done)",
+                self.script.timeout_s,
+                self.phase.name(),
+                self.scheduled_done,
+                self.script.scheduled_exercises
+            );
+            return self.finish(now_s, Some(why));
+        }
+        match self.phase {
+            Phase::Scheduled if self.in_flight.is_none() && now_s >= self.rest_until_s => {
+                let (Some(t), Some(p)) = (&self.target, &self.plan) else {
+                    return Vec::new();
+                };
+                if t.header.stamp != p.header.stamp {
+                    return Vec::new();
+                }
+                let plan = self.plan.take().expect("checked");
+                tracing::info!(
+                    "session: exercise {} of {}: target {} (level {} of {})",
+                    self.scheduled_done + 1,
+                    self.script.scheduled_exercises,
+                    t.target_id,
+                    t.level,
+                    t.level_count
+                );
+                self.in_flight = Some(InFlight {
+                    target: t.clone(),
+                    approved_s: now_s,
+                });
+                vec![Action::Approve(plan)]
+            }
+            Phase::Closing => {
+                let level_known = self
+                    .log
+                    .exercises
+                    .last()
+                    .is_none_or(|e| e.kind != "scheduled" || e.level_after.is_some());
+                let waited = now_s - self.closing_since_s;
+                let comparison = self.comparison_ready || waited >= self.script.comparison_wait_s;
+                if (level_known || waited >= self.script.closing_wait_s) && comparison {
+                    if !self.comparison_ready {
+                        tracing::warn!("session: the learner's comparison did not arrive");
+                    }
+                    return self.finish(now_s, None);
+                }
+                Vec::new()
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// Seconds since the session start for a stamp on the nodes' clock.
+    pub fn since_start(&self, stamp_ns: i64) -> f64 {
+        rel(stamp_ns, self.log.started_unix_ns)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_msgs::agree_msgs::msg::Demonstration;
+    use agree_msgs::builtin_interfaces::msg::Time;
+    use agree_msgs::std_msgs::msg::Header;
+    use agree_msgs::trajectory_msgs::msg::JointTrajectoryPoint;
+
+    const T0: i64 = 1_000_000_000_000;
+
+    fn stamp(s: f64) -> Header {
+        Header {
+            stamp: Time::from_nanos(T0 + (s * 1e9) as i64),
+            frame_id: String::new(),
+        }
+    }
+
+    fn script(scheduled: u32) -> Script {
+        Script {
+            scheduled_exercises: scheduled,
+            comparison_wait_s: 5.0,
+            ..Script::default()
+        }
+    }
+
+    fn demos(n: usize) -> DemonstrationSet {
+        DemonstrationSet {
+            exercise: "reach_table".into(),
+            demonstrations: (0..n)
+                .map(|i| Demonstration {
+                    header: stamp(1.0 + 4.0 * i as f64),
+                    repetition: i as u32 + 1,
+                    joint_names: vec!["j".into()],
+                    sample_time: vec![0.0, 3.0],
+                    position: vec![0.0, 1.0],
+                    ..Default::default()
+                })
+                .collect(),
+            ..Default::default()
+        }
+    }
+
+    fn learned(s: f64) -> LearnedTrajectory {
+        LearnedTrajectory {
+            header: stamp(s),
+            exercise: "reach_table".into(),
+            method: "hmm".into(),
+            ..Default::default()
+        }
+    }
+
+    fn target(s: f64, id: u32, level: u32) -> ExerciseTarget {
+        ExerciseTarget {
+            header: stamp(s),
+            patient_id: "p".into(),
+            exercise: "reach_target".into(),
+            target_id: id,
+            level,
+            level_count: 55,
+            ..Default::default()
+        }
+    }
+
+    fn plan(s: f64) -> JointTrajectory {
+        JointTrajectory {
+            header: stamp(s),
+            joint_names: vec!["j".into()],
+            points: vec![JointTrajectoryPoint::default()],
+        }
+    }
+
+    fn outcome(exercise: &str, id: u32, result: u8) -> ExerciseOutcome {
+        ExerciseOutcome {
+            exercise: exercise.into(),
+            target_id: id,
+            result,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_script_runs_teaching_learning_learned_then_scheduled_exercises() {
+        let mut c = Conductor::new(script(2), T0);
+        // The scheduler is ready early; nothing is approved while teaching.
+        assert!(c.on_input(Input::Target(target(2.0, 7, 0)), 2.0).is_empty());
+        assert!(c.on_input(Input::Planned(plan(2.0)), 2.0).is_empty());
+        // A latched learned trajectory from before the session is not this session's.
+        c.on_input(Input::Learned(learned(-5.0)), 3.0);
+        assert_eq!(c.phase, Phase::Teaching);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        assert_eq!(c.phase, Phase::Learning);
+        assert_eq!(c.log.last_demo_end_s(), Some(20.0));
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        assert_eq!(c.phase, Phase::LearnedExercise);
+        // The scheduler's outcome of its own exercise is not the learned one's.
+        c.on_input(Input::Outcome(outcome("reach_target", 7, 0)), 25.0);
+        assert_eq!(c.phase, Phase::LearnedExercise);
+        c.on_input(Input::Outcome(outcome("reach_table", 0, 0)), 27.0);
+        assert_eq!(c.phase, Phase::Scheduled);
+        // The patient rests first.
+        assert!(c.tick(27.5).is_empty());
+        let a = c.tick(28.0);
+        assert_eq!(a, vec![Action::Approve(plan(2.0))]);
+        // Nothing more until its outcome; an outcome for another target is not it.
+        assert!(c.tick(29.0).is_empty());
+        c.on_input(Input::Outcome(outcome("reach_target", 3, 0)), 30.0);
+        assert_eq!(c.log.exercises.len(), 1);
+        c.on_input(Input::Outcome(outcome("reach_target", 7, 0)), 31.0);
+        assert_eq!(c.log.exercises.len(), 2);
+        // The scheduler moves the patient up: target then plan with one stamp.
+        c.on_input(Input::Target(target(31.1, 9, 1)), 31.1);
+        assert_eq!(c.log.exercises[1].level_after, Some(1));
+        assert!(c.tick(32.5).is_empty(), "no plan for the new target yet");
+        let a = c.on_input(Input::Planned(plan(31.1)), 32.6);
+        assert!(matches!(a[..], [Action::Approve(_)]));
+        c.on_input(
+            Input::Outcome(outcome(
+                "reach_target",
+                9,
+                ExerciseOutcome::RESULT_ABORTED_TORQUE,
+            )),
+            35.0,
+        );
+        assert_eq!(c.phase, Phase::Closing);
+        c.on_input(Input::Target(target(35.1, 7, 0)), 35.1);
+        c.on_input(Input::Planned(plan(35.1)), 35.1);
+        assert!(c.tick(35.2).is_empty(), "waiting for the comparison");
+        assert_eq!(
+            c.on_input(Input::ComparisonReady, 36.0),
+            vec![Action::Finish]
+        );
+        assert_eq!(c.phase, Phase::Done);
+        assert!(c.log.failure.is_none());
+        let levels: Vec<u32> = c.log.ladder.iter().map(|p| p.level).collect();
+        assert_eq!(levels, [0, 1, 0]);
+        assert_eq!(c.log.progression_steps(), 2);
+        assert_eq!(c.log.exercises[2].level_after, Some(0));
+        let names: Vec<&str> = c.log.phases.iter().map(|p| p.name.as_str()).collect();
+        assert_eq!(names.len(), 5, "{names:?}");
+    }
+
+    #[test]
+    fn messages_ahead_of_their_phase_wait_for_it() {
+        let mut c = Conductor::new(script(1), T0);
+        // The player rejected the learned trajectory before the conductor saw it, which came
+        // before the demonstrations.
+        let mut rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
+        rejected.header = stamp(21.5);
+        c.on_input(Input::Outcome(rejected), 21.5);
+        c.on_input(Input::Learned(learned(21.3)), 21.6);
+        assert_eq!(c.phase, Phase::Teaching);
+        c.on_input(Input::Demonstrations(demos(5)), 21.7);
+        assert_eq!(c.phase, Phase::Scheduled);
+        assert_eq!(c.log.exercises.len(), 1);
+        assert_eq!(c.log.exercises[0].result, ExerciseOutcome::RESULT_REJECTED);
+    }
+
+    #[test]
+    fn too_few_demonstrations_or_no_progress_end_the_session_with_the_reason() {
+        let mut c = Conductor::new(script(1), T0);
+        assert_eq!(
+            c.on_input(Input::Demonstrations(demos(3)), 15.0),
+            vec![Action::Finish]
+        );
+        assert!(c
+            .log
+            .failure
+            .as_deref()
+            .unwrap()
+            .contains("3 demonstrations"));
+        let mut c = Conductor::new(script(1), T0);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        assert!(c.tick(100.0).is_empty());
+        assert_eq!(c.tick(171.0), vec![Action::Finish]);
+        let f = c.log.failure.clone().unwrap();
+        assert!(f.contains("learning") && f.contains("0 of 1"), "{f}");
+        // Nothing happens after the end.
+        assert!(c.on_input(Input::Learned(learned(22.0)), 172.0).is_empty());
+    }
+
+    #[test]
+    fn without_the_comparison_the_session_closes_after_its_wait() {
+        let mut c = Conductor::new(
+            Script {
+                play_learned: false,
+                ..script(0)
+            },
+            T0,
+        );
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        assert_eq!(c.phase, Phase::Closing);
+        assert!(c.tick(26.0).is_empty());
+        assert_eq!(c.tick(26.4), vec![Action::Finish]);
+        assert!(c.log.failure.is_none());
+    }
+}

@@ -1,0 +1,132 @@
+//! Parameters of the agree_session node (defaults: `config/session.yaml`).
+
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
+use serde::Deserialize;
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "therapy_session",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/session.yaml",
+            include_str!("../../../config/session.yaml"),
+        ),
+    ],
+};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SessionParams {
+    pub report_dir: String,
+    pub bag: String,
+    pub learner_output_dir: String,
+    pub demonstrations: u32,
+    pub play_learned: bool,
+    pub scheduled_exercises: u32,
+    pub rest_between_s: f64,
+    pub timeout_s: f64,
+    pub closing_wait_s: f64,
+    pub comparison_wait_s: f64,
+    pub model: agree_model::ModelParams,
+    pub human: agree_model::HumanParams,
+}
+
+impl SessionParams {
+    pub fn script(&self) -> Script {
+        Script {
+            demonstrations: self.demonstrations,
+            play_learned: self.play_learned,
+            scheduled_exercises: self.scheduled_exercises,
+            rest_between_s: self.rest_between_s,
+            timeout_s: self.timeout_s,
+            closing_wait_s: self.closing_wait_s,
+            comparison_wait_s: self.comparison_wait_s,
+        }
+    }
+}
+
+/// What the session does, and how long it waits for each step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Script {
+    pub demonstrations: u32,
+    pub play_learned: bool,
+    pub scheduled_exercises: u32,
+    pub rest_between_s: f64,
+    pub timeout_s: f64,
+    pub closing_wait_s: f64,
+    pub comparison_wait_s: f64,
+}
+
+impl Default for Script {
+    fn default() -> Script {
+        Script {
+            demonstrations: 5,
+            play_learned: true,
+            scheduled_exercises: 4,
+            rest_between_s: 1.0,
+            timeout_s: 170.0,
+            closing_wait_s: 3.0,
+            comparison_wait_s: 30.0,
+        }
+    }
+}
+
+fn invalid(name: &str, message: String) -> ParamError {
+    ParamError::Invalid {
+        name: name.to_string(),
+        origin: "the merged parameters".to_string(),
+        message,
+    }
+}
+
+impl NodeParams for SessionParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        let s = self.script();
+        if s.demonstrations == 0 {
+            return Err(invalid("demonstrations", "must be at least 1".into()));
+        }
+        for (name, v) in [
+            ("rest_between_s", s.rest_between_s),
+            ("closing_wait_s", s.closing_wait_s),
+            ("comparison_wait_s", s.comparison_wait_s),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(invalid(name, format!("{v}: must be >= 0")));
+            }
+        }
+        if !(s.timeout_s.is_finite() && s.timeout_s > 0.0) {
+            return Err(invalid(
+                "timeout_s",
+                format!("{}: must be > 0", s.timeout_s),
+            ));
+        }
+        agree_model::ArmModel::new(&self.model, &self.human)
+            .map_err(|e| invalid("model", e.to_string()))?;
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_config_file_holds_the_script_defaults() {
+        let c = NodeConfig::<SessionParams>::from_args(&NODE_INFO, ["agree_session"]).unwrap();
+        assert_eq!(c.params.script(), Script::default());
+    }
+
+    #[test]
+    fn a_bad_value_is_named() {
+        let e = NodeConfig::<SessionParams>::from_args(
+            &NODE_INFO,
+            ["x", "--ros-args", "-p", "rest_between_s:=-1.0"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("rest_between_s"), "{e}");
+    }
+}

@@ -1,0 +1,13 @@
+//! agree_session: the therapy session's conductor. It runs the scripted session over the suite's
+//! nodes (teaching, learning, the learned exercise, the scheduler's exercises), checks every
+//! impedance command against the patient's range, and writes the session report.
+//!
+//! The script is a pure state machine ([`conductor`]) on plain messages; [`node`] is the DDS side.
+
+pub mod conductor;
+pub mod config;
+pub mod node;
+pub mod plot;
+pub mod record;
+pub mod report;
+pub mod safety;

@@ -1,0 +1,222 @@
+//! The DDS side of the session: every message the script needs goes to the conductor on one
+//! thread; approved plans go out on `/agree/session/approved_trajectory`; the impedance commands
+//! are checked against the latest profile as they arrive. At the end the report is written and
+//! the summary printed.
+
+use crate::conductor::{Action, Conductor, Input, Phase};
+use crate::config::SessionParams;
+use crate::record::{comparison_rows, CommandCheck, SessionLog};
+use crate::report::{write_report, Sources};
+use agree_msgs::agree_msgs::msg::PatientProfile;
+use agree_runtime::topics::{
+    DEMONSTRATIONS, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, LEARNED_TRAJECTORY,
+    PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY,
+};
+use agree_runtime::{on_each, NodeConfig, RosNode};
+use std::path::{Path, PathBuf};
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::Duration;
+
+/// The learner's comparison for `exercise`, once it has been written in this session.
+fn read_comparison(
+    dir: &Path,
+    exercise: &str,
+    since_unix_ns: i64,
+) -> Option<(PathBuf, serde_json::Value)> {
+    let path = dir.join(exercise).join("report.json");
+    let modified = std::fs::metadata(&path).ok()?.modified().ok()?;
+    let modified_ns = modified
+        .duration_since(std::time::UNIX_EPOCH)
+        .ok()?
+        .as_nanos() as i64;
+    if modified_ns < since_unix_ns {
+        return None;
+    }
+    let text = std::fs::read_to_string(&path).ok()?;
+    Some((path, serde_json::from_str(&text).ok()?))
+}
+
+/// One line per fact a user looks for first.
+pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
+    let scheduled: Vec<_> = log
+        .exercises
+        .iter()
+        .filter(|e| e.kind == "scheduled")
+        .collect();
+    let levels: Vec<String> = log.ladder.iter().map(|p| p.level.to_string()).collect();
+    let mut s = format!(
+        "therapy session {} in {:.1} s: {} demonstrations, {} exercise(s) ({} scheduled), \
+         levels {}\n",
+        if log.failure.is_none() {
+            "completed"
+        } else {
+            "FAILED"
+        },
+        log.ended_s,
+        log.demos.len(),
+        log.exercises.len(),
+        scheduled.len(),
+        if levels.is_empty() {
+            "-".into()
+        } else {
+            levels.join(" -> ")
+        }
+    );
+    if let Some(f) = &log.failure {
+        s.push_str(&format!("  reason: {f}\n"));
+    }
+    if !bag.is_empty() {
+        s.push_str(&format!("  bag:    {bag}\n"));
+    }
+    s.push_str(&format!("  report: {}\n", report.display()));
+    s
+}
+
+pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
+    let mut node = RosNode::new(&config)?;
+    let p = config.params.clone();
+    let approved = node.publisher(SESSION_APPROVED_TRAJECTORY)?;
+    let shutdown = node.shutdown();
+    let clock = node.clock();
+    let (tx, rx) = mpsc::channel::<Input>();
+    macro_rules! forward {
+        ($topic:expr, $variant:ident) => {{
+            let tx = tx.clone();
+            on_each(
+                node.subscription($topic)?,
+                node.resolve($topic.name)?,
+                shutdown.clone(),
+                move |m, _| tx.send(Input::$variant(m)).is_ok(),
+            );
+        }};
+    }
+    forward!(DEMONSTRATIONS, Demonstrations);
+    forward!(LEARNED_TRAJECTORY, Learned);
+    forward!(EXERCISE_TARGET, Target);
+    forward!(PLANNED_TRAJECTORY, Planned);
+    forward!(EXERCISE_OUTCOME, Outcome);
+    // The profile is needed both by the conductor and, at 1 kHz, by the command check.
+    let profile: Arc<Mutex<Option<PatientProfile>>> = Arc::default();
+    let commands: Arc<Mutex<CommandCheck>> = Arc::default();
+    {
+        let tx = tx.clone();
+        let latest = profile.clone();
+        on_each(
+            node.subscription(PATIENT_PROFILE)?,
+            node.resolve(PATIENT_PROFILE.name)?,
+            shutdown.clone(),
+            move |m, _| {
+                *latest.lock().expect("not poisoned") = Some(m.clone());
+                tx.send(Input::Profile(m)).is_ok()
+            },
+        );
+        let profile = profile.clone();
+        let commands = commands.clone();
+        on_each(
+            node.subscription(IMPEDANCE_COMMAND)?,
+            node.resolve(IMPEDANCE_COMMAND.name)?,
+            shutdown.clone(),
+            move |m, _| {
+                let p = profile.lock().expect("not poisoned");
+                commands.lock().expect("not poisoned").check(&m, p.as_ref());
+                true
+            },
+        );
+    }
+    drop(tx);
+    let started_ns = clock.now().to_nanos();
+    tracing::info!(
+        "therapy session: {} demonstrations, then {}{} scheduled exercise(s); approved plans on {}",
+        p.demonstrations,
+        if p.play_learned {
+            "the learned exercise and "
+        } else {
+            ""
+        },
+        p.scheduled_exercises,
+        node.resolve(SESSION_APPROVED_TRAJECTORY.name)?
+    );
+    let worker_shutdown = shutdown.clone();
+    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<anyhow::Result<()>>();
+    std::thread::Builder::new()
+        .name("session".into())
+        .spawn(move || {
+            let mut c = Conductor::new(p.script(), started_ns);
+            let since = |c: &Conductor| c.since_start(clock.now().to_nanos());
+            let mut comparison_svg = None;
+            let mut finished = false;
+            while !finished && !worker_shutdown.is_requested() {
+                let input = rx.recv_timeout(Duration::from_millis(50));
+                let now = since(&c);
+                let mut actions = match input {
+                    Ok(i) => c.on_input(i, now),
+                    Err(mpsc::RecvTimeoutError::Timeout) => c.tick(now),
+                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                };
+                if c.log.comparison.is_empty()
+                    && !p.learner_output_dir.is_empty()
+                    && matches!(
+                        c.phase,
+                        Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
+                    )
+                {
+                    let found = read_comparison(
+                        Path::new(&p.learner_output_dir),
+                        &c.log.exercise,
+                        started_ns,
+                    );
+                    if let Some((path, v)) = found {
+                        match comparison_rows(&v) {
+                            Ok(rows) => {
+                                c.log.comparison = rows;
+                                comparison_svg = Some(path.with_file_name("comparison.svg"));
+                                actions.extend(c.on_input(Input::ComparisonReady, now));
+                            }
+                            Err(e) => tracing::warn!("{}: {e}", path.display()),
+                        }
+                    }
+                }
+                for a in actions {
+                    match a {
+                        Action::Approve(plan) => {
+                            if let Err(e) = approved.publish(plan) {
+                                tracing::error!("approved trajectory: publish failed: {e:?}");
+                            }
+                        }
+                        Action::Finish => finished = true,
+                    }
+                }
+            }
+            if !finished {
+                // Stopped from outside (SIGINT): the report says how far it got.
+                let now = since(&c);
+                c.log.failure = Some(format!("stopped during {}", c.phase.name()));
+                c.log.ended_s = now;
+            }
+            c.log.commands = commands.lock().expect("not poisoned").clone();
+            let dir = if p.report_dir.is_empty() {
+                PathBuf::from("therapy_session_report")
+            } else {
+                PathBuf::from(&p.report_dir)
+            };
+            let sources = Sources {
+                bag: (!p.bag.is_empty()).then(|| PathBuf::from(&p.bag)),
+                comparison_svg,
+            };
+            let result = write_report(&dir, &c.log, &sources)
+                .map_err(anyhow::Error::from)
+                .and_then(|path| {
+                    print!("{}", summary(&c.log, &p.bag, &path));
+                    match &c.log.failure {
+                        None => Ok(()),
+                        Some(f) => Err(anyhow::anyhow!("the therapy session failed: {f}")),
+                    }
+                });
+            let _ = done_tx.send(result);
+        })?;
+    let result = done_rx
+        .await
+        .map_err(|_| anyhow::anyhow!("the session thread panicked"))?;
+    shutdown.request();
+    result
+}

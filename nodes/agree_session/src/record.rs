@@ -1,0 +1,358 @@
+//! What a session did, as plain data: filled by the conductor from the messages it saw, read by
+//! the report. Times are seconds since the session started, on the node's clock.
+
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory,
+};
+use serde::Serialize;
+
+/// One repetition of the therapist, per joint.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DemoRecord {
+    pub repetition: u32,
+    /// When the repetition started and ended, s since the session start.
+    pub start_s: f64,
+    pub end_s: f64,
+    /// Sample times since the repetition's start, s.
+    pub t: Vec<f64>,
+    /// `q[joint][sample]`, rad.
+    pub q: Vec<Vec<f64>>,
+}
+
+/// The learned trajectory as published.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LearnedRecord {
+    pub exercise: String,
+    pub method: String,
+    pub published_s: f64,
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub njs: Vec<f64>,
+    pub sparc: Vec<f64>,
+    pub hand_end_point_error_m: f64,
+    pub computation_time_s: f64,
+}
+
+/// One method of the learner's comparison (NaN where a metric does not exist).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodRow {
+    pub method: String,
+    pub njs_mean: f64,
+    pub sparc_mean: f64,
+    pub hand_end_point_error_m: f64,
+    /// Largest joint end-point error, rad.
+    pub max_joint_end_error: f64,
+    pub duration_s: f64,
+    pub computation_time_s: f64,
+}
+
+/// A scheduler target as it was offered.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TargetRecord {
+    pub target_id: u32,
+    pub level: u32,
+    pub level_count: u32,
+    pub difficulty_m: f64,
+    pub position_m: [f64; 3],
+}
+
+impl TargetRecord {
+    pub fn from_msg(t: &ExerciseTarget) -> TargetRecord {
+        TargetRecord {
+            target_id: t.target_id,
+            level: t.level,
+            level_count: t.level_count,
+            difficulty_m: t.difficulty,
+            position_m: [t.position.x, t.position.y, t.position.z],
+        }
+    }
+}
+
+/// One exercise played on the patient and how it went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ExerciseRecord {
+    /// `learned` or `scheduled`.
+    pub kind: String,
+    pub exercise: String,
+    pub target: Option<TargetRecord>,
+    pub started_s: f64,
+    pub ended_s: f64,
+    pub result: u8,
+    pub reason: String,
+    pub rms_tracking_error: Vec<f64>,
+    pub max_tracking_error: Vec<f64>,
+    pub duration_s: f64,
+    pub peak_interaction_torque: f64,
+    pub patient_behaviour: u8,
+    pub final_hand_error_m: f64,
+    /// The level the scheduler moved the patient to after it (scheduled exercises).
+    pub level_after: Option<u32>,
+}
+
+impl ExerciseRecord {
+    pub fn new(
+        kind: &str,
+        target: Option<TargetRecord>,
+        started_s: f64,
+        ended_s: f64,
+        o: &ExerciseOutcome,
+    ) -> ExerciseRecord {
+        ExerciseRecord {
+            kind: kind.to_string(),
+            exercise: o.exercise.clone(),
+            target,
+            started_s,
+            ended_s,
+            result: o.result,
+            reason: o.reason.clone(),
+            rms_tracking_error: o.rms_tracking_error.clone(),
+            max_tracking_error: o.max_tracking_error.clone(),
+            duration_s: o.duration.to_secs_f64(),
+            peak_interaction_torque: o.peak_interaction_torque,
+            patient_behaviour: o.patient_behaviour,
+            final_hand_error_m: o.final_hand_error,
+            level_after: None,
+        }
+    }
+}
+
+/// A point of the ladder: the level offered at a time.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LadderPoint {
+    pub t_s: f64,
+    pub level: u32,
+    pub level_count: u32,
+    pub target_id: u32,
+}
+
+/// A step of the script and when it ran.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhaseRecord {
+    pub name: String,
+    pub start_s: f64,
+    pub end_s: f64,
+}
+
+/// What the impedance commands did against the patient's range.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct CommandCheck {
+    pub commands: u64,
+    /// Commands with a position outside the patient's range (or not checkable: no profile yet,
+    /// other joint names).
+    pub outside: u64,
+    pub unchecked: u64,
+    /// Smallest distance of any commanded position from the range's ends, rad.
+    pub min_margin: f64,
+    /// The first violation, described.
+    pub first_violation: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct SessionLog {
+    /// Wall-clock start, ns since the Unix epoch.
+    pub started_unix_ns: i64,
+    pub patient_id: String,
+    pub exercise: String,
+    pub joint_names: Vec<String>,
+    pub demos: Vec<DemoRecord>,
+    pub demos_received_s: Option<f64>,
+    pub learned: Option<LearnedRecord>,
+    pub comparison: Vec<MethodRow>,
+    pub exercises: Vec<ExerciseRecord>,
+    pub ladder: Vec<LadderPoint>,
+    pub phases: Vec<PhaseRecord>,
+    pub commands: CommandCheck,
+    pub ended_s: f64,
+    /// Why the session did not run to its end; None when it did.
+    pub failure: Option<String>,
+}
+
+fn rel(stamp_ns: i64, start_ns: i64) -> f64 {
+    (stamp_ns - start_ns) as f64 * 1e-9
+}
+
+impl SessionLog {
+    pub fn set_demonstrations(&mut self, set: &DemonstrationSet, received_s: f64) {
+        self.exercise = set.exercise.clone();
+        self.demos_received_s = Some(received_s);
+        self.demos = set
+            .demonstrations
+            .iter()
+            .map(|d| {
+                let joints = d.joint_names.len().max(1);
+                let n = d.sample_time.len();
+                let start_s = rel(d.header.stamp.to_nanos(), self.started_unix_ns);
+                // position is sample-major: joints values per sample.
+                let q = (0..joints)
+                    .map(|j| {
+                        (0..n)
+                            .map(|i| d.position.get(i * joints + j).copied().unwrap_or(f64::NAN))
+                            .collect()
+                    })
+                    .collect();
+                if self.joint_names.is_empty() {
+                    self.joint_names = d.joint_names.clone();
+                }
+                DemoRecord {
+                    repetition: d.repetition,
+                    start_s,
+                    end_s: start_s + d.sample_time.last().copied().unwrap_or(0.0),
+                    t: d.sample_time.clone(),
+                    q,
+                }
+            })
+            .collect();
+    }
+
+    pub fn set_learned(&mut self, m: &LearnedTrajectory) {
+        let tr = &m.trajectory;
+        let joints = tr.joint_names.len();
+        if self.joint_names.is_empty() {
+            self.joint_names = tr.joint_names.clone();
+        }
+        self.learned = Some(LearnedRecord {
+            exercise: m.exercise.clone(),
+            method: m.method.clone(),
+            published_s: rel(m.header.stamp.to_nanos(), self.started_unix_ns),
+            t: tr
+                .points
+                .iter()
+                .map(|p| p.time_from_start.to_secs_f64())
+                .collect(),
+            q: (0..joints)
+                .map(|j| {
+                    tr.points
+                        .iter()
+                        .map(|p| p.positions.get(j).copied().unwrap_or(f64::NAN))
+                        .collect()
+                })
+                .collect(),
+            njs: m.metrics.njs.clone(),
+            sparc: m.metrics.sparc.clone(),
+            hand_end_point_error_m: m.metrics.hand_end_point_error,
+            computation_time_s: m.metrics.computation_time,
+        });
+    }
+
+    /// The end of the last demonstration, s since the session start.
+    pub fn last_demo_end_s(&self) -> Option<f64> {
+        self.demos.iter().map(|d| d.end_s).reduce(f64::max)
+    }
+
+    /// Level changes the scheduler made over the session.
+    pub fn progression_steps(&self) -> usize {
+        self.ladder
+            .windows(2)
+            .filter(|w| w[0].level != w[1].level)
+            .count()
+    }
+}
+
+/// The learner's summary `report.json` (written by `learn --method all` or its output_dir) as
+/// table rows.
+pub fn comparison_rows(summary: &serde_json::Value) -> Result<Vec<MethodRow>, String> {
+    let methods = summary
+        .get("methods")
+        .and_then(|m| m.as_object())
+        .ok_or("no `methods` object")?;
+    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
+    let mean = |v: Option<&serde_json::Value>| {
+        let xs: Vec<f64> = v
+            .and_then(|v| v.as_array())
+            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
+            .unwrap_or_default();
+        if xs.is_empty() {
+            f64::NAN
+        } else {
+            xs.iter().sum::<f64>() / xs.len() as f64
+        }
+    };
+    let mut rows = Vec::new();
+    for name in ["hmm", "tep", "poly"] {
+        let Some(m) = methods.get(name) else {
+            continue;
+        };
+        let metrics = m
+            .get("metrics")
+            .ok_or_else(|| format!("methods.{name}: no `metrics`"))?;
+        let end = metrics
+            .get("end_point_error")
+            .and_then(|v| v.as_array())
+            .map(|a| {
+                a.iter()
+                    .filter_map(|x| x.as_f64())
+                    .map(f64::abs)
+                    .fold(f64::NAN, f64::max)
+            })
+            .unwrap_or(f64::NAN);
+        rows.push(MethodRow {
+            method: name.to_string(),
+            njs_mean: mean(metrics.get("njs")),
+            sparc_mean: mean(metrics.get("sparc")),
+            hand_end_point_error_m: metrics.get("hand_end_point_error").map_or(f64::NAN, num),
+            max_joint_end_error: end,
+            duration_s: metrics.get("duration_s").map_or(f64::NAN, num),
+            computation_time_s: m.get("computation_time_s").map_or(f64::NAN, num),
+        });
+    }
+    if rows.is_empty() {
+        return Err("none of hmm, tep, poly in `methods`".into());
+    }
+    Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_msgs::agree_msgs::msg::Demonstration;
+    use agree_msgs::builtin_interfaces::msg::Time;
+    use agree_msgs::std_msgs::msg::Header;
+
+    #[test]
+    fn demonstrations_are_split_per_joint_and_timed_from_the_session_start() {
+        let mut log = SessionLog {
+            started_unix_ns: 1_000_000_000,
+            ..Default::default()
+        };
+        let set = DemonstrationSet {
+            exercise: "reach_table".into(),
+            demonstrations: vec![Demonstration {
+                header: Header {
+                    stamp: Time::from_nanos(3_500_000_000),
+                    frame_id: String::new(),
+                },
+                repetition: 1,
+                joint_names: vec!["a".into(), "b".into()],
+                sample_time: vec![0.0, 0.5, 1.0],
+                position: vec![1.0, 10.0, 2.0, 20.0, 3.0, 30.0],
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        log.set_demonstrations(&set, 4.0);
+        let d = &log.demos[0];
+        assert_eq!(d.q, vec![vec![1.0, 2.0, 3.0], vec![10.0, 20.0, 30.0]]);
+        assert!((d.start_s - 2.5).abs() < 1e-12 && (d.end_s - 3.5).abs() < 1e-12);
+        assert_eq!(log.last_demo_end_s(), Some(d.end_s));
+        assert_eq!(log.joint_names, ["a", "b"]);
+    }
+
+    #[test]
+    fn the_learner_summary_becomes_rows_in_method_order() {
+        let v = serde_json::json!({"methods": {
+            "poly": {"metrics": {"njs": [2.0, 4.0], "sparc": [-1.0, null],
+                "end_point_error": [0.01, -0.03], "hand_end_point_error": 0.02,
+                "duration_s": 3.0}, "computation_time_s": 0.01},
+            "hmm": {"metrics": {"njs": [1.0, null], "sparc": [-2.0, -4.0],
+                "end_point_error": [0.0, 0.0], "hand_end_point_error": null,
+                "duration_s": 3.1}, "computation_time_s": 0.2}
+        }});
+        let rows = comparison_rows(&v).unwrap();
+        assert_eq!(rows[0].method, "hmm");
+        assert_eq!((rows[0].njs_mean, rows[0].sparc_mean), (1.0, -3.0));
+        assert!(rows[0].hand_end_point_error_m.is_nan());
+        assert_eq!(rows[1].method, "poly");
+        assert_eq!((rows[1].njs_mean, rows[1].max_joint_end_error), (3.0, 0.03));
+        assert!(comparison_rows(&serde_json::json!({})).is_err());
+    }
+}

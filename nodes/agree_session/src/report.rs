@@ -1,0 +1,417 @@
+//! The session report: `report.md` with its SVG plots, and `session.json` (the whole log) in one
+//! directory.
+
+use crate::plot;
+use crate::record::SessionLog;
+use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    #[error("{path}: {source}")]
+    Io {
+        path: PathBuf,
+        source: std::io::Error,
+    },
+    #[error("{0}")]
+    Plot(String),
+}
+
+/// Where the report's parts came from, for links.
+#[derive(Debug, Clone, Default)]
+pub struct Sources {
+    pub bag: Option<PathBuf>,
+    /// The learner's `comparison.svg`, if it wrote one.
+    pub comparison_svg: Option<PathBuf>,
+}
+
+pub fn result_name(r: u8) -> &'static str {
+    match r {
+        ExerciseOutcome::RESULT_COMPLETED => "completed",
+        ExerciseOutcome::RESULT_REJECTED => "rejected",
+        ExerciseOutcome::RESULT_ABORTED_TRACKING => "aborted (tracking)",
+        ExerciseOutcome::RESULT_ABORTED_TORQUE => "aborted (torque)",
+        ExerciseOutcome::RESULT_ESTOP => "e-stop",
+        ExerciseOutcome::RESULT_CANCELLED => "cancelled",
+        _ => "unknown",
+    }
+}
+
+pub fn behaviour_name(b: u8) -> &'static str {
+    match b {
+        ExerciseOutcome::PATIENT_PASSIVE => "passive",
+        ExerciseOutcome::PATIENT_FOLLOWED => "followed",
+        ExerciseOutcome::PATIENT_RESISTED => "resisted",
+        _ => "unknown",
+    }
+}
+
+/// `x` with `p` decimals, or "n/a" for NaN.
+fn f(x: f64, p: usize) -> String {
+    if x.is_finite() {
+        format!("{x:.p$}")
+    } else {
+        "n/a".into()
+    }
+}
+
+fn degs(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| f(x.to_degrees(), 2))
+        .collect::<Vec<_>>()
+        .join(" / ")
+}
+
+/// A path as seen from `dir` (for Markdown links), falling back to the path itself.
+fn relative(path: &Path, dir: &Path) -> String {
+    let (Ok(p), Ok(d)) = (std::fs::canonicalize(path), std::fs::canonicalize(dir)) else {
+        return path.display().to_string();
+    };
+    let pc: Vec<_> = p.components().collect();
+    let dc: Vec<_> = d.components().collect();
+    let common = pc.iter().zip(&dc).take_while(|(a, b)| a == b).count();
+    let mut out = PathBuf::new();
+    for _ in common..dc.len() {
+        out.push("..");
+    }
+    for c in &pc[common..] {
+        out.push(c);
+    }
+    out.display().to_string()
+}
+
+fn utc(unix_ns: i64) -> String {
+    chrono::DateTime::from_timestamp_nanos(unix_ns)
+        .format("%Y-%m-%d %H:%M:%S UTC")
+        .to_string()
+}
+
+/// The Markdown text; `dir` is where it will be written (links are relative to it).
+pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
+    let mut s = String::new();
+    let _ = writeln!(s, "# Therapy session report\n");
+    let _ = writeln!(
+        s,
+        "Patient `{}`, exercise `{}`, started {}, {:.1} s.\n",
+        log.patient_id,
+        log.exercise,
+        utc(log.started_unix_ns),
+        log.ended_s
+    );
+    match &log.failure {
+        None => {
+            let _ = writeln!(s, "The session ran to its end.\n");
+        }
+        Some(f) => {
+            let _ = writeln!(s, "**The session did not run to its end: {f}.**\n");
+        }
+    }
+    if let Some(b) = &sources.bag {
+        let _ = writeln!(
+            s,
+            "Everything on the suite's topics is in the session bag `{}` (rosbag2 MCAP: \
+             `ros2 bag info`, Foxglove, `rosbags`, `agree_bag info`).\n",
+            relative(b, dir)
+        );
+    }
+
+    let _ = writeln!(s, "## Demonstrations and the learned trajectory\n");
+    if log.demos.is_empty() {
+        let _ = writeln!(s, "No demonstrations arrived.\n");
+    } else {
+        let d: Vec<f64> = log.demos.iter().map(|d| d.end_s - d.start_s).collect();
+        let _ = writeln!(
+            s,
+            "{} repetitions of `{}` by the therapist in transparent mode, {}-{} s long, cut out \
+             of `/joint_states` by the recorder.",
+            log.demos.len(),
+            log.exercise,
+            f(d.iter().copied().fold(f64::INFINITY, f64::min), 2),
+            f(d.iter().copied().fold(0.0, f64::max), 2),
+        );
+    }
+    if let Some(l) = &log.learned {
+        let after = log
+            .last_demo_end_s()
+            .map_or("n/a".into(), |e| f(l.published_s - e, 2));
+        let _ = writeln!(
+            s,
+            "Learned with `{}` in {} ms and published {after} s after the last repetition \
+             ended: {} s long, hand end-point error {} cm.\n",
+            l.method,
+            f(l.computation_time_s * 1e3, 0),
+            f(l.t.last().copied().unwrap_or(0.0), 2),
+            f(l.hand_end_point_error_m * 100.0, 2)
+        );
+    } else {
+        let _ = writeln!(s, "\nNo learned trajectory arrived.\n");
+    }
+    let _ = writeln!(
+        s,
+        "![demonstrations and learned trajectory](demonstrations.svg)\n"
+    );
+
+    let _ = writeln!(s, "## Learning methods on the same demonstrations\n");
+    if log.comparison.is_empty() {
+        let _ = writeln!(s, "The learner's comparison did not arrive.\n");
+    } else {
+        let _ = writeln!(
+            s,
+            "| method | NJS (mean over joints) | SPARC (mean) | hand end-point error (cm) | \
+             largest joint end error (deg) | duration (s) | computation (ms) |\n|---|---|---|---|---|---|---|"
+        );
+        for r in &log.comparison {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} | {} |",
+                r.method,
+                f(r.njs_mean, 1),
+                f(r.sparc_mean, 2),
+                f(r.hand_end_point_error_m * 100.0, 2),
+                f(r.max_joint_end_error.to_degrees(), 2),
+                f(r.duration_s, 2),
+                f(r.computation_time_s * 1e3, 1)
+            );
+        }
+        let _ = writeln!(
+            s,
+            "\nNJS: normalized jerk (lower is smoother); SPARC: spectral arc length (closer to 0 \
+             is smoother); end-point errors against the demonstrations' mean final posture.\n"
+        );
+        if let Some(c) = &sources.comparison_svg {
+            let _ = writeln!(s, "![the three methods]({})\n", relative(c, dir));
+        }
+    }
+
+    let _ = writeln!(s, "## Exercises with the patient\n");
+    let _ = writeln!(
+        s,
+        "| # | exercise | target (level) | result | patient | duration (s) | RMS tracking error \
+         per joint (deg) | max (deg) | peak torque (N m) | hand error (cm) | level after |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for (i, e) in log.exercises.iter().enumerate() {
+        let target = e.target.as_ref().map_or("learned".to_string(), |t| {
+            format!("{} ({} of {})", t.target_id, t.level, t.level_count)
+        });
+        let result = if e.reason.is_empty() {
+            result_name(e.result).to_string()
+        } else {
+            format!("{}: {}", result_name(e.result), e.reason.replace('|', "/"))
+        };
+        let _ = writeln!(
+            s,
+            "| {} | {} | {target} | {result} | {} | {} | {} | {} | {} | {} | {} |",
+            i + 1,
+            e.exercise,
+            behaviour_name(e.patient_behaviour),
+            f(e.duration_s, 2),
+            degs(&e.rms_tracking_error),
+            degs(&e.max_tracking_error),
+            f(e.peak_interaction_torque, 2),
+            f(e.final_hand_error_m * 100.0, 2),
+            e.level_after.map_or("-".to_string(), |l| l.to_string()),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\nJoints: {}. The scheduler moved the patient {} time(s) over the session.\n",
+        log.joint_names.join(", "),
+        log.progression_steps()
+    );
+    let _ = writeln!(
+        s,
+        "![ladder](ladder.svg)\n\n![tracking errors](tracking.svg)\n"
+    );
+
+    let _ = writeln!(s, "## Safety\n");
+    let c = &log.commands;
+    let _ = writeln!(
+        s,
+        "{} impedance commands were checked against the patient's range: {} outside{}, {} not \
+         checkable (no profile yet or other joints); the closest came {} deg to an end of the \
+         range.\n",
+        c.commands,
+        c.outside,
+        c.first_violation
+            .as_ref()
+            .map_or(String::new(), |v| format!(" (first: {v})")),
+        c.unchecked,
+        f(c.min_margin.to_degrees(), 2)
+    );
+
+    let _ = writeln!(s, "## Timings\n");
+    let _ = writeln!(
+        s,
+        "| step | start (s) | end (s) | duration (s) |\n|---|---|---|---|"
+    );
+    for p in &log.phases {
+        if p.name == "done" {
+            continue;
+        }
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} |",
+            p.name,
+            f(p.start_s, 1),
+            f(p.end_s, 1),
+            f(p.end_s - p.start_s, 1)
+        );
+    }
+    let _ = writeln!(
+        s,
+        "| whole session | 0.0 | {} | {} |",
+        f(log.ended_s, 1),
+        f(log.ended_s, 1)
+    );
+    s
+}
+
+fn write(path: &Path, text: &str) -> Result<(), ReportError> {
+    std::fs::write(path, text).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Write `report.md`, its plots and `session.json` into `dir` (created); returns report.md's path.
+pub fn write_report(
+    dir: &Path,
+    log: &SessionLog,
+    sources: &Sources,
+) -> Result<PathBuf, ReportError> {
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+        path: dir.to_path_buf(),
+        source,
+    })?;
+    plot::demonstrations(&dir.join("demonstrations.svg"), log).map_err(ReportError::Plot)?;
+    plot::ladder(&dir.join("ladder.svg"), log).map_err(ReportError::Plot)?;
+    plot::tracking(&dir.join("tracking.svg"), log).map_err(ReportError::Plot)?;
+    write(
+        &dir.join("session.json"),
+        &serde_json::to_string_pretty(log).expect("the log serializes"),
+    )?;
+    let path = dir.join("report.md");
+    write(&path, &markdown(log, sources, dir))?;
+    Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{ExerciseRecord, LadderPoint, MethodRow, TargetRecord};
+
+    fn log() -> SessionLog {
+        let o = ExerciseOutcome {
+            exercise: "reach_target".into(),
+            result: ExerciseOutcome::RESULT_ABORTED_TORQUE,
+            reason: "elbow_flexion: interaction torque | high".into(),
+            rms_tracking_error: vec![0.01; 4],
+            max_tracking_error: vec![0.02; 4],
+            patient_behaviour: ExerciseOutcome::PATIENT_RESISTED,
+            final_hand_error: 0.05,
+            ..Default::default()
+        };
+        let mut e = ExerciseRecord::new(
+            "scheduled",
+            Some(TargetRecord {
+                target_id: 4,
+                level: 2,
+                level_count: 55,
+                difficulty_m: 0.1,
+                position_m: [0.0; 3],
+            }),
+            30.0,
+            33.0,
+            &o,
+        );
+        e.level_after = Some(1);
+        SessionLog {
+            patient_id: "case_study".into(),
+            exercise: "reach_table".into(),
+            joint_names: (0..4).map(|j| format!("j{j}")).collect(),
+            comparison: vec![MethodRow {
+                method: "hmm".into(),
+                njs_mean: 12.34,
+                sparc_mean: -1.5,
+                hand_end_point_error_m: f64::NAN,
+                max_joint_end_error: 0.01,
+                duration_s: 3.0,
+                computation_time_s: 0.2,
+            }],
+            exercises: vec![e],
+            ladder: vec![
+                LadderPoint {
+                    t_s: 5.0,
+                    level: 2,
+                    level_count: 55,
+                    target_id: 4,
+                },
+                LadderPoint {
+                    t_s: 33.1,
+                    level: 1,
+                    level_count: 55,
+                    target_id: 9,
+                },
+            ],
+            ended_s: 40.0,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn the_report_names_what_happened() {
+        let dir = Path::new("/nonexistent");
+        let md = markdown(&log(), &Sources::default(), dir);
+        assert!(
+            md.contains("| hmm | 12.3 | -1.50 | n/a | 0.57 | 3.00 | 200.0 |"),
+            "{md}"
+        );
+        assert!(md.contains("aborted (torque): elbow_flexion: interaction torque / high"));
+        assert!(md.contains("| resisted |") && md.contains("| 4 (2 of 55) |"));
+        assert!(md.contains("moved the patient 1 time(s)"));
+        assert!(md.contains("The session ran to its end."));
+        let failed = SessionLog {
+            failure: Some("timed out".into()),
+            ..log()
+        };
+        assert!(markdown(&failed, &Sources::default(), dir)
+            .contains("did not run to its end: timed out"));
+    }
+
+    #[test]
+    fn the_report_and_its_plots_are_written() {
+        let dir = std::env::temp_dir().join(format!("agree_session_report_{}", std::process::id()));
+        let path = write_report(&dir, &log(), &Sources::default()).unwrap();
+        for f in [
+            "report.md",
+            "demonstrations.svg",
+            "ladder.svg",
+            "tracking.svg",
+            "session.json",
+        ] {
+            let text = std::fs::read_to_string(dir.join(f)).unwrap();
+            assert!(!text.is_empty(), "{f}");
+        }
+        assert!(path.ends_with("report.md"));
+        let back: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join("session.json")).unwrap())
+                .unwrap();
+        assert_eq!(back["exercises"][0]["level_after"], 1);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn links_are_relative_to_the_report() {
+        let root = std::env::temp_dir().join(format!("agree_session_rel_{}", std::process::id()));
+        std::fs::create_dir_all(root.join("report")).unwrap();
+        std::fs::create_dir_all(root.join("learner/x")).unwrap();
+        std::fs::write(root.join("learner/x/comparison.svg"), "").unwrap();
+        assert_eq!(
+            relative(&root.join("learner/x/comparison.svg"), &root.join("report")),
+            "../learner/x/comparison.svg"
+        );
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
