@@ -1,4 +1,4 @@
-# The suite's main job for now: the simulated exoskeleton publishes /joint_states at 1 kHz and a
+# A short check of the 1 kHz stream: the simulated exoskeleton publishes /joint_states and a
 # second node reports the rate, lost samples and latency it receives, then the launch stops.
 #   agree_launch launch_scripts/joint_state_demo.launch.yaml duration:=10
 launch:

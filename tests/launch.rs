@@ -1,4 +1,4 @@
-//! agree_launch: the built-in main job runs to completion; node output is prefixed; a dying node
+//! agree_launch: the joint-state demo runs to completion; node output is prefixed; a dying node
 //! stops the launch with a non-zero exit; SIGINT is forwarded and every child reaped; respawn.
 
 use agree_system_tests::{node_command, Proc};
@@ -13,8 +13,9 @@ fn write_launch(name: &str, text: &str) -> std::path::PathBuf {
 }
 
 #[test]
-fn default_main_job_completes() {
+fn joint_state_demo_completes() {
     let mut c = node_command("agree_launch", 51);
+    c.arg(agree_system_tests::project_root().join("launch_scripts/joint_state_demo.launch.yaml"));
     c.arg("duration:=2");
     let out = Proc::spawn("agree_launch", c).wait(Duration::from_secs(60));
     out.expect_success();

@@ -5,6 +5,8 @@
                                              mcap_ros2.reader.read_ros2_messages; every message must
                                              decode, JointStates must equal EXPECTED.json
   check_bag.py write BAG_DIR COUNT           write COUNT JointStates with rosbags' own Writer
+  check_bag.py session BAG_DIR               read a therapy session bag with both readers: message counts
+                                             per topic, and the session's facts from rosbags' messages
 
 Prints one JSON line; exits non-zero on any mismatch.
 """
@@ -55,6 +57,56 @@ def verify(bag: Path, expected_file: Path) -> int:
     return 0 if ok else 1
 
 
+def session(bag: Path) -> int:
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from mcap_ros2.reader import read_ros2_messages
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    counts, facts = {}, {"demonstrations": [], "learned_stamps": [], "levels": [],
+                         "commands": 0, "commands_outside": 0, "outcomes": []}
+    profile = None
+    ns = lambda st: int(st.sec) * 10**9 + int(st.nanosec)
+    with Reader(bag) as reader:
+        types = {}
+        for c in reader.connections:
+            if c.msgtype not in store.types and c.msgdef is not None:
+                types.update(get_types_from_msg(c.msgdef.data, c.msgtype))
+        store.register(types)
+        for conn, _t, raw in reader.messages():
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.topic == "/agree/demonstrations":
+                facts["demonstrations"].append(
+                    [ns(d.header.stamp) + int(round(float(d.sample_time[-1]) * 1e9))
+                     for d in msg.demonstrations])
+            elif conn.topic == "/agree/learned_trajectory":
+                facts["learned_stamps"].append(ns(msg.header.stamp))
+            elif conn.topic == "/agree/exercise_target":
+                facts["levels"].append(int(msg.level))
+            elif conn.topic == "/agree/exercise_outcome":
+                facts["outcomes"].append(int(msg.result))
+            elif conn.topic == "/agree/patient_profile":
+                profile = msg
+            elif conn.topic == "/agree/impedance_command":
+                facts["commands"] += 1
+                inside = profile is not None
+                for name, q in zip(msg.joint_names, msg.position):
+                    if not inside:
+                        break
+                    k = list(profile.joint_names).index(name)
+                    inside = profile.min_position[k] <= q <= profile.max_position[k]
+                if not inside:
+                    facts["commands_outside"] += 1
+    mcap_counts = {}
+    for f in sorted(bag.glob("*.mcap")):
+        for m in read_ros2_messages(str(f)):
+            mcap_counts[m.channel.topic] = mcap_counts.get(m.channel.topic, 0) + 1
+    ok = counts == mcap_counts
+    print(json.dumps({"ok": ok, "rosbags_counts": counts, "mcap_counts": mcap_counts, "facts": facts}))
+    return 0 if ok else 1
+
+
 def write(bag: Path, count: int) -> int:
     from rosbags.rosbag2 import Writer, StoragePlugin
     from rosbags.typesys import Stores, get_typestore
@@ -81,6 +133,8 @@ if __name__ == "__main__":
     mode = sys.argv[1]
     if mode == "verify":
         sys.exit(verify(Path(sys.argv[2]), Path(sys.argv[3])))
+    if mode == "session":
+        sys.exit(session(Path(sys.argv[2])))
     if mode == "write":
         sys.exit(write(Path(sys.argv[2]), int(sys.argv[3])))
     sys.exit(f"unknown mode {mode}")

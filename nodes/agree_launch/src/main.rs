@@ -1,6 +1,6 @@
 //! `agree_launch [FILE] [name:=value ...]`: like `ros2 launch` for a YAML launch file.
 
-use agree_launch::{launch_file, supervisor, DEFAULT_LAUNCH, DEFAULT_LAUNCH_NAME};
+use agree_launch::{default_launch, launch_file, supervisor};
 use anyhow::Context;
 use clap::Parser;
 use std::collections::BTreeMap;
@@ -10,7 +10,7 @@ use std::process::ExitCode;
 #[derive(Parser)]
 #[command(version, about = "Start AGREE nodes from a ROS 2 YAML launch file")]
 struct Cli {
-    /// Launch file (default: the suite's main job, built in).
+    /// Launch file (default: launch_scripts/therapy_session.launch.yaml, the suite's main command).
     file: Option<PathBuf>,
     /// Launch arguments, `name:=value`.
     #[arg(value_name = "NAME:=VALUE")]
@@ -46,21 +46,17 @@ fn run() -> anyhow::Result<i32> {
             .with_context(|| format!("launch argument `{a}`: expected name:=value"))?;
         overrides.insert(k.to_string(), v.to_string());
     }
-    let (text, path) = match &cli.file {
-        Some(p) => (
-            std::fs::read_to_string(p)
-                .with_context(|| format!("cannot read launch file {}", p.display()))?,
-            p.clone(),
-        ),
-        None => (
-            DEFAULT_LAUNCH.to_string(),
-            PathBuf::from(DEFAULT_LAUNCH_NAME),
-        ),
-    };
-    let desc = launch_file::parse(&text, &path, &overrides, &|k| std::env::var(k).ok())?;
     let own_dir = std::env::current_exe()
         .ok()
         .and_then(|p| p.parent().map(|d| d.to_path_buf()));
+    let path = match &cli.file {
+        Some(p) => p.clone(),
+        None => default_launch(&std::env::current_dir()?, own_dir.as_deref())
+            .map_err(anyhow::Error::msg)?,
+    };
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("cannot read launch file {}", path.display()))?;
+    let desc = launch_file::parse(&text, &path, &overrides, &|k| std::env::var(k).ok())?;
     if cli.show_args {
         for (k, v) in &desc.args {
             println!("{k}:={v}");

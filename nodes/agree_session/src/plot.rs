@@ -16,6 +16,22 @@ fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("{}: {e:?}", path.display())
 }
 
+/// Every k-th point, so a 1 kHz curve draws with at most about `MAX_POINTS` (the SVG stays
+/// small; the last point is kept).
+const MAX_POINTS: usize = 800;
+
+fn thin(points: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    let step = points.len().div_ceil(MAX_POINTS).max(1);
+    let last = points.last().copied();
+    let mut out: Vec<(f64, f64)> = points.into_iter().step_by(step).collect();
+    if let (Some(l), Some(o)) = (last, out.last()) {
+        if *o != l {
+            out.push(l);
+        }
+    }
+    out
+}
+
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (lo, hi) = values
         .filter(|v| v.is_finite())
@@ -98,7 +114,7 @@ pub fn demonstrations(path: &Path, log: &SessionLog) -> Result<(), String> {
                 GREY.stroke_width(1)
             };
             chart
-                .draw_series(LineSeries::new(c, style))
+                .draw_series(LineSeries::new(thin(c), style))
                 .map_err(err(path))?;
         }
     }
@@ -216,4 +232,22 @@ pub fn tracking(path: &Path, log: &SessionLog) -> Result<(), String> {
         .draw()
         .map_err(err(path))?;
     root.present().map_err(err(path))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn thinning_keeps_the_ends_and_bounds_the_size() {
+        let pts: Vec<(f64, f64)> = (0..4001).map(|i| (i as f64, 0.0)).collect();
+        let t = thin(pts);
+        assert!(
+            t.len() <= MAX_POINTS + 1 && t.len() > MAX_POINTS / 2,
+            "{}",
+            t.len()
+        );
+        assert_eq!((t[0].0, t.last().unwrap().0), (0.0, 4000.0));
+        assert_eq!(thin(vec![(1.0, 2.0)]), vec![(1.0, 2.0)]);
+    }
 }

@@ -13,9 +13,12 @@ pub struct DemoRecord {
     /// When the repetition started and ended, s since the session start.
     pub start_s: f64,
     pub end_s: f64,
-    /// Sample times since the repetition's start, s.
+    /// Sample times since the repetition's start, s (samples stay in the bag, not in
+    /// session.json).
+    #[serde(skip)]
     pub t: Vec<f64>,
     /// `q[joint][sample]`, rad.
+    #[serde(skip)]
     pub q: Vec<Vec<f64>>,
 }
 
@@ -25,7 +28,9 @@ pub struct LearnedRecord {
     pub exercise: String,
     pub method: String,
     pub published_s: f64,
+    #[serde(skip)]
     pub t: Vec<f64>,
+    #[serde(skip)]
     pub q: Vec<Vec<f64>>,
     pub njs: Vec<f64>,
     pub sparc: Vec<f64>,

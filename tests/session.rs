@@ -1,0 +1,191 @@
+//! The therapy session end to end: the README's main command (`agree_launch` with no file runs
+//! launch_scripts/therapy_session.launch.yaml), shortened to two scheduled exercises. Everything
+//! is checked from the session bag, not from what the session node says about itself: five
+//! demonstrations, the learned trajectory within 1 s of the last one's end, a step on the ladder,
+//! and every impedance command inside the patient's range and the device's limits. The bag also
+//! opens in rosbags and mcap_ros2 (skipped without them).
+
+use agree_bag::{BagReader, Filter};
+use agree_model::ArmModel;
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ImpedanceCommand, LearnedTrajectory,
+    PatientProfile,
+};
+use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
+use std::collections::BTreeMap;
+use std::process::Command;
+use std::time::Duration;
+
+fn decode_all<M: agree_msgs::RosMessage>(bag: &BagReader, topic: &str) -> Vec<(u64, M)> {
+    bag.messages(&Filter {
+        topics: vec![topic.to_string()],
+        ..Filter::default()
+    })
+    .unwrap()
+    .into_iter()
+    .map(|m| {
+        let msg = agree_msgs::decode::<M>(&m.data)
+            .unwrap_or_else(|e| panic!("{topic}: a message does not decode: {e:?}"));
+        (m.log_time, msg)
+    })
+    .collect()
+}
+
+#[test]
+fn a_shortened_therapy_session_runs_end_to_end() {
+    let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let mut c = node_command("agree_launch", 103);
+    c.current_dir(project_root())
+        .arg(format!("output:={}", out.display()))
+        .arg("scheduled_exercises:=2");
+    let run = Proc::spawn("agree_launch", c).wait(Duration::from_secs(170));
+    run.expect_success();
+    let bag_dir = out.join("bag");
+    let report = out.join("report/report.md");
+    assert!(
+        run.stdout.contains("therapy session completed")
+            && run
+                .stdout
+                .contains(&format!("bag:    {}", bag_dir.display()))
+            && run
+                .stdout
+                .contains(&format!("report: {}", report.display())),
+        "{}",
+        run.stdout
+    );
+
+    // The report: every part the user reads.
+    let md = std::fs::read_to_string(&report).unwrap();
+    for row in ["| hmm |", "| tep |", "| poly |"] {
+        assert!(md.contains(row), "{row} missing from the comparison:\n{md}");
+    }
+    for svg in ["demonstrations.svg", "ladder.svg", "tracking.svg"] {
+        let text = std::fs::read_to_string(out.join("report").join(svg)).unwrap();
+        assert!(text.contains("<svg") && text.contains("polyline"), "{svg}");
+    }
+    assert!(md.contains("0 outside"), "{md}");
+
+    let bag = BagReader::open(&bag_dir).unwrap();
+    // 1. Five demonstrations, recorded once.
+    let sets = decode_all::<DemonstrationSet>(&bag, "/agree/demonstrations");
+    assert_eq!(sets.len(), 1);
+    let set = &sets[0].1;
+    assert_eq!(set.demonstrations.len(), 5);
+    assert!(set
+        .demonstrations
+        .iter()
+        .all(|d| d.sample_time.len() > 1000));
+    let last_end_ns = set
+        .demonstrations
+        .iter()
+        .map(|d| d.header.stamp.to_nanos() + (d.sample_time.last().unwrap() * 1e9).round() as i64)
+        .max()
+        .unwrap();
+
+    // 2. The learned trajectory, published (and received) within 1 s of that end.
+    let learned = decode_all::<LearnedTrajectory>(&bag, "/agree/learned_trajectory");
+    assert_eq!(learned.len(), 1);
+    let (received, l) = &learned[0];
+    let published_after = (l.header.stamp.to_nanos() - last_end_ns) as f64 * 1e-9;
+    let received_after = (*received as i64 - last_end_ns) as f64 * 1e-9;
+    assert!(
+        published_after > 0.0 && published_after < 1.0 && received_after < 1.0,
+        "learned {published_after:.3} s (received {received_after:.3} s) after the last demonstration"
+    );
+    assert_eq!(l.method, "hmm");
+
+    // 3. The ladder moved: the targets offered after outcomes change level.
+    let levels: Vec<u32> = decode_all::<ExerciseTarget>(&bag, "/agree/exercise_target")
+        .iter()
+        .map(|(_, t)| t.level)
+        .collect();
+    let steps = levels.windows(2).filter(|w| w[0] != w[1]).count();
+    assert!(steps >= 1, "levels over the session: {levels:?}");
+    let outcomes = decode_all::<ExerciseOutcome>(&bag, "/agree/exercise_outcome");
+    assert_eq!(
+        outcomes.len(),
+        3,
+        "the learned exercise and two scheduled ones"
+    );
+    assert_eq!(outcomes[0].1.exercise, set.exercise);
+    assert!(outcomes
+        .iter()
+        .all(|(_, o)| o.result == ExerciseOutcome::RESULT_COMPLETED
+            || o.result == ExerciseOutcome::RESULT_ABORTED_TORQUE));
+
+    // 4. Every impedance command inside the patient's range (the profile in force when it was
+    // sent) and the device's software limits.
+    let device = ArmModel::from_defaults().limits;
+    let mut profiles = decode_all::<PatientProfile>(&bag, "/agree/patient_profile").into_iter();
+    let mut profile: Option<(u64, PatientProfile)> = profiles.next();
+    let mut next_profile = profiles.next();
+    let commands = decode_all::<ImpedanceCommand>(&bag, "/agree/impedance_command");
+    assert!(commands.len() > 5000, "{} commands", commands.len());
+    for (k, (t, cmd)) in commands.iter().enumerate() {
+        while next_profile.as_ref().is_some_and(|(tp, _)| tp <= t) {
+            profile = next_profile.take();
+            next_profile = profiles.next();
+        }
+        let (tp, p) = profile
+            .as_ref()
+            .expect("a profile before the first command");
+        assert!(tp <= t, "command {k} before any profile");
+        assert_eq!(cmd.joint_names, p.joint_names);
+        for j in 0..cmd.position.len() {
+            let q = cmd.position[j];
+            assert!(
+                q >= p.min_position[j] && q <= p.max_position[j],
+                "command {k}: {} at {:.2} deg outside the patient's [{:.2}, {:.2}]",
+                cmd.joint_names[j],
+                q.to_degrees(),
+                p.min_position[j].to_degrees(),
+                p.max_position[j].to_degrees()
+            );
+            assert!(
+                q >= device.min[j] && q <= device.max[j],
+                "command {k}: device limits"
+            );
+            assert!(
+                cmd.velocity[j].abs() <= device.max_velocity[j],
+                "command {k}"
+            );
+        }
+    }
+
+    // The independent readers see the same bag.
+    match python_with("rosbags, mcap_ros2") {
+        Err(reason) => skip("session bag readers", &reason),
+        Ok(py) => {
+            let o = Command::new(py)
+                .arg(project_root().join("tests/python/check_bag.py"))
+                .args(["session", bag_dir.to_str().unwrap()])
+                .output()
+                .unwrap();
+            let stdout = String::from_utf8_lossy(&o.stdout);
+            assert!(
+                o.status.success(),
+                "{stdout}\n{}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+            let mut ours = BTreeMap::new();
+            for m in bag.messages(&Filter::default()).unwrap() {
+                *ours.entry(m.topic.to_string()).or_insert(0u64) += 1;
+            }
+            let theirs: BTreeMap<String, u64> =
+                serde_json::from_value(v["rosbags_counts"].clone()).unwrap();
+            assert_eq!(theirs, ours, "rosbags and agree_bag disagree");
+            let f = &v["facts"];
+            assert_eq!(f["demonstrations"][0].as_array().unwrap().len(), 5);
+            assert_eq!(f["levels"].as_array().unwrap().len(), levels.len());
+            assert_eq!(f["commands"].as_u64(), Some(commands.len() as u64));
+            assert_eq!(f["commands_outside"].as_u64(), Some(0));
+            assert_eq!(
+                f["learned_stamps"][0].as_i64(),
+                Some(l.header.stamp.to_nanos())
+            );
+        }
+    }
+    std::fs::remove_dir_all(&out).ok();
+}
