@@ -12,8 +12,12 @@
     demonstrations: 5            # repetitions the therapist demonstrates (the recorder's session.repetitions)
     play_learned: true           # play the learned exercise once before the scheduled ones
     scheduled_exercises: 4       # exercises from the scheduler's ladder after the learned one
-    rest_between_s: 1.0          # the patient rests this long between exercises
+    rest_between_s: 1.0          # the patient rests this long between exercises (>= 0.2 s)
     # Waits. A session that runs out of time writes its report anyway and exits non-zero.
-    timeout_s: 170.0             # the whole session
+    timeout_s: 170.0             # the whole session (raise it for many scheduled exercises)
+    exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration
     closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level
     comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files
+    # Safety: every impedance command is checked against the patient's range; on the first one
+    # outside it the session sends /agree/estop (and fails).
+    estop_on_violation: true

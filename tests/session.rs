@@ -11,6 +11,7 @@ use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, ImpedanceCommand, LearnedTrajectory,
     PatientProfile,
 };
+use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
 use std::collections::BTreeMap;
 use std::process::Command;
@@ -39,7 +40,8 @@ fn a_shortened_therapy_session_runs_end_to_end() {
     c.current_dir(project_root())
         .arg(format!("output:={}", out.display()))
         .arg("scheduled_exercises:=2");
-    let run = Proc::spawn("agree_launch", c).wait(Duration::from_secs(170));
+    // Longer than the session's own timeout (170 s), so a stuck session reports itself.
+    let run = Proc::spawn("agree_launch", c).wait(Duration::from_secs(200));
     run.expect_success();
     let bag_dir = out.join("bag");
     let report = out.join("report/report.md");
@@ -64,7 +66,10 @@ fn a_shortened_therapy_session_runs_end_to_end() {
         let text = std::fs::read_to_string(out.join("report").join(svg)).unwrap();
         assert!(text.contains("<svg") && text.contains("polyline"), "{svg}");
     }
-    assert!(md.contains("0 outside"), "{md}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report/session.json")).unwrap())
+            .unwrap();
+    assert!(summary["failure"].is_null(), "{summary}");
 
     let bag = BagReader::open(&bag_dir).unwrap();
     // 1. Five demonstrations, recorded once.
@@ -102,17 +107,34 @@ fn a_shortened_therapy_session_runs_end_to_end() {
         .collect();
     let steps = levels.windows(2).filter(|w| w[0] != w[1]).count();
     assert!(steps >= 1, "levels over the session: {levels:?}");
+    // The player played the learned exercise, then only what the session approved, each for
+    // the target offered before its approval; the easy first levels complete.
     let outcomes = decode_all::<ExerciseOutcome>(&bag, "/agree/exercise_outcome");
+    let approved = decode_all::<JointTrajectory>(&bag, "/agree/session/approved_trajectory");
+    assert_eq!(approved.len(), 2);
     assert_eq!(
         outcomes.len(),
         3,
         "the learned exercise and two scheduled ones"
     );
     assert_eq!(outcomes[0].1.exercise, set.exercise);
+    let targets = decode_all::<ExerciseTarget>(&bag, "/agree/exercise_target");
+    for (k, (t_approved, _)) in approved.iter().enumerate() {
+        let (_, offered) = targets
+            .iter()
+            .rev()
+            .find(|(t, _)| t <= t_approved)
+            .expect("a target before the approval");
+        let o = &outcomes[k + 1].1;
+        assert_eq!(
+            (o.exercise.as_str(), o.target_id),
+            (offered.exercise.as_str(), offered.target_id)
+        );
+        assert!(outcomes[k + 1].0 > *t_approved);
+    }
     assert!(outcomes
         .iter()
-        .all(|(_, o)| o.result == ExerciseOutcome::RESULT_COMPLETED
-            || o.result == ExerciseOutcome::RESULT_ABORTED_TORQUE));
+        .all(|(_, o)| o.result == ExerciseOutcome::RESULT_COMPLETED));
 
     // 4. Every impedance command inside the patient's range (the profile in force when it was
     // sent) and the device's software limits.
@@ -122,6 +144,16 @@ fn a_shortened_therapy_session_runs_end_to_end() {
     let mut next_profile = profiles.next();
     let commands = decode_all::<ImpedanceCommand>(&bag, "/agree/impedance_command");
     assert!(commands.len() > 5000, "{} commands", commands.len());
+    // The session's own check saw (nearly) all of them, none outside, none unchecked.
+    let checked = &summary["commands"];
+    assert_eq!(
+        (checked["outside"].as_u64(), checked["unchecked"].as_u64()),
+        (Some(0), Some(0))
+    );
+    assert!(
+        checked["commands"].as_u64().unwrap() as f64 >= 0.99 * commands.len() as f64,
+        "{checked}"
+    );
     for (k, (t, cmd)) in commands.iter().enumerate() {
         while next_profile.as_ref().is_some_and(|(tp, _)| tp <= t) {
             profile = next_profile.take();
@@ -177,8 +209,20 @@ fn a_shortened_therapy_session_runs_end_to_end() {
                 serde_json::from_value(v["rosbags_counts"].clone()).unwrap();
             assert_eq!(theirs, ours, "rosbags and agree_bag disagree");
             let f = &v["facts"];
-            assert_eq!(f["demonstrations"][0].as_array().unwrap().len(), 5);
-            assert_eq!(f["levels"].as_array().unwrap().len(), levels.len());
+            let ends: Vec<i64> = set
+                .demonstrations
+                .iter()
+                .map(|d| {
+                    d.header.stamp.to_nanos() + (d.sample_time.last().unwrap() * 1e9).round() as i64
+                })
+                .collect();
+            assert_eq!(f["demonstrations"][0], serde_json::json!(ends));
+            assert_eq!(f["levels"], serde_json::json!(levels));
+            let ours: Vec<serde_json::Value> = outcomes
+                .iter()
+                .map(|(_, o)| serde_json::json!([o.exercise, o.target_id, o.result]))
+                .collect();
+            assert_eq!(f["outcomes"], serde_json::json!(ours));
             assert_eq!(f["commands"].as_u64(), Some(commands.len() as u64));
             assert_eq!(f["commands_outside"].as_u64(), Some(0));
             assert_eq!(

@@ -85,16 +85,18 @@ def session(bag: Path) -> int:
             elif conn.topic == "/agree/exercise_target":
                 facts["levels"].append(int(msg.level))
             elif conn.topic == "/agree/exercise_outcome":
-                facts["outcomes"].append(int(msg.result))
+                facts["outcomes"].append([msg.exercise, int(msg.target_id), int(msg.result)])
             elif conn.topic == "/agree/patient_profile":
                 profile = msg
             elif conn.topic == "/agree/impedance_command":
                 facts["commands"] += 1
                 inside = profile is not None
+                names = list(profile.joint_names) if profile is not None else []
                 for name, q in zip(msg.joint_names, msg.position):
-                    if not inside:
+                    if not inside or name not in names:
+                        inside = False
                         break
-                    k = list(profile.joint_names).index(name)
+                    k = names.index(name)
                     inside = profile.min_position[k] <= q <= profile.max_position[k]
                 if not inside:
                     facts["commands_outside"] += 1

@@ -85,7 +85,11 @@ fn write_outputs(
     let mut outcomes = vec![published];
     for m in Method::ALL {
         if m != p.method() {
-            outcomes.push(learn_set(p, demos, m)?);
+            // One method failing leaves the others' comparison.
+            match learn_set(p, demos, m) {
+                Ok(o) => outcomes.push(o),
+                Err(e) => tracing::warn!("{}: {} not compared: {e}", set.exercise, m.name()),
+            }
         }
     }
     // The comparison lists the methods in their usual order whichever was published.

@@ -23,7 +23,7 @@ pub enum Phase {
 impl Phase {
     pub fn name(self) -> &'static str {
         match self {
-            Phase::Teaching => "teaching (5 demonstrations in transparent mode)",
+            Phase::Teaching => "teaching (demonstrations in transparent mode)",
             Phase::Learning => "learning",
             Phase::LearnedExercise => "learned exercise",
             Phase::Scheduled => "scheduled exercises",
@@ -58,6 +58,8 @@ pub enum Action {
 struct InFlight {
     target: ExerciseTarget,
     approved_s: f64,
+    /// The plan's own duration, s: the outcome is due after it (and the player's soft start).
+    duration_s: f64,
 }
 
 pub struct Conductor {
@@ -73,6 +75,11 @@ pub struct Conductor {
     learned_started_s: Option<f64>,
     rest_until_s: f64,
     scheduled_done: u32,
+    /// Stamp of the last plan approved: the same plan delivered again is not played twice.
+    last_approved_ns: Option<i64>,
+    /// Stamp of the last scheduled exercise's target: the first later target is where its
+    /// outcome moved the patient.
+    last_played_target_ns: Option<i64>,
     closing_since_s: f64,
     comparison_ready: bool,
     /// Messages that arrived before the phase they belong to (topics are not ordered with
@@ -101,6 +108,8 @@ impl Conductor {
             learned_started_s: None,
             rest_until_s: 0.0,
             scheduled_done: 0,
+            last_approved_ns: None,
+            last_played_target_ns: None,
             closing_since_s: 0.0,
             comparison_ready: false,
             pending: Vec::new(),
@@ -216,21 +225,14 @@ impl Conductor {
                     level_count: t.level_count,
                     target_id: t.target_id,
                 });
-                // The target after an outcome is where that outcome moved the patient.
-                if let Some(last) = self
-                    .log
-                    .exercises
-                    .iter_mut()
-                    .rev()
-                    .find(|e| e.kind == "scheduled")
-                {
-                    if last.level_after.is_none() && last.ended_s <= now_s {
-                        last.level_after = Some(t.level);
-                    }
-                }
                 self.target = Some(t);
+                self.note_level_after();
             }
             Input::Planned(p) => {
+                let stamp = p.header.stamp.to_nanos();
+                if self.last_approved_ns.is_some_and(|a| stamp <= a) {
+                    return Vec::new();
+                }
                 self.plan = (!p.points.is_empty()).then_some(p);
             }
             Input::Profile(p) => {
@@ -278,6 +280,9 @@ impl Conductor {
                     now_s,
                     &o,
                 ));
+                self.last_played_target_ns = Some(f.target.header.stamp.to_nanos());
+                // The scheduler's answer may have come first (another topic).
+                self.note_level_after();
                 self.scheduled_done += 1;
                 self.rest_until_s = now_s + self.script.rest_between_s;
                 if self.scheduled_done >= self.script.scheduled_exercises {
@@ -304,6 +309,18 @@ impl Conductor {
             );
             return self.finish(now_s, Some(why));
         }
+        if let Some(f) = &self.in_flight {
+            let due = f.approved_s + f.duration_s + self.script.exercise_timeout_s;
+            if now_s > due {
+                let why = format!(
+                    "no outcome for target {} {:.0} s after its approval (a {:.1} s plan)",
+                    f.target.target_id,
+                    now_s - f.approved_s,
+                    f.duration_s
+                );
+                return self.finish(now_s, Some(why));
+            }
+        }
         match self.phase {
             Phase::Scheduled if self.in_flight.is_none() && now_s >= self.rest_until_s => {
                 let (Some(t), Some(p)) = (&self.target, &self.plan) else {
@@ -313,6 +330,11 @@ impl Conductor {
                     return Vec::new();
                 }
                 let plan = self.plan.take().expect("checked");
+                self.last_approved_ns = Some(plan.header.stamp.to_nanos());
+                let duration_s = plan
+                    .points
+                    .last()
+                    .map_or(0.0, |p| p.time_from_start.to_secs_f64());
                 tracing::info!(
                     "session: exercise {} of {}: target {} (level {} of {})",
                     self.scheduled_done + 1,
@@ -324,6 +346,7 @@ impl Conductor {
                 self.in_flight = Some(InFlight {
                     target: t.clone(),
                     approved_s: now_s,
+                    duration_s,
                 });
                 vec![Action::Approve(plan)]
             }
@@ -339,11 +362,33 @@ impl Conductor {
                     if !self.comparison_ready {
                         tracing::warn!("session: the learner's comparison did not arrive");
                     }
-                    return self.finish(now_s, None);
+                    let moved = self
+                        .log
+                        .exercises
+                        .iter()
+                        .any(|e| e.result != ExerciseOutcome::RESULT_REJECTED);
+                    let failure = (!self.log.exercises.is_empty() && !moved)
+                        .then(|| "every exercise was rejected: nothing moved".to_string());
+                    return self.finish(now_s, failure);
                 }
                 Vec::new()
             }
             _ => Vec::new(),
+        }
+    }
+
+    /// The level of the first target stamped after the last played one, on that exercise.
+    fn note_level_after(&mut self) {
+        let (Some(played), Some(t)) = (self.last_played_target_ns, &self.target) else {
+            return;
+        };
+        if t.header.stamp.to_nanos() <= played {
+            return;
+        }
+        if let Some(last) = self.log.exercises.last_mut() {
+            if last.kind == "scheduled" && last.level_after.is_none() {
+                last.level_after = Some(t.level);
+            }
         }
     }
 
@@ -531,6 +576,46 @@ mod tests {
         assert!(f.contains("learning") && f.contains("0 of 1"), "{f}");
         // Nothing happens after the end.
         assert!(c.on_input(Input::Learned(learned(22.0)), 172.0).is_empty());
+    }
+
+    #[test]
+    fn a_plan_is_approved_once_and_a_missing_outcome_ends_the_session() {
+        let mut c = Conductor::new(script(3), T0);
+        c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
+        c.on_input(Input::Planned(plan(2.0)), 2.0);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        c.on_input(Input::Outcome(outcome("reach_table", 0, 0)), 27.0);
+        assert!(matches!(c.tick(28.0)[..], [Action::Approve(_)]));
+        // The scheduler answers before the outcome arrives (another topic).
+        c.on_input(Input::Target(target(31.0, 9, 1)), 31.0);
+        c.on_input(Input::Outcome(outcome("reach_target", 7, 0)), 31.1);
+        assert_eq!(c.log.exercises[1].level_after, Some(1));
+        // The played plan delivered again is not played twice.
+        c.on_input(Input::Planned(plan(2.0)), 31.2);
+        assert!(c.tick(33.0).is_empty());
+        let a = c.on_input(Input::Planned(plan(31.0)), 33.0);
+        assert!(matches!(a[..], [Action::Approve(_)]));
+        // No outcome: the session ends when it is overdue, naming the target.
+        assert!(c.tick(60.0).is_empty());
+        assert_eq!(c.tick(63.2), vec![Action::Finish]);
+        assert!(c
+            .log
+            .failure
+            .as_deref()
+            .unwrap()
+            .contains("no outcome for target 9"));
+    }
+
+    #[test]
+    fn a_session_where_nothing_moved_fails() {
+        let mut c = Conductor::new(script(0), T0);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        let rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
+        c.on_input(Input::Outcome(rejected), 21.4);
+        c.on_input(Input::ComparisonReady, 22.0);
+        assert!(c.log.failure.as_deref().unwrap().contains("rejected"));
     }
 
     #[test]

@@ -30,6 +30,8 @@ pub struct SessionParams {
     pub timeout_s: f64,
     pub closing_wait_s: f64,
     pub comparison_wait_s: f64,
+    pub exercise_timeout_s: f64,
+    pub estop_on_violation: bool,
     pub model: agree_model::ModelParams,
     pub human: agree_model::HumanParams,
 }
@@ -44,6 +46,7 @@ impl SessionParams {
             timeout_s: self.timeout_s,
             closing_wait_s: self.closing_wait_s,
             comparison_wait_s: self.comparison_wait_s,
+            exercise_timeout_s: self.exercise_timeout_s,
         }
     }
 }
@@ -58,6 +61,7 @@ pub struct Script {
     pub timeout_s: f64,
     pub closing_wait_s: f64,
     pub comparison_wait_s: f64,
+    pub exercise_timeout_s: f64,
 }
 
 impl Default for Script {
@@ -70,6 +74,7 @@ impl Default for Script {
             timeout_s: 170.0,
             closing_wait_s: 3.0,
             comparison_wait_s: 30.0,
+            exercise_timeout_s: 30.0,
         }
     }
 }
@@ -88,8 +93,18 @@ impl NodeParams for SessionParams {
         if s.demonstrations == 0 {
             return Err(invalid("demonstrations", "must be at least 1".into()));
         }
+        // The player labels a plan with the latest target: the target must reach it first.
+        if !(s.rest_between_s.is_finite() && s.rest_between_s >= 0.2) {
+            return Err(invalid(
+                "rest_between_s",
+                format!(
+                    "{}: must be >= 0.2 (the player must see the target before its plan)",
+                    s.rest_between_s
+                ),
+            ));
+        }
         for (name, v) in [
-            ("rest_between_s", s.rest_between_s),
+            ("exercise_timeout_s", s.exercise_timeout_s),
             ("closing_wait_s", s.closing_wait_s),
             ("comparison_wait_s", s.comparison_wait_s),
         ] {

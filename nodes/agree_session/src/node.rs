@@ -8,9 +8,10 @@ use crate::config::SessionParams;
 use crate::record::{comparison_rows, CommandCheck, SessionLog};
 use crate::report::{write_report, Sources};
 use agree_msgs::agree_msgs::msg::PatientProfile;
+use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::topics::{
-    DEMONSTRATIONS, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, LEARNED_TRAJECTORY,
-    PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY,
+    DEMONSTRATIONS, ESTOP, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND,
+    LEARNED_TRAJECTORY, PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY,
 };
 use agree_runtime::{on_each, NodeConfig, RosNode};
 use std::path::{Path, PathBuf};
@@ -76,8 +77,13 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
     let p = config.params.clone();
     let approved = node.publisher(SESSION_APPROVED_TRAJECTORY)?;
+    let estop = node.publisher(ESTOP)?;
     let shutdown = node.shutdown();
     let clock = node.clock();
+    // Its timeouts and the learner's file times are wall-clock.
+    if clock.is_sim() {
+        anyhow::bail!("use_sim_time: the therapy session runs on system time");
+    }
     let (tx, rx) = mpsc::channel::<Input>();
     macro_rules! forward {
         ($topic:expr, $variant:ident) => {{
@@ -112,13 +118,26 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
         );
         let profile = profile.clone();
         let commands = commands.clone();
+        let estop_on_violation = p.estop_on_violation;
         on_each(
             node.subscription(IMPEDANCE_COMMAND)?,
             node.resolve(IMPEDANCE_COMMAND.name)?,
             shutdown.clone(),
             move |m, _| {
                 let p = profile.lock().expect("not poisoned");
-                commands.lock().expect("not poisoned").check(&m, p.as_ref());
+                let mut c = commands.lock().expect("not poisoned");
+                let before = c.outside;
+                c.check(&m, p.as_ref());
+                if before == 0 && c.outside > 0 {
+                    tracing::error!(
+                        "impedance command outside the patient's range: {}{}",
+                        c.first_violation.as_deref().unwrap_or("?"),
+                        if estop_on_violation { ": e-stop" } else { "" }
+                    );
+                    if estop_on_violation {
+                        let _ = estop.publish(Bool { data: true });
+                    }
+                }
                 true
             },
         );
@@ -144,6 +163,7 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
             let mut c = Conductor::new(p.script(), started_ns);
             let since = |c: &Conductor| c.since_start(clock.now().to_nanos());
             let mut comparison_svg = None;
+            let mut comparison_warned = false;
             let mut finished = false;
             while !finished && !worker_shutdown.is_requested() {
                 let input = rx.recv_timeout(Duration::from_millis(50));
@@ -172,13 +192,20 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                                 comparison_svg = Some(path.with_file_name("comparison.svg"));
                                 actions.extend(c.on_input(Input::ComparisonReady, now));
                             }
-                            Err(e) => tracing::warn!("{}: {e}", path.display()),
+                            Err(e) if !comparison_warned => {
+                                comparison_warned = true;
+                                tracing::warn!("{}: {e}", path.display());
+                            }
+                            Err(_) => {}
                         }
                     }
                 }
                 for a in actions {
                     match a {
-                        Action::Approve(plan) => {
+                        Action::Approve(mut plan) => {
+                            // Stamped at approval: a player started after the scheduler
+                            // published it would otherwise take it for an old one.
+                            plan.header.stamp = clock.now();
                             if let Err(e) = approved.publish(plan) {
                                 tracing::error!("approved trajectory: publish failed: {e:?}");
                             }
@@ -194,6 +221,19 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                 c.log.ended_s = now;
             }
             c.log.commands = commands.lock().expect("not poisoned").clone();
+            let checked = &c.log.commands;
+            if c.log.failure.is_none() {
+                if checked.outside > 0 {
+                    c.log.failure = Some(format!(
+                        "{} impedance command(s) outside the patient's range (first: {})",
+                        checked.outside,
+                        checked.first_violation.as_deref().unwrap_or("?")
+                    ));
+                } else if checked.commands > 0 && checked.unchecked == checked.commands {
+                    c.log.failure =
+                        Some("no impedance command could be checked against a profile".into());
+                }
+            }
             let dir = if p.report_dir.is_empty() {
                 PathBuf::from("therapy_session_report")
             } else {

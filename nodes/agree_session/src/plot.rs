@@ -195,7 +195,7 @@ pub fn tracking(path: &Path, log: &SessionLog) -> Result<(), String> {
         .map_err(err(path))?;
     chart
         .configure_mesh()
-        .x_desc("exercise (1 = the learned one)")
+        .x_desc("exercise (in the order played)")
         .y_desc("deg")
         .x_labels(n + 1)
         .x_label_formatter(&|x| format!("{}", x.floor() as usize + 1))

@@ -142,9 +142,9 @@ pub struct PhaseRecord {
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct CommandCheck {
     pub commands: u64,
-    /// Commands with a position outside the patient's range (or not checkable: no profile yet,
-    /// other joint names).
+    /// Commands with a position outside the patient's range.
     pub outside: u64,
+    /// Commands that could not be checked (no profile yet, a joint the profile does not name).
     pub unchecked: u64,
     /// Smallest distance of any commanded position from the range's ends, rad.
     pub min_margin: f64,

@@ -231,14 +231,21 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
         s,
         "{} impedance commands were checked against the patient's range: {} outside{}, {} not \
          checkable (no profile yet or other joints); the closest came {} deg to an end of the \
-         range.\n",
+         range (negative: past it).\n",
         c.commands,
         c.outside,
         c.first_violation
             .as_ref()
             .map_or(String::new(), |v| format!(" (first: {v})")),
         c.unchecked,
-        f(c.min_margin.to_degrees(), 2)
+        f(
+            if c.commands == 0 {
+                f64::NAN
+            } else {
+                c.min_margin.to_degrees()
+            },
+            2
+        )
     );
 
     let _ = writeln!(s, "## Timings\n");

@@ -20,17 +20,17 @@ impl CommandCheck {
             return;
         };
         let mut outside = None;
+        let mut unknown = false;
         for (name, &q) in cmd.joint_names.iter().zip(&cmd.position) {
-            let Some(k) = p.joint_names.iter().position(|n| n == name) else {
-                self.unchecked += 1;
-                return;
-            };
-            let (lo, hi) = match (p.min_position.get(k), p.max_position.get(k)) {
-                (Some(&lo), Some(&hi)) => (lo, hi),
-                _ => {
-                    self.unchecked += 1;
-                    return;
-                }
+            // A joint the profile does not name cannot be checked; the others still are.
+            let limits = p
+                .joint_names
+                .iter()
+                .position(|n| n == name)
+                .and_then(|k| Some((*p.min_position.get(k)?, *p.max_position.get(k)?)));
+            let Some((lo, hi)) = limits else {
+                unknown = true;
+                continue;
             };
             let margin = (q - lo).min(hi - q);
             // NaN fails every comparison: it counts as outside.
@@ -62,6 +62,8 @@ impl CommandCheck {
         if let Some(why) = outside {
             self.outside += 1;
             self.first_violation.get_or_insert(why);
+        } else if unknown {
+            self.unchecked += 1;
         }
     }
 }
@@ -113,5 +115,8 @@ mod tests {
         c.check(&cmd(&["a", "b"], &[0.0, 1.0]), None);
         c.check(&cmd(&["x", "b"], &[0.0, 1.0]), Some(&profile()));
         assert_eq!((c.commands, c.unchecked, c.outside), (2, 2, 0));
+        // An unknown joint does not hide a known one out of range.
+        c.check(&cmd(&["x", "b"], &[0.0, 3.0]), Some(&profile()));
+        assert_eq!((c.unchecked, c.outside), (2, 1));
     }
 }
