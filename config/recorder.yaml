@@ -22,4 +22,5 @@
       still_s: 0.6              # and below stop_speed this long to end (longer than a pause at a via posture)
       min_duration_s: 0.6       # shorter movements are not repetitions
       pre_roll_s: 0.1           # samples kept from before the detected start
+      return_deg: 0.0           # end only back within this of the start posture, every joint (0 = anywhere)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate

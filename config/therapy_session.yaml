@@ -20,9 +20,11 @@ agree_recorder:
   ros__parameters:
     session:
       repetitions: 5
-      # A repetition ends after 0.4 s below stop_speed (the therapist pauses at most 0.15 s at
-      # a via posture): the set goes out sooner, and the learned trajectory within 1 s.
-      still_s: 0.4
+      # A repetition ends after 0.3 s below stop_speed, but only back within 10 deg of where it
+      # started: the slow-down and pause at a via posture (up to about 0.55 s below stop_speed)
+      # cannot cut it in two, and the set goes out 0.3 s after the last one ends.
+      still_s: 0.3
+      return_deg: 10.0
 
 agree_hmm_learner:
   ros__parameters:

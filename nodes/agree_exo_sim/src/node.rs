@@ -225,5 +225,12 @@ fn log_event(e: &SimEvent) {
         SimEvent::DemonstrationFinished { exercise } => {
             tracing::info!("virtual therapist: {exercise} finished")
         }
+        SimEvent::DemonstrationAbandoned {
+            exercise,
+            repetition,
+        } => tracing::warn!(
+            "virtual therapist: let go of {exercise}{}: the device left transparent mode",
+            repetition.map_or(String::new(), |r| format!(" in repetition {r}"))
+        ),
     }
 }

@@ -34,6 +34,11 @@ pub enum SimEvent {
     DemonstrationFinished {
         exercise: String,
     },
+    /// The device left transparent mode during a demonstration: the therapist let go.
+    DemonstrationAbandoned {
+        exercise: String,
+        repetition: Option<usize>,
+    },
 }
 
 pub struct Simulation {
@@ -50,6 +55,8 @@ pub struct Simulation {
     time: f64,
     rest: Vec<f64>,
     demo: Option<(Demonstration, f64, Option<usize>)>,
+    /// The device has been in transparent mode during the current demonstration.
+    demo_in_transparent: bool,
     events: Vec<SimEvent>,
     human_torque: Vec<f64>,
 }
@@ -104,6 +111,7 @@ impl Simulation {
             time: 0.0,
             rest: q0,
             demo: None,
+            demo_in_transparent: false,
             events: Vec::new(),
             human_torque: vec![0.0; p.model.joint_names.len()],
         })
@@ -146,6 +154,7 @@ impl Simulation {
             repetitions: reps,
         });
         self.demo = Some((d, self.time, None));
+        self.demo_in_transparent = false;
         Ok(&self.demo.as_ref().expect("just set").0)
     }
 
@@ -185,6 +194,20 @@ impl Simulation {
             .collect();
         let tau_motor = self.device.update(&position, &velocity, t);
 
+        // A therapist guides only a transparent device: once it takes over (impedance, hold,
+        // e-stop), they let go. Before the first transparent step the request may simply have
+        // arrived ahead of the mode command.
+        if self.demo.is_some() {
+            if self.device.mode() == Mode::Transparent {
+                self.demo_in_transparent = true;
+            } else if self.demo_in_transparent {
+                let (d, _, current) = self.demo.take().expect("checked");
+                self.events.push(SimEvent::DemonstrationAbandoned {
+                    exercise: d.exercise,
+                    repetition: current,
+                });
+            }
+        }
         // Humans act on the true state, not on the device's measurements.
         let (q, qd) = (self.plant.q.clone(), self.plant.qd.clone());
         self.human_torque = match &mut self.demo {
@@ -238,5 +261,57 @@ impl Simulation {
             velocity,
             effort,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::params::{ExoSimParams, NODE_INFO};
+    use agree_msgs::agree_msgs::msg::ModeCommand;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_therapist_lets_go_when_the_device_takes_over() {
+        let p = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"])
+            .unwrap()
+            .params;
+        let mut sim = Simulation::new(&p).unwrap();
+        sim.start_demonstration("reach_table", 3).unwrap();
+        // Asked while still in hold: the demonstration waits for transparent mode.
+        for _ in 0..10 {
+            sim.step();
+        }
+        assert!(sim.demonstrating());
+        let q = sim.plant.q.clone();
+        sim.device
+            .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, sim.time)
+            .unwrap();
+        for _ in 0..3000 {
+            sim.step();
+        }
+        assert!(sim.demonstrating());
+        let q = sim.plant.q.clone();
+        sim.device
+            .request_mode(ModeCommand::MODE_HOLD, "test", &q, sim.time)
+            .unwrap();
+        sim.step();
+        assert!(!sim.demonstrating());
+        let events = sim.take_events();
+        assert!(
+            events.iter().any(|e| matches!(
+                e,
+                SimEvent::DemonstrationAbandoned { exercise, repetition: Some(1) }
+                    if exercise == "reach_table"
+            )),
+            "{events:?}"
+        );
+        // The arm is left to the device: no human torque.
+        sim.step();
+        assert!(
+            sim.human_torque().iter().all(|t| t.abs() < 1e-6),
+            "{:?}",
+            sim.human_torque()
+        );
     }
 }

@@ -33,6 +33,7 @@ pub struct SessionParams {
     pub still_s: f64,
     pub min_duration_s: f64,
     pub pre_roll_s: f64,
+    pub return_deg: f64,
     pub ask_simulator: bool,
 }
 
@@ -45,6 +46,7 @@ impl SessionParams {
             still_s: self.still_s,
             min_duration_s: self.min_duration_s,
             pre_roll_s: self.pre_roll_s,
+            return_tolerance: self.return_deg.to_radians(),
         }
     }
 }

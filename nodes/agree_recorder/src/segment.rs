@@ -13,6 +13,9 @@ pub struct SegmentParams {
     pub still_s: f64,
     pub min_duration_s: f64,
     pub pre_roll_s: f64,
+    /// A repetition ends only back within this of its first posture (every joint), rad;
+    /// 0 = anywhere. A pause at a via posture then cannot end it, however long.
+    pub return_tolerance: f64,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -103,6 +106,20 @@ impl Segmenter {
         }
     }
 
+    /// Whether `q` is back near the first posture of the repetition being recorded.
+    fn returned(&self, q: &[f64]) -> bool {
+        if self.p.return_tolerance <= 0.0 {
+            return true;
+        }
+        let Some((_, first)) = self.buffer.iter().find(|(t, _)| *t >= self.start) else {
+            return true;
+        };
+        first
+            .iter()
+            .zip(q)
+            .all(|(a, b)| (a - b).abs() <= self.p.return_tolerance)
+    }
+
     /// One sample: time (s), positions (rad), velocities (rad/s).
     pub fn push(&mut self, t: f64, q: &[f64], qd: &[f64]) -> Option<Repetition> {
         let speed = qd.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -126,7 +143,9 @@ impl Segmenter {
             State::Arming(since) if t - since >= self.p.start_hold_s => self.begin(since),
             State::Moving if speed < self.p.stop_speed => self.state = State::Settling(t),
             State::Settling(_) if speed >= self.p.stop_speed => self.state = State::Moving,
-            State::Settling(since) if t - since >= self.p.still_s => return self.end(since),
+            State::Settling(since) if t - since >= self.p.still_s && self.returned(q) => {
+                return self.end(since)
+            }
             _ => {}
         }
         None
@@ -145,6 +164,7 @@ mod tests {
             still_s: 0.35,
             min_duration_s: 0.6,
             pre_roll_s: 0.1,
+            return_tolerance: 0.0,
         }
     }
 
@@ -198,6 +218,25 @@ mod tests {
             assert!((r.duration() - d).abs() < 0.4, "{} vs {d}", r.duration());
             assert_eq!(r.time[0], 0.0);
         }
+    }
+
+    #[test]
+    fn with_a_return_tolerance_a_pause_at_the_far_posture_does_not_cut_a_repetition() {
+        // Out by 1 rad, a pause there (2.8 s: feed rests 1 s around each move), back.
+        let moves = [(1.5, 1.0), (0.8, 0.0), (1.5, -1.0)];
+        let mut s = Segmenter::new(params());
+        assert_eq!(feed(&mut s, &moves, 1.0).len(), 2);
+        let mut s = Segmenter::new(SegmentParams {
+            return_tolerance: 10f64.to_radians(),
+            ..params()
+        });
+        let reps = feed(&mut s, &moves, 1.0);
+        assert_eq!(reps.len(), 1);
+        assert!(
+            (reps[0].duration() - 5.8).abs() < 0.4,
+            "{}",
+            reps[0].duration()
+        );
     }
 
     #[test]
