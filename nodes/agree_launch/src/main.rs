@@ -4,6 +4,7 @@ use agree_launch::{default_launch, launch_file, supervisor};
 use anyhow::Context;
 use clap::Parser;
 use std::collections::BTreeMap;
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -57,9 +58,13 @@ fn run() -> anyhow::Result<i32> {
     let text = std::fs::read_to_string(&path)
         .with_context(|| format!("cannot read launch file {}", path.display()))?;
     let desc = launch_file::parse(&text, &path, &overrides, &|k| std::env::var(k).ok())?;
+    // Listings go through `writeln!`: a closed pipe (`| head`) ends them quietly.
+    let mut out = std::io::stdout().lock();
     if cli.show_args {
         for (k, v) in &desc.args {
-            println!("{k}:={v}");
+            if writeln!(out, "{k}:={v}").is_err() {
+                break;
+            }
         }
         return Ok(0);
     }
@@ -69,14 +74,18 @@ fn run() -> anyhow::Result<i32> {
         for (i, n) in desc.nodes.iter().enumerate() {
             let exe = supervisor::resolve_executable(&n.exec, own_dir.as_deref())
                 .map_err(anyhow::Error::msg)?;
-            println!(
+            let line = format!(
                 "{} {}",
                 exe.display(),
                 supervisor::command_args(n, i, &dir)?.join(" ")
             );
+            if writeln!(out, "{line}").is_err() {
+                break;
+            }
         }
         return Ok(0);
     }
+    drop(out);
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
