@@ -43,12 +43,15 @@ fn main() {
 
     let mut items: Vec<Item> = Vec::new();
     for (package, dir) in &package_dirs {
+        // A missing path counts as changed on every build (and rebuilt the whole workspace):
+        // the package directory is watched for a `srv/` that appears, existing ones directly.
+        println!("cargo:rerun-if-changed={}", dir.display());
         for sub in ["msg", "srv"] {
             let d = dir.join(sub);
-            println!("cargo:rerun-if-changed={}", d.display());
             if !d.is_dir() {
                 continue;
             }
+            println!("cargo:rerun-if-changed={}", d.display());
             for file in sorted_dir(&d) {
                 println!("cargo:rerun-if-changed={}", file.display());
                 let ext = file.extension().and_then(|e| e.to_str()).unwrap_or("");
