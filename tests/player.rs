@@ -3,7 +3,7 @@
 //! holds; every command it sent was inside the limits), and a resisting patient.
 
 use agree_bag::{BagReader, Filter};
-use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
 use agree_system_tests::{bin, node_command, project_root, run, Proc};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -82,6 +82,21 @@ fn outcome(o: &agree_system_tests::ProcOutput) -> Value {
         .find(|l| l.starts_with('{'))
         .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
     serde_json::from_str(line).unwrap()
+}
+
+/// The next outcome on `s`, within 30 s.
+async fn next_outcome<S, I, E>(s: &mut S) -> ExerciseOutcome
+where
+    S: futures::Stream<Item = Result<(ExerciseOutcome, I), E>> + Unpin,
+    E: std::fmt::Debug,
+{
+    use futures::StreamExt;
+    tokio::time::timeout(Duration::from_secs(30), s.next())
+        .await
+        .expect("an outcome in time")
+        .expect("the stream goes on")
+        .expect("an outcome reads")
+        .0
 }
 
 #[test]
@@ -302,7 +317,6 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     use agree_runtime::topics::{
         EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
     };
-    use futures::StreamExt;
     let domain = 102;
     let mut config =
         agree_runtime::NodeConfig::<agree_runtime::NoParams>::from_args(&INFO, ["test_scheduler"])
@@ -373,12 +387,7 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     targets.publish(target(7)).unwrap();
     tokio::time::sleep(Duration::from_millis(300)).await;
     plans.publish(plan(80.0)).unwrap();
-    let o: ExerciseOutcome = tokio::time::timeout(Duration::from_secs(30), s.next())
-        .await
-        .expect("an outcome in time")
-        .unwrap()
-        .unwrap()
-        .0;
+    let o = next_outcome(&mut s).await;
     assert_eq!(o.result, ExerciseOutcome::RESULT_COMPLETED, "{o:?}");
     assert_eq!(
         (o.target_id, o.patient_id.as_str(), o.exercise.as_str()),
@@ -393,12 +402,7 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     targets.publish(target(8)).unwrap();
     tokio::time::sleep(Duration::from_millis(300)).await;
     plans.publish(plan(110.0)).unwrap();
-    let o: ExerciseOutcome = tokio::time::timeout(Duration::from_secs(30), s.next())
-        .await
-        .expect("an outcome in time")
-        .unwrap()
-        .unwrap()
-        .0;
+    let o = next_outcome(&mut s).await;
     assert_eq!(o.result, ExerciseOutcome::RESULT_REJECTED, "{o:?}");
     assert_eq!(o.target_id, 8);
     assert!(o.reason.contains("elbow_flexion"), "{}", o.reason);

@@ -7,6 +7,7 @@
 
 pub mod cdr;
 pub mod msgdef;
+mod outcome;
 #[doc(hidden)]
 pub mod testgen;
 mod time;

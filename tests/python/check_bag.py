@@ -24,21 +24,27 @@ def joint_state_dict(m):
             "effort": [float(x) for x in m.effort]}
 
 
+def register_bag_types(reader, store):
+    """The suite's own types, registered from the schemas stored in the bag."""
+    from rosbags.typesys import get_types_from_msg
+
+    types = {}
+    for c in reader.connections:
+        if c.msgtype not in store.types and c.msgdef is not None:
+            types.update(get_types_from_msg(c.msgdef.data, c.msgtype))
+    store.register(types)
+
+
 def verify(bag: Path, expected_file: Path) -> int:
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_typestore
     from mcap_ros2.reader import read_ros2_messages
 
     expected = json.loads(expected_file.read_text())
     store = get_typestore(Stores.ROS2_JAZZY)
     counts, joint_states = {}, []
     with Reader(bag) as reader:
-        # The suite's own types are registered from the schemas stored in the bag.
-        types = {}
-        for c in reader.connections:
-            if c.msgtype not in store.types and c.msgdef is not None:
-                types.update(get_types_from_msg(c.msgdef.data, c.msgtype))
-        store.register(types)
+        register_bag_types(reader, store)
         for conn, _t, raw in reader.messages():
             msg = store.deserialize_cdr(raw, conn.msgtype)
             counts[conn.topic] = counts.get(conn.topic, 0) + 1
@@ -59,7 +65,7 @@ def verify(bag: Path, expected_file: Path) -> int:
 
 def session(bag: Path) -> int:
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+    from rosbags.typesys import Stores, get_typestore
     from mcap_ros2.reader import read_ros2_messages
 
     store = get_typestore(Stores.ROS2_JAZZY)
@@ -68,11 +74,7 @@ def session(bag: Path) -> int:
     profile = None
     ns = lambda st: int(st.sec) * 10**9 + int(st.nanosec)
     with Reader(bag) as reader:
-        types = {}
-        for c in reader.connections:
-            if c.msgtype not in store.types and c.msgdef is not None:
-                types.update(get_types_from_msg(c.msgdef.data, c.msgtype))
-        store.register(types)
+        register_bag_types(reader, store)
         for conn, _t, raw in reader.messages():
             msg = store.deserialize_cdr(raw, conn.msgtype)
             counts[conn.topic] = counts.get(conn.topic, 0) + 1

@@ -3,7 +3,7 @@
 //! completed, non-zero with the reason when it was rejected or aborted.
 
 use agree_impedance_player::config::{PlayerParams, NODE_INFO};
-use agree_impedance_player::node::{result_name, run_node};
+use agree_impedance_player::node::run_node;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use agree_runtime::NodeConfig;
 use std::process::ExitCode;
@@ -49,7 +49,7 @@ fn run_main() -> anyhow::Result<()> {
     println!(
         "{}",
         serde_json::json!({
-            "result": result_name(o.result),
+            "result": ExerciseOutcome::result_name(o.result),
             "reason": o.reason,
             "duration_s": o.duration.to_secs_f64(),
             "rms_tracking_error_deg": rms,
@@ -62,6 +62,10 @@ fn run_main() -> anyhow::Result<()> {
     if o.result == ExerciseOutcome::RESULT_COMPLETED {
         Ok(())
     } else {
-        anyhow::bail!("{file}: {}: {}", result_name(o.result), o.reason)
+        anyhow::bail!(
+            "{file}: {}: {}",
+            ExerciseOutcome::result_name(o.result),
+            o.reason
+        )
     }
 }

@@ -327,7 +327,7 @@ fn play(
         "{}: {} in {:.2} s; RMS tracking error [{}] deg, peak interaction torque {:.2} N m, \
          late cycles {} of {}{}",
         job.origin,
-        result_name(result),
+        ExerciseOutcome::result_name(result),
         start.elapsed().as_secs_f64(),
         rms_deg.join(", "),
         out.peak_interaction_torque,
@@ -340,17 +340,6 @@ fn play(
         }
     );
     finish(out)
-}
-
-pub fn result_name(r: u8) -> &'static str {
-    match r {
-        ExerciseOutcome::RESULT_COMPLETED => "completed",
-        ExerciseOutcome::RESULT_REJECTED => "rejected",
-        ExerciseOutcome::RESULT_ABORTED_TRACKING => "aborted (tracking)",
-        ExerciseOutcome::RESULT_ABORTED_TORQUE => "aborted (torque)",
-        ExerciseOutcome::RESULT_ESTOP => "e-stop",
-        _ => "cancelled",
-    }
 }
 
 /// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its

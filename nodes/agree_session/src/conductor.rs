@@ -4,7 +4,7 @@
 //! the player only plays what the conductor forwards) and when the session is over.
 
 use crate::config::Script;
-use crate::record::{ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord};
+use crate::record::{rel, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord};
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
 };
@@ -85,10 +85,6 @@ pub struct Conductor {
     /// Messages that arrived before the phase they belong to (topics are not ordered with
     /// each other: the player may reject a learned trajectory before the conductor sees it).
     pending: Vec<Input>,
-}
-
-fn rel(stamp_ns: i64, start_ns: i64) -> f64 {
-    (stamp_ns - start_ns) as f64 * 1e-9
 }
 
 impl Conductor {

@@ -172,7 +172,8 @@ pub struct SessionLog {
     pub failure: Option<String>,
 }
 
-fn rel(stamp_ns: i64, start_ns: i64) -> f64 {
+/// Seconds from `start_ns` to `stamp_ns`.
+pub(crate) fn rel(stamp_ns: i64, start_ns: i64) -> f64 {
     (stamp_ns - start_ns) as f64 * 1e-9
 }
 

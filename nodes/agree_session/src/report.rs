@@ -26,27 +26,6 @@ pub struct Sources {
     pub comparison_svg: Option<PathBuf>,
 }
 
-pub fn result_name(r: u8) -> &'static str {
-    match r {
-        ExerciseOutcome::RESULT_COMPLETED => "completed",
-        ExerciseOutcome::RESULT_REJECTED => "rejected",
-        ExerciseOutcome::RESULT_ABORTED_TRACKING => "aborted (tracking)",
-        ExerciseOutcome::RESULT_ABORTED_TORQUE => "aborted (torque)",
-        ExerciseOutcome::RESULT_ESTOP => "e-stop",
-        ExerciseOutcome::RESULT_CANCELLED => "cancelled",
-        _ => "unknown",
-    }
-}
-
-pub fn behaviour_name(b: u8) -> &'static str {
-    match b {
-        ExerciseOutcome::PATIENT_PASSIVE => "passive",
-        ExerciseOutcome::PATIENT_FOLLOWED => "followed",
-        ExerciseOutcome::PATIENT_RESISTED => "resisted",
-        _ => "unknown",
-    }
-}
-
 /// `x` with `p` decimals, or "n/a" for NaN.
 fn f(x: f64, p: usize) -> String {
     if x.is_finite() {
@@ -196,16 +175,20 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
             format!("{} ({} of {})", t.target_id, t.level, t.level_count)
         });
         let result = if e.reason.is_empty() {
-            result_name(e.result).to_string()
+            ExerciseOutcome::result_name(e.result).to_string()
         } else {
-            format!("{}: {}", result_name(e.result), e.reason.replace('|', "/"))
+            format!(
+                "{}: {}",
+                ExerciseOutcome::result_name(e.result),
+                e.reason.replace('|', "/")
+            )
         };
         let _ = writeln!(
             s,
             "| {} | {} | {target} | {result} | {} | {} | {} | {} | {} | {} | {} |",
             i + 1,
             e.exercise,
-            behaviour_name(e.patient_behaviour),
+            ExerciseOutcome::behaviour_name(e.patient_behaviour),
             f(e.duration_s, 2),
             degs(&e.rms_tracking_error),
             degs(&e.max_tracking_error),
