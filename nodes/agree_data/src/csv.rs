@@ -1,6 +1,6 @@
 //! Reading and writing the HuG-MP CSV layout, with errors that name the file, line and column.
 
-use crate::{DemoSet, Repetition};
+use crate::{DemoSet, Problem, Repetition};
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -32,17 +32,63 @@ impl Unit {
     }
 }
 
-/// Read a demonstration CSV file.
+/// Read a demonstration CSV file, refusing any sample that is not a clean measurement (a NaN or
+/// infinite value, a time that does not increase within its repetition).
 pub fn read_csv(path: &Path) -> Result<DemoSet, CsvError> {
-    let text = std::fs::read_to_string(path).map_err(|e| CsvError::Io {
-        file: path.display().to_string(),
-        message: e.to_string(),
-    })?;
-    read_csv_str(&text, &path.display().to_string())
+    read_csv_str(&read_text(path)?, &path.display().to_string())
 }
 
-/// Parse CSV text; `file` names it in errors.
+/// Read a demonstration CSV file as recorded: syntax is checked, values and times are not (NaN
+/// stretches and repeated or backwards times are kept, for a reader that screens repetitions).
+pub fn read_csv_raw(path: &Path) -> Result<DemoSet, CsvError> {
+    read_csv_str_raw(&read_text(path)?, &path.display().to_string())
+}
+
+/// Parse CSV text as [`read_csv`] does; `file` names it in errors.
 pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
+    let parsed = parse(text, file)?;
+    let Err(p) = parsed.set.check() else {
+        return Ok(parsed.set);
+    };
+    let line = parsed.lines[p.index][p.problem.sample()];
+    let message = match p.problem {
+        Problem::TimeNotFinite { value, .. } => format!("column t_s: `{value}` is not finite"),
+        Problem::NotFinite { joint, value, .. } => format!(
+            "column {}: `{value}` is not finite",
+            parsed.columns[joint + 2]
+        ),
+        Problem::TimeNotIncreasing { time, .. } => {
+            format!("t_s {time} does not increase within repetition {}", p.rep)
+        }
+    };
+    Err(CsvError::Format {
+        file: file.to_string(),
+        line,
+        message,
+    })
+}
+
+/// Parse CSV text as [`read_csv_raw`] does; `file` names it in errors.
+pub fn read_csv_str_raw(text: &str, file: &str) -> Result<DemoSet, CsvError> {
+    parse(text, file).map(|p| p.set)
+}
+
+fn read_text(path: &Path) -> Result<String, CsvError> {
+    std::fs::read_to_string(path).map_err(|e| CsvError::Io {
+        file: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// A parsed file with what errors found later need: header columns, and the line of every sample
+/// (`lines[repetition][sample]`, 1-based).
+struct Parsed {
+    set: DemoSet,
+    columns: Vec<String>,
+    lines: Vec<Vec<usize>>,
+}
+
+fn parse(text: &str, file: &str) -> Result<Parsed, CsvError> {
     let err = |line: usize, message: String| CsvError::Format {
         file: file.to_string(),
         line,
@@ -85,6 +131,7 @@ pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
         }
     }
     let mut reps: Vec<Repetition> = Vec::new();
+    let mut rep_lines: Vec<Vec<usize>> = Vec::new();
     for (i, line) in lines {
         let lineno = i + 1;
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -100,18 +147,13 @@ pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
                 format!("column rep: `{}` is not a whole number", fields[0]),
             )
         })?;
+        // `nan` and `inf` parse: they are data (a sensor dropout), left to the consumer.
         let t: f64 = fields[1].parse().map_err(|_| {
             err(
                 lineno,
                 format!("column t_s: `{}` is not a number", fields[1]),
             )
         })?;
-        if !t.is_finite() {
-            return Err(err(
-                lineno,
-                format!("column t_s: `{}` is not finite", fields[1]),
-            ));
-        }
         let mut row = Vec::with_capacity(joint_names.len());
         for (k, f) in fields[2..].iter().enumerate() {
             let v: f64 = f.parse().map_err(|_| {
@@ -120,24 +162,13 @@ pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
                     format!("column {}: `{f}` is not a number", cols[k + 2]),
                 )
             })?;
-            if !v.is_finite() {
-                return Err(err(
-                    lineno,
-                    format!("column {}: `{f}` is not finite", cols[k + 2]),
-                ));
-            }
             row.push(v * scale[k]);
         }
-        match reps.last_mut() {
-            Some(r) if r.rep == rep => {
-                if t <= *r.time.last().expect("non-empty") {
-                    return Err(err(
-                        lineno,
-                        format!("t_s {t} does not increase within repetition {rep}"),
-                    ));
-                }
+        match (reps.last_mut(), rep_lines.last_mut()) {
+            (Some(r), Some(l)) if r.rep == rep => {
                 r.time.push(t);
                 r.position.push(row);
+                l.push(lineno);
             }
             _ => {
                 if reps.iter().any(|r| r.rep == rep) {
@@ -151,15 +182,20 @@ pub fn read_csv_str(text: &str, file: &str) -> Result<DemoSet, CsvError> {
                     time: vec![t],
                     position: vec![row],
                 });
+                rep_lines.push(vec![lineno]);
             }
         }
     }
     if reps.is_empty() {
         return Err(err(2, "no samples after the header".into()));
     }
-    Ok(DemoSet {
-        joint_names,
-        repetitions: reps,
+    Ok(Parsed {
+        set: DemoSet {
+            joint_names,
+            repetitions: reps,
+        },
+        columns: cols.iter().map(|c| c.to_string()).collect(),
+        lines: rep_lines,
     })
 }
 
@@ -194,6 +230,38 @@ pub fn write_csv(set: &DemoSet, unit: Unit, path: &Path) -> Result<(), CsvError>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn raw_reading_keeps_what_a_screen_leaves_out() {
+        let text = "rep,t_s,a_deg\n1,0,1\n1,0.01,nan\n1,0.02,NaN\n2,0,1\n2,0,2\n2,-0.01,3\n3,0,1\n";
+        let s = read_csv_str_raw(text, "s.csv").unwrap();
+        assert_eq!(s.repetitions.len(), 3);
+        assert!(s.repetitions[0].position[2][0].is_nan());
+        assert_eq!(s.repetitions[1].time, [0.0, 0.0, -0.01]);
+        assert_eq!(
+            s.check().unwrap_err().to_string(),
+            "repetition 1, sample 1, joint 0: NaN is not finite"
+        );
+        assert_eq!(s.repetitions[0].time_problem(), None);
+        assert_eq!(
+            s.repetitions[1].time_problem(),
+            Some(Problem::TimeNotIncreasing {
+                sample: 1,
+                time: 0.0,
+                previous: 0.0
+            })
+        );
+        assert_eq!(s.repetitions[2].problem(), None);
+        // Syntax stays an error.
+        for (text, needle) in [
+            ("rep,t_s,a_deg\n1,0,x\n", "s.csv:2: column a_deg: `x`"),
+            ("rep,t_s,a_deg\n1,0\n", "2 fields"),
+            ("rep,t_s,a_deg\n1,0,1\n2,0,1\n1,0.1,1\n", "appears again"),
+        ] {
+            let e = read_csv_str_raw(text, "s.csv").unwrap_err().to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+        }
+    }
 
     const SAMPLE: &str = "rep,t_s,shoulder_abduction_deg,elbow_flexion_rad\n1,0.00,-20.0,0.5\n1,0.01,-20.5,0.6\n2,0.00,10.0,1.0\n";
 
@@ -241,6 +309,16 @@ mod tests {
             let e = read_csv_str(text, "s.csv").unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");
         }
+        // Data problems name the line of the sample, as syntax errors do.
+        let e = read_csv_str("rep,t_s,a_deg\n1,0,1\n\n1,0.01,inf\n", "s.csv").unwrap_err();
+        assert_eq!(e.to_string(), "s.csv:4: column a_deg: `inf` is not finite");
+        let e = read_csv_str("rep,t_s,a_deg\n1,0,1\n2,0,1\n2,nan,1\n", "s.csv").unwrap_err();
+        assert_eq!(e.to_string(), "s.csv:4: column t_s: `NaN` is not finite");
+        let e = read_csv_str("rep,t_s,a_deg\n1,0,1\n2,0,1\n2,0.02,1\n2,0.01,1\n", "s.csv");
+        assert_eq!(
+            e.unwrap_err().to_string(),
+            "s.csv:5: t_s 0.01 does not increase within repetition 2"
+        );
         assert!(read_csv(Path::new("/nonexistent.csv"))
             .unwrap_err()
             .to_string()
