@@ -24,8 +24,13 @@
       onset_fraction: 0.05    # Algorithm 1: a joint starts moving above 5 % of its peak speed
       shoulder_joints: [shoulder_abduction, shoulder_flexion]
       elbow_joint: elbow_flexion
-      knot_spacing_s: 0.02    # jerk minimization: quintic spline knots...
-      jerk_cutoff_hz: 2.0     # ...and the frequency the jerk penalty halves (TeP's cut-off)
+      # Jerk minimization: the least integrated squared jerk of a quintic spline that keeps
+      # the composed trajectory's end points at rest and stays within a band around it: the
+      # demonstrations' per-sample standard deviation x jerk_band_std, at least jerk_band_floor_deg.
+      knot_spacing_s: 0.04    # spline knots (s)
+      jerk_checks_per_span: 2 # band check points per knot span
+      jerk_band_std: 1.0
+      jerk_band_floor_deg: 1.0
       tep_order: 4            # TeP: 4th-order Butterworth, 2 Hz, zero phase (seed 001)
       tep_cutoff_hz: 2.0
       tep_demo: 1             # the one demonstration TeP filters (1-based)
@@ -39,8 +44,13 @@
       rest_velocity: 1.0e-4   # rad/s: at rest below this...
       rest_acceleration: 1.0e-3  # ...and this (rad/s^2)
       # Screening: leave out a demonstration whose duration is outside [min, max] x the median,
-      # or whose start or end posture is further than this from the median posture on any joint.
+      # or whose start or end posture is further than this from the median posture on any joint,
+      # or that has more sub-movements than the set's median count plus max_extra_submovements
+      # (peaks of the joint-space speed rising submovement_prominence x its maximum above their
+      # surroundings). Dead, NaN or badly timed repetitions are always left out.
       min_duration_ratio: 0.5
       max_duration_ratio: 2.0
       max_posture_deviation_deg: 30.0
+      max_extra_submovements: 1
+      submovement_prominence: 0.3
       seed: 0

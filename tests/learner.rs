@@ -212,7 +212,12 @@ fn bad_input_is_refused_with_a_clear_message() {
             one.to_str().unwrap(),
             "need at least 2 demonstrations, got 1",
         ),
-        (nan.to_str().unwrap(), "column a_rad: `nan` is not finite"),
+        // The NaN repetition is left out with its reason; one is too few to learn from.
+        (
+            nan.to_str().unwrap(),
+            "only 1 of 2 demonstrations can be learned from, 2 are needed: demonstration 2: \
+             joint a is NaN at sample 20 (0.20 s)",
+        ),
         ("no/such/file.csv", "no/such/file.csv"),
     ] {
         let o = learn(&["--input", input, "--out", out.to_str().unwrap()]);

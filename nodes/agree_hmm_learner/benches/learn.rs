@@ -44,6 +44,7 @@ fn demos(n: usize, seconds: f64, fs: f64, seed: u64) -> Demos {
             .collect(),
         fs,
         demos,
+        unusable: Vec::new(),
     }
 }
 

@@ -2,7 +2,7 @@
 //! end-point error in joint space and at the hand (through the AGREE kinematics), NJS, mean jerk,
 //! SPARC and LDLJ per joint and at the hand, and the shoulder-elbow start difference.
 
-use crate::input::Demos;
+use crate::input::{resample, Demos};
 use crate::metrics::{ldlj, mean_jerk, njs, njs_path, sal};
 use crate::sync::shoulder_elbow_delay;
 use crate::trajectory::Trajectory;
@@ -30,6 +30,55 @@ pub struct Metrics {
     /// Elbow start minus shoulder start, s, in this trajectory and on average in the demonstrations.
     pub shoulder_elbow_delay: Option<f64>,
     pub demo_shoulder_elbow_delay: Option<f64>,
+    /// Fidelity: distance from the demonstrations' per-sample median, each of them and the
+    /// trajectory brought to [`FIDELITY_SAMPLES`] samples over its own duration. Per sample the
+    /// joint-space distance (deg, all joints); its RMS and largest value, and the RMS per joint.
+    pub fidelity_rms_deg: f64,
+    pub fidelity_max_deg: f64,
+    pub fidelity_rms_per_joint_deg: Vec<f64>,
+}
+
+/// Samples of the time normalization behind the fidelity metric.
+pub const FIDELITY_SAMPLES: usize = 200;
+
+fn median_of(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// (RMS, max, RMS per joint) in deg of `position` from the demonstrations' per-sample median.
+pub fn fidelity(position: &[Vec<f64>], demos: &Demos) -> (f64, f64, Vec<f64>) {
+    let m = FIDELITY_SAMPLES;
+    let joints = position.len();
+    let learned: Vec<Vec<f64>> = position.iter().map(|x| resample(x, m)).collect();
+    let demo: Vec<Vec<Vec<f64>>> = demos
+        .demos
+        .iter()
+        .map(|d| d.iter().map(|x| resample(x, m)).collect())
+        .collect();
+    let (mut sum, mut max) = (0.0, 0.0f64);
+    let mut per_joint = vec![0.0; joints];
+    let mut column = vec![0.0; demo.len()];
+    for i in 0..m {
+        let mut sq = 0.0;
+        for j in 0..joints {
+            for (c, d) in column.iter_mut().zip(&demo) {
+                *c = d[j][i];
+            }
+            let e = (learned[j][i] - median_of(&mut column)).to_degrees();
+            per_joint[j] += e * e;
+            sq += e * e;
+        }
+        sum += sq;
+        max = max.max(sq.sqrt());
+    }
+    let rms_joint = per_joint.iter().map(|s| (s / m as f64).sqrt()).collect();
+    ((sum / m as f64).sqrt(), max, rms_joint)
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -132,6 +181,8 @@ pub fn evaluate(
         )
         .map(|d| d / demos.fs);
     }
+    let (fidelity_rms_deg, fidelity_max_deg, fidelity_rms_per_joint_deg) =
+        fidelity(&t.position, demos);
     Metrics {
         duration_s: t.duration(),
         end_point_error,
@@ -145,6 +196,9 @@ pub fn evaluate(
         hand_sparc,
         shoulder_elbow_delay: delay,
         demo_shoulder_elbow_delay: demo_delay,
+        fidelity_rms_deg,
+        fidelity_max_deg,
+        fidelity_rms_per_joint_deg,
     }
 }
 
@@ -177,6 +231,7 @@ mod tests {
             joint_names: names.clone(),
             fs: 100.0,
             demos: vec![reach(1.0), reach(1.2)],
+            unusable: Vec::new(),
         };
         // A trajectory ending at the mean posture has no error.
         let t = Trajectory::from_positions(names.clone(), 100.0, reach(1.1));
@@ -198,6 +253,39 @@ mod tests {
             assert!((v - 18.97).abs() < 1.0, "{v}");
         }
         assert_eq!(e.shoulder_elbow_delay, Some(0.0));
+    }
+
+    #[test]
+    fn fidelity_is_the_distance_from_the_per_sample_median() {
+        // Three reaches of different durations; the median at every normalized time is the
+        // middle one, so a trajectory equal to it (at yet another duration) has fidelity 0.
+        let reach = |amp: f64, n: usize| -> Vec<Vec<f64>> {
+            let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+            vec![
+                (0..n)
+                    .map(|i| amp * mj(i as f64 / (n - 1) as f64))
+                    .collect();
+                2
+            ]
+        };
+        let demos = Demos {
+            joint_names: vec!["a".into(), "b".into()],
+            fs: 100.0,
+            // Lengths whose samples fall on the 200-sample grid: the resampling is then exact.
+            demos: vec![reach(1.0, 200), reach(1.2, 399), reach(0.9, 598)],
+            unusable: Vec::new(),
+        };
+        let (rms, max, per_joint) = fidelity(&reach(1.0, 797), &demos);
+        assert!(rms < 1e-9 && max < 1e-9, "{rms} {max}");
+        // 0.1 rad above the median on both joints at the end: the largest distance is there,
+        // sqrt(2) x 0.1 rad, and the per-joint RMS is half the two-joint RMS times sqrt(2).
+        let (rms, max, per_joint_b) = fidelity(&reach(1.1, 797), &demos);
+        assert!(
+            (max - 0.1f64.to_degrees() * 2f64.sqrt()).abs() < 1e-9,
+            "{max}"
+        );
+        assert!((rms - per_joint_b[0] * 2f64.sqrt()).abs() < 1e-9);
+        assert_eq!(per_joint.len(), 2);
     }
 
     #[test]

@@ -1,4 +1,5 @@
-//! Demonstrations as the learner takes them: uniformly sampled joint trajectories, checked once.
+//! Demonstrations as the learner takes them: uniformly sampled joint trajectories, and the
+//! screening that leaves out the repetitions that are not a clean recording of the exercise.
 
 use agree_data::DemoSet;
 
@@ -28,28 +29,51 @@ pub enum InputError {
         min: usize,
         what: &'static str,
     },
-    #[error("demonstration {demo} does not move: every joint is constant")]
-    Constant { demo: usize },
-    #[error("demonstration {demo}: sample times must increase strictly (sample {sample})")]
-    Time { demo: usize, sample: usize },
-    #[error("fewer than 2 demonstrations are left after screening: {0}")]
-    Screened(String),
+    #[error("only {kept} of {total} demonstrations can be learned from, 2 are needed: {reasons}")]
+    Screened {
+        kept: usize,
+        total: usize,
+        reasons: String,
+    },
     #[error("there are no joint names")]
     NoJoints,
+    #[error("demonstration {demo} has {times} sample times for {samples} samples")]
+    SampleTimes {
+        demo: usize,
+        times: usize,
+        samples: usize,
+    },
 }
 
 /// N demonstrations of J joints, all at one sampling rate. `demos[n][j]` = joint j of demo n (rad).
-/// Demonstration numbers in errors and reports are 1-based, as in the HuG-MP `rep` column.
+/// Demonstration numbers in errors and reports are 1-based, as in the HuG-MP `rep` column; sample
+/// numbers are 0-based (sample i is at i / fs s).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Demos {
     pub joint_names: Vec<String>,
     pub fs: f64,
     pub demos: Vec<Vec<Vec<f64>>>,
+    /// Repetitions whose sample times could not be put on the grid, with why: their entry in
+    /// `demos` holds the samples as recorded (so positions still number the input), and
+    /// [`Demos::screen`] leaves them out.
+    pub unusable: Vec<Excluded>,
 }
 
+/// A demonstration left out by [`Demos::screen`], numbered from 1 in the input.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Excluded {
+    pub demo: usize,
+    pub reason: String,
+}
+
+mod screen;
+use screen::time_reason;
+pub use screen::Screened;
+
 impl Demos {
-    /// Check everything the learner relies on; `min_samples` is the subinterval count.
-    pub fn validate(&self, min_samples: usize) -> Result<(), InputError> {
+    /// The shape every step relies on: joints named, at least two demonstrations, each with one
+    /// equally long series per joint.
+    pub fn check_shape(&self) -> Result<(), InputError> {
         let j = self.joint_names.len();
         if j == 0 {
             return Err(InputError::NoJoints);
@@ -58,26 +82,29 @@ impl Demos {
             return Err(InputError::TooFew(self.demos.len()));
         }
         for (n, d) in self.demos.iter().enumerate() {
-            if d.len() != j {
-                return Err(InputError::JointCount {
-                    demo: n + 1,
-                    expected: j,
-                    got: d.len(),
-                });
-            }
-            let samples = d[0].len();
-            if d.iter().any(|x| x.len() != samples) {
+            let samples = d.first().map_or(0, Vec::len);
+            if d.len() != j || d.iter().any(|x| x.len() != samples) {
                 return Err(InputError::JointCount {
                     demo: n + 1,
                     expected: j,
                     got: d.iter().filter(|x| x.len() == samples).count(),
                 });
             }
-            if samples < min_samples.max(5) {
+        }
+        Ok(())
+    }
+
+    /// What the methods rely on; `min_samples` is the subinterval count. [`crate::run::run`]
+    /// screens first, so the length and finiteness checks only stop a direct caller of `learn`.
+    pub fn validate(&self, min_samples: usize) -> Result<(), InputError> {
+        self.check_shape()?;
+        let min = min_samples.max(5);
+        for (n, d) in self.demos.iter().enumerate() {
+            if self.len(n) < min {
                 return Err(InputError::TooShort {
                     demo: n + 1,
-                    samples,
-                    min: min_samples.max(5),
+                    samples: self.len(n),
+                    min,
                     what: "one per subinterval, and 5 for the jerk",
                 });
             }
@@ -91,36 +118,24 @@ impl Demos {
                     });
                 }
             }
-            let moves = d.iter().any(|x| {
-                let (lo, hi) = x
-                    .iter()
-                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
-                        (l.min(*v), h.max(*v))
-                    });
-                hi - lo > 1e-9
-            });
-            if !moves {
-                return Err(InputError::Constant { demo: n + 1 });
-            }
         }
         Ok(())
     }
 
-    /// From repetitions with their own sample times: the rate is the median sample rate of all
-    /// repetitions, and each repetition is resampled onto that grid (linear interpolation) when its
-    /// samples are not already evenly spaced.
+    /// From repetitions with their own sample times: the rate is the median sample rate of the
+    /// repetitions with increasing times, and each of those is resampled onto that grid (linear
+    /// interpolation) when its samples are not already evenly spaced. A repetition whose times
+    /// repeat, go backwards or are not numbers is kept as recorded and marked [`Demos::unusable`].
     pub fn from_demoset(set: &DemoSet) -> Result<Demos, InputError> {
         let j = set.joint_names.len();
         let mut dts = Vec::new();
+        let mut unusable = Vec::new();
         for (n, r) in set.repetitions.iter().enumerate() {
-            if let Some(s) = r
-                .time
-                .windows(2)
-                .position(|w| w[1].partial_cmp(&w[0]) != Some(std::cmp::Ordering::Greater))
-            {
-                return Err(InputError::Time {
+            if r.time.len() != r.position.len() {
+                return Err(InputError::SampleTimes {
                     demo: n + 1,
-                    sample: s + 1,
+                    times: r.time.len(),
+                    samples: r.position.len(),
                 });
             }
             if let Some(row) = r.position.iter().find(|row| row.len() != j) {
@@ -130,7 +145,13 @@ impl Demos {
                     got: row.len(),
                 });
             }
-            dts.extend(r.time.windows(2).map(|w| w[1] - w[0]));
+            match r.time_problem() {
+                Some(p) => unusable.push(Excluded {
+                    demo: n + 1,
+                    reason: time_reason(&p),
+                }),
+                None => dts.extend(r.time.windows(2).map(|w| w[1] - w[0])),
+            }
         }
         dts.sort_by(f64::total_cmp);
         let fs = dts.get(dts.len() / 2).map_or(1.0, |dt| 1.0 / dt);
@@ -143,15 +164,17 @@ impl Demos {
         let demos = set
             .repetitions
             .iter()
-            .map(|r| {
-                let uniform = r
-                    .time
-                    .windows(2)
-                    .all(|w| ((w[1] - w[0]) * fs - 1.0).abs() < 1e-3);
+            .enumerate()
+            .map(|(n, r)| {
+                let as_recorded = unusable.iter().any(|e| e.demo == n + 1)
+                    || r.time.len() < 2
+                    || r.time
+                        .windows(2)
+                        .all(|w| ((w[1] - w[0]) * fs - 1.0).abs() < 1e-3);
                 (0..j)
                     .map(|k| {
                         let x = r.joint(k);
-                        if uniform || r.time.len() < 2 {
+                        if as_recorded {
                             x
                         } else {
                             resample_at(&r.time, &x, fs)
@@ -164,6 +187,7 @@ impl Demos {
             joint_names: set.joint_names.clone(),
             fs,
             demos,
+            unusable,
         })
     }
 
@@ -180,92 +204,6 @@ impl Demos {
             .iter()
             .map(|d| d.iter().map(|x| resample(x, mean)).collect())
             .collect()
-    }
-}
-
-/// A demonstration left out by [`Demos::screen`], numbered from 1 in the input.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct Excluded {
-    pub demo: usize,
-    pub reason: String,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
-}
-
-impl Demos {
-    /// Leave out repetitions that are not the exercise: a duration outside [min_ratio, max_ratio]
-    /// times the median, or a start or end posture further than `max_dev` (rad) from the median
-    /// posture on some joint. Returns the kept demonstrations, their input numbers (1-based) and
-    /// the reasons for the others.
-    pub fn screen(
-        &self,
-        min_ratio: f64,
-        max_ratio: f64,
-        max_dev: f64,
-    ) -> (Demos, Vec<usize>, Vec<Excluded>) {
-        let n = self.demos.len();
-        let med_len = median((0..n).map(|k| self.len(k) as f64).collect());
-        let joints = self.joint_names.len();
-        let med_at = |j: usize, last: bool| {
-            median(
-                self.demos
-                    .iter()
-                    .map(|d| if last { d[j][d[j].len() - 1] } else { d[j][0] })
-                    .collect(),
-            )
-        };
-        let starts: Vec<f64> = (0..joints).map(|j| med_at(j, false)).collect();
-        let ends: Vec<f64> = (0..joints).map(|j| med_at(j, true)).collect();
-        let (mut kept, mut numbers, mut excluded) = (Vec::new(), Vec::new(), Vec::new());
-        for (k, d) in self.demos.iter().enumerate() {
-            let ratio = self.len(k) as f64 / med_len;
-            let mut reason = None;
-            if ratio < min_ratio || ratio > max_ratio {
-                reason = Some(format!(
-                    "lasts {:.2} s, {:.0} % of the median {:.2} s",
-                    (self.len(k) - 1) as f64 / self.fs,
-                    ratio * 100.0,
-                    (med_len - 1.0) / self.fs
-                ));
-            }
-            for j in 0..joints {
-                if reason.is_some() {
-                    break;
-                }
-                for (what, x, m) in [
-                    ("starts", d[j][0], starts[j]),
-                    ("ends", d[j][d[j].len() - 1], ends[j]),
-                ] {
-                    if (x - m).abs() > max_dev {
-                        reason = Some(format!(
-                            "{what} {:.0} deg from the median {} posture",
-                            (x - m).abs().to_degrees(),
-                            self.joint_names[j]
-                        ));
-                        break;
-                    }
-                }
-            }
-            match reason {
-                Some(reason) => excluded.push(Excluded {
-                    demo: k + 1,
-                    reason,
-                }),
-                None => {
-                    kept.push(d.clone());
-                    numbers.push(k + 1);
-                }
-            }
-        }
-        let out = Demos {
-            joint_names: self.joint_names.clone(),
-            fs: self.fs,
-            demos: kept,
-        };
-        (out, numbers, excluded)
     }
 }
 
@@ -308,18 +246,60 @@ fn resample_at(time: &[f64], x: &[f64], fs: f64) -> Vec<f64> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use agree_data::Repetition;
 
-    fn demos(lengths: &[usize]) -> Demos {
+    pub(crate) fn demos(lengths: &[usize]) -> Demos {
         Demos {
             joint_names: vec!["a".into(), "b".into()],
             fs: 100.0,
             demos: lengths
                 .iter()
-                .map(|&n| vec![(0..n).map(|i| i as f64 / n as f64).collect(), vec![0.5; n]])
+                .map(|&n| {
+                    let x = (0..n).map(|i| mj(i as f64 / (n - 1) as f64)).collect();
+                    vec![x, vec![0.5; n]]
+                })
                 .collect(),
+            unusable: Vec::new(),
+        }
+    }
+
+    pub(crate) fn mj(s: f64) -> f64 {
+        let s = s.clamp(0.0, 1.0);
+        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
+    }
+
+    /// Repetition `rep` (1-based) of five minimum-jerk reaches of the four AGREE joints at
+    /// 100 Hz, 1.49 to 1.69 s, from rest to rest; `path(s)` shapes it in normalized time.
+    pub(crate) fn reach(rep: usize, path: &dyn Fn(f64) -> f64) -> Repetition {
+        let len = 145 + 5 * rep;
+        let time: Vec<f64> = (0..len).map(|i| i as f64 * 0.01).collect();
+        let position = (0..len)
+            .map(|i| {
+                let s = i as f64 / (len - 1) as f64;
+                (0..4)
+                    .map(|j| -0.2 + (0.4 + 0.1 * j as f64 + 0.01 * rep as f64) * path(s))
+                    .collect()
+            })
+            .collect();
+        Repetition {
+            rep: rep as u32,
+            time,
+            position,
+        }
+    }
+
+    /// Five good reaches with repetition 3 changed by `spoil`.
+    pub(crate) fn reaches_with(spoil: impl Fn(&mut Repetition)) -> DemoSet {
+        let mut repetitions: Vec<Repetition> = (1..=5).map(|n| reach(n, &mj)).collect();
+        spoil(&mut repetitions[2]);
+        DemoSet {
+            joint_names: agree_msgs::JOINT_NAMES
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            repetitions,
         }
     }
 
@@ -335,7 +315,7 @@ mod tests {
     }
 
     #[test]
-    fn bad_input_is_named() {
+    fn what_the_methods_rely_on_is_named() {
         assert_eq!(demos(&[100]).validate(32), Err(InputError::TooFew(1)));
         let short = demos(&[100, 20]).validate(32).unwrap_err();
         assert!(
@@ -359,42 +339,13 @@ mod tests {
         let mut joints = demos(&[100, 100]);
         joints.demos[0].pop();
         assert!(matches!(
-            joints.validate(32),
+            joints.check_shape(),
             Err(InputError::JointCount { demo: 1, .. })
         ));
-        let mut still = demos(&[100, 100]);
-        still.demos[1][0] = vec![0.2; 100];
-        assert_eq!(still.validate(32), Err(InputError::Constant { demo: 2 }));
     }
 
     #[test]
-    fn screening_leaves_out_a_repetition_cut_short() {
-        let mut d = demos(&[100, 104, 98, 30, 101]);
-        // Demonstration 5 ends elsewhere.
-        d.demos[4][0].iter_mut().for_each(|x| *x += 0.0);
-        let last = d.demos[4][0].len() - 1;
-        d.demos[4][0][last] = 2.0;
-        let (kept, numbers, excluded) = d.screen(0.5, 2.0, 30f64.to_radians());
-        assert_eq!(numbers, vec![1, 2, 3]);
-        assert_eq!(kept.demos.len(), 3);
-        assert_eq!(excluded[0].demo, 4);
-        assert!(
-            excluded[0].reason.contains("lasts 0.29 s"),
-            "{}",
-            excluded[0].reason
-        );
-        assert_eq!(excluded[1].demo, 5);
-        assert!(
-            excluded[1]
-                .reason
-                .starts_with("ends 58 deg from the median a"),
-            "{}",
-            excluded[1].reason
-        );
-    }
-
-    #[test]
-    fn from_a_demoset_with_uneven_times() {
+    fn from_a_demoset_with_uneven_or_bad_times() {
         let rep = |times: Vec<f64>| Repetition {
             rep: 1,
             position: times.iter().map(|t| vec![*t, 0.0]).collect(),
@@ -415,11 +366,28 @@ mod tests {
         for (i, v) in d.demos[1][0].iter().enumerate() {
             assert!((v - i as f64 * 0.01).abs() < 1e-12);
         }
+        // Bad times mark the repetition, kept as recorded; the rate comes from the others.
         let mut bad = set.clone();
         bad.repetitions[0].time[3] = 0.0;
+        bad.repetitions[1].time[4] = f64::NAN;
+        let mut good = rep(vec![0.0, 0.02, 0.04]);
+        good.rep = 3;
+        bad.repetitions.push(good);
+        let d = Demos::from_demoset(&bad).unwrap();
+        assert_eq!(d.fs, 50.0);
+        assert_eq!(d.len(0), 11);
         assert_eq!(
-            Demos::from_demoset(&bad),
-            Err(InputError::Time { demo: 1, sample: 3 })
+            d.unusable,
+            [
+                Excluded {
+                    demo: 1,
+                    reason: "sample times go backwards at sample 3 (0.00 s after 0.02 s)".into()
+                },
+                Excluded {
+                    demo: 2,
+                    reason: "sample time is NaN at sample 4".into()
+                }
+            ]
         );
     }
 }

@@ -7,9 +7,9 @@ use crate::input::{Demos, InputError};
 use crate::lbg::{lbg, LbgError};
 use crate::params::{LearnParams, ParamsError};
 use crate::poly::fit_auto;
-use crate::smooth::{min_jerk_spline, SmoothParams};
+use crate::smooth::{min_jerk_in_band, JerkError, JerkParams, JerkSolution};
 use crate::stft::key_points;
-use crate::sync::{synchronize, SyncReport};
+use crate::sync::{apply_shift, synchronize, SyncReport};
 use crate::trajectory::{differentiate, Settling, Trajectory};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
@@ -48,8 +48,8 @@ pub enum LearnError {
     Codebook { joint: String, source: LbgError },
     #[error("joint {joint}: {source}")]
     Hmm { joint: String, source: HmmError },
-    #[error("joint {joint}: the jerk minimization has no solution")]
-    Smoothing { joint: String },
+    #[error("joint {joint}: jerk minimization: {source}")]
+    Smoothing { joint: String, source: JerkError },
     #[error("joint {joint}: too few samples for a polynomial fit")]
     Poly { joint: String },
     #[error("learner.tep_demo: demonstration {want} does not exist ({have} given)")]
@@ -88,6 +88,21 @@ pub struct HmmReport {
     pub joints: Vec<JointModel>,
     /// Algorithm 1, delays in s (elbow onset minus shoulder onset).
     pub sync: Option<SyncSeconds>,
+    /// The jerk minimization of every joint.
+    pub smoothing: Vec<SmoothingReport>,
+}
+
+/// What the jerk minimization of one joint did (angles in deg).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SmoothingReport {
+    pub joint: String,
+    /// The band's half-width: median and largest over the samples.
+    pub band_median_deg: f64,
+    pub band_max_deg: f64,
+    /// Integrated squared jerk of the composed trajectory and of the result (rad^2/s^5).
+    pub composed_jerk_integral: f64,
+    #[serde(flatten)]
+    pub solution: JerkSolution,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -327,25 +342,44 @@ fn learn_hmm(
         .enumerate()
         .map(|(j, m)| scaled[m.preferred_demo - 1][j].clone())
         .collect();
+    let mut bands: Vec<Vec<f64>> = (0..composed.len())
+        .map(|j| band_half_width(&scaled, j, p))
+        .collect();
     let sync = sync_indices(&demos.joint_names, p).map(|(shoulder, elbow)| {
         let r: SyncReport = synchronize(&mut composed, &scaled, &shoulder, elbow, p.onset_fraction);
+        for (j, b) in bands.iter_mut().enumerate() {
+            apply_shift(b, j, elbow, r.elbow_shift);
+        }
         SyncSeconds {
             demo_delay_s: r.demo_delay.map(|d| d / demos.fs),
             composed_delay_s: r.composed_delay.map(|d| d / demos.fs),
             elbow_shift_s: r.elbow_shift as f64 / demos.fs,
         }
     });
-    // Jerk minimization keeping the end points.
-    let sp = SmoothParams::from_cutoff(p.knot_spacing_s, p.jerk_cutoff_hz);
-    let splines = composed
-        .iter()
-        .zip(&demos.joint_names)
-        .map(|(x, name)| {
-            min_jerk_spline(x, demos.fs, &sp).ok_or_else(|| LearnError::Smoothing {
+    // Jerk minimization inside a band as wide as the demonstrations' own spread.
+    let jp = JerkParams {
+        knot_spacing_s: p.knot_spacing_s,
+        checks_per_span: p.jerk_checks_per_span,
+    };
+    let mut splines = Vec::new();
+    let mut smoothing = Vec::new();
+    for ((x, band), name) in composed.iter().zip(&bands).zip(&demos.joint_names) {
+        let sol =
+            min_jerk_in_band(x, band, demos.fs, &jp).map_err(|source| LearnError::Smoothing {
                 joint: name.clone(),
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+                source,
+            })?;
+        let mut sorted = band.clone();
+        sorted.sort_by(f64::total_cmp);
+        smoothing.push(SmoothingReport {
+            joint: name.clone(),
+            band_median_deg: sorted[sorted.len() / 2].to_degrees(),
+            band_max_deg: sorted[sorted.len() - 1].to_degrees(),
+            composed_jerk_integral: sampled_jerk_integral(x, demos.fs),
+            solution: sol.clone(),
+        });
+        splines.push(sol.spline);
+    }
     let n = composed[0].len();
     let trajectory = Trajectory::from_splines(demos.joint_names.clone(), demos.fs, &splines, n);
     Ok(Learned {
@@ -355,9 +389,34 @@ fn learn_hmm(
             mean_length,
             joints,
             sync,
+            smoothing,
         })),
         settling: Settling::default(),
     })
+}
+
+/// Half-width of the jerk minimization's band for joint j at each sample of the time-scaled
+/// demonstrations: their standard deviation there times `jerk_band_std`, at least the floor. It
+/// is what the demonstrator's own repetitions allow the trajectory to differ by.
+pub fn band_half_width(scaled: &[Vec<Vec<f64>>], j: usize, p: &LearnParams) -> Vec<f64> {
+    let n = scaled[0][j].len();
+    let count = scaled.len() as f64;
+    let floor = p.jerk_band_floor_deg.to_radians();
+    (0..n)
+        .map(|i| {
+            let mean = scaled.iter().map(|d| d[j][i]).sum::<f64>() / count;
+            let var = scaled.iter().map(|d| (d[j][i] - mean).powi(2)).sum::<f64>() / count;
+            (p.jerk_band_std * var.sqrt()).max(floor)
+        })
+        .collect()
+}
+
+/// Integrated squared jerk of samples, by the third difference (for the report only).
+fn sampled_jerk_integral(x: &[f64], fs: f64) -> f64 {
+    let dt = 1.0 / fs;
+    x.windows(4)
+        .map(|w| ((w[3] - 3.0 * w[2] + 3.0 * w[1] - w[0]) / dt.powi(3)).powi(2) * dt)
+        .sum()
 }
 
 /// Algorithm 1's joints by name; None when the input lacks them (synchronization is skipped).
@@ -466,6 +525,7 @@ mod tests {
                 .collect(),
             fs,
             demos,
+            unusable: Vec::new(),
         }
     }
 

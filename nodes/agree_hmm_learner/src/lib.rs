@@ -7,6 +7,8 @@
 //! [`run::run`] learns and scores; [`report`] writes what the command leaves on disk, [`plot`] the
 //! plots; [`node`] and [`load`] are the ROS and file adapters.
 
+pub mod benchmark;
+pub mod bspline;
 pub mod config;
 pub mod evaluate;
 pub mod filter;
@@ -26,6 +28,7 @@ pub mod smooth;
 pub mod stft;
 pub mod sync;
 pub mod trajectory;
+pub mod wilcoxon;
 
 pub use evaluate::{evaluate, Metrics};
 pub use input::{Demos, InputError};

@@ -24,7 +24,9 @@ pub fn load(path: &Path, topic: Option<&str>, segment: &SegmentParams) -> anyhow
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
     if is_csv {
-        let set = agree_data::read_csv(path)?;
+        // As recorded: NaN stretches and bad times reach the screening, which leaves those
+        // repetitions out (a strict read would refuse the whole file).
+        let set = agree_data::read_csv_raw(path)?;
         return Ok(Loaded {
             set,
             source: format!("CSV {}", path.display()),

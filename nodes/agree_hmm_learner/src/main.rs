@@ -13,6 +13,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
+mod benchmark_cmd;
+
 #[derive(Parser)]
 #[command(
     version,
@@ -56,6 +58,22 @@ enum Command {
         #[arg(long)]
         out: PathBuf,
     },
+    /// Learn every CSV set under a directory (HuG-MP layout: DIR/<subject>/<set>.csv) with every
+    /// method; write sets.csv, summary.md (per-subject table, Wilcoxon tests of hmm against tep),
+    /// summary.json and box plots (NJS, SPARC, fidelity, hand end-point error).
+    Benchmark {
+        #[arg(long)]
+        input: PathBuf,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+        /// Use the first N repetitions of each set (seed 001 used 5; 0 = all).
+        #[arg(long, default_value_t = 5)]
+        demos: usize,
+        /// Seed of the learner (default: the learner.seed parameter).
+        #[arg(long)]
+        seed: Option<u64>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -92,6 +110,19 @@ fn run_main() -> anyhow::Result<()> {
     let config = NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, std::env::args())?;
     agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
+    if let Some(Command::Benchmark {
+        input,
+        out,
+        demos,
+        seed,
+    }) = &cli.command
+    {
+        let mut learner = config.params.learner.clone();
+        if let Some(s) = seed {
+            learner.seed = *s;
+        }
+        return benchmark_cmd::benchmark(input, out, *demos, &learner, &config.params.arm_model());
+    }
     let Some(Command::Learn {
         input,
         topic,

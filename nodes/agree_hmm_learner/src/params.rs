@@ -34,9 +34,14 @@ pub struct LearnParams {
     /// Algorithm 1's shoulder joints (abduction and flexion) and elbow joint, by name.
     pub shoulder_joints: Vec<String>,
     pub elbow_joint: String,
-    /// Jerk minimization: spline knot spacing (s) and the frequency the jerk penalty halves (Hz).
+    /// Jerk minimization (a quadratic program, see `smooth`): quintic spline knot spacing (s),
+    /// band check points per knot span, and the band's half-width around the composed
+    /// trajectory: `jerk_band_std` times the demonstrations' standard deviation at that
+    /// normalized time, at least `jerk_band_floor_deg`.
     pub knot_spacing_s: f64,
-    pub jerk_cutoff_hz: f64,
+    pub jerk_checks_per_span: usize,
+    pub jerk_band_std: f64,
+    pub jerk_band_floor_deg: f64,
     /// TeP: Butterworth order and cut-off (seed 001: 4th order, 2 Hz), demonstration used (1-based).
     pub tep_order: usize,
     pub tep_cutoff_hz: f64,
@@ -58,6 +63,11 @@ pub struct LearnParams {
     pub min_duration_ratio: f64,
     pub max_duration_ratio: f64,
     pub max_posture_deviation_deg: f64,
+    /// ...or it has more than `max_extra_submovements` sub-movements over the median count of the
+    /// set: peaks of the joint-space speed (0.1 s moving average) above 20 % of its maximum that
+    /// rise `submovement_prominence` x that maximum above their surroundings.
+    pub max_extra_submovements: usize,
+    pub submovement_prominence: f64,
     /// Seed of the initial emission perturbation.
     pub seed: u64,
 }
@@ -81,8 +91,10 @@ impl Default for LearnParams {
             onset_fraction: 0.05,
             shoulder_joints: vec!["shoulder_abduction".into(), "shoulder_flexion".into()],
             elbow_joint: "elbow_flexion".into(),
-            knot_spacing_s: 0.02,
-            jerk_cutoff_hz: 2.0,
+            knot_spacing_s: 0.04,
+            jerk_checks_per_span: 2,
+            jerk_band_std: 1.0,
+            jerk_band_floor_deg: 1.0,
             tep_order: 4,
             tep_cutoff_hz: 2.0,
             tep_demo: 1,
@@ -96,6 +108,8 @@ impl Default for LearnParams {
             min_duration_ratio: 0.5,
             max_duration_ratio: 2.0,
             max_posture_deviation_deg: 30.0,
+            max_extra_submovements: 1,
+            submovement_prominence: 0.3,
             seed: 0,
         }
     }
@@ -138,6 +152,7 @@ impl LearnParams {
             ("lbg_eps", self.lbg_eps),
             ("stft_energy_floor", self.stft_energy_floor),
             ("onset_fraction", self.onset_fraction),
+            ("submovement_prominence", self.submovement_prominence),
         ] {
             if !(v > 0.0 && v < 1.0) {
                 return bad(field, format!("{v} must be in (0, 1)"));
@@ -145,7 +160,6 @@ impl LearnParams {
         }
         for (field, v) in [
             ("knot_spacing_s", self.knot_spacing_s),
-            ("jerk_cutoff_hz", self.jerk_cutoff_hz),
             ("tep_cutoff_hz", self.tep_cutoff_hz),
             ("settle_max_s", self.settle_max_s),
             ("settle_acceleration", self.settle_acceleration),
@@ -162,6 +176,8 @@ impl LearnParams {
             ("init_noise", self.init_noise),
             ("baum_welch_tol", self.baum_welch_tol),
             ("poly_min_reduction", self.poly_min_reduction),
+            ("jerk_band_std", self.jerk_band_std),
+            ("jerk_band_floor_deg", self.jerk_band_floor_deg),
             ("min_duration_ratio", self.min_duration_ratio),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
@@ -174,14 +190,10 @@ impl LearnParams {
                 "window and hop must be at least one subinterval".into(),
             );
         }
-        if self.jerk_cutoff_hz * self.knot_spacing_s >= 0.5 {
+        if self.jerk_checks_per_span == 0 {
             return bad(
-                "jerk_cutoff_hz",
-                format!(
-                    "{} Hz is above the knots' Nyquist frequency {} Hz (knot_spacing_s)",
-                    self.jerk_cutoff_hz,
-                    0.5 / self.knot_spacing_s
-                ),
+                "jerk_checks_per_span",
+                "the band needs at least one check point per knot span".into(),
             );
         }
         if self.bakis_delta == 0 {

@@ -130,3 +130,105 @@ pub fn plot(
     root.present().map_err(err)?;
     Ok(())
 }
+
+/// One box per method: quartiles, whiskers at 1.5 IQR (plotters' convention) and the values
+/// beyond them as dots. `log` draws the value axis logarithmically (NJS spans decades).
+pub fn box_plot(
+    path: &Path,
+    title: &str,
+    value: &str,
+    series: &[(&str, Vec<f64>)],
+    log: bool,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<_>| format!("{}: {e}", path.display());
+    let finite: Vec<Vec<f64>> = series
+        .iter()
+        .map(|(_, v)| {
+            v.iter()
+                .copied()
+                .filter(|x| x.is_finite() && (!log || *x > 0.0))
+                .collect()
+        })
+        .collect();
+    let all = finite.iter().flatten().copied();
+    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+        (l.min(x), h.max(x))
+    });
+    if !lo.is_finite() {
+        return Err(format!("{}: no values to plot", path.display()));
+    }
+    let (lo, hi) = if log {
+        (lo / 1.2, hi * 1.2)
+    } else {
+        let pad = 0.05 * (hi - lo).max(1e-9);
+        (lo - pad, hi + pad)
+    };
+    let root = SVGBackend::new(path, (700, 500)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let names: Vec<&str> = series.iter().map(|(n, _)| *n).collect();
+    let mut builder = ChartBuilder::on(&root);
+    builder
+        .caption(title, ("sans-serif", 20))
+        .margin(10)
+        .x_label_area_size(40)
+        .y_label_area_size(70);
+    let label = |v: &SegmentValue<usize>| match v {
+        SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
+            names.get(*i).map_or(String::new(), |n| {
+                format!("{n} (n = {})", finite.get(*i).map_or(0, Vec::len))
+            })
+        }
+        SegmentValue::Last => String::new(),
+    };
+    let boxes = |i: usize| {
+        let q = Quartiles::new(&finite[i]);
+        let [low, _, _, _, high] = q.values();
+        let outliers: Vec<f64> = finite[i]
+            .iter()
+            .copied()
+            .filter(|x| (*x as f32) < low || (*x as f32) > high)
+            .collect();
+        (q, outliers)
+    };
+    macro_rules! draw {
+        ($chart:expr) => {{
+            let mut chart = $chart;
+            chart
+                .configure_mesh()
+                .disable_x_mesh()
+                .x_labels(names.len())
+                .x_label_formatter(&label)
+                .y_desc(value)
+                .draw()
+                .map_err(err)?;
+            for i in 0..names.len() {
+                if finite[i].is_empty() {
+                    continue;
+                }
+                let (q, outliers) = boxes(i);
+                let colour = COLOURS[i % COLOURS.len()];
+                chart
+                    .draw_series([Boxplot::new_vertical(SegmentValue::CenterOf(i), &q)
+                        .width(60)
+                        .style(colour)])
+                    .map_err(err)?;
+                chart
+                    .draw_series(outliers.iter().map(|v| {
+                        Circle::new((SegmentValue::CenterOf(i), *v as f32), 2, colour.filled())
+                    }))
+                    .map_err(err)?;
+            }
+        }};
+    }
+    let x = (0..names.len()).into_segmented();
+    if log {
+        draw!(builder
+            .build_cartesian_2d(x, ((lo as f32)..(hi as f32)).log_scale())
+            .map_err(err)?);
+    } else {
+        draw!(builder
+            .build_cartesian_2d(x, (lo as f32)..(hi as f32))
+            .map_err(err)?);
+    }
+    root.present().map_err(err)
+}

@@ -1,166 +1,123 @@
-//! Jerk minimization that keeps the end points (the last step of seed 001's LbD).
+//! Jerk minimization that stays faithful to the demonstrations (the last step of seed 001's LbD).
 //!
-//! The composed trajectory is replaced by a quintic B-spline fitted by penalized least squares:
-//! min sum_i (y_i - q(t_i))^2 + lambda * sum_k (third difference of the coefficients)^2 (a P-spline,
-//! Eilers & Marx 1996; the third difference of the coefficients is proportional to the spline's mean
-//! jerk over a knot span). The first and last three coefficients are tied to the end samples, so the
-//! result starts and ends exactly at the demonstrated end points with zero velocity and acceleration:
-//! the robot leaves rest and comes back to rest without a jump in acceleration. A quintic B-spline has
-//! continuous jerk, so it can be sampled at any rate the player needs.
+//! Seed 001 ends with a "jerk-minimization algorithm" applied to the composed trajectory, "keeping
+//! start and end points". Read as an optimization rather than a filter: among all trajectories
+//! that start and end exactly where the composed one does, at rest, and stay within a band around
+//! it, take the one with the least integrated squared jerk,
+//!
+//! ```text
+//! min_c  integral_0^T q'''(t)^2 dt        q(t) = sum_i c_i N_i(t), a quintic B-spline
+//! s.t.   |q(t_k) - y(t_k)| <= w(t_k)      at every check point t_k
+//!        q, q', q'' at 0 and T = y(0), 0, 0 and y(T), 0, 0
+//! ```
+//!
+//! where y is the composed trajectory and w the band's half-width, which the learner ties to the
+//! demonstrations' own spread at each normalized time. The objective is exact (Gauss-Legendre on
+//! every knot span integrates the squared quadratic-spline jerk without error) and convex, so the
+//! quadratic program has one solution, found by the interior-point solver Clarabel. Where the
+//! demonstrations agree the band is narrow and the result follows them; where they differ it may
+//! cut a corner as far as a demonstrator did. A quintic B-spline has continuous jerk, so the result
+//! can be sampled at any rate the player needs.
 
-use nalgebra::{DMatrix, DVector};
-
-/// A clamped B-spline on a uniform knot grid over [0, duration].
-#[derive(Debug, Clone, PartialEq)]
-pub struct BSpline {
-    pub degree: usize,
-    pub knots: Vec<f64>,
-    pub coef: Vec<f64>,
-}
-
-impl BSpline {
-    /// Index of the knot span holding x (degree <= span < coef.len()).
-    fn span(&self, x: f64) -> usize {
-        let n = self.coef.len();
-        if x >= self.knots[n] {
-            return n - 1;
-        }
-        let p = self.degree;
-        // knots[p..=n] is increasing; find the last knot <= x.
-        let idx = self.knots[p..=n].partition_point(|k| *k <= x);
-        (p + idx.saturating_sub(1)).min(n - 1)
-    }
-
-    /// Value at x by de Boor's algorithm; x is clamped to the spline's range.
-    pub fn eval(&self, x: f64) -> f64 {
-        let p = self.degree;
-        if self.coef.is_empty() {
-            return 0.0;
-        }
-        let x = x.clamp(self.knots[p], self.knots[self.coef.len()]);
-        let k = self.span(x);
-        let mut d: Vec<f64> = (0..=p).map(|j| self.coef[j + k - p]).collect();
-        for r in 1..=p {
-            for j in (r..=p).rev() {
-                let i = j + k - p;
-                let den = self.knots[i + p + 1 - r] - self.knots[i];
-                let alpha = if den > 0.0 {
-                    (x - self.knots[i]) / den
-                } else {
-                    0.0
-                };
-                d[j] = (1.0 - alpha) * d[j - 1] + alpha * d[j];
-            }
-        }
-        d[p]
-    }
-
-    /// The derivative, a B-spline of one degree less on the inner knots.
-    pub fn derivative(&self) -> BSpline {
-        let p = self.degree;
-        if p == 0 {
-            return BSpline {
-                degree: 0,
-                knots: self.knots.clone(),
-                coef: vec![0.0; self.coef.len()],
-            };
-        }
-        let coef = (0..self.coef.len() - 1)
-            .map(|i| {
-                let den = self.knots[i + p + 1] - self.knots[i + 1];
-                if den > 0.0 {
-                    p as f64 * (self.coef[i + 1] - self.coef[i]) / den
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        BSpline {
-            degree: p - 1,
-            knots: self.knots[1..self.knots.len() - 1].to_vec(),
-            coef,
-        }
-    }
-
-    /// The non-zero basis functions at x: (first index, values of degree + 1 functions).
-    fn basis(&self, x: f64) -> (usize, Vec<f64>) {
-        let p = self.degree;
-        let x = x.clamp(self.knots[p], self.knots[self.coef.len()]);
-        let k = self.span(x);
-        let t = &self.knots;
-        // Cox-de Boor, "The NURBS Book" algorithm A2.2.
-        let mut n = vec![0.0; p + 1];
-        let (mut left, mut right) = (vec![0.0; p + 1], vec![0.0; p + 1]);
-        n[0] = 1.0;
-        for j in 1..=p {
-            left[j] = x - t[k + 1 - j];
-            right[j] = t[k + j] - x;
-            let mut saved = 0.0;
-            for r in 0..j {
-                let den = right[r + 1] + left[j - r];
-                let temp = if den > 0.0 { n[r] / den } else { 0.0 };
-                n[r] = saved + right[r + 1] * temp;
-                saved = left[j - r] * temp;
-            }
-            n[j] = saved;
-        }
-        (k - p, n)
-    }
-}
-
-/// Parameters of the jerk minimization.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct SmoothParams {
-    /// Knot spacing, s. It must be short against the movement (0.02 s: 50 knots per second).
-    pub knot_spacing_s: f64,
-    /// Weight of the jerk penalty against the fit, per sample (dimensionless).
-    pub lambda: f64,
-}
-
-impl SmoothParams {
-    /// The weight that halves a sine of `cutoff_hz`: the smoother's response to a sine of frequency
-    /// f is about 1 / (1 + lambda (2 sin(pi f h))^6) (a third-order difference penalty on
-    /// coefficients h apart), so lambda = (2 sin(pi fc h))^-6. Content well below fc passes, tremor
-    /// and sensor noise above it are removed. Requires fc h < 1/2.
-    pub fn from_cutoff(knot_spacing_s: f64, cutoff_hz: f64) -> SmoothParams {
-        let x = 2.0 * (std::f64::consts::PI * cutoff_hz * knot_spacing_s).sin();
-        SmoothParams {
-            knot_spacing_s,
-            lambda: x.powi(-6),
-        }
-    }
-}
+use crate::bspline::BSpline;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+use serde::Serialize;
 
 const DEGREE: usize = 5;
-/// Coefficients tied to each end sample: position, velocity and acceleration at the end points.
+/// Coefficients tied to each end: position, zero velocity and zero acceleration there.
 const TIED: usize = 3;
 
-/// Fit the jerk-minimizing spline to samples `y` taken at `fs` Hz (t_i = i / fs). Returns None for
-/// fewer than 2 samples or a non-positive rate or spacing.
-pub fn min_jerk_spline(y: &[f64], fs: f64, p: &SmoothParams) -> Option<BSpline> {
+/// Where the band constraint is checked and how fine the spline is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JerkParams {
+    /// Knot spacing, s: short against the movement (0.04 s resolves 10 Hz).
+    pub knot_spacing_s: f64,
+    /// Band check points per knot span (evenly spaced, the knots included).
+    pub checks_per_span: usize,
+}
+
+/// What the optimization found, for the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct JerkSolution {
+    #[serde(skip)]
+    pub spline: BSpline,
+    /// Integrated squared jerk of the result and of the composed trajectory's samples
+    /// (finite differences), units^2/s^5.
+    pub jerk_integral: f64,
+    pub check_points: usize,
+    /// Share of the check points where the result lies on the band's edge (within 1 % of it).
+    pub on_edge_share: f64,
+    /// Largest |q - y| over every input sample, and the band's half-width there.
+    pub max_deviation: f64,
+    pub max_deviation_band: f64,
+    pub iterations: u32,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum JerkError {
+    #[error("needs at least 2 samples, a positive rate and knot spacing, and one check per span (got {samples} samples at {fs} Hz, knots {knot_spacing_s} s apart, {checks_per_span} checks)")]
+    BadInput {
+        samples: usize,
+        fs: f64,
+        knot_spacing_s: f64,
+        checks_per_span: usize,
+    },
+    #[error("{band} band half-widths for {samples} samples")]
+    BandLength { band: usize, samples: usize },
+    #[error("band half-width {value} at sample {sample} is negative or not finite")]
+    BadBand { sample: usize, value: f64 },
+    #[error("the solver stopped without a solution: {0}")]
+    Solver(String),
+}
+
+/// Linear interpolation of samples taken at `fs` Hz.
+fn at(y: &[f64], fs: f64, t: f64) -> f64 {
+    let pos = (t * fs).clamp(0.0, (y.len() - 1) as f64);
+    let k = (pos.floor() as usize).min(y.len() - 2);
+    let f = pos - k as f64;
+    y[k] * (1.0 - f) + y[k + 1] * f
+}
+
+/// Minimize the integrated squared jerk of a quintic spline through `y` (samples at `fs` Hz)
+/// inside the band `y ± half_width` (one half-width per sample), ends kept exactly and at rest.
+pub fn min_jerk_in_band(
+    y: &[f64],
+    half_width: &[f64],
+    fs: f64,
+    p: &JerkParams,
+) -> Result<JerkSolution, JerkError> {
     let positive = |x: f64| x > 0.0 && x.is_finite();
-    if y.len() < 2 || !positive(fs) || !positive(p.knot_spacing_s) {
-        return None;
+    if y.len() < 2 || !positive(fs) || !positive(p.knot_spacing_s) || p.checks_per_span == 0 {
+        return Err(JerkError::BadInput {
+            samples: y.len(),
+            fs,
+            knot_spacing_s: p.knot_spacing_s,
+            checks_per_span: p.checks_per_span,
+        });
+    }
+    if half_width.len() != y.len() {
+        return Err(JerkError::BandLength {
+            band: half_width.len(),
+            samples: y.len(),
+        });
+    }
+    if let Some((sample, &value)) = half_width
+        .iter()
+        .enumerate()
+        .find(|(_, w)| !(**w >= 0.0 && w.is_finite()))
+    {
+        return Err(JerkError::BadBand { sample, value });
     }
     let duration = (y.len() - 1) as f64 / fs;
-    // At least enough spans that the free coefficients exist (n >= 2 * TIED + 1).
+    // Enough spans that free coefficients exist (n >= 2 TIED + 1).
     let spans = ((duration / p.knot_spacing_s).round() as usize).max(2 * TIED + 1 - DEGREE + 1);
-    let h = duration / spans as f64;
-    let mut knots = vec![0.0; DEGREE];
-    knots.extend((0..=spans).map(|i| i as f64 * h));
-    knots.extend(std::iter::repeat_n(duration, DEGREE));
-    let n = spans + DEGREE;
+    let mut s = BSpline::clamped_uniform(DEGREE, spans, duration);
+    let n = s.coef.len();
     let (y0, y1) = (y[0], y[y.len() - 1]);
-    let mut s = BSpline {
-        degree: DEGREE,
-        knots,
-        coef: vec![0.0; n],
-    };
-    let free = n - 2 * TIED;
-    // Normal equations for the free coefficients c[TIED..n-TIED]; the tied ones move to the right.
-    let mut ata = DMatrix::<f64>::zeros(free, free);
-    let mut atb = DVector::<f64>::zeros(free);
-    let fixed = |i: usize| {
+    let fixed = |i: usize| -> Option<f64> {
         if i < TIED {
             Some(y0)
         } else if i >= n - TIED {
@@ -169,56 +126,128 @@ pub fn min_jerk_spline(y: &[f64], fs: f64, p: &SmoothParams) -> Option<BSpline> 
             None
         }
     };
-    for (i, &yi) in y.iter().enumerate() {
-        let (first, b) = s.basis(i as f64 / fs);
-        let mut rhs = yi;
-        for (r, br) in b.iter().enumerate() {
-            if let Some(v) = fixed(first + r) {
-                rhs -= br * v;
-            }
-        }
-        for (r, br) in b.iter().enumerate() {
-            if fixed(first + r).is_some() {
-                continue;
-            }
-            let fr = first + r - TIED;
-            atb[fr] += br * rhs;
-            for (c, bc) in b.iter().enumerate() {
-                if fixed(first + c).is_none() {
-                    ata[(fr, first + c - TIED)] += br * bc;
+    let free = n - 2 * TIED;
+
+    // Objective c' Q c = integral of jerk^2: 3-point Gauss-Legendre per span is exact for the
+    // degree-4 integrand. Q is banded (|i - j| <= DEGREE).
+    let h = duration / spans as f64;
+    let gauss = [
+        (-(0.6f64).sqrt(), 5.0 / 9.0),
+        (0.0, 8.0 / 9.0),
+        ((0.6f64).sqrt(), 5.0 / 9.0),
+    ];
+    let mut q_full = vec![[0.0; 2 * DEGREE + 1]; n];
+    for k in 0..spans {
+        let mid = (k as f64 + 0.5) * h;
+        for (g, w) in gauss {
+            let (first, d) = s.basis_derivatives(mid + 0.5 * h * g, 3);
+            let weight = w * 0.5 * h;
+            for r in 0..=DEGREE {
+                for c in 0..=DEGREE {
+                    q_full[first + r][DEGREE + c - r] += weight * d[3][r] * d[3][c];
                 }
             }
         }
     }
-    // Penalty: lambda * (samples per coefficient) * sum (D3 c)^2, each third difference spanning
-    // coefficients k..k+3; tied coefficients contribute to the right-hand side.
-    let weight = p.lambda * y.len() as f64 / n as f64;
-    const D3: [f64; 4] = [-1.0, 3.0, -3.0, 1.0];
-    for k in 0..n - 3 {
+    let q_at = |i: usize, j: usize| -> f64 {
+        if i.abs_diff(j) > DEGREE {
+            0.0
+        } else {
+            q_full[i][DEGREE + j - i]
+        }
+    };
+    // Scaled so the largest diagonal entry is 1: the solver's tolerances are absolute.
+    let scale = 1.0
+        / (TIED..n - TIED)
+            .map(|i| q_at(i, i))
+            .fold(f64::MIN_POSITIVE, f64::max);
+    let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
+    let mut lin = vec![0.0; free];
+    for i in TIED..n - TIED {
+        for j in i.saturating_sub(DEGREE)..(i + DEGREE + 1).min(n) {
+            let v = q_at(i, j);
+            match fixed(j) {
+                Some(c) => lin[i - TIED] += 2.0 * scale * v * c,
+                // Upper triangle only, as Clarabel expects.
+                None if j >= i => {
+                    pi.push(i - TIED);
+                    pj.push(j - TIED);
+                    pv.push(2.0 * scale * v);
+                }
+                None => {}
+            }
+        }
+    }
+    let pm = CscMatrix::new_from_triplets(free, free, pi, pj, pv);
+
+    // Band rows: B x <= hi - B_fixed c and -B x <= -(lo - B_fixed c) at each interior check point.
+    let checks = spans * p.checks_per_span;
+    let (mut ai, mut aj, mut av, mut b) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut points = Vec::new();
+    for k in 1..checks {
+        let t = k as f64 * duration / checks as f64;
+        let (first, d) = s.basis_derivatives(t, 0);
+        let (center, w) = (at(y, fs, t), at(half_width, fs, t));
         let mut known = 0.0;
-        for (a, da) in D3.iter().enumerate() {
-            if let Some(v) = fixed(k + a) {
-                known += da * v;
-            }
-        }
-        for (a, da) in D3.iter().enumerate() {
-            if fixed(k + a).is_some() {
-                continue;
-            }
-            let fa = k + a - TIED;
-            atb[fa] -= weight * da * known;
-            for (b, db) in D3.iter().enumerate() {
-                if fixed(k + b).is_none() {
-                    ata[(fa, k + b - TIED)] += weight * da * db;
+        let row = b.len();
+        for (r, v) in d[0].iter().enumerate() {
+            match fixed(first + r) {
+                Some(c) => known += v * c,
+                None => {
+                    ai.extend([row, row + 1]);
+                    aj.extend([first + r - TIED; 2]);
+                    av.extend([*v, -*v]);
                 }
             }
         }
+        b.push(center + w - known);
+        b.push(-(center - w - known));
+        points.push((t, center, w));
     }
-    let c = ata.cholesky()?.solve(&atb);
+    let am = CscMatrix::new_from_triplets(b.len(), free, ai, aj, av);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .max_iter(100)
+        .build()
+        .map_err(|e| JerkError::Solver(e.to_string()))?;
+    let cones = [NonnegativeConeT(b.len())];
+    let mut solver = DefaultSolver::new(&pm, &lin, &am, &b, &cones, settings)
+        .map_err(|e| JerkError::Solver(format!("{e:?}")))?;
+    solver.solve();
+    let status = solver.solution.status;
+    if !matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        return Err(JerkError::Solver(format!("{status:?}")));
+    }
     for i in 0..n {
-        s.coef[i] = fixed(i).unwrap_or_else(|| c[i - TIED]);
+        s.coef[i] = fixed(i).unwrap_or_else(|| solver.solution.x[i - TIED]);
     }
-    Some(s)
+    let jerk_integral = (0..n)
+        .map(|i| {
+            (i.saturating_sub(DEGREE)..(i + DEGREE + 1).min(n))
+                .map(|j| s.coef[i] * q_at(i, j) * s.coef[j])
+                .sum::<f64>()
+        })
+        .sum();
+    let on_edge = points
+        .iter()
+        .filter(|(t, c, w)| (s.eval(*t) - c).abs() >= 0.99 * w)
+        .count();
+    let (mut max_deviation, mut max_deviation_band) = (0.0f64, 0.0);
+    for (i, (yi, wi)) in y.iter().zip(half_width).enumerate() {
+        let dev = (s.eval(i as f64 / fs) - yi).abs();
+        if dev > max_deviation {
+            (max_deviation, max_deviation_band) = (dev, *wi);
+        }
+    }
+    Ok(JerkSolution {
+        spline: s,
+        jerk_integral,
+        check_points: points.len(),
+        on_edge_share: on_edge as f64 / points.len().max(1) as f64,
+        max_deviation,
+        max_deviation_band,
+        iterations: solver.info.iterations,
+    })
 }
 
 #[cfg(test)]
@@ -226,101 +255,143 @@ mod tests {
     use super::*;
     use crate::metrics::njs;
 
-    fn p() -> SmoothParams {
-        SmoothParams::from_cutoff(0.02, 2.0)
+    const P: JerkParams = JerkParams {
+        knot_spacing_s: 0.04,
+        checks_per_span: 2,
+    };
+
+    fn min_jerk(s: f64) -> f64 {
+        let s = s.clamp(0.0, 1.0);
+        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
+    }
+
+    fn sampled(sol: &JerkSolution, fs: f64, n: usize) -> Vec<f64> {
+        (0..n).map(|i| sol.spline.eval(i as f64 / fs)).collect()
     }
 
     #[test]
-    fn a_spline_reproduces_a_polynomial_and_its_derivatives() {
-        // A degree-5 spline holds any quintic exactly; fit one with no penalty on a fine grid.
+    fn a_minimum_jerk_reach_is_its_own_solution() {
+        // With a wide band nothing binds: the optimum from rest to rest over T is the quintic.
         let fs = 200.0;
-        let f = |t: f64| 0.3 + 0.2 * t - 0.1 * t * t + 0.05 * t.powi(3);
-        let y: Vec<f64> = (0..=200).map(|i| f(i as f64 / fs)).collect();
-        let s = min_jerk_spline(&y, fs, &SmoothParams { lambda: 0.0, ..p() }).unwrap();
-        // Interior matches (the ends are tied to rest, which a cubic is not).
-        let mid = s.eval(0.5);
-        assert!((mid - f(0.5)).abs() < 2e-3, "{mid} vs {}", f(0.5));
-        let d = s.derivative();
-        assert_eq!(d.degree, 4);
-        // Derivative of the spline against a finite difference of the spline.
-        let fd = (s.eval(0.50001) - s.eval(0.49999)) / 0.00002;
-        assert!((d.eval(0.5) - fd).abs() < 1e-6);
+        let y: Vec<f64> = (0..=400)
+            .map(|i| 0.8 * min_jerk(i as f64 / 400.0))
+            .collect();
+        let sol = min_jerk_in_band(&y, &vec![0.5; y.len()], fs, &P).unwrap();
+        let out = sampled(&sol, fs, y.len());
+        let err = out
+            .iter()
+            .zip(&y)
+            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+        assert!(err < 1e-6, "max deviation {err}");
+        // integral of jerk^2 of D * minjerk over T: 720 D^2 / T^5.
+        let want = 720.0 * 0.64 / 2f64.powi(5);
+        assert!(
+            (sol.jerk_integral - want).abs() < 1e-6 * want,
+            "{}",
+            sol.jerk_integral
+        );
+        assert_eq!(sol.on_edge_share, 0.0);
     }
 
     #[test]
-    fn keeps_end_points_and_ends_at_rest() {
+    fn keeps_end_points_exactly_and_ends_at_rest() {
         let fs = 100.0;
         let y: Vec<f64> = (0..=300)
             .map(|i| {
                 let t = i as f64 / fs;
-                0.2 + 0.5 * t + 0.05 * (40.0 * t).sin()
+                0.2 + 0.5 * min_jerk(t / 3.0) + 0.05 * (9.0 * t).sin()
             })
             .collect();
-        let s = min_jerk_spline(&y, fs, &p()).unwrap();
+        let sol = min_jerk_in_band(&y, &vec![0.01; y.len()], fs, &P).unwrap();
+        let s = &sol.spline;
         let (v, a) = (s.derivative(), s.derivative().derivative());
-        let end = 3.0;
-        assert!((s.eval(0.0) - y[0]).abs() < 1e-12);
-        assert!((s.eval(end) - y[300]).abs() < 1e-12);
-        for t in [0.0, end] {
-            assert!(v.eval(t).abs() < 1e-9, "velocity at {t}: {}", v.eval(t));
-            assert!(a.eval(t).abs() < 1e-9, "acceleration at {t}: {}", a.eval(t));
+        assert_eq!(s.eval(0.0), y[0]);
+        assert_eq!(s.eval(3.0), y[300]);
+        for t in [0.0, 3.0] {
+            assert!(v.eval(t).abs() < 1e-12, "velocity at {t}: {}", v.eval(t));
+            assert!(
+                a.eval(t).abs() < 1e-12,
+                "acceleration at {t}: {}",
+                a.eval(t)
+            );
         }
     }
 
     #[test]
-    fn reduces_jerk_of_a_noisy_reach_and_stays_close() {
+    fn stays_in_the_band_and_lowers_the_jerk_of_a_noisy_reach() {
         let fs = 1000.0;
-        let n = 2000;
-        let clean: Vec<f64> = (0..=n)
-            .map(|i| {
-                let s = i as f64 / n as f64;
-                1.0 * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5))
-            })
+        let n = 2001;
+        let clean: Vec<f64> = (0..n)
+            .map(|i| min_jerk(i as f64 / (n - 1) as f64))
             .collect();
         let noisy: Vec<f64> = clean
             .iter()
             .enumerate()
             .map(|(i, c)| c + 0.004 * ((i as f64) * 0.37).sin() + 0.003 * ((i as f64) * 1.9).cos())
             .collect();
-        let s = min_jerk_spline(&noisy, fs, &p()).unwrap();
-        let out: Vec<f64> = (0..=n).map(|i| s.eval(i as f64 / fs)).collect();
-        let before = njs(&noisy, fs).unwrap();
-        let after = njs(&out, fs).unwrap();
+        let band = 0.01;
+        let sol = min_jerk_in_band(&noisy, &vec![band; n], fs, &P).unwrap();
+        let out = sampled(&sol, fs, n);
+        // Checked at every sample, not only at the check points: a hair's tolerance between them.
+        assert!(sol.max_deviation <= band * 1.001, "{}", sol.max_deviation);
+        let (before, after) = (njs(&noisy, fs).unwrap(), njs(&out, fs).unwrap());
         assert!(after < before / 10.0, "NJS {before} -> {after}");
-        // Near the minimum-jerk value of the underlying reach (18.97).
-        assert!(after < 25.0, "NJS after {after}");
-        let err = out
-            .iter()
-            .zip(&clean)
-            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
-        assert!(err < 0.01, "max deviation {err}");
+        // The noise hides no jerk the band must keep: the minimum-jerk value (18.97).
+        assert!((after - 18.97).abs() < 0.5, "NJS after {after}");
     }
 
     #[test]
-    fn tremor_above_the_cutoff_is_removed_and_slow_motion_kept() {
-        let fs = 1000.0;
-        let amplitude = |f: f64| {
-            let y: Vec<f64> = (0..=4000)
-                .map(|i| (2.0 * std::f64::consts::PI * f * i as f64 / fs).sin())
-                .collect();
-            let s = min_jerk_spline(&y, fs, &p()).unwrap();
-            // Peak over the middle half (the tied ends force rest).
-            (1000..3000)
-                .map(|i| s.eval(i as f64 / fs).abs())
-                .fold(0.0f64, f64::max)
+    fn a_narrow_band_cuts_a_corner_only_as_far_as_allowed() {
+        // A triangle wave of 0.2 amplitude: the narrower the band, the more jerk is needed.
+        let fs = 100.0;
+        let tri = |t: f64| 0.2 * (1.0 - (2.0 * (t / 2.0).fract() - 1.0).abs());
+        let y: Vec<f64> = (0..=600)
+            .map(|i| {
+                let t = i as f64 / fs;
+                tri(t) * min_jerk(t / 0.5) * min_jerk((6.0 - t) / 0.5)
+            })
+            .collect();
+        let jerk = |w: f64| {
+            let sol = min_jerk_in_band(&y, &vec![w; y.len()], fs, &P).unwrap();
+            assert!(
+                sol.max_deviation <= w * 1.01 + 1e-9,
+                "{w}: {}",
+                sol.max_deviation
+            );
+            assert!(sol.on_edge_share > 0.0, "{w}: the band should bind");
+            sol.jerk_integral
         };
-        assert!(amplitude(0.5) > 0.95, "0.5 Hz: {}", amplitude(0.5));
-        let half = amplitude(2.0);
-        assert!((half - 0.5).abs() < 0.1, "2 Hz: {half}");
-        assert!(amplitude(9.0) < 0.01, "9 Hz: {}", amplitude(9.0));
+        let (narrow, wide) = (jerk(0.005), jerk(0.03));
+        assert!(
+            wide < 0.5 * narrow,
+            "jerk {narrow} (narrow) vs {wide} (wide)"
+        );
     }
 
     #[test]
-    fn short_or_bad_input_is_refused() {
-        assert!(min_jerk_spline(&[1.0], 100.0, &p()).is_none());
-        assert!(min_jerk_spline(&[1.0, 2.0], 0.0, &p()).is_none());
+    fn bad_input_is_refused() {
+        let e = |y: &[f64], w: &[f64], fs| min_jerk_in_band(y, w, fs, &P).unwrap_err();
+        assert!(matches!(
+            e(&[1.0], &[0.1], 100.0),
+            JerkError::BadInput { samples: 1, .. }
+        ));
+        assert!(matches!(
+            e(&[1.0, 2.0], &[0.1, 0.1], 0.0),
+            JerkError::BadInput { .. }
+        ));
+        assert_eq!(
+            e(&[1.0, 2.0], &[0.1], 100.0),
+            JerkError::BandLength {
+                band: 1,
+                samples: 2
+            }
+        );
+        assert!(matches!(
+            e(&[1.0, 2.0, 3.0], &[0.1, f64::NAN, 0.1], 100.0),
+            JerkError::BadBand { sample: 1, .. }
+        ));
         // Two samples still give a valid rest-to-rest spline.
-        let s = min_jerk_spline(&[1.0, 2.0], 100.0, &p()).unwrap();
-        assert!((s.eval(0.01) - 2.0).abs() < 1e-12);
+        let s = min_jerk_in_band(&[1.0, 2.0], &[1.0, 1.0], 100.0, &P).unwrap();
+        assert!((s.spline.eval(0.01) - 2.0).abs() < 1e-12);
     }
 }

@@ -85,20 +85,27 @@ pub fn synchronize(
         return report;
     }
     let shift = (want - have).round() as i64;
-    let k = shift.unsigned_abs() as usize;
     for (j, x) in composed.iter_mut().enumerate() {
-        let (first, last) = (x[0], x[x.len() - 1]);
-        // Shifting the elbow later = holding its start longer; the others wait at their end.
-        // Shifting it earlier = the others start later; the elbow waits at its end.
-        let prepend = (j == elbow) == (shift > 0);
-        if prepend {
-            x.splice(0..0, std::iter::repeat_n(first, k));
-        } else {
-            x.extend(std::iter::repeat_n(last, k));
-        }
+        apply_shift(x, j, elbow, shift);
     }
     report.elbow_shift = shift;
     report
+}
+
+/// What [`synchronize`] does to joint j for an elbow shift of `shift` samples: shifting the elbow
+/// later holds its start longer and the others wait at their end; shifting it earlier makes the
+/// others start later and the elbow wait at its end. Anything sampled like the composed joints
+/// (the jerk band) is shifted with it.
+pub fn apply_shift(x: &mut Vec<f64>, j: usize, elbow: usize, shift: i64) {
+    let k = shift.unsigned_abs() as usize;
+    let (Some(&first), Some(&last)) = (x.first(), x.last()) else {
+        return;
+    };
+    if (j == elbow) == (shift > 0) {
+        x.splice(0..0, std::iter::repeat_n(first, k));
+    } else {
+        x.extend(std::iter::repeat_n(last, k));
+    }
 }
 
 #[cfg(test)]

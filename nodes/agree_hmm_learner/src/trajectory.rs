@@ -1,7 +1,7 @@
 //! A ready-to-play joint trajectory: positions, velocities and accelerations at a fixed rate, from
 //! rest to rest.
 
-use crate::smooth::BSpline;
+use crate::bspline::BSpline;
 use serde::Serialize;
 
 /// `position[j][i]` = joint j at t = i / fs (rad); velocity in rad/s, acceleration in rad/s^2.
