@@ -31,6 +31,9 @@
       jerk_checks_per_span: 2 # band check points per knot span
       jerk_band_std: 1.0
       jerk_band_floor_deg: 1.0
+      # Inside the band, a pull toward the demonstrations' per-sample median against the jerk
+      # (0 = least jerk alone): where the band leaves room, follow what the demonstrations agree on.
+      jerk_median_pull: 10.0
       tep_order: 4            # TeP: 4th-order Butterworth, 2 Hz, zero phase (seed 001)
       tep_cutoff_hz: 2.0
       tep_demo: 1             # the one demonstration TeP filters (1-based)

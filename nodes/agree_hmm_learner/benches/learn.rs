@@ -68,7 +68,11 @@ fn main() {
         "mean NJS of each demonstration as given: {}",
         raw.join(", ")
     );
-    for method in Method::ALL {
+    let only_hmm = std::env::args().any(|a| a == "--hmm");
+    for method in Method::ALL
+        .into_iter()
+        .filter(|m| !only_hmm || *m == Method::Hmm)
+    {
         let mut times = Vec::new();
         let mut last = None;
         for _ in 0..reps {
@@ -90,7 +94,7 @@ fn main() {
         let eval_ms = t0.elapsed().as_secs_f64() * 1e3;
         println!(
             "{:>4}: 5 demos x 4 joints x 5 s at 1 kHz: median {:.1} ms, min {:.1} ms, max {:.1} ms \
-             over {reps} runs (target < 100 ms for hmm); scoring {:.1} ms; mean NJS {:.1}",
+             over {reps} runs (target < 20 ms for hmm); scoring {:.1} ms; mean NJS {:.1}",
             method.name(),
             times[reps / 2],
             times[0],
@@ -99,4 +103,54 @@ fn main() {
             m.mean_njs().unwrap_or(f64::NAN)
         );
     }
+    whole_process(&d);
+}
+
+/// The `learn` command as a user runs it: a CSV of the same demonstrations in, trajectory.csv,
+/// report.json and plot.svg out, timed from spawn to exit (target < 100 ms).
+fn whole_process(d: &Demos) {
+    let dir = std::env::temp_dir().join(format!("agree_learn_bench_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let csv = dir.join("demos.csv");
+    let set = agree_data::DemoSet {
+        joint_names: d.joint_names.clone(),
+        repetitions: d
+            .demos
+            .iter()
+            .enumerate()
+            .map(|(n, demo)| agree_data::Repetition {
+                rep: n as u32 + 1,
+                time: (0..demo[0].len()).map(|i| i as f64 / d.fs).collect(),
+                position: (0..demo[0].len())
+                    .map(|i| demo.iter().map(|x| x[i]).collect())
+                    .collect(),
+            })
+            .collect(),
+    };
+    agree_data::write_csv(&set, agree_data::Unit::Rad, &csv).expect("writes the CSV");
+    let exe = env!("CARGO_BIN_EXE_agree_hmm_learner");
+    let mut times = Vec::new();
+    for _ in 0..10 {
+        let t0 = Instant::now();
+        let out = std::process::Command::new(exe)
+            .args(["learn", "--method", "hmm", "--input"])
+            .arg(&csv)
+            .arg("--out")
+            .arg(dir.join("out"))
+            .output()
+            .expect("runs agree_hmm_learner");
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    times.sort_by(f64::total_cmp);
+    println!(
+        "`agree_hmm_learner learn --method hmm` as a process (CSV in, trajectory.csv, report.json \
+         and plot.svg out): median {:.1} ms, min {:.1} ms, max {:.1} ms over 10 runs (target < 100 ms)",
+        times[5], times[0], times[9]
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }

@@ -2,6 +2,7 @@
 //! learned by every method, one row per set, a per-subject table, and paired Wilcoxon
 //! signed-rank tests of hmm against tep. Pure: the command reads the sets and writes the files.
 
+use crate::evaluate::median_of;
 use crate::learn::Method;
 use crate::run::Outcome;
 use crate::wilcoxon::{signed_rank, Wilcoxon};
@@ -95,12 +96,7 @@ pub fn compare<'a>(results: impl IntoIterator<Item = &'a SetResult>) -> Comparis
 /// The median of the finite values (NaN when there are none).
 pub fn median(values: impl Iterator<Item = f64>) -> f64 {
     let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
-    v.sort_by(f64::total_cmp);
-    match v.len() {
-        0 => f64::NAN,
-        n if n % 2 == 1 => v[n / 2],
-        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
-    }
+    median_of(&mut v)
 }
 
 /// The values of one score for one method over the sets it learned.

@@ -2,6 +2,9 @@
 //! their derivatives at a point (Piegl & Tiller, "The NURBS Book", algorithms A2.2 and A2.3), which
 //! the jerk minimization needs to write its objective and constraints.
 
+/// Degrees up to this are evaluated without allocating (the learner uses quintics).
+pub const MAX_DEGREE: usize = 7;
+
 /// A clamped B-spline on a uniform knot grid over [0, duration].
 #[derive(Debug, Clone, PartialEq)]
 pub struct BSpline {
@@ -31,7 +34,18 @@ impl BSpline {
         }
         let x = x.clamp(self.knots[p], self.knots[self.coef.len()]);
         let k = self.span(x);
-        let mut d: Vec<f64> = (0..=p).map(|j| self.coef[j + k - p]).collect();
+        // On the stack: a learned trajectory is sampled through this at 1 kHz, three times.
+        let mut buf = [0.0; MAX_DEGREE + 1];
+        let mut heap = Vec::new();
+        let d: &mut [f64] = if p <= MAX_DEGREE {
+            &mut buf[..=p]
+        } else {
+            heap.resize(p + 1, 0.0);
+            &mut heap
+        };
+        for (j, v) in d.iter_mut().enumerate() {
+            *v = self.coef[j + k - p];
+        }
         for r in 1..=p {
             for j in (r..=p).rev() {
                 let i = j + k - p;

@@ -41,13 +41,14 @@ pub struct Metrics {
 /// Samples of the time normalization behind the fidelity metric.
 pub const FIDELITY_SAMPLES: usize = 200;
 
-fn median_of(v: &mut [f64]) -> f64 {
+/// The median (the mean of the middle two for an even count; NaN for none). Sorts `v`.
+pub fn median_of(v: &mut [f64]) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
+    match n {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
     }
 }
 

@@ -104,8 +104,18 @@ impl Hmm {
 
     /// Scaled forward procedure (eq. 19-20 with 91-92).
     pub fn forward(&self, obs: &[usize]) -> Result<Forward, HmmError> {
-        self.check(obs)?;
         let (_, cols) = self.support();
+        self.forward_on(obs, &cols)
+    }
+
+    /// [`Hmm::forward`] with the columns' supports computed once by the caller (Baum-Welch calls
+    /// it for every sequence of every iteration with the same transitions).
+    fn forward_on(
+        &self,
+        obs: &[usize],
+        cols: &[std::ops::Range<usize>],
+    ) -> Result<Forward, HmmError> {
+        self.check(obs)?;
         let (n, t_len) = (self.states(), obs.len());
         let mut alpha = DMatrix::zeros(t_len, n);
         let mut c = vec![0.0; t_len];
@@ -137,8 +147,7 @@ impl Hmm {
     }
 
     /// Scaled backward procedure (eq. 24-25) with the forward pass's scale factors.
-    fn backward(&self, obs: &[usize], c: &[f64]) -> DMatrix<f64> {
-        let (rows, _) = self.support();
+    fn backward(&self, obs: &[usize], c: &[f64], rows: &[std::ops::Range<usize>]) -> DMatrix<f64> {
         let (n, t_len) = (self.states(), obs.len());
         let mut beta = DMatrix::zeros(t_len, n);
         for i in 0..n {
@@ -168,11 +177,11 @@ impl Hmm {
         let mut b_num: DMatrix<f64> = DMatrix::zeros(n, m);
         let mut b_den = vec![0.0; n];
         let mut total = 0.0;
-        let (rows, _) = self.support();
+        let (rows, cols) = self.support();
         for obs in seqs {
-            let f = self.forward(obs)?;
+            let f = self.forward_on(obs, &cols)?;
             total += f.log_likelihood();
-            let beta = self.backward(obs, &f.c);
+            let beta = self.backward(obs, &f.c, &rows);
             let t_len = obs.len();
             for t in 0..t_len {
                 // gamma_t(i) = alpha_hat_t(i) beta_hat_t(i) / c_t (eq. 27 in scaled form).

@@ -1,13 +1,14 @@
 //! The three methods on one set of demonstrations: HMM learning by demonstration (seed 001), TeP
 //! (one filtered demonstration) and polynomial regression (seed 002).
 
+use crate::evaluate::median_of;
 use crate::filter::{butterworth_lowpass, filtfilt};
 use crate::hmm::{Hmm, HmmError};
 use crate::input::{Demos, InputError};
 use crate::lbg::{lbg, LbgError};
 use crate::params::{LearnParams, ParamsError};
 use crate::poly::fit_auto;
-use crate::smooth::{min_jerk_in_band, JerkError, JerkParams, JerkSolution};
+use crate::smooth::{min_jerk_in_band, JerkError, JerkParams, JerkSolution, Pull};
 use crate::stft::key_points;
 use crate::sync::{apply_shift, synchronize, SyncReport};
 use crate::trajectory::{differentiate, Settling, Trajectory};
@@ -342,13 +343,14 @@ fn learn_hmm(
         .enumerate()
         .map(|(j, m)| scaled[m.preferred_demo - 1][j].clone())
         .collect();
-    let mut bands: Vec<Vec<f64>> = (0..composed.len())
-        .map(|j| band_half_width(&scaled, j, p))
-        .collect();
+    let (mut bands, mut medians): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (0..composed.len())
+        .map(|j| band_and_median(&scaled, j, p))
+        .unzip();
     let sync = sync_indices(&demos.joint_names, p).map(|(shoulder, elbow)| {
         let r: SyncReport = synchronize(&mut composed, &scaled, &shoulder, elbow, p.onset_fraction);
-        for (j, b) in bands.iter_mut().enumerate() {
+        for (j, (b, m)) in bands.iter_mut().zip(medians.iter_mut()).enumerate() {
             apply_shift(b, j, elbow, r.elbow_shift);
+            apply_shift(m, j, elbow, r.elbow_shift);
         }
         SyncSeconds {
             demo_delay_s: r.demo_delay.map(|d| d / demos.fs),
@@ -363,12 +365,22 @@ fn learn_hmm(
     };
     let mut splines = Vec::new();
     let mut smoothing = Vec::new();
-    for ((x, band), name) in composed.iter().zip(&bands).zip(&demos.joint_names) {
-        let sol =
-            min_jerk_in_band(x, band, demos.fs, &jp).map_err(|source| LearnError::Smoothing {
+    for (((x, band), median), name) in composed
+        .iter()
+        .zip(&bands)
+        .zip(&medians)
+        .zip(&demos.joint_names)
+    {
+        let pull = (p.jerk_median_pull > 0.0).then_some(Pull {
+            target: median,
+            weight: p.jerk_median_pull,
+        });
+        let sol = min_jerk_in_band(x, band, pull.as_ref(), demos.fs, &jp).map_err(|source| {
+            LearnError::Smoothing {
                 joint: name.clone(),
                 source,
-            })?;
+            }
+        })?;
         let mut sorted = band.clone();
         sorted.sort_by(f64::total_cmp);
         smoothing.push(SmoothingReport {
@@ -395,20 +407,29 @@ fn learn_hmm(
     })
 }
 
-/// Half-width of the jerk minimization's band for joint j at each sample of the time-scaled
-/// demonstrations: their standard deviation there times `jerk_band_std`, at least the floor. It
-/// is what the demonstrator's own repetitions allow the trajectory to differ by.
-pub fn band_half_width(scaled: &[Vec<Vec<f64>>], j: usize, p: &LearnParams) -> Vec<f64> {
+/// For joint j at each sample of the time-scaled demonstrations: the jerk minimization's band
+/// half-width (their standard deviation there times `jerk_band_std`, at least the floor: what the
+/// demonstrator's own repetitions allow the trajectory to differ by) and their median.
+pub fn band_and_median(
+    scaled: &[Vec<Vec<f64>>],
+    j: usize,
+    p: &LearnParams,
+) -> (Vec<f64>, Vec<f64>) {
     let n = scaled[0][j].len();
     let count = scaled.len() as f64;
     let floor = p.jerk_band_floor_deg.to_radians();
+    let mut column = vec![0.0; scaled.len()];
     (0..n)
         .map(|i| {
-            let mean = scaled.iter().map(|d| d[j][i]).sum::<f64>() / count;
-            let var = scaled.iter().map(|d| (d[j][i] - mean).powi(2)).sum::<f64>() / count;
-            (p.jerk_band_std * var.sqrt()).max(floor)
+            for (c, d) in column.iter_mut().zip(scaled) {
+                *c = d[j][i];
+            }
+            let mean = column.iter().sum::<f64>() / count;
+            let var = column.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / count;
+            let median = median_of(&mut column);
+            ((p.jerk_band_std * var.sqrt()).max(floor), median)
         })
-        .collect()
+        .unzip()
 }
 
 /// Integrated squared jerk of samples, by the third difference (for the report only).

@@ -150,6 +150,15 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                             o.learned.trajectory.duration(),
                             crate::report::summary_line(&o)
                         );
+                        // Said where the operator sees it, not only in report.json.
+                        for e in &o.excluded {
+                            tracing::warn!(
+                                "{}: demonstration {} left out: {}",
+                                set.exercise,
+                                e.demo,
+                                e.reason
+                            );
+                        }
                         if let Err(e) = publisher.publish(msg) {
                             tracing::error!("{out_topic}: publish failed: {e:?}");
                         }

@@ -42,6 +42,9 @@ pub struct LearnParams {
     pub jerk_checks_per_span: usize,
     pub jerk_band_std: f64,
     pub jerk_band_floor_deg: f64,
+    /// Weight of a pull toward the demonstrations' per-sample median inside the band, against
+    /// the jerk (see `smooth::Pull`); 0 = the least jerk alone.
+    pub jerk_median_pull: f64,
     /// TeP: Butterworth order and cut-off (seed 001: 4th order, 2 Hz), demonstration used (1-based).
     pub tep_order: usize,
     pub tep_cutoff_hz: f64,
@@ -95,6 +98,7 @@ impl Default for LearnParams {
             jerk_checks_per_span: 2,
             jerk_band_std: 1.0,
             jerk_band_floor_deg: 1.0,
+            jerk_median_pull: 10.0,
             tep_order: 4,
             tep_cutoff_hz: 2.0,
             tep_demo: 1,
@@ -178,6 +182,7 @@ impl LearnParams {
             ("poly_min_reduction", self.poly_min_reduction),
             ("jerk_band_std", self.jerk_band_std),
             ("jerk_band_floor_deg", self.jerk_band_floor_deg),
+            ("jerk_median_pull", self.jerk_median_pull),
             ("min_duration_ratio", self.min_duration_ratio),
         ] {
             if !(v >= 0.0 && v.is_finite()) {

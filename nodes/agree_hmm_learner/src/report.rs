@@ -173,14 +173,16 @@ pub fn write_comparison(
     )
 }
 
-/// "NJS 23.1, SPARC -1.52, hand end error 0.8 cm" for titles and the console.
+/// "NJS 23.1, SPARC -1.52, fidelity 2.10 deg RMS, hand end error 0.8 cm" for titles and the
+/// console.
 pub fn summary_line(o: &Outcome) -> String {
     let m = &o.metrics;
     let f = |v: Option<f64>, p: usize| v.map_or("n/a".to_string(), |x| format!("{x:.p$}"));
     format!(
-        "NJS {}, SPARC {}, hand end error {} cm",
+        "NJS {}, SPARC {}, fidelity {} deg RMS, hand end error {} cm",
         f(m.mean_njs(), 1),
         f(m.mean_sparc(), 2),
+        f(Some(m.fidelity_rms_deg), 2),
         f(m.hand_end_point_error.map(|e| e * 100.0), 1)
     )
 }

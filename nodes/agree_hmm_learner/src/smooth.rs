@@ -39,6 +39,17 @@ pub struct JerkParams {
     pub checks_per_span: usize,
 }
 
+/// An optional pull toward a target inside the band: the objective gains
+/// `weight x mean over the check points of ((q - target) / half-width)^2`, against the jerk
+/// measured relative to a minimum-jerk movement over the joint's range. The learner pulls toward
+/// the demonstrations' per-sample median, so that where the band leaves room the result follows
+/// what the demonstrations agree on rather than only the preferred one.
+#[derive(Debug, Clone, Copy)]
+pub struct Pull<'a> {
+    pub target: &'a [f64],
+    pub weight: f64,
+}
+
 /// What the optimization found, for the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct JerkSolution {
@@ -86,6 +97,7 @@ fn at(y: &[f64], fs: f64, t: f64) -> f64 {
 pub fn min_jerk_in_band(
     y: &[f64],
     half_width: &[f64],
+    pull: Option<&Pull>,
     fs: f64,
     p: &JerkParams,
 ) -> Result<JerkSolution, JerkError> {
@@ -98,7 +110,7 @@ pub fn min_jerk_in_band(
             checks_per_span: p.checks_per_span,
         });
     }
-    if half_width.len() != y.len() {
+    if half_width.len() != y.len() || pull.is_some_and(|c| c.target.len() != y.len()) {
         return Err(JerkError::BandLength {
             band: half_width.len(),
             samples: y.len(),
@@ -156,11 +168,14 @@ pub fn min_jerk_in_band(
             q_full[i][DEGREE + j - i]
         }
     };
-    // Scaled so the largest diagonal entry is 1: the solver's tolerances are absolute.
-    let scale = 1.0
-        / (TIED..n - TIED)
-            .map(|i| q_at(i, i))
-            .fold(f64::MIN_POSITIVE, f64::max);
+    // The jerk relative to a minimum-jerk movement over the joint's whole range in the same
+    // time (720 L^2 / T^5), so that the pull's weight is dimensionless.
+    let (lo, hi) = y
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+            (l.min(*v), h.max(*v))
+        });
+    let scale = duration.powi(5) / (720.0 * (hi - lo).max(1e-6).powi(2));
     let (mut pi, mut pj, mut pv) = (Vec::new(), Vec::new(), Vec::new());
     let mut lin = vec![0.0; free];
     for i in TIED..n - TIED {
@@ -178,7 +193,6 @@ pub fn min_jerk_in_band(
             }
         }
     }
-    let pm = CscMatrix::new_from_triplets(free, free, pi, pj, pv);
 
     // Band rows: B x <= hi - B_fixed c and -B x <= -(lo - B_fixed c) at each interior check point.
     let checks = spans * p.checks_per_span;
@@ -203,7 +217,26 @@ pub fn min_jerk_in_band(
         b.push(center + w - known);
         b.push(-(center - w - known));
         points.push((t, center, w));
+        if let Some(c) = pull {
+            // (mu / K) ((q(t) - target(t)) / w)^2, K the number of check points.
+            let g = 2.0 * c.weight / ((checks - 1) as f64 * w.max(1e-9).powi(2));
+            let off = known - at(c.target, fs, t);
+            for (r, vr) in d[0].iter().enumerate() {
+                if fixed(first + r).is_some() {
+                    continue;
+                }
+                lin[first + r - TIED] += g * off * vr;
+                for (c2, vc) in d[0].iter().enumerate().skip(r) {
+                    if fixed(first + c2).is_none() {
+                        pi.push(first + r - TIED);
+                        pj.push(first + c2 - TIED);
+                        pv.push(g * vr * vc);
+                    }
+                }
+            }
+        }
     }
+    let pm = CscMatrix::new_from_triplets(free, free, pi, pj, pv);
     let am = CscMatrix::new_from_triplets(b.len(), free, ai, aj, av);
     let settings = DefaultSettingsBuilder::default()
         .verbose(false)
@@ -276,7 +309,7 @@ mod tests {
         let y: Vec<f64> = (0..=400)
             .map(|i| 0.8 * min_jerk(i as f64 / 400.0))
             .collect();
-        let sol = min_jerk_in_band(&y, &vec![0.5; y.len()], fs, &P).unwrap();
+        let sol = min_jerk_in_band(&y, &vec![0.5; y.len()], None, fs, &P).unwrap();
         let out = sampled(&sol, fs, y.len());
         let err = out
             .iter()
@@ -302,7 +335,7 @@ mod tests {
                 0.2 + 0.5 * min_jerk(t / 3.0) + 0.05 * (9.0 * t).sin()
             })
             .collect();
-        let sol = min_jerk_in_band(&y, &vec![0.01; y.len()], fs, &P).unwrap();
+        let sol = min_jerk_in_band(&y, &vec![0.01; y.len()], None, fs, &P).unwrap();
         let s = &sol.spline;
         let (v, a) = (s.derivative(), s.derivative().derivative());
         assert_eq!(s.eval(0.0), y[0]);
@@ -330,7 +363,7 @@ mod tests {
             .map(|(i, c)| c + 0.004 * ((i as f64) * 0.37).sin() + 0.003 * ((i as f64) * 1.9).cos())
             .collect();
         let band = 0.01;
-        let sol = min_jerk_in_band(&noisy, &vec![band; n], fs, &P).unwrap();
+        let sol = min_jerk_in_band(&noisy, &vec![band; n], None, fs, &P).unwrap();
         let out = sampled(&sol, fs, n);
         // Checked at every sample, not only at the check points: a hair's tolerance between them.
         assert!(sol.max_deviation <= band * 1.001, "{}", sol.max_deviation);
@@ -352,7 +385,7 @@ mod tests {
             })
             .collect();
         let jerk = |w: f64| {
-            let sol = min_jerk_in_band(&y, &vec![w; y.len()], fs, &P).unwrap();
+            let sol = min_jerk_in_band(&y, &vec![w; y.len()], None, fs, &P).unwrap();
             assert!(
                 sol.max_deviation <= w * 1.01 + 1e-9,
                 "{w}: {}",
@@ -370,7 +403,7 @@ mod tests {
 
     #[test]
     fn bad_input_is_refused() {
-        let e = |y: &[f64], w: &[f64], fs| min_jerk_in_band(y, w, fs, &P).unwrap_err();
+        let e = |y: &[f64], w: &[f64], fs| min_jerk_in_band(y, w, None, fs, &P).unwrap_err();
         assert!(matches!(
             e(&[1.0], &[0.1], 100.0),
             JerkError::BadInput { samples: 1, .. }
@@ -391,7 +424,7 @@ mod tests {
             JerkError::BadBand { sample: 1, .. }
         ));
         // Two samples still give a valid rest-to-rest spline.
-        let s = min_jerk_in_band(&[1.0, 2.0], &[1.0, 1.0], 100.0, &P).unwrap();
+        let s = min_jerk_in_band(&[1.0, 2.0], &[1.0, 1.0], None, 100.0, &P).unwrap();
         assert!((s.spline.eval(0.01) - 2.0).abs() < 1e-12);
     }
 }

@@ -47,6 +47,9 @@ pub struct MethodRow {
     pub hand_end_point_error_m: f64,
     /// Largest joint end-point error, rad.
     pub max_joint_end_error: f64,
+    /// RMS and largest distance from the demonstrations' per-sample median, deg.
+    pub fidelity_rms_deg: f64,
+    pub fidelity_max_deg: f64,
     pub duration_s: f64,
     pub computation_time_s: f64,
 }
@@ -297,6 +300,8 @@ pub fn comparison_rows(summary: &serde_json::Value) -> Result<Vec<MethodRow>, St
             sparc_mean: mean(metrics.get("sparc")),
             hand_end_point_error_m: metrics.get("hand_end_point_error").map_or(f64::NAN, num),
             max_joint_end_error: end,
+            fidelity_rms_deg: metrics.get("fidelity_rms_deg").map_or(f64::NAN, num),
+            fidelity_max_deg: metrics.get("fidelity_max_deg").map_or(f64::NAN, num),
             duration_s: metrics.get("duration_s").map_or(f64::NAN, num),
             computation_time_s: m.get("computation_time_s").map_or(f64::NAN, num),
         });
@@ -351,12 +356,18 @@ mod tests {
                 "duration_s": 3.0}, "computation_time_s": 0.01},
             "hmm": {"metrics": {"njs": [1.0, null], "sparc": [-2.0, -4.0],
                 "end_point_error": [0.0, 0.0], "hand_end_point_error": null,
+                "fidelity_rms_deg": 1.5, "fidelity_max_deg": 4.0,
                 "duration_s": 3.1}, "computation_time_s": 0.2}
         }});
         let rows = comparison_rows(&v).unwrap();
         assert_eq!(rows[0].method, "hmm");
         assert_eq!((rows[0].njs_mean, rows[0].sparc_mean), (1.0, -3.0));
         assert!(rows[0].hand_end_point_error_m.is_nan());
+        assert_eq!(
+            (rows[0].fidelity_rms_deg, rows[0].fidelity_max_deg),
+            (1.5, 4.0)
+        );
+        assert!(rows[1].fidelity_rms_deg.is_nan());
         assert_eq!(rows[1].method, "poly");
         assert_eq!((rows[1].njs_mean, rows[1].max_joint_end_error), (3.0, 0.03));
         assert!(comparison_rows(&serde_json::json!({})).is_err());

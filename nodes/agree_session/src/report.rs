@@ -2,7 +2,7 @@
 //! directory.
 
 use crate::plot;
-use crate::record::SessionLog;
+use crate::record::{MethodRow, SessionLog};
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -137,16 +137,19 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
     } else {
         let _ = writeln!(
             s,
-            "| method | NJS (mean over joints) | SPARC (mean) | hand end-point error (cm) | \
-             largest joint end error (deg) | duration (s) | computation (ms) |\n|---|---|---|---|---|---|---|"
+            "| method | NJS (mean over joints) | SPARC (mean) | fidelity RMS (deg) | fidelity max \
+             (deg) | hand end-point error (cm) | largest joint end error (deg) | duration (s) | \
+             computation (ms) |\n|---|---|---|---|---|---|---|---|---|"
         );
         for r in &log.comparison {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.method,
                 f(r.njs_mean, 1),
                 f(r.sparc_mean, 2),
+                f(r.fidelity_rms_deg, 2),
+                f(r.fidelity_max_deg, 2),
                 f(r.hand_end_point_error_m * 100.0, 2),
                 f(r.max_joint_end_error.to_degrees(), 2),
                 f(r.duration_s, 2),
@@ -156,8 +159,11 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
         let _ = writeln!(
             s,
             "\nNJS: normalized jerk (lower is smoother); SPARC: spectral arc length (closer to 0 \
-             is smoother); end-point errors against the demonstrations' mean final posture.\n"
+             is smoother); fidelity: distance from the demonstrations' per-sample median after \
+             time normalization (lower is more faithful); end-point errors against the \
+             demonstrations' mean final posture.\n"
         );
+        let _ = writeln!(s, "{}\n", hmm_against_tep(&log.comparison));
         if let Some(c) = &sources.comparison_svg {
             let _ = writeln!(s, "![the three methods]({})\n", relative(c, dir));
         }
@@ -287,6 +293,34 @@ pub fn write_report(
     Ok(path)
 }
 
+/// Whether the HMM result is smoother and as faithful as TeP's on this set, said plainly.
+fn hmm_against_tep(rows: &[MethodRow]) -> String {
+    let row = |m: &str| rows.iter().find(|r| r.method == m);
+    let (Some(h), Some(t)) = (row("hmm"), row("tep")) else {
+        return "hmm and tep cannot be compared: one of them is missing.".into();
+    };
+    let smoother = if h.njs_mean < t.njs_mean {
+        format!(
+            "**hmm is smoother than tep** on these demonstrations (NJS {:.1} against {:.1})",
+            h.njs_mean, t.njs_mean
+        )
+    } else {
+        format!(
+            "**hmm is not smoother than tep** on these demonstrations: NJS {:.1} against {:.1}",
+            h.njs_mean, t.njs_mean
+        )
+    };
+    let faithful = if h.fidelity_rms_deg <= t.fidelity_rms_deg {
+        "at least as faithful"
+    } else {
+        "less faithful"
+    };
+    format!(
+        "{smoother}, and {faithful} (fidelity RMS {:.2} deg against {:.2} deg).",
+        h.fidelity_rms_deg, t.fidelity_rms_deg
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -321,15 +355,30 @@ mod tests {
             patient_id: "case_study".into(),
             exercise: "reach_table".into(),
             joint_names: (0..4).map(|j| format!("j{j}")).collect(),
-            comparison: vec![MethodRow {
-                method: "hmm".into(),
-                njs_mean: 12.34,
-                sparc_mean: -1.5,
-                hand_end_point_error_m: f64::NAN,
-                max_joint_end_error: 0.01,
-                duration_s: 3.0,
-                computation_time_s: 0.2,
-            }],
+            comparison: vec![
+                MethodRow {
+                    method: "hmm".into(),
+                    njs_mean: 12.34,
+                    sparc_mean: -1.5,
+                    hand_end_point_error_m: f64::NAN,
+                    max_joint_end_error: 0.01,
+                    fidelity_rms_deg: 2.0,
+                    fidelity_max_deg: 5.5,
+                    duration_s: 3.0,
+                    computation_time_s: 0.2,
+                },
+                MethodRow {
+                    method: "tep".into(),
+                    njs_mean: 30.0,
+                    sparc_mean: -1.7,
+                    hand_end_point_error_m: 0.01,
+                    max_joint_end_error: 0.02,
+                    fidelity_rms_deg: 2.5,
+                    fidelity_max_deg: 6.0,
+                    duration_s: 3.2,
+                    computation_time_s: 0.002,
+                },
+            ],
             exercises: vec![e],
             ladder: vec![
                 LadderPoint {
@@ -355,7 +404,14 @@ mod tests {
         let dir = Path::new("/nonexistent");
         let md = markdown(&log(), &Sources::default(), dir);
         assert!(
-            md.contains("| hmm | 12.3 | -1.50 | n/a | 0.57 | 3.00 | 200.0 |"),
+            md.contains("| hmm | 12.3 | -1.50 | 2.00 | 5.50 | n/a | 0.57 | 3.00 | 200.0 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains(
+                "**hmm is smoother than tep** on these demonstrations (NJS 12.3 against 30.0), \
+                 and at least as faithful (fidelity RMS 2.00 deg against 2.50 deg)."
+            ),
             "{md}"
         );
         assert!(md.contains("aborted (torque): elbow_flexion: interaction torque / high"));

@@ -248,6 +248,8 @@ fn secs(t: f64) -> String {
     s[..keep].to_string()
 }
 
+/// The upper median: for an even count the larger middle value, so that it is one repetition's
+/// own value (a posture that was demonstrated, a count of sub-movements that occurred).
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v[v.len() / 2]
