@@ -550,6 +550,38 @@ mod tests {
         }
     }
 
+    /// From the code as of f193b30 (before issue 13's changes), per joint and demonstration.
+    const GOLDEN_LOG_LIKELIHOODS: [[f64; 5]; 4] = [
+        [
+            -15.72728583271752,
+            -25.71800728372821,
+            -14.733833472017771,
+            -14.115990052852952,
+            -14.116000608145649,
+        ],
+        [
+            -16.16265743426927,
+            -26.242069874479125,
+            -14.491209682740074,
+            -14.491209682740074,
+            -14.491209682740074,
+        ],
+        [
+            -15.405596922739965,
+            -21.664456687186163,
+            -14.124813587799693,
+            -13.837269447495785,
+            -13.837269447495785,
+        ],
+        [
+            -15.810343826016952,
+            -23.12933004093171,
+            -15.810343826016952,
+            -15.985038800890377,
+            -15.985038800890377,
+        ],
+    ];
+
     fn hmm_report(l: &Learned) -> &HmmReport {
         match &l.details {
             Details::Hmm(h) => h,
@@ -598,6 +630,29 @@ mod tests {
                 "{}",
                 m.name()
             );
+        }
+    }
+
+    /// The trained models' forward log-likelihoods, to the last bit, as the HMM code gave them
+    /// when they were checked against an independent implementation (hmmlearn, to 1e-15): any
+    /// change to the recursions that alters their arithmetic shows here.
+    #[test]
+    fn forward_log_likelihoods_are_unchanged() {
+        let l = learn(
+            &reaches(1),
+            Method::Hmm,
+            &LearnParams::default(),
+            &mut |_| {},
+        )
+        .unwrap();
+        let got: Vec<Vec<f64>> = hmm_report(&l)
+            .joints
+            .iter()
+            .map(|j| j.log_likelihood.clone())
+            .collect();
+        let golden: Vec<Vec<f64>> = GOLDEN_LOG_LIKELIHOODS.iter().map(|r| r.to_vec()).collect();
+        if got != golden {
+            panic!("log-likelihoods changed: {got:?}");
         }
     }
 

@@ -131,8 +131,45 @@ pub fn plot(
     Ok(())
 }
 
-/// One box per method: quartiles, whiskers at 1.5 IQR (plotters' convention) and the values
-/// beyond them as dots. `log` draws the value axis logarithmically (NJS spans decades).
+/// Tukey's box of one sample: quartiles (linear interpolation), whiskers at the most extreme values
+/// within 1.5 IQR of the box, and the values beyond them.
+struct TukeyBox {
+    whisker_low: f64,
+    q1: f64,
+    median: f64,
+    q3: f64,
+    whisker_high: f64,
+    outliers: Vec<f64>,
+}
+
+impl TukeyBox {
+    fn of(values: &[f64]) -> Option<TukeyBox> {
+        let mut v = values.to_vec();
+        v.sort_by(f64::total_cmp);
+        let q = |p: f64| {
+            let pos = p * (v.len() - 1) as f64;
+            let (k, f) = (pos.floor() as usize, pos.fract());
+            v[k] + f * (v[(k + 1).min(v.len() - 1)] - v[k])
+        };
+        if v.is_empty() {
+            return None;
+        }
+        let (q1, median, q3) = (q(0.25), q(0.5), q(0.75));
+        let (lo, hi) = (q1 - 1.5 * (q3 - q1), q3 + 1.5 * (q3 - q1));
+        let inside = || v.iter().copied().filter(|x| *x >= lo && *x <= hi);
+        Some(TukeyBox {
+            whisker_low: inside().fold(f64::INFINITY, f64::min),
+            q1,
+            median,
+            q3,
+            whisker_high: inside().fold(f64::NEG_INFINITY, f64::max),
+            outliers: v.iter().copied().filter(|x| *x < lo || *x > hi).collect(),
+        })
+    }
+}
+
+/// One box per method (see [`TukeyBox`]) with the sample size in its label. `log` draws the value
+/// axis logarithmically (NJS spans decades).
 pub fn box_plot(
     path: &Path,
     title: &str,
@@ -141,94 +178,123 @@ pub fn box_plot(
     log: bool,
 ) -> Result<(), String> {
     let err = |e: DrawingAreaErrorKind<_>| format!("{}: {e}", path.display());
-    let finite: Vec<Vec<f64>> = series
+    let boxes: Vec<(String, Option<TukeyBox>)> = series
         .iter()
-        .map(|(_, v)| {
-            v.iter()
+        .map(|(name, v)| {
+            let finite: Vec<f64> = v
+                .iter()
                 .copied()
                 .filter(|x| x.is_finite() && (!log || *x > 0.0))
-                .collect()
+                .collect();
+            (
+                format!("{name} (n = {})", finite.len()),
+                TukeyBox::of(&finite),
+            )
         })
         .collect();
-    let all = finite.iter().flatten().copied();
-    let (lo, hi) = all.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-        (l.min(x), h.max(x))
-    });
+    let (lo, hi) = boxes
+        .iter()
+        .filter_map(|(_, b)| b.as_ref())
+        .flat_map(|b| {
+            b.outliers
+                .iter()
+                .copied()
+                .chain([b.whisker_low, b.whisker_high])
+        })
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x), h.max(x))
+        });
     if !lo.is_finite() {
         return Err(format!("{}: no values to plot", path.display()));
     }
-    let (lo, hi) = if log {
-        (lo / 1.2, hi * 1.2)
-    } else {
-        let pad = 0.05 * (hi - lo).max(1e-9);
-        (lo - pad, hi + pad)
-    };
     let root = SVGBackend::new(path, (700, 500)).into_drawing_area();
     root.fill(&WHITE).map_err(err)?;
-    let names: Vec<&str> = series.iter().map(|(n, _)| *n).collect();
     let mut builder = ChartBuilder::on(&root);
     builder
-        .caption(title, ("sans-serif", 20))
+        .caption(title, ("sans-serif", 18))
         .margin(10)
         .x_label_area_size(40)
         .y_label_area_size(70);
-    let label = |v: &SegmentValue<usize>| match v {
-        SegmentValue::CenterOf(i) | SegmentValue::Exact(i) => {
-            names.get(*i).map_or(String::new(), |n| {
-                format!("{n} (n = {})", finite.get(*i).map_or(0, Vec::len))
-            })
+    let n = boxes.len();
+    let names: Vec<String> = boxes.iter().map(|(l, _)| l.clone()).collect();
+    let label = |x: &f64| {
+        let k = x.round();
+        if (x - k).abs() < 1e-6 && k >= 0.0 {
+            names.get(k as usize).cloned().unwrap_or_default()
+        } else {
+            String::new()
         }
-        SegmentValue::Last => String::new(),
     };
-    let boxes = |i: usize| {
-        let q = Quartiles::new(&finite[i]);
-        let [low, _, _, _, high] = q.values();
-        let outliers: Vec<f64> = finite[i]
-            .iter()
-            .copied()
-            .filter(|x| (*x as f32) < low || (*x as f32) > high)
-            .collect();
-        (q, outliers)
-    };
+    let x_range = -0.5..n as f64 - 0.5;
     macro_rules! draw {
         ($chart:expr) => {{
             let mut chart = $chart;
             chart
                 .configure_mesh()
                 .disable_x_mesh()
-                .x_labels(names.len())
+                .x_labels(n)
                 .x_label_formatter(&label)
+                .y_labels(12)
                 .y_desc(value)
                 .draw()
                 .map_err(err)?;
-            for i in 0..names.len() {
-                if finite[i].is_empty() {
-                    continue;
-                }
-                let (q, outliers) = boxes(i);
-                let colour = COLOURS[i % COLOURS.len()];
+            for (i, (_, b)) in boxes.iter().enumerate() {
+                let Some(b) = b else { continue };
+                let c = COLOURS[i % COLOURS.len()];
+                let x = i as f64;
+                let (l, r) = (x - 0.25, x + 0.25);
+                let line = |pts: Vec<(f64, f64)>| PathElement::new(pts, c.stroke_width(2));
                 chart
-                    .draw_series([Boxplot::new_vertical(SegmentValue::CenterOf(i), &q)
-                        .width(60)
-                        .style(colour)])
+                    .draw_series([
+                        line(vec![(l, b.q1), (r, b.q1), (r, b.q3), (l, b.q3), (l, b.q1)]),
+                        line(vec![(l, b.median), (r, b.median)]),
+                        line(vec![(x, b.q3), (x, b.whisker_high)]),
+                        line(vec![(x, b.q1), (x, b.whisker_low)]),
+                        line(vec![(x - 0.1, b.whisker_high), (x + 0.1, b.whisker_high)]),
+                        line(vec![(x - 0.1, b.whisker_low), (x + 0.1, b.whisker_low)]),
+                    ])
                     .map_err(err)?;
                 chart
-                    .draw_series(outliers.iter().map(|v| {
-                        Circle::new((SegmentValue::CenterOf(i), *v as f32), 2, colour.filled())
-                    }))
+                    .draw_series(
+                        b.outliers
+                            .iter()
+                            .map(|v| Circle::new((x, *v), 2, c.filled())),
+                    )
                     .map_err(err)?;
             }
         }};
     }
-    let x = (0..names.len()).into_segmented();
     if log {
         draw!(builder
-            .build_cartesian_2d(x, ((lo as f32)..(hi as f32)).log_scale())
+            // From a power of ten: plotters labels a decade only from its first power on.
+            .build_cartesian_2d(
+                x_range,
+                (10f64.powf(lo.log10().floor())..hi * 1.2).log_scale()
+            )
             .map_err(err)?);
     } else {
+        let pad = 0.05 * (hi - lo).max(1e-9);
         draw!(builder
-            .build_cartesian_2d(x, (lo as f32)..(hi as f32))
+            .build_cartesian_2d(x_range, lo - pad..hi + pad)
             .map_err(err)?);
     }
     root.present().map_err(err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tukey_box_puts_whiskers_on_data() {
+        let mut v: Vec<f64> = (1..=20).map(f64::from).collect();
+        v.push(100.0);
+        let b = TukeyBox::of(&v).unwrap();
+        // 21 values: quartiles at positions 5, 10 and 15.
+        assert_eq!((b.q1, b.median, b.q3), (6.0, 11.0, 16.0));
+        // Fences at -9 and 31: every value but 100 is inside; whiskers at 1 and 20.
+        assert_eq!((b.whisker_low, b.whisker_high), (1.0, 20.0));
+        assert_eq!(b.outliers, vec![100.0]);
+        assert!(TukeyBox::of(&[]).is_none());
+    }
 }
