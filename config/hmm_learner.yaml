@@ -28,7 +28,7 @@
       # the composed trajectory's end points at rest and stays within a band around it: the
       # demonstrations' per-sample standard deviation x jerk_band_std, at least jerk_band_floor_deg.
       knot_spacing_s: 0.04    # spline knots (s)
-      jerk_checks_per_span: 2 # band check points per knot span
+      jerk_checks_per_span: 1 # band check points per knot span (the knots)
       jerk_band_std: 1.0
       jerk_band_floor_deg: 1.0
       # Inside the band, a pull toward the demonstrations' per-sample median against the jerk

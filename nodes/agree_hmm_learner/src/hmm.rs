@@ -73,20 +73,6 @@ impl Hmm {
         self.b.ncols()
     }
 
-    fn check(&self, obs: &[usize]) -> Result<(), HmmError> {
-        if obs.is_empty() {
-            return Err(HmmError::Empty);
-        }
-        match obs.iter().position(|&o| o >= self.symbols()) {
-            Some(t) => Err(HmmError::BadSymbol {
-                t,
-                symbol: obs[t],
-                alphabet: self.symbols(),
-            }),
-            None => Ok(()),
-        }
-    }
-
     /// For each row, the range of columns holding its non-zero transitions (a Bakis row is a
     /// band), and the same per column. The recursions only visit these: O(T N delta), not O(T N^2).
     fn support(&self) -> (Vec<std::ops::Range<usize>>, Vec<std::ops::Range<usize>>) {
@@ -105,64 +91,19 @@ impl Hmm {
     /// Scaled forward procedure (eq. 19-20 with 91-92).
     pub fn forward(&self, obs: &[usize]) -> Result<Forward, HmmError> {
         let (_, cols) = self.support();
-        self.forward_on(obs, &cols)
-    }
-
-    /// [`Hmm::forward`] with the columns' supports computed once by the caller (Baum-Welch calls
-    /// it for every sequence of every iteration with the same transitions).
-    fn forward_on(
-        &self,
-        obs: &[usize],
-        cols: &[std::ops::Range<usize>],
-    ) -> Result<Forward, HmmError> {
-        self.check(obs)?;
-        let (n, t_len) = (self.states(), obs.len());
-        let mut alpha = DMatrix::zeros(t_len, n);
-        let mut c = vec![0.0; t_len];
-        for t in 0..t_len {
-            for j in 0..n {
-                let pred = if t == 0 {
-                    self.pi[j]
-                } else {
-                    cols[j]
-                        .clone()
-                        .map(|i| alpha[(t - 1, i)] * self.a[(i, j)])
-                        .sum()
-                };
-                alpha[(t, j)] = pred * self.b[(j, obs[t])];
-            }
-            let sum: f64 = alpha.row(t).sum();
-            if sum <= 0.0 || !sum.is_finite() {
-                return Err(HmmError::Impossible { t });
-            }
-            c[t] = 1.0 / sum;
-            alpha.row_mut(t).scale_mut(c[t]);
-        }
-        Ok(Forward { alpha, c })
+        let flat = Flat::of(self);
+        let mut alpha = Vec::new();
+        let mut c = Vec::new();
+        flat.forward(obs, &self.pi, &cols, &mut alpha, &mut c)?;
+        Ok(Forward {
+            alpha: DMatrix::from_row_slice(obs.len(), self.states(), &alpha),
+            c,
+        })
     }
 
     /// log P(O | lambda).
     pub fn log_likelihood(&self, obs: &[usize]) -> Result<f64, HmmError> {
         Ok(self.forward(obs)?.log_likelihood())
-    }
-
-    /// Scaled backward procedure (eq. 24-25) with the forward pass's scale factors.
-    fn backward(&self, obs: &[usize], c: &[f64], rows: &[std::ops::Range<usize>]) -> DMatrix<f64> {
-        let (n, t_len) = (self.states(), obs.len());
-        let mut beta = DMatrix::zeros(t_len, n);
-        for i in 0..n {
-            beta[(t_len - 1, i)] = c[t_len - 1];
-        }
-        for t in (0..t_len - 1).rev() {
-            for i in 0..n {
-                let s: f64 = rows[i]
-                    .clone()
-                    .map(|j| self.a[(i, j)] * self.b[(j, obs[t + 1])] * beta[(t + 1, j)])
-                    .sum();
-                beta[(t, i)] = s * c[t];
-            }
-        }
-        beta
     }
 
     /// One Baum-Welch re-estimation over several sequences (eq. 109-110). pi stays at the Bakis
@@ -172,32 +113,47 @@ impl Hmm {
     /// sequences under the model *before* the update.
     pub fn baum_welch_step(&mut self, seqs: &[Vec<usize>], b_floor: f64) -> Result<f64, HmmError> {
         let (n, m) = (self.states(), self.symbols());
-        let mut a_num: DMatrix<f64> = DMatrix::zeros(n, n);
+        let mut a_num = vec![0.0; n * n];
         let mut a_den = vec![0.0; n];
-        let mut b_num: DMatrix<f64> = DMatrix::zeros(n, m);
+        let mut b_num = vec![0.0; n * m];
         let mut b_den = vec![0.0; n];
         let mut total = 0.0;
         let (rows, cols) = self.support();
+        let flat = Flat::of(self);
+        let (a, b) = (&flat.a, &flat.b);
+        let (mut alpha, mut c, mut beta) = (Vec::new(), Vec::new(), Vec::new());
         for obs in seqs {
-            let f = self.forward_on(obs, &cols)?;
-            total += f.log_likelihood();
-            let beta = self.backward(obs, &f.c, &rows);
+            flat.forward(obs, &self.pi, &cols, &mut alpha, &mut c)?;
+            total += -c.iter().map(|c| c.ln()).sum::<f64>();
+            flat.backward(obs, &c, &rows, &mut beta);
             let t_len = obs.len();
+            let mut b_next = vec![0.0; n];
             for t in 0..t_len {
+                let (alpha_t, beta_t) = (&alpha[t * n..(t + 1) * n], &beta[t * n..(t + 1) * n]);
+                let last = t + 1 == t_len;
+                if !last {
+                    for (j, v) in b_next.iter_mut().enumerate() {
+                        *v = b[j * m + obs[t + 1]];
+                    }
+                }
+                let beta_next = if last {
+                    &[][..]
+                } else {
+                    &beta[(t + 1) * n..(t + 2) * n]
+                };
                 // gamma_t(i) = alpha_hat_t(i) beta_hat_t(i) / c_t (eq. 27 in scaled form).
                 for i in 0..n {
-                    let gamma = f.alpha[(t, i)] * beta[(t, i)] / f.c[t];
-                    b_num[(i, obs[t])] += gamma;
+                    let gamma = alpha_t[i] * beta_t[i] / c[t];
+                    b_num[i * m + obs[t]] += gamma;
                     b_den[i] += gamma;
-                    if t + 1 < t_len {
+                    if !last {
                         a_den[i] += gamma;
+                        let a_row = &a[i * n..(i + 1) * n];
+                        let num_row = &mut a_num[i * n..(i + 1) * n];
                         for j in rows[i].clone() {
-                            if self.a[(i, j)] > 0.0 {
+                            if a_row[j] > 0.0 {
                                 // xi_t(i, j) (eq. 37), scaled.
-                                a_num[(i, j)] += f.alpha[(t, i)]
-                                    * self.a[(i, j)]
-                                    * self.b[(j, obs[t + 1])]
-                                    * beta[(t + 1, j)];
+                                num_row[j] += alpha_t[i] * a_row[j] * b_next[j] * beta_next[j];
                             }
                         }
                     }
@@ -206,14 +162,14 @@ impl Hmm {
         }
         for i in 0..n {
             if a_den[i] > 0.0 {
-                let row_sum: f64 = (0..n).map(|j| a_num[(i, j)]).sum();
+                let row_sum: f64 = (0..n).map(|j| a_num[i * n + j]).sum();
                 for j in 0..n {
-                    self.a[(i, j)] = a_num[(i, j)] / row_sum.max(f64::MIN_POSITIVE);
+                    self.a[(i, j)] = a_num[i * n + j] / row_sum.max(f64::MIN_POSITIVE);
                 }
             }
             if b_den[i] > 0.0 {
                 for k in 0..m {
-                    self.b[(i, k)] = (b_num[(i, k)] / b_den[i]).max(b_floor);
+                    self.b[(i, k)] = (b_num[i * m + k] / b_den[i]).max(b_floor);
                 }
                 let s: f64 = self.b.row(i).sum();
                 self.b.row_mut(i).scale_mut(1.0 / s);
@@ -246,6 +202,113 @@ impl Hmm {
         }
         history.push(last);
         Ok(history)
+    }
+}
+
+/// A and B copied row-major into flat arrays for the recursions, which visit them T N delta times
+/// per sequence and iteration. The arithmetic (every product and the order of every sum) is that
+/// of Rabiner's equations as written, so the likelihoods do not depend on this layout.
+struct Flat {
+    n: usize,
+    m: usize,
+    a: Vec<f64>,
+    /// A transposed: the forward recursion walks its columns.
+    a_t: Vec<f64>,
+    b: Vec<f64>,
+}
+
+impl Flat {
+    fn of(h: &Hmm) -> Flat {
+        let (n, m) = (h.states(), h.symbols());
+        let mut a = Vec::with_capacity(n * n);
+        let mut b = Vec::with_capacity(n * m);
+        for i in 0..n {
+            a.extend((0..n).map(|j| h.a[(i, j)]));
+            b.extend((0..m).map(|k| h.b[(i, k)]));
+        }
+        let a_t = (0..n * n).map(|k| a[(k % n) * n + k / n]).collect();
+        Flat { n, m, a, a_t, b }
+    }
+
+    /// alpha_hat (row-major, t then state) and c of `obs`; `cols` = the non-zero rows of each
+    /// column of A.
+    fn forward(
+        &self,
+        obs: &[usize],
+        pi: &[f64],
+        cols: &[std::ops::Range<usize>],
+        alpha: &mut Vec<f64>,
+        c: &mut Vec<f64>,
+    ) -> Result<(), HmmError> {
+        if obs.is_empty() {
+            return Err(HmmError::Empty);
+        }
+        if let Some(t) = obs.iter().position(|&o| o >= self.m) {
+            return Err(HmmError::BadSymbol {
+                t,
+                symbol: obs[t],
+                alphabet: self.m,
+            });
+        }
+        let (n, m) = (self.n, self.m);
+        alpha.clear();
+        alpha.resize(obs.len() * n, 0.0);
+        c.clear();
+        c.resize(obs.len(), 0.0);
+        for (t, &o) in obs.iter().enumerate() {
+            let (done, row) = alpha.split_at_mut(t * n);
+            let row = &mut row[..n];
+            for j in 0..n {
+                let pred = if t == 0 {
+                    pi[j]
+                } else {
+                    let prev = &done[(t - 1) * n..];
+                    let a_col = &self.a_t[j * n..(j + 1) * n];
+                    cols[j].clone().map(|i| prev[i] * a_col[i]).sum()
+                };
+                row[j] = pred * self.b[j * m + o];
+            }
+            let sum = row.iter().fold(0.0, |s, x| s + x);
+            if sum <= 0.0 || !sum.is_finite() {
+                return Err(HmmError::Impossible { t });
+            }
+            c[t] = 1.0 / sum;
+            row.iter_mut().for_each(|v| *v *= c[t]);
+        }
+        Ok(())
+    }
+
+    /// Scaled backward procedure (eq. 24-25) with the forward pass's scale factors; `rows` = the
+    /// non-zero columns of each row of A.
+    fn backward(
+        &self,
+        obs: &[usize],
+        c: &[f64],
+        rows: &[std::ops::Range<usize>],
+        beta: &mut Vec<f64>,
+    ) {
+        let (n, m, t_len) = (self.n, self.m, obs.len());
+        beta.clear();
+        beta.resize(t_len * n, 0.0);
+        for i in 0..n {
+            beta[(t_len - 1) * n + i] = c[t_len - 1];
+        }
+        let mut b_next = vec![0.0; n];
+        for t in (0..t_len - 1).rev() {
+            for (j, v) in b_next.iter_mut().enumerate() {
+                *v = self.b[j * m + obs[t + 1]];
+            }
+            let (now, next) = beta.split_at_mut((t + 1) * n);
+            let (now, next) = (&mut now[t * n..], &next[..n]);
+            for i in 0..n {
+                let a_row = &self.a[i * n..(i + 1) * n];
+                let s: f64 = rows[i]
+                    .clone()
+                    .map(|j| a_row[j] * b_next[j] * next[j])
+                    .sum();
+                now[i] = s * c[t];
+            }
+        }
     }
 }
 

@@ -37,6 +37,17 @@ fn check(metric: &'static str, x: &[f64], fs: f64, min: usize) -> Result<(), Met
     Ok(())
 }
 
+/// A forward FFT of length n. Planning costs more than running it (a tenth of the `learn`
+/// command's instructions went to it), so one planner per thread keeps the plans; the same length
+/// always gets the same plan, hence the same result.
+pub fn plan_forward(n: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
+    thread_local! {
+        static PLANNER: std::cell::RefCell<FftPlanner<f64>> =
+            std::cell::RefCell::new(FftPlanner::new());
+    }
+    PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n))
+}
+
 /// Spectral arc length (SPARC) of a speed profile. `fc` is the cut-off (20 Hz in seed 001),
 /// `amp_th` the amplitude threshold of the adaptive cut-off (0.05), `pad` the zero-padding level
 /// (4: nfft = 2^(ceil(log2 N) + 4)). Closer to 0 is smoother.
@@ -45,7 +56,7 @@ pub fn sparc(speed: &[f64], fs: f64, pad: u32, fc: f64, amp_th: f64) -> Result<f
     let nfft = 1usize << ((speed.len() as f64).log2().ceil() as u32 + pad);
     let mut buf: Vec<Complex<f64>> = speed.iter().map(|&v| Complex::new(v, 0.0)).collect();
     buf.resize(nfft, Complex::new(0.0, 0.0));
-    FftPlanner::new().plan_fft_forward(nfft).process(&mut buf);
+    plan_forward(nfft).process(&mut buf);
     let v0 = buf[0].norm();
     if v0 == 0.0 {
         return Err(MetricError::Zero { metric: "SPARC" });

@@ -95,7 +95,7 @@ impl Default for LearnParams {
             shoulder_joints: vec!["shoulder_abduction".into(), "shoulder_flexion".into()],
             elbow_joint: "elbow_flexion".into(),
             knot_spacing_s: 0.04,
-            jerk_checks_per_span: 2,
+            jerk_checks_per_span: 1,
             jerk_band_std: 1.0,
             jerk_band_floor_deg: 1.0,
             jerk_median_pull: 10.0,

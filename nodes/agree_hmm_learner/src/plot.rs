@@ -19,6 +19,20 @@ const COLOURS: [RGBColor; 3] = [
     RGBColor(0, 150, 70),
 ];
 
+/// Points drawn per curve at most: a 900-pixel-wide panel shows no more, and a 1 kHz recording
+/// would otherwise make the SVG (and the time to write it) ten times larger.
+const MAX_POINTS: usize = 1000;
+
+/// (index, value) of every k-th sample and the last, at most about [`MAX_POINTS`].
+fn thinned(x: &[f64]) -> impl Iterator<Item = (usize, f64)> + '_ {
+    let step = x.len().div_ceil(MAX_POINTS).max(1);
+    let last = x.len().saturating_sub(1);
+    (0..x.len())
+        .step_by(step)
+        .chain((!last.is_multiple_of(step)).then_some(last))
+        .map(move |i| (i, x[i]))
+}
+
 /// `preferred[j]` (1-based demo) is highlighted when given.
 pub fn plot(
     path: &Path,
@@ -84,9 +98,7 @@ pub fn plot(
             };
             let s = chart
                 .draw_series(LineSeries::new(
-                    d[j].iter()
-                        .enumerate()
-                        .map(|(i, v)| (i as f64 / demos.fs, deg(*v))),
+                    thinned(&d[j]).map(|(i, v)| (i as f64 / demos.fs, deg(v))),
                     style,
                 ))
                 .map_err(err)?;
@@ -105,10 +117,7 @@ pub fn plot(
             let t = c.trajectory;
             let s = chart
                 .draw_series(LineSeries::new(
-                    t.position[j]
-                        .iter()
-                        .enumerate()
-                        .map(|(i, v)| (i as f64 / t.fs, deg(*v))),
+                    thinned(&t.position[j]).map(|(i, v)| (i as f64 / t.fs, deg(v))),
                     style,
                 ))
                 .map_err(err)?;
@@ -284,6 +293,15 @@ pub fn box_plot(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn thinning_keeps_both_ends() {
+        let x: Vec<f64> = (0..5001).map(f64::from).collect();
+        let t: Vec<(usize, f64)> = thinned(&x).collect();
+        assert!(t.len() <= MAX_POINTS + 1, "{}", t.len());
+        assert_eq!((t[0], t[t.len() - 1]), ((0, 0.0), (5000, 5000.0)));
+        assert_eq!(thinned(&x[..10]).count(), 10);
+    }
 
     #[test]
     fn a_tukey_box_puts_whiskers_on_data() {

@@ -6,7 +6,6 @@
 //! of the strongest column's are counted; a pause in the movement then costs no states.
 
 use rustfft::num_complex::Complex;
-use rustfft::FftPlanner;
 
 /// Columns of the STFT and how many of them are active.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -24,7 +23,7 @@ pub fn stft(x: &[f64], window: usize, hop: usize) -> Vec<Vec<f64>> {
     let hann: Vec<f64> = (0..window)
         .map(|i| 0.5 - 0.5 * (2.0 * std::f64::consts::PI * i as f64 / window as f64).cos())
         .collect();
-    let fft = FftPlanner::new().plan_fft_forward(window);
+    let fft = crate::metrics::plan_forward(window);
     let mut buf = vec![Complex::new(0.0, 0.0); window];
     (0..=(x.len() - window) / hop)
         .map(|c| {
