@@ -180,6 +180,79 @@ fn learns_from_a_demonstration_bag_and_from_raw_joint_states() {
     assert!(r["demonstrations"].as_u64().unwrap() >= 2);
 }
 
+/// The real set with repetition 3 held at its first sample (a sensor dropout) and repetition 6
+/// cut to its first fifth: both are left out with their reasons and the other eight learn, with
+/// the HMM result is smoother than TeP's.
+#[test]
+fn a_set_with_a_dead_and_a_truncated_repetition_still_learns() {
+    let dir = tmp("dead");
+    std::fs::create_dir_all(&dir).unwrap();
+    let text = std::fs::read_to_string(project_root().join("bags/hugmp_S01_motion27.csv")).unwrap();
+    let mut lines = text.lines();
+    let mut out = String::from(lines.next().unwrap());
+    out.push('\n');
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let first_of_3 = rows.iter().find(|r| r[0] == "3").unwrap().clone();
+    let len_6 = rows.iter().filter(|r| r[0] == "6").count();
+    let mut seen_6 = 0;
+    for r in &rows {
+        let row = match r[0] {
+            "3" => [&r[..2], &first_of_3[2..]].concat(),
+            "6" => {
+                seen_6 += 1;
+                if seen_6 > len_6 / 5 {
+                    continue;
+                }
+                r.clone()
+            }
+            _ => r.clone(),
+        };
+        out += &row.join(",");
+        out.push('\n');
+    }
+    let csv = dir.join("dropout.csv");
+    std::fs::write(&csv, out).unwrap();
+    let res = dir.join("out");
+    let o = learn(&[
+        "--input",
+        csv.to_str().unwrap(),
+        "--method",
+        "all",
+        "--out",
+        res.to_str().unwrap(),
+    ]);
+    o.expect_success();
+    let r = json(&res.join("hmm/report.json"));
+    let excluded = r["excluded_demonstrations"].as_array().unwrap();
+    let reasons: Vec<(u64, &str)> = excluded
+        .iter()
+        .map(|e| (e["demo"].as_u64().unwrap(), e["reason"].as_str().unwrap()))
+        .collect();
+    assert_eq!(reasons.len(), 2, "{reasons:?}");
+    assert_eq!(reasons[0].0, 3);
+    assert!(reasons[0].1.starts_with("does not move"), "{reasons:?}");
+    assert_eq!(reasons[1].0, 6);
+    assert!(reasons[1].1.starts_with("lasts"), "{reasons:?}");
+    assert_eq!(r["used_demonstrations"].as_array().unwrap().len(), 8);
+    let njs = |m: &str| {
+        let v = json(&res.join(m).join("report.json"));
+        let xs: Vec<f64> = v["metrics"]["njs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        xs.iter().sum::<f64>() / xs.len() as f64
+    };
+    assert!(
+        njs("hmm") < njs("tep"),
+        "hmm {} tep {}",
+        njs("hmm"),
+        njs("tep")
+    );
+    assert!(r["metrics"]["fidelity_rms_deg"].as_f64().unwrap() > 0.0);
+}
+
 #[test]
 fn bad_input_is_refused_with_a_clear_message() {
     let dir = tmp("bad");
