@@ -12,6 +12,7 @@ impl ExerciseOutcome {
             ExerciseOutcome::RESULT_ABORTED_TORQUE => "aborted (torque)",
             ExerciseOutcome::RESULT_ESTOP => "e-stop",
             ExerciseOutcome::RESULT_CANCELLED => "cancelled",
+            ExerciseOutcome::RESULT_FAULT => "fault",
             _ => "unknown",
         }
     }

@@ -6,6 +6,7 @@
 //! file adapters.
 
 pub mod config;
+pub mod cycle;
 pub mod interp;
 pub mod limits;
 pub mod load;

@@ -5,8 +5,9 @@
 //! abort, and an ExerciseOutcome on `/agree/exercise_outcome`.
 
 use crate::config::PlayerParams;
+use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
 use crate::limits::SafetyLimits;
-use crate::player::{Execution, Measured, Step};
+use crate::player::{Execution, Measured};
 use crate::trajectory::Trajectory;
 use crate::validate::validate;
 use agree_model::ArmModel;
@@ -27,11 +28,9 @@ use anyhow::anyhow;
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
-/// Joint states older than this abort a motion to hold.
-const STALE_STATE: Duration = Duration::from_millis(100);
+/// Joint states older than this are not a view of the arm (the execution's own limit).
+const STALE_STATE: Duration = Duration::from_millis((STALE_STATE_S * 1e3) as u64);
 
-/// The device's status may take this long to show the switch to impedance mode, s.
-const MODE_GRACE_S: f64 = 0.3;
 /// The arm may differ this much from the posture the soft start was planned from, rad.
 const START_TOLERANCE_RAD: f64 = 0.02;
 /// ... and move at most this fast, rad/s (above the encoder-quantization noise of the velocity
@@ -228,53 +227,34 @@ fn play(
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
     let final_q = validated.spline.last().q;
-    let (result, reason) = loop {
+    let ending = loop {
         clock.wait();
         let t = start.elapsed().as_secs_f64();
-        let (m, age, estop, device_mode, device_message) = {
+        let decision = {
             let l = latest.lock().expect("not poisoned");
             let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
-            let age = l.joints.as_ref().map(|(at, _)| at.elapsed());
-            let estop = l
-                .status
-                .as_ref()
-                .is_some_and(|s| s.mode == ExoStatus::MODE_ESTOP);
-            let mode = l.status.as_ref().map(|s| s.mode);
-            let message = l
-                .status
-                .as_ref()
-                .map(|s| s.message.clone())
-                .unwrap_or_default();
-            (m, age, estop, mode, message)
+            let cycle = Cycle {
+                t,
+                measured: m.as_ref(),
+                state_age_s: l.joints.as_ref().map(|(at, _)| at.elapsed().as_secs_f64()),
+                device: l.status.as_ref().map(|s| Device {
+                    mode: s.mode,
+                    requested_by: &s.mode_requested_by,
+                    message: &s.message,
+                }),
+                shutdown: shutdown.is_requested(),
+            };
+            let d = exec.decide(&cycle);
+            if matches!(d, Decision::End(Ending::Completed)) {
+                if let Some(m) = &m {
+                    out.final_hand_error =
+                        (model.hand_position(&m.q) - model.hand_position(&final_q)).norm();
+                }
+            }
+            d
         };
-        if estop {
-            break (ExerciseOutcome::RESULT_ESTOP, "e-stop".to_string());
-        }
-        // Not moving an arm it cannot see: the device's state must keep arriving, complete.
-        let stale = age.is_none_or(|a| a > STALE_STATE);
-        let Some(m) = m.filter(|_| !stale) else {
-            set_mode(ModeCommand::MODE_HOLD);
-            let why = format!(
-                "no complete /joint_states for more than {} ms",
-                STALE_STATE.as_millis()
-            );
-            break (ExerciseOutcome::RESULT_ABORTED_TRACKING, why);
-        };
-        // The device must be following: after a grace for the mode switch to show in its
-        // status, anything but impedance mode (watchdog, fault, another requester) ends it.
-        if t > MODE_GRACE_S && device_mode != Some(ExoStatus::MODE_IMPEDANCE) {
-            set_mode(ModeCommand::MODE_HOLD);
-            break (
-                ExerciseOutcome::RESULT_CANCELLED,
-                format!("the device left impedance mode: {device_message}"),
-            );
-        }
-        if shutdown.is_requested() {
-            set_mode(ModeCommand::MODE_HOLD);
-            break (ExerciseOutcome::RESULT_CANCELLED, "shutdown".to_string());
-        }
-        match exec.step(t, &m) {
-            Step::Command(s) => {
+        match decision {
+            Decision::Send(s) => {
                 let msg = ImpedanceCommand {
                     header: header(io),
                     joint_names: names.clone(),
@@ -288,22 +268,15 @@ fn play(
                     tracing::error!("impedance command: publish failed: {e:?}");
                 }
             }
-            Step::Finished(_) => {
-                set_mode(ModeCommand::MODE_HOLD);
-                let err = (model.hand_position(&m.q) - model.hand_position(&final_q)).norm();
-                out.final_hand_error = err;
-                break (ExerciseOutcome::RESULT_COMPLETED, String::new());
-            }
-            Step::Aborted(a, _) => {
-                set_mode(ModeCommand::MODE_HOLD);
-                let r = match a.kind {
-                    crate::monitor::AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
-                    crate::monitor::AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
-                };
-                break (r, a.reason);
-            }
+            Decision::End(e) => break e,
         }
     };
+    // The one place the arm is held: whatever ended the execution, except an e-stop, where the
+    // device has stopped the motors already and only the operator releases it.
+    if !matches!(ending, Ending::Estop { .. }) {
+        set_mode(ModeCommand::MODE_HOLD);
+    }
+    let (result, reason) = (ending.result(), ending.reason());
     out.result = result;
     out.reason = reason.clone();
     out.duration = RosDuration::from_secs_f64(start.elapsed().as_secs_f64());
@@ -325,7 +298,7 @@ fn play(
         .collect();
     tracing::info!(
         "{}: {} in {:.2} s; RMS tracking error [{}] deg, peak interaction torque {:.2} N m, \
-         late cycles {} of {}{}",
+         late cycles {} of {}: {reason}",
         job.origin,
         ExerciseOutcome::result_name(result),
         start.elapsed().as_secs_f64(),
@@ -333,11 +306,6 @@ fn play(
         out.peak_interaction_torque,
         clock.late_cycles,
         clock.cycles,
-        if reason.is_empty() {
-            String::new()
-        } else {
-            format!(": {reason}")
-        }
     );
     finish(out)
 }

@@ -56,6 +56,8 @@ pub enum Step {
     Finished(Summary),
     /// A threshold was passed for too long: hold where the arm is.
     Aborted(Abort, Summary),
+    /// The setpoint guard refused what the trajectory gave (not the patient's doing).
+    Guard(String, Summary),
 }
 
 pub struct Execution {
@@ -68,6 +70,8 @@ pub struct Execution {
     monitor: Monitor,
     finished: bool,
     last_sent: Option<(f64, Vec<f64>)>,
+    /// The device has reported impedance mode since the start (see `cycle`).
+    pub(crate) device_followed: bool,
 }
 
 /// After the last point the final setpoint is held until the arm is this close (rad) and this
@@ -172,6 +176,7 @@ impl Execution {
             monitor: Monitor::new(monitor, names),
             finished: false,
             last_sent: None,
+            device_followed: false,
         })
     }
 
@@ -215,13 +220,8 @@ impl Execution {
         let setpoint = match self.setpoint(t) {
             Ok(s) => s,
             Err(reason) => {
-                let abort = Abort {
-                    kind: crate::monitor::AbortKind::Tracking,
-                    joint: 0,
-                    value: f64::NAN,
-                    reason,
-                };
-                return Step::Aborted(abort, self.monitor.summary());
+                self.finished = true;
+                return Step::Guard(reason, self.monitor.summary());
             }
         };
         // Watched from the first cycle: the soft start begins where the arm is, so its error
@@ -247,13 +247,14 @@ impl Execution {
                 .find(|&i| (setpoint.q[i] - q0[i]).abs() > self.limits.max_velocity[i] * dt + 1e-6)
             {
                 self.finished = true;
-                let abort = Abort {
-                    kind: crate::monitor::AbortKind::Tracking,
-                    joint: i,
-                    value: setpoint.q[i] - q0[i],
-                    reason: format!("setpoint step on joint {i} faster than its limit"),
-                };
-                return Step::Aborted(abort, self.monitor.summary());
+                let reason = format!(
+                    "setpoint step of {:.4} rad on joint {i} in {:.1} ms, faster than its limit \
+                     {:.2} rad/s",
+                    setpoint.q[i] - q0[i],
+                    dt * 1e3,
+                    self.limits.max_velocity[i]
+                );
+                return Step::Guard(reason, self.monitor.summary());
             }
         }
         self.last_sent = Some((t, setpoint.q.clone()));
@@ -413,7 +414,7 @@ mod tests {
             match e.step(t, &still) {
                 Step::Command(_) => t += 1e-3,
                 Step::Aborted(a, s) => break (a, s),
-                Step::Finished(_) => panic!("finished without moving"),
+                other => panic!("ended without the tracking abort: {other:?}"),
             }
         };
         assert_eq!(abort.0.kind, AbortKind::Tracking);

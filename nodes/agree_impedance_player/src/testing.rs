@@ -19,3 +19,38 @@ pub fn reach(m: &ArmModel, from: [f64; 4], to: [f64; 4], duration: f64) -> Traje
         qd: None,
     }
 }
+
+/// An execution of a 3 s reach prepared from its first posture with moderate gains and
+/// thresholds, and that posture.
+pub fn execution() -> (crate::player::Execution, Vec<f64>) {
+    use crate::limits::SafetyLimits;
+    use crate::modes::{AssistanceMode, Gains};
+    use crate::monitor::MonitorParams;
+    use crate::player::{Execution, MotionParams};
+    let m = ArmModel::from_defaults();
+    let limits = SafetyLimits::device(&m, 0.5);
+    let tr = reach(&m, [-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2], 3.0);
+    let v = crate::validate::validate(&tr, &limits, &m, false).expect("a valid reach");
+    let q0 = vec![-0.3, -0.3, 0.0, 0.6];
+    let e = Execution::prepare(
+        &v,
+        &q0,
+        &limits,
+        &m,
+        &MotionParams::default(),
+        AssistanceMode::PassiveAssisted,
+        &Gains {
+            stiffness: vec![200.0; 4],
+            damping: vec![10.0; 4],
+        },
+        MonitorParams {
+            max_tracking_error: vec![0.1; 4],
+            tracking_hold_s: 0.2,
+            max_interaction_torque: vec![8.0; 4],
+            torque_hold_s: 0.2,
+            behaviour_work_j: 0.5,
+        },
+    )
+    .expect("prepared");
+    (e, q0)
+}

@@ -44,6 +44,8 @@ pub fn verdict(result: u8, behaviour: u8, final_hand_error: f64, tolerance: f64)
         ExerciseOutcome::RESULT_ABORTED_TRACKING
         | ExerciseOutcome::RESULT_ABORTED_TORQUE
         | ExerciseOutcome::RESULT_ESTOP => Verdict::Down,
+        // A fault of the device or the link is not the patient's failure.
+        ExerciseOutcome::RESULT_FAULT => Verdict::Stay,
         // Rejected (nothing moved), cancelled, or a result this version does not know.
         _ => Verdict::Stay,
     }
@@ -286,6 +288,8 @@ mod tests {
         );
         assert_eq!(v(O::RESULT_ABORTED_TRACKING, 0, 0.0), Verdict::Down);
         assert_eq!(v(O::RESULT_ABORTED_TORQUE, 0, 0.0), Verdict::Down);
+        // However the patient behaved before it, a fault does not move them.
+        assert_eq!(v(O::RESULT_FAULT, O::PATIENT_RESISTED, 0.5), Verdict::Stay);
         assert_eq!(v(O::RESULT_ESTOP, 0, 0.0), Verdict::Down);
         assert_eq!(v(O::RESULT_REJECTED, 0, 0.0), Verdict::Stay);
         assert_eq!(v(O::RESULT_CANCELLED, 0, 0.0), Verdict::Stay);

@@ -180,7 +180,8 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
         let target = e.target.as_ref().map_or("learned".to_string(), |t| {
             format!("{} ({} of {})", t.target_id, t.level, t.level_count)
         });
-        let result = if e.reason.is_empty() {
+        // A completed exercise's reason only says so again.
+        let result = if e.reason.is_empty() || e.result == ExerciseOutcome::RESULT_COMPLETED {
             ExerciseOutcome::result_name(e.result).to_string()
         } else {
             format!(
@@ -201,6 +202,22 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
             f(e.peak_interaction_torque, 2),
             f(e.final_hand_error_m * 100.0, 2),
             e.level_after.map_or("-".to_string(), |l| l.to_string()),
+        );
+    }
+    let faults: Vec<String> = log
+        .exercises
+        .iter()
+        .enumerate()
+        .filter(|(_, e)| e.result == ExerciseOutcome::RESULT_FAULT)
+        .map(|(i, e)| format!("#{} ({})", i + 1, e.reason.replace('|', "/")))
+        .collect();
+    if !faults.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n**{} exercise(s) ended by a fault of the device or the communication**, not \
+             counted against the patient (the ladder does not move on a fault): {}.",
+            faults.len(),
+            faults.join("; ")
         );
     }
     let _ = writeln!(
@@ -417,6 +434,21 @@ mod tests {
         assert!(md.contains("aborted (torque): elbow_flexion: interaction torque / high"));
         assert!(md.contains("| resisted |") && md.contains("| 4 (2 of 55) |"));
         assert!(md.contains("moved the patient 1 time(s)"));
+        assert!(!md.contains("ended by a fault"), "{md}");
+        let mut with_fault = log();
+        let mut e = with_fault.exercises[0].clone();
+        e.result = ExerciseOutcome::RESULT_FAULT;
+        e.reason = "fault: no /joint_states for 250 ms (more than 100 ms)".into();
+        with_fault.exercises.push(e);
+        let md = markdown(&with_fault, &Sources::default(), dir);
+        assert!(
+            md.contains(
+                "**1 exercise(s) ended by a fault of the device or the communication**, not \
+                 counted against the patient (the ladder does not move on a fault): #2 (fault: \
+                 no /joint_states for 250 ms (more than 100 ms))."
+            ),
+            "{md}"
+        );
         assert!(md.contains("The session ran to its end."));
         let failed = SessionLog {
             failure: Some("timed out".into()),

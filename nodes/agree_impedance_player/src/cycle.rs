@@ -1,0 +1,454 @@
+//! The decision of one control cycle, made in one place from everything the cycle knows: the time,
+//! the measured state and its age, the device's status, the operator's e-stop and a shutdown
+//! request. The result is a setpoint to send or the end of the execution, one enum of reasons,
+//! in a fixed order of precedence:
+//!
+//! 1. the device is in e-stop (before everything: nothing else matters then);
+//! 2. a fault of the device or the link, which is never the patient's doing: no or stale or
+//!    incomplete joint states, no device status, the device out of impedance mode (its watchdog,
+//!    its own fault, another requester), a setpoint the guard refuses;
+//! 3. a shutdown request;
+//! 4. the execution itself: the patient's tracking or torque abort, completion, or a setpoint.
+//!
+//! [`Ending::result`] and [`Ending::reason`] are the only translation into an outcome.
+
+use crate::monitor::{Abort, AbortKind};
+use crate::player::{Execution, Measured, Setpoint, Step};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus};
+
+/// Joint states older than this are not a view of the arm.
+pub const STALE_STATE_S: f64 = 0.1;
+/// Time allowed for the device's status to show the switch to impedance mode, s.
+pub const MODE_GRACE_S: f64 = 0.3;
+
+/// The device's latest status.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Device<'a> {
+    /// `ExoStatus::MODE_*`.
+    pub mode: u8,
+    /// Who asked for that mode (the device's `mode_requested_by`: "watchdog", a node's name).
+    pub requested_by: &'a str,
+    /// Its own words (why it left a mode, a fault), possibly empty.
+    pub message: &'a str,
+}
+
+/// Everything one cycle knows.
+#[derive(Debug, Clone, Copy)]
+pub struct Cycle<'a> {
+    /// Time since the execution started, s (steady clock).
+    pub t: f64,
+    /// The latest joint states in the trajectory's joint order; None when they lack a joint.
+    pub measured: Option<&'a Measured>,
+    /// Age of the latest joint states, s; None when none has arrived.
+    pub state_age_s: Option<f64>,
+    pub device: Option<Device<'a>>,
+    pub shutdown: bool,
+}
+
+/// A fault of the device or the communication: not the patient's.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Fault {
+    NoJointStates,
+    StaleJointStates {
+        age_s: f64,
+    },
+    IncompleteJointStates,
+    NoStatus,
+    /// The device never reported impedance mode within [`MODE_GRACE_S`] of the request.
+    DeviceNotInImpedance {
+        mode: u8,
+        requested_by: String,
+    },
+    DeviceLeftImpedance {
+        mode: u8,
+        requested_by: String,
+        message: String,
+    },
+    SetpointGuard {
+        reason: String,
+    },
+}
+
+/// Why an execution ended.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Ending {
+    Completed,
+    Estop {
+        message: String,
+    },
+    Fault(Fault),
+    /// The patient's: tracking error or interaction torque above its threshold too long.
+    Aborted(Abort),
+    Shutdown,
+}
+
+/// What the node does this cycle.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    Send(Setpoint),
+    End(Ending),
+}
+
+fn mode_name(mode: u8) -> String {
+    match mode {
+        ExoStatus::MODE_TRANSPARENT => "transparent".into(),
+        ExoStatus::MODE_IMPEDANCE => "impedance".into(),
+        ExoStatus::MODE_HOLD => "hold".into(),
+        ExoStatus::MODE_ESTOP => "e-stop".into(),
+        other => format!("mode {other}"),
+    }
+}
+
+impl Ending {
+    /// The outcome's `RESULT_*` code.
+    pub fn result(&self) -> u8 {
+        match self {
+            Ending::Completed => ExerciseOutcome::RESULT_COMPLETED,
+            Ending::Estop { .. } => ExerciseOutcome::RESULT_ESTOP,
+            Ending::Fault(_) => ExerciseOutcome::RESULT_FAULT,
+            Ending::Aborted(a) => match a.kind {
+                AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
+                AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
+            },
+            Ending::Shutdown => ExerciseOutcome::RESULT_CANCELLED,
+        }
+    }
+
+    /// What happened, in words, never empty; with the device's own message where it gave one.
+    pub fn reason(&self) -> String {
+        let device_says = |m: &str| {
+            if m.is_empty() {
+                " (the device gave no message)".to_string()
+            } else {
+                format!(": the device says \"{m}\"")
+            }
+        };
+        match self {
+            Ending::Completed => "completed: the trajectory was played to its end".into(),
+            Ending::Estop { message } => format!("e-stop{}", device_says(message)),
+            Ending::Fault(f) => match f {
+                Fault::NoJointStates => "fault: no /joint_states from the device".into(),
+                Fault::StaleJointStates { age_s } => format!(
+                    "fault: no /joint_states for {:.0} ms (more than {:.0} ms): the device or \
+                     the network stopped delivering them",
+                    age_s * 1e3,
+                    STALE_STATE_S * 1e3
+                ),
+                Fault::IncompleteJointStates => {
+                    "fault: /joint_states lack a joint of the trajectory".into()
+                }
+                Fault::NoStatus => "fault: no /agree/status from the device".into(),
+                Fault::DeviceNotInImpedance { mode, requested_by } => format!(
+                    "fault: the device did not switch to impedance mode within {:.0} ms: it \
+                     stayed in {} (requested by {requested_by}); the mode request or its status \
+                     was lost",
+                    MODE_GRACE_S * 1e3,
+                    mode_name(*mode)
+                ),
+                Fault::DeviceLeftImpedance {
+                    mode,
+                    requested_by,
+                    message,
+                } => format!(
+                    "fault: the device left impedance mode for {} (requested by \
+                     {requested_by}){}",
+                    mode_name(*mode),
+                    device_says(message)
+                ),
+                Fault::SetpointGuard { reason } => format!("fault: setpoint guard: {reason}"),
+            },
+            Ending::Aborted(a) => a.reason.clone(),
+            Ending::Shutdown => "cancelled: the player was asked to shut down".into(),
+        }
+    }
+}
+
+impl Execution {
+    /// This cycle's decision (see the module's order of precedence). After an `End` the
+    /// execution is over; the node holds the arm (except in e-stop, where the device has
+    /// already stopped) and reports [`Ending::result`] and [`Ending::reason`].
+    pub fn decide(&mut self, c: &Cycle) -> Decision {
+        if let Some(d) = c.device.filter(|d| d.mode == ExoStatus::MODE_ESTOP) {
+            return Decision::End(Ending::Estop {
+                message: d.message.to_string(),
+            });
+        }
+        let fault = match (c.state_age_s, c.measured) {
+            (None, _) => Some(Fault::NoJointStates),
+            (Some(age), _) if age > STALE_STATE_S => Some(Fault::StaleJointStates { age_s: age }),
+            (Some(_), None) => Some(Fault::IncompleteJointStates),
+            _ => None,
+        }
+        .or_else(|| match c.device {
+            None => Some(Fault::NoStatus),
+            Some(d) if d.mode == ExoStatus::MODE_IMPEDANCE => {
+                self.device_followed = true;
+                None
+            }
+            Some(d) if self.device_followed => Some(Fault::DeviceLeftImpedance {
+                mode: d.mode,
+                requested_by: d.requested_by.to_string(),
+                message: d.message.to_string(),
+            }),
+            // The switch to impedance mode takes a moment to show in the status.
+            Some(d) if c.t > MODE_GRACE_S => Some(Fault::DeviceNotInImpedance {
+                mode: d.mode,
+                requested_by: d.requested_by.to_string(),
+            }),
+            _ => None,
+        });
+        if let Some(f) = fault {
+            return Decision::End(Ending::Fault(f));
+        }
+        if c.shutdown {
+            return Decision::End(Ending::Shutdown);
+        }
+        let Some(m) = c.measured else {
+            return Decision::End(Ending::Fault(Fault::IncompleteJointStates));
+        };
+        match self.step(c.t, m) {
+            Step::Command(s) => Decision::Send(s),
+            Step::Finished(_) => Decision::End(Ending::Completed),
+            Step::Aborted(a, _) => Decision::End(Ending::Aborted(a)),
+            Step::Guard(reason, _) => Decision::End(Ending::Fault(Fault::SetpointGuard { reason })),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::execution;
+
+    fn still(n: usize, q: &[f64]) -> Measured {
+        Measured {
+            q: q.to_vec(),
+            qd: vec![0.0; n],
+            tau: vec![0.0; n],
+        }
+    }
+
+    const IMPEDANCE: Device = Device {
+        mode: ExoStatus::MODE_IMPEDANCE,
+        requested_by: "agree_impedance_player",
+        message: "",
+    };
+
+    /// A cycle at t with a fresh, complete state, the device in impedance mode, no request.
+    fn ok<'a>(t: f64, m: &'a Measured) -> Cycle<'a> {
+        Cycle {
+            t,
+            measured: Some(m),
+            state_age_s: Some(0.001),
+            device: Some(IMPEDANCE),
+            shutdown: false,
+        }
+    }
+
+    fn end(d: Decision) -> Ending {
+        match d {
+            Decision::End(e) => e,
+            Decision::Send(s) => panic!("sent {s:?}"),
+        }
+    }
+
+    #[test]
+    fn a_normal_cycle_sends_a_setpoint() {
+        let (mut e, q0) = execution();
+        let m = still(q0.len(), &q0);
+        assert!(matches!(e.decide(&ok(0.0, &m)), Decision::Send(_)));
+    }
+
+    #[test]
+    fn every_ending_names_what_happened() {
+        let (_, q0) = execution();
+        let m = still(q0.len(), &q0);
+        let estop = Device {
+            mode: ExoStatus::MODE_ESTOP,
+            requested_by: "/agree/estop",
+            message: "e-stop requested on /agree/estop",
+        };
+        let hold = Device {
+            mode: ExoStatus::MODE_HOLD,
+            requested_by: "watchdog",
+            message: "no impedance command for 50 ms: holding",
+        };
+        let cases: Vec<(Cycle, u8, &str)> = vec![
+            (
+                Cycle {
+                    device: Some(estop),
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_ESTOP,
+                "e-stop: the device says \"e-stop requested on /agree/estop\"",
+            ),
+            (
+                Cycle {
+                    state_age_s: None,
+                    measured: None,
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: no /joint_states from the device",
+            ),
+            (
+                Cycle {
+                    state_age_s: Some(0.25),
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: no /joint_states for 250 ms (more than 100 ms): the device or the \
+                 network stopped delivering them",
+            ),
+            (
+                Cycle {
+                    measured: None,
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: /joint_states lack a joint of the trajectory",
+            ),
+            (
+                Cycle {
+                    device: None,
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: no /agree/status from the device",
+            ),
+            (
+                Cycle {
+                    device: Some(hold),
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: the device left impedance mode for hold (requested by watchdog): the \
+                 device says \"no impedance command for 50 ms: holding\"",
+            ),
+            (
+                Cycle {
+                    device: Some(Device {
+                        mode: ExoStatus::MODE_TRANSPARENT,
+                        requested_by: "agree_recorder",
+                        message: "",
+                    }),
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: the device left impedance mode for transparent (requested by \
+                 agree_recorder) (the device gave no message)",
+            ),
+            (
+                Cycle {
+                    shutdown: true,
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_CANCELLED,
+                "cancelled: the player was asked to shut down",
+            ),
+        ];
+        for (c, result, reason) in cases {
+            let (mut e, _) = execution();
+            // The device followed the switch to impedance mode at first.
+            assert!(matches!(e.decide(&ok(0.0, &m)), Decision::Send(_)));
+            let ending = end(e.decide(&c));
+            assert_eq!(
+                (ending.result(), ending.reason().as_str()),
+                (result, reason),
+                "{ending:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_order_of_precedence() {
+        let (_, q0) = execution();
+        let m = still(q0.len(), &q0);
+        let estop = Device {
+            mode: ExoStatus::MODE_ESTOP,
+            requested_by: "/agree/estop",
+            message: "",
+        };
+        // Everything at once: the e-stop wins.
+        let all = Cycle {
+            t: 1.0,
+            measured: None,
+            state_age_s: Some(1.0),
+            device: Some(estop),
+            shutdown: true,
+        };
+        let (mut e, _) = execution();
+        assert!(matches!(end(e.decide(&all)), Ending::Estop { .. }));
+        // Without it, a stale state is a fault before the device's mode and the shutdown.
+        let hold = Device {
+            mode: ExoStatus::MODE_HOLD,
+            requested_by: "startup",
+            message: "",
+        };
+        let no_estop = Cycle {
+            device: Some(hold),
+            ..all
+        };
+        assert!(matches!(
+            end(e.decide(&no_estop)),
+            Ending::Fault(Fault::StaleJointStates { .. })
+        ));
+        // The device's mode before the shutdown: never in impedance mode after the grace...
+        let fresh = Cycle {
+            measured: Some(&m),
+            state_age_s: Some(0.0),
+            ..no_estop
+        };
+        let never = end(e.decide(&fresh));
+        assert!(
+            matches!(never, Ending::Fault(Fault::DeviceNotInImpedance { .. })),
+            "{never:?}"
+        );
+        assert_eq!(
+            never.reason(),
+            "fault: the device did not switch to impedance mode within 300 ms: it stayed in hold \
+             (requested by startup); the mode request or its status was lost"
+        );
+        // Inside the grace period the mode is not yet expected: the shutdown ends it.
+        let early = Cycle { t: 0.1, ..fresh };
+        assert_eq!(end(e.decide(&early)), Ending::Shutdown);
+    }
+
+    #[test]
+    fn the_patients_aborts_and_completion_come_from_the_execution() {
+        let (mut e, q0) = execution();
+        let n = q0.len();
+        // The arm does not follow at all: a tracking abort, the patient's result.
+        let stuck = still(n, &q0);
+        let mut t = 0.0;
+        let ending = loop {
+            match e.decide(&ok(t, &stuck)) {
+                Decision::Send(_) => t += 1e-3,
+                Decision::End(x) => break x,
+            }
+            assert!(t < 30.0, "never ended");
+        };
+        assert_eq!(
+            ending.result(),
+            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            "{ending:?}"
+        );
+        assert!(!ending.reason().is_empty());
+        // Following perfectly: completed.
+        let (mut e, q0) = execution();
+        let mut m = still(n, &q0);
+        let mut t = 0.0;
+        let ending = loop {
+            match e.decide(&ok(t, &m)) {
+                Decision::Send(s) => {
+                    m.q = s.q.clone();
+                    t += 1e-3;
+                }
+                Decision::End(x) => break x,
+            }
+            assert!(t < 60.0, "never ended");
+        };
+        assert_eq!(ending, Ending::Completed);
+        assert_eq!(ending.result(), ExerciseOutcome::RESULT_COMPLETED);
+    }
+}
