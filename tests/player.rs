@@ -4,7 +4,7 @@
 
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
-use agree_system_tests::{bin, node_command, project_root, run, Proc};
+use agree_system_tests::{bin, node_command, project_root, reach_csv, run, Proc};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -29,29 +29,6 @@ fn learned(dir: &Path) -> PathBuf {
     ]);
     run(c, Duration::from_secs(120)).expect_success();
     dir.join("trajectory.csv")
-}
-
-/// A minimum-jerk reach from the simulator's rest posture, as a CSV.
-fn reach_csv(path: &Path, to_deg: [f64; 4], duration: f64) -> PathBuf {
-    let from = [-18.0, -8.0, -13.0, 35.0];
-    let mut s = String::from(
-        "t_s,shoulder_abduction_rad,shoulder_flexion_rad,shoulder_rotation_rad,elbow_flexion_rad\n",
-    );
-    let n = (duration * 100.0) as usize;
-    for k in 0..=n {
-        let u = k as f64 / n as f64;
-        let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
-        s += &format!("{:.3}", k as f64 / 100.0);
-        for i in 0..4 {
-            s += &format!(
-                ",{:.6}",
-                (from[i] + (to_deg[i] - from[i]) * mj).to_radians()
-            );
-        }
-        s.push('\n');
-    }
-    std::fs::write(path, s).unwrap();
-    path.to_path_buf()
 }
 
 fn exo(domain: u16, args: &[&str]) -> Proc {

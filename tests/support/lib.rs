@@ -244,3 +244,26 @@ pub fn spawn_exo_for_cycles(domain: u16, cycles: u64, ros_args: &[&str]) -> Proc
     c.args(ros_args);
     Proc::spawn("agree_exo_sim", c)
 }
+
+/// A minimum-jerk reach from the simulator's rest posture, as a CSV.
+pub fn reach_csv(path: &Path, to_deg: [f64; 4], duration: f64) -> PathBuf {
+    let from = [-18.0, -8.0, -13.0, 35.0];
+    let mut s = String::from(
+        "t_s,shoulder_abduction_rad,shoulder_flexion_rad,shoulder_rotation_rad,elbow_flexion_rad\n",
+    );
+    let n = (duration * 100.0) as usize;
+    for k in 0..=n {
+        let u = k as f64 / n as f64;
+        let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+        s += &format!("{:.3}", k as f64 / 100.0);
+        for i in 0..4 {
+            s += &format!(
+                ",{:.6}",
+                (from[i] + (to_deg[i] - from[i]) * mj).to_radians()
+            );
+        }
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+    path.to_path_buf()
+}

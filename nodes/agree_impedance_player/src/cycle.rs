@@ -4,9 +4,10 @@
 //! in a fixed order of precedence:
 //!
 //! 1. the device is in e-stop (before everything: nothing else matters then);
-//! 2. a fault of the device or the link, which is never the patient's doing: no or stale or
-//!    incomplete joint states, no device status, the device out of impedance mode (its watchdog,
-//!    its own fault, another requester), a setpoint the guard refuses;
+//! 2. a fault of the player, the device or the link, which is never the patient's doing: the
+//!    player itself stalled past the device's watchdog, no or stale or incomplete joint states,
+//!    no device status, the device out of impedance mode (its watchdog, its own fault, another
+//!    requester), a setpoint the guard refuses;
 //! 3. a shutdown request;
 //! 4. the execution itself: the patient's tracking or torque abort, completion, or a setpoint.
 //!
@@ -20,6 +21,9 @@ use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus};
 pub const STALE_STATE_S: f64 = 0.1;
 /// Time allowed for the device's status to show the switch to impedance mode, s.
 pub const MODE_GRACE_S: f64 = 0.3;
+/// AGREE's command watchdog, s: a player that paused longer has been replaced by the device's
+/// hold, and must not resume where the trajectory would be by now.
+pub const DEVICE_WATCHDOG_S: f64 = 0.05;
 
 /// The device's latest status.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,6 +41,8 @@ pub struct Device<'a> {
 pub struct Cycle<'a> {
     /// Time since the execution started, s (steady clock).
     pub t: f64,
+    /// Time since the previous cycle woke, s; None on the first.
+    pub since_last_cycle_s: Option<f64>,
     /// The latest joint states in the trajectory's joint order; None when they lack a joint.
     pub measured: Option<&'a Measured>,
     /// Age of the latest joint states, s; None when none has arrived.
@@ -48,6 +54,10 @@ pub struct Cycle<'a> {
 /// A fault of the device or the communication: not the patient's.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Fault {
+    /// The player's own loop did not run for longer than the device's watchdog.
+    PlayerStalled {
+        gap_s: f64,
+    },
     NoJointStates,
     StaleJointStates {
         age_s: f64,
@@ -127,6 +137,12 @@ impl Ending {
             Ending::Completed => "completed: the trajectory was played to its end".into(),
             Ending::Estop { message } => format!("e-stop{}", device_says(message)),
             Ending::Fault(f) => match f {
+                Fault::PlayerStalled { gap_s } => format!(
+                    "fault: the player did not run for {:.0} ms (the device's watchdog holds \
+                     after {:.0} ms): not resuming mid-trajectory",
+                    gap_s * 1e3,
+                    DEVICE_WATCHDOG_S * 1e3
+                ),
                 Fault::NoJointStates => "fault: no /joint_states from the device".into(),
                 Fault::StaleJointStates { age_s } => format!(
                     "fault: no /joint_states for {:.0} ms (more than {:.0} ms): the device or \
@@ -173,30 +189,37 @@ impl Execution {
                 message: d.message.to_string(),
             });
         }
-        let fault = match (c.state_age_s, c.measured) {
-            (None, _) => Some(Fault::NoJointStates),
-            (Some(age), _) if age > STALE_STATE_S => Some(Fault::StaleJointStates { age_s: age }),
-            (Some(_), None) => Some(Fault::IncompleteJointStates),
-            _ => None,
-        }
-        .or_else(|| match c.device {
-            None => Some(Fault::NoStatus),
-            Some(d) if d.mode == ExoStatus::MODE_IMPEDANCE => {
-                self.device_followed = true;
-                None
-            }
-            Some(d) if self.device_followed => Some(Fault::DeviceLeftImpedance {
-                mode: d.mode,
-                requested_by: d.requested_by.to_string(),
-                message: d.message.to_string(),
-            }),
-            // The switch to impedance mode takes a moment to show in the status.
-            Some(d) if c.t > MODE_GRACE_S => Some(Fault::DeviceNotInImpedance {
-                mode: d.mode,
-                requested_by: d.requested_by.to_string(),
-            }),
-            _ => None,
-        });
+        let stalled = c
+            .since_last_cycle_s
+            .filter(|gap| *gap > DEVICE_WATCHDOG_S)
+            .map(|gap_s| Fault::PlayerStalled { gap_s });
+        let fault = stalled
+            .or(match (c.state_age_s, c.measured) {
+                (None, _) => Some(Fault::NoJointStates),
+                (Some(age), _) if age > STALE_STATE_S => {
+                    Some(Fault::StaleJointStates { age_s: age })
+                }
+                (Some(_), None) => Some(Fault::IncompleteJointStates),
+                _ => None,
+            })
+            .or_else(|| match c.device {
+                None => Some(Fault::NoStatus),
+                Some(d) if d.mode == ExoStatus::MODE_IMPEDANCE => {
+                    self.device_followed = true;
+                    None
+                }
+                Some(d) if self.device_followed => Some(Fault::DeviceLeftImpedance {
+                    mode: d.mode,
+                    requested_by: d.requested_by.to_string(),
+                    message: d.message.to_string(),
+                }),
+                // The switch to impedance mode takes a moment to show in the status.
+                Some(d) if c.t > MODE_GRACE_S => Some(Fault::DeviceNotInImpedance {
+                    mode: d.mode,
+                    requested_by: d.requested_by.to_string(),
+                }),
+                _ => None,
+            });
         if let Some(f) = fault {
             return Decision::End(Ending::Fault(f));
         }
@@ -238,6 +261,7 @@ mod tests {
     fn ok<'a>(t: f64, m: &'a Measured) -> Cycle<'a> {
         Cycle {
             t,
+            since_last_cycle_s: Some(0.001),
             measured: Some(m),
             state_age_s: Some(0.001),
             device: Some(IMPEDANCE),
@@ -340,6 +364,15 @@ mod tests {
             ),
             (
                 Cycle {
+                    since_last_cycle_s: Some(0.2),
+                    ..ok(1.0, &m)
+                },
+                ExerciseOutcome::RESULT_FAULT,
+                "fault: the player did not run for 200 ms (the device's watchdog holds after 50 \
+                 ms): not resuming mid-trajectory",
+            ),
+            (
+                Cycle {
                     shutdown: true,
                     ..ok(1.0, &m)
                 },
@@ -372,6 +405,7 @@ mod tests {
         // Everything at once: the e-stop wins.
         let all = Cycle {
             t: 1.0,
+            since_last_cycle_s: Some(0.2),
             measured: None,
             state_age_s: Some(1.0),
             device: Some(estop),
@@ -379,7 +413,26 @@ mod tests {
         };
         let (mut e, _) = execution();
         assert!(matches!(end(e.decide(&all)), Ending::Estop { .. }));
-        // Without it, a stale state is a fault before the device's mode and the shutdown.
+        // Without it, the player's own stall comes first: the state it sees is stale because
+        // it did not run.
+        let hold = Device {
+            mode: ExoStatus::MODE_HOLD,
+            requested_by: "watchdog",
+            message: "",
+        };
+        let stalled = Cycle {
+            device: Some(hold),
+            ..all
+        };
+        assert!(matches!(
+            end(e.decide(&stalled)),
+            Ending::Fault(Fault::PlayerStalled { .. })
+        ));
+        let all = Cycle {
+            since_last_cycle_s: Some(0.001),
+            ..all
+        };
+        // Then a stale state is a fault before the device's mode and the shutdown.
         let hold = Device {
             mode: ExoStatus::MODE_HOLD,
             requested_by: "startup",

@@ -227,14 +227,18 @@ fn play(
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
     let final_q = validated.spline.last().q;
+    let mut last_woke: Option<Instant> = None;
     let ending = loop {
-        clock.wait();
+        let woke = clock.wait();
+        let since_last_cycle_s = last_woke.map(|l| (woke - l).as_secs_f64());
+        last_woke = Some(woke);
         let t = start.elapsed().as_secs_f64();
         let decision = {
             let l = latest.lock().expect("not poisoned");
             let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
             let cycle = Cycle {
                 t,
+                since_last_cycle_s,
                 measured: m.as_ref(),
                 state_age_s: l.joints.as_ref().map(|(at, _)| at.elapsed().as_secs_f64()),
                 device: l.status.as_ref().map(|s| Device {

@@ -1,0 +1,211 @@
+//! Faults that are not the patient's, injected while the player moves the simulated arm, each
+//! checked from the device's side (the recorded /agree/status and /agree/impedance_command) and
+//! from the outcome. One simulator and one recorder serve every case, one case after the other.
+//!
+//! - the player stopped (SIGSTOP) for 200 ms mid-exercise: the device holds within its 50 ms
+//!   watchdog, and the resumed player does not jump to where the trajectory would be by now: it
+//!   ends with a fault and sends no further setpoint;
+//! - the simulator stopped for 200 ms mid-exercise: the player stops on the stale joint states
+//!   and says so.
+
+use agree_bag::{BagMessage, BagReader, Filter};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_system_tests::{node_command, reach_csv, Proc, ProcOutput};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
+
+const DOMAIN: u16 = 111;
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("agree_faults_{}_{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn now_ns() -> i64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64
+}
+
+fn stamp_ns(t: &Time) -> i64 {
+    t.sec as i64 * 1_000_000_000 + t.nanosec as i64
+}
+
+/// Plays `file` and, 3.5 s into it, stops the simulator or the player for `pause`. Returns the
+/// player's output, when the stop began and when the player had exited (ns since the epoch).
+fn play_with_pause(
+    file: &Path,
+    sim: &Proc,
+    victim_is_sim: bool,
+    pause: Duration,
+) -> (ProcOutput, i64, i64) {
+    let mut c = node_command("agree_impedance_player", DOMAIN);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("trajectory_file:={}", file.display()),
+        "-p",
+        "require_profile:=false",
+    ]);
+    let player = Proc::spawn("agree_impedance_player", c);
+    // Past the 1 s soft start, well before the end of the 6 s reach.
+    std::thread::sleep(Duration::from_millis(3500));
+    let stopped_at = now_ns();
+    let victim = if victim_is_sim { sim } else { &player };
+    victim.signal(libc::SIGSTOP);
+    std::thread::sleep(pause);
+    victim.signal(libc::SIGCONT);
+    let out = player.wait(Duration::from_secs(30));
+    (out, stopped_at, now_ns())
+}
+
+fn outcome(o: &ProcOutput) -> Value {
+    let line = o
+        .stdout
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
+    serde_json::from_str(line).unwrap()
+}
+
+fn decoded<T: serde::de::DeserializeOwned>(msgs: &[BagMessage]) -> Vec<T> {
+    msgs.iter()
+        .map(|m| agree_msgs::decode(&m.data).unwrap())
+        .collect()
+}
+
+#[test]
+fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
+    let dir = tmp("run");
+    let bag = dir.join("bag");
+    let mut rec = node_command("agree_recorder", DOMAIN);
+    rec.args([
+        "--ros-args",
+        "-p",
+        &format!("output:={}", bag.display()),
+        "-p",
+        "topics:=['/agree/impedance_command', '/agree/status']",
+    ]);
+    let rec = Proc::spawn("agree_recorder", rec);
+    let mut s = node_command("agree_exo_sim", DOMAIN);
+    s.args(["--ros-args"]);
+    let sim = Proc::spawn("agree_exo_sim", s);
+    std::thread::sleep(Duration::from_millis(1500));
+    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
+
+    let (player_stop, player_stopped_at, player_ended_at) =
+        play_with_pause(&file, &sim, false, Duration::from_millis(200));
+    let (sim_stop, sim_stopped_at, _) =
+        play_with_pause(&file, &sim, true, Duration::from_millis(200));
+    std::thread::sleep(Duration::from_millis(500));
+    rec.signal(libc::SIGINT);
+    sim.signal(libc::SIGINT);
+    rec.wait(Duration::from_secs(20)).expect_success();
+    sim.wait(Duration::from_secs(10));
+
+    let r = BagReader::open(&bag).unwrap();
+    let only = |topic: &str| {
+        r.messages(&Filter {
+            topics: vec![topic.into()],
+            ..Filter::default()
+        })
+        .unwrap()
+    };
+    let commands: Vec<ImpedanceCommand> = decoded(&only("/agree/impedance_command"));
+    let statuses: Vec<ExoStatus> = decoded(&only("/agree/status"));
+    assert!(commands.len() > 4000, "{} commands", commands.len());
+    // No accepted setpoint outside the device's limits, whatever happened.
+    let model = agree_model::ArmModel::from_defaults();
+    for m in &commands {
+        for i in 0..4 {
+            let q = m.position[i];
+            assert!(
+                q >= model.limits.min[i] && q <= model.limits.max[i],
+                "{m:?}"
+            );
+        }
+    }
+    let before = |t: i64| {
+        commands
+            .iter()
+            .map(|c| stamp_ns(&c.header.stamp))
+            .filter(|s| *s <= t)
+            .max()
+            .expect("commands before the fault")
+    };
+
+    // The player stopped: its last setpoint before the stop, the device's watchdog hold after it.
+    let o = outcome(&player_stop);
+    assert_eq!(o["result"], "fault", "{o}");
+    let reason = o["reason"].as_str().unwrap();
+    assert!(
+        reason.starts_with("fault: the player did not run for"),
+        "{reason}"
+    );
+    let last = before(player_stopped_at + 50_000_000);
+    let hold = statuses
+        .iter()
+        .filter(|s| stamp_ns(&s.header.stamp) > last)
+        .find(|s| s.mode == ExoStatus::MODE_HOLD && s.mode_requested_by == "watchdog")
+        .expect("the device holds on its watchdog");
+    let hold_ms = (stamp_ns(&hold.header.stamp) - last) as f64 * 1e-6;
+    // Resumed, the player sent no setpoint for where the trajectory would be by now. (A cycle
+    // stopped between its decision and its publication sends that one setpoint late: it is the
+    // posture of the moment of the stop.)
+    let q_last = &commands
+        .iter()
+        .find(|c| stamp_ns(&c.header.stamp) == last)
+        .unwrap()
+        .position;
+    let after: Vec<&ImpedanceCommand> = commands
+        .iter()
+        .filter(|c| (last + 1..=player_ended_at).contains(&stamp_ns(&c.header.stamp)))
+        .collect();
+    let jump = after
+        .iter()
+        .flat_map(|c| c.position.iter().zip(q_last).map(|(a, b)| (a - b).abs()))
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "player stopped 200 ms: last setpoint -> watchdog hold {hold_ms:.1} ms; setpoints after \
+         resuming: {}, largest step from the last one {:.2} mrad; outcome: {reason}",
+        after.len(),
+        jump * 1e3
+    );
+    // 50 ms and one 1 ms cycle on the device's clock; the rest is two processes' scheduling on a
+    // loaded 2-core machine between the two stamps.
+    assert!(hold_ms <= 51.0 + 20.0, "hold after {hold_ms} ms");
+    assert!(after.len() <= 1, "{} setpoints after resuming", after.len());
+    assert!(
+        jump < 1e-3,
+        "a setpoint {jump} rad from the last before the stop"
+    );
+
+    // The simulator stopped: the player ends on stale joint states, holds, and says so.
+    let o = outcome(&sim_stop);
+    assert_eq!(o["result"], "fault", "{o}");
+    let reason = o["reason"].as_str().unwrap();
+    assert!(
+        reason.starts_with("fault: no /joint_states for"),
+        "{reason}"
+    );
+    let last = before(now_ns());
+    eprintln!(
+        "simulator stopped 200 ms: outcome: {reason}; last setpoint {:.0} ms after the stop",
+        (last - sim_stopped_at) as f64 * 1e-6
+    );
+    // The player stopped sending within its 100 ms staleness limit (plus scheduling slack).
+    assert!(
+        last - sim_stopped_at < 150_000_000,
+        "{} ms",
+        (last - sim_stopped_at) / 1_000_000
+    );
+    assert_eq!(
+        ExerciseOutcome::result_name(ExerciseOutcome::RESULT_FAULT),
+        o["result"].as_str().unwrap()
+    );
+}
