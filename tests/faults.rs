@@ -8,11 +8,12 @@
 //! - the simulator stopped for 200 ms mid-exercise: the player stops on the stale joint states
 //!   and says so.
 
-use agree_bag::{BagMessage, BagReader, Filter};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
 use agree_msgs::builtin_interfaces::msg::Time;
-use agree_system_tests::{node_command, reach_csv, Proc, ProcOutput};
-use serde_json::Value;
+use agree_system_tests::{
+    assert_inside_device_limits, node_command, outcome, player_once, reach_csv, recorded, recorder,
+    Proc, ProcOutput,
+};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
@@ -44,15 +45,7 @@ fn play_with_pause(
     victim_is_sim: bool,
     pause: Duration,
 ) -> (ProcOutput, i64, i64) {
-    let mut c = node_command("agree_impedance_player", DOMAIN);
-    c.args([
-        "--ros-args",
-        "-p",
-        &format!("trajectory_file:={}", file.display()),
-        "-p",
-        "require_profile:=false",
-    ]);
-    let player = Proc::spawn("agree_impedance_player", c);
+    let player = Proc::spawn("agree_impedance_player", player_once(DOMAIN, file));
     // Past the 1 s soft start, well before the end of the 6 s reach.
     std::thread::sleep(Duration::from_millis(3500));
     let stopped_at = now_ns();
@@ -64,34 +57,15 @@ fn play_with_pause(
     (out, stopped_at, now_ns())
 }
 
-fn outcome(o: &ProcOutput) -> Value {
-    let line = o
-        .stdout
-        .lines()
-        .find(|l| l.starts_with('{'))
-        .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
-    serde_json::from_str(line).unwrap()
-}
-
-fn decoded<T: serde::de::DeserializeOwned>(msgs: &[BagMessage]) -> Vec<T> {
-    msgs.iter()
-        .map(|m| agree_msgs::decode(&m.data).unwrap())
-        .collect()
-}
-
 #[test]
 fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
     let dir = tmp("run");
     let bag = dir.join("bag");
-    let mut rec = node_command("agree_recorder", DOMAIN);
-    rec.args([
-        "--ros-args",
-        "-p",
-        &format!("output:={}", bag.display()),
-        "-p",
-        "topics:=['/agree/impedance_command', '/agree/status']",
-    ]);
-    let rec = Proc::spawn("agree_recorder", rec);
+    let rec = recorder(
+        DOMAIN,
+        &bag,
+        "['/agree/impedance_command', '/agree/status']",
+    );
     let mut s = node_command("agree_exo_sim", DOMAIN);
     s.args(["--ros-args"]);
     let sim = Proc::spawn("agree_exo_sim", s);
@@ -108,28 +82,11 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
     rec.wait(Duration::from_secs(20)).expect_success();
     sim.wait(Duration::from_secs(10));
 
-    let r = BagReader::open(&bag).unwrap();
-    let only = |topic: &str| {
-        r.messages(&Filter {
-            topics: vec![topic.into()],
-            ..Filter::default()
-        })
-        .unwrap()
-    };
-    let commands: Vec<ImpedanceCommand> = decoded(&only("/agree/impedance_command"));
-    let statuses: Vec<ExoStatus> = decoded(&only("/agree/status"));
+    let commands: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
+    let statuses: Vec<ExoStatus> = recorded(&bag, "/agree/status");
     assert!(commands.len() > 4000, "{} commands", commands.len());
     // No accepted setpoint outside the device's limits, whatever happened.
-    let model = agree_model::ArmModel::from_defaults();
-    for m in &commands {
-        for i in 0..4 {
-            let q = m.position[i];
-            assert!(
-                q >= model.limits.min[i] && q <= model.limits.max[i],
-                "{m:?}"
-            );
-        }
-    }
+    assert_inside_device_limits(&commands);
     let before = |t: i64| {
         commands
             .iter()

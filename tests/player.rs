@@ -4,8 +4,10 @@
 
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
-use agree_system_tests::{bin, node_command, project_root, reach_csv, run, Proc};
-use serde_json::Value;
+use agree_system_tests::{
+    assert_inside_device_limits, bin, node_command, outcome, player_once, project_root, reach_csv,
+    recorded, recorder, run, Proc,
+};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
@@ -40,25 +42,9 @@ fn exo(domain: u16, args: &[&str]) -> Proc {
 }
 
 fn player(domain: u16, file: &Path, extra: &[&str]) -> agree_system_tests::ProcOutput {
-    let mut c = node_command("agree_impedance_player", domain);
-    c.args([
-        "--ros-args",
-        "-p",
-        &format!("trajectory_file:={}", file.display()),
-        "-p",
-        "require_profile:=false",
-    ])
-    .args(extra);
+    let mut c = player_once(domain, file);
+    c.args(extra);
     run(c, Duration::from_secs(60))
-}
-
-fn outcome(o: &agree_system_tests::ProcOutput) -> Value {
-    let line = o
-        .stdout
-        .lines()
-        .find(|l| l.starts_with('{'))
-        .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
-    serde_json::from_str(line).unwrap()
 }
 
 /// The next outcome on `s`, within 30 s.
@@ -130,26 +116,14 @@ fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_lim
     let domain = 99;
     let dir = tmp("kill");
     let bag = dir.join("bag");
-    let mut rec = node_command("agree_recorder", domain);
-    rec.args([
-        "--ros-args",
-        "-p",
-        &format!("output:={}", bag.display()),
-        "-p",
-        "topics:=['/agree/impedance_command', '/agree/status']",
-    ]);
-    let rec = Proc::spawn("agree_recorder", rec);
+    let rec = recorder(
+        domain,
+        &bag,
+        "['/agree/impedance_command', '/agree/status']",
+    );
     let sim = exo(domain, &[]);
     let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
-    let mut c = node_command("agree_impedance_player", domain);
-    c.args([
-        "--ros-args",
-        "-p",
-        &format!("trajectory_file:={}", file.display()),
-        "-p",
-        "require_profile:=false",
-    ]);
-    let p = Proc::spawn("agree_impedance_player", c);
+    let p = Proc::spawn("agree_impedance_player", player_once(domain, &file));
     // Mid-motion: past the 1 s soft start, before the end.
     std::thread::sleep(Duration::from_secs(4));
     p.signal(libc::SIGKILL);
@@ -168,17 +142,8 @@ fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_lim
         })
         .unwrap();
     assert!(commands.len() > 1000, "{} commands", commands.len());
-    let model = agree_model::ArmModel::from_defaults();
-    for c in &commands {
-        let m: ImpedanceCommand = agree_msgs::decode(&c.data).unwrap();
-        for i in 0..4 {
-            let q = m.position[i];
-            assert!(
-                q >= model.limits.min[i] && q <= model.limits.max[i],
-                "{m:?}"
-            );
-        }
-    }
+    let decoded: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
+    assert_inside_device_limits(&decoded);
     let last = commands.last().unwrap().log_time;
     let statuses = r
         .messages(&Filter {
@@ -248,15 +213,7 @@ async fn an_estop_during_playback_stops_the_device_and_the_outcome_says_so() {
     let estop = node.publisher(ESTOP).unwrap();
     let status = node.subscription(STATUS).unwrap();
     let sim = exo(domain, &["-p", "controller.estop_behaviour:=off"]);
-    let mut c = node_command("agree_impedance_player", domain);
-    c.args([
-        "--ros-args",
-        "-p",
-        &format!("trajectory_file:={}", file.display()),
-        "-p",
-        "require_profile:=false",
-    ]);
-    let p = Proc::spawn("agree_impedance_player", c);
+    let p = Proc::spawn("agree_impedance_player", player_once(domain, &file));
     tokio::time::sleep(Duration::from_secs(3)).await;
     let sent = std::time::Instant::now();
     estop.publish(Bool { data: true }).unwrap();

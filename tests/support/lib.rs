@@ -267,3 +267,65 @@ pub fn reach_csv(path: &Path, to_deg: [f64; 4], duration: f64) -> PathBuf {
     std::fs::write(path, s).unwrap();
     path.to_path_buf()
 }
+
+/// agree_impedance_player playing `file` once on `domain`, without a patient profile.
+pub fn player_once(domain: u16, file: &Path) -> Command {
+    let mut c = node_command("agree_impedance_player", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("trajectory_file:={}", file.display()),
+        "-p",
+        "require_profile:=false",
+    ]);
+    c
+}
+
+/// agree_recorder on `domain` recording `topics` (a YAML list) into `bag`.
+pub fn recorder(domain: u16, bag: &Path, topics: &str) -> Proc {
+    let mut c = node_command("agree_recorder", domain);
+    c.args([
+        "--ros-args",
+        "-p",
+        &format!("output:={}", bag.display()),
+        "-p",
+        &format!("topics:={topics}"),
+    ]);
+    Proc::spawn("agree_recorder", c)
+}
+
+/// Every message of `topic` in the bag, decoded.
+pub fn recorded<T: serde::de::DeserializeOwned>(bag: &Path, topic: &str) -> Vec<T> {
+    let r = agree_bag::BagReader::open(bag).unwrap_or_else(|e| panic!("{}: {e}", bag.display()));
+    r.messages(&agree_bag::Filter {
+        topics: vec![topic.into()],
+        ..agree_bag::Filter::default()
+    })
+    .unwrap_or_else(|e| panic!("{}: {topic}: {e}", bag.display()))
+    .iter()
+    .map(|m| agree_msgs::decode(&m.data).unwrap_or_else(|e| panic!("{topic}: {e}")))
+    .collect()
+}
+
+/// No impedance command outside the device's software limits (the model's defaults).
+pub fn assert_inside_device_limits(commands: &[agree_msgs::agree_msgs::msg::ImpedanceCommand]) {
+    let model = agree_model::ArmModel::from_defaults();
+    for m in commands {
+        for (i, q) in m.position.iter().enumerate() {
+            assert!(
+                *q >= model.limits.min[i] && *q <= model.limits.max[i],
+                "joint {i} commanded outside the device's limits: {m:?}"
+            );
+        }
+    }
+}
+
+/// The outcome JSON line a one-shot player prints.
+pub fn outcome(o: &ProcOutput) -> serde_json::Value {
+    let line = o
+        .stdout
+        .lines()
+        .find(|l| l.starts_with('{'))
+        .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
+    serde_json::from_str(line).unwrap_or_else(|e| panic!("{line}: {e}"))
+}

@@ -266,7 +266,7 @@ impl Execution {
 mod tests {
     use super::*;
     use crate::monitor::AbortKind;
-    use crate::testing::reach;
+    use crate::testing::{gains, monitor, reach};
     use crate::trajectory::Trajectory;
     use crate::validate::validate;
 
@@ -296,23 +296,6 @@ mod tests {
             &gains(),
             monitor(),
         )
-    }
-
-    fn gains() -> Gains {
-        Gains {
-            stiffness: vec![200.0; 4],
-            damping: vec![10.0; 4],
-        }
-    }
-
-    fn monitor() -> MonitorParams {
-        MonitorParams {
-            max_tracking_error: vec![0.1; 4],
-            tracking_hold_s: 0.2,
-            max_interaction_torque: vec![8.0; 4],
-            torque_hold_s: 0.2,
-            behaviour_work_j: 0.5,
-        }
     }
 
     #[test]

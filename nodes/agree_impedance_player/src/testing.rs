@@ -24,8 +24,7 @@ pub fn reach(m: &ArmModel, from: [f64; 4], to: [f64; 4], duration: f64) -> Traje
 /// thresholds, and that posture.
 pub fn execution() -> (crate::player::Execution, Vec<f64>) {
     use crate::limits::SafetyLimits;
-    use crate::modes::{AssistanceMode, Gains};
-    use crate::monitor::MonitorParams;
+    use crate::modes::AssistanceMode;
     use crate::player::{Execution, MotionParams};
     let m = ArmModel::from_defaults();
     let limits = SafetyLimits::device(&m, 0.5);
@@ -39,18 +38,28 @@ pub fn execution() -> (crate::player::Execution, Vec<f64>) {
         &m,
         &MotionParams::default(),
         AssistanceMode::PassiveAssisted,
-        &Gains {
-            stiffness: vec![200.0; 4],
-            damping: vec![10.0; 4],
-        },
-        MonitorParams {
-            max_tracking_error: vec![0.1; 4],
-            tracking_hold_s: 0.2,
-            max_interaction_torque: vec![8.0; 4],
-            torque_hold_s: 0.2,
-            behaviour_work_j: 0.5,
-        },
+        &gains(),
+        monitor(),
     )
     .expect("prepared");
     (e, q0)
+}
+
+/// The unit tests' impedance gains.
+pub fn gains() -> crate::modes::Gains {
+    crate::modes::Gains {
+        stiffness: vec![200.0; 4],
+        damping: vec![10.0; 4],
+    }
+}
+
+/// The unit tests' thresholds: 0.1 rad and 8 N m for 0.2 s.
+pub fn monitor() -> crate::monitor::MonitorParams {
+    crate::monitor::MonitorParams {
+        max_tracking_error: vec![0.1; 4],
+        tracking_hold_s: 0.2,
+        max_interaction_torque: vec![8.0; 4],
+        torque_hold_s: 0.2,
+        behaviour_work_j: 0.5,
+    }
 }
