@@ -6,7 +6,8 @@
 //!   watchdog, and the resumed player does not jump to where the trajectory would be by now: it
 //!   ends with a fault and sends no further setpoint;
 //! - the simulator stopped for 200 ms mid-exercise: the player stops on the stale joint states
-//!   and says so.
+//!   and says so;
+//! - DDS datagrams dropped (nftables inside the namespace): 1 in 10, 1 in 3, all for 300 ms.
 
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
 use agree_msgs::builtin_interfaces::msg::Time;
@@ -165,4 +166,150 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
         ExerciseOutcome::result_name(ExerciseOutcome::RESULT_FAULT),
         o["result"].as_str().unwrap()
     );
+}
+
+const LOSSY_DOMAIN: u16 = 112;
+
+/// Dropping the DDS datagrams of one domain inside this network namespace (nftables; `tc netem`
+/// is not available on these kernels). Removed when dropped.
+struct Loss {
+    table: String,
+}
+
+fn nft(args: &[&str]) -> Result<(), String> {
+    let o = std::process::Command::new("nft")
+        .args(args)
+        .output()
+        .map_err(|e| format!("nft: {e}"))?;
+    if o.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "nft {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&o.stderr).trim()
+        ))
+    }
+}
+
+impl Loss {
+    /// One datagram in `one_in` on the domain's ports dropped (every one for `one_in` = 1).
+    fn start(domain: u16, one_in: u32) -> Result<Loss, String> {
+        if !agree_system_tests::in_netns() {
+            return Err(
+                "not inside scripts/netns-run: no private namespace to drop packets in".into(),
+            );
+        }
+        let table = format!("agree_loss_{domain}_{one_in}");
+        let ports = format!(
+            "{}-{}",
+            7400 + 250 * domain as u32,
+            7400 + 250 * domain as u32 + 249
+        );
+        nft(&["add", "table", "inet", &table])?;
+        let l = Loss { table };
+        nft(&[
+            "add",
+            "chain",
+            "inet",
+            &l.table,
+            "input",
+            "{ type filter hook input priority 0; }",
+        ])?;
+        let rule = if one_in == 1 {
+            format!("udp dport {ports} drop")
+        } else {
+            format!("udp dport {ports} numgen random mod {one_in} 0 drop")
+        };
+        let mut args = vec!["add", "rule", "inet", &l.table, "input"];
+        args.extend(rule.split(' '));
+        nft(&args)?;
+        Ok(l)
+    }
+}
+
+impl Drop for Loss {
+    fn drop(&mut self) {
+        let _ = nft(&["delete", "table", "inet", &self.table]);
+    }
+}
+
+/// Datagram loss while the player moves the arm: 1 in 10 and 1 in 3 for the whole exercise, and
+/// every datagram for 300 ms mid-exercise. Whatever the network does, the outcome is completed,
+/// a fault that says what happened, or a refusal before anything moved; never the patient's
+/// abort, and no command ever leaves the device's limits.
+#[test]
+fn datagram_loss_is_a_named_fault_never_the_patients() {
+    if let Err(why) = Loss::start(LOSSY_DOMAIN, 2).map(drop) {
+        agree_system_tests::skip("datagram_loss_is_a_named_fault_never_the_patients", &why);
+        return;
+    }
+    let dir = tmp("loss");
+    let bag = dir.join("bag");
+    let rec = recorder(
+        LOSSY_DOMAIN,
+        &bag,
+        "['/agree/impedance_command', '/agree/status']",
+    );
+    let mut s = node_command("agree_exo_sim", LOSSY_DOMAIN);
+    s.args(["--ros-args"]);
+    let sim = Proc::spawn("agree_exo_sim", s);
+    std::thread::sleep(Duration::from_millis(1500));
+    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 4.0);
+    let mut outcomes = Vec::new();
+    for one_in in [10, 3] {
+        let loss = Loss::start(LOSSY_DOMAIN, one_in).unwrap();
+        let o = Proc::spawn("agree_impedance_player", player_once(LOSSY_DOMAIN, &file))
+            .wait(Duration::from_secs(40));
+        drop(loss);
+        outcomes.push((format!("1 in {one_in} dropped"), outcome(&o)));
+        std::thread::sleep(Duration::from_millis(500));
+    }
+    let player = Proc::spawn("agree_impedance_player", player_once(LOSSY_DOMAIN, &file));
+    std::thread::sleep(Duration::from_millis(3000));
+    let burst = Loss::start(LOSSY_DOMAIN, 1).unwrap();
+    std::thread::sleep(Duration::from_millis(300));
+    drop(burst);
+    outcomes.push((
+        "all dropped for 300 ms".into(),
+        outcome(&player.wait(Duration::from_secs(40))),
+    ));
+    std::thread::sleep(Duration::from_millis(500));
+    rec.signal(libc::SIGINT);
+    sim.signal(libc::SIGINT);
+    rec.wait(Duration::from_secs(20)).expect_success();
+    sim.wait(Duration::from_secs(10));
+
+    let commands: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
+    assert!(commands.len() > 1000, "{} commands", commands.len());
+    assert_inside_device_limits(&commands);
+    for (what, o) in &outcomes {
+        let (result, reason) = (o["result"].as_str().unwrap(), o["reason"].as_str().unwrap());
+        let max: Vec<String> = o["max_tracking_error_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| format!("{:.2}", v.as_f64().unwrap()))
+            .collect();
+        eprintln!(
+            "{what}: {result}: {reason}; max tracking error [{}] deg",
+            max.join(", ")
+        );
+        // Rejected = nothing moved (the device was not heard before the start): not the
+        // patient's either.
+        assert!(
+            ["completed", "fault", "rejected"].contains(&result),
+            "{what}: the network's fault counted as {result}: {reason}"
+        );
+        if result != "rejected" {
+            assert!(
+                reason.starts_with(&format!("{result}:")),
+                "{what}: {reason}"
+            );
+        }
+        assert!(!reason.is_empty(), "{what}");
+    }
+    // Losing everything for 300 ms cannot go unnoticed: joint states are 100 ms old by then.
+    let (_, burst) = &outcomes[2];
+    assert_eq!(burst["result"], "fault", "{burst}");
 }
