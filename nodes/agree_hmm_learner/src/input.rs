@@ -150,13 +150,14 @@ impl Demos {
                     demo: n + 1,
                     reason: time_reason(&p),
                 }),
-                None => dts.extend(r.time.windows(2).map(|w| w[1] - w[0])),
+                None => dts.extend(window_periods(&r.time)),
             }
         }
         dts.sort_by(f64::total_cmp);
         let fs = dts.get(dts.len() / 2).map_or(1.0, |dt| 1.0 / dt);
-        // Times written with a few decimals give 99.9999... Hz: snap to the integer rate.
-        let fs = if (fs - fs.round()).abs() < 1e-6 * fs {
+        // Times written with a few decimals give 99.9999... Hz, and live stamps keep a residue
+        // of jitter: snap to the integer rate within 0.1 %.
+        let fs = if (fs - fs.round()).abs() < 1e-3 * fs {
             fs.round()
         } else {
             fs
@@ -206,6 +207,26 @@ impl Demos {
             .collect()
     }
 }
+
+/// Intervals of a repetition's sample times averaged over windows of [`RATE_WINDOW`] samples.
+/// Their median is the sampling period: robust to a gap (lost samples) like the median of single
+/// intervals, and unlike it to a loop that catches up after a late cycle with prompt ones (live
+/// 1 kHz stamps under load gave a median interval of 0.998 ms, and 1001.7 Hz trajectories that
+/// the player refused as points under 1 ms apart).
+/// A repetition shorter than two windows contributes its single intervals.
+fn window_periods(time: &[f64]) -> Vec<f64> {
+    let w = if time.len() > 2 * RATE_WINDOW {
+        RATE_WINDOW
+    } else {
+        1
+    };
+    time.windows(w + 1)
+        .step_by(w)
+        .map(|t| (t[w] - t[0]) / w as f64)
+        .collect()
+}
+
+const RATE_WINDOW: usize = 20;
 
 /// Linear resampling of x to n samples spanning the same interval (first and last kept).
 pub fn resample(x: &[f64], n: usize) -> Vec<f64> {
@@ -342,6 +363,30 @@ pub(crate) mod tests {
             joints.check_shape(),
             Err(InputError::JointCount { demo: 1, .. })
         ));
+    }
+
+    #[test]
+    fn the_rate_of_live_stamps_with_skewed_jitter() {
+        // 1 kHz stamps whose lateness falls by 10 us a cycle and is reset every 10th: nine
+        // intervals of 0.99 ms for one of 1.09 ms. And one lost sample.
+        let time: Vec<f64> = (0..2000)
+            .filter(|k| *k != 1000)
+            .map(|k| k as f64 * 1e-3 + 1e-5 * (9 - k % 10) as f64)
+            .collect();
+        let mut single: Vec<f64> = time.windows(2).map(|w| w[1] - w[0]).collect();
+        single.sort_by(f64::total_cmp);
+        // The median of single intervals says 1010 Hz: a player refuses points 0.99 ms apart.
+        assert!((1.0 / single[single.len() / 2] - 1010.1).abs() < 0.1);
+        let rep = Repetition {
+            rep: 1,
+            position: time.iter().map(|t| vec![*t, 0.0]).collect(),
+            time,
+        };
+        let set = DemoSet {
+            joint_names: vec!["a".into(), "b".into()],
+            repetitions: vec![rep.clone(), rep],
+        };
+        assert_eq!(Demos::from_demoset(&set).unwrap().fs, 1000.0);
     }
 
     #[test]
