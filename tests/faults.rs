@@ -58,30 +58,57 @@ fn play_with_pause(
     (out, stopped_at, now_ns())
 }
 
+/// A simulator, a recorder of the device's side and a slow reach to play, on one domain.
+struct Rig {
+    rec: Proc,
+    sim: Proc,
+    bag: PathBuf,
+    file: PathBuf,
+}
+
+impl Rig {
+    fn start(domain: u16, name: &str, reach_s: f64) -> Rig {
+        let dir = tmp(name);
+        let bag = dir.join("bag");
+        let rec = recorder(
+            domain,
+            &bag,
+            "['/agree/impedance_command', '/agree/status']",
+        );
+        let mut s = node_command("agree_exo_sim", domain);
+        s.args(["--ros-args"]);
+        let sim = Proc::spawn("agree_exo_sim", s);
+        std::thread::sleep(Duration::from_millis(1500));
+        let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], reach_s);
+        Rig {
+            rec,
+            sim,
+            bag,
+            file,
+        }
+    }
+
+    /// Stops both; the bag is complete when this returns.
+    fn stop(self) -> PathBuf {
+        self.rec.signal(libc::SIGINT);
+        self.sim.signal(libc::SIGINT);
+        self.rec.wait(Duration::from_secs(20)).expect_success();
+        self.sim.wait(Duration::from_secs(10));
+        self.bag
+    }
+}
+
 #[test]
 fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
-    let dir = tmp("run");
-    let bag = dir.join("bag");
-    let rec = recorder(
-        DOMAIN,
-        &bag,
-        "['/agree/impedance_command', '/agree/status']",
-    );
-    let mut s = node_command("agree_exo_sim", DOMAIN);
-    s.args(["--ros-args"]);
-    let sim = Proc::spawn("agree_exo_sim", s);
-    std::thread::sleep(Duration::from_millis(1500));
-    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
+    let rig = Rig::start(DOMAIN, "run", 6.0);
+    let (sim, file) = (&rig.sim, rig.file.clone());
 
     let (player_stop, player_stopped_at, player_ended_at) =
-        play_with_pause(&file, &sim, false, Duration::from_millis(200));
+        play_with_pause(&file, sim, false, Duration::from_millis(200));
     let (sim_stop, sim_stopped_at, _) =
-        play_with_pause(&file, &sim, true, Duration::from_millis(200));
+        play_with_pause(&file, sim, true, Duration::from_millis(200));
     std::thread::sleep(Duration::from_millis(500));
-    rec.signal(libc::SIGINT);
-    sim.signal(libc::SIGINT);
-    rec.wait(Duration::from_secs(20)).expect_success();
-    sim.wait(Duration::from_secs(10));
+    let bag = rig.stop();
 
     let commands: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
     let statuses: Vec<ExoStatus> = recorded(&bag, "/agree/status");
@@ -244,18 +271,8 @@ fn datagram_loss_is_a_named_fault_never_the_patients() {
         agree_system_tests::skip("datagram_loss_is_a_named_fault_never_the_patients", &why);
         return;
     }
-    let dir = tmp("loss");
-    let bag = dir.join("bag");
-    let rec = recorder(
-        LOSSY_DOMAIN,
-        &bag,
-        "['/agree/impedance_command', '/agree/status']",
-    );
-    let mut s = node_command("agree_exo_sim", LOSSY_DOMAIN);
-    s.args(["--ros-args"]);
-    let sim = Proc::spawn("agree_exo_sim", s);
-    std::thread::sleep(Duration::from_millis(1500));
-    let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 4.0);
+    let rig = Rig::start(LOSSY_DOMAIN, "loss", 4.0);
+    let file = rig.file.clone();
     let mut outcomes = Vec::new();
     for one_in in [10, 3] {
         let loss = Loss::start(LOSSY_DOMAIN, one_in).unwrap();
@@ -275,10 +292,7 @@ fn datagram_loss_is_a_named_fault_never_the_patients() {
         outcome(&player.wait(Duration::from_secs(40))),
     ));
     std::thread::sleep(Duration::from_millis(500));
-    rec.signal(libc::SIGINT);
-    sim.signal(libc::SIGINT);
-    rec.wait(Duration::from_secs(20)).expect_success();
-    sim.wait(Duration::from_secs(10));
+    let bag = rig.stop();
 
     let commands: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
     assert!(commands.len() > 1000, "{} commands", commands.len());
