@@ -37,6 +37,10 @@
         max_deg: [7.0, 7.0, 42.0, 125.0]
         max_velocity: [3.5, 3.5, 3.5, 3.5]        # rad/s: above it the device faults to hold
         max_acceleration: [15.0, 15.0, 15.0, 15.0] # rad/s^2 a trajectory may ask (chosen: about 3x a brisk reach)
+        # Share of those speeds and accelerations a planned or played trajectory may use, the rest
+        # a margin below the device's fault: the scheduler checks its plans and the player its
+        # trajectories against the same share.
+        trajectory_share: 0.5
     human:
       height_m: 1.75
       mass_kg: 75.0

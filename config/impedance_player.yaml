@@ -13,7 +13,6 @@
     exercise_modes: []            # per exercise, e.g. ['circle:active_assisted', 'reach_target:passive_assisted']
     retime: true                  # slow a too-fast trajectory down instead of rejecting it
     rate_hz: 1000.0               # setpoint rate
-    limit_share: 0.5              # share of the device's joint speed and acceleration limits a trajectory may use
     motion:
       soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long
       transition_share: 0.3       # share of the limits the soft start and a final stop may use

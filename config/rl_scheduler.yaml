@@ -27,8 +27,10 @@
       speed_fraction: 0.9       # fastest hand speed asked, as a share of V_m
       max_hand_accel: 1.5       # m/s^2: gradual start, no jolt
       max_swivel_rate: 0.8      # rad/s along the arm's redundant direction
-      max_joint_speed: 1.5      # rad/s (the device allows model.limits.max_velocity)
-      max_joint_accel: 8.0      # rad/s^2 (the device allows model.limits.max_acceleration)
+      max_joint_speed: 1.5      # rad/s (at most model.limits.max_velocity x trajectory_share)
+      max_joint_accel: 6.5      # rad/s^2 per step's ramp. The spline the player plays through the
+                                # steps is smooth and peaks higher (most where it leaves rest): a plan
+                                # that passes max_acceleration x trajectory_share is slowed to fit
       limit_margin_deg: 1.0     # the posture stays this far inside the patient's range
       capture_radius: 0.02      # m: reached when this close...
       capture_speed: 0.08       # m/s: ...and this slow; a quintic then stops on the target

@@ -8,21 +8,11 @@
 //! a feed-forward of the arm's inertia, as a person anticipates the arm they move.
 
 use crate::params::{ExerciseParams, PathKind, TherapistParams};
+use agree_model::spline::Quintic;
 use agree_model::ArmModel;
 use rand::rngs::StdRng;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
-
-/// Minimum-jerk position, velocity and acceleration factors at s in [0, 1] (Flash & Hogan).
-pub fn min_jerk(s: f64) -> (f64, f64, f64) {
-    let s = s.clamp(0.0, 1.0);
-    let (s2, s3) = (s * s, s * s * s);
-    (
-        10.0 * s3 - 15.0 * s2 * s2 + 6.0 * s3 * s2,
-        30.0 * s2 - 60.0 * s3 + 30.0 * s2 * s2,
-        60.0 * s - 180.0 * s2 + 120.0 * s3,
-    )
-}
 
 /// One movement between two postures; joint j runs from `start + delay[j]` for `duration`.
 #[derive(Debug, Clone, PartialEq)]
@@ -48,7 +38,7 @@ impl Segment {
         match &self.lap {
             None => {
                 let d = self.to[j] - self.from[j];
-                let (p, v, a) = min_jerk(s);
+                let [p, v, a] = Quintic::min_jerk().at(s);
                 (
                     self.from[j] + d * p,
                     d * v / self.duration,
@@ -57,7 +47,7 @@ impl Segment {
             }
             Some((amp, phase)) => {
                 // Angle along the loop follows a minimum-jerk time law: starts and ends at rest.
-                let (p, v, a) = min_jerk(s);
+                let [p, v, a] = Quintic::min_jerk().at(s);
                 let w = std::f64::consts::TAU;
                 let th = w * p + phase[j];
                 let thd = w * v / self.duration;
@@ -264,24 +254,6 @@ impl Demonstration {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn min_jerk_profile_properties() {
-        assert_eq!(min_jerk(0.0), (0.0, 0.0, 0.0));
-        let (p, v, a) = min_jerk(1.0);
-        assert!((p - 1.0).abs() < 1e-12 && v.abs() < 1e-12 && a.abs() < 1e-12);
-        // Peak speed 1.875 D/T at the midpoint.
-        assert!((min_jerk(0.5).1 - 1.875).abs() < 1e-12);
-        let h = 1e-6;
-        for s in [0.1, 0.37, 0.8] {
-            assert!(
-                ((min_jerk(s + h).0 - min_jerk(s - h).0) / (2.0 * h) - min_jerk(s).1).abs() < 1e-6
-            );
-            assert!(
-                ((min_jerk(s + h).1 - min_jerk(s - h).1) / (2.0 * h) - min_jerk(s).2).abs() < 1e-5
-            );
-        }
-    }
 
     #[test]
     fn loop_segment_closes_and_derivatives_agree() {

@@ -11,7 +11,8 @@ use crate::poly::fit_auto;
 use crate::smooth::{min_jerk_in_band, JerkError, JerkParams, JerkSolution, Pull};
 use crate::stft::key_points;
 use crate::sync::{apply_shift, synchronize, SyncReport};
-use crate::trajectory::{differentiate, Settling, Trajectory};
+use crate::trajectory::{Settling, Trajectory};
+use agree_model::spline::differentiate_at_rate as differentiate;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 

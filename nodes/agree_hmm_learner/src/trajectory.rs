@@ -2,6 +2,7 @@
 //! rest to rest.
 
 use crate::bspline::BSpline;
+use agree_model::spline::{differentiate_at_rate as differentiate, Quintic};
 use serde::Serialize;
 
 /// `position[j][i]` = joint j at t = i / fs (rad); velocity in rad/s, acceleration in rad/s^2.
@@ -35,56 +36,6 @@ pub struct SettleParams {
 pub struct Settling {
     pub lead_in_s: f64,
     pub lead_out_s: f64,
-}
-
-/// Central differences, one-sided at the ends.
-pub fn differentiate(x: &[f64], fs: f64) -> Vec<f64> {
-    let n = x.len();
-    if n < 2 {
-        return vec![0.0; n];
-    }
-    (0..n)
-        .map(|i| {
-            let (a, b, span) = match i {
-                0 => (x[0], x[1], 1.0),
-                i if i == n - 1 => (x[n - 2], x[n - 1], 1.0),
-                i => (x[i - 1], x[i + 1], 2.0),
-            };
-            (b - a) * fs / span
-        })
-        .collect()
-}
-
-/// Quintic p(t) on [0, T] with the given position, velocity and acceleration at both ends.
-/// Returns the coefficients, lowest order first.
-pub fn quintic(start: [f64; 3], end: [f64; 3], t: f64) -> [f64; 6] {
-    let ([p0, v0, a0], [p1, v1, a1]) = (start, end);
-    let (t2, t3) = (t * t, t * t * t);
-    [
-        p0,
-        v0,
-        a0 / 2.0,
-        (20.0 * (p1 - p0) - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3),
-        (30.0 * (p0 - p1) + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2)
-            / (2.0 * t3 * t),
-        (12.0 * (p1 - p0) - (6.0 * v1 + 6.0 * v0) * t - (a0 - a1) * t2) / (2.0 * t3 * t2),
-    ]
-}
-
-/// Position, velocity and acceleration of a polynomial (coefficients lowest first) at t.
-pub fn poly_pva(c: &[f64], t: f64) -> [f64; 3] {
-    let mut out = [0.0; 3];
-    for (k, ck) in c.iter().enumerate() {
-        let k = k as i32;
-        out[0] += ck * t.powi(k);
-        if k >= 1 {
-            out[1] += ck * k as f64 * t.powi(k - 1);
-        }
-        if k >= 2 {
-            out[2] += ck * (k * (k - 1)) as f64 * t.powi(k - 2);
-        }
-    }
-    out
 }
 
 impl Trajectory {
@@ -183,8 +134,8 @@ impl Trajectory {
                     self.acceleration[j][0],
                 );
                 let rest = p0 - v0 * t / 2.0 + a0 * t * t / 12.0;
-                let c = quintic([rest, 0.0, 0.0], [p0, v0, a0], t);
-                let seg: Vec<[f64; 3]> = (0..n).map(|i| poly_pva(&c, i as f64 / self.fs)).collect();
+                let c = Quintic::between([rest, 0.0, 0.0], [p0, v0, a0], t);
+                let seg: Vec<[f64; 3]> = (0..n).map(|i| c.at(i as f64 / self.fs)).collect();
                 self.position[j].splice(0..0, seg.iter().map(|s| s[0]));
                 self.velocity[j].splice(0..0, seg.iter().map(|s| s[1]));
                 self.acceleration[j].splice(0..0, seg.iter().map(|s| s[2]));
@@ -201,9 +152,8 @@ impl Trajectory {
                     self.acceleration[j][last],
                 );
                 let rest = p0 + v0 * t / 2.0 + a0 * t * t / 12.0;
-                let c = quintic([p0, v0, a0], [rest, 0.0, 0.0], t);
-                let seg: Vec<[f64; 3]> =
-                    (1..=n).map(|i| poly_pva(&c, i as f64 / self.fs)).collect();
+                let c = Quintic::between([p0, v0, a0], [rest, 0.0, 0.0], t);
+                let seg: Vec<[f64; 3]> = (1..=n).map(|i| c.at(i as f64 / self.fs)).collect();
                 self.position[j].extend(seg.iter().map(|s| s[0]));
                 self.velocity[j].extend(seg.iter().map(|s| s[1]));
                 self.acceleration[j].extend(seg.iter().map(|s| s[2]));
@@ -217,22 +167,6 @@ impl Trajectory {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn quintic_meets_its_boundary_conditions() {
-        let (s, e, t) = ([0.1, -0.3, 0.7], [0.9, 0.2, -0.4], 1.7);
-        let c = quintic(s, e, t);
-        let (p0, p1) = (poly_pva(&c, 0.0), poly_pva(&c, t));
-        for k in 0..3 {
-            assert!((p0[k] - s[k]).abs() < 1e-12, "start {k}");
-            assert!(
-                (p1[k] - e[k]).abs() < 1e-9,
-                "end {k}: {} vs {}",
-                p1[k],
-                e[k]
-            );
-        }
-    }
 
     #[test]
     fn settling_brings_a_moving_ramp_to_rest_without_reversing() {

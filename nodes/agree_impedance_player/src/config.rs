@@ -45,7 +45,6 @@ pub struct PlayerParams {
     pub exercise_modes: Vec<String>,
     pub retime: bool,
     pub rate_hz: f64,
-    pub limit_share: f64,
     pub motion: MotionParams,
     pub gains: ModeGains,
     pub monitor: MonitorConfig,
@@ -122,7 +121,6 @@ impl NodeParams for PlayerParams {
             }
         }
         agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
-        agree_runtime::check_range("limit_share", self.limit_share, 0.05, 1.0)?;
         agree_runtime::check_range(
             "motion.transition_share",
             self.motion.transition_share,

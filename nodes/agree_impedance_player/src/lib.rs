@@ -1,13 +1,12 @@
 //! Impedance-control playback for AGREE. The pure library: a trajectory ([`trajectory`]) is
 //! checked against the patient and the device ([`limits`], [`validate`], with retiming),
-//! interpolated to setpoints ([`interp`]), played from the arm's posture with a soft start and a
+//! interpolated to setpoints (`agree_model::spline`, the spline the scheduler validates on), played from the arm's posture with a soft start and a
 //! gradual stop ([`player`]) in the assistance mode's impedance ([`modes`]) and watched
 //! ([`monitor`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
 //! file adapters.
 
 pub mod config;
 pub mod cycle;
-pub mod interp;
 pub mod limits;
 pub mod load;
 pub mod modes;

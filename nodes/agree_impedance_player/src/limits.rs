@@ -1,6 +1,7 @@
 //! What the player may command: the device's software limits, narrowed by the patient's range and
 //! hand speed when a profile is known. Everything the player sends is checked against these.
 
+use agree_model::spline::Envelope;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::PatientProfile;
 use thiserror::Error;
@@ -26,16 +27,16 @@ pub enum LimitsError {
 }
 
 impl SafetyLimits {
-    /// The device's limits, with speed and acceleration scaled by `share` (a player keeps a
-    /// margin below what the device itself faults on).
-    pub fn device(model: &ArmModel, share: f64) -> SafetyLimits {
+    /// The device's limits, speed and acceleration at the model's `trajectory_share` (a margin
+    /// below what the device itself faults on, the same share the scheduler plans within).
+    pub fn device(model: &ArmModel) -> SafetyLimits {
         let l = &model.limits;
         SafetyLimits {
             joint_names: model.joint_names.clone(),
             min: l.min.clone(),
             max: l.max.clone(),
-            max_velocity: l.max_velocity.iter().map(|v| v * share).collect(),
-            max_acceleration: l.max_acceleration.iter().map(|a| a * share).collect(),
+            max_velocity: l.trajectory_velocity(),
+            max_acceleration: l.trajectory_acceleration(),
             max_hand_speed: None,
             patient_id: None,
         }
@@ -83,6 +84,17 @@ impl SafetyLimits {
         out.max_hand_speed = Some(p.max_hand_speed);
         out.patient_id = Some(p.patient_id.clone());
         Ok(out)
+    }
+
+    /// These limits as the shared dense check takes them.
+    pub fn envelope(&self) -> Envelope<'_> {
+        Envelope {
+            min: &self.min,
+            max: &self.max,
+            max_velocity: &self.max_velocity,
+            max_acceleration: &self.max_acceleration,
+            max_hand_speed: self.max_hand_speed,
+        }
     }
 
     pub fn contains(&self, q: &[f64]) -> bool {

@@ -125,7 +125,7 @@ fn play(
         o.reason = why;
         finish(o)
     };
-    let device = SafetyLimits::device(model, p.limit_share);
+    let device = SafetyLimits::device(model);
     let (profile, q_now) = {
         let l = latest.lock().expect("not poisoned");
         let fresh = l

@@ -3,11 +3,11 @@
 //! rest; at every cycle the setpoint (checked once more against the limits) and the monitor's
 //! verdict. The node runs it at 1 kHz; tests run it against a model of the arm.
 
-use crate::interp::{Sample, Spline};
 use crate::limits::SafetyLimits;
 use crate::modes::{velocity_reference, AssistanceMode, Gains};
 use crate::monitor::{Abort, Monitor, MonitorParams, Summary};
 use crate::validate::{check_spline, Rejection, Validated};
+use agree_model::spline::{Sample, Spline};
 use agree_model::ArmModel;
 use serde::{Deserialize, Serialize};
 
@@ -272,7 +272,7 @@ mod tests {
 
     fn setup() -> (ArmModel, SafetyLimits, Validated) {
         let m = ArmModel::from_defaults();
-        let limits = SafetyLimits::device(&m, 0.5);
+        let limits = SafetyLimits::device(&m);
         let tr = reach(&m, [-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2], 3.0);
         let v = validate(&tr, &limits, &m, false).unwrap();
         (m, limits, v)
@@ -348,7 +348,7 @@ mod tests {
     #[test]
     fn a_trajectory_that_ends_in_motion_gets_a_gradual_stop() {
         let m = ArmModel::from_defaults();
-        let limits = SafetyLimits::device(&m, 0.5);
+        let limits = SafetyLimits::device(&m);
         // A constant 0.2 rad/s on the elbow for 1 s: it ends moving.
         let tr = Trajectory {
             joint_names: m.joint_names.clone(),

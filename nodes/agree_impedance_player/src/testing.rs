@@ -27,7 +27,7 @@ pub fn execution() -> (crate::player::Execution, Vec<f64>) {
     use crate::modes::AssistanceMode;
     use crate::player::{Execution, MotionParams};
     let m = ArmModel::from_defaults();
-    let limits = SafetyLimits::device(&m, 0.5);
+    let limits = SafetyLimits::device(&m);
     let tr = reach(&m, [-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2], 3.0);
     let v = crate::validate::validate(&tr, &limits, &m, false).expect("a valid reach");
     let q0 = vec![-0.3, -0.3, 0.0, 0.6];

@@ -2,6 +2,7 @@
 //! velocities when the source gives them. From a JointTrajectory message or from the learner's
 //! `trajectory.csv` layout (`t_s`, then `<joint>_rad` columns).
 
+use agree_model::spline::Spline;
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use thiserror::Error;
 
@@ -33,6 +34,11 @@ impl Trajectory {
 
     pub fn duration(&self) -> f64 {
         self.t.last().copied().unwrap_or(0.0) - self.t.first().copied().unwrap_or(0.0)
+    }
+
+    /// The spline that is validated and played through these points (times must increase).
+    pub fn spline(&self) -> Spline {
+        Spline::from_points(&self.t, &self.q, self.qd.as_deref())
     }
 
     /// From a message; velocities are kept when every point has one per joint. Ragged points

@@ -4,14 +4,13 @@
 //! or acceleration or the hand speed V_m. A trajectory that is only too fast can be retimed
 //! (slowed uniformly) instead.
 
-use crate::interp::Spline;
 use crate::limits::SafetyLimits;
 use crate::trajectory::Trajectory;
+use agree_model::spline::{check, Spline};
 use agree_model::ArmModel;
 use std::fmt;
 
-/// Checks of the played spline per second of trajectory (1 kHz, the rate setpoints are sent at).
-pub const CHECK_RATE_HZ: f64 = 1000.0;
+pub use agree_model::spline::CHECK_RATE_HZ;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rejection {
@@ -124,92 +123,22 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
     })
 }
 
-/// Checks the spline as played at `CHECK_RATE_HZ`: the first violation, and the
-/// factor by which slowing down would remove every speed and acceleration violation.
+/// Checks the spline as played (the shared dense check at `CHECK_RATE_HZ`): the first
+/// violation, and the factor by which slowing down would remove every speed and acceleration
+/// violation.
 pub fn check_spline(
     spline: &Spline,
     limits: &SafetyLimits,
     model: &ArmModel,
 ) -> (Option<Rejection>, f64) {
-    let (t0, t1) = (spline.start_time(), spline.end_time());
-    let n = ((t1 - t0) * CHECK_RATE_HZ).ceil() as usize;
-    let mut first: Option<Rejection> = None;
-    let mut factor: f64 = 1.0;
-    let names = &limits.joint_names;
-    for k in 0..=n {
-        let t = (t0 + k as f64 / CHECK_RATE_HZ).min(t1);
-        let s = spline.sample(t);
-        let point = spline.knot_before(t);
-        let mut note = |r: Rejection| {
-            if first.is_none() {
-                first = Some(r);
-            }
-        };
-        for i in 0..names.len() {
-            let q = s.q[i];
-            if q < limits.min[i] || q > limits.max[i] {
-                note(reject(
-                    point,
-                    t,
-                    format!(
-                        "{} at {:.2} deg is outside {:.2}..{:.2} deg",
-                        names[i],
-                        q.to_degrees(),
-                        limits.min[i].to_degrees(),
-                        limits.max[i].to_degrees()
-                    ),
-                ));
-            }
-            let v = s.qd[i].abs() / limits.max_velocity[i];
-            let a = (s.qdd[i].abs() / limits.max_acceleration[i]).sqrt();
-            factor = factor.max(v).max(a);
-            if v > 1.0 {
-                note(Rejection {
-                    retimable: true,
-                    ..reject(
-                        point,
-                        t,
-                        format!(
-                            "{} speed {:.2} rad/s above {:.2} rad/s",
-                            names[i],
-                            s.qd[i].abs(),
-                            limits.max_velocity[i]
-                        ),
-                    )
-                });
-            }
-            if a > 1.0 {
-                note(Rejection {
-                    retimable: true,
-                    ..reject(
-                        point,
-                        t,
-                        format!(
-                            "{} acceleration {:.1} rad/s^2 above {:.1} rad/s^2",
-                            names[i],
-                            s.qdd[i].abs(),
-                            limits.max_acceleration[i]
-                        ),
-                    )
-                });
-            }
-        }
-        if let Some(v_m) = limits.max_hand_speed {
-            let hand = model.hand_speed(&s.q, &s.qd);
-            factor = factor.max(hand / v_m);
-            if hand > v_m {
-                note(Rejection {
-                    retimable: true,
-                    ..reject(
-                        point,
-                        t,
-                        format!("hand speed {hand:.3} m/s above V_m {v_m:.3} m/s"),
-                    )
-                });
-            }
-        }
-    }
-    (first, factor)
+    let c = check(spline, &limits.envelope(), model);
+    let first = c.first.map(|b| Rejection {
+        point: b.knot,
+        t: b.t,
+        what: b.violation.describe(&limits.joint_names).to_string(),
+        retimable: b.violation.retimable(),
+    });
+    (first, c.slowdown)
 }
 
 /// Validates a trajectory; with `retime`, a trajectory that is only too fast is slowed down
@@ -223,7 +152,7 @@ pub fn validate(
     let mut trajectory = conform(tr, limits)?;
     let mut slowed_by = 1.0;
     for _ in 0..4 {
-        let spline = Spline::from_trajectory(&trajectory);
+        let spline = trajectory.spline();
         let (first, factor) = check_spline(&spline, limits, model);
         match first {
             None => {
@@ -244,7 +173,7 @@ pub fn validate(
             Some(r) => return Err(r),
         }
     }
-    let spline = Spline::from_trajectory(&trajectory);
+    let spline = trajectory.spline();
     match check_spline(&spline, limits, model).0 {
         None => Ok(Validated {
             trajectory,
@@ -274,7 +203,7 @@ mod tests {
             ..Default::default()
         };
         p.limiting_posture = vec![0.0; 4];
-        SafetyLimits::device(m, 0.5).with_patient(&p).unwrap()
+        SafetyLimits::device(m).with_patient(&p).unwrap()
     }
 
     const FROM: [f64; 4] = [-0.3, -0.3, 0.0, 0.6];

@@ -1,10 +1,12 @@
 //! The AGREE exoskeleton with the human arm in it: modified-DH kinematics ([`kinematics`]), rigid-body
 //! dynamics ([`dynamics`]), and the parameters that build both from `config/agree_model.yaml`
-//! ([`params`]). One implementation, used by the simulator, the learner's metrics and the scheduler.
+//! ([`params`]), and the trajectory maths every node that makes or plays a trajectory uses
+//! ([`spline`]). One implementation, used by the simulator, the learner, the scheduler and the player.
 
 pub mod dynamics;
 pub mod kinematics;
 pub mod params;
+pub mod spline;
 
 pub use dynamics::{Dynamics, Inertial};
 pub use kinematics::{Chain, DhRow};

@@ -36,6 +36,7 @@ pub struct LimitParams {
     pub max_deg: Vec<f64>,
     pub max_velocity: Vec<f64>,
     pub max_acceleration: Vec<f64>,
+    pub trajectory_share: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -56,6 +57,26 @@ pub struct JointLimits {
     pub max: Vec<f64>,
     pub max_velocity: Vec<f64>,
     pub max_acceleration: Vec<f64>,
+    /// Share of `max_velocity` and `max_acceleration` a planned or played trajectory may use.
+    pub trajectory_share: f64,
+}
+
+impl JointLimits {
+    /// rad/s per joint a trajectory may reach.
+    pub fn trajectory_velocity(&self) -> Vec<f64> {
+        self.max_velocity
+            .iter()
+            .map(|v| v * self.trajectory_share)
+            .collect()
+    }
+
+    /// rad/s^2 per joint a trajectory may reach.
+    pub fn trajectory_acceleration(&self) -> Vec<f64> {
+        self.max_acceleration
+            .iter()
+            .map(|a| a * self.trajectory_share)
+            .collect()
+    }
 }
 
 /// One body segment from Winter's tables, as fractions.
@@ -185,6 +206,12 @@ impl ArmModel {
                 ));
             }
         }
+        if !(l.trajectory_share > 0.05 && l.trajectory_share <= 1.0) {
+            return Err(invalid(
+                "model.limits.trajectory_share",
+                format!("{} must be in (0.05, 1]", l.trajectory_share),
+            ));
+        }
         if model.dh.sign.iter().any(|s| s.abs() != 1.0) {
             return Err(invalid("model.dh.sign", "each sign is 1.0 or -1.0"));
         }
@@ -259,6 +286,7 @@ impl ArmModel {
                 max: l.max_deg.iter().map(|d| d.to_radians()).collect(),
                 max_velocity: l.max_velocity.clone(),
                 max_acceleration: l.max_acceleration.clone(),
+                trajectory_share: l.trajectory_share,
             },
             dynamics: Dynamics {
                 chain: Chain {

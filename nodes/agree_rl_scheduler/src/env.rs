@@ -36,9 +36,10 @@ pub struct EnvParams {
     pub max_hand_accel: f64,
     /// Largest swivel rate, rad/s.
     pub max_swivel_rate: f64,
-    /// Joint speed limit, rad/s (at most the device's).
+    /// Joint speed limit, rad/s (at most what the device lets a trajectory use).
     pub max_joint_speed: f64,
-    /// Joint acceleration limit, rad/s^2 (at most the device's).
+    /// Joint acceleration limit, rad/s^2 (at most what the device lets a trajectory use, with
+    /// room for the played spline's smoothing of the steps' ramps).
     pub max_joint_accel: f64,
     /// Posture kept this far inside each limit, deg.
     pub limit_margin_deg: f64,
@@ -59,7 +60,7 @@ impl Default for EnvParams {
             max_hand_accel: 1.5,
             max_swivel_rate: 0.8,
             max_joint_speed: 1.5,
-            max_joint_accel: 8.0,
+            max_joint_accel: 6.5,
             limit_margin_deg: 1.0,
             capture_radius: 0.02,
             capture_speed: 0.08,
@@ -110,7 +111,7 @@ impl EnvParams {
             return bad("max_steps", "must be > 0".into());
         }
         let slowest = device
-            .max_velocity
+            .trajectory_velocity()
             .iter()
             .cloned()
             .fold(f64::INFINITY, f64::min);
@@ -124,7 +125,7 @@ impl EnvParams {
             );
         }
         let weakest = device
-            .max_acceleration
+            .trajectory_acceleration()
             .iter()
             .cloned()
             .fold(f64::INFINITY, f64::min);

@@ -8,6 +8,8 @@ use crate::kin;
 use crate::lattice::{Ladder, Target};
 use crate::nn::Mlp;
 use crate::reward::Reward;
+use agree_model::spline::{check, Envelope, Quintic, Spline};
+use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use nalgebra::Vector3;
 use serde::Serialize;
 use thiserror::Error;
@@ -23,8 +25,8 @@ pub struct PlannedPoint {
     pub reward: Reward,
 }
 
-/// What a plan achieved, measured on the trajectory a player interpolates from its points (cubic
-/// Hermite through positions and velocities, 10 samples per interval), not only at the points.
+/// What a plan achieved, measured on the spline the player plays through its points (the shared
+/// `agree_model::spline`, checked at 1 kHz), not only at the points.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PlanChecks {
     /// Hand to target at the end, m.
@@ -39,6 +41,8 @@ pub struct PlanChecks {
     pub duration: f64,
     pub policy_steps: usize,
     pub ends_at_rest: bool,
+    /// > 1 when the plan was slowed down by this factor to fit the limits as played.
+    pub slowed_by: f64,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -68,8 +72,10 @@ pub enum PlanError {
 
 /// Largest hand to target distance at the end of a plan, m.
 pub const END_TOLERANCE: f64 = 0.01;
-/// Interpolated samples per interval of the checks.
-const CHECK_SUBSTEPS: usize = 10;
+/// Largest slowdown a plan gets to fit the limits as played; beyond it the plan is refused.
+const MAX_SLOWDOWN: f64 = 1.25;
+/// Samples per control period of the final approach's search.
+const APPROACH_SUBSTEPS: usize = 10;
 
 pub fn plan(env: &ReachEnv, actor: &Mlp, target: &Target) -> Result<Plan, PlanError> {
     let p = env.params;
@@ -118,7 +124,20 @@ pub fn plan(env: &ReachEnv, actor: &Mlp, target: &Target) -> Result<Plan, PlanEr
     for (t, q, qd) in approach {
         points.push(point(env, &goal, t0 + t, &q, &qd, s.start_distance));
     }
-    let dense = dense_check(env, &points);
+    let limits = PlanLimits::new(env);
+    let mut dense = check(&played(&points), &limits.envelope(), env.model);
+    // The steps ramp joint rates linearly; the played spline is smooth, so its acceleration can
+    // peak a little above a step's (most where it leaves rest). A plan only that little too fast
+    // is slowed down here, so the player plays it as sent and validated.
+    let mut slowed_by = 1.0;
+    if dense.first.is_some_and(|b| b.violation.retimable()) && dense.slowdown <= MAX_SLOWDOWN {
+        slowed_by = dense.slowdown * 1.01;
+        for x in &mut points {
+            let qd: Vec<f64> = x.qd.iter().map(|v| v / slowed_by).collect();
+            *x = point(env, &goal, x.t * slowed_by, &x.q, &qd, s.start_distance);
+        }
+        dense = check(&played(&points), &limits.envelope(), env.model);
+    }
     let last = points.last().expect("at least the start");
     let checks = PlanChecks {
         final_error: (Vector3::from(last.hand) - goal).norm(),
@@ -126,44 +145,27 @@ pub fn plan(env: &ReachEnv, actor: &Mlp, target: &Target) -> Result<Plan, PlanEr
         max_hand_speed: dense.max_hand_speed,
         max_joint_speed: dense.max_joint_speed,
         max_joint_accel: dense.max_joint_accel,
-        min_limit_margin: dense.min_limit_margin,
+        min_limit_margin: dense.min_margin,
         duration: last.t,
         policy_steps: s.steps,
         ends_at_rest: last.qd.iter().all(|v| *v == 0.0),
+        slowed_by,
     };
     let fail = |what: String| PlanError::Check {
         id: target.id,
         what,
     };
-    let device = &env.model.limits;
     if checks.final_error > END_TOLERANCE {
         return Err(fail(format!(
             "ends {:.4} m from the target",
             checks.final_error
         )));
     }
-    if checks.max_hand_speed > env.profile.max_hand_speed {
+    if let Some(b) = dense.first {
         return Err(fail(format!(
-            "hand speed {:.3} m/s above V_m {:.3} m/s",
-            checks.max_hand_speed, env.profile.max_hand_speed
-        )));
-    }
-    if checks.min_limit_margin < 0.0 {
-        return Err(fail(format!(
-            "a joint passes its limit by {:.2} deg",
-            -checks.min_limit_margin.to_degrees()
-        )));
-    }
-    if dense.speed_over_device {
-        return Err(fail(format!(
-            "joint speed {:.2} rad/s above the device's limit",
-            checks.max_joint_speed
-        )));
-    }
-    if dense.accel_over_device {
-        return Err(fail(format!(
-            "joint acceleration {:.1} rad/s^2 above the device's {:?}",
-            checks.max_joint_accel, device.max_acceleration
+            "at {:.3} s: {}",
+            b.t,
+            b.violation.describe(&env.model.joint_names)
         )));
     }
     if !checks.ends_at_rest {
@@ -194,6 +196,8 @@ pub struct PlanSummary {
     pub min_limit_margin: f64,
     pub all_end_at_rest: bool,
     pub mean_duration: f64,
+    /// Largest slowdown a plan got to fit the limits as played.
+    pub max_slowed_by: f64,
 }
 
 pub fn summarize(plans: &[Result<Plan, PlanError>]) -> PlanSummary {
@@ -213,6 +217,7 @@ pub fn summarize(plans: &[Result<Plan, PlanError>]) -> PlanSummary {
             .fold(f64::INFINITY, f64::min),
         all_end_at_rest: ok.iter().all(|c| c.ends_at_rest),
         mean_duration: ok.iter().map(|c| c.duration).sum::<f64>() / ok.len().max(1) as f64,
+        max_slowed_by: ok.iter().map(|c| c.slowed_by).fold(1.0, f64::max),
     }
 }
 
@@ -237,87 +242,51 @@ fn point(
     }
 }
 
-struct Dense {
-    max_hand_speed: f64,
-    max_joint_speed: f64,
-    max_joint_accel: f64,
-    min_limit_margin: f64,
-    speed_over_device: bool,
-    accel_over_device: bool,
+/// The spline a player plays through a plan's points: times as they travel in a JointTrajectory
+/// (whole nanoseconds), velocities as planned, accelerations estimated as the player does.
+pub fn played(points: &[PlannedPoint]) -> Spline {
+    let t: Vec<f64> = points
+        .iter()
+        .map(|p| RosDuration::from_secs_f64(p.t).to_secs_f64())
+        .collect();
+    let q: Vec<Vec<f64>> = points.iter().map(|p| p.q.clone()).collect();
+    let qd: Vec<Vec<f64>> = points.iter().map(|p| p.qd.clone()).collect();
+    Spline::from_points(&t, &q, Some(&qd))
 }
 
-/// The trajectory between its points as a player interpolates it (cubic Hermite per joint),
-/// sampled `CHECK_SUBSTEPS` times per interval: hand speed from the Jacobian and from the hand's
-/// displacement, joint speed and acceleration, distance to the patient's limits.
-fn dense_check(env: &ReachEnv, points: &[PlannedPoint]) -> Dense {
-    let device = &env.model.limits;
-    let mut d = Dense {
-        max_hand_speed: 0.0,
-        max_joint_speed: 0.0,
-        max_joint_accel: 0.0,
-        min_limit_margin: f64::INFINITY,
-        speed_over_device: false,
-        accel_over_device: false,
-    };
-    let mut prev_hand = Vector3::from(points[0].hand);
-    for w in points.windows(2) {
-        let h = w[1].t - w[0].t;
-        if h <= 0.0 {
-            d.accel_over_device = true;
-            continue;
-        }
-        for k in 0..=CHECK_SUBSTEPS {
-            let u = k as f64 / CHECK_SUBSTEPS as f64;
-            let mut q = [0.0; 4];
-            let mut qd = [0.0; 4];
-            for i in 0..4 {
-                let (x, v, a) = hermite(w[0].q[i], w[0].qd[i], w[1].q[i], w[1].qd[i], h, u);
-                q[i] = x;
-                qd[i] = v;
-                d.max_joint_speed = d.max_joint_speed.max(v.abs());
-                d.max_joint_accel = d.max_joint_accel.max(a.abs());
-                d.speed_over_device |= v.abs() > device.max_velocity[i];
-                d.accel_over_device |= a.abs() > device.max_acceleration[i];
-                let margin = (x - env.profile.min[i]).min(env.profile.max[i] - x);
-                d.min_limit_margin = d.min_limit_margin.min(margin);
-            }
-            let hand = env.model.hand_position(&q);
-            let moved = if k > 0 {
-                (hand - prev_hand).norm() / (h / CHECK_SUBSTEPS as f64)
-            } else {
-                0.0
-            };
-            prev_hand = hand;
-            d.max_hand_speed = d
-                .max_hand_speed
-                .max(env.model.hand_speed(&q, &qd))
-                .max(moved);
+/// What a plan may do, exactly what the player lets a trajectory do: the patient's range and V_m,
+/// the device's joint speed and acceleration at its `trajectory_share`.
+pub struct PlanLimits<'a> {
+    profile: &'a crate::profile::Profile,
+    max_velocity: Vec<f64>,
+    max_acceleration: Vec<f64>,
+}
+
+impl<'a> PlanLimits<'a> {
+    pub fn new(env: &ReachEnv<'a>) -> PlanLimits<'a> {
+        let device = &env.model.limits;
+        PlanLimits {
+            profile: env.profile,
+            max_velocity: device.trajectory_velocity(),
+            max_acceleration: device.trajectory_acceleration(),
         }
     }
-    d
-}
 
-/// Cubic Hermite on [0, h] at u = t / h: position, velocity, acceleration.
-fn hermite(p0: f64, v0: f64, p1: f64, v1: f64, h: f64, u: f64) -> (f64, f64, f64) {
-    let (u2, u3) = (u * u, u * u * u);
-    let x = (2.0 * u3 - 3.0 * u2 + 1.0) * p0
-        + (u3 - 2.0 * u2 + u) * h * v0
-        + (-2.0 * u3 + 3.0 * u2) * p1
-        + (u3 - u2) * h * v1;
-    let v = (6.0 * u2 - 6.0 * u) / h * p0
-        + (3.0 * u2 - 4.0 * u + 1.0) * v0
-        + (-6.0 * u2 + 6.0 * u) / h * p1
-        + (3.0 * u2 - 2.0 * u) * v1;
-    let a = (12.0 * u - 6.0) / (h * h) * p0
-        + (6.0 * u - 4.0) / h * v0
-        + (-12.0 * u + 6.0) / (h * h) * p1
-        + (6.0 * u - 2.0) / h * v1;
-    (x, v, a)
+    pub fn envelope(&self) -> Envelope<'_> {
+        Envelope {
+            min: &self.profile.min,
+            max: &self.profile.max,
+            max_velocity: &self.max_velocity,
+            max_acceleration: &self.max_acceleration,
+            max_hand_speed: Some(self.profile.max_hand_speed),
+        }
+    }
 }
 
 /// Quintic per joint from (q0, qd0, 0) to (q1, 0, 0) over a whole number of control periods:
 /// the shortest (from 0.3 s) whose hand speed, joint speed, joint acceleration and posture stay
-/// within the limits on a 10x finer grid. Returns the samples after t = 0.
+/// within the limits on a 10x finer grid (the whole plan is then checked as played). Returns
+/// the samples after t = 0.
 #[allow(clippy::type_complexity)]
 fn final_approach(
     env: &ReachEnv,
@@ -335,14 +304,15 @@ fn final_approach(
         let eval = |t: f64| -> (Vec<f64>, Vec<f64>, Vec<f64>) {
             let mut out = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
             for i in 0..n {
-                let (x, v, a) = quintic(q0[i], qd0[i], q1[i], duration, t);
+                let [x, v, a] =
+                    Quintic::between([q0[i], qd0[i], 0.0], [q1[i], 0.0, 0.0], duration).at(t);
                 out.0[i] = x;
                 out.1[i] = v;
                 out.2[i] = a;
             }
             out
         };
-        let fine = steps * CHECK_SUBSTEPS;
+        let fine = steps * APPROACH_SUBSTEPS;
         let ok = (1..=fine).all(|j| {
             let (q, qd, qdd) = eval(duration * j as f64 / fine as f64);
             env.model.hand_speed(&q, &qd) <= v_cap
@@ -370,22 +340,6 @@ fn final_approach(
         }
     }
     None
-}
-
-/// Position, velocity and acceleration at `t` of the quintic with x(0) = a, x'(0) = v,
-/// x''(0) = 0, x(T) = b, x'(T) = x''(T) = 0.
-fn quintic(a: f64, v: f64, b: f64, duration: f64, t: f64) -> (f64, f64, f64) {
-    let tt = duration;
-    let t = t.clamp(0.0, tt);
-    let h = b - a;
-    // x = a + v t + c3 t^3 + c4 t^4 + c5 t^5 with the end conditions solved for c3..c5.
-    let c3 = (10.0 * h - 6.0 * v * tt) / tt.powi(3);
-    let c4 = (-15.0 * h + 8.0 * v * tt) / tt.powi(4);
-    let c5 = (6.0 * h - 3.0 * v * tt) / tt.powi(5);
-    let x = a + v * t + c3 * t.powi(3) + c4 * t.powi(4) + c5 * t.powi(5);
-    let xd = v + 3.0 * c3 * t * t + 4.0 * c4 * t.powi(3) + 5.0 * c5 * t.powi(4);
-    let xdd = 6.0 * c3 * t + 12.0 * c4 * t * t + 20.0 * c5 * t.powi(3);
-    (x, xd, xdd)
 }
 
 #[cfg(test)]
@@ -421,6 +375,15 @@ mod tests {
             }
             let c = &plan.checks;
             assert!(c.final_error <= END_TOLERANCE && c.ends_at_rest && c.min_limit_margin > 0.0);
+            // What the player will play, checked as the player checks it, passes untouched.
+            let limits = PlanLimits::new(&env);
+            let played = check(&played(&plan.points), &limits.envelope(), &m);
+            assert!(
+                played.first.is_none() && played.slowdown <= 1.0,
+                "{played:?}"
+            );
+            assert!((1.0..=MAX_SLOWDOWN * 1.01).contains(&c.slowed_by));
+            assert!(c.max_joint_accel <= m.limits.trajectory_acceleration()[0]);
             assert!(c.max_hand_speed <= p.max_hand_speed);
             // The final approach covers only what the capture radius leaves.
             assert!(c.policy_final_error <= env_params.capture_radius);
@@ -449,36 +412,5 @@ mod tests {
         };
         let e = plan(&env, &still, &ladder.targets[0]).unwrap_err();
         assert!(matches!(e, PlanError::NotReached { .. }), "{e}");
-    }
-
-    #[test]
-    fn the_quintic_meets_its_end_conditions() {
-        let (a, v, b, tt) = (0.2, 0.3, -0.1, 0.7);
-        let (x0, v0, a0) = quintic(a, v, b, tt, 0.0);
-        assert!((x0 - a).abs() < 1e-12 && (v0 - v).abs() < 1e-12 && a0.abs() < 1e-12);
-        let (x1, v1, a1) = quintic(a, v, b, tt, tt);
-        assert!((x1 - b).abs() < 1e-12 && v1.abs() < 1e-12 && a1.abs() < 1e-9);
-        // The derivatives are those of the position.
-        let h = 1e-6;
-        let (xp, vp, _) = quintic(a, v, b, tt, 0.3 + h);
-        let (xm, vm, _) = quintic(a, v, b, tt, 0.3 - h);
-        let (_, vc, ac) = quintic(a, v, b, tt, 0.3);
-        assert!(((xp - xm) / (2.0 * h) - vc).abs() < 1e-6);
-        assert!(((vp - vm) / (2.0 * h) - ac).abs() < 1e-5);
-    }
-
-    #[test]
-    fn the_hermite_interpolant_meets_its_points_and_derivatives() {
-        let (p0, v0, p1, v1, h) = (0.1, -0.4, 0.3, 0.8, 0.05);
-        let (x, v, _) = hermite(p0, v0, p1, v1, h, 0.0);
-        assert!((x - p0).abs() < 1e-15 && (v - v0).abs() < 1e-12);
-        let (x, v, _) = hermite(p0, v0, p1, v1, h, 1.0);
-        assert!((x - p1).abs() < 1e-15 && (v - v1).abs() < 1e-12);
-        let du = 1e-6;
-        let (xp, vp, _) = hermite(p0, v0, p1, v1, h, 0.4 + du);
-        let (xm, vm, _) = hermite(p0, v0, p1, v1, h, 0.4 - du);
-        let (_, vc, ac) = hermite(p0, v0, p1, v1, h, 0.4);
-        assert!(((xp - xm) / (2.0 * du * h) - vc).abs() < 1e-6);
-        assert!(((vp - vm) / (2.0 * du * h) - ac).abs() < 1e-3);
     }
 }
