@@ -7,7 +7,7 @@ use crate::conductor::{Action, Conductor, Input, Phase};
 use crate::config::SessionParams;
 use crate::record::{comparison_rows, CommandCheck, SessionLog};
 use crate::report::{write_report, Sources};
-use agree_msgs::agree_msgs::msg::PatientProfile;
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
 use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::topics::{
     DEMONSTRATIONS, ESTOP, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND,
@@ -45,14 +45,20 @@ pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
         .filter(|e| e.kind == "scheduled")
         .collect();
     let levels: Vec<String> = log.ladder.iter().map(|p| p.level.to_string()).collect();
+    let faults: Vec<_> = log
+        .exercises
+        .iter()
+        .filter(|e| e.result == ExerciseOutcome::RESULT_FAULT)
+        .collect();
+    let status = match (&log.failure, faults.len()) {
+        (Some(_), _) => "FAILED".to_string(),
+        (None, 0) => "completed".to_string(),
+        (None, n) => format!("completed with {n} fault(s)"),
+    };
     let mut s = format!(
         "therapy session {} in {:.1} s: {} demonstrations, {} exercise(s) ({} scheduled), \
          levels {}\n",
-        if log.failure.is_none() {
-            "completed"
-        } else {
-            "FAILED"
-        },
+        status,
         log.ended_s,
         log.demos.len(),
         log.exercises.len(),
@@ -65,6 +71,16 @@ pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
     );
     if let Some(f) = &log.failure {
         s.push_str(&format!("  reason: {f}\n"));
+    }
+    for e in &faults {
+        // A fault of the device or the communication: the ladder did not move on it.
+        let target = e.target.as_ref().map_or(String::new(), |t| {
+            format!(" target {} (level {})", t.target_id, t.level)
+        });
+        s.push_str(&format!(
+            "  fault:  {}{target}: {} (not counted against the patient)\n",
+            e.exercise, e.reason
+        ));
     }
     if !bag.is_empty() {
         s.push_str(&format!("  bag:    {bag}\n"));
@@ -259,4 +275,58 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
         .map_err(|_| anyhow::anyhow!("the session thread panicked"))?;
     shutdown.request();
     result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::record::{ExerciseRecord, TargetRecord};
+
+    #[test]
+    fn the_summary_names_each_fault_and_says_the_session_completed_with_it() {
+        let o = |result: u8, reason: &str| ExerciseOutcome {
+            exercise: "reach_target".into(),
+            result,
+            reason: reason.into(),
+            ..Default::default()
+        };
+        let target = TargetRecord {
+            target_id: 12,
+            level: 3,
+            level_count: 55,
+            difficulty_m: 0.1,
+            position_m: [0.0; 3],
+        };
+        let mut log = SessionLog::default();
+        let done = o(ExerciseOutcome::RESULT_COMPLETED, "completed: 2.1 s");
+        log.exercises
+            .push(ExerciseRecord::new("scheduled", None, 0.0, 1.0, &done));
+        let clean = summary(&log, "", Path::new("r.md"));
+        assert!(clean.starts_with("therapy session completed in"), "{clean}");
+        let fault = o(
+            ExerciseOutcome::RESULT_FAULT,
+            "fault: the player did not run for 212 ms",
+        );
+        log.exercises.push(ExerciseRecord::new(
+            "scheduled",
+            Some(target),
+            1.0,
+            2.0,
+            &fault,
+        ));
+        let s = summary(&log, "", Path::new("r.md"));
+        assert!(
+            s.starts_with("therapy session completed with 1 fault(s) in"),
+            "{s}"
+        );
+        assert!(
+            s.contains(
+                "  fault:  reach_target target 12 (level 3): fault: the player did not run for \
+                 212 ms (not counted against the patient)\n"
+            ),
+            "{s}"
+        );
+        log.failure = Some("timed out".into());
+        assert!(summary(&log, "", Path::new("r.md")).starts_with("therapy session FAILED"));
+    }
 }
