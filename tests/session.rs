@@ -4,9 +4,14 @@
 //! demonstrations, the learned trajectory within 1 s of the last one's end, a step on the ladder,
 //! and every impedance command inside the patient's range and the device's limits. The bag also
 //! opens in rosbags and mcap_ros2 (skipped without them).
+//!
+//! The second scheduled exercise meets a fault: the player is stopped (SIGSTOP) for 200 ms in the
+//! middle of it. The device holds on its watchdog, the outcome is a fault that says what
+//! happened, the ladder does not move on it, and the session completes saying so.
 
 use agree_bag::{BagReader, Filter};
 use agree_model::ArmModel;
+use agree_msgs::agree_msgs::msg::ExoStatus;
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, ImpedanceCommand, LearnedTrajectory,
     PatientProfile,
@@ -16,6 +21,16 @@ use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
+
+/// The stamp of the last impedance command sent at or before `t_ns`.
+fn commands_before(bag: &BagReader, t_ns: i64) -> i64 {
+    decode_all::<ImpedanceCommand>(bag, "/agree/impedance_command")
+        .iter()
+        .map(|(_, c)| c.header.stamp.to_nanos())
+        .filter(|s| *s <= t_ns)
+        .max()
+        .expect("commands before the fault")
+}
 
 fn decode_all<M: agree_msgs::RosMessage>(bag: &BagReader, topic: &str) -> Vec<(u64, M)> {
     bag.messages(&Filter {
@@ -32,21 +47,62 @@ fn decode_all<M: agree_msgs::RosMessage>(bag: &BagReader, topic: &str) -> Vec<(u
     .collect()
 }
 
+/// Stops the player for 200 ms in the middle of the `nth` exercise it plays. Returns when the
+/// stop began, ns since the epoch.
+fn stop_the_player_during(run: &Proc, nth: usize) -> i64 {
+    let line = run
+        .wait_for_line(
+            &["[agree_impedance_player]", ": playing "],
+            nth,
+            Duration::from_secs(170),
+        )
+        .unwrap_or_else(|| panic!("the player never played exercise {nth}"));
+    // "...: playing 3.12 s (1.00 s soft start) in ...": past the soft start, before the end.
+    let soft: f64 = line
+        .rsplit(": playing ")
+        .next()
+        .and_then(|r| r.split('(').nth(1))
+        .and_then(|r| r.split(' ').next())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no soft start in {line:?}"));
+    std::thread::sleep(Duration::from_secs_f64(soft + 0.6));
+    let players = run.children_named("agree_impedance_player");
+    assert_eq!(
+        players.len(),
+        1,
+        "one player under the launcher: {players:?}"
+    );
+    let stopped_at = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as i64;
+    // SAFETY: kill(2) on the launcher's child, found above by its parent pid.
+    unsafe { libc::kill(players[0] as i32, libc::SIGSTOP) };
+    std::thread::sleep(Duration::from_millis(200));
+    unsafe { libc::kill(players[0] as i32, libc::SIGCONT) };
+    stopped_at
+}
+
 #[test]
-fn a_shortened_therapy_session_runs_end_to_end() {
+fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let mut c = node_command("agree_launch", 103);
     c.current_dir(project_root())
         .arg(format!("output:={}", out.display()))
         .arg("scheduled_exercises:=2");
+    let run = Proc::spawn_watched("agree_launch", c);
+    // The learned exercise, the first scheduled one, then the fault in the second.
+    let stopped_at = stop_the_player_during(&run, 3);
     // Longer than the session's own timeout (170 s), so a stuck session reports itself.
-    let run = Proc::spawn("agree_launch", c).wait(Duration::from_secs(200));
+    let run = run.wait(Duration::from_secs(200));
     run.expect_success();
     let bag_dir = out.join("bag");
     let report = out.join("report/report.md");
     assert!(
-        run.stdout.contains("therapy session completed")
+        run.stdout
+            .contains("therapy session completed with 1 fault(s)")
+            && run.stdout.contains("  fault:  reach_target target ")
             && run
                 .stdout
                 .contains(&format!("bag:    {}", bag_dir.display()))
@@ -59,6 +115,16 @@ fn a_shortened_therapy_session_runs_end_to_end() {
 
     // The report: every part the user reads.
     let md = std::fs::read_to_string(&report).unwrap();
+    assert!(
+        md.contains("1 exercise(s) ended by a fault of the device or the communication"),
+        "{md}"
+    );
+    // Every plan was played as the scheduler validated it: the player slowed none down.
+    assert!(
+        !run.stdout.contains("slowed down"),
+        "a plan was retimed by the player:\n{}",
+        run.stdout
+    );
     for row in ["| hmm |", "| tep |", "| poly |"] {
         assert!(md.contains(row), "{row} missing from the comparison:\n{md}");
     }
@@ -132,9 +198,51 @@ fn a_shortened_therapy_session_runs_end_to_end() {
         );
         assert!(outcomes[k + 1].0 > *t_approved);
     }
-    assert!(outcomes
+    assert!(outcomes[..2]
         .iter()
         .all(|(_, o)| o.result == ExerciseOutcome::RESULT_COMPLETED));
+    // The fault: named, on the device's side a watchdog hold within 50 ms of the last setpoint
+    // (plus scheduling slack), and the ladder did not move on it.
+    let (fault_at, fault) = &outcomes[2];
+    assert_eq!(fault.result, ExerciseOutcome::RESULT_FAULT, "{fault:?}");
+    assert!(
+        fault
+            .reason
+            .starts_with("fault: the player did not run for"),
+        "{}",
+        fault.reason
+    );
+    let last_before = commands_before(&bag, stopped_at + 50_000_000);
+    let hold = decode_all::<ExoStatus>(&bag, "/agree/status")
+        .into_iter()
+        .map(|(_, s)| s)
+        .find(|s| {
+            s.header.stamp.to_nanos() > last_before
+                && s.mode == ExoStatus::MODE_HOLD
+                && s.mode_requested_by == "watchdog"
+        })
+        .expect("the device holds on its watchdog");
+    let hold_ms = (hold.header.stamp.to_nanos() - last_before) as f64 * 1e-6;
+    eprintln!(
+        "session fault: {}; watchdog hold {hold_ms:.1} ms after the last setpoint",
+        fault.reason
+    );
+    assert!(hold_ms <= 51.0 + 20.0, "hold after {hold_ms} ms");
+    let faulted_level = targets
+        .iter()
+        .rev()
+        .find(|(t, _)| *t <= approved[1].0)
+        .map(|(_, t)| t.level)
+        .unwrap();
+    let after: Vec<u32> = targets
+        .iter()
+        .filter(|(t, _)| t > fault_at)
+        .map(|(_, t)| t.level)
+        .collect();
+    assert!(
+        after.iter().all(|l| *l == faulted_level),
+        "a fault moved the ladder from level {faulted_level}: {after:?}"
+    );
 
     // 4. Every impedance command inside the patient's range (the profile in force when it was
     // sent) and the device's software limits.

@@ -4,9 +4,11 @@
 //! Run these tests through `scripts/netns-run` (the README's test command does) so DDS traffic
 //! cannot leave the machine; outside it they still only use loopback (the suite's default).
 
-use std::io::Read;
+use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// `target/<profile>/` of the running test binary (which lives in `target/<profile>/deps/`).
@@ -47,6 +49,8 @@ pub fn node_command(name: &str, domain: u16) -> Command {
 pub struct Proc {
     pub name: String,
     child: Option<Child>,
+    /// With [`Proc::spawn_watched`]: stdout so far, and the thread reading it.
+    watched: Option<(Arc<Mutex<String>>, JoinHandle<()>)>,
 }
 
 impl Proc {
@@ -60,7 +64,74 @@ impl Proc {
         Proc {
             name: name.to_string(),
             child: Some(child),
+            watched: None,
         }
+    }
+
+    /// As [`Proc::spawn`], with stdout readable while it runs ([`Proc::wait_for_line`]).
+    pub fn spawn_watched(name: &str, cmd: Command) -> Proc {
+        let mut p = Proc::spawn(name, cmd);
+        let out = p
+            .child
+            .as_mut()
+            .and_then(|c| c.stdout.take())
+            .expect("piped");
+        let buf = Arc::new(Mutex::new(String::new()));
+        let sink = buf.clone();
+        let reader = std::thread::spawn(move || {
+            for line in std::io::BufReader::new(out).lines().map_while(Result::ok) {
+                let mut b = sink.lock().expect("not poisoned");
+                b.push_str(&line);
+                b.push('\n');
+            }
+        });
+        p.watched = Some((buf, reader));
+        p
+    }
+
+    /// The `nth` (from 1) stdout line containing every one of `parts`, waiting up to `timeout`
+    /// (only for [`Proc::spawn_watched`]).
+    pub fn wait_for_line(&self, parts: &[&str], nth: usize, timeout: Duration) -> Option<String> {
+        let (buf, _) = self.watched.as_ref().expect("spawned watched");
+        let deadline = Instant::now() + timeout;
+        loop {
+            let found = buf
+                .lock()
+                .expect("not poisoned")
+                .lines()
+                .filter(|l| parts.iter().all(|p| l.contains(p)))
+                .nth(nth - 1)
+                .map(str::to_string);
+            if found.is_some() || Instant::now() > deadline {
+                return found;
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// The pids of this process's children whose command name starts with `comm` (Linux
+    /// truncates it to 15 characters).
+    pub fn children_named(&self, comm: &str) -> Vec<u32> {
+        let parent = self.pid();
+        let Ok(dir) = std::fs::read_dir("/proc") else {
+            return Vec::new();
+        };
+        dir.flatten()
+            .filter_map(|e| e.file_name().to_str()?.parse::<u32>().ok())
+            .filter(|pid| {
+                // /proc/<pid>/stat: "pid (comm) state ppid ..."; comm may hold spaces.
+                let Ok(stat) = std::fs::read_to_string(format!("/proc/{pid}/stat")) else {
+                    return false;
+                };
+                let (Some(open), Some(close)) = (stat.find('('), stat.rfind(')')) else {
+                    return false;
+                };
+                let name = &stat[open + 1..close];
+                let ppid = stat[close + 1..].split_whitespace().nth(1);
+                (name == comm || (name.len() == 15 && comm.starts_with(name)))
+                    && ppid == Some(&parent.to_string())
+            })
+            .collect()
     }
 
     pub fn pid(&self) -> u32 {
@@ -78,12 +149,19 @@ impl Proc {
     /// Wait for exit up to `timeout`, then return status and output; kills it on timeout.
     pub fn wait(mut self, timeout: Duration) -> ProcOutput {
         let mut child = self.child.take().expect("running");
-        let mut out = child.stdout.take().expect("piped");
+        let watched = self.watched.take();
+        let mut out = child.stdout.take();
         let mut err = child.stderr.take().expect("piped");
         // Drain the pipes on threads so a chatty child never blocks on a full pipe.
         let t_out = std::thread::spawn(move || {
+            if let Some((buf, reader)) = watched {
+                let _ = reader.join();
+                return std::mem::take(&mut *buf.lock().expect("not poisoned"));
+            }
             let mut s = String::new();
-            let _ = out.read_to_string(&mut s);
+            if let Some(out) = out.as_mut() {
+                let _ = out.read_to_string(&mut s);
+            }
             s
         });
         let t_err = std::thread::spawn(move || {
