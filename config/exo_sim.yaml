@@ -6,6 +6,8 @@
   ros__parameters:
     rate_hz: 1000.0              # control loop and /joint_states rate
     status_rate_hz: 10.0         # /agree/status rate (also sent at once on every change)
+    realtime: false              # control loop on SCHED_FIFO, memory locked (where allowed; else a warning)
+    realtime_priority: 80        # SCHED_FIFO priority, 1-99
     frame_id: agree_base
     seed: 1                      # every random choice of the simulation (sensor noise, human variability)
     max_cycles: 0                # stop after this many control cycles (0 = run until SIGINT/SIGTERM)

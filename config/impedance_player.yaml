@@ -13,6 +13,8 @@
     exercise_modes: []            # per exercise, e.g. ['circle:active_assisted', 'reach_target:passive_assisted']
     retime: true                  # slow a too-fast trajectory down instead of rejecting it
     rate_hz: 1000.0               # setpoint rate
+    realtime: false               # setpoint loop on SCHED_FIFO, memory locked (where allowed; else a warning)
+    realtime_priority: 70         # SCHED_FIFO priority, 1-99 (below the device's)
     motion:
       soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long
       transition_share: 0.3       # share of the limits the soft start and a final stop may use

@@ -103,6 +103,9 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
         .name("exo_control".into())
         .spawn(move || {
             let shutdown = loop_shutdown;
+            if p.realtime {
+                agree_runtime::realtime::enter("control", p.realtime_priority);
+            }
             let names = p.model.joint_names.clone();
             let mut rate = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
             let status_every = Duration::from_secs_f64(1.0 / p.status_rate_hz);

@@ -135,6 +135,8 @@ pub struct PatientParams {
 pub struct ExoSimParams {
     pub rate_hz: f64,
     pub status_rate_hz: f64,
+    pub realtime: bool,
+    pub realtime_priority: i32,
     pub frame_id: String,
     pub seed: u64,
     pub max_cycles: u64,
@@ -194,6 +196,7 @@ impl NodeParams for ExoSimParams {
         let n = self.model.joint_names.len();
         check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
         check_range("status_rate_hz", self.status_rate_hz, 0.1, 1000.0)?;
+        check_range("realtime_priority", self.realtime_priority, 1, 99)?;
         check_range("wait_timeout_s", self.wait_timeout_s, 0.0, 3600.0)?;
         per_joint("initial_position_deg", &self.initial_position_deg, n)?;
         let j = &self.joints;

@@ -45,6 +45,8 @@ pub struct PlayerParams {
     pub exercise_modes: Vec<String>,
     pub retime: bool,
     pub rate_hz: f64,
+    pub realtime: bool,
+    pub realtime_priority: i32,
     pub motion: MotionParams,
     pub gains: ModeGains,
     pub monitor: MonitorConfig,
@@ -121,6 +123,7 @@ impl NodeParams for PlayerParams {
             }
         }
         agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
+        agree_runtime::check_range("realtime_priority", self.realtime_priority, 1, 99)?;
         agree_runtime::check_range(
             "motion.transition_share",
             self.motion.transition_share,

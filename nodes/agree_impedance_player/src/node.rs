@@ -311,6 +311,17 @@ fn play(
         clock.late_cycles,
         clock.cycles,
     );
+    if let Some(ps) = clock.run_period_stats() {
+        tracing::info!(
+            "setpoint period over the exercise: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} \
+             periods, {} late)",
+            ps.p50 * 1e3,
+            ps.p99 * 1e3,
+            ps.max * 1e3,
+            ps.count,
+            clock.late_cycles
+        );
+    }
     finish(out)
 }
 
@@ -457,6 +468,9 @@ pub async fn run_node(
     std::thread::Builder::new()
         .name("player".into())
         .spawn(move || {
+            if p.realtime {
+                agree_runtime::realtime::enter("setpoint", p.realtime_priority);
+            }
             let mut last = None;
             while !worker_shutdown.is_requested() {
                 let Ok(job) = rx.recv_timeout(Duration::from_millis(100)) else {

@@ -11,6 +11,7 @@ pub mod names;
 pub mod node;
 pub mod params;
 pub mod qos;
+pub mod realtime;
 pub mod shutdown;
 pub mod topics;
 
