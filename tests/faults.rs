@@ -7,6 +7,10 @@
 //!   ends with a fault and sends no further setpoint;
 //! - the simulator stopped for 200 ms mid-exercise: the player stops on the stale joint states
 //!   and says so;
+//! - the simulator killed mid-exercise and started again: the player stops within its staleness
+//!   limit and names the fault; the new device starts holding, and the next exercise completes;
+//! - a CPU hog on every core for a whole exercise: completed (or a named fault), never the
+//!   patient's, with the device's loop timing printed;
 //! - DDS datagrams dropped (nftables inside the namespace): 1 in 10, 1 in 3, all for 300 ms.
 
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
@@ -19,6 +23,10 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
 const DOMAIN: u16 = 111;
+
+/// Held by the CPU hog and by the timed datagram burst, so the one never loads the other (the
+/// two tests of this file run in parallel otherwise).
+static TIMED: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("agree_faults_{}_{name}", std::process::id()));
@@ -66,6 +74,41 @@ struct Rig {
     file: PathBuf,
 }
 
+/// Busy loops on every core, each ended by `timeout` after `seconds` at the latest.
+struct Hog(Vec<std::process::Child>);
+
+impl Hog {
+    fn start(seconds: u32) -> Hog {
+        let cores = std::thread::available_parallelism().map_or(2, |n| n.get());
+        Hog((0..cores)
+            .map(|_| {
+                std::process::Command::new("timeout")
+                    .args([&seconds.to_string(), "sh", "-c", "while :; do :; done"])
+                    .spawn()
+                    .expect("timeout(1) and sh")
+            })
+            .collect())
+    }
+}
+
+impl Drop for Hog {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            // SIGTERM, which timeout(1) passes on to its loop; a SIGKILL would leave the loop
+            // running without it.
+            // SAFETY: kill(2) on a child we spawned and have not reaped.
+            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
+            let _ = c.wait();
+        }
+    }
+}
+
+fn sim_command(domain: u16) -> std::process::Command {
+    let mut s = node_command("agree_exo_sim", domain);
+    s.args(["--ros-args"]);
+    s
+}
+
 impl Rig {
     fn start(domain: u16, name: &str, reach_s: f64) -> Rig {
         let dir = tmp(name);
@@ -75,9 +118,7 @@ impl Rig {
             &bag,
             "['/agree/impedance_command', '/agree/status']",
         );
-        let mut s = node_command("agree_exo_sim", domain);
-        s.args(["--ros-args"]);
-        let sim = Proc::spawn("agree_exo_sim", s);
+        let sim = Proc::spawn("agree_exo_sim", sim_command(domain));
         std::thread::sleep(Duration::from_millis(1500));
         let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], reach_s);
         Rig {
@@ -100,13 +141,44 @@ impl Rig {
 
 #[test]
 fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
-    let rig = Rig::start(DOMAIN, "run", 6.0);
-    let (sim, file) = (&rig.sim, rig.file.clone());
+    let mut rig = Rig::start(DOMAIN, "run", 6.0);
+    let file = rig.file.clone();
 
     let (player_stop, player_stopped_at, player_ended_at) =
-        play_with_pause(&file, sim, false, Duration::from_millis(200));
-    let (sim_stop, sim_stopped_at, _) =
-        play_with_pause(&file, sim, true, Duration::from_millis(200));
+        play_with_pause(&file, &rig.sim, false, Duration::from_millis(200));
+    let (sim_stop, sim_stopped_at, sim_stop_ended_at) =
+        play_with_pause(&file, &rig.sim, true, Duration::from_millis(200));
+    std::thread::sleep(Duration::from_millis(500));
+
+    // The simulator killed mid-exercise, then started again; then an exercise on the new one.
+    let player = Proc::spawn_watched("agree_impedance_player", player_once(DOMAIN, &file));
+    if player
+        .wait_for_line(&[": playing "], 1, Duration::from_secs(30))
+        .is_none()
+    {
+        let o = player.wait(Duration::from_secs(1));
+        panic!("the player did not start: {}\n{}", o.stdout, o.stderr);
+    }
+    // Past the 1 s soft start, mid-reach.
+    std::thread::sleep(Duration::from_millis(2500));
+    let killed_at = now_ns();
+    rig.sim.signal(libc::SIGKILL);
+    let sim_killed = player.wait(Duration::from_secs(30));
+    let restarted_at = now_ns();
+    rig.sim = Proc::spawn("agree_exo_sim", sim_command(DOMAIN));
+    std::thread::sleep(Duration::from_millis(1500));
+    let after_restart = Proc::spawn("agree_impedance_player", player_once(DOMAIN, &file))
+        .wait(Duration::from_secs(30));
+
+    // A CPU hog on every core for a whole exercise.
+    let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
+    let hog_from = now_ns();
+    let hog = Hog::start(20);
+    let hogged = Proc::spawn("agree_impedance_player", player_once(DOMAIN, &file))
+        .wait(Duration::from_secs(40));
+    drop(hog);
+    drop(timed);
+    let hog_to = now_ns();
     std::thread::sleep(Duration::from_millis(500));
     let bag = rig.stop();
 
@@ -178,7 +250,7 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
         reason.starts_with("fault: no /joint_states for"),
         "{reason}"
     );
-    let last = before(now_ns());
+    let last = before(sim_stop_ended_at);
     eprintln!(
         "simulator stopped 200 ms: outcome: {reason}; last setpoint {:.0} ms after the stop",
         (last - sim_stopped_at) as f64 * 1e-6
@@ -192,6 +264,61 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
     assert_eq!(
         ExerciseOutcome::result_name(ExerciseOutcome::RESULT_FAULT),
         o["result"].as_str().unwrap()
+    );
+
+    // The simulator killed: the same, and nothing more reached a device until the new one.
+    let o = outcome(&sim_killed);
+    let reason = o["reason"].as_str().unwrap();
+    assert_eq!(o["result"], "fault", "{o}");
+    assert!(
+        reason.starts_with("fault: no /joint_states for"),
+        "{reason}"
+    );
+    let last = before(restarted_at);
+    eprintln!(
+        "simulator killed: outcome: {reason}; last setpoint {:.0} ms after the kill",
+        (last - killed_at) as f64 * 1e-6
+    );
+    assert!(
+        last - killed_at < 150_000_000,
+        "{} ms",
+        (last - killed_at) / 1_000_000
+    );
+    // The restarted device starts holding, and plays the next exercise to its end.
+    let first_new = statuses
+        .iter()
+        .find(|s| stamp_ns(&s.header.stamp) > restarted_at)
+        .expect("the restarted device's status");
+    assert_eq!(first_new.mode, ExoStatus::MODE_HOLD, "{first_new:?}");
+    let o = outcome(&after_restart);
+    assert_eq!(o["result"], "completed", "after the restart: {o}");
+
+    // The CPU hog: the exercise is never counted against the patient.
+    let o = outcome(&hogged);
+    let (result, reason) = (o["result"].as_str().unwrap(), o["reason"].as_str().unwrap());
+    let during: Vec<&ExoStatus> = statuses
+        .iter()
+        .filter(|s| (hog_from..hog_to).contains(&stamp_ns(&s.header.stamp)))
+        .collect();
+    let late =
+        during.last().map_or(0, |s| s.late_cycles) - during.first().map_or(0, |s| s.late_cycles);
+    let worst = during
+        .iter()
+        .map(|s| s.loop_period_max)
+        .fold(0.0f64, f64::max);
+    let p99 = during
+        .iter()
+        .map(|s| s.loop_period_p99)
+        .fold(0.0f64, f64::max);
+    eprintln!(
+        "CPU hog on every core: {result}: {reason}; device loop under the hog: {late} late \
+         cycles, p99 up to {:.2} ms, max {:.2} ms",
+        p99 * 1e3,
+        worst * 1e3
+    );
+    assert!(
+        ["completed", "fault"].contains(&result) && reason.starts_with(&format!("{result}:")),
+        "under a CPU hog: {result}: {reason}"
     );
 }
 
@@ -282,8 +409,10 @@ fn datagram_loss_is_a_named_fault_never_the_patients() {
         outcomes.push((format!("1 in {one_in} dropped"), outcome(&o)));
         std::thread::sleep(Duration::from_millis(500));
     }
+    let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
     let player = Proc::spawn("agree_impedance_player", player_once(LOSSY_DOMAIN, &file));
     std::thread::sleep(Duration::from_millis(3000));
+    let burst_at = now_ns();
     let burst = Loss::start(LOSSY_DOMAIN, 1).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     drop(burst);
@@ -291,12 +420,33 @@ fn datagram_loss_is_a_named_fault_never_the_patients() {
         "all dropped for 300 ms".into(),
         outcome(&player.wait(Duration::from_secs(40))),
     ));
+    drop(timed);
     std::thread::sleep(Duration::from_millis(500));
     let bag = rig.stop();
 
     let commands: Vec<ImpedanceCommand> = recorded(&bag, "/agree/impedance_command");
     assert!(commands.len() > 1000, "{} commands", commands.len());
     assert_inside_device_limits(&commands);
+    // The burst from the device's side: the last setpoint that reached it, then its hold.
+    let statuses: Vec<ExoStatus> = recorded(&bag, "/agree/status");
+    let last = commands
+        .iter()
+        .map(|c| stamp_ns(&c.header.stamp))
+        .filter(|t| *t <= burst_at + 5_000_000)
+        .max()
+        .expect("setpoints before the burst");
+    let hold = statuses
+        .iter()
+        .find(|s| stamp_ns(&s.header.stamp) > last && s.mode == ExoStatus::MODE_HOLD)
+        .expect("the device holds after the burst");
+    let hold_ms = (stamp_ns(&hold.header.stamp) - last) as f64 * 1e-6;
+    eprintln!(
+        "all dropped for 300 ms: last setpoint before it -> hold ({}) {hold_ms:.1} ms",
+        hold.mode_requested_by
+    );
+    // The device's own watchdog: 50 ms and a cycle on its clock, plus its loop's lateness (a
+    // debug build beside the other test on 2 cores: 54-67 ms measured).
+    assert!(hold_ms <= 51.0 + 30.0, "hold after {hold_ms} ms");
     for (what, o) in &outcomes {
         let (result, reason) = (o["result"].as_str().unwrap(), o["reason"].as_str().unwrap());
         let max: Vec<String> = o["max_tracking_error_deg"]

@@ -49,8 +49,8 @@ pub fn node_command(name: &str, domain: u16) -> Command {
 pub struct Proc {
     pub name: String,
     child: Option<Child>,
-    /// With [`Proc::spawn_watched`]: stdout so far, and the thread reading it.
-    watched: Option<(Arc<Mutex<String>>, JoinHandle<()>)>,
+    /// With [`Proc::spawn_watched`]: stdout and stderr so far.
+    watched: Option<[Stream; 2]>,
 }
 
 impl Proc {
@@ -68,40 +68,32 @@ impl Proc {
         }
     }
 
-    /// As [`Proc::spawn`], with stdout readable while it runs ([`Proc::wait_for_line`]).
+    /// As [`Proc::spawn`], with stdout and stderr readable while it runs
+    /// ([`Proc::wait_for_line`]).
     pub fn spawn_watched(name: &str, cmd: Command) -> Proc {
         let mut p = Proc::spawn(name, cmd);
-        let out = p
-            .child
-            .as_mut()
-            .and_then(|c| c.stdout.take())
-            .expect("piped");
-        let buf = Arc::new(Mutex::new(String::new()));
-        let sink = buf.clone();
-        let reader = std::thread::spawn(move || {
-            for line in std::io::BufReader::new(out).lines().map_while(Result::ok) {
-                let mut b = sink.lock().expect("not poisoned");
-                b.push_str(&line);
-                b.push('\n');
-            }
-        });
-        p.watched = Some((buf, reader));
+        let child = p.child.as_mut().expect("running");
+        let out = Stream::read(child.stdout.take().expect("piped"));
+        let err = Stream::read(child.stderr.take().expect("piped"));
+        p.watched = Some([out, err]);
         p
     }
 
-    /// The `nth` (from 1) stdout line containing every one of `parts`, waiting up to `timeout`
-    /// (only for [`Proc::spawn_watched`]).
+    /// The `nth` (from 1) line of stdout or stderr containing every one of `parts`, waiting up
+    /// to `timeout` (only for [`Proc::spawn_watched`]).
     pub fn wait_for_line(&self, parts: &[&str], nth: usize, timeout: Duration) -> Option<String> {
-        let (buf, _) = self.watched.as_ref().expect("spawned watched");
+        let streams = self.watched.as_ref().expect("spawned watched");
         let deadline = Instant::now() + timeout;
         loop {
-            let found = buf
-                .lock()
-                .expect("not poisoned")
-                .lines()
-                .filter(|l| parts.iter().all(|p| l.contains(p)))
-                .nth(nth - 1)
-                .map(str::to_string);
+            let found = streams.iter().find_map(|s| {
+                s.text
+                    .lock()
+                    .expect("not poisoned")
+                    .lines()
+                    .filter(|l| parts.iter().all(|p| l.contains(p)))
+                    .nth(nth - 1)
+                    .map(str::to_string)
+            });
             if found.is_some() || Instant::now() > deadline {
                 return found;
             }
@@ -149,26 +141,14 @@ impl Proc {
     /// Wait for exit up to `timeout`, then return status and output; kills it on timeout.
     pub fn wait(mut self, timeout: Duration) -> ProcOutput {
         let mut child = self.child.take().expect("running");
-        let watched = self.watched.take();
-        let mut out = child.stdout.take();
-        let mut err = child.stderr.take().expect("piped");
         // Drain the pipes on threads so a chatty child never blocks on a full pipe.
-        let t_out = std::thread::spawn(move || {
-            if let Some((buf, reader)) = watched {
-                let _ = reader.join();
-                return std::mem::take(&mut *buf.lock().expect("not poisoned"));
-            }
-            let mut s = String::new();
-            if let Some(out) = out.as_mut() {
-                let _ = out.read_to_string(&mut s);
-            }
-            s
-        });
-        let t_err = std::thread::spawn(move || {
-            let mut s = String::new();
-            let _ = err.read_to_string(&mut s);
-            s
-        });
+        let [t_out, t_err] = match self.watched.take() {
+            Some(streams) => streams.map(|s| std::thread::spawn(move || s.finish())),
+            None => [
+                Stream::drain(child.stdout.take().expect("piped")),
+                Stream::drain(child.stderr.take().expect("piped")),
+            ],
+        };
         let deadline = Instant::now() + timeout;
         let (status, timed_out) = loop {
             if let Some(st) = child.try_wait().expect("try_wait") {
@@ -196,6 +176,42 @@ impl Drop for Proc {
             let _ = c.kill();
             let _ = c.wait();
         }
+    }
+}
+
+/// One output stream of a watched child, read line by line on its own thread.
+struct Stream {
+    text: Arc<Mutex<String>>,
+    reader: JoinHandle<()>,
+}
+
+impl Stream {
+    fn read(pipe: impl Read + Send + 'static) -> Stream {
+        let text = Arc::new(Mutex::new(String::new()));
+        let sink = text.clone();
+        let reader = std::thread::spawn(move || {
+            for line in std::io::BufReader::new(pipe).lines().map_while(Result::ok) {
+                let mut b = sink.lock().expect("not poisoned");
+                b.push_str(&line);
+                b.push('\n');
+            }
+        });
+        Stream { text, reader }
+    }
+
+    /// Everything, once the child closed the stream.
+    fn finish(self) -> String {
+        let _ = self.reader.join();
+        std::mem::take(&mut *self.text.lock().expect("not poisoned"))
+    }
+
+    /// A thread that reads a pipe to its end.
+    fn drain(mut pipe: impl Read + Send + 'static) -> JoinHandle<String> {
+        std::thread::spawn(move || {
+            let mut s = String::new();
+            let _ = pipe.read_to_string(&mut s);
+            s
+        })
     }
 }
 
