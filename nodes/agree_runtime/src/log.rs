@@ -5,6 +5,7 @@ use std::sync::OnceLock;
 use tracing::{Event, Subscriber};
 use tracing_subscriber::fmt::format::Writer;
 use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
+use tracing_subscriber::prelude::*;
 use tracing_subscriber::registry::LookupSpan;
 use tracing_subscriber::EnvFilter;
 
@@ -48,9 +49,15 @@ pub fn init(node_name: &str, level: Option<&str>) {
         .unwrap_or_else(|_| EnvFilter::new(format!(
             "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off,rustdds::network::udp_sender=error"
         )));
-    let _ = tracing_subscriber::fmt()
-        .with_env_filter(filter)
+    let layer = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .event_format(RosFormat)
+        // A failed write would be reported with eprintln!, which panics when stderr is closed
+        // (a killed launcher): the thread that logged dies, e.g. the SIGTERM handler before it
+        // requests shutdown. A lost log line is better than a node that cannot stop.
+        .log_internal_errors(false);
+    let _ = tracing_subscriber::registry()
+        .with(filter)
+        .with(layer)
         .try_init();
 }
