@@ -1,5 +1,6 @@
 //! agree_launch: the joint-state demo runs to completion; node output is prefixed; a dying node
-//! stops the launch with a non-zero exit; SIGINT is forwarded and every child reaped; respawn.
+//! stops the launch with a non-zero exit; SIGINT is forwarded and every child reaped; respawn; a
+//! killed launcher takes its nodes with it.
 
 use agree_system_tests::{node_command, Proc};
 use std::time::Duration;
@@ -117,4 +118,51 @@ fn respawn_restarts_a_node() {
         "{}",
         out.stderr
     );
+}
+
+#[test]
+fn a_killed_launcher_takes_its_nodes_with_it() {
+    let f = write_launch(
+        "orphans.launch.yaml",
+        "launch:\n- node: {exec: agree_exo_sim, name: exo_c}\n",
+    );
+    let mut c = node_command("agree_launch", 55);
+    c.arg(&f);
+    let p = Proc::spawn_watched("agree_launch", c);
+    let line = p
+        .wait_for_line(
+            &["process started [exo_c, pid "],
+            1,
+            Duration::from_secs(20),
+        )
+        .expect("the launcher starts its node");
+    let pid: u32 = line
+        .rsplit("pid ")
+        .next()
+        .and_then(|r| r.trim_end_matches(']').parse().ok())
+        .unwrap_or_else(|| panic!("no pid in {line:?}"));
+    p.wait_for_line(&["[exo_c] [INFO]"], 1, Duration::from_secs(20))
+        .expect("the node runs");
+    // SIGKILL: the launcher gets no chance to stop its nodes itself, and their output pipes
+    // close with it.
+    p.signal(libc::SIGKILL);
+    let out = p.wait(Duration::from_secs(10));
+    assert!(!out.status.success());
+    // The node got SIGTERM from the kernel and shut down (gone, or a zombie nobody reaps).
+    let gone = || {
+        std::fs::read_to_string(format!("/proc/{pid}/stat")).map_or(true, |s| {
+            s.rsplit(')')
+                .next()
+                .is_some_and(|r| r.trim_start().starts_with('Z'))
+        })
+    };
+    let deadline = std::time::Instant::now() + Duration::from_secs(10);
+    while !gone() && std::time::Instant::now() < deadline {
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    if !gone() {
+        // SAFETY: kill(2) on the orphan this test made; keep it from outliving the test.
+        unsafe { libc::kill(pid as i32, libc::SIGKILL) };
+        panic!("node {pid} outlived its killed launcher");
+    }
 }

@@ -124,6 +124,22 @@ fn spawn(i: usize, r: &mut Running, tx: &mpsc::UnboundedSender<Event>) -> std::i
         // it once (a node that got SIGINT twice would exit at once).
         .process_group(0)
         .kill_on_drop(true);
+    let launcher = std::process::id();
+    // SAFETY: between fork and exec only async-signal-safe calls (prctl, getppid, _exit).
+    unsafe {
+        cmd.pre_exec(move || {
+            // If the launcher dies without its cleanup (SIGKILL, a crash), its nodes get SIGTERM
+            // and shut down instead of running on as orphans. The signal follows the thread that
+            // spawned the child: the runtime's main or worker threads, which live as long as the
+            // launcher.
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM);
+            // The launcher may have died before the prctl took effect.
+            if libc::getppid() as u32 != launcher {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
     let mut child = cmd.spawn()?;
     let label = r.spec.label().to_string();
     for stream in [
