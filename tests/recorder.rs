@@ -18,7 +18,7 @@ fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
     let mut c = node_command("agree_recorder", domain);
     c.args(["--ros-args", "-p", &format!("output:={}", out.display())]);
     c.args(extra);
-    Proc::spawn("agree_recorder", c)
+    Proc::spawn_watched("agree_recorder", c)
 }
 
 #[test]
@@ -140,8 +140,10 @@ fn teaching_session_segments_the_therapists_repetitions() {
             "session.ask_simulator:=true",
         ],
     );
-    // Approach, rests and two repetitions take about 12 s of simulated time.
-    std::thread::sleep(Duration::from_secs(18));
+    // Approach, rests and two repetitions take about 12 s of simulated time; on a loaded
+    // machine longer (a fixed 18 s wait failed in CI after the first repetition).
+    rec.wait_for_line(&["repetition 2 recorded"], 1, Duration::from_secs(38));
+    std::thread::sleep(Duration::from_millis(500));
     rec.signal(libc::SIGINT);
     let out = rec.wait(Duration::from_secs(30));
     drop(exo);
