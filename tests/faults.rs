@@ -242,48 +242,32 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
         "a setpoint {jump} rad from the last before the stop"
     );
 
-    // The simulator stopped: the player ends on stale joint states, holds, and says so.
-    let o = outcome(&sim_stop);
-    assert_eq!(o["result"], "fault", "{o}");
-    let reason = o["reason"].as_str().unwrap();
-    assert!(
-        reason.starts_with("fault: no /joint_states for"),
-        "{reason}"
-    );
-    let last = before(sim_stop_ended_at);
-    eprintln!(
-        "simulator stopped 200 ms: outcome: {reason}; last setpoint {:.0} ms after the stop",
-        (last - sim_stopped_at) as f64 * 1e-6
-    );
-    // The player stopped sending within its 100 ms staleness limit (plus scheduling slack).
-    assert!(
-        last - sim_stopped_at < 150_000_000,
-        "{} ms",
-        (last - sim_stopped_at) / 1_000_000
+    // The simulator stopped, then killed: the player ends on stale joint states, holds, says
+    // so, and stopped sending within its 100 ms staleness limit (plus scheduling slack).
+    let stale = |what: &str, out: &ProcOutput, fault_at: i64, until: i64| {
+        let o = outcome(out);
+        assert_eq!(o["result"], "fault", "{what}: {o}");
+        let reason = o["reason"].as_str().unwrap();
+        assert!(
+            reason.starts_with("fault: no /joint_states for"),
+            "{what}: {reason}"
+        );
+        let after_ms = (before(until) - fault_at) as f64 * 1e-6;
+        eprintln!("{what}: outcome: {reason}; last setpoint {after_ms:.0} ms after it");
+        assert!(after_ms < 150.0, "{what}: {after_ms} ms");
+    };
+    stale(
+        "simulator stopped 200 ms",
+        &sim_stop,
+        sim_stopped_at,
+        sim_stop_ended_at,
     );
     assert_eq!(
         ExerciseOutcome::result_name(ExerciseOutcome::RESULT_FAULT),
-        o["result"].as_str().unwrap()
+        "fault"
     );
-
-    // The simulator killed: the same, and nothing more reached a device until the new one.
-    let o = outcome(&sim_killed);
-    let reason = o["reason"].as_str().unwrap();
-    assert_eq!(o["result"], "fault", "{o}");
-    assert!(
-        reason.starts_with("fault: no /joint_states for"),
-        "{reason}"
-    );
-    let last = before(restarted_at);
-    eprintln!(
-        "simulator killed: outcome: {reason}; last setpoint {:.0} ms after the kill",
-        (last - killed_at) as f64 * 1e-6
-    );
-    assert!(
-        last - killed_at < 150_000_000,
-        "{} ms",
-        (last - killed_at) / 1_000_000
-    );
+    // Killed: nothing more reached a device until the new one.
+    stale("simulator killed", &sim_killed, killed_at, restarted_at);
     // The restarted device starts holding, and plays the next exercise to its end.
     let first_new = statuses
         .iter()
