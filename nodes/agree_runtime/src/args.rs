@@ -2,7 +2,8 @@
 //!
 //! Everything outside a `--ros-args ... [--]` section is the node's own arguments (parsed by the
 //! node, e.g. with clap). Inside: `-p name:=value`, `--params-file FILE`, `-r from:=to`
-//! (`-r node:from:=to` for one node), `-r __ns:=/ns`, `-r __node:=name`, `--log-level LEVEL`.
+//! (`-r node:from:=to` for one node), `-r __ns:=/ns`, `-r __node:=name`, `--log-level LEVEL`,
+//! `-e/--enclave /name` (the SROS2 enclave).
 //! The suite adds one option outside `--ros-args`: `--discovery-range localhost|subnet`.
 
 use std::path::PathBuf;
@@ -14,7 +15,7 @@ pub enum ArgsError {
     #[error("`{flag} {value}`: expected `name:=value`")]
     BadAssignment { flag: String, value: String },
     #[error(
-        "unknown ROS argument `{0}` (known: -p/--param, --params-file, -r/--remap, --log-level)"
+        "unknown ROS argument `{0}` (known: -p/--param, --params-file, -r/--remap, --log-level, -e/--enclave)"
     )]
     Unknown(String),
     #[error("`-r __ns:={0}`: a namespace must be absolute (start with `/`)")]
@@ -43,6 +44,8 @@ pub struct RosArgs {
     pub namespace: Option<String>,
     pub node_name: Option<String>,
     pub log_level: Option<String>,
+    /// `-e/--enclave /name`: the security enclave (`ROS_SECURITY_ENCLAVE_OVERRIDE` wins over it).
+    pub enclave: Option<String>,
     /// `--discovery-range`: overrides the environment's discovery range.
     pub discovery_range: Option<String>,
     /// The arguments that are not ROS arguments, program name first.
@@ -102,6 +105,7 @@ impl RosArgs {
                     out.params.push(assignment(&arg, &v)?);
                 }
                 "--params-file" => out.params_files.push(PathBuf::from(value(&arg)?)),
+                "-e" | "--enclave" => out.enclave = Some(value(&arg)?),
                 "-r" | "--remap" => {
                     let v = value(&arg)?;
                     out.add_remap(&arg, &v)?;
@@ -183,7 +187,8 @@ mod tests {
     fn all_ros_options() {
         let a = parse(
             "prog --ros-args -p rate:=500.0 --param names:=[a,b] --params-file f.yaml \
-             -r __ns:=/left -r __node:=exo2 -r /joint_states:=/js -r other:/x:=/y --log-level DEBUG",
+             -r __ns:=/left -r __node:=exo2 -r /joint_states:=/js -r other:/x:=/y --log-level DEBUG \
+             --enclave /agree/exo",
         )
         .unwrap();
         assert_eq!(a.params.len(), 2);
@@ -207,6 +212,11 @@ mod tests {
             ]
         );
         assert_eq!(a.log_level.as_deref(), Some("debug"));
+        assert_eq!(a.enclave.as_deref(), Some("/agree/exo"));
+        assert_eq!(
+            parse("p --ros-args -e /x").unwrap().enclave.as_deref(),
+            Some("/x")
+        );
     }
 
     #[test]

@@ -3,8 +3,10 @@
 //! ros2-client reads none of `ROS_DOMAIN_ID`, `ROS_AUTOMATIC_DISCOVERY_RANGE` or
 //! `ROS_LOCALHOST_ONLY`; this module does. The suite's default is localhost only (RustDDS
 //! `with_only_networks([127.0.0.1])`): a DDS node next to a patient must not talk to the whole
-//! subnet unless someone asks for it.
+//! subnet unless someone asks for it. With an enclave (`crate::security`) the participant
+//! runs DDS-Security's builtin plugins on that enclave's files.
 
+use crate::security::Security;
 use rustdds::DomainParticipantBuilder;
 use std::net::{IpAddr, Ipv4Addr};
 
@@ -27,11 +29,13 @@ pub enum DiscoveryRange {
     Subnet,
 }
 
-/// Domain and discovery range of this process.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Domain, discovery range and security of this process.
+#[derive(Debug, Clone, PartialEq, Eq)]
 pub struct DdsConfig {
     pub domain_id: u16,
     pub range: DiscoveryRange,
+    /// Off unless the node resolved SROS2's variables (`NodeConfig::from_args` does).
+    pub security: Security,
 }
 
 /// Highest domain id whose RTPS ports (7400 + 250 * id + ...) fit in 16 bits.
@@ -76,12 +80,27 @@ impl DdsConfig {
             None if localhost_only => DiscoveryRange::Localhost,
             None => env_range,
         };
-        Ok(DdsConfig { domain_id, range })
+        Ok(DdsConfig {
+            domain_id,
+            range,
+            security: Security::Off,
+        })
     }
 
-    /// A RustDDS participant builder with this domain and range.
+    /// A RustDDS participant builder with this domain, range and security.
     pub fn participant_builder(&self) -> DomainParticipantBuilder {
-        let builder = DomainParticipantBuilder::new(self.domain_id);
+        #[cfg_attr(not(feature = "security"), allow(unused_mut))]
+        let mut builder = DomainParticipantBuilder::new(self.domain_id);
+        #[cfg(feature = "security")]
+        if let Some(enclave) = self.security.enclave() {
+            // The keys sros2 writes have no password.
+            builder = builder.builtin_security(
+                rustdds::DomainParticipantSecurityConfigFiles::with_ros_default_names(
+                    &enclave.dir,
+                    String::new(),
+                ),
+            );
+        }
         match self.range {
             DiscoveryRange::Localhost => {
                 builder.with_only_networks([IpAddr::V4(Ipv4Addr::LOCALHOST)])
@@ -116,7 +135,8 @@ mod tests {
             cfg(&[], None).unwrap(),
             DdsConfig {
                 domain_id: 0,
-                range: DiscoveryRange::Localhost
+                range: DiscoveryRange::Localhost,
+                security: Security::Off,
             }
         );
     }

@@ -12,6 +12,7 @@ pub mod node;
 pub mod params;
 pub mod qos;
 pub mod realtime;
+pub mod security;
 pub mod shutdown;
 pub mod topics;
 

@@ -7,6 +7,7 @@ use crate::context::{DdsConfig, EnvError};
 use crate::names::{self, NameError};
 use crate::params::{NodeParams, Origin, ParamError, ParamSet, USE_SIM_TIME};
 use crate::qos::QosSpec;
+use crate::security::{self, Security, SecurityError};
 use crate::shutdown::Shutdown;
 use crate::topics::{TopicSpec, CLOCK};
 use agree_msgs::RosMessage;
@@ -23,6 +24,8 @@ pub enum RuntimeError {
     Env(#[from] EnvError),
     #[error(transparent)]
     Name(#[from] NameError),
+    #[error(transparent)]
+    Security(#[from] SecurityError),
     #[error("DDS: {0}")]
     Dds(String),
     #[error("cannot install signal handlers: {0}")]
@@ -77,7 +80,12 @@ impl<P: NodeParams> NodeConfig<P> {
         let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
         let params: P = set.resolve()?;
         params.validate()?;
-        let dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
+        let mut dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
+        dds.security = security::resolve(
+            |k| std::env::var(k).ok(),
+            args.enclave.as_deref(),
+            security::check_enclave_now,
+        )?;
         Ok(NodeConfig {
             args,
             name,
@@ -143,6 +151,9 @@ impl RosNode {
         // Signals first, so a stop request during start-up is still a clean shutdown.
         let shutdown = Shutdown::new();
         shutdown.install_signal_handlers()?;
+        if let Security::Unsecured { warning } = &config.dds.security {
+            tracing::warn!("DDS-Security: {warning}");
+        }
         let context = config.dds.context().map_err(dds_err)?;
         let node_name = NodeName::new(&config.namespace, &config.name).map_err(dds_err)?;
         let options = NodeOptions::new()
@@ -177,8 +188,12 @@ impl RosNode {
                 true
             });
         }
+        let secured = match config.dds.security.enclave() {
+            Some(e) => format!("secured, enclave {}", e.name),
+            None => "unsecured".to_string(),
+        };
         tracing::info!(
-            "node {} up (domain {}, discovery {:?}, {} time)",
+            "node {} up (domain {}, discovery {:?}, {} time, {secured})",
             me.fully_qualified_name(),
             config.dds.domain_id,
             config.dds.range,
