@@ -16,7 +16,9 @@
 //!     - {from: /joint_states, to: /js}
 //!     respawn: false
 //!     on_exit: shutdown
+//! - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 //! ```
+//! `set_env` sets a variable for the nodes after it, as launch's `SetEnvironmentVariable`.
 //! Substitutions: `$(var NAME)`, `$(env NAME)`, `$(env NAME DEFAULT)`, `$(dirname)`,
 //! `$(anon NAME)` (a name unique to this launch, the same for every use of NAME: here
 //! `NAME_<UTC date-time>_<pid>`, so output directories sort by time).
@@ -53,6 +55,8 @@ pub struct NodeSpec {
     pub respawn_delay_s: f64,
     /// When it exits, shut the whole launch down (ROS `on_exit: shutdown`).
     pub shutdown_on_exit: bool,
+    /// Variables the `set_env` entries before it set, in order.
+    pub env: Vec<(String, String)>,
 }
 
 impl NodeSpec {
@@ -226,10 +230,11 @@ pub fn parse(
         .ok_or_else(|| ctx.err("expected a top-level `launch:` list"))?;
     let mut nodes = Vec::new();
     let mut declared = BTreeMap::new();
+    let mut env_set: Vec<(String, String)> = Vec::new();
     for (i, entry) in entries.iter().enumerate() {
         let map = entry.as_mapping().filter(|m| m.len() == 1).ok_or_else(|| {
             ctx.err(format!(
-                "launch entry {}: expected one of `arg:`, `let:`, `node:`",
+                "launch entry {}: expected one of `arg:`, `let:`, `set_env:`, `node:`",
                 i + 1
             ))
         })?;
@@ -266,12 +271,25 @@ pub fn parse(
                 let value = ctx.string(body, "value", "let")?.unwrap_or_default();
                 ctx.vars.insert(name, value);
             }
-            "node" => nodes.push(parse_node(&ctx, body)?),
+            "set_env" => {
+                check_keys(&ctx, body, &["name", "value"], "set_env")?;
+                let name = ctx
+                    .string(body, "name", "set_env")?
+                    .ok_or_else(|| ctx.err("set_env: `name` is required"))?;
+                let value = ctx.string(body, "value", "set_env")?.unwrap_or_default();
+                env_set.retain(|(k, _)| *k != name);
+                env_set.push((name, value));
+            }
+            "node" => {
+                let mut node = parse_node(&ctx, body)?;
+                node.env = env_set.clone();
+                nodes.push(node);
+            }
             other => {
                 return Err(ctx.err(format!(
-                    "launch entry {}: `{other}` is not supported (supported: arg, let, node)",
-                    i + 1
-                )))
+                "launch entry {}: `{other}` is not supported (supported: arg, let, set_env, node)",
+                i + 1
+            )))
             }
         }
     }
@@ -389,6 +407,7 @@ fn parse_node(ctx: &Ctx, body: &Mapping) -> Result<NodeSpec, LaunchError> {
         respawn_delay_s,
         shutdown_on_exit,
         exec,
+        env: Vec::new(),
     })
 }
 
@@ -414,6 +433,8 @@ launch:
     remap:
     - {from: /joint_states, to: /js}
     respawn: "true"
+- set_env: {name: ROS_SECURITY_ENABLE, value: "$(var duration)"}
+- set_env: {name: ROS_SECURITY_ENABLE, value: "true"}
 - node:
     pkg: agree_topic
     exec: agree_topic
@@ -463,6 +484,12 @@ launch:
         assert_eq!(hz.args, ["hz", "/js", "--duration", "5", "--home", "/tmp"]);
         assert!(hz.shutdown_on_exit);
         assert_eq!(hz.label(), "agree_topic");
+        // `set_env` reaches only the nodes after it, and the last value of a name wins.
+        assert!(exo.env.is_empty());
+        assert_eq!(
+            hz.env,
+            [("ROS_SECURITY_ENABLE".to_string(), "true".to_string())]
+        );
     }
 
     #[test]

@@ -117,6 +117,7 @@ enum Event {
 fn spawn(i: usize, r: &mut Running, tx: &mpsc::UnboundedSender<Event>) -> std::io::Result<()> {
     let mut cmd = Command::new(&r.program);
     cmd.args(&r.args)
+        .envs(r.spec.env.iter().map(|(k, v)| (k, v)))
         .stdin(Stdio::null())
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -317,6 +318,7 @@ mod tests {
             respawn: false,
             respawn_delay_s: 0.0,
             shutdown_on_exit: false,
+            env: Vec::new(),
         };
         let a = command_args(&spec, 0, &dir).unwrap();
         assert_eq!(&a[..4], ["simulate", "--ros-args", "-r", "__node:=exo"]);
