@@ -4,7 +4,7 @@
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Bool;
-use agree_runtime::topics::{ESTOP, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
+use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
 use agree_system_tests::{node_command, Proc};
 use futures::StreamExt;
@@ -21,6 +21,7 @@ struct Operator {
     mode: Publisher<ModeCommand>,
     command: Publisher<ImpedanceCommand>,
     estop: Publisher<Bool>,
+    estop_release: Publisher<Bool>,
     status: Subscription<ExoStatus>,
     joints: Subscription<JointState>,
     _exo: Proc,
@@ -36,6 +37,7 @@ impl Operator {
             mode: node.publisher(MODE).unwrap(),
             command: node.publisher(IMPEDANCE_COMMAND).unwrap(),
             estop: node.publisher(ESTOP).unwrap(),
+            estop_release: node.publisher(ESTOP_RELEASE).unwrap(),
             status: node.subscription(STATUS).unwrap(),
             joints: node.subscription(JOINT_STATES).unwrap(),
             _exo: Proc::spawn("agree_exo_sim", node_command("agree_exo_sim", domain)),
@@ -119,7 +121,24 @@ async fn estop_latches_and_releases_into_hold() {
         .wait_status("refusal", |s| s.message.contains("e-stop latched"))
         .await;
     assert_eq!(st.mode, ExoStatus::MODE_ESTOP);
+    // False on /agree/estop is no release: only /agree/estop_release (the operator's) releases.
     op.estop.publish(Bool { data: false }).unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    op.mode
+        .publish(ModeCommand {
+            mode: ModeCommand::MODE_TRANSPARENT,
+            requested_by: "after_false".into(),
+            ..Default::default()
+        })
+        .unwrap();
+    let (st, _) = op
+        .wait_status("still latched", |s| {
+            s.message
+                .contains("from after_false refused: e-stop latched")
+        })
+        .await;
+    assert_eq!(st.mode, ExoStatus::MODE_ESTOP);
+    op.estop_release.publish(Bool { data: true }).unwrap();
     let (st, _) = op
         .wait_status("release", |s| s.mode == ExoStatus::MODE_HOLD)
         .await;

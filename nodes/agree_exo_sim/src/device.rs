@@ -245,7 +245,7 @@ impl Device {
             return Ok(());
         }
         if self.estop_latched {
-            let m = format!("mode request from {by} refused: e-stop latched (publish false on /agree/estop to release)");
+            let m = format!("mode request from {by} refused: e-stop latched (publish true on /agree/estop_release to release)");
             self.note(ExoStatus::FAULT_ESTOP, m.clone());
             return Err(m);
         }
@@ -253,7 +253,8 @@ impl Device {
         Ok(())
     }
 
-    /// `/agree/estop`: true engages (latched), false releases into hold.
+    /// Engage (latched) or release into hold: `/agree/estop` true engages, `/agree/estop_release`
+    /// true releases.
     pub fn set_estop(&mut self, engaged: bool, by: &str, q: &[f64], now: f64) {
         if engaged && !self.estop_latched {
             self.estop_latched = true;

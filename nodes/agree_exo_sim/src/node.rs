@@ -9,7 +9,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_msgs::RosMessage;
 use agree_runtime::topics::{
-    ESTOP, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
+    ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::{on_each, NodeConfig, PeriodicLoop, RosNode, Shutdown};
 use ros2_client::Subscription;
@@ -22,6 +22,7 @@ enum Input {
     Mode(ModeCommand),
     Command(ImpedanceCommand),
     Estop(bool),
+    EstopRelease(bool),
     Demonstrate(DemonstrationRequest),
 }
 
@@ -65,6 +66,13 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
         tx.clone(),
         |b: Bool| Input::Estop(b.data),
         "/agree/estop",
+        shutdown.clone(),
+    );
+    forward(
+        node.subscription(ESTOP_RELEASE)?,
+        tx.clone(),
+        |b: Bool| Input::EstopRelease(b.data),
+        "/agree/estop_release",
         shutdown.clone(),
     );
     forward(
@@ -204,7 +212,12 @@ fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) {
                 tracing::warn!("impedance command rejected: {e}");
             }
         }
-        Input::Estop(engaged) => sim.device.set_estop(engaged, "/agree/estop", q, now),
+        Input::Estop(true) => sim.device.set_estop(true, "/agree/estop", q, now),
+        Input::Estop(false) => tracing::warn!(
+            "false on /agree/estop changes nothing: publish true on /agree/estop_release to release"
+        ),
+        Input::EstopRelease(true) => sim.device.set_estop(false, "/agree/estop_release", q, now),
+        Input::EstopRelease(false) => {}
         Input::Demonstrate(d) => {
             if let Err(e) = sim.start_demonstration(&d.exercise, d.repetitions as usize) {
                 tracing::warn!("demonstration request refused: {e}");

@@ -53,7 +53,11 @@ pub const STATUS: TopicSpec<ExoStatus> = TopicSpec::new("agree/status", QosSpec:
 pub const MODE: TopicSpec<ModeCommand> = TopicSpec::new("agree/mode", QosSpec::DEFAULT);
 pub const IMPEDANCE_COMMAND: TopicSpec<ImpedanceCommand> =
     TopicSpec::new("agree/impedance_command", QosSpec::reliable_stream(100));
+/// `true` raises the e-stop (anyone may); `false` does nothing: release is its own topic, so
+/// SROS2 permissions can give it to the operator alone.
 pub const ESTOP: TopicSpec<Bool> = TopicSpec::new("agree/estop", QosSpec::DEFAULT);
+/// `true` releases a latched e-stop into hold (the operator).
+pub const ESTOP_RELEASE: TopicSpec<Bool> = TopicSpec::new("agree/estop_release", QosSpec::DEFAULT);
 pub const DEMONSTRATIONS: TopicSpec<DemonstrationSet> =
     TopicSpec::new("agree/demonstrations", QosSpec::DEFAULT);
 pub const LEARNED_TRAJECTORY: TopicSpec<LearnedTrajectory> =
@@ -103,6 +107,7 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(MODE),
         row(IMPEDANCE_COMMAND),
         row(ESTOP),
+        row(ESTOP_RELEASE),
         row(DEMONSTRATIONS),
         row(LEARNED_TRAJECTORY),
         row(PATIENT_PROFILE),
