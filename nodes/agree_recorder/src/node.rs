@@ -6,12 +6,15 @@ use crate::params::RecorderParams;
 use crate::segment::Segmenter;
 use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
 use agree_data::DemoSet;
-use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ModeCommand};
+use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
-use agree_runtime::topics::{contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE};
+use agree_runtime::topics::{
+    contract, DEMONSTRATIONS, JOINT_STATES, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
+};
 use agree_runtime::{on_each, NodeConfig, QosSpec, RosNode, Shutdown};
+use futures::StreamExt;
 use ros2_client::Publisher;
 use std::collections::HashMap;
 use std::sync::mpsc;
@@ -383,6 +386,15 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let writer = BagWriter::create(std::path::Path::new(&out), opts)?;
     let (tx, rx) = mpsc::channel();
     let mut topics = Vec::new();
+    if node.secured() && p.session.enabled {
+        // rustdds matches no secured writer to a reader of its own participant (see
+        // vendor/rustdds/AGREE_PATCHES.md): what this node publishes is not in its own bag.
+        for own in [MODE.name, SIM_DEMONSTRATE.name] {
+            if p.topics.iter().any(|t| t.trim_start_matches('/') == own) {
+                tracing::warn!("secured: this recorder's own /{own} messages are not recorded");
+            }
+        }
+    }
     for (i, t) in p.topics.iter().enumerate() {
         let (ros_type, qos) = topic_type(&node, t).await?;
         let mut s = Subscribe {
@@ -422,7 +434,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
                 tx.send(Event::Marker(m.data, now)).is_ok()
             },
         );
-        start_session(&node, &p, &mode_pub, &request_pub).await;
+        start_session(&mut node, &p, &mode_pub, &request_pub).await?;
     }
     let participant = node.context().domain_participant();
     let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
@@ -468,15 +480,21 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate).
+/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate),
+/// each confirmed: the mode by the device's status, the demonstration by the arm moving. A
+/// request is sent again (every 500 ms, for at most 20 s) until confirmed, because a one-shot
+/// sample can be lost: in a secured domain, those sent while a new match's keys are still
+/// being exchanged are (about the first second).
 async fn start_session(
-    node: &RosNode,
+    node: &mut RosNode,
     p: &RecorderParams,
     mode: &Publisher<ModeCommand>,
     request: &Publisher<DemonstrationRequest>,
-) {
-    let deadline = Instant::now() + Duration::from_secs(10);
+) -> anyhow::Result<()> {
+    let status = node.subscription(STATUS)?;
+    let joints = node.subscription(JOINT_STATES)?;
     let mode_topic = format!("/{}", MODE.name);
+    let deadline = Instant::now() + Duration::from_secs(10);
     while node
         .context()
         .domain_participant()
@@ -490,24 +508,63 @@ async fn start_session(
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
-    let _ = mode.publish(ModeCommand {
-        mode: ModeCommand::MODE_TRANSPARENT,
-        requested_by: "agree_recorder".into(),
-        ..Default::default()
-    });
+    let transparent = || {
+        let _ = mode.publish(ModeCommand {
+            mode: ModeCommand::MODE_TRANSPARENT,
+            requested_by: "agree_recorder".into(),
+            ..Default::default()
+        });
+    };
+    let mut statuses = Box::pin(status.async_stream());
+    let sent = until_confirmed("transparent mode", transparent, &mut statuses, |st| {
+        st.mode == ExoStatus::MODE_TRANSPARENT
+    })
+    .await;
     tracing::info!(
-        "teaching session: device in transparent mode, waiting for {} repetitions of {}",
+        "teaching session: device in transparent mode ({sent} request(s)), waiting for {} repetitions of {}",
         p.session.repetitions,
         p.session.exercise
     );
     if p.session.ask_simulator {
-        tokio::time::sleep(Duration::from_millis(300)).await;
-        let _ = request.publish(DemonstrationRequest {
-            exercise: p.session.exercise.clone(),
-            repetitions: p.session.repetitions,
-            ..Default::default()
-        });
+        let ask = || {
+            let _ = request.publish(DemonstrationRequest {
+                exercise: p.session.exercise.clone(),
+                repetitions: p.session.repetitions,
+                ..Default::default()
+            });
+        };
+        // The simulator refuses a second request while its therapist demonstrates.
+        let mut states = Box::pin(joints.async_stream());
+        let sent = until_confirmed("the therapist's demonstration", ask, &mut states, |js| {
+            js.velocity.iter().any(|v| v.abs() > 0.05)
+        })
+        .await;
+        tracing::info!("the simulator's therapist is demonstrating ({sent} request(s))");
     }
+    Ok(())
+}
+
+/// Send with `send` every 500 ms until a sample of `samples` satisfies `confirms`, for at most
+/// 20 s; the number of sends. Not confirmed in time is logged, and the session goes on (its own
+/// timeout ends it).
+async fn until_confirmed<M>(
+    what: &str,
+    send: impl Fn(),
+    samples: &mut (impl futures::Stream<Item = ros2_client::ReadResult<(M, ros2_client::MessageInfo)>>
+              + Unpin),
+    confirms: impl Fn(&M) -> bool,
+) -> u32 {
+    for attempt in 1..=40 {
+        send();
+        let deadline = tokio::time::Instant::now() + Duration::from_millis(500);
+        while let Ok(Some(item)) = tokio::time::timeout_at(deadline, samples.next()).await {
+            if item.is_ok_and(|(m, _)| confirms(&m)) {
+                return attempt;
+            }
+        }
+    }
+    tracing::warn!("{what}: not confirmed after 40 requests in 20 s");
+    40
 }
 
 #[cfg(test)]

@@ -139,6 +139,7 @@ pub struct RosNode {
     remaps: Vec<crate::args::Remap>,
     clock: Clock,
     shutdown: Shutdown,
+    secured: bool,
     _context: ros2_client::Context,
 }
 
@@ -178,6 +179,7 @@ impl RosNode {
             remaps: config.args.remaps.clone(),
             clock,
             shutdown,
+            secured: config.dds.security.enclave().is_some(),
             _context: context,
         };
         if me.clock.is_sim() {
@@ -204,6 +206,11 @@ impl RosNode {
 
     pub fn fully_qualified_name(&self) -> String {
         format!("{}/{}", self.namespace.trim_end_matches('/'), self.name)
+    }
+
+    /// Whether this node joined DDS-Security with an enclave.
+    pub fn secured(&self) -> bool {
+        self.secured
     }
 
     pub fn clock(&self) -> Clock {
