@@ -8,6 +8,8 @@
 #    simulator's virtual patient; each outcome moves the patient up or down the ladder.
 # 5. The recorder keeps every topic in one bag; the session writes the report and ends the launch.
 # Everything lands in `output`: bag/, learner/, scheduler/ (the patient's state), report/.
+# Secured (SROS2): `secure:=true keystore:=DIR` runs every node in its enclave of DIR (made by
+# `agree_security generate_artifacts -k DIR -p config/therapy_session.policy.xml`), Enforce.
 # The same file runs under `ros2 launch` once the executables are on its path.
 launch:
 - arg: {name: output, default: "sessions/$(anon therapy)", description: "directory of this session's bag, learner output, patient state and report"}
@@ -16,6 +18,12 @@ launch:
 - arg: {name: profile, default: "$(dirname)/../config/patient_case_study.yaml", description: "the patient's assessed profile"}
 - arg: {name: state_dir, default: "$(var output)/scheduler", description: "the scheduler's patient state; point it at a lasting directory to continue a patient's progress across sessions"}
 - arg: {name: log_level, default: info, description: "log level of every node"}
+- arg: {name: secure, default: "$(env ROS_SECURITY_ENABLE false)", description: "true: every node joins DDS-Security (SROS2) with its enclave"}
+- arg: {name: keystore, default: "$(env ROS_SECURITY_KEYSTORE keystore)", description: "the SROS2 keystore of a secured session"}
+- arg: {name: strategy, default: "$(env ROS_SECURITY_STRATEGY Enforce)", description: "Enforce: a node whose enclave files are missing or invalid refuses to start; Permissive: it runs unsecured"}
+- set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
+- set_env: {name: ROS_SECURITY_KEYSTORE, value: "$(var keystore)"}
+- set_env: {name: ROS_SECURITY_STRATEGY, value: "$(var strategy)"}
 
 - node:
     pkg: agree_exo_sim
@@ -23,7 +31,7 @@ launch:
     name: agree_exo_sim
     param:
     - {from: "$(dirname)/../config/therapy_session.yaml"}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/exo_sim"
 
 - node:
     pkg: agree_recorder
@@ -33,7 +41,7 @@ launch:
     - {name: output, value: "$(var output)/bag"}
     # Every topic of the suite; the recorder writes the DemonstrationSet it publishes itself.
     - name: topics
-      value: [/joint_states, /agree/status, /agree/mode, /agree/impedance_command, /agree/estop,
+      value: [/joint_states, /agree/status, /agree/mode, /agree/impedance_command, /agree/estop, /agree/estop_release,
               /agree/learned_trajectory, /agree/patient_profile, /agree/exercise_target,
               /agree/planned_trajectory, /agree/session/approved_trajectory,
               /agree/exercise_outcome, /agree/sim/demonstrate]
@@ -41,7 +49,7 @@ launch:
     - {name: session.ask_simulator, value: true}
     - {name: session.exercise, value: "$(var exercise)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/recorder"
 
 - node:
     pkg: agree_hmm_learner
@@ -50,7 +58,7 @@ launch:
     param:
     - {name: output_dir, value: "$(var output)/learner"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/hmm_learner"
 
 - node:
     pkg: agree_rl_scheduler
@@ -60,7 +68,7 @@ launch:
     - {name: profile_file, value: "$(var profile)"}
     - {name: state_dir, value: "$(var state_dir)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/rl_scheduler"
 
 - node:
     pkg: agree_impedance_player
@@ -71,7 +79,7 @@ launch:
     # Scheduled exercises start when the session approves them.
     remap:
     - {from: /agree/planned_trajectory, to: /agree/session/approved_trajectory}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/impedance_player"
 
 - node:
     pkg: agree_session
@@ -83,6 +91,6 @@ launch:
     - {name: learner_output_dir, value: "$(var output)/learner"}
     - {name: scheduled_exercises, value: "$(var scheduled_exercises)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
-    args: "--ros-args --log-level $(var log_level)"
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/session"
     # The session's end is the launch's end.
     on_exit: shutdown

@@ -101,6 +101,16 @@ impl Proc {
         }
     }
 
+    /// Everything it printed so far, stdout then stderr (only for [`Proc::spawn_watched`]).
+    pub fn output_so_far(&self) -> String {
+        let streams = self.watched.as_ref().expect("spawned watched");
+        streams
+            .iter()
+            .map(|s| s.text.lock().expect("not poisoned").clone())
+            .collect::<Vec<_>>()
+            .join("")
+    }
+
     /// The pids of this process's children whose command name starts with `comm` (Linux
     /// truncates it to 15 characters).
     pub fn children_named(&self, comm: &str) -> Vec<u32> {

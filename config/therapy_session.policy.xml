@@ -1,0 +1,187 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- SROS2 policy of the therapy session (policy format 0.2.0, as `ros2 security create_permission`
+     reads it): one enclave per node, least privilege.
+     - Only the player publishes /agree/impedance_command; only the device publishes /joint_states
+       and /agree/status.
+     - Everyone may raise the e-stop (/agree/estop); only the operator may release it
+       (/agree/estop_release).
+     - /agree/mode: the player, and the recorder, which puts the device in transparent mode for
+       the therapist to teach and back in hold after; no one else.
+     - Every ROS 2 node writes /rosout and /parameter_events and may read /clock.
+     agree_security generate_artifacts -k KEYSTORE -p config/therapy_session.policy.xml -->
+<policy version="0.2.0">
+  <enclaves>
+    <!-- the device: only it publishes the arm's state -->
+    <enclave path="/agree/exo_sim">
+      <profiles>
+        <profile ns="/" node="agree_exo_sim">
+          <topics publish="ALLOW">
+            <topic>/joint_states</topic>
+            <topic>/agree/status</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/agree/mode</topic>
+            <topic>/agree/impedance_command</topic>
+            <topic>/agree/estop</topic>
+            <topic>/agree/estop_release</topic>
+            <topic>/agree/sim/demonstrate</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- teaching and the session's bag; it switches the device to transparent mode while the therapist teaches -->
+    <enclave path="/agree/recorder">
+      <profiles>
+        <profile ns="/" node="agree_recorder">
+          <topics publish="ALLOW">
+            <topic>/agree/demonstrations</topic>
+            <topic>/agree/mode</topic>
+            <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/agree/recorder/marker</topic>
+            <topic>/joint_states</topic>
+            <topic>/agree/status</topic>
+            <topic>/agree/mode</topic>
+            <topic>/agree/impedance_command</topic>
+            <topic>/agree/estop</topic>
+            <topic>/agree/estop_release</topic>
+            <topic>/agree/learned_trajectory</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/session/approved_trajectory</topic>
+            <topic>/agree/exercise_outcome</topic>
+            <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/demonstrations</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- learns the demonstrations -->
+    <enclave path="/agree/hmm_learner">
+      <profiles>
+        <profile ns="/" node="agree_hmm_learner">
+          <topics publish="ALLOW">
+            <topic>/agree/learned_trajectory</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/agree/demonstrations</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- the patient's ladder -->
+    <enclave path="/agree/rl_scheduler">
+      <profiles>
+        <profile ns="/" node="agree_rl_scheduler">
+          <topics publish="ALLOW">
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/agree/exercise_outcome</topic>
+            <topic>/agree/patient_profile</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- the only commander of the arm -->
+    <enclave path="/agree/impedance_player">
+      <profiles>
+        <profile ns="/" node="agree_impedance_player">
+          <topics publish="ALLOW">
+            <topic>/agree/impedance_command</topic>
+            <topic>/agree/mode</topic>
+            <topic>/agree/exercise_outcome</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/joint_states</topic>
+            <topic>/agree/status</topic>
+            <topic>/agree/learned_trajectory</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/session/approved_trajectory</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- approves each planned exercise and watches every command -->
+    <enclave path="/agree/session">
+      <profiles>
+        <profile ns="/" node="therapy_session">
+          <topics publish="ALLOW">
+            <topic>/agree/session/approved_trajectory</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/agree/demonstrations</topic>
+            <topic>/agree/learned_trajectory</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/exercise_outcome</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/impedance_command</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- the clinician's console (agree_topic, a ROS 2 CLI): may release the e-stop, re-assess the patient, mark repetitions and watch everything, but not move the arm -->
+    <enclave path="/agree/operator">
+      <profiles>
+        <profile ns="/" node="operator">
+          <topics publish="ALLOW">
+            <topic>/agree/estop_release</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/recorder/marker</topic>
+            <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/estop</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/joint_states</topic>
+            <topic>/agree/status</topic>
+            <topic>/agree/mode</topic>
+            <topic>/agree/impedance_command</topic>
+            <topic>/agree/estop</topic>
+            <topic>/agree/estop_release</topic>
+            <topic>/agree/demonstrations</topic>
+            <topic>/agree/learned_trajectory</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/session/approved_trajectory</topic>
+            <topic>/agree/exercise_outcome</topic>
+          </topics>
+        </profile>
+      </profiles>
+    </enclave>
+  </enclaves>
+</policy>

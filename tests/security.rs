@@ -1,0 +1,444 @@
+//! SROS2 over DDS: nodes in their enclaves of a keystore made by `agree_security`, the device
+//! ignoring participants without an identity or without the permission, and Enforce refusing a
+//! bad enclave with the file's name. Built only with `--features security` (scripts/test).
+
+#![cfg(feature = "security")]
+
+use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Bool;
+use agree_runtime::security::{Enclave, Security, Strategy};
+use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
+use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
+use agree_security::{generate_artifacts, Governance, Keystore, Period};
+use agree_system_tests::{node_command, project_root, run, Proc};
+use futures::StreamExt;
+use ros2_client::Subscription;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+const INFO: NodeInfo = NodeInfo {
+    name: "test_peer",
+    defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
+};
+
+fn now() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_secs() as i64
+}
+
+/// A keystore for `domain` with the therapy session's policy.
+fn keystore(dir: &Path, domain: u16) -> PathBuf {
+    let root = dir.join("keystore");
+    let policy = project_root().join("config/therapy_session.policy.xml");
+    generate_artifacts(
+        &root,
+        &policy,
+        &[],
+        &Governance::sros2_default(domain),
+        now(),
+    )
+    .unwrap();
+    root
+}
+
+fn secured(cmd: &mut Command, keystore: &Path, enclave: &str) {
+    cmd.env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Enforce")
+        .env("ROS_SECURITY_KEYSTORE", keystore)
+        .args(["--ros-args", "--enclave", enclave]);
+}
+
+/// A node of this test process, secured in `enclave` of `keystore` or (None) not at all.
+fn peer(domain: u16, name: &str, enclave: Option<(&Path, &str)>) -> RosNode {
+    let mut config = NodeConfig::<NoParams>::from_args(
+        &INFO,
+        ["test_peer", "--ros-args", "-r", &format!("__node:={name}")],
+    )
+    .unwrap();
+    // Not via the environment: the tests of this file run in parallel threads of one process.
+    config.dds.domain_id = domain;
+    if let Some((ks, name)) = enclave {
+        config.dds.security = Security::On(Enclave {
+            name: name.to_string(),
+            dir: Keystore::open(ks).unwrap().enclave_dir(name).unwrap(),
+            strategy: Strategy::Enforce,
+        });
+    }
+    RosNode::new(&config).unwrap()
+}
+
+async fn next<M>(sub: &Subscription<M>, within: Duration) -> Option<M>
+where
+    M: serde::de::DeserializeOwned + 'static,
+{
+    let mut s = Box::pin(sub.async_stream());
+    match tokio::time::timeout(within, s.next()).await {
+        Ok(Some(Ok((m, _)))) => Some(m),
+        _ => None,
+    }
+}
+
+async fn status_where(
+    sub: &Subscription<ExoStatus>,
+    what: &str,
+    pred: impl Fn(&ExoStatus) -> bool,
+) -> ExoStatus {
+    let mut s = Box::pin(sub.async_stream());
+    let deadline = tokio::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        match tokio::time::timeout_at(deadline, s.next()).await {
+            Ok(Some(Ok((st, _)))) if pred(&st) => return st,
+            Ok(Some(_)) => {}
+            _ => {
+                tokio::time::sleep(Duration::from_secs(2)).await;
+                panic!("no status with {what} within 30 s")
+            }
+        }
+    }
+}
+
+fn command_to(q: &[f64]) -> ImpedanceCommand {
+    ImpedanceCommand {
+        joint_names: agree_msgs::JOINT_NAMES
+            .iter()
+            .map(|s| s.to_string())
+            .collect(),
+        position: q.to_vec(),
+        velocity: vec![0.0; 4],
+        stiffness: vec![40.0; 4],
+        damping: vec![2.0; 4],
+        feedforward_torque: vec![0.0; 4],
+        ..Default::default()
+    }
+}
+
+/// The secured device streams to an authenticated, permitted reader; a participant without an
+/// identity hears nothing and moves nothing; the operator's identity may not command the arm,
+/// raises the e-stop (on a topic it also reads) and alone releases it.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_secured_device_obeys_only_its_permitted_peers() {
+    const DOMAIN: u16 = 141;
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path(), DOMAIN);
+    let mut sim = node_command("agree_exo_sim", DOMAIN);
+    secured(&mut sim, &ks, "/agree/exo_sim");
+    let sim = Proc::spawn_watched("agree_exo_sim", sim);
+    assert!(
+        sim.wait_for_line(
+            &["secured, enclave /agree/exo_sim"],
+            1,
+            Duration::from_secs(20)
+        )
+        .is_some(),
+        "the simulator did not come up secured"
+    );
+
+    let mut operator = peer(DOMAIN, "operator", Some((&ks, "/agree/operator")));
+    let joints: Subscription<JointState> = operator.subscription(JOINT_STATES).unwrap();
+    let status = operator.subscription(STATUS).unwrap();
+    let first = next(&joints, Duration::from_secs(20))
+        .await
+        .expect("the operator receives /joint_states");
+    assert_eq!(first.name, agree_msgs::JOINT_NAMES);
+    status_where(&status, "startup hold", |s| s.mode == ExoStatus::MODE_HOLD).await;
+
+    // Access control: the operator's permissions do not include the arm's command.
+    let refused = operator
+        .publisher(IMPEDANCE_COMMAND)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(refused.contains("ot allowed"), "{refused}");
+    let refused = operator
+        .publisher(MODE)
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(refused.contains("ot allowed"), "{refused}");
+
+    // A participant without an identity: it hears nothing and what it sends is dropped.
+    let mut stranger = peer(DOMAIN, "stranger", None);
+    let stranger_joints: Subscription<JointState> = stranger.subscription(JOINT_STATES).unwrap();
+    let mode = stranger.publisher(MODE).unwrap();
+    let command = stranger.publisher(IMPEDANCE_COMMAND).unwrap();
+    let stranger_release = stranger.publisher(ESTOP_RELEASE).unwrap();
+    for _ in 0..30 {
+        let _ = mode.publish(ModeCommand {
+            mode: ModeCommand::MODE_IMPEDANCE,
+            requested_by: "stranger".into(),
+            ..Default::default()
+        });
+        let _ = command.publish(command_to(&[0.6, 0.3, 0.2, 1.2]));
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        next(&stranger_joints, Duration::from_secs(1))
+            .await
+            .is_none(),
+        "an unauthenticated reader got /joint_states"
+    );
+
+    // Nothing of the stranger's reached the device: no mode change, no command, and the arm
+    // held where it was.
+    let log = sim.output_so_far();
+    assert!(
+        !log.contains("stranger"),
+        "the device heard the stranger:\n{log}"
+    );
+    assert!(!log.contains("mode 2 requested"), "{log}");
+    let late = next(&joints, Duration::from_secs(5))
+        .await
+        .expect("the stream goes on");
+    let moved = late
+        .position
+        .iter()
+        .zip(&first.position)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved < 0.02,
+        "the arm moved {moved} rad while a stranger commanded it"
+    );
+
+    // The operator raises the e-stop on a topic it also reads: its writer must not match its
+    // own reader (vendor/rustdds/AGREE_PATCHES.md, 2), and a std_msgs/Bool must decrypt (4).
+    let _estop_echo: Subscription<Bool> = operator.subscription(ESTOP).unwrap();
+    let estop = operator.publisher(ESTOP).unwrap();
+    let raised = repeat_until(&status, "e-stop", ExoStatus::MODE_ESTOP, || {
+        estop.publish(Bool { data: true }).unwrap()
+    })
+    .await;
+    assert!(
+        raised.message.contains("e-stop engaged by /agree/estop"),
+        "{raised:?}"
+    );
+    // The stranger cannot release it; the operator can.
+    for _ in 0..10 {
+        let _ = stranger_release.publish(Bool { data: true });
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let log = sim.output_so_far();
+    assert!(
+        !log.contains("e-stop released"),
+        "the stranger released the e-stop:\n{log}"
+    );
+    let release = operator.publisher(ESTOP_RELEASE).unwrap();
+    repeat_until(&status, "release into hold", ExoStatus::MODE_HOLD, || {
+        release.publish(Bool { data: true }).unwrap()
+    })
+    .await;
+}
+
+/// Publish with `send` every 250 ms until the device's status shows `mode`, for at most 10 s.
+/// A sample sent while a new match's keys are still being exchanged is lost (about the first
+/// second after a writer appears), so a safety command is repeated until the device shows it.
+async fn repeat_until(
+    status: &Subscription<ExoStatus>,
+    what: &str,
+    mode: u8,
+    send: impl Fn(),
+) -> ExoStatus {
+    let mut s = Box::pin(status.async_stream());
+    for attempt in 1..=40 {
+        send();
+        let deadline = tokio::time::Instant::now() + Duration::from_millis(250);
+        while let Ok(Some(Ok((st, _)))) = tokio::time::timeout_at(deadline, s.next()).await {
+            if st.mode == mode {
+                eprintln!("{what}: shown after {attempt} publication(s)");
+                return st;
+            }
+        }
+    }
+    panic!("{what}: not shown after 40 publications in 10 s");
+}
+
+/// `ROS_SECURITY_STRATEGY=Enforce`: the device refuses to start, naming the file at fault.
+#[test]
+fn enforce_refuses_a_bad_enclave_naming_the_file() {
+    const DOMAIN: u16 = 142;
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path(), DOMAIN);
+    let store = Keystore::open(&ks).unwrap();
+    let dir = store.enclave_dir("/agree/exo_sim").unwrap();
+    let refusal = |what: &str| -> String {
+        let mut c = node_command("agree_exo_sim", DOMAIN);
+        secured(&mut c, &ks, "/agree/exo_sim");
+        let out = run(c, Duration::from_secs(30));
+        assert!(!out.status.success(), "{what}: the node started");
+        out.stderr.clone()
+    };
+    let with_file = |file: &str, problem: &str, stderr: &str| {
+        let line = stderr
+            .lines()
+            .find(|l| l.starts_with("error:"))
+            .unwrap_or_default();
+        assert!(
+            line.contains("ROS_SECURITY_STRATEGY=Enforce: enclave /agree/exo_sim:")
+                && line.contains(&dir.join(file).display().to_string())
+                && line.contains(problem),
+            "{file}: {stderr}"
+        );
+    };
+
+    // An expired certificate (a new certificate comes with a new key and resets the permissions).
+    let saved: Vec<(PathBuf, Vec<u8>)> =
+        ["cert.pem", "key.pem", "permissions.xml", "permissions.p7s"]
+            .iter()
+            .map(|f| (dir.join(f), std::fs::read(dir.join(f)).unwrap()))
+            .collect();
+    std::fs::remove_file(dir.join("cert.pem")).unwrap();
+    store
+        .create_enclave(
+            "/agree/exo_sim",
+            Period {
+                not_before: now() - 20 * 86_400,
+                not_after: now() - 86_400,
+            },
+        )
+        .unwrap();
+    with_file("cert.pem", "expired on", &refusal("expired certificate"));
+    for (path, bytes) in &saved {
+        std::fs::write(path, bytes).unwrap();
+    }
+
+    // A tampered permissions.p7s: the device granting itself the arm's command.
+    let signed = std::fs::read_to_string(dir.join("permissions.p7s")).unwrap();
+    let tampered = signed.replacen(
+        "<topic>rt/agree/status</topic>",
+        "<topic>rt/agree/impedance_command</topic>",
+        1,
+    );
+    assert_ne!(tampered, signed);
+    std::fs::write(dir.join("permissions.p7s"), tampered).unwrap();
+    with_file(
+        "permissions.p7s",
+        "signature does not verify",
+        &refusal("tampered permissions"),
+    );
+    std::fs::write(dir.join("permissions.p7s"), &signed).unwrap();
+
+    // A missing file.
+    std::fs::remove_file(dir.join("key.pem")).unwrap();
+    with_file("key.pem", "missing", &refusal("missing key"));
+
+    // No such enclave.
+    let mut c = node_command("agree_exo_sim", DOMAIN);
+    secured(&mut c, &ks, "/agree/nobody");
+    let out = run(c, Duration::from_secs(30));
+    assert!(
+        !out.status.success() && out.stderr.contains("enclaves/agree/nobody does not exist"),
+        "{}",
+        out.stderr
+    );
+
+    // Permissive runs unsecured, and says so.
+    let mut c = node_command("agree_exo_sim", DOMAIN);
+    secured(&mut c, &ks, "/agree/exo_sim");
+    c.env("ROS_SECURITY_STRATEGY", "Permissive")
+        .args(["-p", "max_cycles:=200"]);
+    let out = run(c, Duration::from_secs(30));
+    assert!(out.status.success(), "{}", out.stderr);
+    assert!(
+        out.stderr.contains("key.pem: missing; running unsecured"),
+        "{}",
+        out.stderr
+    );
+    assert!(out.stderr.contains("unsecured)"), "{}", out.stderr);
+}
+
+/// Capture loopback UDP into `pcap` while the returned process lives (None: no tcpdump).
+fn capture(pcap: &Path) -> Option<Proc> {
+    if Command::new("tcpdump").arg("--version").output().is_err() {
+        agree_system_tests::skip("wire capture", "tcpdump is not installed");
+        return None;
+    }
+    let mut c = Command::new("tcpdump");
+    c.args(["-i", "lo", "-U", "-w"]).arg(pcap).arg("udp");
+    let p = Proc::spawn_watched("tcpdump", c);
+    p.wait_for_line(&["listening on lo"], 1, Duration::from_secs(10))
+        .expect("tcpdump listens");
+    Some(p)
+}
+
+fn contains(haystack: &[u8], needle: &str) -> bool {
+    haystack
+        .windows(needle.len())
+        .any(|w| w == needle.as_bytes())
+}
+
+/// The therapy session, secured and enforced, every node in its enclave of a keystore made from
+/// the repository's policy; on the wire no joint name can be read, where an unsecured stream
+/// shows them.
+#[test]
+fn a_secured_therapy_session_completes_and_hides_its_data() {
+    const DOMAIN: u16 = 143;
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = keystore(tmp.path(), DOMAIN);
+
+    // An unsecured stream first, on its own domain: its joint names are on the wire.
+    let plain = tmp.path().join("plain.pcap");
+    if let Some(cap) = capture(&plain) {
+        let hz = agree_system_tests::spawn_hz(DOMAIN + 1, "/joint_states", 200, 30);
+        let _exo = agree_system_tests::spawn_exo_for_cycles(DOMAIN + 1, 400, &[]);
+        hz.wait(Duration::from_secs(40)).expect_success();
+        cap.signal(libc::SIGINT);
+        cap.wait(Duration::from_secs(10));
+        let bytes = std::fs::read(&plain).unwrap();
+        assert!(
+            contains(&bytes, "shoulder_abduction"),
+            "the unsecured capture shows no joint name"
+        );
+    }
+
+    let out = tmp.path().join("session");
+    let secured_pcap = tmp.path().join("secured.pcap");
+    let cap = capture(&secured_pcap);
+    let mut c = node_command("agree_launch", DOMAIN);
+    c.current_dir(project_root()).args([
+        format!("output:={}", out.display()),
+        "scheduled_exercises:=1".into(),
+        "secure:=true".into(),
+        format!("keystore:={}", ks.display()),
+    ]);
+    let run = Proc::spawn_watched("agree_launch", c).wait(Duration::from_secs(240));
+    run.expect_success();
+    for enclave in [
+        "exo_sim",
+        "recorder",
+        "hmm_learner",
+        "rl_scheduler",
+        "impedance_player",
+        "session",
+    ] {
+        let said = format!("{}{}", run.stdout, run.stderr);
+        assert!(
+            said.contains(&format!("secured, enclave /agree/{enclave})")),
+            "/agree/{enclave} did not run secured:\n{said}"
+        );
+    }
+    assert!(
+        run.stdout.contains("therapy session completed"),
+        "{}",
+        run.stdout
+    );
+    if let Some(cap) = cap {
+        cap.signal(libc::SIGINT);
+        cap.wait(Duration::from_secs(10));
+        let bytes = std::fs::read(&secured_pcap).unwrap();
+        assert!(
+            bytes.len() > 1_000_000,
+            "the secured capture holds only {} bytes",
+            bytes.len()
+        );
+        for name in agree_msgs::JOINT_NAMES {
+            assert!(
+                !contains(&bytes, name),
+                "{name} in plaintext on the wire of the secured session"
+            );
+        }
+    }
+}
