@@ -211,7 +211,8 @@ impl Device {
         self.setpoint.as_ref()
     }
 
-    fn note(&mut self, fault: u32, message: String) {
+    /// Set the status message (and record `fault`); the status is republished on change.
+    pub fn note(&mut self, fault: u32, message: String) {
         self.fault_history |= fault;
         if self.message != message {
             self.message = message;

@@ -153,6 +153,11 @@ impl Simulation {
             exercise: exercise.into(),
             repetitions: reps,
         });
+        // In the status too, so a requester sees its request arrived.
+        self.device.note(
+            0,
+            format!("virtual therapist demonstrating {exercise} x{reps}"),
+        );
         self.demo = Some((d, self.time, None));
         self.demo_in_transparent = false;
         Ok(&self.demo.as_ref().expect("just set").0)

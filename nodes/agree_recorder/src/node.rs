@@ -11,7 +11,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
 use agree_runtime::topics::{
-    contract, DEMONSTRATIONS, JOINT_STATES, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
+    contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::{on_each, NodeConfig, QosSpec, RosNode, Shutdown};
 use futures::StreamExt;
@@ -480,8 +480,8 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate),
-/// each confirmed: the mode by the device's status, the demonstration by the arm moving. A
+/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate).
+/// Secured, each is confirmed by the device's status (its mode, then its message): a
 /// request is sent again (every 500 ms, for at most 20 s) until confirmed, because a one-shot
 /// sample can be lost: in a secured domain, those sent while a new match's keys are still
 /// being exchanged are (about the first second).
@@ -492,7 +492,6 @@ async fn start_session(
     request: &Publisher<DemonstrationRequest>,
 ) -> anyhow::Result<()> {
     let status = node.subscription(STATUS)?;
-    let joints = node.subscription(JOINT_STATES)?;
     let mode_topic = format!("/{}", MODE.name);
     let deadline = Instant::now() + Duration::from_secs(10);
     while node
@@ -508,6 +507,28 @@ async fn start_session(
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
     }
+    if !node.secured() {
+        // Unsecured, a request to a matched reader is delivered: one of each, as always.
+        let _ = mode.publish(ModeCommand {
+            mode: ModeCommand::MODE_TRANSPARENT,
+            requested_by: "agree_recorder".into(),
+            ..Default::default()
+        });
+        tracing::info!(
+            "teaching session: device in transparent mode, waiting for {} repetitions of {}",
+            p.session.repetitions,
+            p.session.exercise
+        );
+        if p.session.ask_simulator {
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            let _ = request.publish(DemonstrationRequest {
+                exercise: p.session.exercise.clone(),
+                repetitions: p.session.repetitions,
+                ..Default::default()
+            });
+        }
+        return Ok(());
+    }
     let transparent = || {
         let _ = mode.publish(ModeCommand {
             mode: ModeCommand::MODE_TRANSPARENT,
@@ -516,6 +537,8 @@ async fn start_session(
         });
     };
     let mut statuses = Box::pin(status.async_stream());
+    // The device's latched status first: then its answer to the request cannot be missed.
+    let _ = tokio::time::timeout(Duration::from_secs(5), statuses.next()).await;
     let sent = until_confirmed("transparent mode", transparent, &mut statuses, |st| {
         st.mode == ExoStatus::MODE_TRANSPARENT
     })
@@ -533,10 +556,11 @@ async fn start_session(
                 ..Default::default()
             });
         };
+        // Let the arm settle in transparent mode before the therapist takes it.
+        tokio::time::sleep(Duration::from_millis(300)).await;
         // The simulator refuses a second request while its therapist demonstrates.
-        let mut states = Box::pin(joints.async_stream());
-        let sent = until_confirmed("the therapist's demonstration", ask, &mut states, |js| {
-            js.velocity.iter().any(|v| v.abs() > 0.05)
+        let sent = until_confirmed("the therapist's demonstration", ask, &mut statuses, |st| {
+            st.message.starts_with("virtual therapist demonstrating")
         })
         .await;
         tracing::info!("the simulator's therapist is demonstrating ({sent} request(s))");
