@@ -321,6 +321,21 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
     );
     std::fs::write(dir.join("permissions.p7s"), &signed).unwrap();
 
+    // A keystore made for another domain.
+    let mut c = node_command("agree_exo_sim", DOMAIN + 3);
+    secured(&mut c, &ks, "/agree/exo_sim");
+    let out = run(c, Duration::from_secs(30));
+    let want = format!(
+        "governance.p7s: has no domain_rule for domain {}: make the keystore with ROS_DOMAIN_ID={}",
+        DOMAIN + 3,
+        DOMAIN + 3
+    );
+    assert!(
+        !out.status.success() && out.stderr.contains(&want),
+        "{}",
+        out.stderr
+    );
+
     // A missing file.
     std::fs::remove_file(dir.join("key.pem")).unwrap();
     with_file("key.pem", "missing", &refusal("missing key"));

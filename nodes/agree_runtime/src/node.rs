@@ -81,10 +81,11 @@ impl<P: NodeParams> NodeConfig<P> {
         let params: P = set.resolve()?;
         params.validate()?;
         let mut dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
+        let domain = dds.domain_id;
         dds.security = security::resolve(
             |k| std::env::var(k).ok(),
             args.enclave.as_deref(),
-            security::check_enclave_now,
+            |dir| security::check_enclave_now(dir, domain),
         )?;
         Ok(NodeConfig {
             args,

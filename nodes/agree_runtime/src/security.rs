@@ -103,9 +103,9 @@ pub fn resolve(
     }
 }
 
-/// The check this build can do: the full enclave check with DDS-Security compiled in, and a
-/// refusal without it (so `Enforce` never runs a node unsecured by accident).
-pub fn check_enclave_now(dir: &Path) -> Result<(), String> {
+/// The check this build can do: the full enclave check (for `domain`) with DDS-Security
+/// compiled in, and a refusal without it (so `Enforce` never runs a node unsecured by accident).
+pub fn check_enclave_now(dir: &Path, domain: u16) -> Result<(), String> {
     #[cfg(feature = "security")]
     {
         let now = std::time::SystemTime::now()
@@ -113,12 +113,12 @@ pub fn check_enclave_now(dir: &Path) -> Result<(), String> {
             .map(|d| d.as_secs() as i64)
             .unwrap_or(0);
         agree_security::check_enclave(dir, now)
-            .map(|_| ())
+            .and_then(|_| agree_security::check_domain(dir, domain))
             .map_err(|e| e.to_string())
     }
     #[cfg(not(feature = "security"))]
     {
-        let _ = dir;
+        let _ = (dir, domain);
         Err("this build has no DDS-Security (build with `--features security`)".to_string())
     }
 }
@@ -241,7 +241,7 @@ mod tests {
     #[cfg(not(feature = "security"))]
     #[test]
     fn a_build_without_security_cannot_be_enforced() {
-        assert!(check_enclave_now(Path::new("/"))
+        assert!(check_enclave_now(Path::new("/"), 0)
             .unwrap_err()
             .contains("--features security"));
     }

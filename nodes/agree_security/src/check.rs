@@ -185,3 +185,53 @@ pub fn check_enclave(dir: &Path, now: i64) -> Result<Identity, EnclaveError> {
         .map_err(|e| bad(&p7s, format!("the grant for {want}: {}", e.problem)))?;
     Ok(Identity { subject, period })
 }
+
+/// Whether `domain` is one of a document's `<domains>` (`<id>` or `<id_range>`).
+fn covers(domains: roxmltree::Node, domain: u16) -> bool {
+    let num = |n: Option<roxmltree::Node>| {
+        n.and_then(|n| n.text())
+            .and_then(|t| t.trim().parse::<u16>().ok())
+    };
+    domains.children().any(|d| match d.tag_name().name() {
+        "id" => num(Some(d)) == Some(domain),
+        "id_range" => {
+            let min = num(d.children().find(|c| c.has_tag_name("min"))).unwrap_or(0);
+            let max = num(d.children().find(|c| c.has_tag_name("max"))).unwrap_or(u16::MAX);
+            (min..=max).contains(&domain)
+        }
+        _ => false,
+    })
+}
+
+/// Check that the enclave's governance and permissions (checked by [`check_enclave`] first)
+/// are made for `domain`: a keystore made for domain 0 refuses domain 7 with a rule no one
+/// reads otherwise ("Domain rule not found").
+pub fn check_domain(dir: &Path, domain: u16) -> Result<(), EnclaveError> {
+    let ca_path = dir.join("permissions_ca.cert.pem");
+    let ca = read_cert(&ca_path).map_err(|e| bad(&ca_path, e.to_string()))?;
+    for (file, rule) in [
+        ("governance.p7s", "domain_rule"),
+        ("permissions.p7s", "allow_rule"),
+    ] {
+        let p = dir.join(file);
+        let bytes = std::fs::read(&p).map_err(|e| bad(&p, e.to_string()))?;
+        let content = pki::verify_smime(&ca, &bytes)
+            .ok()
+            .and_then(|c| String::from_utf8(c).ok())
+            .ok_or_else(|| bad(&p, "signature does not verify against the permissions CA"))?;
+        let doc = roxmltree::Document::parse(&content)
+            .map_err(|e| bad(&p, format!("signed content is not XML: {e}")))?;
+        let ok = doc
+            .descendants()
+            .filter(|n| n.has_tag_name(rule))
+            .filter_map(|r| r.children().find(|c| c.has_tag_name("domains")))
+            .any(|d| covers(d, domain));
+        if !ok {
+            return Err(bad(
+                &p,
+                format!("has no {rule} for domain {domain}: make the keystore with ROS_DOMAIN_ID={domain}"),
+            ));
+        }
+    }
+    Ok(())
+}

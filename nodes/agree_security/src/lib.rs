@@ -8,7 +8,7 @@ pub mod keystore;
 pub mod pki;
 pub mod policy;
 
-pub use check::{check_enclave, EnclaveError, Identity, ENCLAVE_FILES};
+pub use check::{check_domain, check_enclave, EnclaveError, Identity, ENCLAVE_FILES};
 pub use documents::{Governance, Protection};
 pub use keystore::{generate_artifacts, Keystore, KeystoreError};
 pub use pki::Period;

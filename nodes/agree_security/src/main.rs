@@ -124,6 +124,7 @@ fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Check { keystore, name } => {
             let dir = Keystore::open(&keystore)?.enclave_dir(&name)?;
             let id = check_enclave(&dir, now())?;
+            agree_security::check_domain(&dir, domain_id()?)?;
             println!(
                 "{name}: CN={} valid until {} UTC, signed documents verify",
                 id.subject,

@@ -84,6 +84,14 @@ fn the_layout_is_the_one_ros2_security_writes() {
     let xml = std::fs::read_to_string(dir.join("permissions.xml")).unwrap();
     assert!(xml.contains("<topic>rt/*</topic>"), "{xml}");
     assert_eq!(check_enclave(&dir, NOW).unwrap().subject, "/agree/player");
+    agree_security::check_domain(&dir, 0).unwrap();
+    let e = agree_security::check_domain(&dir, 77).unwrap_err();
+    assert!(e.file.ends_with("governance.p7s"), "{e}");
+    assert!(
+        e.problem
+            .contains("no domain_rule for domain 77: make the keystore with ROS_DOMAIN_ID=77"),
+        "{e}"
+    );
     assert_eq!(ks.enclaves().unwrap(), ["/agree/player"]);
     assert!(Keystore::create(root, &Governance::sros2_default(0), NOW).is_err());
 }
