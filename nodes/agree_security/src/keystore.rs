@@ -86,6 +86,27 @@ fn link(target: &Path, dst: &Path) -> Result<(), KeystoreError> {
     std::os::unix::fs::symlink(target, dst).map_err(io(dst))
 }
 
+/// A new key and a certificate `CN=<common_name>` for it, written to `cert_path`/`key_path`.
+fn new_identity(
+    common_name: &str,
+    issuer: Issuer,
+    period: Period,
+    cert_path: &Path,
+    key_path: &Path,
+) -> Result<(), KeystoreError> {
+    let key = pki::generate_key().map_err(crypto(key_path, "cannot make a key"))?;
+    let cert = pki::certificate(common_name, &key, issuer, period)
+        .map_err(crypto(cert_path, "cannot make the certificate"))?;
+    let key_pem = key
+        .private_key_to_pem_pkcs8()
+        .map_err(crypto(key_path, "cannot encode"))?;
+    write_private(key_path, &key_pem)?;
+    write(
+        cert_path,
+        &cert.to_pem().map_err(crypto(cert_path, "cannot encode"))?,
+    )
+}
+
 pub fn read_cert(path: &Path) -> Result<X509, KeystoreError> {
     let pem = std::fs::read(path).map_err(io(path))?;
     X509::from_pem(&pem).map_err(crypto(path, "not a PEM certificate"))
@@ -208,22 +229,12 @@ impl Keystore {
             std::fs::create_dir_all(&d).map_err(io(&d))?;
         }
         let (cert_path, key_path) = (ks.public("ca.cert.pem"), ks.private("ca.key.pem"));
-        let key = pki::generate_key().map_err(crypto(&key_path, "cannot make a key"))?;
-        let cert = pki::certificate(
+        new_identity(
             CA_COMMON_NAME,
-            &key,
             Issuer::SelfSigned,
             Period::sros2_from(now),
-        )
-        .map_err(crypto(&cert_path, "cannot make the CA certificate"))?;
-        write_private(
-            &key_path,
-            &key.private_key_to_pem_pkcs8()
-                .map_err(crypto(&key_path, "cannot encode"))?,
-        )?;
-        write(
             &cert_path,
-            &cert.to_pem().map_err(crypto(&cert_path, "cannot encode"))?,
+            &key_path,
         )?;
         for role in ["identity_ca", "permissions_ca"] {
             link(
@@ -280,26 +291,11 @@ impl Keystore {
         if !cert_path.is_file() || !key_path.is_file() {
             let ca_cert = read_cert(&self.public("identity_ca.cert.pem"))?;
             let ca_key = read_key(&self.private("identity_ca.key.pem"))?;
-            let key = pki::generate_key().map_err(crypto(&key_path, "cannot make a key"))?;
-            let cert = pki::certificate(
-                name,
-                &key,
-                Issuer::Ca {
-                    cert: &ca_cert,
-                    key: &ca_key,
-                },
-                period,
-            )
-            .map_err(crypto(&cert_path, "cannot make the certificate"))?;
-            write_private(
-                &key_path,
-                &key.private_key_to_pem_pkcs8()
-                    .map_err(crypto(&key_path, "cannot encode"))?,
-            )?;
-            write(
-                &cert_path,
-                &cert.to_pem().map_err(crypto(&cert_path, "cannot encode"))?,
-            )?;
+            let issuer = Issuer::Ca {
+                cert: &ca_cert,
+                key: &ca_key,
+            };
+            new_identity(name, issuer, period, &cert_path, &key_path)?;
         }
         self.write_permissions(&wildcard_enclave(name), &dir)?;
         Ok(dir)
