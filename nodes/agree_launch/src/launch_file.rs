@@ -19,6 +19,8 @@
 //! - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 //! ```
 //! `set_env` sets a variable for the nodes after it, as launch's `SetEnvironmentVariable`.
+//! A node with `if: "$(var x)"` runs only when it is true, with `unless:` only when it is false
+//! (`true`/`false`/`1`/`0`, any case, as launch's `IfCondition` and `UnlessCondition`).
 //! Substitutions: `$(var NAME)`, `$(env NAME)`, `$(env NAME DEFAULT)`, `$(dirname)`,
 //! `$(anon NAME)` (a name unique to this launch, the same for every use of NAME: here
 //! `NAME_<UTC date-time>_<pid>`, so output directories sort by time).
@@ -172,6 +174,26 @@ impl Ctx<'_> {
         }
     }
 
+    /// Whether an entry runs, from its `if:` and `unless:` (both may be given).
+    fn condition(&self, m: &Mapping, what: &str) -> Result<bool, LaunchError> {
+        let mut runs = true;
+        for (key, runs_when) in [("if", true), ("unless", false)] {
+            if let Some(v) = self.string(m, key, what)? {
+                let value = match v.trim().to_ascii_lowercase().as_str() {
+                    "true" | "1" => true,
+                    "false" | "0" => false,
+                    _ => {
+                        return Err(
+                            self.err(format!("{what}: `{key}: {v}` must be true, false, 1 or 0"))
+                        )
+                    }
+                };
+                runs &= value == runs_when;
+            }
+        }
+        Ok(runs)
+    }
+
     fn bool(&self, m: &Mapping, key: &str, what: &str) -> Result<bool, LaunchError> {
         match self.string(m, key, what)?.as_deref() {
             None | Some("false") | Some("False") => Ok(false),
@@ -281,9 +303,12 @@ pub fn parse(
                 env_set.push((name, value));
             }
             "node" => {
+                // Parsed even when it does not run, so an error shows whichever way it is launched.
                 let mut node = parse_node(&ctx, body)?;
                 node.env = env_set.clone();
-                nodes.push(node);
+                if ctx.condition(body, &format!("node `{}`", node.exec))? {
+                    nodes.push(node);
+                }
             }
             other => {
                 return Err(ctx.err(format!(
@@ -323,6 +348,8 @@ fn parse_node(ctx: &Ctx, body: &Mapping) -> Result<NodeSpec, LaunchError> {
             "respawn_delay",
             "on_exit",
             "output",
+            "if",
+            "unless",
         ],
         "node",
     )?;
@@ -504,6 +531,40 @@ launch:
         assert_eq!(a[0], format!("sessions/{}", a[1]));
         assert!(a[1].starts_with("run_2") && a[1].ends_with(&format!("_{}", std::process::id())));
         assert_eq!(a[2], a[1].replacen("run", "other", 1));
+    }
+
+    #[test]
+    fn if_and_unless_choose_the_nodes_that_run() {
+        let text = r#"
+launch:
+- arg: {name: device, default: "true"}
+- arg: {name: clinic, default: "true"}
+- node: {exec: sim, if: "$(var device)"}
+- node: {exec: recorder, if: "$(var clinic)"}
+- node: {exec: spare, unless: "$(var device)"}
+- node: {exec: both, if: "$(var device)", unless: "$(var clinic)"}
+"#;
+        let run = |over: &[(&str, &str)]| {
+            let o = over
+                .iter()
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+                .collect();
+            parse(text, Path::new("h.yaml"), &o, &|_| None).map(|d| {
+                d.nodes
+                    .into_iter()
+                    .map(|n| n.exec)
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            })
+        };
+        assert_eq!(run(&[]).unwrap(), "sim recorder");
+        assert_eq!(run(&[("clinic", "False")]).unwrap(), "sim both");
+        assert_eq!(run(&[("device", "0")]).unwrap(), "recorder spare");
+        let e = run(&[("device", "yes")]).unwrap_err().to_string();
+        assert!(
+            e.contains("node `sim`: `if: yes` must be true, false, 1 or 0"),
+            "{e}"
+        );
     }
 
     #[test]

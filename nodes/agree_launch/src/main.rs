@@ -86,6 +86,12 @@ fn run() -> anyhow::Result<i32> {
         return Ok(0);
     }
     drop(out);
+    if desc.nodes.is_empty() {
+        anyhow::bail!(
+            "{}: no node to start: the `if:`/`unless:` of every node is false",
+            path.display()
+        );
+    }
     let rt = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(1)
         .enable_all()
