@@ -122,7 +122,10 @@ fn run(cli: Cli) -> anyhow::Result<()> {
             }
         }
         Command::Check { keystore, name } => {
-            let dir = Keystore::open(&keystore)?.enclave_dir(&name)?;
+            // As a node finds it: a device host's keystore may hold its enclaves and no CA.
+            let dir = keystore
+                .join("enclaves")
+                .join(agree_security::keystore::enclave_relative_dir(&name)?);
             let id = check_enclave(&dir, now())?;
             agree_security::check_domain(&dir, domain_id()?)?;
             println!(
