@@ -10,6 +10,9 @@
 # Everything lands in `output`: bag/, learner/, scheduler/ (the patient's state), report/.
 # Secured (SROS2): `secure:=true keystore:=DIR` runs every node in its enclave of DIR (made by
 # `agree_security generate_artifacts -k DIR -p config/therapy_session.policy.xml`), Enforce.
+# Across two hosts: the device host runs the simulator and the player (`clinic:=false`), the
+# clinic host the rest (`device:=false`); both with ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET. The
+# session ends the clinic's launch; the device's runs until it is stopped (Ctrl-C).
 # The same file runs under `ros2 launch` once the executables are on its path.
 launch:
 - arg: {name: output, default: "sessions/$(anon therapy)", description: "directory of this session's bag, learner output, patient state and report"}
@@ -21,6 +24,9 @@ launch:
 - arg: {name: secure, default: "$(env ROS_SECURITY_ENABLE false)", description: "true: every node joins DDS-Security (SROS2) with its enclave"}
 - arg: {name: keystore, default: "$(env ROS_SECURITY_KEYSTORE keystore)", description: "the SROS2 keystore of a secured session"}
 - arg: {name: strategy, default: "$(env ROS_SECURITY_STRATEGY Enforce)", description: "Enforce: a node whose enclave files are missing or invalid refuses to start; Permissive: it runs unsecured"}
+- arg: {name: device, default: "true", description: "start the device's nodes here: the simulator and the impedance player"}
+- arg: {name: clinic, default: "true", description: "start the clinic's nodes here: recorder, learner, scheduler and session"}
+- arg: {name: realtime, default: "false", description: "true: the simulator's control loop and the player's setpoint loop on SCHED_FIFO with memory locked (where allowed; else a warning), as on a device host"}
 - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 - set_env: {name: ROS_SECURITY_KEYSTORE, value: "$(var keystore)"}
 - set_env: {name: ROS_SECURITY_STRATEGY, value: "$(var strategy)"}
@@ -28,14 +34,17 @@ launch:
 - node:
     pkg: agree_exo_sim
     exec: agree_exo_sim
+    if: "$(var device)"
     name: agree_exo_sim
     param:
     - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {name: realtime, value: "$(var realtime)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/exo_sim"
 
 - node:
     pkg: agree_recorder
     exec: agree_recorder
+    if: "$(var clinic)"
     name: agree_recorder
     param:
     - {name: output, value: "$(var output)/bag"}
@@ -54,6 +63,7 @@ launch:
 - node:
     pkg: agree_hmm_learner
     exec: agree_hmm_learner
+    if: "$(var clinic)"
     name: agree_hmm_learner
     param:
     - {name: output_dir, value: "$(var output)/learner"}
@@ -63,6 +73,7 @@ launch:
 - node:
     pkg: agree_rl_scheduler
     exec: agree_rl_scheduler
+    if: "$(var clinic)"
     name: agree_rl_scheduler
     param:
     - {name: profile_file, value: "$(var profile)"}
@@ -73,9 +84,11 @@ launch:
 - node:
     pkg: agree_impedance_player
     exec: agree_impedance_player
+    if: "$(var device)"
     name: agree_impedance_player
     param:
     - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {name: realtime, value: "$(var realtime)"}
     # Scheduled exercises start when the session approves them.
     remap:
     - {from: /agree/planned_trajectory, to: /agree/session/approved_trajectory}
@@ -84,6 +97,7 @@ launch:
 - node:
     pkg: agree_session
     exec: agree_session
+    if: "$(var clinic)"
     name: therapy_session
     param:
     - {name: report_dir, value: "$(var output)/report"}
