@@ -1,6 +1,7 @@
 //! SROS2 over DDS: nodes in their enclaves of a keystore made by `agree_security`, the device
 //! ignoring participants without an identity or without the permission, and Enforce refusing a
-//! bad enclave with the file's name. Built only with `--features security` (scripts/test).
+//! bad enclave with the file's name. The secured therapy session is in `two_hosts.rs`.
+//! Built only with `--features security` (scripts/test).
 
 #![cfg(feature = "security")]
 
@@ -10,12 +11,11 @@ use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::security::{Enclave, Security, Strategy};
 use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_security::{generate_artifacts, Governance, Keystore, Period};
-use agree_system_tests::{node_command, project_root, run, Proc};
+use agree_security::{Keystore, Period};
+use agree_system_tests::{node_command, run, secured, session_keystore, Proc};
 use futures::StreamExt;
 use ros2_client::Subscription;
 use std::path::{Path, PathBuf};
-use std::process::Command;
 use std::time::Duration;
 
 const INFO: NodeInfo = NodeInfo {
@@ -28,28 +28,6 @@ fn now() -> i64 {
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()
         .as_secs() as i64
-}
-
-/// A keystore for `domain` with the therapy session's policy.
-fn keystore(dir: &Path, domain: u16) -> PathBuf {
-    let root = dir.join("keystore");
-    let policy = project_root().join("config/therapy_session.policy.xml");
-    generate_artifacts(
-        &root,
-        &policy,
-        &[],
-        &Governance::sros2_default(domain),
-        now(),
-    )
-    .unwrap();
-    root
-}
-
-fn secured(cmd: &mut Command, keystore: &Path, enclave: &str) {
-    cmd.env("ROS_SECURITY_ENABLE", "true")
-        .env("ROS_SECURITY_STRATEGY", "Enforce")
-        .env("ROS_SECURITY_KEYSTORE", keystore)
-        .args(["--ros-args", "--enclave", enclave]);
 }
 
 /// A node of this test process, secured in `enclave` of `keystore` or (None) not at all.
@@ -123,7 +101,7 @@ fn command_to(q: &[f64]) -> ImpedanceCommand {
 async fn the_secured_device_obeys_only_its_permitted_peers() {
     const DOMAIN: u16 = 141;
     let tmp = tempfile::tempdir().unwrap();
-    let ks = keystore(tmp.path(), DOMAIN);
+    let ks = session_keystore(tmp.path(), DOMAIN);
     let mut sim = node_command("agree_exo_sim", DOMAIN);
     secured(&mut sim, &ks, "/agree/exo_sim");
     let sim = Proc::spawn_watched("agree_exo_sim", sim);
@@ -261,7 +239,7 @@ async fn repeat_until(
 fn enforce_refuses_a_bad_enclave_naming_the_file() {
     const DOMAIN: u16 = 142;
     let tmp = tempfile::tempdir().unwrap();
-    let ks = keystore(tmp.path(), DOMAIN);
+    let ks = session_keystore(tmp.path(), DOMAIN);
     let store = Keystore::open(&ks).unwrap();
     let dir = store.enclave_dir("/agree/exo_sim").unwrap();
     let refusal = |what: &str| -> String {
@@ -363,97 +341,4 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
         out.stderr
     );
     assert!(out.stderr.contains("unsecured)"), "{}", out.stderr);
-}
-
-/// Capture loopback UDP into `pcap` while the returned process lives (None: no tcpdump).
-fn capture(pcap: &Path) -> Option<Proc> {
-    if Command::new("tcpdump").arg("--version").output().is_err() {
-        agree_system_tests::skip("wire capture", "tcpdump is not installed");
-        return None;
-    }
-    let mut c = Command::new("tcpdump");
-    c.args(["-i", "lo", "-U", "-w"]).arg(pcap).arg("udp");
-    let p = Proc::spawn_watched("tcpdump", c);
-    p.wait_for_line(&["listening on lo"], 1, Duration::from_secs(10))
-        .expect("tcpdump listens");
-    Some(p)
-}
-
-fn contains(haystack: &[u8], needle: &str) -> bool {
-    haystack
-        .windows(needle.len())
-        .any(|w| w == needle.as_bytes())
-}
-
-/// The therapy session, secured and enforced, every node in its enclave of a keystore made from
-/// the repository's policy; on the wire no joint name can be read, where an unsecured stream
-/// shows them.
-#[test]
-fn a_secured_therapy_session_completes_and_hides_its_data() {
-    const DOMAIN: u16 = 143;
-    let tmp = tempfile::tempdir().unwrap();
-    let ks = keystore(tmp.path(), DOMAIN);
-
-    // An unsecured stream first, on its own domain: its joint names are on the wire.
-    let plain = tmp.path().join("plain.pcap");
-    if let Some(cap) = capture(&plain) {
-        let hz = agree_system_tests::spawn_hz(DOMAIN + 1, "/joint_states", 200, 30);
-        let _exo = agree_system_tests::spawn_exo_for_cycles(DOMAIN + 1, 400, &[]);
-        hz.wait(Duration::from_secs(40)).expect_success();
-        cap.signal(libc::SIGINT);
-        cap.wait(Duration::from_secs(10));
-        let bytes = std::fs::read(&plain).unwrap();
-        assert!(
-            contains(&bytes, "shoulder_abduction"),
-            "the unsecured capture shows no joint name"
-        );
-    }
-
-    let out = tmp.path().join("session");
-    let secured_pcap = tmp.path().join("secured.pcap");
-    let cap = capture(&secured_pcap);
-    let mut c = node_command("agree_launch", DOMAIN);
-    c.current_dir(project_root()).args([
-        format!("output:={}", out.display()),
-        "scheduled_exercises:=1".into(),
-        "secure:=true".into(),
-        format!("keystore:={}", ks.display()),
-    ]);
-    let run = Proc::spawn_watched("agree_launch", c).wait(Duration::from_secs(240));
-    run.expect_success();
-    for enclave in [
-        "exo_sim",
-        "recorder",
-        "hmm_learner",
-        "rl_scheduler",
-        "impedance_player",
-        "session",
-    ] {
-        let said = format!("{}{}", run.stdout, run.stderr);
-        assert!(
-            said.contains(&format!("secured, enclave /agree/{enclave})")),
-            "/agree/{enclave} did not run secured:\n{said}"
-        );
-    }
-    assert!(
-        run.stdout.contains("therapy session completed"),
-        "{}",
-        run.stdout
-    );
-    if let Some(cap) = cap {
-        cap.signal(libc::SIGINT);
-        cap.wait(Duration::from_secs(10));
-        let bytes = std::fs::read(&secured_pcap).unwrap();
-        assert!(
-            bytes.len() > 1_000_000,
-            "the secured capture holds only {} bytes",
-            bytes.len()
-        );
-        for name in agree_msgs::JOINT_NAMES {
-            assert!(
-                !contains(&bytes, name),
-                "{name} in plaintext on the wire of the secured session"
-            );
-        }
-    }
 }

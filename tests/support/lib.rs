@@ -4,6 +4,8 @@
 //! Run these tests through `scripts/netns-run` (the README's test command does) so DDS traffic
 //! cannot leave the machine; outside it they still only use loopback (the suite's default).
 
+pub mod hosts;
+
 use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
@@ -316,6 +318,35 @@ pub fn python_with(module: &str) -> Result<PathBuf, String> {
 pub fn skip(test: &str, reason: &str) {
     eprintln!("SKIPPED {test}: {reason}");
     println!("SKIPPED {test}: {reason}");
+}
+
+/// Run `cmd` secured under `Enforce`, in `enclave` of `keystore` (SROS2's variables).
+pub fn secured(cmd: &mut Command, keystore: &Path, enclave: &str) {
+    cmd.env("ROS_SECURITY_ENABLE", "true")
+        .env("ROS_SECURITY_STRATEGY", "Enforce")
+        .env("ROS_SECURITY_KEYSTORE", keystore)
+        .args(["--ros-args", "--enclave", enclave]);
+}
+
+/// A keystore in `dir` for `domain`, with an enclave for each of the therapy session's policy
+/// (config/therapy_session.policy.xml), as `agree_security generate_artifacts` makes it.
+#[cfg(feature = "security")]
+pub fn session_keystore(dir: &Path, domain: u16) -> PathBuf {
+    let root = dir.join("keystore");
+    let policy = project_root().join("config/therapy_session.policy.xml");
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .expect("after 1970")
+        .as_secs() as i64;
+    agree_security::generate_artifacts(
+        &root,
+        &policy,
+        &[],
+        &agree_security::Governance::sros2_default(domain),
+        now,
+    )
+    .expect("the session's keystore");
+    root
 }
 
 /// `agree_topic hz TOPIC` on `domain`: counts `count` samples (or gives up after `timeout_s`) and

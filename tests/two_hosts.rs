@@ -1,0 +1,283 @@
+//! The therapy session across two hosts, as a clinic would run it: the simulator (the device)
+//! and the impedance player on a device host, the recorder, learner, scheduler and session on a
+//! clinic host, discovery with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`. The hosts are network
+//! namespaces joined by a veth pair (`support::hosts`), so everything between them crosses it.
+//!
+//! Unsecured, and secured under Enforce with every node in its enclave; in each, the 1 kHz
+//! `/joint_states` stream is measured on the clinic host while the session runs (loss, latency,
+//! rate), and a capture of every interface of both hosts shows the joint names in plaintext only
+//! when unsecured. The sessions run one after the other: two at once would share two cores.
+
+use agree_system_tests::hosts::{Host, TwoHosts};
+use agree_system_tests::{node_command, project_root, skip, Proc, ProcOutput};
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Duration;
+
+static ONE_SESSION_AT_A_TIME: Mutex<()> = Mutex::new(());
+
+/// The suite's nodes of one host, started by the therapy session's launch file, at `nice`.
+fn launch(host: &Host, domain: u16, args: &[String], keystore: Option<&Path>, nice: i32) -> Proc {
+    let mut c = node_command("agree_launch", domain);
+    // SAFETY: setpriority(2) in the forked child before exec; the nodes inherit it.
+    unsafe {
+        c.pre_exec(move || {
+            if libc::setpriority(libc::PRIO_PROCESS, 0, nice) != 0 {
+                return Err(std::io::Error::last_os_error());
+            }
+            Ok(())
+        });
+    }
+    c.current_dir(project_root())
+        .env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET")
+        .args(args);
+    if let Some(ks) = keystore {
+        c.args([
+            "secure:=true".to_string(),
+            format!("keystore:={}", ks.display()),
+        ]);
+    }
+    host.enter(&mut c);
+    Proc::spawn_watched(&format!("agree_launch ({} host)", host.name), c)
+}
+
+/// tcpdump on every interface of `host` (loopback and the veth) into `pcap`.
+fn capture(host: &Host, pcap: &Path) -> Option<Proc> {
+    if Command::new("tcpdump").arg("--version").output().is_err() {
+        skip("wire capture", "tcpdump is not installed");
+        return None;
+    }
+    // Niced and buffered: it must not take the cycles the 1 kHz loops need.
+    let mut c = Command::new("nice");
+    c.args(["-n", "19", "tcpdump", "-i", "any", "-w"])
+        .arg(pcap)
+        .arg("udp");
+    host.enter(&mut c);
+    let p = Proc::spawn_watched("tcpdump", c);
+    p.wait_for_line(&["listening on any"], 1, Duration::from_secs(10))
+        .expect("tcpdump listens");
+    Some(p)
+}
+
+fn captured(cap: Option<Proc>, pcap: &Path) -> Option<Vec<u8>> {
+    let cap = cap?;
+    cap.signal(libc::SIGINT);
+    cap.wait(Duration::from_secs(10));
+    Some(std::fs::read(pcap).expect("the capture"))
+}
+
+fn shows(haystack: &[u8], needle: &str) -> bool {
+    haystack
+        .windows(needle.len())
+        .any(|w| w == needle.as_bytes())
+}
+
+/// What one session across the hosts left behind.
+struct Crossed {
+    clinic: ProcOutput,
+    device: ProcOutput,
+    /// `agree_topic hz` of /joint_states on the clinic host, as JSON.
+    stream: serde_json::Value,
+    /// Bytes the clinic's veth received and sent.
+    clinic_link: (u64, u64),
+    /// The captures of the device host and the clinic host (None: no tcpdump).
+    wire: Option<(Vec<u8>, Vec<u8>)>,
+}
+
+fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
+    let _one = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    let hosts = match TwoHosts::new(domain) {
+        Ok(h) => h,
+        Err(why) => {
+            skip("the session across two hosts", &why);
+            return None;
+        }
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let pcaps: [PathBuf; 2] = [
+        tmp.path().join("device.pcap"),
+        tmp.path().join("clinic.pcap"),
+    ];
+    let caps = [
+        capture(&hosts.device, &pcaps[0]),
+        capture(&hosts.clinic, &pcaps[1]),
+    ];
+    let out = tmp.path().join("session");
+
+    // Two real hosts do not share their CPUs; these share two cores. As on a device host the
+    // control loops run on SCHED_FIFO, and the clinic's nodes run niced, so its bursts (the
+    // learner comparing every method as the learned exercise starts) cannot starve the device's
+    // DDS threads either (a 94 ms stall of the player's loop without this).
+    let device = launch(
+        &hosts.device,
+        domain,
+        &["clinic:=false".into(), "realtime:=true".into()],
+        keystore,
+        0,
+    );
+    for node in ["agree_exo_sim", "agree_impedance_player"] {
+        device
+            .wait_for_line(&[node, " up (domain"], 1, Duration::from_secs(60))
+            .unwrap_or_else(|| panic!("{node} is not up:\n{}", device.output_so_far()));
+    }
+    let clinic = launch(
+        &hosts.clinic,
+        domain,
+        &[
+            "device:=false".into(),
+            format!("output:={}", out.display()),
+            "scheduled_exercises:=1".into(),
+        ],
+        keystore,
+        10,
+    );
+    // The stream while the session runs: 5 s of the simulator's 1 kHz, read on the clinic host
+    // during the demonstrations (past the start-up's handshakes).
+    clinic
+        .wait_for_line(&["repetition 1 recorded"], 1, Duration::from_secs(90))
+        .unwrap_or_else(|| panic!("no demonstration recorded:\n{}", clinic.output_so_far()));
+    let mut hz = node_command("agree_topic", domain);
+    hz.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").args([
+        "hz",
+        "/joint_states",
+        "--count",
+        "5000",
+        "--timeout",
+        "60",
+        "--json",
+    ]);
+    if let Some(ks) = keystore {
+        // The recorder's enclave: it may read /joint_states.
+        agree_system_tests::secured(&mut hz, ks, "/agree/recorder");
+    }
+    hosts.clinic.enter(&mut hz);
+    let stream = Proc::spawn("agree_topic", hz).wait(Duration::from_secs(90));
+    stream.expect_success();
+
+    // Longer than the session's own timeout (170 s), so a stuck session reports itself.
+    let clinic = clinic.wait(Duration::from_secs(240));
+    device.signal(libc::SIGINT);
+    let device = device.wait(Duration::from_secs(30));
+    let clinic_link = hosts.clinic.link_bytes();
+    let [dcap, ccap] = caps;
+    let wire = captured(dcap, &pcaps[0]).zip(captured(ccap, &pcaps[1]));
+    Some(Crossed {
+        stream: stream.json(),
+        clinic,
+        device,
+        clinic_link,
+        wire,
+    })
+}
+
+/// The session completed, each node on its host, the stream crossed the veth whole.
+fn check(c: &Crossed, secured: &str) {
+    c.clinic.expect_success();
+    c.device.expect_success();
+    assert!(
+        c.clinic.stdout.contains("therapy session completed in"),
+        "the session did not complete without a fault:\n{}\n-- the device host:\n{}{}",
+        c.clinic.stdout,
+        c.device.stdout,
+        c.device.stderr
+    );
+    let said = |o: &ProcOutput| format!("{}{}", o.stdout, o.stderr);
+    let (device, clinic) = (said(&c.device), said(&c.clinic));
+    for node in ["agree_exo_sim", "impedance_player"] {
+        assert!(
+            device.contains(&format!("{node} up (domain"))
+                && device.contains(&format!("discovery Subnet, system time, {secured}")),
+            "{node} on the device host, {secured}:\n{device}"
+        );
+    }
+    for node in [
+        "agree_recorder",
+        "agree_hmm_learner",
+        "agree_rl_scheduler",
+        "therapy_session",
+    ] {
+        assert!(
+            clinic.contains(&format!("{node} up (domain"))
+                && !device.contains(&format!("[{node}]")),
+            "{node} on the clinic host only:\n{clinic}"
+        );
+    }
+    let s = &c.stream;
+    let realtime = device.matches("thread on SCHED_FIFO").count();
+    eprintln!(
+        "/joint_states across the veth ({secured}): {s}; clinic veth rx {} B, tx {} B; \
+         {realtime} of the device's 2 loops on SCHED_FIFO",
+        c.clinic_link.0, c.clinic_link.1
+    );
+    assert_eq!(s["received"], 5000, "{s}");
+    assert_eq!(s["lost"], 0, "{s}");
+    assert_eq!(s["publishers"], 1, "{s}");
+    let rate = s["rate_hz"].as_f64().unwrap();
+    assert!((rate - 1000.0).abs() <= 20.0, "rate {rate} Hz: {s}");
+    // A minute of 1 kHz joint states alone is several MB; all of it came over the veth.
+    assert!(c.clinic_link.0 > 5_000_000, "rx {:?}", c.clinic_link);
+}
+
+#[test]
+fn the_session_completes_across_two_hosts() {
+    let Some(c) = session_across(150, None) else {
+        return;
+    };
+    check(&c, "unsecured");
+    if let Some((device, clinic)) = &c.wire {
+        assert!(
+            shows(device, "shoulder_abduction") && shows(clinic, "shoulder_abduction"),
+            "an unsecured session shows its joint names on both hosts' wires"
+        );
+    }
+}
+
+/// Secured and enforced: every node in its enclave of a keystore made from the repository's
+/// policy, and no joint name readable on either host's loopback or the veth.
+#[cfg(feature = "security")]
+#[test]
+fn the_secured_session_completes_across_two_hosts_and_hides_its_data() {
+    const DOMAIN: u16 = 152;
+    let tmp = tempfile::tempdir().unwrap();
+    let ks = agree_system_tests::session_keystore(tmp.path(), DOMAIN);
+    let Some(c) = session_across(DOMAIN, Some(&ks)) else {
+        return;
+    };
+    check(&c, "secured, enclave /agree/");
+    let said = format!(
+        "{}{}{}{}",
+        c.device.stdout, c.device.stderr, c.clinic.stdout, c.clinic.stderr
+    );
+    for enclave in [
+        "exo_sim",
+        "recorder",
+        "hmm_learner",
+        "rl_scheduler",
+        "impedance_player",
+        "session",
+    ] {
+        assert!(
+            said.contains(&format!("secured, enclave /agree/{enclave})")),
+            "/agree/{enclave} did not run secured:\n{said}"
+        );
+    }
+    if let Some((device, clinic)) = &c.wire {
+        for (host, bytes) in [("device", device), ("clinic", clinic)] {
+            assert!(
+                bytes.len() > 1_000_000,
+                "the {host} capture holds only {} bytes",
+                bytes.len()
+            );
+            for name in agree_msgs::JOINT_NAMES {
+                assert!(
+                    !shows(bytes, name),
+                    "{name} in plaintext on the {host} host's wire"
+                );
+            }
+        }
+    }
+}
