@@ -265,6 +265,16 @@ fn the_secured_session_completes_across_two_hosts_and_hides_its_data() {
             "/agree/{enclave} did not run secured:\n{said}"
         );
     }
+    // A participant joining must not stall anyone's sends (rustdds patch 7).
+    let stalled = said.matches("Encoding failed").count();
+    assert_eq!(
+        stalled,
+        0,
+        "{stalled} sends failed to encode; the first: {}",
+        said.lines()
+            .find(|l| l.contains("Encoding failed"))
+            .unwrap_or_default()
+    );
     if let Some((device, clinic)) = &c.wire {
         for (host, bytes) in [("device", device), ("clinic", clinic)] {
             assert!(
