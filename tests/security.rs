@@ -32,6 +32,12 @@ fn now() -> i64 {
 
 /// A node of this test process, secured in `enclave` of `keystore` or (None) not at all.
 fn peer(domain: u16, name: &str, enclave: Option<(&Path, &str)>) -> RosNode {
+    let enclave = enclave.map(|(ks, e)| (e, Keystore::open(ks).unwrap().enclave_dir(e).unwrap()));
+    peer_in(domain, name, enclave)
+}
+
+/// A node of this test process, secured with the enclave `(name, directory)`.
+fn peer_in(domain: u16, name: &str, enclave: Option<(&str, PathBuf)>) -> RosNode {
     let mut config = NodeConfig::<NoParams>::from_args(
         &INFO,
         ["test_peer", "--ros-args", "-r", &format!("__node:={name}")],
@@ -39,14 +45,41 @@ fn peer(domain: u16, name: &str, enclave: Option<(&Path, &str)>) -> RosNode {
     .unwrap();
     // Not via the environment: the tests of this file run in parallel threads of one process.
     config.dds.domain_id = domain;
-    if let Some((ks, name)) = enclave {
+    if let Some((name, dir)) = enclave {
         config.dds.security = Security::On(Enclave {
             name: name.to_string(),
-            dir: Keystore::open(ks).unwrap().enclave_dir(name).unwrap(),
+            dir,
             strategy: Strategy::Enforce,
         });
     }
     RosNode::new(&config).unwrap()
+}
+
+/// An enclave with a valid identity from `keystore`'s identity CA, whose governance and
+/// permissions (everything allowed) are signed by a permissions CA of its own: locally all of
+/// it verifies, so its writers are created; only a remote that checks them against the real
+/// permissions CA can refuse it.
+fn forged_enclave(tmp: &Path, keystore: &Path, domain: u16) -> PathBuf {
+    const NAME: &str = "/agree/forger";
+    let real = Keystore::open(keystore).unwrap();
+    let identity = real
+        .create_enclave(NAME, Period::sros2_from(now()))
+        .unwrap();
+    let rogue = Keystore::create(
+        &tmp.join("rogue"),
+        &agree_security::Governance::sros2_default(domain),
+        now(),
+    )
+    .unwrap();
+    let forged = rogue
+        .create_enclave(NAME, Period::sros2_from(now()))
+        .unwrap();
+    for f in ["cert.pem", "key.pem", "identity_ca.cert.pem"] {
+        let to = forged.join(f);
+        std::fs::remove_file(&to).unwrap();
+        std::fs::copy(identity.join(f), &to).unwrap();
+    }
+    forged
 }
 
 async fn next<M>(sub: &Subscription<M>, within: Duration) -> Option<M>
@@ -95,8 +128,9 @@ fn command_to(q: &[f64]) -> ImpedanceCommand {
 }
 
 /// The secured device streams to an authenticated, permitted reader; a participant without an
-/// identity hears nothing and moves nothing; the operator's identity may not command the arm,
-/// raises the e-stop (on a topic it also reads) and alone releases it.
+/// identity hears nothing and moves nothing, nor does one with a valid identity and forged
+/// permissions; the operator's identity may not command the arm, raises the e-stop (on a topic
+/// it also reads) and alone releases it.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_secured_device_obeys_only_its_permitted_peers() {
     const DOMAIN: u16 = 141;
@@ -104,6 +138,12 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
     let ks = session_keystore(tmp.path(), DOMAIN);
     let mut sim = node_command("agree_exo_sim", DOMAIN);
     secured(&mut sim, &ks, "/agree/exo_sim");
+    // Secure discovery's decisions on remote participants, to see why one is refused.
+    sim.env(
+        "RUST_LOG",
+        "info,rustdds=warn,rustdds::discovery::secure_discovery=info,ros2_client=warn,\
+         rustdds::dds::pubsub=off,rustdds::network::udp_sender=error",
+    );
     let sim = Proc::spawn_watched("agree_exo_sim", sim);
     assert!(
         sim.wait_for_line(
@@ -181,6 +221,52 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
         moved < 0.02,
         "the arm moved {moved} rad while a stranger commanded it"
     );
+
+    // A valid identity with forged permissions: its own checks pass, the device's do not.
+    let mut forger = peer_in(
+        DOMAIN,
+        "forger",
+        Some(("/agree/forger", forged_enclave(tmp.path(), &ks, DOMAIN))),
+    );
+    let forged_mode = forger
+        .publisher(MODE)
+        .expect("its forged permissions allow it");
+    let forged_command = forger.publisher(IMPEDANCE_COMMAND).unwrap();
+    let forger_joints: Subscription<JointState> = forger.subscription(JOINT_STATES).unwrap();
+    for _ in 0..30 {
+        let _ = forged_mode.publish(ModeCommand {
+            mode: ModeCommand::MODE_IMPEDANCE,
+            requested_by: "forger".into(),
+            ..Default::default()
+        });
+        let _ = forged_command.publish(command_to(&[0.6, 0.3, 0.2, 1.2]));
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        next(&forger_joints, Duration::from_secs(1)).await.is_none(),
+        "a reader with forged permissions got /joint_states"
+    );
+    let log = sim.output_so_far();
+    assert!(
+        !log.contains("forger"),
+        "the device heard the forger:\n{log}"
+    );
+    assert!(!log.contains("mode 2 requested"), "{log}");
+    assert!(
+        log.contains("Could not verify signature on remote permissions document")
+            && log.contains("Rejecting the remote"),
+        "the device did not refuse the forged permissions:\n{log}"
+    );
+    let now_at = next(&joints, Duration::from_secs(5))
+        .await
+        .expect("the stream goes on");
+    let moved = now_at
+        .position
+        .iter()
+        .zip(&first.position)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(moved < 0.02, "the arm moved {moved} rad for the forger");
 
     // The operator raises the e-stop on a topic it also reads: its writer must not match its
     // own reader (vendor/rustdds/AGREE_PATCHES.md, 2), and a std_msgs/Bool must decrypt (4).
