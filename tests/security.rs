@@ -1,5 +1,6 @@
-//! SROS2 over DDS: nodes in their enclaves of a keystore made by `agree_security`, the device
-//! ignoring participants without an identity or without the permission, and Enforce refusing a
+//! SROS2 over DDS: nodes in their enclaves of a keystore made by `agree_security`; the device
+//! ignoring participants without an identity (a RustDDS one, and Cyclone DDS as an independent
+//! implementation), with forged permissions, or without the permission; and Enforce refusing a
 //! bad enclave with the file's name. The secured therapy session is in `two_hosts.rs`.
 //! Built only with `--features security` (scripts/test).
 
@@ -427,4 +428,53 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
         out.stderr
     );
     assert!(out.stderr.contains("unsecured)"), "{}", out.stderr);
+}
+
+/// An independent DDS implementation as the unauthenticated participant: Cyclone DDS (the
+/// `cyclonedds` Python binding) reads `/joint_states` and sends mode requests and impedance
+/// commands. An unsecured device hears it (the control); the secured one sends it nothing and
+/// hears nothing of it.
+#[test]
+fn an_unauthenticated_cyclone_peer_hears_nothing_and_moves_nothing() {
+    let py = match agree_system_tests::python_with("cyclonedds") {
+        Ok(py) => py,
+        Err(reason) => {
+            agree_system_tests::skip("cyclone intruder", &reason);
+            return;
+        }
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    for (domain, secure) in [(146u16, false), (145, true)] {
+        let mut sim = node_command("agree_exo_sim", domain);
+        if secure {
+            let ks = session_keystore(tmp.path(), domain);
+            secured(&mut sim, &ks, "/agree/exo_sim");
+        }
+        let sim = Proc::spawn_watched("agree_exo_sim", sim);
+        sim.wait_for_line(&[" up (domain"], 1, Duration::from_secs(20))
+            .expect("the simulator is up");
+        let mut cyclone = std::process::Command::new(&py);
+        cyclone
+            .arg(agree_system_tests::project_root().join("tests/python/cyclone_peer.py"))
+            .args(["intrude", "--domain", &domain.to_string(), "--seconds", "6"]);
+        let r = run(cyclone, Duration::from_secs(40))
+            .expect_success()
+            .json();
+        let log = sim.output_so_far();
+        if secure {
+            assert_eq!(r["joint_states_received"], 0, "{r}");
+            assert_eq!(r["mode_readers_matched"], 0, "{r}");
+            assert!(
+                !log.contains("cyclone_intruder"),
+                "the secured device heard Cyclone:\n{log}"
+            );
+        } else {
+            assert!(r["joint_states_received"].as_u64().unwrap() > 100, "{r}");
+            assert!(
+                log.contains("requested by cyclone_intruder"),
+                "the unsecured device did not hear Cyclone ({r}):\n{log}"
+            );
+        }
+        eprintln!("Cyclone intruder, device secured: {secure}: {r}");
+    }
 }

@@ -9,6 +9,9 @@ ports as peers. Run it only inside scripts/netns-run (a private network namespac
 
   cyclone_peer.py sub --domain D --count N --timeout S
   cyclone_peer.py pub --domain D --count N --rate HZ --wait-match S
+  cyclone_peer.py intrude --domain D --seconds S
+      (reads rt/joint_states, and asks the device for transparent mode on rt/agree/mode and
+      sends impedance commands on rt/agree/impedance_command at 10 Hz, as `cyclone_intruder`)
 
 Each mode prints exactly one JSON line on stdout.
 """
@@ -23,7 +26,7 @@ from cyclonedds.core import InstanceState, Policy, Qos, ReadCondition, SampleSta
 from cyclonedds.domain import DomainParticipant
 from cyclonedds.idl import IdlStruct
 from cyclonedds.idl.annotations import final
-from cyclonedds.idl.types import float64, int32, sequence, uint32
+from cyclonedds.idl.types import float64, int32, sequence, uint8, uint32
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
@@ -60,6 +63,48 @@ class JointState(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
     effort: sequence[float64]
 
 
+@dataclasses.dataclass
+@final
+class ModeCommand(IdlStruct, typename="agree_msgs::msg::dds_::ModeCommand_"):
+    header: Header
+    mode: uint8
+    requested_by: str
+
+
+@dataclasses.dataclass
+@final
+class ImpedanceCommand(IdlStruct, typename="agree_msgs::msg::dds_::ImpedanceCommand_"):
+    header: Header
+    joint_names: sequence[str]
+    position: sequence[float64]
+    velocity: sequence[float64]
+    stiffness: sequence[float64]
+    damping: sequence[float64]
+    feedforward_torque: sequence[float64]
+
+
+def intrude(dp, qos, seconds: float) -> dict:
+    """What an unauthenticated participant gets from, and sends to, the device."""
+    joints = DataReader(dp, Topic(dp, TOPIC, JointState, qos=qos), qos=qos)
+    mode = DataWriter(dp, Topic(dp, "rt/agree/mode", ModeCommand, qos=qos), qos=qos)
+    command = DataWriter(dp, Topic(dp, "rt/agree/impedance_command", ImpedanceCommand, qos=qos),
+                         qos=qos)
+    received, sent, matched = 0, 0, 0
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        stamp = Header(stamp=Time(sec=int(time.time()), nanosec=0), frame_id="")
+        mode.write(ModeCommand(header=stamp, mode=0, requested_by="cyclone_intruder"))
+        command.write(ImpedanceCommand(header=stamp, joint_names=NAMES,
+                                       position=[0.6, 0.3, 0.2, 1.2], velocity=[0.0] * 4,
+                                       stiffness=[40.0] * 4, damping=[2.0] * 4,
+                                       feedforward_torque=[0.0] * 4))
+        sent += 1
+        matched = max(matched, len(mode.get_matched_subscriptions()))
+        received += sum(1 for m in joints.take(N=1000) if hasattr(m, "header"))
+        time.sleep(0.1)
+    return {"joint_states_received": received, "sent": sent, "mode_readers_matched": matched}
+
+
 def cyclone_uri(domain: int) -> str:
     """Loopback-only config; peers = RustDDS SPDP unicast ports 7400+250d+10+2*pid."""
     base = 7400 + 250 * domain + 10
@@ -78,7 +123,9 @@ def main() -> int:
     p = sp.add_parser("pub")
     p.add_argument("--rate", type=float, default=100.0)
     p.add_argument("--wait-match", type=float, default=10.0)
-    for x in (s, p):
+    i = sp.add_parser("intrude")
+    i.add_argument("--seconds", type=float, default=5.0)
+    for x in (s, p, i):
         x.add_argument("--domain", type=int, default=0)
         x.add_argument("--count", type=int, default=100)
     args = ap.parse_args()
@@ -90,6 +137,9 @@ def main() -> int:
               Policy.History.KeepAll,
               Policy.DataRepresentation(use_cdrv0_representation=True))  # XCDR1, as ROS 2 uses
     dp = DomainParticipant(args.domain)
+    if args.mode == "intrude":
+        print(json.dumps(intrude(dp, qos, args.seconds)), flush=True)
+        return 0
     topic = Topic(dp, TOPIC, JointState, qos=qos)
 
     if args.mode == "sub":
