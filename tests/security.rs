@@ -269,6 +269,64 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
         .fold(0.0, f64::max);
     assert!(moved < 0.02, "the arm moved {moved} rad for the forger");
 
+    // A certificate from the session's identity CA that expired yesterday, with current
+    // permissions signed by the real CA: only the certificate's date is wrong, and the device
+    // refuses its handshake (vendor/rustdds/AGREE_PATCHES.md, 8), whatever the holder's own
+    // checks say. The permissions come from a valid certificate of the same name, which the
+    // expired one then replaces (a keystore copies a certificate's dates into its permissions).
+    let real = Keystore::open(&ks).unwrap();
+    let old = real
+        .create_enclave(
+            "/agree/expired",
+            Period {
+                not_before: now() - 20 * 86_400,
+                not_after: now() - 86_400,
+            },
+        )
+        .unwrap();
+    let stale = tmp.path().join("expired");
+    std::fs::create_dir_all(&stale).unwrap();
+    for f in ["cert.pem", "key.pem"] {
+        std::fs::rename(old.join(f), stale.join(f)).unwrap();
+    }
+    let expired_dir = real
+        .create_enclave("/agree/expired", Period::sros2_from(now()))
+        .unwrap();
+    for f in ["cert.pem", "key.pem"] {
+        std::fs::rename(stale.join(f), expired_dir.join(f)).unwrap();
+    }
+    let mut expired = peer_in(DOMAIN, "expired", Some(("/agree/expired", expired_dir)));
+    let expired_joints: Subscription<JointState> = expired.subscription(JOINT_STATES).unwrap();
+    let expired_mode = expired.publisher(MODE).unwrap();
+    for _ in 0..30 {
+        let _ = expired_mode.publish(ModeCommand {
+            mode: ModeCommand::MODE_IMPEDANCE,
+            requested_by: "expired".into(),
+            ..Default::default()
+        });
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    assert!(
+        next(&expired_joints, Duration::from_secs(1))
+            .await
+            .is_none(),
+        "a reader with an expired certificate got /joint_states"
+    );
+    // The refusal is logged when the handshake is attempted, which discovery may delay.
+    let refused = "Certificate of CN=/agree/expired expired on";
+    for _ in 0..100 {
+        if sim.output_so_far().contains(refused) {
+            break;
+        }
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
+    let log = sim.output_so_far();
+    assert!(!log.contains("requested by expired"), "{log}");
+    assert!(
+        log.contains(refused),
+        "the device did not refuse the expired certificate:\n{log}"
+    );
+
     // The operator raises the e-stop on a topic it also reads: its writer must not match its
     // own reader (vendor/rustdds/AGREE_PATCHES.md, 2), and a std_msgs/Bool must decrypt (4).
     let _estop_echo: Subscription<Bool> = operator.subscription(ESTOP).unwrap();
