@@ -10,6 +10,7 @@ use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ExoSta
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
+use agree_runtime::confirm::{self, Repeat};
 use agree_runtime::topics::{
     contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
 };
@@ -568,9 +569,8 @@ async fn start_session(
     Ok(())
 }
 
-/// Send with `send` every 500 ms until a sample of `samples` satisfies `confirms`, for at most
-/// 20 s; the number of sends. Not confirmed in time is logged, and the session goes on (its own
-/// timeout ends it).
+/// Every 500 ms, for at most 20 s; not confirmed in time is logged, and the session goes on
+/// (its own timeout ends it).
 async fn until_confirmed<M>(
     what: &str,
     send: impl Fn(),
@@ -578,17 +578,15 @@ async fn until_confirmed<M>(
               + Unpin),
     confirms: impl Fn(&M) -> bool,
 ) -> u32 {
-    for attempt in 1..=40 {
-        send();
-        let deadline = tokio::time::Instant::now() + Duration::from_millis(500);
-        while let Ok(Some(item)) = tokio::time::timeout_at(deadline, samples.next()).await {
-            if item.is_ok_and(|(m, _)| confirms(&m)) {
-                return attempt;
-            }
-        }
-    }
-    tracing::warn!("{what}: not confirmed after 40 requests in 20 s");
-    40
+    let repeat = Repeat {
+        every: Duration::from_millis(500),
+        at_most: 40,
+    };
+    let sent = confirm::until_confirmed(send, samples, |(m, _)| confirms(m), repeat).await;
+    sent.unwrap_or_else(|| {
+        tracing::warn!("{what}: not confirmed after 40 requests in 20 s");
+        40
+    })
 }
 
 #[cfg(test)]

@@ -4,6 +4,7 @@
 
 pub mod args;
 pub mod clock;
+pub mod confirm;
 pub mod context;
 pub mod cpu;
 pub mod log;
