@@ -19,5 +19,6 @@
     closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level
     comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files
     # Safety: every impedance command is checked against the patient's range; on the first one
-    # outside it the session sends /agree/estop (and fails).
+    # outside it the session sends /agree/estop until the device shows it (every 100 ms, at
+    # most 5 s), and fails.
     estop_on_violation: true

@@ -147,6 +147,7 @@
             <topic>/agree/exercise_outcome</topic>
             <topic>/agree/patient_profile</topic>
             <topic>/agree/impedance_command</topic>
+            <topic>/agree/status</topic>
           </topics>
         </profile>
       </profiles>

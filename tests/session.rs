@@ -341,3 +341,109 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     }
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// The session's safety check: the first impedance command outside the patient's range raises
+/// the e-stop, sent until the device's status shows it. Here the device starts only after the
+/// check fired, so a single e-stop sample would have reached nobody.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_it() {
+    use agree_runtime::topics::{IMPEDANCE_COMMAND, PATIENT_PROFILE, STATUS};
+    use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
+    use futures::StreamExt;
+    const DOMAIN: u16 = 105;
+    const INFO: NodeInfo = NodeInfo {
+        name: "player_stand_in",
+        defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let mut session = node_command("agree_session", DOMAIN);
+    session.args([
+        "--ros-args".to_string(),
+        "-p".into(),
+        format!("report_dir:={}", tmp.path().display()),
+    ]);
+    let session = Proc::spawn_watched("agree_session", session);
+    session
+        .wait_for_line(&[" up (domain"], 1, Duration::from_secs(20))
+        .expect("the session is up");
+
+    // A stand-in for a faulty player: a profile, then a command far outside it.
+    let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["player_stand_in"]).unwrap();
+    config.dds.domain_id = DOMAIN;
+    let mut peer = RosNode::new(&config).unwrap();
+    let profile = peer.publisher(PATIENT_PROFILE).unwrap();
+    let command = peer.publisher(IMPEDANCE_COMMAND).unwrap();
+    let status = peer.subscription(STATUS).unwrap();
+    let range = vec![-1.0; 4];
+    profile
+        .publish(PatientProfile {
+            patient_id: "p".into(),
+            joint_names: agree_msgs::JOINT_NAMES.map(String::from).to_vec(),
+            min_position: range.clone(),
+            max_position: range.iter().map(|r| -r).collect(),
+            limiting_posture: vec![0.0; 4],
+            ..Default::default()
+        })
+        .unwrap();
+    let fired = async {
+        for _ in 0..100 {
+            let _ = command.publish(ImpedanceCommand {
+                joint_names: agree_msgs::JOINT_NAMES.map(String::from).to_vec(),
+                position: vec![0.0, 0.0, 0.0, 3.0],
+                velocity: vec![0.0; 4],
+                stiffness: vec![10.0; 4],
+                damping: vec![1.0; 4],
+                feedforward_torque: vec![0.0; 4],
+                ..Default::default()
+            });
+            if session
+                .output_so_far()
+                .contains("outside the patient's range")
+            {
+                return true;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        false
+    };
+    assert!(
+        fired.await,
+        "the session did not see the command:\n{}",
+        session.output_so_far()
+    );
+
+    // The device comes up now, in its startup hold, and must end in e-stop.
+    let mut sim = node_command("agree_exo_sim", DOMAIN);
+    sim.args(["--ros-args", "-p", "rate_hz:=200.0"]);
+    let _sim = Proc::spawn("agree_exo_sim", sim);
+    let mut statuses = Box::pin(status.async_stream());
+    let estopped = tokio::time::timeout(Duration::from_secs(10), async {
+        while let Some(Ok((s, _))) = statuses.next().await {
+            if s.mode == ExoStatus::MODE_ESTOP {
+                return s;
+            }
+        }
+        panic!("the status stream ended");
+    })
+    .await
+    .unwrap_or_else(|_| panic!("no e-stop in 10 s:\n{}", session.output_so_far()));
+    assert!(
+        estopped.message.contains("e-stop engaged by /agree/estop"),
+        "{estopped:?}"
+    );
+    let line = session
+        .wait_for_line(
+            &["e-stop (", "the device shows it after"],
+            1,
+            Duration::from_secs(5),
+        )
+        .unwrap_or_else(|| panic!("{}", session.output_so_far()));
+    // The first publication went out before the device existed: one alone would not have done.
+    let sent: u32 = line
+        .split("after ")
+        .nth(1)
+        .and_then(|r| r.split(' ').next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no count in {line:?}"));
+    assert!(sent >= 2, "{line}");
+}

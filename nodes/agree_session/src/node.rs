@@ -7,11 +7,13 @@ use crate::conductor::{Action, Conductor, Input, Phase};
 use crate::config::SessionParams;
 use crate::record::{comparison_rows, CommandCheck, SessionLog};
 use crate::report::{write_report, Sources};
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, PatientProfile};
 use agree_msgs::std_msgs::msg::Bool;
+use agree_runtime::confirm::{until_confirmed, Repeat};
+use agree_runtime::ros2_client::{MessageInfo, Publisher, Subscription};
 use agree_runtime::topics::{
     DEMONSTRATIONS, ESTOP, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND,
-    LEARNED_TRAJECTORY, PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY,
+    LEARNED_TRAJECTORY, PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY, STATUS,
 };
 use agree_runtime::{on_each, NodeConfig, RosNode};
 use std::path::{Path, PathBuf};
@@ -89,11 +91,49 @@ pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
     s
 }
 
+/// An e-stop is sent until the device's status shows it: every 100 ms, for at most 5 s.
+const ESTOP_REPEAT: Repeat = Repeat {
+    every: Duration::from_millis(100),
+    at_most: 50,
+};
+
+/// Raise the e-stop for each reason that arrives, until the device shows it (a single sample
+/// would be lost if the device's reader had not matched yet, e.g. a device just restarted).
+fn spawn_estop(
+    estop: Publisher<Bool>,
+    status: Subscription<ExoStatus>,
+    mut reasons: tokio::sync::mpsc::UnboundedReceiver<String>,
+) {
+    tokio::spawn(async move {
+        let mut statuses = Box::pin(status.async_stream());
+        while let Some(reason) = reasons.recv().await {
+            let send = || {
+                if let Err(e) = estop.publish(Bool { data: true }) {
+                    tracing::error!("e-stop: publish failed: {e:?}");
+                }
+            };
+            let shown = |m: &(ExoStatus, MessageInfo)| m.0.mode == ExoStatus::MODE_ESTOP;
+            match until_confirmed(send, &mut statuses, shown, ESTOP_REPEAT).await {
+                Some(n) => tracing::warn!(
+                    "e-stop ({reason}): the device shows it after {n} publication(s)"
+                ),
+                None => tracing::error!(
+                    "e-stop ({reason}): the device does not show it after {} publications in \
+                     {:.0} s: stop the device by hand",
+                    ESTOP_REPEAT.at_most,
+                    ESTOP_REPEAT.every.as_secs_f64() * f64::from(ESTOP_REPEAT.at_most)
+                ),
+            }
+        }
+    });
+}
+
 pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
     let p = config.params.clone();
     let approved = node.publisher(SESSION_APPROVED_TRAJECTORY)?;
-    let estop = node.publisher(ESTOP)?;
+    let (estop_tx, estop_rx) = tokio::sync::mpsc::unbounded_channel::<String>();
+    spawn_estop(node.publisher(ESTOP)?, node.subscription(STATUS)?, estop_rx);
     let shutdown = node.shutdown();
     let clock = node.clock();
     // Its timeouts and the learner's file times are wall-clock.
@@ -151,7 +191,8 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                         if estop_on_violation { ": e-stop" } else { "" }
                     );
                     if estop_on_violation {
-                        let _ = estop.publish(Bool { data: true });
+                        let _ = estop_tx
+                            .send("an impedance command outside the patient's range".into());
                     }
                 }
                 true
