@@ -83,6 +83,67 @@ fn stop_the_player_during(run: &Proc, nth: usize) -> i64 {
     stopped_at
 }
 
+/// Cyclone DDS joining the running session late, as a ROS 2 subscriber with depth 1000 to every
+/// latched topic and `ros_discovery_info` (None, with a printed reason, without cyclonedds).
+fn spawn_late_joiner(domain: u16) -> Option<Proc> {
+    let python = match python_with("cyclonedds") {
+        Ok(py) => py,
+        Err(reason) => {
+            skip("late-joining latched reader", &reason);
+            return None;
+        }
+    };
+    let mut c = Command::new(python);
+    c.arg(project_root().join("tests/python/cyclone_peer.py"))
+        .args(["latched", "--domain", &domain.to_string(), "--seconds", "5"]);
+    let latched = agree_runtime::topics::contract()
+        .into_iter()
+        .filter(|(_, _, qos)| qos.transient_local);
+    for (name, ros_type, _) in latched {
+        // ROS 2's DDS names: "rt" + topic; "pkg/msg/Type" -> the peer's "pkg/Type".
+        c.arg("--topic")
+            .arg(format!("rt{name}={}", ros_type.replace("/msg/", "/")));
+    }
+    c.args([
+        "--topic",
+        "ros_discovery_info=rmw_dds_common/ParticipantEntitiesInfo",
+    ]);
+    // Watched: its pipes are read while it runs, so its log can never block it.
+    Some(Proc::spawn_watched("cyclone late joiner", c))
+}
+
+/// A latched topic (reliable, transient local, keep last 1) gives a late joiner its last
+/// sample only, whatever the joiner's depth: as Fast DDS and Cyclone DDS writers do
+/// (vendor/rustdds/AGREE_PATCHES.md, 9). By now every one of them has been written, most of
+/// them many times.
+fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
+    let out = joiner.wait(Duration::from_secs(30));
+    let got = out.json();
+    let topics = got.as_object().expect("one JSON object");
+    let latched = agree_runtime::topics::contract()
+        .iter()
+        .filter(|(_, _, qos)| qos.transient_local)
+        .count();
+    assert_eq!(topics.len(), latched + 1, "{got}");
+    for (topic, g) in topics {
+        let (writers, before, after) = (
+            g["writers"].as_u64().unwrap_or(0),
+            g["before_join"].as_u64().unwrap_or(0),
+            g["after_join"].as_u64().unwrap_or(0),
+        );
+        assert!(writers >= 1, "{topic}: {got}");
+        if after == 0 {
+            // Each writer (one per node on ros_discovery_info) gives exactly its last sample.
+            assert_eq!(before, writers, "{topic}: {got}");
+        } else {
+            // Written again while the joiner matched (the status, at 10 Hz): the newer sample
+            // may replace the last one before it is delivered, never add stale ones.
+            assert!(before <= writers, "{topic}: {got}");
+        }
+    }
+    eprintln!("late joiner: {got}");
+}
+
 #[test]
 fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
@@ -93,10 +154,21 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         .arg("scheduled_exercises:=2");
     let run = Proc::spawn_watched("agree_launch", c);
     // The learned exercise, the first scheduled one, then the fault in the second.
+    // A late subscriber while the first scheduled exercise plays: every latched topic written.
+    run.wait_for_line(
+        &["[agree_impedance_player]", ": playing "],
+        2,
+        Duration::from_secs(170),
+    )
+    .expect("the player plays the first scheduled exercise");
+    let late_joiner = spawn_late_joiner(103);
     let stopped_at = stop_the_player_during(&run, 3);
     // Longer than the session's own timeout (170 s), so a stuck session reports itself.
     let run = run.wait(Duration::from_secs(200));
     run.expect_success();
+    if let Some(joiner) = late_joiner {
+        assert_latched_topics_deliver_their_last_sample(joiner);
+    }
     let bag_dir = out.join("bag");
     let report = out.join("report/report.md");
     assert!(

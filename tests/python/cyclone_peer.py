@@ -12,6 +12,10 @@ ports as peers. Run it only inside scripts/netns-run (a private network namespac
   cyclone_peer.py intrude --domain D --seconds S
       (reads rt/joint_states, and asks the device for transparent mode on rt/agree/mode and
       sends impedance commands on rt/agree/impedance_command at 10 Hz, as `cyclone_intruder`)
+  cyclone_peer.py latched --domain D --seconds S --topic TOPIC=pkg/Type ...
+      (joins late with a reliable, transient-local, keep-last-1000 reader per topic, as a
+      ROS 2 subscriber with depth 1000 would, and counts the samples written before it joined;
+      the types are built from the suite's .msg files)
 
 Each mode prints exactly one JSON line on stdout.
 """
@@ -105,6 +109,35 @@ def intrude(dp, qos, seconds: float) -> dict:
     return {"joint_states_received": received, "sent": sent, "mode_readers_matched": matched}
 
 
+def latched(dp, topics, seconds: float) -> dict:
+    """Per topic: the samples a late joiner gets that were written before it joined."""
+    import pathlib
+    from rosmsg import Types
+    msgs = pathlib.Path(__file__).resolve().parents[2] / "msgs"
+    types = Types([msgs, msgs / "interfaces"])
+    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(seconds=1)),
+              Policy.Durability.TransientLocal, Policy.History.KeepLast(1000),
+              Policy.DataRepresentation(use_cdrv0_representation=True))
+    joined_ns = time.time_ns()
+    readers = {}
+    for spec in topics:
+        name, _, type_name = spec.partition("=")
+        readers[name] = DataReader(dp, Topic(dp, name, types.get(type_name), qos=qos), qos=qos)
+    got = {name: {"before_join": 0, "after_join": 0, "writers": 0} for name in readers}
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        for name, reader in readers.items():
+            g = got[name]
+            g["writers"] = max(g["writers"], len(reader.get_matched_publications()))
+            for m in reader.take(N=1000):
+                if not dataclasses.is_dataclass(m):  # InvalidSample (e.g. writer disposed)
+                    continue
+                key = "before_join" if m.sample_info.source_timestamp < joined_ns else "after_join"
+                g[key] += 1
+        time.sleep(0.05)
+    return got
+
+
 def cyclone_uri(domain: int) -> str:
     """Loopback-only config; peers = RustDDS SPDP unicast ports 7400+250d+10+2*pid."""
     base = 7400 + 250 * domain + 10
@@ -125,7 +158,10 @@ def main() -> int:
     p.add_argument("--wait-match", type=float, default=10.0)
     i = sp.add_parser("intrude")
     i.add_argument("--seconds", type=float, default=5.0)
-    for x in (s, p, i):
+    lt = sp.add_parser("latched")
+    lt.add_argument("--seconds", type=float, default=3.0)
+    lt.add_argument("--topic", action="append", default=[], help="DDS topic=pkg/Type")
+    for x in (s, p, i, lt):
         x.add_argument("--domain", type=int, default=0)
         x.add_argument("--count", type=int, default=100)
     args = ap.parse_args()
@@ -139,6 +175,9 @@ def main() -> int:
     dp = DomainParticipant(args.domain)
     if args.mode == "intrude":
         print(json.dumps(intrude(dp, qos, args.seconds)), flush=True)
+        return 0
+    if args.mode == "latched":
+        print(json.dumps(latched(dp, args.topic, args.seconds)), flush=True)
         return 0
     topic = Topic(dp, TOPIC, JointState, qos=qos)
 
