@@ -116,3 +116,29 @@ fn cdr_bytes_equal_cyclone_serialization() {
         .collect();
     assert_eq!(ours, theirs);
 }
+
+/// Every participant announces its enclave in USER_DATA as rmw does (`enclave=<name>;`, the
+/// `--enclave` argument or `/`, secured or not): ROS 2's graph tools read it from there.
+#[test]
+fn participants_announce_their_enclave_as_rmw_does() {
+    let Some((py, script)) = peer() else { return };
+    const DOMAIN: u16 = 23;
+    let mut watch = Command::new(&py);
+    watch
+        .arg(&script)
+        .args(["participants", "--domain", &DOMAIN.to_string()])
+        .args(["--seconds", "5"]);
+    let watch = Proc::spawn("cyclone participants", watch);
+    let hz = spawn_hz(DOMAIN, "/joint_states", 3000, 30);
+    let exo = spawn_exo_for_cycles(DOMAIN, 3000, &["--enclave", "/agree/exo_sim"]);
+    let seen = watch.wait(Duration::from_secs(30));
+    exo.wait(Duration::from_secs(30)).expect_success();
+    hz.wait(Duration::from_secs(30)).expect_success();
+    seen.expect_success();
+    let s = seen.json();
+    assert_eq!(
+        s["user_data"],
+        serde_json::json!(["enclave=/;", "enclave=/agree/exo_sim;"]),
+        "{s}"
+    );
+}

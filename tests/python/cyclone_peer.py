@@ -16,6 +16,8 @@ ports as peers. Run it only inside scripts/netns-run (a private network namespac
       (joins late with a reliable, transient-local, keep-last-1000 reader per topic, as a
       ROS 2 subscriber with depth 1000 would, and counts the samples written before it joined;
       the types are built from the suite's .msg files)
+  cyclone_peer.py participants --domain D --seconds S
+      (the USER_DATA of every other participant, where rmw says `enclave=<name>;`)
 
 Each mode prints exactly one JSON line on stdout.
 """
@@ -138,6 +140,26 @@ def latched(dp, topics, seconds: float) -> dict:
     return got
 
 
+def participants(dp, seconds: float) -> dict:
+    """The USER_DATA of every participant but this one, as text."""
+    from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsParticipant
+    reader = BuiltinDataReader(dp, BuiltinTopicDcpsParticipant)
+    own = str(dp.guid)
+    seen = {}
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        for p in reader.take(N=100):
+            if not hasattr(p, "key") or str(p.key) == own:
+                continue
+            ud = p.qos[Policy.Userdata]
+            if ud:
+                seen[str(p.key)] = ud.data.decode(errors="replace")
+            else:  # no USER_DATA, or the participant left (its dispose carries no QoS)
+                seen.setdefault(str(p.key), None)
+        time.sleep(0.1)
+    return {"user_data": sorted(str(v) for v in seen.values())}
+
+
 def cyclone_uri(domain: int) -> str:
     """Loopback-only config; peers = RustDDS SPDP unicast ports 7400+250d+10+2*pid."""
     base = 7400 + 250 * domain + 10
@@ -161,7 +183,9 @@ def main() -> int:
     lt = sp.add_parser("latched")
     lt.add_argument("--seconds", type=float, default=3.0)
     lt.add_argument("--topic", action="append", default=[], help="DDS topic=pkg/Type")
-    for x in (s, p, i, lt):
+    pa = sp.add_parser("participants")
+    pa.add_argument("--seconds", type=float, default=3.0)
+    for x in (s, p, i, lt, pa):
         x.add_argument("--domain", type=int, default=0)
         x.add_argument("--count", type=int, default=100)
     args = ap.parse_args()
@@ -175,6 +199,9 @@ def main() -> int:
     dp = DomainParticipant(args.domain)
     if args.mode == "intrude":
         print(json.dumps(intrude(dp, qos, args.seconds)), flush=True)
+        return 0
+    if args.mode == "participants":
+        print(json.dumps(participants(dp, args.seconds)), flush=True)
         return 0
     if args.mode == "latched":
         print(json.dumps(latched(dp, args.topic, args.seconds)), flush=True)

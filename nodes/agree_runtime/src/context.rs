@@ -36,6 +36,9 @@ pub struct DdsConfig {
     pub range: DiscoveryRange,
     /// Off unless the node resolved SROS2's variables (`NodeConfig::from_args` does).
     pub security: Security,
+    /// The node's enclave as rcl names it (`--enclave`, else `/`), announced in the
+    /// participant's USER_DATA as `enclave=<name>;` like rmw does, whether secured or not.
+    pub enclave: String,
 }
 
 /// Highest domain id whose RTPS ports (7400 + 250 * id + ...) fit in 16 bits.
@@ -84,13 +87,15 @@ impl DdsConfig {
             domain_id,
             range,
             security: Security::Off,
+            enclave: "/".to_string(),
         })
     }
 
     /// A RustDDS participant builder with this domain, range and security.
     pub fn participant_builder(&self) -> DomainParticipantBuilder {
         #[cfg_attr(not(feature = "security"), allow(unused_mut))]
-        let mut builder = DomainParticipantBuilder::new(self.domain_id);
+        let mut builder = DomainParticipantBuilder::new(self.domain_id)
+            .user_data(format!("enclave={};", self.enclave).into_bytes());
         #[cfg(feature = "security")]
         if let Some(enclave) = self.security.enclave() {
             // The keys sros2 writes have no password.
@@ -137,6 +142,7 @@ mod tests {
                 domain_id: 0,
                 range: DiscoveryRange::Localhost,
                 security: Security::Off,
+                enclave: "/".to_string(),
             }
         );
     }

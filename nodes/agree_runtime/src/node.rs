@@ -82,6 +82,9 @@ impl<P: NodeParams> NodeConfig<P> {
         params.validate()?;
         let mut dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
         let domain = dds.domain_id;
+        if let Some(enclave) = &args.enclave {
+            dds.enclave = enclave.clone();
+        }
         dds.security = security::resolve(
             |k| std::env::var(k).ok(),
             args.enclave.as_deref(),
