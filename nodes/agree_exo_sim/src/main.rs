@@ -1,4 +1,5 @@
-//! `agree_exo_sim`: the simulated AGREE exoskeleton node; `simulate` and `bench` run headless.
+//! `agree_exo_sim`: the simulated AGREE exoskeleton node; `simulate` and `bench` run headless,
+//! `urdf` prints the robot model.
 
 use agree_exo_sim::headless;
 use agree_exo_sim::params::{ExoSimParams, EXERCISES, NODE_INFO};
@@ -38,6 +39,9 @@ enum Command {
         #[arg(long, default_value_t = 1)]
         decimate: usize,
     },
+    /// Print the URDF of the device with the patient's arm, from the model parameters (with
+    /// `-p`/`--params-file` after `--ros-args`, as the node would use them).
+    Urdf,
     /// Print physics steps per second of the full model.
     Bench {
         /// Simulated seconds to run.
@@ -88,6 +92,15 @@ fn run() -> anyhow::Result<()> {
                 d.wall_seconds,
                 d.sim_seconds / d.wall_seconds,
                 out.display()
+            );
+            Ok(())
+        }
+        Some(Command::Urdf) => {
+            let p = &config.params;
+            let model = agree_model::ArmModel::new(&p.model, &p.human)?;
+            print!(
+                "{}",
+                agree_model::urdf::urdf(&model, "agree", &p.joints.max_torque)
             );
             Ok(())
         }

@@ -2,11 +2,13 @@
 //! dynamics ([`dynamics`]), and the parameters that build both from `config/agree_model.yaml`
 //! ([`params`]), and the trajectory maths every node that makes or plays a trajectory uses
 //! ([`spline`]). One implementation, used by the simulator, the learner, the scheduler and the player.
+//! [`urdf`] writes the same model as URDF for ROS 2's tools.
 
 pub mod dynamics;
 pub mod kinematics;
 pub mod params;
 pub mod spline;
+pub mod urdf;
 
 pub use dynamics::{Dynamics, Inertial};
 pub use kinematics::{Chain, DhRow};
