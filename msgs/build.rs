@@ -1,4 +1,4 @@
-//! Generates the Rust message types and their rosbag2 schema text from the `.msg`/`.srv` files,
+//! Generates the Rust message types and their rosbag2 schema text from the `.msg`/`.srv`/`.action` files,
 //! so the wire types and the schemas can never drift apart from the definitions.
 
 #[path = "src/msgdef.rs"]
@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// One generated type: a message, or one half of a service.
 struct Item {
     spec: MsgSpec,
-    /// `msg` or `srv`.
+    /// `msg`, `srv` or `action`.
     interface: &'static str,
     /// Name in ROS and DDS type names (`Trigger_Request` for a service request).
     ros_name: String,
@@ -46,7 +46,7 @@ fn main() {
         // A missing path counts as changed on every build (and rebuilt the whole workspace):
         // the package directory is watched for a `srv/` that appears, existing ones directly.
         println!("cargo:rerun-if-changed={}", dir.display());
-        for sub in ["msg", "srv"] {
+        for sub in ["msg", "srv", "action"] {
             let d = dir.join(sub);
             if !d.is_dir() {
                 continue;
@@ -80,6 +80,18 @@ fn main() {
                             });
                         }
                     }
+                    ("action", "action") => {
+                        let parts =
+                            msgdef::split_action(&text, &source).unwrap_or_else(|e| panic!("{e}"));
+                        for (suffix, part) in ["Goal", "Result", "Feedback"].iter().zip(parts) {
+                            let spec = parse(package, &format!("{stem}{suffix}"), &part, &source);
+                            items.push(Item {
+                                spec,
+                                interface: "action",
+                                ros_name: format!("{stem}_{suffix}"),
+                            });
+                        }
+                    }
                     _ => {}
                 }
             }
@@ -100,7 +112,7 @@ fn main() {
     let mut registry = String::new();
     for (package, items) in &by_package {
         writeln!(out, "pub mod {package} {{").unwrap();
-        for interface in ["msg", "srv"] {
+        for interface in ["msg", "srv", "action"] {
             let these: Vec<&&Item> = items.iter().filter(|i| i.interface == interface).collect();
             if these.is_empty() {
                 continue;

@@ -336,35 +336,44 @@ pub fn parse_msg(
 
 /// Split a `.srv` text into its request and response parts at the `---` line.
 pub fn split_srv(text: &str, source: &str) -> Result<(String, String), ParseError> {
-    let mut request = String::new();
-    let mut response = String::new();
-    let mut seen = false;
+    let [request, response] = split_parts::<2>(text, source, "a service", "request and response")?;
+    Ok((request, response))
+}
+
+/// Split a `.action` text into its goal, result and feedback parts at the two `---` lines.
+pub fn split_action(text: &str, source: &str) -> Result<[String; 3], ParseError> {
+    split_parts::<3>(text, source, "an action", "goal, result and feedback")
+}
+
+fn split_parts<const N: usize>(
+    text: &str,
+    source: &str,
+    what: &str,
+    parts: &str,
+) -> Result<[String; N], ParseError> {
+    let mut out: [String; N] = std::array::from_fn(|_| String::new());
+    let mut k = 0;
     for line in text.split_inclusive('\n') {
         if line.trim() == "---" {
-            if seen {
-                return Err(ParseError {
-                    source: source.to_string(),
-                    line: 0,
-                    message: "more than one `---` separator".into(),
-                });
+            k += 1;
+            if k == N {
+                break;
             }
-            seen = true;
             continue;
         }
-        if seen {
-            response.push_str(line);
-        } else {
-            request.push_str(line);
-        }
+        out[k].push_str(line);
     }
-    if !seen {
+    if k != N - 1 {
         return Err(ParseError {
             source: source.to_string(),
             line: 0,
-            message: "a service needs a `---` line between request and response".into(),
+            message: format!(
+                "{what} needs exactly {} `---` lines between {parts}, found {k}",
+                N - 1
+            ),
         });
     }
-    Ok((request, response))
+    Ok(out)
 }
 
 /// The separator rosbag2 writes between the definitions of a `ros2msg` schema.

@@ -110,3 +110,43 @@ fn schema_with_missing_dependency_is_an_error() {
         .unwrap_err()
         .contains("q/Missing"));
 }
+
+#[test]
+fn an_action_splits_into_goal_result_and_feedback_named_as_rosidl_does() {
+    let [goal, result, feedback] =
+        msgdef::split_action("int32 a\n---\nint32 b\n---\nint32 c\n", "t.action").unwrap();
+    assert_eq!(
+        (goal.as_str(), result.as_str(), feedback.as_str()),
+        ("int32 a\n", "int32 b\n", "int32 c\n")
+    );
+    let e = msgdef::split_action("int32 a\n---\nint32 b\n", "t.action").unwrap_err();
+    assert!(
+        e.to_string().contains("t.action") && e.to_string().contains("found 1"),
+        "{e}"
+    );
+    assert!(msgdef::split_action("a\n---\nb\n---\nc\n---\nd\n", "t.action").is_err());
+    use agree_msgs::control_msgs::action::{
+        FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult,
+    };
+    assert_eq!(
+        FollowJointTrajectoryGoal::DDS_TYPE,
+        "control_msgs::action::dds_::FollowJointTrajectory_Goal_"
+    );
+    assert_eq!(
+        FollowJointTrajectoryResult::ROS_TYPE,
+        "control_msgs/action/FollowJointTrajectory_Result"
+    );
+    assert_eq!(FollowJointTrajectoryResult::PATH_TOLERANCE_VIOLATED, -4);
+    assert!(FollowJointTrajectoryFeedback::DEFINITION.starts_with("std_msgs/Header header\n"));
+}
+
+#[test]
+fn a_follow_joint_trajectory_result_has_rosidls_layout() {
+    // int32 error_code at 0, then the string's length (with its NUL) and bytes.
+    let r = agree_msgs::control_msgs::action::FollowJointTrajectoryResult {
+        error_code: -4,
+        error_string: "x".into(),
+    };
+    let bytes = agree_msgs::encode(&r).unwrap();
+    assert_eq!(bytes[4..], [0xfc, 0xff, 0xff, 0xff, 2, 0, 0, 0, b'x', 0]);
+}

@@ -1,0 +1,5 @@
+std_msgs/Header header
+
+string[] joint_names
+
+MultiDOFJointTrajectoryPoint[] points
