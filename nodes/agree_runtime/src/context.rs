@@ -18,6 +18,30 @@ pub enum EnvError {
         "ROS_AUTOMATIC_DISCOVERY_RANGE=`{0}`: expected LOCALHOST, SUBNET, OFF or SYSTEM_DEFAULT"
     )]
     BadRange(String),
+    #[error(
+        "RMW_IMPLEMENTATION=`{0}`: the suite's services and actions speak rmw_cyclonedds_cpp's or \
+         rmw_fastrtps_cpp's request/reply mapping"
+    )]
+    BadRmw(String),
+}
+
+/// Whose request/reply wire mapping services and actions use (`RMW_IMPLEMENTATION`, as the ROS 2
+/// peers on the network are told): DDS has no single one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RpcPeers {
+    /// rmw_cyclonedds_cpp: a 16-byte client id and sequence number before the body (the default).
+    Cyclone,
+    /// rmw_fastrtps_cpp: the request's identity in inline QoS.
+    FastRtps,
+}
+
+impl RpcPeers {
+    pub fn mapping(self) -> ros2_client::ServiceMapping {
+        match self {
+            RpcPeers::Cyclone => ros2_client::ServiceMapping::Cyclone,
+            RpcPeers::FastRtps => ros2_client::ServiceMapping::Enhanced,
+        }
+    }
 }
 
 /// How far DDS discovery and traffic may reach.
@@ -39,6 +63,7 @@ pub struct DdsConfig {
     /// The node's enclave as rcl names it (`--enclave`, else `/`), announced in the
     /// participant's USER_DATA as `enclave=<name>;` like rmw does, whether secured or not.
     pub enclave: String,
+    pub rpc: RpcPeers,
 }
 
 /// Highest domain id whose RTPS ports (7400 + 250 * id + ...) fit in 16 bits.
@@ -83,11 +108,20 @@ impl DdsConfig {
             None if localhost_only => DiscoveryRange::Localhost,
             None => env_range,
         };
+        let rpc = match var("RMW_IMPLEMENTATION")
+            .map(|s| s.trim().to_string())
+            .as_deref()
+        {
+            None | Some("") | Some("rmw_cyclonedds_cpp") => RpcPeers::Cyclone,
+            Some("rmw_fastrtps_cpp") | Some("rmw_fastrtps_dynamic_cpp") => RpcPeers::FastRtps,
+            Some(other) => return Err(EnvError::BadRmw(other.to_string())),
+        };
         Ok(DdsConfig {
             domain_id,
             range,
             security: Security::Off,
             enclave: "/".to_string(),
+            rpc,
         })
     }
 
@@ -143,7 +177,19 @@ mod tests {
                 range: DiscoveryRange::Localhost,
                 security: Security::Off,
                 enclave: "/".to_string(),
+                rpc: RpcPeers::Cyclone,
             }
+        );
+    }
+
+    #[test]
+    fn rmw_implementation_picks_the_request_reply_mapping() {
+        let rpc = |v: &str| cfg(&[("RMW_IMPLEMENTATION", v)], None).map(|c| c.rpc);
+        assert_eq!(rpc("rmw_cyclonedds_cpp"), Ok(RpcPeers::Cyclone));
+        assert_eq!(rpc("rmw_fastrtps_cpp"), Ok(RpcPeers::FastRtps));
+        assert_eq!(
+            rpc("rmw_zenoh_cpp"),
+            Err(EnvError::BadRmw("rmw_zenoh_cpp".into()))
         );
     }
 

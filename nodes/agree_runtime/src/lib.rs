@@ -2,6 +2,7 @@
 //! DDS context (domain, localhost-only discovery), QoS profiles, the topic contract, name
 //! resolution, ROS time, logging and shutdown.
 
+pub mod actions;
 pub mod args;
 pub mod clock;
 pub mod confirm;
@@ -19,7 +20,7 @@ pub mod topics;
 
 pub use args::RosArgs;
 pub use clock::{Clock, PeriodStats, PeriodicLoop};
-pub use context::{DdsConfig, DiscoveryRange};
+pub use context::{DdsConfig, DiscoveryRange, RpcPeers};
 pub use node::{on_each, NodeConfig, NodeInfo, RosNode, RuntimeError};
 pub use params::{check_range, NoParams, NodeParams, ParamError};
 pub use qos::QosSpec;

@@ -144,6 +144,7 @@ pub struct RosNode {
     clock: Clock,
     shutdown: Shutdown,
     secured: bool,
+    rpc: crate::context::RpcPeers,
     _context: ros2_client::Context,
 }
 
@@ -184,6 +185,7 @@ impl RosNode {
             clock,
             shutdown,
             secured: config.dds.security.enclave().is_some(),
+            rpc: config.dds.rpc,
             _context: context,
         };
         if me.clock.is_sim() {
@@ -282,6 +284,30 @@ impl RosNode {
         self.node
             .create_subscription(&topic, Some(qos.profile()))
             .map_err(dds_err)
+    }
+
+    /// An action server `name` (resolved like a topic: `~/follow_joint_trajectory` is under the
+    /// node) of the action whose goal type is `G`, named and QoS'd as rcl_action does, on the
+    /// request/reply mapping of `RMW_IMPLEMENTATION`.
+    pub fn action_server<G: RosMessage, R: RosMessage, F: RosMessage>(
+        &mut self,
+        name: &str,
+    ) -> Result<crate::actions::ActionServer<G, R, F>, RuntimeError> {
+        let resolved = self.resolve(name)?;
+        let action_name = Name::parse(&resolved).map_err(dds_err)?;
+        let action = G::NAME.strip_suffix("_Goal").ok_or_else(|| {
+            RuntimeError::Dds(format!("{}: not an action's goal type", G::ROS_TYPE))
+        })?;
+        let server = self
+            .node
+            .create_action_server(
+                self.rpc.mapping(),
+                &action_name,
+                &ros2_client::ActionTypeName::new(G::PACKAGE, action),
+                crate::actions::server_qos(),
+            )
+            .map_err(dds_err)?;
+        Ok(ros2_client::action::AsyncActionServer::new(server))
     }
 
     /// The DDS context (discovered topics and endpoints).
