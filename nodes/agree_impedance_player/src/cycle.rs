@@ -9,12 +9,14 @@
 //!    no device status, the device out of impedance mode (its watchdog, its own fault, another
 //!    requester), a setpoint the guard refuses;
 //! 3. a shutdown request;
-//! 4. the execution itself: the patient's tracking or torque abort, completion, or a setpoint.
+//! 4. a cancel (a FollowJointTrajectory client's): the rest is a gradual stop, then the end;
+//! 5. the execution itself: the patient's tracking or torque abort, a goal's path tolerance,
+//!    completion, or a setpoint.
 //!
 //! [`Ending::result`] and [`Ending::reason`] are the only translation into an outcome.
 
 use crate::monitor::{Abort, AbortKind};
-use crate::player::{Execution, Measured, Setpoint, Step};
+use crate::player::{Execution, Measured, PathViolation, Setpoint, Step};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus};
 
 /// Joint states older than this are not a view of the arm.
@@ -49,6 +51,8 @@ pub struct Cycle<'a> {
     pub state_age_s: Option<f64>,
     pub device: Option<Device<'a>>,
     pub shutdown: bool,
+    /// The goal being played was cancelled.
+    pub cancel: bool,
 }
 
 /// A fault of the device or the communication: not the patient's.
@@ -90,6 +94,12 @@ pub enum Ending {
     /// The patient's: tracking error or interaction torque above its threshold too long.
     Aborted(Abort),
     Shutdown,
+    /// The goal was cancelled: stopped gradually (or, when no stop fit the limits, at once).
+    Cancelled {
+        gradual: bool,
+    },
+    /// The arm left the path tolerance the goal set.
+    PathTolerance(PathViolation),
 }
 
 /// What the node does this cycle.
@@ -120,7 +130,9 @@ impl Ending {
                 AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
                 AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
             },
-            Ending::Shutdown => ExerciseOutcome::RESULT_CANCELLED,
+            Ending::Shutdown | Ending::Cancelled { .. } | Ending::PathTolerance(_) => {
+                ExerciseOutcome::RESULT_CANCELLED
+            }
         }
     }
 
@@ -175,6 +187,19 @@ impl Ending {
             },
             Ending::Aborted(a) => a.reason.clone(),
             Ending::Shutdown => "cancelled: the player was asked to shut down".into(),
+            Ending::Cancelled { gradual: true } => {
+                "cancelled: the goal was cancelled; the arm was stopped gradually and is held"
+                    .into()
+            }
+            Ending::Cancelled { gradual: false } => {
+                "cancelled: the goal was cancelled; no gradual stop fit the limits, so the arm \
+                 is held where it was"
+                    .into()
+            }
+            Ending::PathTolerance(v) => format!(
+                "path tolerance: {} was {:.4} rad from the path, over the goal's {:.4} rad: held",
+                v.joint, v.error, v.tolerance
+            ),
         }
     }
 }
@@ -226,12 +251,19 @@ impl Execution {
         if c.shutdown {
             return Decision::End(Ending::Shutdown);
         }
+        if c.cancel && !self.stopping() && !self.stop_gradually(c.t) {
+            return Decision::End(Ending::Cancelled { gradual: false });
+        }
         let Some(m) = c.measured else {
             return Decision::End(Ending::Fault(Fault::IncompleteJointStates));
         };
         match self.step(c.t, m) {
             Step::Command(s) => Decision::Send(s),
+            Step::Finished(_) if self.stopping() => {
+                Decision::End(Ending::Cancelled { gradual: true })
+            }
             Step::Finished(_) => Decision::End(Ending::Completed),
+            Step::PathTolerance(v, _) => Decision::End(Ending::PathTolerance(v)),
             Step::Aborted(a, _) => Decision::End(Ending::Aborted(a)),
             Step::Guard(reason, _) => Decision::End(Ending::Fault(Fault::SetpointGuard { reason })),
         }
@@ -266,6 +298,7 @@ mod tests {
             state_age_s: Some(0.001),
             device: Some(IMPEDANCE),
             shutdown: false,
+            cancel: false,
         }
     }
 
@@ -410,6 +443,7 @@ mod tests {
             state_age_s: Some(1.0),
             device: Some(estop),
             shutdown: true,
+            cancel: true,
         };
         let (mut e, _) = execution();
         assert!(matches!(end(e.decide(&all)), Ending::Estop { .. }));
@@ -503,5 +537,89 @@ mod tests {
         };
         assert_eq!(ending, Ending::Completed);
         assert_eq!(ending.result(), ExerciseOutcome::RESULT_COMPLETED);
+    }
+
+    /// Plays `e` at 1 kHz with the arm following every setpoint exactly, `lag` rad behind on
+    /// the elbow; `cancel_at` raises the cancel from then on. The setpoints sent and the end.
+    fn follow(mut e: Execution, q0: &[f64], lag: f64, cancel_at: f64) -> (Vec<Setpoint>, Ending) {
+        let mut m = still(q0.len(), q0);
+        let mut sent = Vec::new();
+        let mut t = 0.0;
+        loop {
+            let c = Cycle {
+                cancel: t >= cancel_at,
+                ..ok(t, &m)
+            };
+            match e.decide(&c) {
+                Decision::Send(s) => {
+                    m.q = s.q.clone();
+                    m.q[3] -= lag;
+                    sent.push(s);
+                    t += 1e-3;
+                }
+                Decision::End(x) => return (sent, x),
+            }
+            assert!(t < 60.0, "never ended");
+        }
+    }
+
+    #[test]
+    fn a_cancel_mid_motion_decelerates_to_rest_within_the_limits_and_ends_cancelled() {
+        let (e, q0) = execution();
+        let full = e.duration();
+        let cancel_at = e.trajectory_start + 1.5; // the reach's fastest part
+        let (sent, ending) = follow(e, &q0, 0.0, cancel_at);
+        assert_eq!(ending, Ending::Cancelled { gradual: true });
+        assert_eq!(ending.result(), ExerciseOutcome::RESULT_CANCELLED);
+        let at_cancel = sent.iter().find(|s| s.t >= cancel_at).unwrap();
+        assert!(
+            at_cancel.qd.iter().any(|v| v.abs() > 0.1),
+            "moving when cancelled"
+        );
+        let last = sent.last().unwrap();
+        assert!(
+            last.t < full,
+            "stopped at {:.2} s, before the end {full:.2} s",
+            last.t
+        );
+        assert!(
+            last.qd.iter().all(|v| v.abs() < 1e-3),
+            "at rest: {:?}",
+            last.qd
+        );
+        // No jump: the speed changes by no more than the acceleration limit allows per cycle.
+        let limits = crate::limits::SafetyLimits::device(&agree_model::ArmModel::from_defaults());
+        for w in sent.windows(2) {
+            for i in 0..4 {
+                let dv = (w[1].qd[i] - w[0].qd[i]).abs();
+                assert!(
+                    dv <= limits.max_acceleration[i] * 1e-3 + 1e-9,
+                    "{dv} at {}",
+                    w[1].t
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn a_cancel_at_rest_ends_at_once_and_a_path_tolerance_names_its_joint() {
+        let (e, q0) = execution();
+        let (sent, ending) = follow(e, &q0, 0.0, 0.0);
+        assert_eq!(ending, Ending::Cancelled { gradual: true });
+        assert!(sent.len() < 1500, "{} cycles", sent.len());
+        let (mut e, q0) = execution();
+        e.set_path_tolerance(vec![0.0, 0.0, 0.0, 0.01]);
+        let (_, ending) = follow(e, &q0, 0.02, f64::INFINITY);
+        let Ending::PathTolerance(v) = &ending else {
+            panic!("{ending:?}")
+        };
+        assert_eq!((v.joint.as_str(), v.tolerance), ("elbow_flexion", 0.01));
+        assert!(ending
+            .reason()
+            .starts_with("path tolerance: elbow_flexion was 0.0200 rad"));
+        // Within it: completed.
+        let (mut e, q0) = execution();
+        e.set_path_tolerance(vec![0.0, 0.0, 0.0, 0.03]);
+        assert_eq!(follow(e, &q0, 0.02, f64::INFINITY).1, Ending::Completed);
     }
 }

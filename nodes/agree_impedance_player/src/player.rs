@@ -58,6 +58,8 @@ pub enum Step {
     Aborted(Abort, Summary),
     /// The setpoint guard refused what the trajectory gave (not the patient's doing).
     Guard(String, Summary),
+    /// The arm left a goal's path tolerance: hold where the arm is.
+    PathTolerance(PathViolation, Summary),
 }
 
 pub struct Execution {
@@ -72,6 +74,46 @@ pub struct Execution {
     last_sent: Option<(f64, Vec<f64>)>,
     /// The device has reported impedance mode since the start (see `cycle`).
     pub(crate) device_followed: bool,
+    /// A cancel's gradual stop: from this time, this spline (its own time from 0).
+    stop: Option<(f64, Spline)>,
+    /// |setpoint - measured| a goal allows per joint while moving, rad; 0 = not checked.
+    path_tolerance: Vec<f64>,
+    model: ArmModel,
+    transition_share: f64,
+}
+
+/// The path tolerance a goal set, and how far the arm was outside it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PathViolation {
+    pub joint: String,
+    pub error: f64,
+    pub tolerance: f64,
+}
+
+/// A deceleration from `from` to rest within `share` of the limits, checked like a trajectory.
+fn stop_from(
+    from: &Sample,
+    limits: &SafetyLimits,
+    share: f64,
+    model: &ArmModel,
+) -> Result<Spline, Rejection> {
+    let n = from.q.len();
+    let mut t_stop: f64 = 0.2;
+    for i in 0..n {
+        t_stop = t_stop.max(2.0 * from.qd[i].abs() / (share * limits.max_acceleration[i]));
+    }
+    let end = Sample {
+        q: (0..n)
+            .map(|i| from.q[i] + 0.5 * from.qd[i] * t_stop)
+            .collect(),
+        qd: vec![0.0; n],
+        qdd: vec![0.0; n],
+    };
+    let stop = Spline::transition(from, &end, 0.0, t_stop);
+    match check_spline(&stop, limits, model).0 {
+        Some(r) => Err(r),
+        None => Ok(stop),
+    }
 }
 
 /// After the last point the final setpoint is held until the arm is this close (rad) and this
@@ -147,24 +189,10 @@ impl Execution {
         // A gradual stop when the trajectory ends in motion (seed 000: no sudden stop).
         let last = spline.last();
         if last.qd.iter().any(|v| v.abs() > 1e-6) {
-            let mut t_stop: f64 = 0.2;
-            for i in 0..names.len() {
-                t_stop = t_stop.max(2.0 * last.qd[i].abs() / (share * limits.max_acceleration[i]));
-            }
-            let end = Sample {
-                q: (0..names.len())
-                    .map(|i| last.q[i] + 0.5 * last.qd[i] * t_stop)
-                    .collect(),
-                qd: vec![0.0; names.len()],
-                qdd: vec![0.0; names.len()],
-            };
-            let stop = Spline::transition(&last, &end, 0.0, t_stop);
-            if let Some(r) = check_spline(&stop, limits, model).0 {
-                return Err(Rejection {
-                    what: format!("the trajectory ends in motion and cannot stop: {}", r.what),
-                    ..r
-                });
-            }
+            let stop = stop_from(&last, limits, share, model).map_err(|r| Rejection {
+                what: format!("the trajectory ends in motion and cannot stop: {}", r.what),
+                ..r
+            })?;
             spline = stop.after(spline);
         }
         Ok(Execution {
@@ -177,11 +205,54 @@ impl Execution {
             finished: false,
             last_sent: None,
             device_followed: false,
+            stop: None,
+            path_tolerance: vec![0.0; names.len()],
+            model: model.clone(),
+            transition_share: share,
         })
     }
 
     pub fn duration(&self) -> f64 {
-        self.spline.end_time()
+        match &self.stop {
+            Some((t0, stop)) => t0 + stop.end_time(),
+            None => self.spline.end_time(),
+        }
+    }
+
+    /// Checks |setpoint - measured| against these per-joint tolerances (0 = not checked) while
+    /// the motion lasts, as a FollowJointTrajectory goal's path tolerance.
+    pub fn set_path_tolerance(&mut self, tolerance: Vec<f64>) {
+        assert_eq!(tolerance.len(), self.path_tolerance.len(), "one per joint");
+        self.path_tolerance = tolerance;
+    }
+
+    /// From `t` on, decelerate to rest within the limits instead of following the trajectory: a
+    /// cancel never stops the arm abruptly. False when no stop fits the limits (the caller ends
+    /// the execution and the device holds where the arm is).
+    pub fn stop_gradually(&mut self, t: f64) -> bool {
+        if self.stop.is_some() {
+            return true;
+        }
+        let now = self.sample(t);
+        match stop_from(&now, &self.limits, self.transition_share, &self.model) {
+            Ok(stop) => {
+                self.stop = Some((t, stop));
+                true
+            }
+            Err(_) => false,
+        }
+    }
+
+    /// Whether a gradual stop replaced the rest of the trajectory.
+    pub fn stopping(&self) -> bool {
+        self.stop.is_some()
+    }
+
+    fn sample(&self, t: f64) -> Sample {
+        match &self.stop {
+            Some((t0, stop)) if t >= *t0 => stop.sample(t - t0),
+            _ => self.spline.sample(t),
+        }
     }
 
     /// What the monitor measured so far.
@@ -191,7 +262,7 @@ impl Execution {
 
     /// The setpoint at `t` (s since the start of the motion), or why not.
     pub fn setpoint(&self, t: f64) -> Result<Setpoint, String> {
-        let s = self.spline.sample(t);
+        let s = self.sample(t);
         // Validated already; this guard is for what reaches the wire.
         let too_fast = (0..s.qd.len()).any(|i| s.qd[i].abs() > self.limits.max_velocity[i] * 1.01);
         if !self.limits.contains(&s.q)
@@ -229,6 +300,21 @@ impl Execution {
         if let Some(a) = self.monitor.update(t, &setpoint.q, &m.q, &m.qd, &m.tau) {
             self.finished = true;
             return Step::Aborted(a, self.monitor.summary());
+        }
+        if !self.stopping() && t <= self.duration() {
+            let outside = (0..m.q.len()).find(|&i| {
+                let tol = self.path_tolerance[i];
+                tol > 0.0 && (setpoint.q[i] - m.q[i]).abs() > tol
+            });
+            if let Some(i) = outside {
+                self.finished = true;
+                let v = PathViolation {
+                    joint: self.limits.joint_names[i].clone(),
+                    error: (setpoint.q[i] - m.q[i]).abs(),
+                    tolerance: self.path_tolerance[i],
+                };
+                return Step::PathTolerance(v, self.monitor.summary());
+            }
         }
         if t > self.duration() {
             let settled = (0..m.q.len()).all(|i| {
