@@ -125,6 +125,10 @@
             <topic>/agree/planned_trajectory</topic>
             <topic>/agree/session/approved_trajectory</topic>
           </topics>
+          <!-- FollowJointTrajectory, as joint_trajectory_controller offers it -->
+          <actions execute="ALLOW">
+            <action>~/follow_joint_trajectory</action>
+          </actions>
         </profile>
       </profiles>
     </enclave>

@@ -340,9 +340,82 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     assert_eq!(o.result, ExerciseOutcome::RESULT_REJECTED, "{o:?}");
     assert_eq!(o.target_id, 8);
     assert!(o.reason.contains("elbow_flexion"), "{}", o.reason);
+    tokio::task::block_in_place(|| follow_joint_trajectory_from_an_independent_client(domain));
     player.signal(libc::SIGINT);
     let p = player.wait(Duration::from_secs(10));
     sim.signal(libc::SIGINT);
     sim.wait(Duration::from_secs(10));
     p.expect_success();
+}
+
+/// The same player and simulator, driven as MoveIt or rqt would: FollowJointTrajectory goals
+/// from Cyclone DDS speaking rmw_cyclonedds's wire protocol (tests/python/fjt_client.py). The
+/// patient's elbow range ends at 100 deg; the arm starts at rest where the plan above ended.
+fn follow_joint_trajectory_from_an_independent_client(domain: u16) {
+    let test = "follow_joint_trajectory_from_an_independent_client";
+    let py = match agree_system_tests::python_with("cyclonedds") {
+        Ok(py) => py,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let mut c = std::process::Command::new(py);
+    c.arg(agree_system_tests::project_root().join("tests/python/fjt_client.py"))
+        .args(["--domain", &domain.to_string()])
+        .args([
+            "--action",
+            "/agree_impedance_player/follow_joint_trajectory",
+        ])
+        .args(["--beyond-elbow-deg", "110"]);
+    let out = agree_system_tests::run(c, Duration::from_secs(90));
+    let r = out.expect_success().json();
+    println!("{test}: {r}");
+    const SUCCEEDED: i64 = 4;
+    const CANCELED: i64 = 5;
+    const ABORTED: i64 = 6;
+    let far = &r["beyond_range"];
+    // Refused with the code and the validation's words, before anything moved.
+    assert_eq!(far["status"], ABORTED, "{far}");
+    assert_eq!(far["error_code"], -1, "{far}");
+    let why = far["error_string"].as_str().unwrap();
+    assert!(why.contains("elbow_flexion"), "{why}");
+    assert!(far["moved_deg"].as_f64().unwrap() < 0.2, "{far}");
+    let reach = &r["reach"];
+    assert_eq!(reach["accepted"], true, "{reach}");
+    assert_eq!(reach["status"], SUCCEEDED, "{reach}");
+    assert_eq!(reach["error_code"], 0, "{reach}");
+    assert_eq!(
+        reach["second_goal_accepted"], false,
+        "one goal at a time: {reach}"
+    );
+    // Feedback at about 50 Hz over a soft start and a 3 s reach, in the device's joint order.
+    assert!(reach["feedback"].as_u64().unwrap() > 100, "{reach}");
+    let hz = reach["feedback_hz"].as_f64().unwrap();
+    assert!((40.0..=60.0).contains(&hz), "{reach}");
+    assert_eq!(
+        reach["feedback_joint_names"],
+        serde_json::json!(agree_msgs::JOINT_NAMES)
+    );
+    // Tracked inside the goal's 0.1 rad path tolerance and ended inside its 0.02 rad.
+    assert!(
+        reach["max_feedback_error_deg"].as_f64().unwrap() < 2.0,
+        "{reach}"
+    );
+    assert!(
+        reach["final_error_deg"].as_f64().unwrap() < 0.02f64.to_degrees(),
+        "{reach}"
+    );
+    let cancel = &r["cancel"];
+    assert_eq!(cancel["accepted"], true, "{cancel}");
+    assert_eq!(cancel["cancel_return_code"], 0, "{cancel}");
+    assert_eq!(cancel["goals_canceling"], 1, "{cancel}");
+    assert_eq!(cancel["status"], CANCELED, "{cancel}");
+    assert!(
+        cancel["speed_when_cancelled"].as_f64().unwrap() > 0.05,
+        "mid-motion: {cancel}"
+    );
+    assert!(cancel["speed_after"].as_f64().unwrap() < 0.05, "{cancel}");
+    assert_eq!(
+        cancel["device_mode_after"],
+        agree_msgs::agree_msgs::msg::ExoStatus::MODE_HOLD as i64,
+        "{cancel}"
+    );
 }

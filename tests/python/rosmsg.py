@@ -73,8 +73,13 @@ class Types:
 
     def _build(self, full: str):
         pkg, name = full.split("/")
-        fields = {}
-        for raw in self._text(pkg, name).splitlines():
+        return self.struct(pkg, name, self._text(pkg, name), f"{pkg}::msg::dds_::{name}_")
+
+    def struct(self, pkg: str, name: str, text: str, typename: str, before=None):
+        """A type from `.msg` text under its DDS name; `before` = fields ahead of the text's
+        (e.g. rmw_cyclonedds's request header)."""
+        fields = dict(before or {})
+        for raw in text.splitlines():
             line = raw.split("#", 1)[0].strip()
             if not line:
                 continue
@@ -84,7 +89,20 @@ class Types:
             if "=" in field or rest[len(field):].lstrip().startswith("="):
                 continue
             fields[field] = self._field_type(pkg, spec)
-        typename = f"{pkg}::msg::dds_::{name}_"
         cls = types.new_class(name, (IdlStruct,), {"typename": typename},
                               lambda ns: ns.update({"__annotations__": fields}))
         return dataclasses.dataclass(final(cls))
+
+    def parts(self, pkg: str, interface: str, name: str):
+        """The `---`-separated parts of `<pkg>/<interface>/<name>.<interface>` as text."""
+        for root in self.roots:
+            f = root / pkg / interface / f"{name}.{interface}"
+            if f.is_file():
+                text, out = f.read_text(), [[]]
+                for line in text.splitlines():
+                    if line.strip() == "---":
+                        out.append([])
+                    else:
+                        out[-1].append(line)
+                return ["\n".join(p) for p in out]
+        raise FileNotFoundError(f"{pkg}/{interface}/{name}.{interface} in none of {self.roots}")

@@ -7,6 +7,8 @@
 
 pub mod config;
 pub mod cycle;
+pub mod follow;
+pub mod goal;
 pub mod limits;
 pub mod load;
 pub mod modes;

@@ -22,6 +22,7 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
             exercise,
             target_id: None,
             origin: shown,
+            goal: None,
         });
     }
     let bag = BagReader::open(path).with_context(|| shown.clone())?;
@@ -48,6 +49,7 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
                 exercise: m.exercise,
                 target_id: None,
                 origin,
+                goal: None,
             });
         }
         let m: JointTrajectory =
@@ -57,6 +59,7 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
             exercise,
             target_id: None,
             origin,
+            goal: None,
         });
     }
     Err(anyhow!("{shown}: no trajectory on {}", topics.join(" or ")))

@@ -2,10 +2,13 @@
 //! `/agree/planned_trajectory` (or from `trajectory_file`); each is validated against the device
 //! and the latest `/agree/patient_profile`, then played at `rate_hz` from a steady clock on its own
 //! thread: impedance mode, setpoints on `/agree/impedance_command`, hold at the end or on an
-//! abort, and an ExerciseOutcome on `/agree/exercise_outcome`.
+//! abort, and an ExerciseOutcome on `/agree/exercise_outcome`. FollowJointTrajectory goals
+//! ([`crate::follow`]) are jobs of the same thread.
 
 use crate::config::PlayerParams;
 use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
+use crate::follow::{GoalEvent, GoalLink, Progress};
+use crate::goal::outside_goal;
 use crate::limits::SafetyLimits;
 use crate::player::{Execution, Measured};
 use crate::trajectory::Trajectory;
@@ -25,6 +28,7 @@ use agree_runtime::topics::{
 };
 use agree_runtime::{on_each, Clock, NodeConfig, PeriodicLoop, RosNode, Shutdown};
 use anyhow::anyhow;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -53,6 +57,15 @@ pub struct Job {
     /// The scheduler's target, for a planned trajectory.
     pub target_id: Option<u32>,
     pub origin: String,
+    /// A FollowJointTrajectory goal's tolerances, cancel and reports.
+    pub goal: Option<GoalLink>,
+}
+
+/// How a job went: its outcome (also published), and the execution's ending unless it was
+/// refused before anything moved.
+pub struct Played {
+    pub outcome: ExerciseOutcome,
+    pub ending: Option<Ending>,
 }
 
 struct Io {
@@ -95,7 +108,7 @@ fn outcome_base(job: &Job, latest: &Latest, names: &[String]) -> ExerciseOutcome
     }
 }
 
-/// Plays one job to its end; returns the outcome (also published).
+/// Plays one job to its end.
 fn play(
     p: &PlayerParams,
     model: &ArmModel,
@@ -103,7 +116,7 @@ fn play(
     latest: &Arc<Mutex<Latest>>,
     io: &Io,
     shutdown: &Shutdown,
-) -> ExerciseOutcome {
+) -> Played {
     let names = &model.joint_names;
     let header = |io: &Io| Header {
         stamp: io.clock.now(),
@@ -121,9 +134,15 @@ fn play(
     };
     let reject = |mut o: ExerciseOutcome, why: String| {
         tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
+        if let Some(g) = &job.goal {
+            g.send(GoalEvent::Refused(why.clone()));
+        }
         o.result = ExerciseOutcome::RESULT_REJECTED;
         o.reason = why;
-        finish(o)
+        Played {
+            outcome: finish(o),
+            ending: None,
+        }
     };
     let device = SafetyLimits::device(model);
     let (profile, q_now) = {
@@ -175,6 +194,9 @@ fn play(
         Ok(e) => e,
         Err(r) => return reject(out, r.to_string()),
     };
+    if let Some(g) = &job.goal {
+        exec.set_path_tolerance(g.tolerances.path.clone());
+    }
     let set_mode = |mode: u8| {
         let msg = ModeCommand {
             header: header(io),
@@ -224,6 +246,14 @@ fn play(
         return reject(out, "no /agree/status from the device yet".into());
     }
     set_mode(ModeCommand::MODE_IMPEDANCE);
+    if let Some(g) = &job.goal {
+        g.send(GoalEvent::Started);
+    }
+    let cancel = || {
+        job.goal
+            .as_ref()
+            .is_some_and(|g| g.cancel.load(Ordering::SeqCst))
+    };
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
     let final_q = validated.spline.last().q;
@@ -247,8 +277,18 @@ fn play(
                     message: &s.message,
                 }),
                 shutdown: shutdown.is_requested(),
+                cancel: cancel(),
             };
             let d = exec.decide(&cycle);
+            if let (Some(g), Decision::Send(s), Some(m)) = (&job.goal, &d, &m) {
+                *g.progress.lock().expect("not poisoned") = Progress {
+                    t,
+                    desired_q: s.q.clone(),
+                    desired_qd: s.qd.clone(),
+                    actual_q: m.q.clone(),
+                    actual_qd: m.qd.clone(),
+                };
+            }
             if matches!(d, Decision::End(Ending::Completed)) {
                 if let Some(m) = &m {
                     out.final_hand_error =
@@ -322,7 +362,46 @@ fn play(
             clock.late_cycles
         );
     }
-    finish(out)
+    if let Some(g) = &job.goal {
+        let outside_goal = match ending {
+            Ending::Completed => settle_into_goal(g, &final_q, names, latest),
+            _ => None,
+        };
+        g.send(GoalEvent::Done {
+            ending: ending.clone(),
+            reason,
+            outside_goal,
+        });
+    }
+    Played {
+        outcome: finish(out),
+        ending: Some(ending),
+    }
+}
+
+/// Within the goal's tolerances at the end, waiting at most its goal time for the arm to get
+/// there (the device holds it meanwhile): which one it stayed outside of, if any.
+fn settle_into_goal(
+    goal: &GoalLink,
+    final_q: &[f64],
+    names: &[String],
+    latest: &Arc<Mutex<Latest>>,
+) -> Option<String> {
+    let deadline = Instant::now() + Duration::from_secs_f64(goal.tolerances.goal_time);
+    loop {
+        let m = {
+            let l = latest.lock().expect("not poisoned");
+            l.joints.as_ref().and_then(|(_, js)| measured(js, names))
+        };
+        let outside = match &m {
+            None => Some("no joint states at the end".to_string()),
+            Some(m) => outside_goal(&goal.tolerances, names, final_q, &m.q, &m.qd),
+        };
+        if outside.is_none() || Instant::now() >= deadline {
+            return outside;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
 }
 
 /// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its
@@ -406,6 +485,7 @@ pub async fn run_node(
                                 exercise: m.exercise,
                                 target_id: None,
                                 origin,
+                                goal: None,
                             })
                             .is_ok(),
                         Err(e) => {
@@ -448,6 +528,7 @@ pub async fn run_node(
                                     .unwrap_or_default(),
                                 target_id: target.map(|t| t.target_id),
                                 origin,
+                                goal: None,
                             })
                             .is_ok(),
                         Err(e) => {
@@ -463,6 +544,15 @@ pub async fn run_node(
         tx.send(job).ok();
     }
     let node_mode = config.params.trajectory_file.is_empty();
+    let busy = Arc::new(AtomicBool::new(false));
+    let goals = if node_mode {
+        Some(node.action_server(crate::follow::ACTION)?)
+    } else {
+        None
+    };
+    let worker_busy = busy.clone();
+    let joints = model.joint_names.clone();
+    let goal_clock = node.clock();
     let worker_shutdown = shutdown.clone();
     let (done_tx, done_rx) = tokio::sync::oneshot::channel::<Option<ExerciseOutcome>>();
     std::thread::Builder::new()
@@ -492,7 +582,8 @@ pub async fn run_node(
                         std::thread::sleep(Duration::from_millis(20));
                     }
                 }
-                last = Some(play(&p, &model, &job, &latest, &io, &worker_shutdown));
+                worker_busy.store(true, Ordering::SeqCst);
+                last = Some(play(&p, &model, &job, &latest, &io, &worker_shutdown).outcome);
                 if !node_mode {
                     break;
                 }
@@ -500,11 +591,16 @@ pub async fn run_node(
                 // it: the sender gets the outcome and sends again.
                 while let Ok(j) = rx.try_recv() {
                     tracing::warn!("{}: arrived during an execution: not played", j.origin);
+                    if let Some(g) = &j.goal {
+                        g.send(GoalEvent::Refused("another motion was playing".into()));
+                    }
                 }
+                worker_busy.store(false, Ordering::SeqCst);
             }
             let _ = done_tx.send(last);
         })?;
-    if node_mode {
+    if let Some(goals) = goals {
+        crate::follow::serve(goals, tx, busy, joints, goal_clock, shutdown.clone()).await;
         shutdown.wait().await;
         // Let a motion in progress end with a hold and its outcome.
         let _ = tokio::time::timeout(Duration::from_secs(2), done_rx).await;
