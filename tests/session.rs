@@ -365,6 +365,14 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         }
     }
 
+    let mut plans: Vec<JointTrajectory> =
+        decode_all::<JointTrajectory>(&bag, "/agree/planned_trajectory")
+            .into_iter()
+            .map(|(_, t)| t)
+            .collect();
+    plans.extend(approved.iter().map(|(_, t)| t.clone()));
+    the_urdf_puts_the_hand_where_the_suite_does(&out, &plans);
+
     // The independent readers see the same bag.
     match python_with("rosbags, mcap_ros2") {
         Err(reason) => skip("session bag readers", &reason),
@@ -518,4 +526,62 @@ async fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_
         .and_then(|n| n.parse().ok())
         .unwrap_or_else(|| panic!("no count in {line:?}"));
     assert!(sent >= 2, "{line}");
+}
+
+/// The URDF the simulator prints (`agree_exo_sim urdf`, from agree_model's parameters) parsed by
+/// an independent parser, yourdfpy: its `hand` link is where agree_model puts the hand, to 1 mm,
+/// at every point of the trajectories the scheduler planned in the session.
+fn the_urdf_puts_the_hand_where_the_suite_does(dir: &std::path::Path, plans: &[JointTrajectory]) {
+    let test = "the URDF's forward kinematics";
+    let py = match python_with("yourdfpy") {
+        Ok(py) => py,
+        Err(reason) => return skip(test, &reason),
+    };
+    let urdf = dir.join("agree.urdf");
+    let printed = Command::new(agree_system_tests::bin("agree_exo_sim"))
+        .arg("urdf")
+        .output()
+        .unwrap();
+    assert!(printed.status.success(), "{printed:?}");
+    std::fs::write(&urdf, &printed.stdout).unwrap();
+    // The session's nodes run on agree_model's defaults, as this model does.
+    let model = ArmModel::from_defaults();
+    let names = agree_msgs::JOINT_NAMES;
+    let mut csv = format!("{},hand_x,hand_y,hand_z\n", names.join(","));
+    let mut postures = 0;
+    for plan in plans {
+        let idx: Vec<usize> = names
+            .iter()
+            .map(|n| plan.joint_names.iter().position(|j| j == n).unwrap())
+            .collect();
+        for p in &plan.points {
+            let q: Vec<f64> = idx.iter().map(|&k| p.positions[k]).collect();
+            let h = model.hand_position(&q);
+            let row: Vec<String> = q
+                .iter()
+                .chain([h.x, h.y, h.z].iter())
+                .map(|v| format!("{v:.17e}"))
+                .collect();
+            csv += &(row.join(",") + "\n");
+            postures += 1;
+        }
+    }
+    assert!(postures > 50, "{postures} planned points");
+    let points = dir.join("planned_postures.csv");
+    std::fs::write(&points, csv).unwrap();
+    let o = Command::new(py)
+        .arg(project_root().join("tests/python/urdf_fk.py"))
+        .args([&urdf, &points])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    println!("{test}: {}", stdout.trim());
+    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    assert_eq!(v["postures"], postures);
+    assert!(v["max_mm"].as_f64().unwrap() < 1.0, "{v}");
 }
