@@ -1,0 +1,7 @@
+builtin_interfaces/Time stamp
+
+string node
+
+Parameter[] new_parameters
+Parameter[] changed_parameters
+Parameter[] deleted_parameters
