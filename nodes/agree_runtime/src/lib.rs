@@ -11,6 +11,8 @@ pub mod cpu;
 pub mod log;
 pub mod names;
 pub mod node;
+pub mod param_server;
+pub mod param_services;
 pub mod params;
 pub mod qos;
 pub mod realtime;

@@ -51,6 +51,9 @@ pub struct NodeConfig<P> {
     pub params: P,
     pub use_sim_time: bool,
     pub dds: DdsConfig,
+    /// The merged values behind `params`, by dotted name (what the parameter services serve).
+    pub param_set: ParamSet,
+    pub info: NodeInfo,
 }
 
 impl<P: NodeParams> NodeConfig<P> {
@@ -97,6 +100,8 @@ impl<P: NodeParams> NodeConfig<P> {
             params,
             use_sim_time,
             dds,
+            param_set: set,
+            info: *info,
         })
     }
 
@@ -313,6 +318,11 @@ impl RosNode {
     /// The DDS context (discovered topics and endpoints).
     pub fn context(&self) -> &ros2_client::Context {
         &self._context
+    }
+
+    /// Whose request/reply mapping this node's services and actions speak.
+    pub fn rpc(&self) -> crate::context::RpcPeers {
+        self.rpc
     }
 
     /// The underlying ros2-client node, for what the wrapper does not cover.

@@ -47,6 +47,8 @@ pub enum Origin {
     Defaults(String),
     File(String),
     CommandLine,
+    /// A set_parameters request at run time.
+    Service,
 }
 
 impl fmt::Display for Origin {
@@ -55,6 +57,7 @@ impl fmt::Display for Origin {
             Origin::Defaults(name) => write!(f, "built-in defaults {name}"),
             Origin::File(path) => write!(f, "{path}"),
             Origin::CommandLine => write!(f, "the command line (-p)"),
+            Origin::Service => write!(f, "a set_parameters request"),
         }
     }
 }
@@ -198,6 +201,11 @@ impl ParamSet {
                 message: format!("expected true or false, got {}", yaml_inline(&v)),
             }),
         }
+    }
+
+    /// Replace (or add) one parameter's value.
+    pub fn set_value(&mut self, name: &str, value: Value, origin: Origin) {
+        self.values.insert(name.to_string(), (value, origin));
     }
 
     pub fn get(&self, name: &str) -> Option<&Value> {

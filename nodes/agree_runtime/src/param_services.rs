@@ -1,0 +1,195 @@
+//! rclcpp's parameter services (`~/list_parameters`, `~/get_parameters`,
+//! `~/get_parameter_types`, `~/describe_parameters`, `~/set_parameters`,
+//! `~/set_parameters_atomically`) and `/parameter_events` over ros2-client; the decisions are
+//! [`crate::param_server`]'s. ros2-client's own parameter services are off: they are fixed to the
+//! rmw_fastrtps mapping, know no descriptions, ranges or read-only parameters, and publish
+//! `/parameter_events` latched, where rclcpp's readers are volatile.
+
+use crate::actions::Wire;
+use crate::node::{NodeConfig, RosNode, RuntimeError};
+use crate::param_server::{docs_from_yaml, LiveParams};
+use crate::params::NodeParams;
+use crate::qos::QosSpec;
+use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent};
+use agree_msgs::rcl_interfaces::srv::*;
+use agree_msgs::RosMessage;
+use ros2_client::{Name, ServiceTypeName};
+use std::sync::{Arc, Mutex};
+use tokio::sync::watch;
+
+/// rmw_qos_profile_parameters: reliable, volatile, keep last 1000 (services and events alike).
+const PARAMETERS_QOS: QosSpec = QosSpec::reliable_stream(1000);
+
+impl RosNode {
+    /// Serves `srv` (`~/name` resolves under the node) of type `package/srv/type_name`, calling
+    /// `answer` for each request, until shutdown.
+    pub fn serve<Req: RosMessage, Resp: RosMessage>(
+        &mut self,
+        name: &str,
+        package: &str,
+        type_name: &str,
+        qos: QosSpec,
+        mut answer: impl FnMut(Req) -> Resp + Send + 'static,
+    ) -> Result<(), RuntimeError> {
+        let resolved = self.resolve(name)?;
+        let service = Name::parse(&resolved).map_err(|e| RuntimeError::Dds(format!("{e:?}")))?;
+        let mapping = self.rpc().mapping();
+        let server = self
+            .inner()
+            .create_server::<Wire<Req>, Wire<Resp>>(
+                mapping,
+                &service,
+                &ServiceTypeName::new(package, type_name),
+                qos.profile(),
+                qos.profile(),
+            )
+            .map_err(|e| RuntimeError::Dds(format!("{resolved}: {e:?}")))?;
+        let shutdown = self.shutdown();
+        tokio::spawn(async move {
+            loop {
+                let request = tokio::select! {
+                    r = server.async_receive_request() => r,
+                    _ = shutdown.wait() => return,
+                };
+                match request {
+                    Ok((id, Wire(req))) => {
+                        if let Err(e) = server.async_send_response(id, Wire(answer(req))).await {
+                            tracing::warn!("{resolved}: response not sent: {e:?}");
+                        }
+                    }
+                    Err(e) => tracing::warn!("{resolved}: request not read: {e:?}"),
+                }
+            }
+        });
+        Ok(())
+    }
+
+    /// The parameter services of this node over `config`'s parameters, of which `dynamic`
+    /// (names, or groups ending in `.`) may change at run time. The receiver always holds the
+    /// parameters in effect.
+    pub fn serve_parameters<P>(
+        &mut self,
+        config: &NodeConfig<P>,
+        dynamic: &[&str],
+    ) -> Result<watch::Receiver<P>, RuntimeError>
+    where
+        P: NodeParams + Clone + Send + Sync + 'static,
+    {
+        let mut docs = std::collections::BTreeMap::new();
+        for (_, text) in config.info.defaults {
+            docs.extend(docs_from_yaml(text));
+        }
+        let live = Arc::new(Mutex::new(
+            LiveParams::new(
+                config.param_set.clone(),
+                docs,
+                dynamic,
+                config.params.clone(),
+            )
+            .with_fixed(
+                crate::params::USE_SIM_TIME,
+                serde_yaml_ng::Value::Bool(config.use_sim_time),
+            ),
+        ));
+        let (tx, rx) = watch::channel(config.params.clone());
+        let events = self.publisher_on::<ParameterEvent>("/parameter_events", PARAMETERS_QOS)?;
+        let clock = self.clock();
+        let node = self.fully_qualified_name();
+        let lock = |l: &Arc<Mutex<LiveParams<P>>>| l.clone();
+        let l = lock(&live);
+        self.serve(
+            "~/list_parameters",
+            "rcl_interfaces",
+            "ListParameters",
+            PARAMETERS_QOS,
+            move |r: ListParametersRequest| ListParametersResponse {
+                result: l.lock().expect("not poisoned").list(&r.prefixes, r.depth),
+            },
+        )?;
+        let l = lock(&live);
+        self.serve(
+            "~/get_parameters",
+            "rcl_interfaces",
+            "GetParameters",
+            PARAMETERS_QOS,
+            move |r: GetParametersRequest| GetParametersResponse {
+                values: l.lock().expect("not poisoned").get(&r.names),
+            },
+        )?;
+        let l = lock(&live);
+        self.serve(
+            "~/get_parameter_types",
+            "rcl_interfaces",
+            "GetParameterTypes",
+            PARAMETERS_QOS,
+            move |r: GetParameterTypesRequest| GetParameterTypesResponse {
+                types: l.lock().expect("not poisoned").types(&r.names),
+            },
+        )?;
+        let l = lock(&live);
+        self.serve(
+            "~/describe_parameters",
+            "rcl_interfaces",
+            "DescribeParameters",
+            PARAMETERS_QOS,
+            move |r: DescribeParametersRequest| DescribeParametersResponse {
+                descriptors: l.lock().expect("not poisoned").describe(&r.names),
+            },
+        )?;
+        // A change takes effect (the receiver) and is announced on /parameter_events.
+        let announce = {
+            let (tx, events, clock, node) = (tx.clone(), events, clock.clone(), node.clone());
+            move |live: &LiveParams<P>, changed: Vec<Parameter>| {
+                if changed.is_empty() {
+                    return;
+                }
+                for p in &changed {
+                    tracing::info!("parameter {} set by a set_parameters request", p.name);
+                }
+                tx.send_replace(live.current().clone());
+                let e = ParameterEvent {
+                    stamp: clock.now(),
+                    node: node.clone(),
+                    changed_parameters: changed,
+                    ..Default::default()
+                };
+                if let Err(e) = events.publish(e) {
+                    tracing::warn!("/parameter_events: publish failed: {e:?}");
+                }
+            }
+        };
+        let announce = Arc::new(announce);
+        let (l, a) = (lock(&live), announce.clone());
+        self.serve(
+            "~/set_parameters",
+            "rcl_interfaces",
+            "SetParameters",
+            PARAMETERS_QOS,
+            move |r: SetParametersRequest| {
+                let mut live = l.lock().expect("not poisoned");
+                let (results, changed) = live.set(&r.parameters);
+                a(&live, changed);
+                SetParametersResponse { results }
+            },
+        )?;
+        let (l, a) = (lock(&live), announce);
+        self.serve(
+            "~/set_parameters_atomically",
+            "rcl_interfaces",
+            "SetParametersAtomically",
+            PARAMETERS_QOS,
+            move |r: SetParametersAtomicallyRequest| {
+                let mut live = l.lock().expect("not poisoned");
+                let result = live.set_atomically(&r.parameters);
+                let changed = if result.successful {
+                    r.parameters.clone()
+                } else {
+                    Vec::new()
+                };
+                a(&live, changed);
+                SetParametersAtomicallyResponse { result }
+            },
+        )?;
+        Ok(rx)
+    }
+}
