@@ -12,12 +12,12 @@
     mode: passive_assisted        # passive_assisted | active_assisted | active_resistive
     exercise_modes: []            # per exercise, e.g. ['circle:active_assisted', 'reach_target:passive_assisted']
     retime: true                  # slow a too-fast trajectory down instead of rejecting it
-    rate_hz: 1000.0               # setpoint rate
+    rate_hz: 1000.0               # setpoint rate, Hz (range 100..5000)
     realtime: false               # setpoint loop on SCHED_FIFO, memory locked (where allowed; else a warning)
-    realtime_priority: 70         # SCHED_FIFO priority, 1-99 (below the device's)
+    realtime_priority: 70         # SCHED_FIFO priority (range 1..99), below the device's
     motion:
-      soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long
-      transition_share: 0.3       # share of the limits the soft start and a final stop may use
+      soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long, s (range 0.1..30)
+      transition_share: 0.3       # share of the limits the soft start and a final stop may use (range 0.05..1)
     # Impedance per mode, N m/rad and N m s/rad (the simulator rejects more than 300/30 on the
     # shoulder, 150/15 on rotation and elbow).
     gains:
@@ -25,8 +25,8 @@
       active_assisted:  {stiffness: [80.0, 80.0, 40.0, 40.0],     damping: [5.0, 5.0, 2.5, 2.5]}
       active_resistive: {stiffness: [20.0, 20.0, 10.0, 10.0],     damping: [10.0, 10.0, 5.0, 5.0]}
     monitor:
-      max_tracking_error_deg: [8.0, 8.0, 8.0, 8.0]
-      tracking_hold_s: 0.3
+      max_tracking_error_deg: [8.0, 8.0, 8.0, 8.0]   # per joint, deg
+      tracking_hold_s: 0.3         # s above the tracking threshold before an abort (range 0..10)
       max_interaction_torque: [6.0, 6.0, 3.0, 3.0]   # N m
-      torque_hold_s: 0.3
+      torque_hold_s: 0.3           # s above the torque threshold before an abort (range 0..10)
       behaviour_work_j: 0.5       # net work of the patient that counts as following or resisting

@@ -7,7 +7,8 @@
        (/agree/estop_release).
      - /agree/mode: the player, and the recorder, which puts the device in transparent mode for
        the therapist to teach and back in hold after; no one else.
-     - Every ROS 2 node writes /rosout and /parameter_events and may read /clock.
+     - Every ROS 2 node writes /rosout and /parameter_events, may read /clock, and serves
+       rclcpp's parameter services.
      agree_security generate_artifacts -k KEYSTORE -p config/therapy_session.policy.xml -->
 <policy version="0.2.0">
   <enclaves>
@@ -30,6 +31,15 @@
             <topic>/agree/estop_release</topic>
             <topic>/agree/sim/demonstrate</topic>
           </topics>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -63,6 +73,15 @@
             <topic>/agree/sim/demonstrate</topic>
             <topic>/agree/demonstrations</topic>
           </topics>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -80,6 +99,15 @@
             <topic>/clock</topic>
             <topic>/agree/demonstrations</topic>
           </topics>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -100,6 +128,15 @@
             <topic>/agree/exercise_outcome</topic>
             <topic>/agree/patient_profile</topic>
           </topics>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -129,6 +166,15 @@
           <actions execute="ALLOW">
             <action>~/follow_joint_trajectory</action>
           </actions>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>
@@ -153,6 +199,15 @@
             <topic>/agree/impedance_command</topic>
             <topic>/agree/status</topic>
           </topics>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
         </profile>
       </profiles>
     </enclave>

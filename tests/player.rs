@@ -341,6 +341,35 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     assert_eq!(o.target_id, 8);
     assert!(o.reason.contains("elbow_flexion"), "{}", o.reason);
     tokio::task::block_in_place(|| follow_joint_trajectory_from_an_independent_client(domain));
+    // A gain set through the parameter services is the next exercise's.
+    let commands = node
+        .subscription(agree_runtime::topics::IMPEDANCE_COMMAND)
+        .unwrap();
+    tokio::task::block_in_place(|| parameters_from_an_independent_client(domain));
+    while let Ok(Some(_)) = commands.take() {}
+    targets.publish(target(9)).unwrap();
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    plans.publish(plan(80.0)).unwrap();
+    // The goals' outcomes came first.
+    let o = loop {
+        let o = next_outcome(&mut s).await;
+        if o.exercise != "follow_joint_trajectory" {
+            break o;
+        }
+    };
+    assert_eq!(
+        (o.result, o.target_id),
+        (ExerciseOutcome::RESULT_COMPLETED, 9),
+        "{o:?}"
+    );
+    let mut last = Vec::new();
+    while let Ok(Some((c, _))) = commands.take() {
+        last.push(c);
+    }
+    assert!(last.len() > 10, "{} commands", last.len());
+    for c in &last {
+        assert_eq!(c.stiffness, vec![200.0, 200.0, 100.0, 100.0]);
+    }
     player.signal(libc::SIGINT);
     let p = player.wait(Duration::from_secs(10));
     sim.signal(libc::SIGINT);
@@ -417,5 +446,73 @@ fn follow_joint_trajectory_from_an_independent_client(domain: u16) {
         cancel["device_mode_after"],
         agree_msgs::agree_msgs::msg::ExoStatus::MODE_HOLD as i64,
         "{cancel}"
+    );
+}
+
+/// rclcpp's parameter services on the running player, through Cyclone DDS
+/// (tests/python/param_client.py): describe, get, a gain set, refusals with their reasons.
+fn parameters_from_an_independent_client(domain: u16) {
+    let test = "parameters_from_an_independent_client";
+    let py = match agree_system_tests::python_with("cyclonedds") {
+        Ok(py) => py,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let stiffness = "gains.passive_assisted.stiffness";
+    let steps = serde_json::json!([
+        {"describe": [stiffness, "rate_hz", "motion.transition_share"]},
+        {"get": [stiffness]},
+        {"set": {stiffness: [200.0, 200.0, 100.0, 100.0]}},
+        {"set": {"motion.transition_share": 5.0}},
+        {"set": {"rate_hz": 500.0}},
+        {"set": {"mode": "fast"}},
+        {"get": [stiffness]},
+        {"list": []},
+    ]);
+    let mut c = std::process::Command::new(py);
+    c.arg(agree_system_tests::project_root().join("tests/python/param_client.py"))
+        .args(["--domain", &domain.to_string()])
+        .args(["--node", "/agree_impedance_player"])
+        .args(["--script", &steps.to_string()]);
+    let r = agree_system_tests::run(c, Duration::from_secs(60))
+        .expect_success()
+        .json();
+    println!("{test}: {r}");
+    let a = &r["answers"];
+    let d = &a[0];
+    assert_eq!(d[0]["read_only"], false, "{d}");
+    assert_eq!(d[0]["type"], 8, "double array: {d}");
+    assert!(
+        d[0]["description"]
+            .as_str()
+            .unwrap()
+            .contains("Impedance per mode"),
+        "{d}"
+    );
+    assert_eq!(d[1]["read_only"], true, "{d}");
+    assert_eq!(d[1]["range"], serde_json::json!([[100.0, 5000.0]]), "{d}");
+    assert_eq!(d[2]["range"], serde_json::json!([[0.05, 1.0]]), "{d}");
+    assert_eq!(a[1], serde_json::json!([[250.0, 250.0, 120.0, 120.0]]));
+    assert_eq!(a[2][0]["successful"], true, "{a}");
+    let refused = |k: usize, part: &str| {
+        let x = &a[k][0];
+        assert_eq!(x["successful"], false, "{x}");
+        assert!(x["reason"].as_str().unwrap().contains(part), "{x}");
+    };
+    refused(3, "floating point range");
+    refused(
+        4,
+        "parameter 'rate_hz' cannot be set because it is read-only",
+    );
+    refused(5, "passive_assisted");
+    assert_eq!(a[6], serde_json::json!([[200.0, 200.0, 100.0, 100.0]]));
+    let names = a[7]["names"].as_array().unwrap();
+    assert!(
+        names.len() > 20 && names.contains(&serde_json::json!(stiffness)),
+        "{}",
+        a[7]
+    );
+    assert_eq!(
+        r["events"],
+        serde_json::json!([{"node": "/agree_impedance_player", "changed": [stiffness]}])
     );
 }

@@ -42,6 +42,8 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     let p = config.params.clone();
     let mut sim = Simulation::new(&p).map_err(anyhow::Error::msg)?;
     let mut node = RosNode::new(&config)?;
+    // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
+    node.serve_parameters(&config, &[])?;
     let js_pub = node.publisher(JOINT_STATES)?;
     let status_pub = node.publisher(STATUS)?;
     let shutdown = node.shutdown();

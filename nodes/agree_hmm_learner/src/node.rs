@@ -103,6 +103,8 @@ fn write_outputs(
 
 pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
+    // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
+    node.serve_parameters(&config, &[])?;
     let publisher = node.publisher(LEARNED_TRAJECTORY)?;
     let sub = node.subscription(DEMONSTRATIONS)?;
     let shutdown = node.shutdown();

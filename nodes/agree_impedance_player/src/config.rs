@@ -22,6 +22,17 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
     ],
 };
 
+/// What may change while the node runs (parameter services); the rest is read-only: the rate,
+/// real-time settings, subscriptions and the arm's model are set up once.
+pub const DYNAMIC: &[&str] = &[
+    "gains.",
+    "monitor.",
+    "mode",
+    "exercise_modes",
+    "retime",
+    "motion.",
+];
+
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MonitorConfig {
@@ -179,6 +190,43 @@ impl NodeParams for PlayerParams {
 mod tests {
     use super::*;
     use agree_runtime::NodeConfig;
+
+    #[test]
+    fn every_documented_range_is_the_one_validation_enforces() {
+        let mut docs = std::collections::BTreeMap::new();
+        for (_, text) in NODE_INFO.defaults {
+            docs.extend(agree_runtime::param_server::docs_from_yaml(text));
+        }
+        let ranged: Vec<_> = docs
+            .iter()
+            .filter_map(|(n, d)| d.range.map(|r| (n, r)))
+            .collect();
+        assert!(ranged.len() >= 6, "{ranged:?}");
+        for (name, (lo, hi)) in ranged {
+            let at = |v: f64| {
+                let v = if name == "realtime_priority" {
+                    format!("{}", v as i64)
+                } else {
+                    format!("{v:?}")
+                };
+                NodeConfig::<PlayerParams>::from_args(
+                    &NODE_INFO,
+                    ["p", "--ros-args", "-p", &format!("{name}:={v}")],
+                )
+            };
+            assert!(
+                at(lo).is_ok() && at(hi).is_ok(),
+                "{name}: {lo}..{hi} allowed"
+            );
+            let step = if name == "realtime_priority" {
+                1.0
+            } else {
+                (hi - lo) * 1e-3
+            };
+            assert!(at(hi + step).is_err(), "{name} above {hi}");
+            assert!(at(lo - step).is_err(), "{name} below {lo}");
+        }
+    }
 
     #[test]
     fn the_defaults_load_and_a_bad_mode_is_named() {

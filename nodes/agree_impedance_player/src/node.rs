@@ -544,6 +544,13 @@ pub async fn run_node(
         tx.send(job).ok();
     }
     let node_mode = config.params.trajectory_file.is_empty();
+    // Gains, thresholds, modes and the soft start may change between exercises; a change is
+    // validated as at start-up and taken by the next job.
+    let live = if node_mode {
+        Some(node.serve_parameters(&config, crate::config::DYNAMIC)?)
+    } else {
+        None
+    };
     let busy = Arc::new(AtomicBool::new(false));
     let goals = if node_mode {
         Some(node.action_server(crate::follow::ACTION)?)
@@ -583,7 +590,9 @@ pub async fn run_node(
                     }
                 }
                 worker_busy.store(true, Ordering::SeqCst);
-                last = Some(play(&p, &model, &job, &latest, &io, &worker_shutdown).outcome);
+                let now = live.as_ref().map(|l| l.borrow().clone());
+                let p = now.as_ref().unwrap_or(&p);
+                last = Some(play(p, &model, &job, &latest, &io, &worker_shutdown).outcome);
                 if !node_mode {
                     break;
                 }

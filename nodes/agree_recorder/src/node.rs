@@ -365,6 +365,8 @@ fn civil_from_days(z: i64) -> (i64, u32, u32) {
 pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let p = config.params.clone();
     let mut node = RosNode::new(&config)?;
+    // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
+    node.serve_parameters(&config, &[])?;
     let shutdown = node.shutdown();
     let out = if p.output.is_empty() {
         default_output()

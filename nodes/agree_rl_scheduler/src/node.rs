@@ -97,6 +97,8 @@ pub fn obtain_policy(
 
 pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
+    // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
+    node.serve_parameters(&config, &[])?;
     let target_pub = node.publisher(EXERCISE_TARGET)?;
     let trajectory_pub = node.publisher(PLANNED_TRAJECTORY)?;
     let profile_pub = if config.params.publish_profile {

@@ -130,6 +130,8 @@ fn spawn_estop(
 
 pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
+    // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
+    node.serve_parameters(&config, &[])?;
     let p = config.params.clone();
     let approved = node.publisher(SESSION_APPROVED_TRAJECTORY)?;
     let (estop_tx, estop_rx) = tokio::sync::mpsc::unbounded_channel::<String>();
