@@ -1,0 +1,5 @@
+std_msgs/Header header
+
+string format
+
+uint8[] data

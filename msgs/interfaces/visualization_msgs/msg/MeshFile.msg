@@ -1,0 +1,3 @@
+string filename
+
+uint8[] data
