@@ -27,6 +27,54 @@ const LINK_RADIUS: f64 = 0.025;
 /// Spheres this large draw the joints.
 const JOINT_RADIUS: f64 = 0.035;
 
+/// One joint of the URDF: the child link's pose in the parent's is `origin` then a rotation of
+/// `axis_sign * q` about z (`axis_sign` 0 for the fixed hand joint).
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointFrame {
+    pub name: String,
+    pub parent: String,
+    pub child: String,
+    pub origin: Isometry3<f64>,
+    pub axis_sign: f64,
+}
+
+impl JointFrame {
+    /// The child's pose in the parent's frame at joint position `q`.
+    pub fn at(&self, q: f64) -> Isometry3<f64> {
+        self.origin * Isometry3::from_parts(Translation3::identity(), rot_z(self.axis_sign * q))
+    }
+}
+
+/// The moving joints in device order, then the fixed hand joint: what the URDF states, and what
+/// a state publisher turns joint states into.
+pub fn joint_frames(model: &ArmModel) -> (Vec<JointFrame>, JointFrame) {
+    let chain = &model.dynamics.chain;
+    let mut parent = BASE_LINK.to_string();
+    let mut joints = Vec::new();
+    for (row, name) in chain.rows.iter().zip(&model.joint_names) {
+        let origin = Isometry3::from_parts(Translation3::identity(), rot_x(row.alpha))
+            * Isometry3::translation(row.a, 0.0, 0.0)
+            * Isometry3::from_parts(Translation3::identity(), rot_z(row.offset))
+            * Isometry3::translation(0.0, 0.0, row.d);
+        let child = link_of(name);
+        joints.push(JointFrame {
+            name: name.clone(),
+            parent: std::mem::replace(&mut parent, child.clone()),
+            child,
+            origin,
+            axis_sign: row.sign,
+        });
+    }
+    let hand = JointFrame {
+        name: format!("{HAND_LINK}_joint"),
+        parent,
+        child: HAND_LINK.to_string(),
+        origin: Isometry3::translation(chain.tool.x, chain.tool.y, chain.tool.z),
+        axis_sign: 0.0,
+    };
+    (joints, hand)
+}
+
 /// The URDF of `model`, named `robot`, with `max_effort` (N m per joint, the actuators'
 /// saturation) as the joints' effort limits.
 pub fn urdf(model: &ArmModel, robot: &str, max_effort: &[f64]) -> String {
@@ -47,18 +95,13 @@ pub fn urdf(model: &ArmModel, robot: &str, max_effort: &[f64]) -> String {
         r#"  <material name="hand"><color rgba="0.9 0.6 0.2 1"/></material>"#
     );
     let _ = writeln!(s, r#"  <link name="{BASE_LINK}"/>"#);
-    let mut parent = BASE_LINK.to_string();
-    for (i, (row, name)) in chain.rows.iter().zip(&model.joint_names).enumerate() {
-        let origin = Isometry3::from_parts(Translation3::identity(), rot_x(row.alpha))
-            * Isometry3::translation(row.a, 0.0, 0.0)
-            * Isometry3::from_parts(Translation3::identity(), rot_z(row.offset))
-            * Isometry3::translation(0.0, 0.0, row.d);
-        let link = link_of(name);
-        let _ = writeln!(s, r#"  <joint name="{}" type="revolute">"#, xml(name));
-        let _ = writeln!(s, r#"    <parent link="{}"/>"#, xml(&parent));
-        let _ = writeln!(s, r#"    <child link="{}"/>"#, xml(&link));
-        let _ = writeln!(s, "    {}", origin_tag(&origin));
-        let _ = writeln!(s, r#"    <axis xyz="0 0 {}"/>"#, num(row.sign));
+    let (joints, hand) = joint_frames(model);
+    for (i, j) in joints.iter().enumerate() {
+        let _ = writeln!(s, r#"  <joint name="{}" type="revolute">"#, xml(&j.name));
+        let _ = writeln!(s, r#"    <parent link="{}"/>"#, xml(&j.parent));
+        let _ = writeln!(s, r#"    <child link="{}"/>"#, xml(&j.child));
+        let _ = writeln!(s, "    {}", origin_tag(&j.origin));
+        let _ = writeln!(s, r#"    <axis xyz="0 0 {}"/>"#, num(j.axis_sign));
         let l = &model.limits;
         let _ = writeln!(
             s,
@@ -74,24 +117,15 @@ pub fn urdf(model: &ArmModel, robot: &str, max_effort: &[f64]) -> String {
             Some(n) => Vector3::new(n.a, 0.0, 0.0) + rot_x(n.alpha) * Vector3::new(0.0, 0.0, n.d),
             None => chain.tool,
         };
-        let _ = writeln!(s, r#"  <link name="{}">"#, xml(&link));
+        let _ = writeln!(s, r#"  <link name="{}">"#, xml(&j.child));
         inertial(&mut s, &model.dynamics.links[i]);
         segment_visual(&mut s, next);
         let _ = writeln!(s, "  </link>");
-        parent = link;
     }
-    let _ = writeln!(s, r#"  <joint name="{HAND_LINK}_joint" type="fixed">"#);
-    let _ = writeln!(s, r#"    <parent link="{}"/>"#, xml(&parent));
+    let _ = writeln!(s, r#"  <joint name="{}" type="fixed">"#, xml(&hand.name));
+    let _ = writeln!(s, r#"    <parent link="{}"/>"#, xml(&hand.parent));
     let _ = writeln!(s, r#"    <child link="{HAND_LINK}"/>"#);
-    let _ = writeln!(
-        s,
-        "    {}",
-        origin_tag(&Isometry3::translation(
-            chain.tool.x,
-            chain.tool.y,
-            chain.tool.z
-        ))
-    );
+    let _ = writeln!(s, "    {}", origin_tag(&hand.origin));
     let _ = writeln!(s, "  </joint>");
     let _ = writeln!(s, r#"  <link name="{HAND_LINK}">"#);
     let _ = writeln!(
@@ -286,6 +320,17 @@ mod tests {
             let (model, robot) = parsed();
             let d = (hand_by_urdf(&robot, &q) - model.hand_position(&q)).norm();
             prop_assert!(d < 1e-9, "{} m apart at {:?}", d, q);
+        }
+
+        #[test]
+        fn the_joint_frames_compose_to_the_hand(q in proptest::collection::vec(-2.0f64..2.0, 4)) {
+            let model = ArmModel::from_defaults();
+            let (joints, hand) = joint_frames(&model);
+            let t = joints.iter().zip(&q).fold(Isometry3::identity(), |t, (j, q)| t * j.at(*q));
+            let d = ((t * hand.at(0.0)).translation.vector - model.hand_position(&q)).norm();
+            prop_assert!(d < 1e-12, "{} m apart at {:?}", d, q);
+            prop_assert_eq!(&joints[0].parent, BASE_LINK);
+            prop_assert_eq!(&hand.child, HAND_LINK);
         }
     }
 }
