@@ -72,6 +72,10 @@
             <topic>/agree/exercise_outcome</topic>
             <topic>/agree/sim/demonstrate</topic>
             <topic>/agree/demonstrations</topic>
+            <topic>/robot_description</topic>
+            <topic>/tf</topic>
+            <topic>/tf_static</topic>
+            <topic>/agree/markers</topic>
           </topics>
           <!-- rclcpp's parameter services -->
           <services reply="ALLOW">
@@ -166,6 +170,36 @@
           <actions execute="ALLOW">
             <action>~/follow_joint_trajectory</action>
           </actions>
+          <!-- rclcpp's parameter services -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+    <!-- the arm for RViz and Foxglove: reads the device, writes only the model, TF and markers -->
+    <enclave path="/agree/state_publisher">
+      <profiles>
+        <profile ns="/" node="agree_state_publisher">
+          <topics publish="ALLOW">
+            <topic>/robot_description</topic>
+            <topic>/tf</topic>
+            <topic>/tf_static</topic>
+            <topic>/agree/markers</topic>
+            <topic>/rosout</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/joint_states</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+          </topics>
           <!-- rclcpp's parameter services -->
           <services reply="ALLOW">
             <service>~/describe_parameters</service>

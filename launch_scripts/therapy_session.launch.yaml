@@ -7,6 +7,7 @@
 # 4. The player plays the learned exercise, then each target the session approves, on the
 #    simulator's virtual patient; each outcome moves the patient up or down the ladder.
 # 5. The recorder keeps every topic in one bag; the session writes the report and ends the launch.
+#    The state publisher gives the arm's URDF, TF and the exercise's markers for RViz and Foxglove.
 # Everything lands in `output`: bag/, learner/, scheduler/ (the patient's state), report/.
 # Secured (SROS2): `secure:=true keystore:=DIR` runs every node in its enclave of DIR (made by
 # `agree_security generate_artifacts -k DIR -p config/therapy_session.policy.xml`), Enforce.
@@ -25,7 +26,7 @@ launch:
 - arg: {name: keystore, default: "$(env ROS_SECURITY_KEYSTORE keystore)", description: "the SROS2 keystore of a secured session"}
 - arg: {name: strategy, default: "$(env ROS_SECURITY_STRATEGY Enforce)", description: "Enforce: a node whose enclave files are missing or invalid refuses to start; Permissive: it runs unsecured"}
 - arg: {name: device, default: "true", description: "start the device's nodes here: the simulator and the impedance player"}
-- arg: {name: clinic, default: "true", description: "start the clinic's nodes here: recorder, learner, scheduler and session"}
+- arg: {name: clinic, default: "true", description: "start the clinic's nodes here: recorder, learner, scheduler, state publisher and session"}
 - arg: {name: realtime, default: "false", description: "true: the simulator's control loop and the player's setpoint loop on SCHED_FIFO with memory locked (where allowed; else a warning), as on a device host"}
 - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 - set_env: {name: ROS_SECURITY_KEYSTORE, value: "$(var keystore)"}
@@ -53,7 +54,8 @@ launch:
       value: [/joint_states, /agree/status, /agree/mode, /agree/impedance_command, /agree/estop, /agree/estop_release,
               /agree/learned_trajectory, /agree/patient_profile, /agree/exercise_target,
               /agree/planned_trajectory, /agree/session/approved_trajectory,
-              /agree/exercise_outcome, /agree/sim/demonstrate]
+              /agree/exercise_outcome, /agree/sim/demonstrate,
+              /robot_description, /tf, /tf_static, /agree/markers]
     - {name: session.enabled, value: true}
     - {name: session.ask_simulator, value: true}
     - {name: session.exercise, value: "$(var exercise)"}
@@ -93,6 +95,13 @@ launch:
     remap:
     - {from: /agree/planned_trajectory, to: /agree/session/approved_trajectory}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/impedance_player"
+
+- node:
+    pkg: agree_state_publisher
+    exec: agree_state_publisher
+    if: "$(var clinic)"
+    name: agree_state_publisher
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/state_publisher"
 
 - node:
     pkg: agree_session

@@ -372,6 +372,7 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
             .collect();
     plans.extend(approved.iter().map(|(_, t)| t.clone()));
     the_urdf_puts_the_hand_where_the_suite_does(&out, &plans);
+    the_bag_shows_the_arm_and_the_exercise(&bag, &targets);
 
     // The independent readers see the same bag.
     match python_with("rosbags, mcap_ros2") {
@@ -584,4 +585,43 @@ fn the_urdf_puts_the_hand_where_the_suite_does(dir: &std::path::Path, plans: &[J
     let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
     assert_eq!(v["postures"], postures);
     assert!(v["max_mm"].as_f64().unwrap() < 1.0, "{v}");
+}
+
+/// What Foxglove's 3D panel draws from the session bag: the URDF, the hand on /tf_static, /tf at
+/// the state publisher's 20 Hz from the 1 kHz joint states, and a sphere per offered target.
+fn the_bag_shows_the_arm_and_the_exercise(bag: &BagReader, targets: &[(u64, ExerciseTarget)]) {
+    use agree_msgs::std_msgs::msg::String as StringMsg;
+    use agree_msgs::tf2_msgs::msg::TFMessage;
+    use agree_msgs::visualization_msgs::msg::{Marker, MarkerArray};
+    let description = decode_all::<StringMsg>(bag, "/robot_description");
+    assert_eq!(description.len(), 1);
+    assert!(description[0].1.data.contains(r#"<robot name="agree">"#));
+    let fixed = decode_all::<TFMessage>(bag, "/tf_static");
+    assert_eq!(fixed.len(), 1);
+    assert_eq!(fixed[0].1.transforms[0].child_frame_id, "hand");
+    let tf = decode_all::<TFMessage>(bag, "/tf");
+    let span = |v: &[(u64, TFMessage)]| {
+        let stamp = |m: &TFMessage| m.transforms[0].header.stamp.to_nanos() as f64 * 1e-9;
+        stamp(&v.last().unwrap().1) - stamp(&v[0].1)
+    };
+    let rate = (tf.len() - 1) as f64 / span(&tf);
+    assert!((15.0..=20.5).contains(&rate), "/tf at {rate:.1} Hz");
+    assert!(tf.iter().all(|(_, m)| m.transforms.len() == 4));
+    let spheres: Vec<Marker> = decode_all::<MarkerArray>(bag, "/agree/markers")
+        .into_iter()
+        .flat_map(|(_, a)| a.markers)
+        .filter(|m| m.r#type == Marker::SPHERE)
+        .collect();
+    for (_, t) in targets {
+        assert!(
+            spheres.iter().any(|m| m.pose.position == t.position),
+            "no sphere at target {}",
+            t.target_id
+        );
+    }
+    println!(
+        "the bag for Foxglove: /tf {} at {rate:.1} Hz, {} target spheres",
+        tf.len(),
+        spheres.len()
+    );
 }

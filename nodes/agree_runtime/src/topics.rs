@@ -13,7 +13,9 @@ use agree_msgs::agree_msgs::msg::{
 use agree_msgs::rosgraph_msgs::msg::Clock;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, String as StringMsg};
+use agree_msgs::tf2_msgs::msg::TFMessage;
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
+use agree_msgs::visualization_msgs::msg::MarkerArray;
 use agree_msgs::RosMessage;
 use std::marker::PhantomData;
 
@@ -80,6 +82,15 @@ pub const SIM_DEMONSTRATE: TopicSpec<DemonstrationRequest> =
 /// Recorder: explicit repetition markers, `start` / `stop` (std_msgs/String).
 pub const RECORDER_MARKER: TopicSpec<StringMsg> =
     TopicSpec::new("agree/recorder/marker", QosSpec::DEFAULT);
+/// The URDF, as robot_state_publisher publishes it: latched, under the node's namespace.
+pub const ROBOT_DESCRIPTION: TopicSpec<StringMsg> =
+    TopicSpec::new("robot_description", QosSpec::LATCHED);
+/// tf2_ros's broadcaster QoS: reliable, volatile, keep last 100; absolute, as tf2 names it.
+pub const TF: TopicSpec<TFMessage> = TopicSpec::new("/tf", QosSpec::reliable_stream(100));
+/// tf2_ros's static broadcaster: latched.
+pub const TF_STATIC: TopicSpec<TFMessage> = TopicSpec::new("/tf_static", QosSpec::LATCHED);
+/// The exercise for RViz and Foxglove: target, planned and travelled hand paths.
+pub const MARKERS: TopicSpec<MarkerArray> = TopicSpec::new("agree/markers", QosSpec::DEFAULT);
 /// Simulation time. rclcpp's ClockQoS is best effort, keep last 1; a best-effort reader also
 /// matches reliable publishers.
 pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(
@@ -117,6 +128,10 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(SESSION_APPROVED_TRAJECTORY),
         row(SIM_DEMONSTRATE),
         row(RECORDER_MARKER),
+        row(ROBOT_DESCRIPTION),
+        row(TF),
+        row(TF_STATIC),
+        row(MARKERS),
         row(CLOCK),
     ]
 }

@@ -1,0 +1,82 @@
+//! Parameters of agree_state_publisher (defaults: `config/state_publisher.yaml` and
+//! `config/agree_model.yaml`).
+
+use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
+use serde::Deserialize;
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "agree_state_publisher",
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/state_publisher.yaml",
+            include_str!("../../../config/state_publisher.yaml"),
+        ),
+    ],
+};
+
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StateParams {
+    pub publish_frequency: f64,
+    pub hand_path_s: f64,
+    pub max_effort: Vec<f64>,
+    pub model: ModelParams,
+    pub human: HumanParams,
+}
+
+impl StateParams {
+    pub fn arm_model(&self) -> ArmModel {
+        ArmModel::new(&self.model, &self.human).expect("validated")
+    }
+}
+
+impl NodeParams for StateParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        let invalid = |name: &str, message: String| ParamError::Invalid {
+            name: name.into(),
+            origin: "the merged parameters".into(),
+            message,
+        };
+        let model =
+            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        check_range("publish_frequency", self.publish_frequency, 1.0, 1000.0)?;
+        check_range("hand_path_s", self.hand_path_s, 0.0, 120.0)?;
+        let n = model.joint_names.len();
+        if self.max_effort.len() != n || self.max_effort.iter().any(|e| e.is_nan() || *e <= 0.0) {
+            return Err(invalid(
+                "max_effort",
+                format!("{n} values > 0 expected, got {:?}", self.max_effort),
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use agree_runtime::NodeConfig;
+
+    #[test]
+    fn the_urdf_efforts_are_the_simulators_saturation() {
+        let c = NodeConfig::<StateParams>::from_args(&NODE_INFO, ["s"]).unwrap();
+        let sim: serde_yaml_ng::Value =
+            serde_yaml_ng::from_str(include_str!("../../../config/exo_sim.yaml")).unwrap();
+        let torque: Vec<f64> = serde_yaml_ng::from_value(
+            sim["/**"]["ros__parameters"]["joints"]["max_torque"].clone(),
+        )
+        .unwrap();
+        assert_eq!(c.params.max_effort, torque);
+        let e = NodeConfig::<StateParams>::from_args(
+            &NODE_INFO,
+            ["s", "--ros-args", "-p", "max_effort:=[1.0]"],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("max_effort"), "{e}");
+    }
+}
