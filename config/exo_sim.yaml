@@ -56,7 +56,10 @@
       duration_std: 0.10            # relative spread of a repetition's duration (HuG-MP: CV 0.10)
       amplitude_std: 0.06           # relative spread of each via posture's distance from rest
       pause_max_s: 0.15             # pause at each via posture, uniform in [0, max]
-      rest_between_s: 1.0           # still time between repetitions
+      # Still time between repetitions. The recorder ends a repetition after 0.6 s below its stop
+      # speed; with a 1 s rest it once cut two repetitions as one of 9.02 s (4.48 + 3.97 s and the
+      # gap between), a rest with too little margin for the tremor and a final correction.
+      rest_between_s: 1.5
       elbow_lead_s: 0.15            # the elbow starts before the shoulder (HuG-MP: 0.10-0.19 s)
       start_spread_s: 0.06          # further random start offset per joint
       tremor_torque: 0.04           # N m, physiological tremor amplitude
