@@ -375,6 +375,14 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     sim.signal(libc::SIGINT);
     sim.wait(Duration::from_secs(10));
     p.expect_success();
+    // The log level set through the parameter services took effect in the running node.
+    if agree_system_tests::python_with("cyclonedds").is_ok() {
+        assert!(
+            p.stderr.contains("[DEBUG]") && p.stderr.contains("log_level: now debug"),
+            "{}",
+            p.stderr
+        );
+    }
 }
 
 /// The same player and simulator, driven as MoveIt or rqt would: FollowJointTrajectory goals
@@ -467,6 +475,8 @@ fn parameters_from_an_independent_client(domain: u16) {
         {"set": {"mode": "fast"}},
         {"get": [stiffness]},
         {"list": []},
+        {"set": {"log_level": "debug"}},
+        {"set": {"log_level": "loud"}},
     ]);
     let mut c = std::process::Command::new(py);
     c.arg(agree_system_tests::project_root().join("tests/python/param_client.py"))
@@ -511,8 +521,14 @@ fn parameters_from_an_independent_client(domain: u16) {
         "{}",
         a[7]
     );
+    // The runtime's own: the log level changes at once; a level rcl does not know is refused.
+    assert_eq!(a[8][0]["successful"], true, "{a}");
+    refused(9, "expected debug, info, warn, error or fatal");
     assert_eq!(
         r["events"],
-        serde_json::json!([{"node": "/agree_impedance_player", "changed": [stiffness]}])
+        serde_json::json!([
+            {"node": "/agree_impedance_player", "changed": [stiffness]},
+            {"node": "/agree_impedance_player", "changed": ["log_level"]}
+        ])
     );
 }

@@ -39,16 +39,45 @@ where
     }
 }
 
+/// The filter of `base` (a level): DDS library chatter stays at `warn` unless asked for;
+/// RustDDS's endpoint-removal errors at shutdown (a known harmless race when a remote writer
+/// leaves) are hidden.
+fn filter_for(base: &str) -> EnvFilter {
+    EnvFilter::new(format!(
+        "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off,rustdds::network::udp_sender=error"
+    ))
+}
+
+type Reload = tracing_subscriber::reload::Handle<EnvFilter, tracing_subscriber::Registry>;
+static FILTER: OnceLock<Reload> = OnceLock::new();
+
+/// rcl's log level names (any case) as tracing's; `fatal` is tracing's `error`.
+pub fn parse_level(name: &str) -> Option<&'static str> {
+    match name.to_ascii_lowercase().as_str() {
+        "debug" => Some("debug"),
+        "info" => Some("info"),
+        "warn" => Some("warn"),
+        "error" | "fatal" => Some("error"),
+        _ => None,
+    }
+}
+
+/// Change the level at run time (the `log_level` parameter).
+pub fn set_level(name: &str) -> Result<(), String> {
+    let level = parse_level(name)
+        .ok_or_else(|| format!("log level {name:?}: expected debug, info, warn, error or fatal"))?;
+    match FILTER.get() {
+        Some(h) => h.reload(filter_for(level)).map_err(|e| e.to_string()),
+        None => Ok(()),
+    }
+}
+
 /// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG` refines it.
-/// DDS library chatter is kept at `warn` unless asked for; RustDDS's endpoint-removal errors at
-/// shutdown (a known harmless race when a remote writer leaves) are hidden.
 pub fn init(node_name: &str, level: Option<&str>) {
     let _ = NODE_NAME.set(node_name.to_string());
     let base = level.unwrap_or("info");
-    let filter = EnvFilter::try_from_default_env()
-        .unwrap_or_else(|_| EnvFilter::new(format!(
-            "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off,rustdds::network::udp_sender=error"
-        )));
+    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| filter_for(base));
+    let (filter, handle) = tracing_subscriber::reload::Layer::new(filter);
     let layer = tracing_subscriber::fmt::layer()
         .with_writer(std::io::stderr)
         .event_format(RosFormat)
@@ -56,8 +85,12 @@ pub fn init(node_name: &str, level: Option<&str>) {
         // (a killed launcher): the thread that logged dies, e.g. the SIGTERM handler before it
         // requests shutdown. A lost log line is better than a node that cannot stop.
         .log_internal_errors(false);
-    let _ = tracing_subscriber::registry()
+    if tracing_subscriber::registry()
         .with(filter)
         .with(layer)
-        .try_init();
+        .try_init()
+        .is_ok()
+    {
+        let _ = FILTER.set(handle);
+    }
 }

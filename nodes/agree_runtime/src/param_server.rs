@@ -214,8 +214,20 @@ pub struct LiveParams<P> {
     dynamic: Vec<String>,
     /// The runtime's own parameters (`use_sim_time`): served, read-only, not the node's struct.
     fixed: BTreeMap<String, Value>,
+    /// The runtime's own parameters that may change (`log_level`).
+    runtime: BTreeMap<String, RuntimeParam>,
     current: P,
 }
+
+/// A parameter the runtime applies itself: its value, what it accepts, how it takes effect.
+pub struct RuntimeParam {
+    pub value: Value,
+    pub check: fn(&Value) -> Result<(), String>,
+    pub apply: fn(&Value),
+}
+
+/// What a checked set would change: the node's values, or a runtime parameter.
+type Next = (ParamSet, Option<(String, Value)>);
 
 impl<P: NodeParams + Clone> LiveParams<P> {
     pub fn new(
@@ -229,6 +241,7 @@ impl<P: NodeParams + Clone> LiveParams<P> {
             docs,
             dynamic: dynamic.iter().map(|s| s.to_string()).collect(),
             fixed: BTreeMap::new(),
+            runtime: BTreeMap::new(),
             current,
         }
     }
@@ -239,8 +252,17 @@ impl<P: NodeParams + Clone> LiveParams<P> {
         self
     }
 
+    /// Serves a parameter the runtime applies itself when it is set.
+    pub fn with_runtime(mut self, name: &str, p: RuntimeParam) -> Self {
+        self.runtime.insert(name.to_string(), p);
+        self
+    }
+
     fn value(&self, name: &str) -> Option<&Value> {
-        self.set.get(name).or_else(|| self.fixed.get(name))
+        self.set
+            .get(name)
+            .or_else(|| self.fixed.get(name))
+            .or_else(|| self.runtime.get(name).map(|r| &r.value))
     }
 
     pub fn current(&self) -> &P {
@@ -248,9 +270,11 @@ impl<P: NodeParams + Clone> LiveParams<P> {
     }
 
     pub fn is_dynamic(&self, name: &str) -> bool {
-        self.dynamic
-            .iter()
-            .any(|d| d == name || (d.ends_with('.') && name.starts_with(d.as_str())))
+        self.runtime.contains_key(name)
+            || self
+                .dynamic
+                .iter()
+                .any(|d| d == name || (d.ends_with('.') && name.starts_with(d.as_str())))
     }
 
     fn doc(&self, name: &str) -> Option<&ParamDoc> {
@@ -271,6 +295,7 @@ impl<P: NodeParams + Clone> LiveParams<P> {
             .set
             .names()
             .chain(self.fixed.keys().map(String::as_str))
+            .chain(self.runtime.keys().map(String::as_str))
             .collect();
         all.sort();
         for name in all {
@@ -361,9 +386,14 @@ impl<P: NodeParams + Clone> LiveParams<P> {
 
     /// Why `p` may not replace the value in `set`, checked as rclcpp does (declared, read-only,
     /// type, range) and then as the node's start-up does (its struct and its validation).
-    fn check(&self, set: &ParamSet, p: &Parameter) -> Result<ParamSet, String> {
+    fn check(&self, set: &ParamSet, p: &Parameter) -> Result<Next, String> {
         let name = &p.name;
-        let Some(old) = set.get(name).or_else(|| self.fixed.get(name)) else {
+        let runtime = self.runtime.get(name);
+        let Some(old) = set
+            .get(name)
+            .or_else(|| self.fixed.get(name))
+            .or(runtime.map(|r| &r.value))
+        else {
             return Err(format!(
                 "parameter '{name}' cannot be set because it was not declared"
             ));
@@ -384,6 +414,10 @@ impl<P: NodeParams + Clone> LiveParams<P> {
             ));
         }
         let value = from_msg(&p.value);
+        if let Some(r) = runtime {
+            (r.check)(&value)?;
+            return Ok((set.clone(), Some((name.clone(), value))));
+        }
         if let (Some((from, to)), Some(v)) = (self.doc(name).and_then(|d| d.range), value.as_f64())
         {
             if !(from..=to).contains(&v) {
@@ -403,12 +437,17 @@ impl<P: NodeParams + Clone> LiveParams<P> {
         parsed
             .and_then(|q| q.validate())
             .map_err(|e| e.to_string())?;
-        Ok(next)
+        Ok((next, None))
     }
 
-    fn adopt(&mut self, set: ParamSet) {
+    fn adopt(&mut self, (set, runtime): Next) {
         self.current = set.resolve().expect("checked");
         self.set = set;
+        if let Some((name, value)) = runtime {
+            let r = self.runtime.get_mut(&name).expect("checked");
+            (r.apply)(&value);
+            r.value = value;
+        }
     }
 
     /// Each parameter on its own, in order; the ones that took effect are returned too.
@@ -437,9 +476,13 @@ impl<P: NodeParams + Clone> LiveParams<P> {
     /// All or none.
     pub fn set_atomically(&mut self, params: &[Parameter]) -> SetParametersResult {
         let mut next = self.set.clone();
+        let mut runtime = Vec::new();
         for p in params {
             match self.check(&next, p) {
-                Ok(n) => next = n,
+                Ok((n, r)) => {
+                    next = n;
+                    runtime.extend(r);
+                }
                 Err(reason) => {
                     return SetParametersResult {
                         successful: false,
@@ -448,7 +491,11 @@ impl<P: NodeParams + Clone> LiveParams<P> {
                 }
             }
         }
-        self.adopt(next);
+        self.adopt((next, None));
+        for r in runtime {
+            let set = self.set.clone();
+            self.adopt((set, Some(r)));
+        }
         SetParametersResult {
             successful: true,
             reason: String::new(),
@@ -517,6 +564,21 @@ mod tests {
             p,
         )
         .with_fixed("use_sim_time", Value::Bool(false))
+        .with_runtime(
+            "log_level",
+            RuntimeParam {
+                value: Value::String("info".into()),
+                check: |v| match v.as_str() {
+                    Some("info" | "debug") => Ok(()),
+                    _ => Err("log level: expected info or debug".into()),
+                },
+                apply: |v| APPLIED.with(|a| a.borrow_mut().push(v.as_str().unwrap().to_string())),
+            },
+        )
+    }
+
+    thread_local! {
+        static APPLIED: std::cell::RefCell<Vec<String>> = const { std::cell::RefCell::new(Vec::new()) };
     }
 
     fn names(v: &[&str]) -> Vec<String> {
@@ -571,14 +633,14 @@ mod tests {
         assert_eq!(d[1].description, "per joint"); // the group's
         assert_eq!(d[2].floating_point_range[0].from_value, 10.0);
         let list = l.list(&[], 0);
-        assert_eq!(list.names.len(), 7);
+        assert_eq!(list.names.len(), 8);
         assert_eq!(
             l.get(&names(&["use_sim_time"]))[0].r#type,
             ParameterType::PARAMETER_BOOL
         );
         assert_eq!(list.prefixes, vec!["gains".to_string()]);
         assert_eq!(l.list(&names(&["gains"]), 1).names.len(), 2);
-        assert_eq!(l.list(&[], 1).names.len(), 5);
+        assert_eq!(l.list(&[], 1).names.len(), 6);
     }
 
     #[test]
@@ -597,6 +659,8 @@ mod tests {
             param("missing", Value::Bool(true)),
             param("modes", serde_yaml_ng::from_str("['a']").unwrap()),
             param("use_sim_time", Value::Bool(true)),
+            param("log_level", Value::String("loud".into())),
+            param("log_level", Value::String("debug".into())),
         ]);
         assert!(r[0].successful);
         assert_eq!(l.current().gains.stiffness, vec![3.0, 4.0]);
@@ -618,7 +682,14 @@ mod tests {
         );
         assert!(r[7].successful, "an empty list takes any list type");
         assert!(r[8].reason.contains("read-only"), "{}", r[8].reason);
-        assert_eq!(changed.len(), 3);
+        assert_eq!(r[9].reason, "log level: expected info or debug");
+        assert!(r[10].successful);
+        assert_eq!(
+            APPLIED.with(|a| a.borrow().clone()),
+            vec!["debug".to_string()]
+        );
+        assert_eq!(l.get(&names(&["log_level"]))[0].string_value, "debug");
+        assert_eq!(changed.len(), 4);
         assert_eq!(l.current().modes, vec!["a".to_string()]);
         // Atomically: one bad value and nothing changes.
         let r = l.set_atomically(&[

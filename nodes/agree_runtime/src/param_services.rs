@@ -7,7 +7,7 @@
 
 use crate::actions::Wire;
 use crate::node::{NodeConfig, RosNode, RuntimeError};
-use crate::param_server::{docs_from_yaml, LiveParams};
+use crate::param_server::{docs_from_yaml, LiveParams, RuntimeParam};
 use crate::params::NodeParams;
 use crate::qos::QosSpec;
 use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent};
@@ -19,6 +19,28 @@ use tokio::sync::watch;
 
 /// rmw_qos_profile_parameters: reliable, volatile, keep last 1000 (services and events alike).
 const PARAMETERS_QOS: QosSpec = QosSpec::reliable_stream(1000);
+
+/// `log_level`, which every node serves: the level of its log from now on (rcl's names).
+fn log_level(start: Option<&str>) -> RuntimeParam {
+    RuntimeParam {
+        value: serde_yaml_ng::Value::String(start.unwrap_or("info").to_string()),
+        check: |v| match v.as_str().map(crate::log::parse_level) {
+            Some(Some(_)) => Ok(()),
+            _ => Err(format!(
+                "log_level {}: expected debug, info, warn, error or fatal",
+                serde_yaml_ng::to_string(v).unwrap_or_default().trim()
+            )),
+        },
+        apply: |v| {
+            let level = v.as_str().unwrap_or("info");
+            match crate::log::set_level(level) {
+                // Seen only when the new level lets it through: the change is in effect.
+                Ok(()) => tracing::debug!("log_level: now {level}"),
+                Err(e) => tracing::warn!("log_level: {e}"),
+            }
+        },
+    }
+}
 
 impl RosNode {
     /// Serves `srv` (`~/name` resolves under the node) of type `package/srv/type_name`, calling
@@ -89,7 +111,8 @@ impl RosNode {
             .with_fixed(
                 crate::params::USE_SIM_TIME,
                 serde_yaml_ng::Value::Bool(config.use_sim_time),
-            ),
+            )
+            .with_runtime("log_level", log_level(config.args.log_level.as_deref())),
         ));
         let (tx, rx) = watch::channel(config.params.clone());
         let events = self.publisher_on::<ParameterEvent>("/parameter_events", PARAMETERS_QOS)?;
