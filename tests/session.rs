@@ -570,19 +570,13 @@ fn the_urdf_puts_the_hand_where_the_suite_does(dir: &std::path::Path, plans: &[J
     assert!(postures > 50, "{postures} planned points");
     let points = dir.join("planned_postures.csv");
     std::fs::write(&points, csv).unwrap();
-    let o = Command::new(py)
-        .arg(project_root().join("tests/python/urdf_fk.py"))
-        .args([&urdf, &points])
-        .output()
-        .unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        o.status.success(),
-        "{stdout}\n{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    println!("{test}: {}", stdout.trim());
-    let v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+    let mut c = Command::new(py);
+    c.arg(project_root().join("tests/python/urdf_fk.py"))
+        .args([&urdf, &points]);
+    let v = agree_system_tests::run(c, Duration::from_secs(60))
+        .expect_success()
+        .json();
+    println!("{test}: {v}");
     assert_eq!(v["postures"], postures);
     assert!(v["max_mm"].as_f64().unwrap() < 1.0, "{v}");
 }
