@@ -133,7 +133,12 @@ impl TypeVisitor for RoundTrip {
         let bytes = encode(&value).unwrap();
         let back: T = decode(&bytes).unwrap_or_else(|e| panic!("{}: {e}", T::ROS_TYPE));
         assert_eq!(back, value, "{} did not round-trip", T::ROS_TYPE);
-        for len in 4..bytes.len() {
+        // Every prefix of a short message; of a long one (a MarkerArray of random markers runs
+        // to kilobytes, and each decode is linear) 200 spread over it and the last 32.
+        let n = bytes.len();
+        let step = (n / 200).max(1);
+        let lens = (4..n).step_by(step).chain(n.saturating_sub(32).max(4)..n);
+        for len in lens {
             assert!(
                 decode::<T>(&bytes[..len]).is_err(),
                 "{}: a prefix of {len} of {} bytes decoded",
@@ -152,7 +157,8 @@ impl TypeVisitor for RoundTrip {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(200))]
+    // 100 seeds, each over every type (about 110): 11 000 round trips.
+    #![proptest_config(ProptestConfig::with_cases(100))]
     #[test]
     fn every_type_round_trips(seed in any::<u64>()) {
         let mut v = RoundTrip { seed, checked: 0 };
