@@ -27,6 +27,7 @@ launch:
 - arg: {name: strategy, default: "$(env ROS_SECURITY_STRATEGY Enforce)", description: "Enforce: a node whose enclave files are missing or invalid refuses to start; Permissive: it runs unsecured"}
 - arg: {name: device, default: "true", description: "start the device's nodes here: the simulator and the impedance player"}
 - arg: {name: clinic, default: "true", description: "start the clinic's nodes here: recorder, learner, scheduler, state publisher and session"}
+- arg: {name: visualize, default: "$(var clinic)", description: "start the state publisher (URDF, TF, markers for RViz and Foxglove); it reads the 1 kHz joint states"}
 - arg: {name: realtime, default: "false", description: "true: the simulator's control loop and the player's setpoint loop on SCHED_FIFO with memory locked (where allowed; else a warning), as on a device host"}
 - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 - set_env: {name: ROS_SECURITY_KEYSTORE, value: "$(var keystore)"}
@@ -99,7 +100,7 @@ launch:
 - node:
     pkg: agree_state_publisher
     exec: agree_state_publisher
-    if: "$(var clinic)"
+    if: "$(var visualize)"
     name: agree_state_publisher
     args: "--ros-args --log-level $(var log_level) --enclave /agree/state_publisher"
 

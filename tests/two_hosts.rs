@@ -131,6 +131,9 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
             "device:=false".into(),
             format!("output:={}", out.display()),
             "scheduled_exercises:=1".into(),
+            // A second 1 kHz reader on the clinic's two cores, for pictures nobody looks at
+            // here: the session test covers the state publisher.
+            "visualize:=false".into(),
         ],
         keystore,
         10,
