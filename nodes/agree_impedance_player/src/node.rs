@@ -48,6 +48,8 @@ struct Latest {
     profile: Option<PatientProfile>,
     target: Option<ExerciseTarget>,
     status: Option<ExoStatus>,
+    /// Counts the statuses received, so that a confirmation is one sent after a request.
+    statuses: u64,
 }
 
 /// A trajectory to play and what to report it as.
@@ -116,6 +118,7 @@ fn play(
     latest: &Arc<Mutex<Latest>>,
     io: &Io,
     shutdown: &Shutdown,
+    last: bool,
 ) -> Played {
     let names = &model.joint_names;
     let header = |io: &Io| Header {
@@ -319,6 +322,12 @@ fn play(
     // device has stopped the motors already and only the operator releases it.
     if !matches!(ending, Ending::Estop { .. }) {
         set_mode(ModeCommand::MODE_HOLD);
+        // The process lets go after this job: a request still queued in the writer would be
+        // lost with it, so the device must be seen holding first.
+        if last || shutdown.is_requested() {
+            let sent = latest.lock().expect("not poisoned").statuses;
+            confirm_hold(latest, &io.name, sent, &|| set_mode(ModeCommand::MODE_HOLD));
+        }
     }
     let (result, reason) = (ending.result(), ending.reason());
     out.result = result;
@@ -404,6 +413,31 @@ fn settle_into_goal(
     }
 }
 
+/// Waits (at most 1 s) for a status received after the `sent`-th one that shows the device
+/// holding at this node's request, sending the request again every 200 ms meanwhile.
+fn confirm_hold(latest: &Mutex<Latest>, name: &str, sent: u64, resend: &dyn Fn()) {
+    let t0 = Instant::now();
+    let mut resent = t0;
+    while t0.elapsed() < Duration::from_secs(1) {
+        {
+            let l = latest.lock().expect("not poisoned");
+            if l.statuses > sent
+                && l.status
+                    .as_ref()
+                    .is_some_and(|s| s.mode == ExoStatus::MODE_HOLD && s.mode_requested_by == name)
+            {
+                return;
+            }
+        }
+        if resent.elapsed() >= Duration::from_millis(200) {
+            resend();
+            resent = Instant::now();
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    tracing::warn!("the device did not report holding for this node within 1 s of the request");
+}
+
 /// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its
 /// outcome instead of waiting for trajectories.
 pub async fn run_node(
@@ -441,7 +475,9 @@ pub async fn run_node(
         node.resolve(STATUS.name)?,
         shutdown.clone(),
         move |m, _| {
-            l.lock().expect("not poisoned").status = Some(m);
+            let mut l = l.lock().expect("not poisoned");
+            l.status = Some(m);
+            l.statuses += 1;
             true
         },
     );
@@ -592,7 +628,8 @@ pub async fn run_node(
                 worker_busy.store(true, Ordering::SeqCst);
                 let now = live.as_ref().map(|l| l.borrow().clone());
                 let p = now.as_ref().unwrap_or(&p);
-                last = Some(play(p, &model, &job, &latest, &io, &worker_shutdown).outcome);
+                last =
+                    Some(play(p, &model, &job, &latest, &io, &worker_shutdown, !node_mode).outcome);
                 if !node_mode {
                     break;
                 }
