@@ -94,7 +94,7 @@ fn secs(ns: u64) -> f64 {
 
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<NoParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
     match cli.command {
         Command::Info { bag } => {

@@ -56,7 +56,7 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
     match cli.command {
         None => tokio::runtime::Builder::new_multi_thread()

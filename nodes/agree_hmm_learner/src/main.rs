@@ -108,7 +108,7 @@ impl Progress {
 
 fn run_main() -> anyhow::Result<()> {
     let config = NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
     if let Some(Command::Benchmark {
         input,

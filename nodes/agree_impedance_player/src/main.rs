@@ -14,7 +14,7 @@ fn main() -> ExitCode {
 
 fn run_main() -> anyhow::Result<()> {
     let config = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let file = config.params.trajectory_file.clone();
     let job = if file.is_empty() {
         None

@@ -10,7 +10,7 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<RecorderParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     if config.args.user_args.len() > 1 {
         anyhow::bail!(
             "unexpected arguments {:?}: the recorder takes ROS parameters (--ros-args -p ...)",

@@ -74,7 +74,7 @@ fn main() -> ExitCode {
 
 fn run_main() -> anyhow::Result<()> {
     let config = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let cli = Cli::parse_from(&config.args.user_args);
     match cli.command {
         None => tokio::runtime::Builder::new_multi_thread()

@@ -72,14 +72,28 @@ pub fn set_level(name: &str) -> Result<(), String> {
     }
 }
 
+/// Keeps the log writer thread; dropping it (at the end of `main`) writes what is still queued.
+#[must_use = "the log lines still queued are lost unless the guard lives until the end of main"]
+pub struct LogGuard(#[allow(dead_code)] Option<tracing_appender::non_blocking::WorkerGuard>);
+
 /// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG` refines it.
-pub fn init(node_name: &str, level: Option<&str>) {
+///
+/// Lines are written to stderr by a thread of their own: a 1 kHz loop that logs must not wait
+/// for a pipe. When the reader of stderr (a launcher, a test) fell behind a burst of DDS
+/// errors, the simulator's control loop stalled 127 ms in a log call and the player faulted
+/// with no joint states for 100 ms. The queue does not drop lines (it holds 128 000 of them
+/// before a logging thread would wait).
+pub fn init(node_name: &str, level: Option<&str>) -> LogGuard {
     let _ = NODE_NAME.set(node_name.to_string());
     let base = level.unwrap_or("info");
     let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| filter_for(base));
     let (filter, handle) = tracing_subscriber::reload::Layer::new(filter);
+    let (writer, guard) = tracing_appender::non_blocking::NonBlockingBuilder::default()
+        .lossy(false)
+        .thread_name("log writer")
+        .finish(std::io::stderr());
     let layer = tracing_subscriber::fmt::layer()
-        .with_writer(std::io::stderr)
+        .with_writer(writer)
         .event_format(RosFormat)
         // A failed write would be reported with eprintln!, which panics when stderr is closed
         // (a killed launcher): the thread that logged dies, e.g. the SIGTERM handler before it
@@ -92,5 +106,8 @@ pub fn init(node_name: &str, level: Option<&str>) {
         .is_ok()
     {
         let _ = FILTER.set(handle);
+        LogGuard(Some(guard))
+    } else {
+        LogGuard(None)
     }
 }

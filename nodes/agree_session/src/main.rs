@@ -11,7 +11,7 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<SessionParams>::from_args(&NODE_INFO, std::env::args())?;
-    agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     if let Some(a) = config.args.user_args.get(1) {
         anyhow::bail!("unexpected argument `{a}` (agree_session takes only ROS arguments)");
     }
