@@ -143,20 +143,32 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                 let dir = state_dir(&p.state_dir);
                 let mut source =
                     |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
-                let mut sched =
-                    Scheduler::start(p.clone(), file_profile, dir.clone(), &mut source)?;
-                let publish = |sched: &mut Scheduler| {
-                    let header = Header {
-                        stamp: clock.now(),
-                        frame_id: String::new(),
-                    };
+                let publish_profile = |profile: &Profile, header: &Header| {
                     if let Some(pp) = &profile_pub {
-                        let mut m = sched.profile().to_msg();
+                        let mut m = profile.to_msg();
                         m.header = header.clone();
                         if let Err(e) = pp.publish(m) {
                             tracing::error!("patient profile: publish failed: {e:?}");
                         }
                     }
+                };
+                // The player checks every exercise against the profile, and the learned
+                // exercise comes before a policy trained from scratch is ready.
+                let opened = Scheduler::open(p.clone(), file_profile, dir.clone())?;
+                publish_profile(
+                    opened.profile(),
+                    &Header {
+                        stamp: clock.now(),
+                        frame_id: String::new(),
+                    },
+                );
+                let mut sched = opened.start(&mut source)?;
+                let publish = |sched: &mut Scheduler| {
+                    let header = Header {
+                        stamp: clock.now(),
+                        frame_id: String::new(),
+                    };
+                    publish_profile(sched.profile(), &header);
                     for c in &sched.cut {
                         tracing::info!("device limits: {c}");
                     }

@@ -69,6 +69,16 @@ impl Scheduler {
         state_dir: PathBuf,
         policy: &mut PolicySource,
     ) -> Result<Scheduler, ScheduleError> {
+        Scheduler::open(params, file_profile, state_dir)?.start(policy)
+    }
+
+    /// The patient's state, before any policy is obtained (training may take a minute; the
+    /// profile is known at once and others need it meanwhile).
+    pub fn open(
+        params: SchedulerParams,
+        file_profile: Profile,
+        state_dir: PathBuf,
+    ) -> Result<Opened, ScheduleError> {
         let model = params.arm_model();
         let state = match PatientState::load(&state_dir, &file_profile.patient_id)? {
             Some(mut s) => {
@@ -97,8 +107,7 @@ impl Scheduler {
             published_at: None,
         };
         s.state.file_profile = Some(file_profile);
-        s.adopt(policy)?;
-        Ok(s)
+        Ok(Opened(s))
     }
 
     pub fn profile(&self) -> &Profile {
@@ -277,6 +286,22 @@ pub fn joint_trajectory(plan: &Plan, joint_names: &[String], header: Header) -> 
     }
 }
 
+/// A scheduler whose patient state is loaded and whose policy is still to be obtained.
+pub struct Opened(Scheduler);
+
+impl Opened {
+    /// The patient's profile, as [`Scheduler::profile`] will give it.
+    pub fn profile(&self) -> &Profile {
+        self.0.profile()
+    }
+
+    /// Obtains the policy, plans and fits the level.
+    pub fn start(mut self, policy: &mut PolicySource) -> Result<Scheduler, ScheduleError> {
+        self.0.adopt(policy)?;
+        Ok(self.0)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -375,10 +400,15 @@ mod tests {
         }
         // An edited profile file is a re-assessment at the next start; an unchanged one keeps
         // the assessment received since.
+        // The profile is known before a policy is obtained (the player needs it meanwhile).
+        let opened = Scheduler::open(params(), case_study(), dir.clone()).unwrap();
+        assert_eq!(opened.profile(), &better);
         let again = scheduler(&dir);
         assert_eq!((again.state.stage, again.profile()), (2, &better));
         let mut edited = case_study();
         edited.max_hand_speed = 0.4;
+        let opened = Scheduler::open(params(), edited.clone(), dir.clone()).unwrap();
+        assert_eq!(opened.profile(), &edited);
         let next =
             Scheduler::start(params(), edited.clone(), dir.clone(), &mut fixture_policy).unwrap();
         assert_eq!((next.state.stage, next.profile()), (3, &edited));
