@@ -147,6 +147,11 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     hz.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").args([
         "hz",
         "/joint_states",
+        // Secured, what the reader missed while its keys were exchanged comes late, repaired
+        // (rustdds patch 7): up to 300 ms late 1.3 s after the join; the first 3 s are that
+        // reader's join, not the stream.
+        "--skip",
+        "3000",
         "--count",
         "5000",
         "--timeout",

@@ -41,7 +41,10 @@ enum Command {
         /// ROS type of the topic.
         #[arg(long = "type", default_value = "sensor_msgs/msg/JointState")]
         ty: String,
-        /// Stop after this many samples (0 = until SIGINT or --duration).
+        /// Leave the first this many samples out of the figures (a joining reader's catch-up).
+        #[arg(long, default_value_t = 0)]
+        skip: u64,
+        /// Stop after this many samples (0 = until SIGINT or --duration), not counting skipped.
         #[arg(long, default_value_t = 0)]
         count: u64,
         /// Stop this many seconds after the first sample.
@@ -94,6 +97,7 @@ fn run() -> anyhow::Result<()> {
     let Command::Hz {
         topic,
         ty,
+        skip,
         count,
         duration,
         timeout,
@@ -113,6 +117,7 @@ fn run() -> anyhow::Result<()> {
     let opts = HzOptions {
         topic,
         qos: spec,
+        skip,
         count,
         duration: duration.map(Duration::from_secs_f64),
         timeout: timeout.map(Duration::from_secs_f64),

@@ -11,7 +11,10 @@ use std::time::{Duration, Instant};
 pub struct HzOptions {
     pub topic: String,
     pub qos: QosSpec,
-    /// Stop after this many samples (0 = no limit).
+    /// Leave this many first samples out: a secured reader that just joined gets what it
+    /// missed while its keys were exchanged in one late burst, which is not the stream's rate.
+    pub skip: u64,
+    /// Stop after this many samples (0 = no limit), not counting the skipped ones.
     pub count: u64,
     /// Stop this long after the first sample (None = no limit).
     pub duration: Option<Duration>,
@@ -36,6 +39,7 @@ pub async fn hz<M: RosMessage>(
     let mut first: Option<Instant> = None;
     let mut window = (Instant::now(), 0u64);
     let mut last: Option<M> = None;
+    let mut skipped = 0u64;
     let mut stream = Box::pin(sub.async_stream());
     loop {
         let deadline = match (first, opts.duration, opts.timeout) {
@@ -62,6 +66,10 @@ pub async fn hz<M: RosMessage>(
                 continue;
             }
         };
+        if skipped < opts.skip {
+            skipped += 1;
+            continue;
+        }
         let recv = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos();
         first.get_or_insert_with(Instant::now);
         let source = info.source_timestamp().map(|t| t.to_nanos());
