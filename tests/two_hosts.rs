@@ -219,9 +219,9 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
 /// The session completed, each node on its host, the stream crossed the veth whole.
 ///
 /// Secured, a delivery fault is allowed when it is named as one and not counted against the
-/// patient: on these two shared cores the secured device host still misses a joint state or
-/// an impedance command for 50-145 ms in about half the runs while the clinic's learner
-/// compares its methods (an open problem, see the issue note). Unsecured, none is.
+/// patient: on these two shared cores the secured simulator still missed the player's
+/// impedance commands for 50 ms in 1 of 3 runs after rustdds patch 12 (in 5 of 5 before it),
+/// an open problem. Unsecured, none is.
 fn check(c: &Crossed, secured: &str) {
     c.clinic.expect_success();
     c.device.expect_success();
