@@ -191,9 +191,12 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         md.contains("1 exercise(s) ended by a fault of the device or the communication"),
         "{md}"
     );
-    // Every plan was played as the scheduler validated it: the player slowed none down.
+    // Every plan was played as the scheduler validated it: the player slowed none down. (The
+    // learned trajectory is the therapist's speed, which the player may slow to the patient's.)
     assert!(
-        !run.stdout.contains("slowed down"),
+        !run.stdout
+            .lines()
+            .any(|l| l.contains("planned target") && l.contains("slowed down")),
         "a plan was retimed by the player:\n{}",
         run.stdout
     );
