@@ -3,26 +3,28 @@
 //! clinic host, discovery with `ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET`. The hosts are network
 //! namespaces joined by a veth pair (`support::hosts`), so everything between them crosses it.
 //!
-//! Unsecured, and secured under Enforce with every node in its enclave; in each, the 1 kHz
-//! `/joint_states` stream is measured on the clinic host while the session runs (loss, latency,
-//! rate), and a capture of every interface of both hosts shows the joint names in plaintext only
-//! when unsecured. The sessions run one after the other: two at once would share two cores.
+//! The session runs secured under Enforce with every node in its enclave. The 1 kHz
+//! `/joint_states` stream is measured on the clinic host while it runs (loss, latency, rate), and
+//! a capture of every interface of both hosts must not show a joint name. The unsecured control
+//! streams without a session and must show them. The two tests take turns: two at once would
+//! share two cores.
 
 use agree_system_tests::hosts::{Host, TwoHosts};
-use agree_system_tests::{node_command, project_root, skip, Proc, ProcOutput};
+use agree_system_tests::{node_command, project_root, skip, Proc};
 use std::os::unix::process::CommandExt;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::sync::Mutex;
 use std::time::Duration;
 
 static ONE_SESSION_AT_A_TIME: Mutex<()> = Mutex::new(());
 
-/// The case study's policy, trained once for both sessions (taken with the session lock held)
-/// and found by each scheduler in its patient state (`state_dir/case_study_policy`). Trained in
-/// the session, the clinic's scheduler spends 55-110 s of the two shared cores while the device
-/// host plays the learned exercise: a load no real device host shares with its clinic. The
-/// session test trains at start.
+#[cfg(feature = "security")]
+/// The case study's policy, trained before the session (with the session lock held) and found
+/// by the scheduler in its patient state (`state_dir/case_study_policy`). Trained in the
+/// session, the clinic's scheduler spends 55-110 s of the two shared cores while the device host
+/// plays the learned exercise: a load no real device host shares with its clinic. The session
+/// test trains at start.
 fn trained_policy() -> &'static Path {
     static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
     DIR.get_or_init(|| {
@@ -98,10 +100,39 @@ fn shows(haystack: &[u8], needle: &str) -> bool {
         .any(|w| w == needle.as_bytes())
 }
 
+/// `agree_topic hz` of the simulator's /joint_states on the clinic host: 5000 samples after the
+/// reader's join.
+fn read_stream(hosts: &TwoHosts, domain: u16, keystore: Option<&Path>) -> serde_json::Value {
+    let mut hz = node_command("agree_topic", domain);
+    hz.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").args([
+        "hz",
+        "/joint_states",
+        // Secured, what the reader missed while its keys were exchanged comes late, repaired
+        // (rustdds patch 7): up to 300 ms late 1.3 s after the join; the first 3 s are that
+        // reader's join, not the stream.
+        "--skip",
+        "3000",
+        "--count",
+        "5000",
+        "--timeout",
+        "60",
+        "--json",
+    ]);
+    if let Some(ks) = keystore {
+        // The recorder's enclave: it may read /joint_states.
+        agree_system_tests::secured(&mut hz, ks, "/agree/recorder");
+    }
+    hosts.clinic.enter(&mut hz);
+    let stream = Proc::spawn("agree_topic", hz).wait(Duration::from_secs(90));
+    stream.expect_success();
+    stream.json()
+}
+
+#[cfg(feature = "security")]
 /// What one session across the hosts left behind.
 struct Crossed {
-    clinic: ProcOutput,
-    device: ProcOutput,
+    clinic: agree_system_tests::ProcOutput,
+    device: agree_system_tests::ProcOutput,
     /// `agree_topic hz` of /joint_states on the clinic host, as JSON.
     stream: serde_json::Value,
     /// Bytes the clinic's veth received and sent.
@@ -110,6 +141,7 @@ struct Crossed {
     wire: Option<(Vec<u8>, Vec<u8>)>,
 }
 
+#[cfg(feature = "security")]
 fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     let _one = ONE_SESSION_AT_A_TIME
         .lock()
@@ -131,7 +163,7 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
         std::fs::create_dir_all(to.parent().unwrap()).unwrap();
         std::fs::copy(&f, to).unwrap();
     }
-    let pcaps: [PathBuf; 2] = [
+    let pcaps: [std::path::PathBuf; 2] = [
         tmp.path().join("device.pcap"),
         tmp.path().join("clinic.pcap"),
     ];
@@ -177,28 +209,7 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     clinic
         .wait_for_line(&["repetition 1 recorded"], 1, Duration::from_secs(90))
         .unwrap_or_else(|| panic!("no demonstration recorded:\n{}", clinic.output_so_far()));
-    let mut hz = node_command("agree_topic", domain);
-    hz.env("ROS_AUTOMATIC_DISCOVERY_RANGE", "SUBNET").args([
-        "hz",
-        "/joint_states",
-        // Secured, what the reader missed while its keys were exchanged comes late, repaired
-        // (rustdds patch 7): up to 300 ms late 1.3 s after the join; the first 3 s are that
-        // reader's join, not the stream.
-        "--skip",
-        "3000",
-        "--count",
-        "5000",
-        "--timeout",
-        "60",
-        "--json",
-    ]);
-    if let Some(ks) = keystore {
-        // The recorder's enclave: it may read /joint_states.
-        agree_system_tests::secured(&mut hz, ks, "/agree/recorder");
-    }
-    hosts.clinic.enter(&mut hz);
-    let stream = Proc::spawn("agree_topic", hz).wait(Duration::from_secs(90));
-    stream.expect_success();
+    let stream = read_stream(&hosts, domain, keystore);
 
     // Longer than the session's own timeout (170 s), so a stuck session reports itself.
     let clinic = clinic.wait(Duration::from_secs(240));
@@ -208,7 +219,7 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     let [dcap, ccap] = caps;
     let wire = captured(dcap, &pcaps[0]).zip(captured(ccap, &pcaps[1]));
     Some(Crossed {
-        stream: stream.json(),
+        stream,
         clinic,
         device,
         clinic_link,
@@ -216,20 +227,20 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     })
 }
 
+#[cfg(feature = "security")]
 /// The session completed, each node on its host, the stream crossed the veth whole.
 ///
 /// Secured, a delivery fault is allowed when it is named as one and not counted against the
 /// patient: on these two shared cores the secured simulator still missed the player's
 /// impedance commands for 50 ms in 1 of 3 runs after rustdds patch 12 (in 5 of 5 before it),
-/// an open problem. Unsecured, none is.
+/// an open problem.
 fn check(c: &Crossed, secured: &str) {
     c.clinic.expect_success();
     c.device.expect_success();
     let out = &c.clinic.stdout;
     let faults: Vec<&str> = out.lines().filter(|l| l.contains("fault: ")).collect();
     let completed = out.contains("therapy session completed in")
-        || (secured != "unsecured"
-            && out.contains("therapy session completed with")
+        || (out.contains("therapy session completed with")
             && faults
                 .iter()
                 .all(|f| f.contains("(not counted against the patient)")));
@@ -241,7 +252,7 @@ fn check(c: &Crossed, secured: &str) {
     for f in &faults {
         eprintln!("{secured}: {}", f.trim());
     }
-    let said = |o: &ProcOutput| format!("{}{}", o.stdout, o.stderr);
+    let said = |o: &agree_system_tests::ProcOutput| format!("{}{}", o.stdout, o.stderr);
     let (device, clinic) = (said(&c.device), said(&c.clinic));
     for node in ["agree_exo_sim", "impedance_player"] {
         assert!(
@@ -266,32 +277,70 @@ fn check(c: &Crossed, secured: &str) {
         clinic.contains("policy from") && !clinic.contains("training a"),
         "the scheduler did not use the trained policy in its state_dir:\n{clinic}"
     );
-    let s = &c.stream;
     let realtime = device.matches("thread on SCHED_FIFO").count();
+    eprintln!("{secured}: {realtime} of the device's 2 loops on SCHED_FIFO");
+    // A minute of 1 kHz joint states alone is several MB; all of it came over the veth.
+    check_stream(&c.stream, c.clinic_link, secured, 5_000_000);
+}
+
+/// The 1 kHz stream crossed the veth whole: every sample, at the simulator's rate.
+fn check_stream(s: &serde_json::Value, clinic_link: (u64, u64), secured: &str, min_rx: u64) {
     eprintln!(
-        "/joint_states across the veth ({secured}): {s}; clinic veth rx {} B, tx {} B; \
-         {realtime} of the device's 2 loops on SCHED_FIFO",
-        c.clinic_link.0, c.clinic_link.1
+        "/joint_states across the veth ({secured}): {s}; clinic veth rx {} B, tx {} B",
+        clinic_link.0, clinic_link.1
     );
     assert_eq!(s["received"], 5000, "{s}");
     assert_eq!(s["lost"], 0, "{s}");
     assert_eq!(s["publishers"], 1, "{s}");
     let rate = s["rate_hz"].as_f64().unwrap();
     assert!((rate - 1000.0).abs() <= 20.0, "rate {rate} Hz: {s}");
-    // A minute of 1 kHz joint states alone is several MB; all of it came over the veth.
-    assert!(c.clinic_link.0 > 5_000_000, "rx {:?}", c.clinic_link);
+    assert!(clinic_link.0 > min_rx, "rx {clinic_link:?}");
 }
 
+/// The unsecured control of the secured session's wire check: the device host alone, its
+/// stream read on the clinic host and its joint names in plaintext on both hosts' wires. (The
+/// unsecured session itself runs on one host in `tests/session.rs`; a second session across the
+/// hosts cost CI 70 s.)
 #[test]
-fn the_session_completes_across_two_hosts() {
-    let Some(c) = session_across(150, None) else {
-        return;
+fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
+    const DOMAIN: u16 = 150;
+    let _one = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    let hosts = match TwoHosts::new(DOMAIN) {
+        Ok(h) => h,
+        Err(why) => {
+            skip("the stream across two hosts", &why);
+            return;
+        }
     };
-    check(&c, "unsecured");
-    if let Some((device, clinic)) = &c.wire {
+    let tmp = tempfile::tempdir().unwrap();
+    let pcaps = [
+        tmp.path().join("device.pcap"),
+        tmp.path().join("clinic.pcap"),
+    ];
+    let caps = [
+        capture(&hosts.device, &pcaps[0]),
+        capture(&hosts.clinic, &pcaps[1]),
+    ];
+    let device = launch(&hosts.device, DOMAIN, &["clinic:=false".into()], None, 0);
+    device
+        .wait_for_line(
+            &["agree_exo_sim", " up (domain"],
+            1,
+            Duration::from_secs(60),
+        )
+        .unwrap_or_else(|| panic!("the simulator is not up:\n{}", device.output_so_far()));
+    let stream = read_stream(&hosts, DOMAIN, None);
+    device.signal(libc::SIGINT);
+    device.wait(Duration::from_secs(30)).expect_success();
+    // 8 s of 1 kHz joint states: about 1.5 MB.
+    check_stream(&stream, hosts.clinic.link_bytes(), "unsecured", 1_000_000);
+    let [dcap, ccap] = caps;
+    if let Some((device, clinic)) = captured(dcap, &pcaps[0]).zip(captured(ccap, &pcaps[1])) {
         assert!(
-            shows(device, "shoulder_abduction") && shows(clinic, "shoulder_abduction"),
-            "an unsecured session shows its joint names on both hosts' wires"
+            shows(&device, "shoulder_abduction") && shows(&clinic, "shoulder_abduction"),
+            "an unsecured stream shows its joint names on both hosts' wires"
         );
     }
 }
