@@ -12,37 +12,12 @@
 use agree_system_tests::hosts::{Host, TwoHosts};
 use agree_system_tests::{node_command, project_root, skip, Proc};
 use std::os::unix::process::CommandExt;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::Mutex;
 use std::time::Duration;
 
 static ONE_SESSION_AT_A_TIME: Mutex<()> = Mutex::new(());
-
-#[cfg(feature = "security")]
-/// The case study's policy, trained before the session (with the session lock held) and found
-/// by the scheduler in its patient state (`state_dir/case_study_policy`). Trained in the
-/// session, the clinic's scheduler spends 55-110 s of the two shared cores while the device host
-/// plays the learned exercise: a load no real device host shares with its clinic. The session
-/// test trains at start.
-fn trained_policy() -> &'static Path {
-    static DIR: std::sync::OnceLock<tempfile::TempDir> = std::sync::OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = tempfile::tempdir().unwrap();
-        let mut c = Command::new(agree_system_tests::bin("agree_rl_scheduler"));
-        c.args([
-            "train",
-            "--profile",
-            "config/patient_case_study.yaml",
-            "--out",
-        ])
-        .arg(dir.path().join("case_study_policy"))
-        .current_dir(project_root());
-        agree_system_tests::run(c, Duration::from_secs(300)).expect_success();
-        dir
-    })
-    .path()
-}
 
 /// The suite's nodes of one host, started by the therapy session's launch file, at `nice`.
 fn launch(host: &Host, domain: u16, args: &[String], keystore: Option<&Path>, nice: i32) -> Proc {
@@ -69,29 +44,59 @@ fn launch(host: &Host, domain: u16, args: &[String], keystore: Option<&Path>, ni
     Proc::spawn_watched(&format!("agree_launch ({} host)", host.name), c)
 }
 
-/// tcpdump on every interface of `host` (loopback and the veth) into `pcap`.
-fn capture(host: &Host, pcap: &Path) -> Option<Proc> {
-    if Command::new("tcpdump").arg("--version").output().is_err() {
-        skip("wire capture", "tcpdump is not installed");
-        return None;
-    }
-    // Niced and buffered: it must not take the cycles the 1 kHz loops need.
-    let mut c = Command::new("nice");
-    c.args(["-n", "19", "tcpdump", "-i", "any", "-w"])
-        .arg(pcap)
-        .arg("udp");
-    host.enter(&mut c);
-    let p = Proc::spawn_watched("tcpdump", c);
-    p.wait_for_line(&["listening on any"], 1, Duration::from_secs(10))
-        .expect("tcpdump listens");
-    Some(p)
+/// tcpdump on every interface of each host (loopback and the veth), into `dir`.
+struct Wire {
+    caps: Vec<(Proc, PathBuf)>,
 }
 
-fn captured(cap: Option<Proc>, pcap: &Path) -> Option<Vec<u8>> {
-    let cap = cap?;
-    cap.signal(libc::SIGINT);
-    cap.wait(Duration::from_secs(10));
-    Some(std::fs::read(pcap).expect("the capture"))
+impl Wire {
+    fn capture(hosts: &TwoHosts, dir: &Path) -> Option<Wire> {
+        if Command::new("tcpdump").arg("--version").output().is_err() {
+            skip("wire capture", "tcpdump is not installed");
+            return None;
+        }
+        let caps = [&hosts.device, &hosts.clinic]
+            .into_iter()
+            .map(|host| {
+                let pcap = dir.join(format!("{}.pcap", host.name));
+                // Niced and buffered: it must not take the cycles the 1 kHz loops need.
+                let mut c = Command::new("nice");
+                c.args(["-n", "19", "tcpdump", "-i", "any", "-w"])
+                    .arg(&pcap)
+                    .arg("udp");
+                host.enter(&mut c);
+                let p = Proc::spawn_watched("tcpdump", c);
+                p.wait_for_line(&["listening on any"], 1, Duration::from_secs(10))
+                    .expect("tcpdump listens");
+                (p, pcap)
+            })
+            .collect();
+        Some(Wire { caps })
+    }
+
+    /// The device host's capture and the clinic host's.
+    fn stop(self) -> (Vec<u8>, Vec<u8>) {
+        let mut bytes = self.caps.into_iter().map(|(cap, pcap)| {
+            cap.signal(libc::SIGINT);
+            cap.wait(Duration::from_secs(10));
+            std::fs::read(pcap).expect("the capture")
+        });
+        (bytes.next().unwrap(), bytes.next().unwrap())
+    }
+}
+
+/// The two hosts, for one test at a time (None: skipped, with the reason printed).
+fn take_hosts(domain: u16, what: &str) -> Option<(std::sync::MutexGuard<'static, ()>, TwoHosts)> {
+    let turn = ONE_SESSION_AT_A_TIME
+        .lock()
+        .unwrap_or_else(|e| e.into_inner());
+    match TwoHosts::new(domain) {
+        Ok(h) => Some((turn, h)),
+        Err(why) => {
+            skip(what, &why);
+            None
+        }
+    }
 }
 
 fn shows(haystack: &[u8], needle: &str) -> bool {
@@ -143,34 +148,25 @@ struct Crossed {
 
 #[cfg(feature = "security")]
 fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
-    let _one = ONE_SESSION_AT_A_TIME
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    let hosts = match TwoHosts::new(domain) {
-        Ok(h) => h,
-        Err(why) => {
-            skip("the session across two hosts", &why);
-            return None;
-        }
-    };
+    let (_turn, hosts) = take_hosts(domain, "the session across two hosts")?;
     let tmp = tempfile::tempdir().unwrap();
+    // The case study's policy, trained before the session and found by the scheduler in its
+    // patient state. Trained in the session, the clinic's scheduler spends 55-110 s of the two
+    // shared cores while the device host plays the learned exercise: a load no real device host
+    // shares with its clinic. The session test trains at start.
     let state = tmp.path().join("scheduler");
-    std::fs::create_dir_all(&state).unwrap();
-    let policy = trained_policy().join("case_study_policy");
-    for f in std::fs::read_dir(&policy).unwrap() {
-        let f = f.unwrap().path();
-        let to = state.join("case_study_policy").join(f.file_name().unwrap());
-        std::fs::create_dir_all(to.parent().unwrap()).unwrap();
-        std::fs::copy(&f, to).unwrap();
-    }
-    let pcaps: [std::path::PathBuf; 2] = [
-        tmp.path().join("device.pcap"),
-        tmp.path().join("clinic.pcap"),
-    ];
-    let caps = [
-        capture(&hosts.device, &pcaps[0]),
-        capture(&hosts.clinic, &pcaps[1]),
-    ];
+    let mut train = Command::new(agree_system_tests::bin("agree_rl_scheduler"));
+    train
+        .args([
+            "train",
+            "--profile",
+            "config/patient_case_study.yaml",
+            "--out",
+        ])
+        .arg(state.join("case_study_policy"))
+        .current_dir(project_root());
+    agree_system_tests::run(train, Duration::from_secs(300)).expect_success();
+    let wire = Wire::capture(&hosts, tmp.path());
     let out = tmp.path().join("session");
 
     // Two real hosts do not share their CPUs; these share two cores. As on a device host the
@@ -216,8 +212,7 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     device.signal(libc::SIGINT);
     let device = device.wait(Duration::from_secs(30));
     let clinic_link = hosts.clinic.link_bytes();
-    let [dcap, ccap] = caps;
-    let wire = captured(dcap, &pcaps[0]).zip(captured(ccap, &pcaps[1]));
+    let wire = wire.map(Wire::stop);
     Some(Crossed {
         stream,
         clinic,
@@ -304,25 +299,11 @@ fn check_stream(s: &serde_json::Value, clinic_link: (u64, u64), secured: &str, m
 #[test]
 fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
     const DOMAIN: u16 = 150;
-    let _one = ONE_SESSION_AT_A_TIME
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
-    let hosts = match TwoHosts::new(DOMAIN) {
-        Ok(h) => h,
-        Err(why) => {
-            skip("the stream across two hosts", &why);
-            return;
-        }
+    let Some((_turn, hosts)) = take_hosts(DOMAIN, "the stream across two hosts") else {
+        return;
     };
     let tmp = tempfile::tempdir().unwrap();
-    let pcaps = [
-        tmp.path().join("device.pcap"),
-        tmp.path().join("clinic.pcap"),
-    ];
-    let caps = [
-        capture(&hosts.device, &pcaps[0]),
-        capture(&hosts.clinic, &pcaps[1]),
-    ];
+    let wire = Wire::capture(&hosts, tmp.path());
     let device = launch(&hosts.device, DOMAIN, &["clinic:=false".into()], None, 0);
     device
         .wait_for_line(
@@ -336,8 +317,7 @@ fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
     device.wait(Duration::from_secs(30)).expect_success();
     // 8 s of 1 kHz joint states: about 1.5 MB.
     check_stream(&stream, hosts.clinic.link_bytes(), "unsecured", 1_000_000);
-    let [dcap, ccap] = caps;
-    if let Some((device, clinic)) = captured(dcap, &pcaps[0]).zip(captured(ccap, &pcaps[1])) {
+    if let Some((device, clinic)) = wire.map(Wire::stop) {
         assert!(
             shows(&device, "shoulder_abduction") && shows(&clinic, "shoulder_abduction"),
             "an unsecured stream shows its joint names on both hosts' wires"

@@ -74,7 +74,9 @@ pub fn set_level(name: &str) -> Result<(), String> {
 
 /// Keeps the log writer thread; dropping it (at the end of `main`) writes what is still queued.
 #[must_use = "the log lines still queued are lost unless the guard lives until the end of main"]
-pub struct LogGuard(#[allow(dead_code)] Option<tracing_appender::non_blocking::WorkerGuard>);
+pub struct LogGuard {
+    _writer: Option<tracing_appender::non_blocking::WorkerGuard>,
+}
 
 /// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG` refines it.
 ///
@@ -106,8 +108,10 @@ pub fn init(node_name: &str, level: Option<&str>) -> LogGuard {
         .is_ok()
     {
         let _ = FILTER.set(handle);
-        LogGuard(Some(guard))
+        LogGuard {
+            _writer: Some(guard),
+        }
     } else {
-        LogGuard(None)
+        LogGuard { _writer: None }
     }
 }
