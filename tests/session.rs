@@ -115,7 +115,8 @@ fn spawn_late_joiner(domain: u16) -> Option<Proc> {
 /// A latched topic (reliable, transient local, keep last 1) gives a late joiner its last
 /// sample only, whatever the joiner's depth: as Fast DDS and Cyclone DDS writers do
 /// (vendor/rustdds/AGREE_PATCHES.md, 9). By now every one of them has been written, most of
-/// them many times.
+/// them many times. The joiner counts distinct writes: a second copy of one write (Cyclone's
+/// reader has returned one, see cyclone_peer.py) is reported, not counted as a stale sample.
 fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
     let out = joiner.wait(Duration::from_secs(30));
     let got = out.json();
@@ -140,6 +141,14 @@ fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
             // may replace the last one before it is delivered, never add stale ones.
             assert!(before <= writers, "{topic}: {got}");
         }
+    }
+    let copies: Vec<_> = topics
+        .iter()
+        .filter(|(_, g)| g["duplicates"].as_u64().unwrap_or(0) > 0)
+        .map(|(t, g)| format!("{t} x{}", g["duplicates"]))
+        .collect();
+    if !copies.is_empty() {
+        eprintln!("late joiner: Cyclone returned a write twice on {copies:?}");
     }
     eprintln!("late joiner: {got}");
 }

@@ -125,7 +125,13 @@ def latched(dp, topics, seconds: float) -> dict:
     for spec in topics:
         name, _, type_name = spec.partition("=")
         readers[name] = DataReader(dp, Topic(dp, name, types.get(type_name), qos=qos), qos=qos)
-    got = {name: {"before_join": 0, "after_join": 0, "writers": 0} for name in readers}
+    got = {name: {"before_join": 0, "after_join": 0, "writers": 0, "duplicates": 0}
+           for name in readers}
+    # A write is known by its source timestamp (RustDDS stamps each one; the writer's handle
+    # may change if Cyclone re-creates its proxy). Cyclone 11.0.1 has returned one write twice
+    # to such a reader (once in CI, on a starved machine): a second copy is counted apart, an
+    # older sample is not.
+    seen = {name: set() for name in readers}
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
         for name, reader in readers.items():
@@ -134,7 +140,12 @@ def latched(dp, topics, seconds: float) -> dict:
             for m in reader.take(N=1000):
                 if not dataclasses.is_dataclass(m):  # InvalidSample (e.g. writer disposed)
                     continue
-                key = "before_join" if m.sample_info.source_timestamp < joined_ns else "after_join"
+                info = m.sample_info
+                if info.source_timestamp in seen[name]:
+                    g["duplicates"] += 1
+                    continue
+                seen[name].add(info.source_timestamp)
+                key = "before_join" if info.source_timestamp < joined_ns else "after_join"
                 g[key] += 1
         time.sleep(0.05)
     return got
