@@ -24,6 +24,8 @@ pub enum ArgsError {
     BadNodeName(String),
     #[error("`--discovery-range {0}`: expected `localhost` or `subnet`")]
     BadDiscoveryRange(String),
+    #[error("`--log-level {0}`: expected debug, info, warn, error or fatal")]
+    BadLogLevel(String),
 }
 
 /// One `-r from:=to`, optionally restricted to the node named `node`.
@@ -114,7 +116,9 @@ impl RosArgs {
                     let v = value(&arg)?;
                     // `--log-level node:=debug` sets one logger; this process has one node.
                     let level = v.split_once(":=").map(|(_, l)| l).unwrap_or(&v);
-                    out.log_level = Some(level.to_ascii_lowercase());
+                    let level = crate::log::parse_level(level)
+                        .ok_or_else(|| ArgsError::BadLogLevel(v.clone()))?;
+                    out.log_level = Some(level.to_string());
                 }
                 // Accepted for compatibility; they change nothing here.
                 "--enable-rosout-logs"
@@ -260,6 +264,17 @@ mod tests {
         assert_eq!(
             parse("prog --ros-args -r __node:=9lives").unwrap_err(),
             ArgsError::BadNodeName("9lives".into())
+        );
+        assert_eq!(
+            parse("prog --ros-args --log-level loud").unwrap_err(),
+            ArgsError::BadLogLevel("loud".into())
+        );
+        assert_eq!(
+            parse("prog --ros-args --log-level n:=FATAL")
+                .unwrap()
+                .log_level
+                .as_deref(),
+            Some("error")
         );
         assert!(parse("prog --ros-args --params-file").is_err());
     }
