@@ -3,11 +3,11 @@
 use std::fmt;
 use std::sync::OnceLock;
 use tracing::{Event, Subscriber};
+use tracing_subscriber::filter::Targets;
 use tracing_subscriber::fmt::format::Writer;
 use tracing_subscriber::fmt::{FmtContext, FormatEvent, FormatFields};
 use tracing_subscriber::prelude::*;
 use tracing_subscriber::registry::LookupSpan;
-use tracing_subscriber::EnvFilter;
 
 static NODE_NAME: OnceLock<String> = OnceLock::new();
 
@@ -42,13 +42,18 @@ where
 /// The filter of `base` (a level): DDS library chatter stays at `warn` unless asked for;
 /// RustDDS's endpoint-removal errors at shutdown (a known harmless race when a remote writer
 /// leaves) are hidden.
-fn filter_for(base: &str) -> EnvFilter {
-    EnvFilter::new(format!(
+///
+/// `Targets`, not `EnvFilter`: the same `target=level` directives without a regex engine, whose
+/// features the tests' dependencies change, so that every node was compiled twice in CI.
+fn filter_for(base: &str) -> Targets {
+    format!(
         "{base},rustdds=warn,ros2_client=warn,ros2_client::distributions=error,rustdds::dds::pubsub=off,rustdds::network::udp_sender=error"
-    ))
+    )
+    .parse()
+    .unwrap_or_else(|_| Targets::new().with_default(tracing::Level::INFO))
 }
 
-type Reload = tracing_subscriber::reload::Handle<EnvFilter, tracing_subscriber::Registry>;
+type Reload = tracing_subscriber::reload::Handle<Targets, tracing_subscriber::Registry>;
 static FILTER: OnceLock<Reload> = OnceLock::new();
 
 /// rcl's log level names (any case) as tracing's; `fatal` is tracing's `error`.
@@ -78,7 +83,8 @@ pub struct LogGuard {
     _writer: Option<tracing_appender::non_blocking::WorkerGuard>,
 }
 
-/// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG` refines it.
+/// Install the logger once per process. `level` comes from `--log-level`; `RUST_LOG`, when set to
+/// `target=level` directives (`info,rustdds=debug`), replaces it.
 ///
 /// Lines are written to stderr by a thread of their own: a 1 kHz loop that logs must not wait
 /// for a pipe. When the reader of stderr (a launcher, a test) fell behind a burst of DDS
@@ -88,7 +94,10 @@ pub struct LogGuard {
 pub fn init(node_name: &str, level: Option<&str>) -> LogGuard {
     let _ = NODE_NAME.set(node_name.to_string());
     let base = level.unwrap_or("info");
-    let filter = EnvFilter::try_from_default_env().unwrap_or_else(|_| filter_for(base));
+    let filter = std::env::var("RUST_LOG")
+        .ok()
+        .and_then(|directives| directives.parse::<Targets>().ok())
+        .unwrap_or_else(|| filter_for(base));
     let (filter, handle) = tracing_subscriber::reload::Layer::new(filter);
     let (writer, guard) = tracing_appender::non_blocking::NonBlockingBuilder::default()
         .lossy(false)
@@ -113,5 +122,24 @@ pub fn init(node_name: &str, level: Option<&str>) -> LogGuard {
         }
     } else {
         LogGuard { _writer: None }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tracing::Level;
+
+    #[test]
+    fn the_filter_keeps_dds_chatter_down_and_the_nodes_at_their_level() {
+        let f = filter_for("debug");
+        assert!(f.would_enable("agree_impedance_player::node", &Level::DEBUG));
+        assert!(!f.would_enable("rustdds::rtps::writer", &Level::INFO));
+        assert!(f.would_enable("rustdds::rtps::writer", &Level::WARN));
+        assert!(!f.would_enable("rustdds::dds::pubsub", &Level::ERROR));
+        assert!(!f.would_enable("ros2_client::distributions", &Level::WARN));
+        assert!(f.would_enable("ros2_client::distributions", &Level::ERROR));
+        let quiet = filter_for("error");
+        assert!(!quiet.would_enable("agree_session", &Level::WARN));
     }
 }
