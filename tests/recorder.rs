@@ -125,7 +125,8 @@ fn teaching_session_segments_the_therapists_repetitions() {
     let bag = tmp("session");
     let mut exo = node_command("agree_exo_sim", 93);
     exo.args(["--ros-args", "-p", "max_cycles:=40000"]);
-    let exo = Proc::spawn("agree_exo_sim", exo);
+    // Watched: its therapist's log says whether it demonstrated, if the recorder did not cut.
+    let exo = Proc::spawn_watched("agree_exo_sim", exo);
     let rec = recorder(
         93,
         &bag,
@@ -146,12 +147,14 @@ fn teaching_session_segments_the_therapists_repetitions() {
     std::thread::sleep(Duration::from_millis(500));
     rec.signal(libc::SIGINT);
     let out = rec.wait(Duration::from_secs(30));
-    drop(exo);
+    exo.signal(libc::SIGINT);
+    let sim = exo.wait(Duration::from_secs(10));
     out.expect_success();
     assert!(
         out.stderr.contains("DemonstrationSet published"),
-        "{}",
-        out.stderr
+        "{}\nthe simulator:\n{}",
+        out.stderr,
+        sim.stderr
     );
     let r = BagReader::open(&bag).unwrap();
     let m = r
