@@ -484,10 +484,12 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
 }
 
 /// Put the device in transparent mode (and ask the simulator's therapist to demonstrate).
-/// Secured, each is confirmed by the device's status (its mode, then its message): a
-/// request is sent again (every 500 ms, for at most 20 s) until confirmed, because a one-shot
-/// sample can be lost: in a secured domain, those sent while a new match's keys are still
-/// being exchanged are (about the first second).
+/// Each is confirmed by the device's status (its mode, then its message): a request is sent
+/// again (every 500 ms, for at most 20 s) until confirmed, because a one-shot sample can be
+/// lost. Secured, those sent while a new match's keys are still being exchanged are (about
+/// the first second); unsecured, one sent before its own writer has matched the device's
+/// reader is: on a loaded machine the demonstration request went unheard, and the recorder
+/// cut the arm's sagging in transparent mode as a 10.6 s "repetition".
 async fn start_session(
     node: &mut RosNode,
     p: &RecorderParams,
@@ -509,28 +511,6 @@ async fn start_session(
             break;
         }
         tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    if !node.secured() {
-        // Unsecured, a request to a matched reader is delivered: one of each, as always.
-        let _ = mode.publish(ModeCommand {
-            mode: ModeCommand::MODE_TRANSPARENT,
-            requested_by: "agree_recorder".into(),
-            ..Default::default()
-        });
-        tracing::info!(
-            "teaching session: device in transparent mode, waiting for {} repetitions of {}",
-            p.session.repetitions,
-            p.session.exercise
-        );
-        if p.session.ask_simulator {
-            tokio::time::sleep(Duration::from_millis(300)).await;
-            let _ = request.publish(DemonstrationRequest {
-                exercise: p.session.exercise.clone(),
-                repetitions: p.session.repetitions,
-                ..Default::default()
-            });
-        }
-        return Ok(());
     }
     let transparent = || {
         let _ = mode.publish(ModeCommand {
