@@ -76,11 +76,30 @@ pub fn obtain_policy(
         ladder.targets.len()
     );
     let t0 = std::time::Instant::now();
-    let trained = train(&model, profile, &ladder, &p.env, &p.train, |e| {
-        if let Some(r) = e.eval_reached {
-            tracing::debug!("episode {}: greedy reaches {:.0} %", e.episode, 100.0 * r);
-        }
+    // On a thread of its own at the lowest priority: training takes a core for tens of seconds
+    // while the session's simulator, recorder and learner run, and nothing waits for it before
+    // the learned exercise has been played. At normal priority it took 0.8 of the 2 s in which
+    // the learner answered a DemonstrationSet on two cores (the session asks < 1 s); niced, 0.2.
+    let trained = std::thread::scope(|s| {
+        std::thread::Builder::new()
+            .name("training".into())
+            .spawn_scoped(s, || {
+                if let Err(e) = agree_runtime::cpu::background_this_thread(19) {
+                    tracing::warn!("training at normal priority: {e}");
+                }
+                train(&model, profile, &ladder, &p.env, &p.train, |e| {
+                    if let Some(r) = e.eval_reached {
+                        tracing::debug!("episode {}: greedy reaches {:.0} %", e.episode, 100.0 * r);
+                    }
+                })
+            })
+            .map(|h| h.join())
     });
+    let trained = match trained {
+        Ok(Ok(t)) => t,
+        Ok(Err(_)) => anyhow::bail!("the training thread panicked"),
+        Err(e) => anyhow::bail!("no training thread: {e}"),
+    };
     tracing::info!(
         "trained in {:.1} s ({} episodes): reaches {} of {} targets",
         t0.elapsed().as_secs_f64(),
