@@ -11,10 +11,12 @@
 //! 3. a shutdown request;
 //! 4. a cancel (a FollowJointTrajectory client's): the rest is a gradual stop, then the end;
 //! 5. the execution itself: the patient's tracking or torque abort, a goal's path tolerance,
-//!    completion, or a setpoint.
+//!    completion, or a setpoint. A patient's abort within a second of joint states arriving
+//!    late ([`crate::link`]) is the link's fault instead: the setpoints were late too.
 //!
 //! [`Ending::result`] and [`Ending::reason`] are the only translation into an outcome.
 
+use crate::link::{Late, LATE_STATE_S, LINK_MEMORY_S};
 use crate::monitor::{Abort, AbortKind};
 use crate::player::{Execution, Measured, PathViolation, Setpoint, Step};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus};
@@ -49,6 +51,9 @@ pub struct Cycle<'a> {
     pub measured: Option<&'a Measured>,
     /// Age of the latest joint states, s; None when none has arrived.
     pub state_age_s: Option<f64>,
+    /// How long the latest joint states took from the device's stamp to their receipt, s (ROS
+    /// clock); None when unknown.
+    pub state_delay_s: Option<f64>,
     pub device: Option<Device<'a>>,
     pub shutdown: bool,
     /// The goal being played was cancelled.
@@ -80,6 +85,12 @@ pub enum Fault {
     },
     SetpointGuard {
         reason: String,
+    },
+    /// The patient's abort came while joint states (and so setpoints) were arriving late.
+    LateLink {
+        late: Late,
+        /// The abort's own words.
+        abort: String,
     },
 }
 
@@ -184,6 +195,15 @@ impl Ending {
                     device_says(message)
                 ),
                 Fault::SetpointGuard { reason } => format!("fault: setpoint guard: {reason}"),
+                Fault::LateLink { late, abort } => format!(
+                    "fault: joint states reached the player {:.0} ms later than the fastest \
+                     (more than {:.0} ms) within {:.0} s before the abort: the network or the \
+                     device was late, so were the setpoints; not counted against the patient \
+                     (the monitor: {abort})",
+                    late.excess_s * 1e3,
+                    LATE_STATE_S * 1e3,
+                    LINK_MEMORY_S
+                ),
             },
             Ending::Aborted(a) => a.reason.clone(),
             Ending::Shutdown => "cancelled: the player was asked to shut down".into(),
@@ -209,6 +229,7 @@ impl Execution {
     /// execution is over; the node holds the arm (except in e-stop, where the device has
     /// already stopped) and reports [`Ending::result`] and [`Ending::reason`].
     pub fn decide(&mut self, c: &Cycle) -> Decision {
+        self.link.observe(c.t, c.state_delay_s);
         if let Some(d) = c.device.filter(|d| d.mode == ExoStatus::MODE_ESTOP) {
             return Decision::End(Ending::Estop {
                 message: d.message.to_string(),
@@ -264,7 +285,13 @@ impl Execution {
             }
             Step::Finished(_) => Decision::End(Ending::Completed),
             Step::PathTolerance(v, _) => Decision::End(Ending::PathTolerance(v)),
-            Step::Aborted(a, _) => Decision::End(Ending::Aborted(a)),
+            Step::Aborted(a, _) => match self.link.late_before(c.t) {
+                Some(late) => Decision::End(Ending::Fault(Fault::LateLink {
+                    late,
+                    abort: a.reason,
+                })),
+                None => Decision::End(Ending::Aborted(a)),
+            },
             Step::Guard(reason, _) => Decision::End(Ending::Fault(Fault::SetpointGuard { reason })),
         }
     }
@@ -296,6 +323,7 @@ mod tests {
             since_last_cycle_s: Some(0.001),
             measured: Some(m),
             state_age_s: Some(0.001),
+            state_delay_s: Some(0.001),
             device: Some(IMPEDANCE),
             shutdown: false,
             cancel: false,
@@ -441,6 +469,7 @@ mod tests {
             since_last_cycle_s: Some(0.2),
             measured: None,
             state_age_s: Some(1.0),
+            state_delay_s: None,
             device: Some(estop),
             shutdown: true,
             cancel: true,
@@ -537,6 +566,62 @@ mod tests {
         };
         assert_eq!(ending, Ending::Completed);
         assert_eq!(ending.result(), ExerciseOutcome::RESULT_COMPLETED);
+    }
+
+    /// The arm does not follow; joint states take `delay(t)` s to arrive. The ending and when.
+    fn stuck_with_delay(delay: impl Fn(f64) -> f64) -> (Ending, f64) {
+        let (mut e, q0) = execution();
+        let stuck = still(q0.len(), &q0);
+        let mut t = 0.0;
+        loop {
+            let c = Cycle {
+                state_delay_s: Some(delay(t)),
+                ..ok(t, &stuck)
+            };
+            match e.decide(&c) {
+                Decision::Send(_) => t += 1e-3,
+                Decision::End(x) => return (x, t),
+            }
+            assert!(t < 30.0, "never ended");
+        }
+    }
+
+    #[test]
+    fn an_abort_while_joint_states_arrive_late_is_the_links_fault() {
+        // 1 ms at first, then 60 ms from 0.5 s on: the arm lags late setpoints.
+        let (ending, _) = stuck_with_delay(|t| if t < 0.5 { 0.001 } else { 0.061 });
+        assert_eq!(ending.result(), ExerciseOutcome::RESULT_FAULT, "{ending:?}");
+        let reason = ending.reason();
+        assert!(
+            reason.starts_with(
+                "fault: joint states reached the player 60 ms later than the fastest (more \
+                 than 30 ms) within 1 s before the abort: the network or the device was late, \
+                 so were the setpoints; not counted against the patient (the monitor: "
+            ) && reason.contains("tracking"),
+            "{reason}"
+        );
+        // The same delay throughout is a clock offset, not lateness: the patient's abort.
+        let (ending, aborted_at) = stuck_with_delay(|_| 0.061);
+        assert_eq!(
+            ending.result(),
+            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            "{ending:?}"
+        );
+        // Late once, more than a second before the abort: the patient's abort too.
+        assert!(aborted_at > 1.2, "aborted at {aborted_at} s");
+        let once = aborted_at - 1.1;
+        let (ending, _) = stuck_with_delay(|t| {
+            if (once..once + 0.01).contains(&t) {
+                0.2
+            } else {
+                0.001
+            }
+        });
+        assert_eq!(
+            ending.result(),
+            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            "{ending:?}"
+        );
     }
 
     /// Plays `e` at 1 kHz with the arm following every setpoint exactly, `lag` rad behind on

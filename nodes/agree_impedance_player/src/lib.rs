@@ -2,7 +2,8 @@
 //! checked against the patient and the device ([`limits`], [`validate`], with retiming),
 //! interpolated to setpoints (`agree_model::spline`, the spline the scheduler validates on), played from the arm's posture with a soft start and a
 //! gradual stop ([`player`]) in the assistance mode's impedance ([`modes`]) and watched
-//! ([`monitor`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
+//! ([`monitor`]), the link's lateness
+//! told apart from the patient's doing ([`link`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
 //! file adapters.
 
 pub mod config;
@@ -10,6 +11,7 @@ pub mod cycle;
 pub mod follow;
 pub mod goal;
 pub mod limits;
+pub mod link;
 pub mod load;
 pub mod modes;
 pub mod monitor;

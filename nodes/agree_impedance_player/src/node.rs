@@ -44,7 +44,9 @@ const START_SPEED: f64 = 0.5;
 /// What the subscriptions last saw.
 #[derive(Default)]
 struct Latest {
-    joints: Option<(Instant, JointState)>,
+    /// When the latest joint states arrived, how long after the device stamped them (s, ROS
+    /// clock), and the states.
+    joints: Option<(Instant, f64, JointState)>,
     profile: Option<PatientProfile>,
     target: Option<ExerciseTarget>,
     status: Option<ExoStatus>,
@@ -153,8 +155,8 @@ fn play(
         let fresh = l
             .joints
             .as_ref()
-            .filter(|(at, _)| at.elapsed() < Duration::from_millis(200))
-            .and_then(|(_, js)| measured(js, names));
+            .filter(|(at, _, _)| at.elapsed() < Duration::from_millis(200))
+            .and_then(|(_, _, js)| measured(js, names));
         (l.profile.clone(), fresh)
     };
     let limits = match (&profile, p.require_profile) {
@@ -223,8 +225,8 @@ fn play(
         let fresh = l
             .joints
             .as_ref()
-            .filter(|(at, _)| at.elapsed() < STALE_STATE)
-            .and_then(|(_, js)| measured(js, names));
+            .filter(|(at, _, _)| at.elapsed() < STALE_STATE)
+            .and_then(|(_, _, js)| measured(js, names));
         match fresh {
             None => Some("no recent /joint_states before the start".to_string()),
             Some(m) => (0..names.len())
@@ -268,12 +270,16 @@ fn play(
         let t = start.elapsed().as_secs_f64();
         let decision = {
             let l = latest.lock().expect("not poisoned");
-            let m = l.joints.as_ref().and_then(|(_, js)| measured(js, names));
+            let m = l.joints.as_ref().and_then(|(_, _, js)| measured(js, names));
             let cycle = Cycle {
                 t,
                 since_last_cycle_s,
                 measured: m.as_ref(),
-                state_age_s: l.joints.as_ref().map(|(at, _)| at.elapsed().as_secs_f64()),
+                state_age_s: l
+                    .joints
+                    .as_ref()
+                    .map(|(at, _, _)| at.elapsed().as_secs_f64()),
+                state_delay_s: l.joints.as_ref().map(|(_, delay, _)| *delay),
                 device: l.status.as_ref().map(|s| Device {
                     mode: s.mode,
                     requested_by: &s.mode_requested_by,
@@ -400,7 +406,7 @@ fn settle_into_goal(
     loop {
         let m = {
             let l = latest.lock().expect("not poisoned");
-            l.joints.as_ref().and_then(|(_, js)| measured(js, names))
+            l.joints.as_ref().and_then(|(_, _, js)| measured(js, names))
         };
         let outside = match &m {
             None => Some("no joint states at the end".to_string()),
@@ -460,12 +466,14 @@ pub async fn run_node(
     // Latched trajectories from before this start are not played on their own.
     let started = io.clock.now().to_nanos();
     let l = latest.clone();
+    let clock = io.clock.clone();
     on_each(
         node.subscription(JOINT_STATES)?,
         node.resolve(JOINT_STATES.name)?,
         shutdown.clone(),
-        move |m, _| {
-            l.lock().expect("not poisoned").joints = Some((Instant::now(), m));
+        move |m: JointState, _| {
+            let delay_s = (clock.now().to_nanos() - m.header.stamp.to_nanos()) as f64 * 1e-9;
+            l.lock().expect("not poisoned").joints = Some((Instant::now(), delay_s, m));
             true
         },
     );

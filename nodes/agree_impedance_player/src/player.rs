@@ -74,6 +74,8 @@ pub struct Execution {
     last_sent: Option<(f64, Vec<f64>)>,
     /// The device has reported impedance mode since the start (see `cycle`).
     pub(crate) device_followed: bool,
+    /// How late the joint states have been arriving (see `cycle`).
+    pub(crate) link: crate::link::LinkWatch,
     /// A cancel's gradual stop: from this time, this spline (its own time from 0).
     stop: Option<(f64, Spline)>,
     /// |setpoint - measured| a goal allows per joint while moving, rad; 0 = not checked.
@@ -205,6 +207,7 @@ impl Execution {
             finished: false,
             last_sent: None,
             device_followed: false,
+            link: Default::default(),
             stop: None,
             path_tolerance: vec![0.0; names.len()],
             model: model.clone(),
