@@ -244,6 +244,11 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     let (received, l) = &learned[0];
     let published_after = (l.header.stamp.to_nanos() - last_end_ns) as f64 * 1e-9;
     let received_after = (*received as i64 - last_end_ns) as f64 * 1e-9;
+    eprintln!(
+        "learned {published_after:.3} s (received {received_after:.3} s) after the last \
+         demonstration; learning took {:.3} s",
+        l.metrics.computation_time
+    );
     assert!(
         published_after > 0.0 && published_after < 1.0 && received_after < 1.0,
         "learned {published_after:.3} s (received {received_after:.3} s) after the last demonstration"
