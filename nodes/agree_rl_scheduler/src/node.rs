@@ -84,7 +84,7 @@ pub fn obtain_policy(
         std::thread::Builder::new()
             .name("training".into())
             .spawn_scoped(s, || {
-                if let Err(e) = agree_runtime::cpu::background_this_thread(19) {
+                if let Err(e) = agree_runtime::realtime::background_current_thread(19) {
                     tracing::warn!("training at normal priority: {e}");
                 }
                 train(&model, profile, &ladder, &p.env, &p.train, |e| {

@@ -1,4 +1,4 @@
-//! CPU time of this process, for the figures nodes print at exit, and background priority.
+//! CPU time of this process, for the figures nodes print at exit.
 
 /// User + system CPU seconds used by this process so far (Linux `/proc/self/stat`).
 pub fn process_cpu_seconds() -> Option<f64> {
@@ -26,44 +26,12 @@ fn clock_ticks_per_second() -> f64 {
     }
 }
 
-/// Run the calling thread at `nice` (Linux: a thread's own niceness; 19 is the lowest priority).
-/// For long computations beside real-time work: a policy trained while the simulator, the
-/// learner and the player run takes their CPU only when they leave it. Raising it back needs
-/// privileges, so call it from a thread made for that work. The old niceness on success.
-pub fn background_this_thread(nice: i32) -> std::io::Result<i32> {
-    // SAFETY: gettid and getpriority/setpriority on the calling thread's own id have no
-    // memory preconditions; errors come back as -1 with errno.
-    unsafe {
-        let tid = libc::gettid() as libc::id_t;
-        let old = libc::getpriority(libc::PRIO_PROCESS, tid);
-        if libc::setpriority(libc::PRIO_PROCESS, tid, nice) == 0 {
-            Ok(old)
-        } else {
-            Err(std::io::Error::last_os_error())
-        }
-    }
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
     fn parses_proc_stat_with_spaces_in_the_name() {
         let stat = "1234 (my node) S 1 2 3 4 5 6 7 8 9 10 250 50 0 0 20 0";
         assert_eq!(super::parse_stat_cpu(stat, 100.0), Some(3.0));
-    }
-
-    #[test]
-    fn a_thread_lowers_its_own_priority_only() {
-        let main = unsafe { libc::getpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t) };
-        let inside = std::thread::spawn(|| {
-            super::background_this_thread(19).unwrap();
-            unsafe { libc::getpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t) }
-        })
-        .join()
-        .unwrap();
-        assert_eq!(inside, 19);
-        let after = unsafe { libc::getpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t) };
-        assert_eq!(after, main);
     }
 
     #[test]

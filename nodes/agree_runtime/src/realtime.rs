@@ -4,6 +4,9 @@
 //! enough). Where it does not, one clear warning and the normal scheduler: a node never refuses to
 //! run for want of real-time rights.
 //!
+//! The other way round, [`background_current_thread`] lowers a thread below everything else for
+//! long computations beside the control loops (a policy's training), and needs no rights.
+//!
 //! Two system calls through `libc` (already a dependency): a crate such as `thread-priority`
 //! would cover the scheduling policy but not `mlockall`, for one more dependency.
 
@@ -48,6 +51,24 @@ pub fn fifo_current_thread(priority: i32) -> Result<(), RealtimeError> {
             priority,
             source: std::io::Error::from_raw_os_error(rc),
         })
+    }
+}
+
+/// Runs the calling thread at niceness `nice` (Linux: a thread's own niceness; 19 is the lowest
+/// priority). For long computations beside real-time work: a policy trained while the simulator,
+/// the learner and the player run takes their CPU only when they leave it. Raising it back needs
+/// privileges, so call it from a thread made for that work. The old niceness on success.
+pub fn background_current_thread(nice: i32) -> std::io::Result<i32> {
+    // SAFETY: gettid and getpriority/setpriority on the calling thread's own id have no
+    // memory preconditions; errors come back as -1 with errno.
+    unsafe {
+        let tid = libc::gettid() as libc::id_t;
+        let old = libc::getpriority(libc::PRIO_PROCESS, tid);
+        if libc::setpriority(libc::PRIO_PROCESS, tid, nice) == 0 {
+            Ok(old)
+        } else {
+            Err(std::io::Error::last_os_error())
+        }
     }
 }
 
@@ -121,6 +142,21 @@ mod tests {
         })
         .join()
         .unwrap();
+    }
+
+    #[test]
+    fn a_thread_lowers_its_own_priority_only() {
+        let niceness =
+            || unsafe { libc::getpriority(libc::PRIO_PROCESS, libc::gettid() as libc::id_t) };
+        let main = niceness();
+        let inside = std::thread::spawn(move || {
+            background_current_thread(19).unwrap();
+            niceness()
+        })
+        .join()
+        .unwrap();
+        assert_eq!(inside, 19);
+        assert_eq!(niceness(), main);
     }
 
     #[test]
