@@ -4,7 +4,7 @@
 
 use crate::params::{ControllerParams, EstopBehaviour, ExoSimParams};
 use crate::plant::PlantParams;
-use agree_model::ArmModel;
+use agree_model::{ArmModel, DOF};
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
 
 /// Device mode; the numbers are ModeCommand/ExoStatus MODE_* constants.
@@ -294,8 +294,8 @@ impl Device {
     }
 
     /// One control cycle: measured position and velocity in, motor torques out.
-    pub fn update(&mut self, q: &[f64], qd: &[f64], now: f64) -> Vec<f64> {
-        let n = q.len();
+    pub fn update(&mut self, q: &[f64; DOF], qd: &[f64; DOF], now: f64) -> [f64; DOF] {
+        let n = DOF;
         let mut active = 0u32;
         if self.mode == Mode::Impedance && now - self.last_command > self.ctrl.command_timeout_s {
             self.watchdog_trips += 1;
@@ -324,7 +324,7 @@ impl Device {
             }
         }
         let gravity = self.model.dynamics.gravity_torque(q);
-        let mut tau = vec![0.0; n];
+        let mut tau = [0.0; DOF];
         for j in 0..n {
             tau[j] = match self.mode {
                 Mode::Transparent => {

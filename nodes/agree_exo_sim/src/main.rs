@@ -105,15 +105,23 @@ fn run() -> anyhow::Result<()> {
             Ok(())
         }
         Some(Command::Bench { seconds }) => {
-            let (steps, wall) =
-                headless::bench(&config.params, seconds).map_err(anyhow::Error::msg)?;
+            let r = headless::bench(&config.params, seconds).map_err(anyhow::Error::msg)?;
+            let rate = config.params.rate_hz;
             println!(
-                "agree_exo_sim bench: {steps} steps of the 4-DOF model + sensors + controller + therapist at {} Hz, {} RK4 substeps: {:.0} steps/s ({:.1}x real time, {:.1} us/step)",
-                config.params.rate_hz,
-                config.params.physics_substeps,
-                steps as f64 / wall,
-                steps as f64 / wall / config.params.rate_hz,
-                wall / steps as f64 * 1e6
+                "agree_exo_sim bench: the 4-DOF model + sensors + controller + therapist at {rate} Hz, {seconds} simulated s"
+            );
+            for s in [r.configured, r.one_substep] {
+                println!(
+                    "  {} RK4 substep(s) per period: {:.0} steps/s ({:.0}x real time, {:.2} us/step)",
+                    s.substeps,
+                    s.per_second(),
+                    s.per_second() / rate,
+                    s.micros_per_step()
+                );
+            }
+            println!(
+                "  dynamics alone: forward dynamics {:.0} ns/call, one RK4 step of the arm {:.0} ns",
+                r.forward_ns, r.rk4_ns
             );
             Ok(())
         }

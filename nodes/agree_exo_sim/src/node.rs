@@ -123,7 +123,7 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
             let mut published_revision = u64::MAX;
             let mut period_stats = None;
             let mut last_stats = Instant::now();
-            let mut last_position = sim.plant.q.clone();
+            let mut last_position = sim.plant.q;
             while !shutdown.is_requested() && (p.max_cycles == 0 || rate.cycles < p.max_cycles) {
                 let woke = rate.wait();
                 let now = sim.time();
@@ -134,16 +134,16 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
                 for e in sim.take_events() {
                     log_event(&e);
                 }
-                last_position.clone_from(&s.position);
+                last_position = s.position;
                 let msg = JointState {
                     header: Header {
                         stamp: clock.now(),
                         frame_id: p.frame_id.clone(),
                     },
                     name: names.clone(),
-                    position: s.position,
-                    velocity: s.velocity,
-                    effort: s.effort,
+                    position: s.position.to_vec(),
+                    velocity: s.velocity.to_vec(),
+                    effort: s.effort.to_vec(),
                 };
                 if let Err(e) = js_pub.publish(msg) {
                     tracing::warn!("publishing /joint_states failed: {e:?}");

@@ -72,26 +72,24 @@ impl Patient {
 
     /// Torque of the patient's arm. `reference` is the device's setpoint (position, stiffness) the
     /// patient follows (effort > 0) or works against (effort < 0); `None` outside impedance mode.
-    pub fn torque(
+    pub fn torque<const N: usize>(
         &mut self,
-        q: &[f64],
-        qd: &[f64],
+        q: &[f64; N],
+        qd: &[f64; N],
         reference: Option<(&[f64], &[f64])>,
         dt: f64,
-    ) -> Vec<f64> {
+    ) -> [f64; N] {
         if reference.is_some() {
             self.active_time += dt;
         }
         let effort = self.effort_now();
-        (0..q.len())
-            .map(|j| {
-                let voluntary = match reference {
-                    Some((qr, k)) => effort * k[j] * (qr[j] - q[j]),
-                    None => 0.0,
-                };
-                self.resistance(j, q[j]) + self.spasticity(j, qd[j]) + voluntary
-            })
-            .collect()
+        std::array::from_fn(|j| {
+            let voluntary = match reference {
+                Some((qr, k)) => effort * k[j] * (qr[j] - q[j]),
+                None => 0.0,
+            };
+            self.resistance(j, q[j]) + self.spasticity(j, qd[j]) + voluntary
+        })
     }
 }
 

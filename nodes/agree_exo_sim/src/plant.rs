@@ -1,7 +1,7 @@
 //! The physical arm: rigid-body dynamics of robot + human arm, joint friction and mechanical hard
 //! stops, integrated with classical Runge-Kutta (RK4) at the control period.
 
-use agree_model::ArmModel;
+use agree_model::{ArmModel, DOF};
 
 /// Mechanical properties beyond the rigid bodies, per joint (rad, N m, s).
 #[derive(Debug, Clone, PartialEq)]
@@ -42,67 +42,69 @@ impl PlantParams {
 pub struct Plant {
     pub model: ArmModel,
     pub params: PlantParams,
-    pub q: Vec<f64>,
-    pub qd: Vec<f64>,
+    pub q: [f64; DOF],
+    pub qd: [f64; DOF],
     /// Last acceleration, rad/s^2.
-    pub qdd: Vec<f64>,
+    pub qdd: [f64; DOF],
     pub time: f64,
     /// Switch off friction and stops (energy checks of the rigid-body model).
     pub ideal: bool,
 }
 
 impl Plant {
-    pub fn new(model: ArmModel, params: PlantParams, q0: &[f64]) -> Plant {
-        let n = q0.len();
+    pub fn new(model: ArmModel, params: PlantParams, q0: &[f64; DOF]) -> Plant {
         Plant {
             model,
             params,
-            q: q0.to_vec(),
-            qd: vec![0.0; n],
-            qdd: vec![0.0; n],
+            q: *q0,
+            qd: [0.0; DOF],
+            qdd: [0.0; DOF],
             time: 0.0,
             ideal: false,
         }
     }
 
-    fn accel(&self, q: &[f64], qd: &[f64], tau_in: &[f64]) -> Vec<f64> {
-        let tau: Vec<f64> = (0..q.len())
-            .map(|j| {
-                if self.ideal {
-                    tau_in[j]
-                } else {
-                    tau_in[j] - self.params.friction(j, qd[j])
-                        + self.params.hard_stop(j, q[j], qd[j])
-                }
+    #[inline]
+    fn accel(&self, q: &[f64; DOF], qd: &[f64; DOF], tau_in: &[f64; DOF]) -> [f64; DOF] {
+        let tau = if self.ideal {
+            *tau_in
+        } else {
+            std::array::from_fn(|j| {
+                tau_in[j] - self.params.friction(j, qd[j]) + self.params.hard_stop(j, q[j], qd[j])
             })
-            .collect();
-        self.model.dynamics.forward(q, qd, &tau).as_slice().to_vec()
+        };
+        self.model.dynamics.forward(q, qd, &tau).into()
     }
 
     /// Advance by `dt` in `substeps` RK4 steps, the torques held over the period.
-    pub fn advance(&mut self, tau_motor: &[f64], tau_human: &[f64], dt: f64, substeps: u32) {
+    pub fn advance(
+        &mut self,
+        tau_motor: &[f64; DOF],
+        tau_human: &[f64; DOF],
+        dt: f64,
+        substeps: u32,
+    ) {
+        let tau = std::array::from_fn(|j| tau_motor[j] + tau_human[j]);
         let h = dt / f64::from(substeps.max(1));
         for _ in 0..substeps.max(1) {
-            self.step(tau_motor, tau_human, h);
+            self.step(&tau, h);
         }
     }
 
-    /// One RK4 step of `dt` with the motor and human torques held over it.
-    pub fn step(&mut self, tau_motor: &[f64], tau_human: &[f64], dt: f64) {
-        let n = self.q.len();
-        let tau: Vec<f64> = (0..n).map(|j| tau_motor[j] + tau_human[j]).collect();
-        let add = |a: &[f64], b: &[f64], h: f64| -> Vec<f64> {
-            a.iter().zip(b).map(|(x, y)| x + h * y).collect()
+    /// One RK4 step of `dt` with the joint torques `tau` held over it.
+    pub fn step(&mut self, tau: &[f64; DOF], dt: f64) {
+        let add = |a: &[f64; DOF], b: &[f64; DOF], h: f64| -> [f64; DOF] {
+            std::array::from_fn(|j| a[j] + h * b[j])
         };
-        let (q0, v0) = (self.q.clone(), self.qd.clone());
-        let a1 = self.accel(&q0, &v0, &tau);
+        let (q0, v0) = (self.q, self.qd);
+        let a1 = self.accel(&q0, &v0, tau);
         let (q2, v2) = (add(&q0, &v0, dt / 2.0), add(&v0, &a1, dt / 2.0));
-        let a2 = self.accel(&q2, &v2, &tau);
+        let a2 = self.accel(&q2, &v2, tau);
         let (q3, v3) = (add(&q0, &v2, dt / 2.0), add(&v0, &a2, dt / 2.0));
-        let a3 = self.accel(&q3, &v3, &tau);
+        let a3 = self.accel(&q3, &v3, tau);
         let (q4, v4) = (add(&q0, &v3, dt), add(&v0, &a3, dt));
-        let a4 = self.accel(&q4, &v4, &tau);
-        for j in 0..n {
+        let a4 = self.accel(&q4, &v4, tau);
+        for j in 0..DOF {
             self.q[j] = q0[j] + dt / 6.0 * (v0[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
             self.qd[j] = v0[j] + dt / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]);
             self.qdd[j] = (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]) / 6.0;

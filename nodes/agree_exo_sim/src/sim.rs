@@ -7,7 +7,7 @@ use crate::patient::Patient;
 use crate::plant::{Plant, PlantParams};
 use crate::sensors::{quantize, TorqueSensor, VelocityEstimator};
 use crate::therapist::Demonstration;
-use agree_model::ArmModel;
+use agree_model::{ArmModel, DOF};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
@@ -16,10 +16,10 @@ use rand::SeedableRng;
 pub struct Sample {
     /// Device time, s.
     pub time: f64,
-    pub position: Vec<f64>,
-    pub velocity: Vec<f64>,
+    pub position: [f64; DOF],
+    pub velocity: [f64; DOF],
     /// Interaction torque measured by the joint torque sensors.
-    pub effort: Vec<f64>,
+    pub effort: [f64; DOF],
 }
 
 /// Things that happened during a step, for logs and recorders.
@@ -58,7 +58,7 @@ pub struct Simulation {
     /// The device has been in transparent mode during the current demonstration.
     demo_in_transparent: bool,
     events: Vec<SimEvent>,
-    human_torque: Vec<f64>,
+    human_torque: [f64; DOF],
 }
 
 fn to_rad(v: &[f64]) -> Vec<f64> {
@@ -78,7 +78,9 @@ impl Simulation {
             stop_stiffness: j.stop_stiffness,
             stop_damping: j.stop_damping,
         };
-        let q0 = to_rad(&p.initial_position_deg);
+        let q0: [f64; DOF] = to_rad(&p.initial_position_deg)
+            .try_into()
+            .map_err(|_| format!("initial_position_deg needs {DOF} values"))?;
         let dt = 1.0 / p.rate_hz;
         let mode = match p.initial_mode {
             InitialMode::Transparent => Mode::Transparent,
@@ -109,11 +111,11 @@ impl Simulation {
             rng: StdRng::seed_from_u64(p.seed),
             dt,
             time: 0.0,
-            rest: q0,
+            rest: q0.to_vec(),
             demo: None,
             demo_in_transparent: false,
             events: Vec::new(),
-            human_torque: vec![0.0; p.model.joint_names.len()],
+            human_torque: [0.0; DOF],
         })
     }
 
@@ -179,24 +181,12 @@ impl Simulation {
 
     /// One control period.
     pub fn step(&mut self) -> Sample {
-        let n = self.plant.q.len();
         let t = self.time;
-        let position: Vec<f64> = self
-            .plant
-            .q
-            .iter()
-            .map(|&q| quantize(q, self.encoder_resolution))
-            .collect();
-        let velocity: Vec<f64> = position
-            .iter()
-            .zip(&mut self.estimators)
-            .map(|(&z, e)| e.update(z).1)
-            .collect();
+        let position = self.plant.q.map(|q| quantize(q, self.encoder_resolution));
+        let velocity = std::array::from_fn(|j| self.estimators[j].update(position[j]).1);
         let effort = self
             .human_torque
-            .iter()
-            .map(|&h| self.torque_sensor.measure(h, &mut self.rng))
-            .collect();
+            .map(|h| self.torque_sensor.measure(h, &mut self.rng));
         let tau_motor = self.device.update(&position, &velocity, t);
 
         // A therapist guides only a transparent device: once it takes over (impedance, hold,
@@ -214,7 +204,7 @@ impl Simulation {
             }
         }
         // Humans act on the true state, not on the device's measurements.
-        let (q, qd) = (self.plant.q.clone(), self.plant.qd.clone());
+        let (q, qd) = (self.plant.q, self.plant.qd);
         self.human_torque = match &mut self.demo {
             Some((demo, start, current)) => {
                 let td = t - *start;
@@ -239,20 +229,14 @@ impl Simulation {
             }
             None => {
                 let reference = match (self.device.mode(), self.device.setpoint()) {
-                    (Mode::Impedance, Some(s)) => Some((s.position.clone(), s.stiffness.clone())),
+                    (Mode::Impedance, Some(s)) => {
+                        Some((s.position.as_slice(), s.stiffness.as_slice()))
+                    }
                     _ => None,
                 };
-                self.patient.torque(
-                    &q,
-                    &qd,
-                    reference
-                        .as_ref()
-                        .map(|(a, b)| (a.as_slice(), b.as_slice())),
-                    self.dt,
-                )
+                self.patient.torque(&q, &qd, reference, self.dt)
             }
         };
-        debug_assert_eq!(self.human_torque.len(), n);
         self.plant.advance(
             &tau_motor,
             &self.human_torque,
@@ -288,7 +272,7 @@ mod tests {
             sim.step();
         }
         assert!(sim.demonstrating());
-        let q = sim.plant.q.clone();
+        let q = sim.plant.q;
         sim.device
             .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, sim.time)
             .unwrap();
@@ -296,7 +280,7 @@ mod tests {
             sim.step();
         }
         assert!(sim.demonstrating());
-        let q = sim.plant.q.clone();
+        let q = sim.plant.q;
         sim.device
             .request_mode(ModeCommand::MODE_HOLD, "test", &q, sim.time)
             .unwrap();

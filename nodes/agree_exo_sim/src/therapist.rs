@@ -9,7 +9,7 @@
 
 use crate::params::{ExerciseParams, PathKind, TherapistParams};
 use agree_model::spline::Quintic;
-use agree_model::ArmModel;
+use agree_model::{ArmModel, JointVector, DOF};
 use rand::rngs::StdRng;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
@@ -210,10 +210,9 @@ impl Demonstration {
     }
 
     /// Reference (q, qd, qdd) for every joint at demonstration time t.
-    pub fn reference(&self, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-        let n = self.tremor_phase.len();
-        let (mut q, mut qd, mut qdd) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
-        for j in 0..n {
+    pub fn reference(&self, t: f64) -> ([f64; DOF], [f64; DOF], [f64; DOF]) {
+        let (mut q, mut qd, mut qdd) = ([0.0; DOF], [0.0; DOF], [0.0; DOF]);
+        for j in 0..DOF {
             // The active segment of joint j: the last one it has started.
             let seg = self
                 .segments
@@ -227,19 +226,16 @@ impl Demonstration {
     }
 
     /// The therapist's torque on the arm at time t for the true state (q, qd).
-    pub fn torque(&self, model: &ArmModel, t: f64, q: &[f64], qd: &[f64]) -> Vec<f64> {
+    pub fn torque(&self, model: &ArmModel, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; DOF] {
         let (qr, qdr, qddr) = self.reference(t);
-        let m = model.dynamics.mass_matrix(q);
-        let ff = &m * nalgebra::DVector::from_column_slice(&qddr) * self.params.feedforward;
+        let ff = model.dynamics.mass_matrix(q) * JointVector::<DOF>::from(qddr);
         let w = std::f64::consts::TAU * self.params.tremor_hz * t;
-        (0..q.len())
-            .map(|j| {
-                ff[j]
-                    + self.params.stiffness[j] * (qr[j] - q[j])
-                    + self.params.damping[j] * (qdr[j] - qd[j])
-                    + self.params.tremor_torque * (w + self.tremor_phase[j]).sin()
-            })
-            .collect()
+        std::array::from_fn(|j| {
+            ff[j] * self.params.feedforward
+                + self.params.stiffness[j] * (qr[j] - q[j])
+                + self.params.damping[j] * (qdr[j] - qd[j])
+                + self.params.tremor_torque * (w + self.tremor_phase[j]).sin()
+        })
     }
 
     /// Which repetition (1-based) is under way at time t, if any.

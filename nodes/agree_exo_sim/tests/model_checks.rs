@@ -22,8 +22,8 @@ fn energy_is_conserved_without_friction_input_or_compensation() {
     let mut sim = Simulation::new(&p).unwrap();
     let plant = &mut sim.plant;
     plant.ideal = true;
-    plant.q = vec![-0.6, -0.9, -0.3, 1.0];
-    plant.qd = vec![1.0, -0.8, 1.5, -2.0];
+    plant.q = [-0.6, -0.9, -0.3, 1.0];
+    plant.qd = [1.0, -0.8, 1.5, -2.0];
     let zero = [0.0; 4];
     let e0 = plant.energy();
     let mut max_kinetic: f64 = 0.0;
@@ -44,7 +44,7 @@ fn energy_is_conserved_without_friction_input_or_compensation() {
 fn transparent_mode_holds_the_arm_against_gravity() {
     let p = params(&[]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q0 = sim.plant.q.clone();
+    let q0 = sim.plant.q;
     sim.device
         .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q0, 0.0)
         .unwrap();
@@ -69,7 +69,7 @@ fn without_compensation_the_arm_falls() {
         "initial_position_deg:=[-40.0, -50.0, -13.0, 35.0]",
     ]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q0 = sim.plant.q.clone();
+    let q0 = sim.plant.q;
     sim.device.set_estop(true, "test", &q0, 0.0);
     for _ in 0..1000 {
         sim.step();
@@ -97,7 +97,7 @@ fn command(sim: &Simulation, position: Vec<f64>) -> ImpedanceCommand {
 fn impedance_mode_tracks_a_setpoint_and_the_watchdog_holds() {
     let p = params(&[]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q0 = sim.plant.q.clone();
+    let q0 = sim.plant.q;
     sim.device
         .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
         .unwrap();
@@ -130,11 +130,11 @@ fn impedance_mode_tracks_a_setpoint_and_the_watchdog_holds() {
 fn bad_commands_are_rejected_and_never_applied() {
     let p = params(&[]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q0 = sim.plant.q.clone();
+    let q0 = sim.plant.q;
     sim.device
         .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
         .unwrap();
-    let good = command(&sim, q0.clone());
+    let good = command(&sim, q0.to_vec());
     sim.device.command(&good, 0.0).unwrap();
     let mut nan = good.clone();
     nan.position[1] = f64::NAN;
@@ -168,7 +168,7 @@ fn bad_commands_are_rejected_and_never_applied() {
 fn estop_latches_until_released() {
     let p = params(&[]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q = sim.plant.q.clone();
+    let q = sim.plant.q;
     sim.device
         .request_mode(ModeCommand::MODE_ESTOP, "test", &q, 0.0)
         .unwrap();
@@ -184,9 +184,9 @@ fn estop_latches_until_released() {
         .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.3)
         .unwrap();
     // Damped e-stop: the joints brake, torque opposes motion only.
-    sim.plant.qd = vec![0.5, -0.5, 0.2, 0.3];
+    sim.plant.qd = [0.5, -0.5, 0.2, 0.3];
     sim.device.set_estop(true, "test", &q, 0.4);
-    let tau = sim.device.update(&q, &sim.plant.qd.clone(), 0.4);
+    let tau = sim.device.update(&q, &sim.plant.qd, 0.4);
     for j in 0..4 {
         assert!(tau[j] * sim.plant.qd[j] < 0.0);
     }
@@ -196,11 +196,11 @@ fn estop_latches_until_released() {
 fn software_limits_and_torque_saturation() {
     let p = params(&[]);
     let mut sim = Simulation::new(&p).unwrap();
-    let q = sim.plant.q.clone();
+    let q = sim.plant.q;
     sim.device
         .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.0)
         .unwrap();
-    let mut beyond = q.clone();
+    let mut beyond = q;
     beyond[3] = 127f64.to_radians(); // past the elbow's software limit (125 deg)
     let tau = sim.device.update(&beyond, &[0.0; 4], 0.0);
     let st = sim.device.status();
@@ -287,7 +287,7 @@ fn virtual_patient_resists_or_helps_in_impedance_mode() {
     let error_with = |effort: &str| {
         let p = params(&[&format!("patient.voluntary_effort:={effort}")]);
         let mut sim = Simulation::new(&p).unwrap();
-        let q0 = sim.plant.q.clone();
+        let q0 = sim.plant.q;
         sim.device
             .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
             .unwrap();

@@ -2,8 +2,9 @@
 //! Newton-Euler algorithm for modified DH frames (Craig, Introduction to Robotics, ch. 6).
 //! The mass matrix comes from RNEA with unit accelerations (n calls; n = 4 here).
 
-use crate::kinematics::Chain;
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix3, Vector3};
+use crate::kinematics::{Chain, JointFrame};
+use crate::params::{invalid, ModelError};
+use nalgebra::{Matrix3, SMatrix, SVector, Vector3};
 
 /// Mass properties of one link, in its own DH frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -52,46 +53,96 @@ impl Inertial {
     }
 }
 
-/// Chain + link masses + reflected rotor inertia per joint + gravity.
+/// Chain + link masses + reflected rotor inertia per joint + gravity, for `N` joints. Fixed-size
+/// (nalgebra's static vectors and matrices): a step of the simulator allocates nothing.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Dynamics {
-    pub chain: Chain,
-    pub links: Vec<Inertial>,
+pub struct Dynamics<const N: usize> {
+    chain: Chain,
+    links: [Inertial; N],
     /// Reflected motor and gearbox inertia per joint (kg m^2), added on the diagonal of M.
-    pub armature: Vec<f64>,
+    armature: [f64; N],
     /// Gravity in the base frame, m/s^2 (z up: (0, 0, -9.81)).
-    pub gravity: Vector3<f64>,
+    gravity: Vector3<f64>,
+    /// `(sin, cos)` of each row's alpha: constant, and two of a step's transcendental calls.
+    alpha: [(f64, f64); N],
 }
 
-impl Dynamics {
+/// A vector of one value per joint.
+pub type JointVector<const N: usize> = SVector<f64, N>;
+
+impl<const N: usize> Dynamics<N> {
+    /// `chain` must have `N` rows.
+    pub fn new(
+        chain: Chain,
+        links: [Inertial; N],
+        armature: [f64; N],
+        gravity: Vector3<f64>,
+    ) -> Result<Dynamics<N>, ModelError> {
+        if chain.dof() != N {
+            return Err(invalid(
+                "model.dh",
+                format!("has {} joints, the dynamics {N}", chain.dof()),
+            ));
+        }
+        let alpha = std::array::from_fn(|i| chain.rows[i].alpha.sin_cos());
+        Ok(Dynamics {
+            chain,
+            links,
+            armature,
+            gravity,
+            alpha,
+        })
+    }
+
     pub fn dof(&self) -> usize {
-        self.chain.dof()
+        N
+    }
+
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    pub fn links(&self) -> &[Inertial; N] {
+        &self.links
+    }
+
+    pub fn armature(&self) -> &[f64; N] {
+        &self.armature
+    }
+
+    pub fn gravity(&self) -> Vector3<f64> {
+        self.gravity
     }
 
     /// `T(i-1, i)` of every joint at `q`: computed once and shared by the RNEA passes of a step.
-    pub fn joint_transforms(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
-        self.chain
-            .rows
-            .iter()
-            .zip(q)
-            .map(|(row, &qi)| row.transform(qi))
-            .collect()
+    #[inline]
+    pub fn joint_frames(&self, q: &[f64; N]) -> [JointFrame; N] {
+        std::array::from_fn(|i| {
+            let (sa, ca) = self.alpha[i];
+            self.chain.rows[i].frame_with(sa, ca, q[i])
+        })
     }
 
     /// Inverse dynamics: the joint torques that give `qdd` at (`q`, `qd`); gravity optional.
-    pub fn rnea(&self, q: &[f64], qd: &[f64], qdd: &[f64], with_gravity: bool) -> DVector<f64> {
-        self.rnea_with(&self.joint_transforms(q), qd, qdd, with_gravity)
+    pub fn rnea(
+        &self,
+        q: &[f64; N],
+        qd: &[f64; N],
+        qdd: &[f64; N],
+        with_gravity: bool,
+    ) -> JointVector<N> {
+        self.rnea_with(&self.joint_frames(q), qd, qdd, with_gravity)
     }
 
-    /// RNEA on precomputed joint transforms.
+    /// RNEA on precomputed joint frames.
+    #[inline]
     pub fn rnea_with(
         &self,
-        transforms: &[Isometry3<f64>],
-        qd: &[f64],
-        qdd: &[f64],
+        frames: &[JointFrame; N],
+        qd: &[f64; N],
+        qdd: &[f64; N],
         with_gravity: bool,
-    ) -> DVector<f64> {
-        let n = self.dof();
+    ) -> JointVector<N> {
         let z = Vector3::z();
         let mut w = Vector3::zeros();
         let mut wd = Vector3::zeros();
@@ -101,43 +152,45 @@ impl Dynamics {
         } else {
             Vector3::zeros()
         };
-        let mut forces = Vec::with_capacity(n);
-        let mut moments = Vec::with_capacity(n);
-        for i in 0..n {
-            let row = &self.chain.rows[i];
-            let t = transforms[i];
-            let rt = t.rotation.inverse();
-            let p = t.translation.vector;
-            let (thd, thdd) = (row.sign * qd[i], row.sign * qdd[i]);
-            let w_new = rt * w + z * thd;
-            let wd_new = rt * wd + (rt * w).cross(&(z * thd)) + z * thdd;
-            let vd_new = rt * (wd.cross(&p) + w.cross(&w.cross(&p)) + vd);
+        let mut forces = [Vector3::zeros(); N];
+        let mut moments = [Vector3::zeros(); N];
+        for i in 0..N {
+            let sign = self.chain.rows[i].sign;
+            let JointFrame {
+                rotation: r,
+                origin: p,
+            } = &frames[i];
+            let (thd, thdd) = (sign * qd[i], sign * qdd[i]);
+            // R^T v without forming the transpose.
+            let rw = r.tr_mul(&w);
+            let w_new = rw + z * thd;
+            let wd_new = r.tr_mul(&wd) + rw.cross(&(z * thd)) + z * thdd;
+            let vd_new = r.tr_mul(&(wd.cross(p) + w.cross(&w.cross(p)) + vd));
             let link = &self.links[i];
             let c = link.com;
             let vdc = wd_new.cross(&c) + w_new.cross(&w_new.cross(&c)) + vd_new;
-            forces.push(vdc * link.mass);
-            moments.push(link.inertia * wd_new + w_new.cross(&(link.inertia * w_new)));
+            forces[i] = vdc * link.mass;
+            moments[i] = link.inertia * wd_new + w_new.cross(&(link.inertia * w_new));
             (w, wd, vd) = (w_new, wd_new, vd_new);
         }
-        let mut tau = DVector::zeros(n);
+        let mut tau = JointVector::<N>::zeros();
         let mut f_next = Vector3::zeros();
         let mut n_next = Vector3::zeros();
-        for i in (0..n).rev() {
+        for i in (0..N).rev() {
             // Quantities of link i+1 expressed in frame i come through T(i, i+1).
-            let (r_next, p_next) = if i + 1 < n {
-                let t = &transforms[i + 1];
-                (t.rotation, t.translation.vector)
+            let (f_child, n_child, p_next) = if i + 1 < N {
+                let JointFrame {
+                    rotation: r,
+                    origin: p,
+                } = &frames[i + 1];
+                (r * f_next, r * n_next, *p)
             } else {
-                (nalgebra::UnitQuaternion::identity(), Vector3::zeros())
+                (Vector3::zeros(), Vector3::zeros(), Vector3::zeros())
             };
-            let f_child = r_next * f_next;
             let f = f_child + forces[i];
-            let nm = moments[i]
-                + r_next * n_next
-                + self.links[i].com.cross(&forces[i])
-                + p_next.cross(&f_child);
-            let row = &self.chain.rows[i];
-            tau[i] = row.sign * nm.dot(&z) + self.armature[i] * qdd[i];
+            let nm =
+                moments[i] + n_child + self.links[i].com.cross(&forces[i]) + p_next.cross(&f_child);
+            tau[i] = self.chain.rows[i].sign * nm.z + self.armature[i] * qdd[i];
             f_next = f;
             n_next = nm;
         }
@@ -145,61 +198,63 @@ impl Dynamics {
     }
 
     /// Joint-space mass matrix M(q).
-    pub fn mass_matrix(&self, q: &[f64]) -> DMatrix<f64> {
-        self.mass_matrix_with(&self.joint_transforms(q))
+    pub fn mass_matrix(&self, q: &[f64; N]) -> SMatrix<f64, N, N> {
+        self.mass_matrix_with(&self.joint_frames(q))
     }
 
-    fn mass_matrix_with(&self, transforms: &[Isometry3<f64>]) -> DMatrix<f64> {
-        let n = self.dof();
-        let zero = vec![0.0; n];
-        let mut m = DMatrix::zeros(n, n);
-        let mut e = vec![0.0; n];
-        for j in 0..n {
+    #[inline]
+    fn mass_matrix_with(&self, frames: &[JointFrame; N]) -> SMatrix<f64, N, N> {
+        let zero = [0.0; N];
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let mut e = [0.0; N];
+        for j in 0..N {
             e[j] = 1.0;
-            m.set_column(j, &self.rnea_with(transforms, &zero, &e, false));
+            m.set_column(j, &self.rnea_with(frames, &zero, &e, false));
             e[j] = 0.0;
         }
         // Symmetric by construction; average away rounding.
-        (&m + m.transpose()) * 0.5
+        (m + m.transpose()) * 0.5
     }
 
     /// Gravity torques g(q).
-    pub fn gravity_torque(&self, q: &[f64]) -> DVector<f64> {
-        let zero = vec![0.0; self.dof()];
+    pub fn gravity_torque(&self, q: &[f64; N]) -> JointVector<N> {
+        let zero = [0.0; N];
         self.rnea(q, &zero, &zero, true)
     }
 
     /// Coriolis, centrifugal and gravity torques h(q, qd) = C(q, qd) qd + g(q).
-    pub fn bias_torque(&self, q: &[f64], qd: &[f64]) -> DVector<f64> {
-        let zero = vec![0.0; self.dof()];
-        self.rnea(q, qd, &zero, true)
+    pub fn bias_torque(&self, q: &[f64; N], qd: &[f64; N]) -> JointVector<N> {
+        self.rnea(q, qd, &[0.0; N], true)
     }
 
     /// Forward dynamics: qdd = M(q)^-1 (tau - h(q, qd)).
-    pub fn forward(&self, q: &[f64], qd: &[f64], tau: &[f64]) -> DVector<f64> {
-        let transforms = self.joint_transforms(q);
-        let m = self.mass_matrix_with(&transforms);
-        let zero = vec![0.0; self.dof()];
-        let bias = self.rnea_with(&transforms, qd, &zero, true);
-        let rhs = DVector::from_column_slice(tau) - bias;
-        match m.clone().cholesky() {
+    #[inline]
+    pub fn forward(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> JointVector<N> {
+        let frames = self.joint_frames(q);
+        let m = self.mass_matrix_with(&frames);
+        let bias = self.rnea_with(&frames, qd, &[0.0; N], true);
+        let rhs = JointVector::<N>::from(*tau) - bias;
+        match m.cholesky() {
             Some(ch) => ch.solve(&rhs),
-            // M is positive definite for any physical parameters; LU only guards bad config.
-            None => m
+            // M is positive definite for any physical parameters; LU (dynamic-size, so it
+            // allocates) only guards a degenerate configuration.
+            None => nalgebra::DMatrix::from_column_slice(N, N, m.as_slice())
                 .lu()
-                .solve(&rhs)
-                .unwrap_or_else(|| DVector::zeros(self.dof())),
+                .solve(&nalgebra::DVector::from_column_slice(rhs.as_slice()))
+                .map_or_else(JointVector::<N>::zeros, |x| {
+                    JointVector::<N>::from_column_slice(x.as_slice())
+                }),
         }
     }
 
     /// Kinetic energy 1/2 qd' M qd (J).
-    pub fn kinetic_energy(&self, q: &[f64], qd: &[f64]) -> f64 {
-        let v = DVector::from_column_slice(qd);
-        0.5 * (v.transpose() * self.mass_matrix(q) * &v)[(0, 0)]
+    pub fn kinetic_energy(&self, q: &[f64; N], qd: &[f64; N]) -> f64 {
+        let v = JointVector::<N>::from(*qd);
+        0.5 * v.dot(&(self.mass_matrix(q) * v))
     }
 
     /// Potential energy of the links in the gravity field (J), zero at the base origin.
-    pub fn potential_energy(&self, q: &[f64]) -> f64 {
+    pub fn potential_energy(&self, q: &[f64; N]) -> f64 {
         self.chain
             .frames(q)
             .iter()
@@ -223,42 +278,36 @@ mod tests {
     const G: f64 = 9.81;
 
     /// Horizontal joint axes: alpha_0 = 90 deg turns z_1 horizontal; links along x.
-    fn pendulum(lengths: &[f64], masses: &[f64], izz: &[f64]) -> Dynamics {
-        let mut rows = Vec::new();
-        let mut links = Vec::new();
-        for i in 0..lengths.len() {
-            let a = if i == 0 { 0.0 } else { lengths[i - 1] };
-            let alpha = if i == 0 { FRAC_PI_2 } else { 0.0 };
-            rows.push(DhRow {
-                alpha,
-                a,
+    fn pendulum<const N: usize>(lengths: [f64; N], masses: [f64; N], izz: [f64; N]) -> Dynamics<N> {
+        let rows = (0..N)
+            .map(|i| DhRow {
+                alpha: if i == 0 { FRAC_PI_2 } else { 0.0 },
+                a: if i == 0 { 0.0 } else { lengths[i - 1] },
                 d: 0.0,
                 offset: 0.0,
                 sign: 1.0,
-            });
+            })
+            .collect();
+        let links = std::array::from_fn(|i| {
             let mut inertia = Matrix3::zeros();
             inertia[(2, 2)] = izz[i];
-            links.push(Inertial {
+            Inertial {
                 mass: masses[i],
                 com: Vector3::new(lengths[i] / 2.0, 0.0, 0.0),
                 inertia,
-            });
-        }
-        Dynamics {
-            chain: Chain {
-                rows,
-                tool: Vector3::new(*lengths.last().unwrap(), 0.0, 0.0),
-            },
-            links,
-            armature: vec![0.0; lengths.len()],
-            gravity: Vector3::new(0.0, 0.0, -G),
-        }
+            }
+        });
+        let chain = Chain {
+            rows,
+            tool: Vector3::new(lengths[N - 1], 0.0, 0.0),
+        };
+        Dynamics::new(chain, links, [0.0; N], Vector3::new(0.0, 0.0, -G)).unwrap()
     }
 
     #[test]
     fn one_joint_pendulum_by_hand() {
         let (l, m, i) = (0.4, 2.0, 0.01);
-        let d = pendulum(&[l], &[m], &[i]);
+        let d = pendulum([l], [m], [i]);
         let lc = l / 2.0;
         for q in [0.0, 0.3, 1.2, -2.0] {
             let mm = d.mass_matrix(&[q]);
@@ -276,7 +325,7 @@ mod tests {
     #[test]
     fn two_joint_pendulum_by_hand() {
         let (l1, l2, m1, m2, i1, i2) = (0.3, 0.25, 2.0, 1.5, 0.02, 0.01);
-        let d = pendulum(&[l1, l2], &[m1, m2], &[i1, i2]);
+        let d = pendulum([l1, l2], [m1, m2], [i1, i2]);
         let (lc1, lc2) = (l1 / 2.0, l2 / 2.0);
         for (q1, q2) in [(0.0, 0.0), (0.4, 1.1), (-1.0, 2.5)] {
             let q = [q1, q2];
@@ -303,10 +352,10 @@ mod tests {
 
     #[test]
     fn forward_inverts_inverse_dynamics() {
-        let d = pendulum(&[0.3, 0.25, 0.2], &[2.0, 1.5, 1.0], &[0.02, 0.01, 0.005]);
+        let d = pendulum([0.3, 0.25, 0.2], [2.0, 1.5, 1.0], [0.02, 0.01, 0.005]);
         let (q, qd, qdd) = ([0.3, -0.8, 1.4], [0.5, 0.2, -1.0], [1.0, -2.0, 3.0]);
         let tau = d.rnea(&q, &qd, &qdd, true);
-        let back = d.forward(&q, &qd, tau.as_slice());
+        let back = d.forward(&q, &qd, &tau.into());
         for i in 0..3 {
             assert!((back[i] - qdd[i]).abs() < 1e-9);
         }

@@ -2,7 +2,7 @@
 //! `T(i-1, i) = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)`, with
 //! `theta_i = sign_i * q_i + offset_i` so the joint coordinates keep the demonstrations' signs.
 
-use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
 /// One row of the modified DH table (angles in rad, lengths in m).
@@ -24,20 +24,43 @@ pub struct DhRow {
 impl DhRow {
     /// `T(i-1, i)` at joint coordinate `q`.
     pub fn transform(&self, q: f64) -> Isometry3<f64> {
-        let theta = self.sign * q + self.offset;
-        let rx = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), self.alpha);
-        let rz = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), theta);
-        // RotX * TransX * RotZ * TransZ = (TransX' then) ... composed as isometries.
-        Isometry3::from_parts(Translation3::identity(), rx)
-            * Isometry3::from_parts(
-                Translation3::new(self.a, 0.0, 0.0),
-                UnitQuaternion::identity(),
-            )
-            * Isometry3::from_parts(Translation3::identity(), rz)
-            * Isometry3::from_parts(
-                Translation3::new(0.0, 0.0, self.d),
-                UnitQuaternion::identity(),
-            )
+        self.frame(q).isometry()
+    }
+
+    /// `T(i-1, i)` at joint coordinate `q` as a rotation matrix and origin.
+    pub fn frame(&self, q: f64) -> JointFrame {
+        let (sa, ca) = self.alpha.sin_cos();
+        self.frame_with(sa, ca, q)
+    }
+
+    /// [`DhRow::frame`] with `sin(alpha)`, `cos(alpha)` given: the dynamics caches them, as
+    /// they do not change with the joint.
+    #[inline]
+    pub fn frame_with(&self, sa: f64, ca: f64, q: f64) -> JointFrame {
+        let (st, ct) = (self.sign * q + self.offset).sin_cos();
+        // RotX(alpha) RotZ(theta), and the origin RotX(alpha) (a, 0, 0) + R (0, 0, d).
+        JointFrame {
+            rotation: Matrix3::new(ct, -st, 0.0, ca * st, ca * ct, -sa, sa * st, sa * ct, ca),
+            origin: Vector3::new(self.a, -sa * self.d, ca * self.d),
+        }
+    }
+}
+
+/// A rigid transform as a rotation matrix and an origin. The dynamics rotates many vectors by
+/// each joint's frame per step, and a matrix-vector product is cheaper than a quaternion's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointFrame {
+    pub rotation: Matrix3<f64>,
+    pub origin: Vector3<f64>,
+}
+
+impl JointFrame {
+    pub fn isometry(&self) -> Isometry3<f64> {
+        let r = Rotation3::from_matrix_unchecked(self.rotation);
+        Isometry3::from_parts(
+            Translation3::from(self.origin),
+            UnitQuaternion::from_rotation_matrix(&r),
+        )
     }
 }
 
@@ -123,6 +146,30 @@ mod tests {
         Chain {
             rows: vec![row(0.0), row(l1)],
             tool: Vector3::new(l2, 0.0, 0.0),
+        }
+    }
+
+    #[test]
+    fn closed_form_frame_is_the_composed_dh_transform() {
+        let row = DhRow {
+            alpha: 1.1,
+            a: 0.25,
+            d: -0.4,
+            offset: 0.3,
+            sign: -1.0,
+        };
+        for q in [-2.5, -0.4, 0.0, 0.9, 3.0] {
+            let theta = row.sign * q + row.offset;
+            let composed = Isometry3::rotation(Vector3::x() * row.alpha)
+                * Isometry3::translation(row.a, 0.0, 0.0)
+                * Isometry3::rotation(Vector3::z() * theta)
+                * Isometry3::translation(0.0, 0.0, row.d);
+            let f = row.frame(q);
+            let r = composed.rotation.to_rotation_matrix();
+            assert!((f.rotation - r.matrix()).norm() < 1e-12, "q {q}");
+            assert!((f.origin - composed.translation.vector).norm() < 1e-12);
+            let back = row.transform(q);
+            assert!((back.to_homogeneous() - composed.to_homogeneous()).norm() < 1e-12);
         }
     }
 

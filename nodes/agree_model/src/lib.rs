@@ -10,6 +10,12 @@ pub mod params;
 pub mod spline;
 pub mod urdf;
 
-pub use dynamics::{Dynamics, Inertial};
-pub use kinematics::{Chain, DhRow};
+pub use dynamics::{Dynamics, Inertial, JointVector};
+pub use kinematics::{Chain, DhRow, JointFrame};
+
+/// AGREE's joints: three of the shoulder and the elbow's flexion.
+pub const DOF: usize = 4;
+
+/// The dynamics of the AGREE arm.
+pub type ArmDynamics = Dynamics<DOF>;
 pub use params::{ArmModel, HumanParams, JointLimits, ModelParams};

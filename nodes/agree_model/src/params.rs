@@ -2,6 +2,7 @@
 
 use crate::dynamics::{Dynamics, Inertial};
 use crate::kinematics::{Chain, DhRow};
+use crate::DOF;
 use nalgebra::{Matrix3, Vector3};
 use serde::Deserialize;
 use std::collections::BTreeMap;
@@ -106,7 +107,7 @@ pub enum ModelError {
     Invalid { name: String, message: String },
 }
 
-fn invalid(name: &str, message: impl Into<String>) -> ModelError {
+pub(crate) fn invalid(name: &str, message: impl Into<String>) -> ModelError {
     ModelError::Invalid {
         name: name.to_string(),
         message: message.into(),
@@ -147,7 +148,7 @@ pub struct ArmModel {
     pub joint_names: Vec<String>,
     /// The device's software limits: no planner or player may command beyond them.
     pub limits: JointLimits,
-    pub dynamics: Dynamics,
+    pub dynamics: Dynamics<DOF>,
     /// Shoulder to elbow, m.
     pub upper_arm_length: f64,
     /// Elbow to the hand point, m.
@@ -157,10 +158,10 @@ pub struct ArmModel {
 impl ArmModel {
     pub fn new(model: &ModelParams, human: &HumanParams) -> Result<ArmModel, ModelError> {
         let n = model.joint_names.len();
-        if n != 4 {
+        if n != DOF {
             return Err(invalid(
                 "model.joint_names",
-                format!("AGREE has 4 joints, got {n}"),
+                format!("AGREE has {DOF} joints, got {n}"),
             ));
         }
         for (name, v) in [
@@ -288,15 +289,17 @@ impl ArmModel {
                 max_acceleration: l.max_acceleration.clone(),
                 trajectory_share: l.trajectory_share,
             },
-            dynamics: Dynamics {
-                chain: Chain {
+            dynamics: Dynamics::new(
+                Chain {
                     rows,
                     tool: Vector3::new(lf, 0.0, 0.0),
                 },
-                links,
-                armature: model.armature.clone(),
-                gravity: Vector3::new(0.0, 0.0, -model.gravity),
-            },
+                links
+                    .try_into()
+                    .map_err(|_| invalid("model.links", format!("needs {DOF} links")))?,
+                std::array::from_fn(|i| model.armature[i]),
+                Vector3::new(0.0, 0.0, -model.gravity),
+            )?,
             upper_arm_length: lu,
             forearm_length: lf,
         })
@@ -308,16 +311,16 @@ impl ArmModel {
     }
 
     pub fn hand_position(&self, q: &[f64]) -> Vector3<f64> {
-        self.dynamics.chain.hand_position(q)
+        self.dynamics.chain().hand_position(q)
     }
 
     /// Hand position Jacobian, 3 x 4, m/rad.
     pub fn hand_jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
-        self.dynamics.chain.hand_jacobian(q)
+        self.dynamics.chain().hand_jacobian(q)
     }
 
     pub fn hand_speed(&self, q: &[f64], qd: &[f64]) -> f64 {
-        self.dynamics.chain.hand_velocity(q, qd).norm()
+        self.dynamics.chain().hand_velocity(q, qd).norm()
     }
 }
 
@@ -348,7 +351,7 @@ mod tests {
         let m = default_model();
         assert!((m.upper_arm_length - 0.3255).abs() < 1e-9);
         assert!((m.forearm_length - (0.2555 + 0.07)).abs() < 1e-9);
-        let links = &m.dynamics.links;
+        let links = m.dynamics.links();
         assert!((links[2].mass - (0.9 + 2.1)).abs() < 1e-9);
         assert!((links[3].mass - (0.6 + 1.65)).abs() < 1e-9);
     }
@@ -394,7 +397,7 @@ mod tests {
         let h = 1e-7;
         let q2: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + b * h).collect();
         let fd = (m.hand_position(&q2) - m.hand_position(&q)) / h;
-        assert!((fd - m.dynamics.chain.hand_velocity(&q, &qd)).norm() < 1e-5);
+        assert!((fd - m.dynamics.chain().hand_velocity(&q, &qd)).norm() < 1e-5);
         assert!((fd.norm() - m.hand_speed(&q, &qd)).abs() < 1e-5);
     }
 

@@ -48,7 +48,7 @@ impl JointFrame {
 /// The moving joints in device order, then the fixed hand joint: what the URDF states, and what
 /// a state publisher turns joint states into.
 pub fn joint_frames(model: &ArmModel) -> (Vec<JointFrame>, JointFrame) {
-    let chain = &model.dynamics.chain;
+    let chain = &model.dynamics.chain();
     let mut parent = BASE_LINK.to_string();
     let mut joints = Vec::new();
     for (row, name) in chain.rows.iter().zip(&model.joint_names) {
@@ -78,7 +78,7 @@ pub fn joint_frames(model: &ArmModel) -> (Vec<JointFrame>, JointFrame) {
 /// The URDF of `model`, named `robot`, with `max_effort` (N m per joint, the actuators'
 /// saturation) as the joints' effort limits.
 pub fn urdf(model: &ArmModel, robot: &str, max_effort: &[f64]) -> String {
-    let chain = &model.dynamics.chain;
+    let chain = &model.dynamics.chain();
     let mut s = String::new();
     let _ = writeln!(s, r#"<?xml version="1.0"?>"#);
     let _ = writeln!(
@@ -118,7 +118,7 @@ pub fn urdf(model: &ArmModel, robot: &str, max_effort: &[f64]) -> String {
             None => chain.tool,
         };
         let _ = writeln!(s, r#"  <link name="{}">"#, xml(&j.child));
-        inertial(&mut s, &model.dynamics.links[i]);
+        inertial(&mut s, &model.dynamics.links()[i]);
         segment_visual(&mut s, next);
         let _ = writeln!(s, "  </link>");
     }
@@ -288,14 +288,14 @@ mod tests {
                 .iter()
                 .find(|l| l.name == link_of(name))
                 .unwrap();
-            let body = &model.dynamics.links[i];
+            let body = &model.dynamics.links()[i];
             assert_eq!(link.inertial.mass.value, body.mass);
             assert_eq!(link.inertial.inertia.ixx, body.inertia[(0, 0)]);
             assert_eq!(link.inertial.inertia.izz, body.inertia[(2, 2)]);
             assert_eq!(&link.inertial.origin.xyz[..], body.com.as_slice());
         }
         let total: f64 = robot.links.iter().map(|l| l.inertial.mass.value).sum();
-        let model_total: f64 = model.dynamics.links.iter().map(|l| l.mass).sum();
+        let model_total: f64 = model.dynamics.links().iter().map(|l| l.mass).sum();
         assert!((total - model_total).abs() < 1e-12);
     }
 
