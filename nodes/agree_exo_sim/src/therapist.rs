@@ -9,7 +9,7 @@
 
 use crate::params::{ExerciseParams, PathKind, TherapistParams};
 use agree_model::spline::Quintic;
-use agree_model::{ArmModel, JointVector, DOF};
+use agree_model::{ArmModel, DOF};
 use rand::rngs::StdRng;
 use rand::Rng;
 use rand_distr::{Distribution, Normal};
@@ -228,7 +228,8 @@ impl Demonstration {
     /// The therapist's torque on the arm at time t for the true state (q, qd).
     pub fn torque(&self, model: &ArmModel, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; DOF] {
         let (qr, qdr, qddr) = self.reference(t);
-        let ff = model.dynamics.mass_matrix(q) * JointVector::<DOF>::from(qddr);
+        // M(q) qdd_ref: inverse dynamics at rest without gravity, cheaper than forming M.
+        let ff = model.dynamics.rnea(q, &[0.0; DOF], &qddr, false);
         let w = std::f64::consts::TAU * self.params.tremor_hz * t;
         std::array::from_fn(|j| {
             ff[j] * self.params.feedforward

@@ -202,18 +202,50 @@ impl<const N: usize> Dynamics<N> {
         self.mass_matrix_with(&self.joint_frames(q))
     }
 
+    /// M(q) by the composite-rigid-body algorithm in base coordinates: column i is the torque
+    /// that a unit acceleration of joint i, the arm at rest, needs at every joint at or before i.
+    /// The bodies beyond joint i move as one, so sums of mass, first moment and inertia about
+    /// the base origin describe them. About a fifth of the work of N unit-acceleration RNEAs.
     #[inline]
     fn mass_matrix_with(&self, frames: &[JointFrame; N]) -> SMatrix<f64, N, N> {
-        let zero = [0.0; N];
-        let mut m = SMatrix::<f64, N, N>::zeros();
-        let mut e = [0.0; N];
-        for j in 0..N {
-            e[j] = 1.0;
-            m.set_column(j, &self.rnea_with(frames, &zero, &e, false));
-            e[j] = 0.0;
+        // Joint axes z_i (times the coordinate's sign) and origins o_i in the base frame.
+        let mut axis = [Vector3::zeros(); N];
+        let mut origin = [Vector3::zeros(); N];
+        // Each link's mass, first moment m c and inertia about the base origin, base axes.
+        let mut first = [Vector3::zeros(); N];
+        let mut inertia = [Matrix3::zeros(); N];
+        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
+        for i in 0..N {
+            o += r * frames[i].origin;
+            r *= frames[i].rotation;
+            axis[i] = r.column(2) * self.chain.rows[i].sign;
+            origin[i] = o;
+            let link = &self.links[i];
+            let c = o + r * link.com;
+            first[i] = c * link.mass;
+            inertia[i] = r * link.inertia * r.transpose()
+                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass;
         }
-        // Symmetric by construction; average away rounding.
-        (m + m.transpose()) * 0.5
+        let mut m = SMatrix::<f64, N, N>::zeros();
+        let (mut mass, mut h, mut j_o) = (0.0, Vector3::zeros(), Matrix3::zeros());
+        for i in (0..N).rev() {
+            // The composite of links i..N.
+            mass += self.links[i].mass;
+            h += first[i];
+            j_o += inertia[i];
+            // Unit angular acceleration `a` about the axis through o_i: the force and the moment
+            // about the base origin that the composite needs.
+            let a = axis[i];
+            let force = a.cross(&(h - origin[i] * mass));
+            let moment = j_o * a - h.cross(&a.cross(&origin[i]));
+            for k in 0..=i {
+                let v = axis[k].dot(&(moment - origin[k].cross(&force)));
+                m[(k, i)] = v;
+                m[(i, k)] = v;
+            }
+            m[(i, i)] += self.armature[i];
+        }
+        m
     }
 
     /// Gravity torques g(q).
@@ -358,6 +390,59 @@ mod tests {
         let back = d.forward(&q, &qd, &tau.into());
         for i in 0..3 {
             assert!((back[i] - qdd[i]).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn mass_matrix_columns_are_unit_acceleration_torques() {
+        // A twisted chain (alphas off 90 deg, offsets, mixed signs, off-axis COMs, full
+        // inertias, armature) so every term of the composite-body algorithm matters.
+        let rows: Vec<DhRow> = (0..4)
+            .map(|i| DhRow {
+                alpha: [0.3, -1.2, 0.9, 1.6][i],
+                a: [0.0, 0.12, -0.05, 0.2][i],
+                d: [0.1, 0.0, 0.3, -0.07][i],
+                offset: [0.0, 0.4, -0.2, 1.0][i],
+                sign: [1.0, -1.0, -1.0, 1.0][i],
+            })
+            .collect();
+        let links = std::array::from_fn(|i| {
+            let f = i as f64 + 1.0;
+            Inertial {
+                mass: 0.5 + f,
+                com: Vector3::new(0.05 * f, -0.02, 0.1 / f),
+                inertia: Matrix3::new(
+                    0.02 * f,
+                    0.001,
+                    -0.002,
+                    0.001,
+                    0.015,
+                    0.003,
+                    -0.002,
+                    0.003,
+                    0.01 * f,
+                ),
+            }
+        });
+        let chain = Chain {
+            rows,
+            tool: Vector3::new(0.2, 0.0, 0.0),
+        };
+        let d = Dynamics::new(
+            chain,
+            links,
+            [0.01, 0.02, 0.0, 0.005],
+            Vector3::new(0.0, 0.0, -G),
+        )
+        .unwrap();
+        for q in [[0.0; 4], [0.3, -0.8, 1.4, 0.2], [-2.0, 1.1, -0.4, 2.6]] {
+            let m = d.mass_matrix(&q);
+            for i in 0..4 {
+                let mut e = [0.0; 4];
+                e[i] = 1.0;
+                let column = d.rnea(&q, &[0.0; 4], &e, false);
+                assert!((m.column(i) - column).norm() < 1e-12, "q {q:?} column {i}");
+            }
         }
     }
 
