@@ -3,13 +3,15 @@
 //! interpolated to setpoints (`agree_model::spline`, the spline the scheduler validates on), played from the arm's posture with a soft start and a
 //! gradual stop ([`player`]) in the assistance mode's impedance ([`modes`]) and watched
 //! ([`monitor`]), the link's lateness
-//! told apart from the patient's doing ([`link`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
+//! told apart from the patient's doing ([`link`]). A job's preparation and its outcome ([`job`]) sit
+//! around the cycle ([`cycle`]). The node ([`node`]) and `trajectory_file` loading ([`load`]) are the DDS and
 //! file adapters.
 
 pub mod config;
 pub mod cycle;
 pub mod follow;
 pub mod goal;
+pub mod job;
 pub mod limits;
 pub mod link;
 pub mod load;

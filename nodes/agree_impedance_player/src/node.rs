@@ -9,16 +9,16 @@ use crate::config::PlayerParams;
 use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
 use crate::follow::{GoalEvent, GoalLink, Progress};
 use crate::goal::outside_goal;
-use crate::limits::SafetyLimits;
-use crate::player::{Execution, Measured};
+use crate::job::{
+    final_hand_error, measured, moved_since_prepared, outcome_base, prepare, record_ending, refuse,
+    Prepared,
+};
 use crate::trajectory::Trajectory;
-use crate::validate::validate;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
     ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
     PatientProfile,
 };
-use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
 use agree_runtime::ros2_client::Publisher;
@@ -34,12 +34,6 @@ use std::time::{Duration, Instant};
 
 /// Joint states older than this are not a view of the arm (the execution's own limit).
 const STALE_STATE: Duration = Duration::from_millis((STALE_STATE_S * 1e3) as u64);
-
-/// The arm may differ this much from the posture the soft start was planned from, rad.
-const START_TOLERANCE_RAD: f64 = 0.02;
-/// ... and move at most this fast, rad/s (above the encoder-quantization noise of the velocity
-/// estimate, about 0.1 rad/s).
-const START_SPEED: f64 = 0.5;
 
 /// What the subscriptions last saw.
 #[derive(Default)]
@@ -80,38 +74,6 @@ struct Io {
     name: String,
 }
 
-/// The measured state, in the device's joint order.
-fn measured(js: &JointState, names: &[String]) -> Option<Measured> {
-    let idx: Option<Vec<usize>> = names
-        .iter()
-        .map(|n| js.name.iter().position(|x| x == n))
-        .collect();
-    let idx = idx?;
-    let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
-    Some(Measured {
-        q: idx.iter().map(|&k| get(&js.position, k)).collect(),
-        qd: idx.iter().map(|&k| get(&js.velocity, k)).collect(),
-        tau: idx.iter().map(|&k| get(&js.effort, k)).collect(),
-    })
-}
-
-fn outcome_base(job: &Job, latest: &Latest, names: &[String]) -> ExerciseOutcome {
-    ExerciseOutcome {
-        patient_id: latest
-            .profile
-            .as_ref()
-            .map(|p| p.patient_id.clone())
-            .unwrap_or_default(),
-        exercise: job.exercise.clone(),
-        target_id: job.target_id.unwrap_or(0),
-        joint_names: names.to_vec(),
-        rms_tracking_error: vec![0.0; names.len()],
-        max_tracking_error: vec![0.0; names.len()],
-        final_hand_error: f64::NAN,
-        ..Default::default()
-    }
-}
-
 /// Plays one job to its end.
 fn play(
     p: &PlayerParams,
@@ -127,9 +89,11 @@ fn play(
         stamp: io.clock.now(),
         frame_id: String::new(),
     };
-    let snapshot =
-        |f: &dyn Fn(&Latest) -> ExerciseOutcome| f(&latest.lock().expect("not poisoned"));
-    let mut out = snapshot(&|l| outcome_base(job, l, names));
+    let mut out = {
+        let l = latest.lock().expect("not poisoned");
+        let patient = l.profile.as_ref().map_or("", |p| p.patient_id.as_str());
+        outcome_base(patient, &job.exercise, job.target_id, names)
+    };
     let finish = |mut o: ExerciseOutcome| {
         o.header = header(io);
         if let Err(e) = io.outcome.publish(o.clone()) {
@@ -142,63 +106,46 @@ fn play(
         if let Some(g) = &job.goal {
             g.send(GoalEvent::Refused(why.clone()));
         }
-        o.result = ExerciseOutcome::RESULT_REJECTED;
-        o.reason = why;
+        refuse(&mut o, &why);
         Played {
             outcome: finish(o),
             ending: None,
         }
     };
-    let device = SafetyLimits::device(model);
-    let (profile, q_now) = {
+    let fresh_state = |within: Duration| {
         let l = latest.lock().expect("not poisoned");
-        let fresh = l
-            .joints
+        l.joints
             .as_ref()
-            .filter(|(at, _, _)| at.elapsed() < Duration::from_millis(200))
-            .and_then(|(_, _, js)| measured(js, names));
-        (l.profile.clone(), fresh)
+            .filter(|(at, _, _)| at.elapsed() < within)
+            .and_then(|(_, _, js)| measured(js, names))
     };
-    let limits = match (&profile, p.require_profile) {
-        (Some(prof), _) => match device.with_patient(prof) {
-            Ok(l) => l,
-            Err(e) => return reject(out, e.to_string()),
-        },
-        (None, true) => return reject(out, "no patient profile received yet".into()),
-        (None, false) => device,
+    let profile = latest.lock().expect("not poisoned").profile.clone();
+    let now = fresh_state(Duration::from_millis(200));
+    let prepared = match prepare(
+        p,
+        model,
+        &job.trajectory,
+        &job.exercise,
+        profile.as_ref(),
+        now.as_ref(),
+    ) {
+        Ok(prepared) => prepared,
+        Err(why) => return reject(out, why),
     };
-    let Some(now) = q_now else {
-        return reject(
-            out,
-            "no recent /joint_states with the device's joints".into(),
-        );
-    };
-    let validated = match validate(&job.trajectory, &limits, model, p.retime) {
-        Ok(v) => v,
-        Err(r) => return reject(out, r.to_string()),
-    };
-    if validated.slowed_by > 1.0 {
+    if prepared.slowed_by > 1.0 {
         tracing::info!(
             "{}: too fast, slowed down by {:.2}x",
             job.origin,
-            validated.slowed_by
+            prepared.slowed_by
         );
     }
-    let mode = p.mode_for(&job.exercise);
-    let gains = p.gains.of(mode).clone();
-    let mut exec = match Execution::prepare(
-        &validated,
-        &now.q,
-        &limits,
-        model,
-        &p.motion,
+    let Prepared {
+        mut exec,
         mode,
-        &gains,
-        p.monitor(),
-    ) {
-        Ok(e) => e,
-        Err(r) => return reject(out, r.to_string()),
-    };
+        start_q,
+        final_q,
+        ..
+    } = prepared;
     if let Some(g) = &job.goal {
         exec.set_path_tolerance(g.tolerances.path.clone());
     }
@@ -220,31 +167,7 @@ fn play(
         mode
     );
     // Preparing took time: the arm must still be where the soft start begins, and at rest.
-    let moved = {
-        let l = latest.lock().expect("not poisoned");
-        let fresh = l
-            .joints
-            .as_ref()
-            .filter(|(at, _, _)| at.elapsed() < STALE_STATE)
-            .and_then(|(_, _, js)| measured(js, names));
-        match fresh {
-            None => Some("no recent /joint_states before the start".to_string()),
-            Some(m) => (0..names.len())
-                .find(|&i| {
-                    (m.q[i] - now.q[i]).abs() > START_TOLERANCE_RAD || m.qd[i].abs() > START_SPEED
-                })
-                .map(|i| {
-                    format!(
-                        "{} moved while the motion was prepared ({:.2} deg from the start \
-                         posture, {:.3} rad/s)",
-                        names[i],
-                        (m.q[i] - now.q[i]).to_degrees(),
-                        m.qd[i]
-                    )
-                }),
-        }
-    };
-    if let Some(why) = moved {
+    if let Some(why) = moved_since_prepared(names, &start_q, fresh_state(STALE_STATE).as_ref()) {
         return reject(out, why);
     }
     if latest.lock().expect("not poisoned").status.is_none() {
@@ -261,7 +184,6 @@ fn play(
     };
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
-    let final_q = validated.spline.last().q;
     let mut last_woke: Option<Instant> = None;
     let ending = loop {
         let woke = clock.wait();
@@ -300,8 +222,7 @@ fn play(
             }
             if matches!(d, Decision::End(Ending::Completed)) {
                 if let Some(m) = &m {
-                    out.final_hand_error =
-                        (model.hand_position(&m.q) - model.hand_position(&final_q)).norm();
+                    out.final_hand_error = final_hand_error(model, &m.q, &final_q);
                 }
             }
             d
@@ -335,21 +256,13 @@ fn play(
             confirm_hold(latest, &io.name, sent, &|| set_mode(ModeCommand::MODE_HOLD));
         }
     }
-    let (result, reason) = (ending.result(), ending.reason());
-    out.result = result;
-    out.reason = reason.clone();
-    out.duration = RosDuration::from_secs_f64(start.elapsed().as_secs_f64());
-    // Whatever ended it, the scheduler gets what was measured up to then.
-    if let Some(s) = Some(&exec.summary()) {
-        out.rms_tracking_error = s.rms_tracking_error.clone();
-        out.max_tracking_error = s.max_tracking_error.clone();
-        out.peak_interaction_torque = s.peak_interaction_torque;
-        out.patient_behaviour = match s.behaviour {
-            crate::monitor::Behaviour::Passive => ExerciseOutcome::PATIENT_PASSIVE,
-            crate::monitor::Behaviour::Followed => ExerciseOutcome::PATIENT_FOLLOWED,
-            crate::monitor::Behaviour::Resisted => ExerciseOutcome::PATIENT_RESISTED,
-        };
-    }
+    record_ending(
+        &mut out,
+        &ending,
+        &exec.summary(),
+        start.elapsed().as_secs_f64(),
+    );
+    let (result, reason) = (out.result, out.reason.clone());
     let rms_deg: Vec<String> = out
         .rms_tracking_error
         .iter()

@@ -1,0 +1,254 @@
+//! A job's life around the cycle: from a trajectory, the patient's profile and the arm's
+//! posture to an [`Execution`] ready to start, and from the execution's ending to the
+//! `ExerciseOutcome`. No DDS and no clock, so the node and an in-process course of sessions
+//! make the same decisions in the same order.
+
+use crate::config::PlayerParams;
+use crate::cycle::Ending;
+use crate::limits::SafetyLimits;
+use crate::modes::AssistanceMode;
+use crate::monitor::{Behaviour, Summary};
+use crate::player::{Execution, Measured};
+use crate::trajectory::Trajectory;
+use crate::validate::validate;
+use agree_model::ArmModel;
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
+use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
+use agree_msgs::sensor_msgs::msg::JointState;
+
+/// The arm may differ this much from the posture the soft start was planned from, rad.
+pub const START_TOLERANCE_RAD: f64 = 0.02;
+/// ... and move at most this fast, rad/s (above the encoder-quantization noise of the velocity
+/// estimate, about 0.1 rad/s).
+pub const START_SPEED: f64 = 0.5;
+
+/// A job checked and planned, not yet started.
+pub struct Prepared {
+    pub exec: Execution,
+    pub mode: AssistanceMode,
+    /// The posture the soft start begins from, rad.
+    pub start_q: Vec<f64>,
+    /// The trajectory's last posture: the hand error at the end is measured against it.
+    pub final_q: Vec<f64>,
+    /// How much validation slowed the trajectory down (1 = not at all).
+    pub slowed_by: f64,
+}
+
+/// The measured state, in the device's joint order; `None` without every joint.
+pub fn measured(js: &JointState, names: &[String]) -> Option<Measured> {
+    let idx: Option<Vec<usize>> = names
+        .iter()
+        .map(|n| js.name.iter().position(|x| x == n))
+        .collect();
+    let idx = idx?;
+    let get = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
+    Some(Measured {
+        q: idx.iter().map(|&k| get(&js.position, k)).collect(),
+        qd: idx.iter().map(|&k| get(&js.velocity, k)).collect(),
+        tau: idx.iter().map(|&k| get(&js.effort, k)).collect(),
+    })
+}
+
+/// Check `trajectory` against the device and the patient and plan it from the arm's posture
+/// `now`; the error is the reason to report, nothing having moved.
+pub fn prepare(
+    p: &PlayerParams,
+    model: &ArmModel,
+    trajectory: &Trajectory,
+    exercise: &str,
+    profile: Option<&PatientProfile>,
+    now: Option<&Measured>,
+) -> Result<Prepared, String> {
+    let device = SafetyLimits::device(model);
+    let limits = match (profile, p.require_profile) {
+        (Some(prof), _) => device.with_patient(prof).map_err(|e| e.to_string())?,
+        (None, true) => return Err("no patient profile received yet".into()),
+        (None, false) => device,
+    };
+    let now = now.ok_or("no recent /joint_states with the device's joints")?;
+    let validated = validate(trajectory, &limits, model, p.retime).map_err(|r| r.to_string())?;
+    let mode = p.mode_for(exercise);
+    let exec = Execution::prepare(
+        &validated,
+        &now.q,
+        &limits,
+        model,
+        &p.motion,
+        mode,
+        p.gains.of(mode),
+        p.monitor(),
+    )
+    .map_err(|r| r.to_string())?;
+    Ok(Prepared {
+        exec,
+        mode,
+        start_q: now.q.clone(),
+        final_q: validated.spline.last().q.clone(),
+        slowed_by: validated.slowed_by,
+    })
+}
+
+/// Why the job must not start: the arm moved away from the posture it was planned from, or
+/// is moving, while it was prepared (`None`: it may start).
+pub fn moved_since_prepared(
+    names: &[String],
+    start_q: &[f64],
+    m: Option<&Measured>,
+) -> Option<String> {
+    let Some(m) = m else {
+        return Some("no recent /joint_states before the start".to_string());
+    };
+    (0..names.len())
+        .find(|&i| (m.q[i] - start_q[i]).abs() > START_TOLERANCE_RAD || m.qd[i].abs() > START_SPEED)
+        .map(|i| {
+            format!(
+                "{} moved while the motion was prepared ({:.2} deg from the start posture, \
+                 {:.3} rad/s)",
+                names[i],
+                (m.q[i] - start_q[i]).to_degrees(),
+                m.qd[i]
+            )
+        })
+}
+
+/// The outcome before anything is known of the execution: who, what, which target.
+pub fn outcome_base(
+    patient_id: &str,
+    exercise: &str,
+    target_id: Option<u32>,
+    names: &[String],
+) -> ExerciseOutcome {
+    ExerciseOutcome {
+        patient_id: patient_id.to_string(),
+        exercise: exercise.to_string(),
+        target_id: target_id.unwrap_or(0),
+        joint_names: names.to_vec(),
+        rms_tracking_error: vec![0.0; names.len()],
+        max_tracking_error: vec![0.0; names.len()],
+        final_hand_error: f64::NAN,
+        ..Default::default()
+    }
+}
+
+/// A refusal: nothing moved.
+pub fn refuse(out: &mut ExerciseOutcome, why: &str) {
+    out.result = ExerciseOutcome::RESULT_REJECTED;
+    out.reason = why.to_string();
+}
+
+/// The hand's distance from where the trajectory ends, m.
+pub fn final_hand_error(model: &ArmModel, q: &[f64], final_q: &[f64]) -> f64 {
+    (model.hand_position(q) - model.hand_position(final_q)).norm()
+}
+
+/// How the execution ended, what it measured up to then (whatever ended it, the scheduler gets
+/// that), and how long it took.
+pub fn record_ending(
+    out: &mut ExerciseOutcome,
+    ending: &Ending,
+    summary: &Summary,
+    duration_s: f64,
+) {
+    out.result = ending.result();
+    out.reason = ending.reason();
+    out.duration = RosDuration::from_secs_f64(duration_s);
+    out.rms_tracking_error = summary.rms_tracking_error.clone();
+    out.max_tracking_error = summary.max_tracking_error.clone();
+    out.peak_interaction_torque = summary.peak_interaction_torque;
+    out.patient_behaviour = match summary.behaviour {
+        Behaviour::Passive => ExerciseOutcome::PATIENT_PASSIVE,
+        Behaviour::Followed => ExerciseOutcome::PATIENT_FOLLOWED,
+        Behaviour::Resisted => ExerciseOutcome::PATIENT_RESISTED,
+    };
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn names() -> Vec<String> {
+        ["a", "b"].map(String::from).to_vec()
+    }
+
+    fn state(q: [f64; 2], qd: [f64; 2]) -> Measured {
+        Measured {
+            q: q.to_vec(),
+            qd: qd.to_vec(),
+            tau: vec![0.0; 2],
+        }
+    }
+
+    #[test]
+    fn a_start_needs_the_arm_where_it_was_and_at_rest() {
+        let start = [0.1, -0.2];
+        assert_eq!(
+            moved_since_prepared(&names(), &start, Some(&state(start, [0.0, 0.1]))),
+            None
+        );
+        let drifted = moved_since_prepared(
+            &names(),
+            &start,
+            Some(&state([0.1, -0.2 + 2.0 * START_TOLERANCE_RAD], [0.0; 2])),
+        )
+        .unwrap();
+        assert!(
+            drifted.starts_with("b moved") && drifted.contains("2.29 deg"),
+            "{drifted}"
+        );
+        let moving =
+            moved_since_prepared(&names(), &start, Some(&state(start, [1.0, 0.0]))).unwrap();
+        assert!(
+            moving.starts_with("a moved") && moving.contains("1.000 rad/s"),
+            "{moving}"
+        );
+        assert!(moved_since_prepared(&names(), &start, None)
+            .unwrap()
+            .contains("no recent /joint_states"));
+    }
+
+    #[test]
+    fn joint_states_are_read_in_the_device_order() {
+        let js = JointState {
+            name: ["b", "x", "a"].map(String::from).to_vec(),
+            position: vec![2.0, 9.0, 1.0],
+            velocity: vec![0.2, 9.0],
+            effort: vec![],
+            ..Default::default()
+        };
+        let m = measured(&js, &names()).unwrap();
+        assert_eq!(
+            (m.q, m.qd, m.tau),
+            (vec![1.0, 2.0], vec![0.0, 0.2], vec![0.0, 0.0])
+        );
+        let missing = JointState {
+            name: vec!["a".into()],
+            position: vec![1.0],
+            ..Default::default()
+        };
+        assert!(measured(&missing, &names()).is_none());
+    }
+
+    #[test]
+    fn an_ending_is_recorded_with_what_was_measured() {
+        let mut out = outcome_base("p1", "reach_target", Some(7), &names());
+        assert!(out.final_hand_error.is_nan() && out.target_id == 7);
+        let summary = Summary {
+            rms_tracking_error: vec![0.01, 0.02],
+            max_tracking_error: vec![0.03, 0.04],
+            peak_interaction_torque: 1.5,
+            patient_work: -2.0,
+            behaviour: Behaviour::Resisted,
+            samples: 10,
+        };
+        record_ending(&mut out, &Ending::Completed, &summary, 2.5);
+        assert_eq!(out.result, ExerciseOutcome::RESULT_COMPLETED);
+        assert_eq!(out.patient_behaviour, ExerciseOutcome::PATIENT_RESISTED);
+        assert_eq!((out.duration.sec, out.duration.nanosec), (2, 500_000_000));
+        assert_eq!(out.max_tracking_error, vec![0.03, 0.04]);
+        refuse(&mut out, "too far");
+        assert_eq!(
+            (out.result, out.reason.as_str()),
+            (ExerciseOutcome::RESULT_REJECTED, "too far")
+        );
+    }
+}
