@@ -1,6 +1,8 @@
 //! agree_recorder: records topics into a rosbag2 MCAP bag ([`node`]) and, in a transparent-mode
-//! teaching session, cuts the therapist's repetitions out of `/joint_states` ([`segment`]).
+//! teaching session, cuts the therapist's repetitions out of `/joint_states` ([`segment`], kept
+//! together in [`teaching`]).
 
 pub mod node;
 pub mod params;
 pub mod segment;
+pub mod teaching;

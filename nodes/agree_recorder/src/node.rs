@@ -3,9 +3,8 @@
 //! losses from sequence gaps, closes chunks on time, and runs the teaching session.
 
 use crate::params::RecorderParams;
-use crate::segment::Segmenter;
+use crate::teaching::{Taught, Teaching};
 use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
-use agree_data::DemoSet;
 use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::Random;
@@ -90,13 +89,6 @@ impl TypeVisitor for Subscribe<'_> {
     }
 }
 
-/// The teaching session's state: the segmenter and the repetitions so far.
-struct Session {
-    seg: Segmenter,
-    reps: Vec<(agree_data::Repetition, i64)>,
-    joint_names: Vec<String>,
-}
-
 /// Everything the writer thread owns.
 struct Recording {
     writer: BagWriter,
@@ -106,7 +98,7 @@ struct Recording {
     received: Vec<u64>,
     lost: Vec<u64>,
     last_seq: HashMap<(usize, String), i64>,
-    session: Option<Session>,
+    session: Option<Teaching>,
     js_index: Option<usize>,
     participant: agree_runtime::rustdds::DomainParticipant,
     demo_pub: Publisher<DemonstrationSet>,
@@ -148,23 +140,14 @@ impl Recording {
         let Ok(js) = agree_msgs::decode::<JointState>(&s.data) else {
             return Ok(());
         };
-        if session.joint_names.is_empty() {
-            session.joint_names = js.name.clone();
-        }
-        if let Some(rep) =
-            session
-                .seg
-                .push(js.header.stamp.to_secs_f64(), &js.position, &js.velocity)
-        {
+        let stamp = js.header.stamp.to_secs_f64();
+        if let Some(r) = session.on_joint_state(stamp, &js.name, &js.position, &js.velocity) {
             tracing::info!(
                 "repetition {} recorded: {:.2} s, {} samples",
-                rep.rep,
-                rep.duration(),
-                rep.time.len()
+                r.rep,
+                r.duration_s,
+                r.samples
             );
-            // The source time of its first sample: detection comes still_s after its end.
-            let start_ns = (session.seg.last_start() * 1e9).round() as i64;
-            session.reps.push((rep, start_ns));
             self.complete_if_done(s.log_ns)?;
         }
         Ok(())
@@ -174,40 +157,30 @@ impl Recording {
         let Some(session) = self.session.as_mut() else {
             return Ok(());
         };
-        let t = at as f64 * 1e-9;
-        match marker.trim() {
-            "start" => session.seg.mark_start(t),
-            "stop" => {
-                if let Some(rep) = session.seg.mark_stop(t) {
-                    tracing::info!(
-                        "repetition {} recorded by marker: {:.2} s",
-                        rep.rep,
-                        rep.duration()
-                    );
-                    let start_ns = at as i64 - (rep.duration() * 1e9) as i64;
-                    session.reps.push((rep, start_ns));
-                    self.complete_if_done(at)?;
-                }
+        match session.on_marker(marker, at) {
+            Ok(Some(r)) => {
+                tracing::info!(
+                    "repetition {} recorded by marker: {:.2} s",
+                    r.rep,
+                    r.duration_s
+                );
+                self.complete_if_done(at)?;
             }
-            other => tracing::warn!("marker `{other}`: expected start or stop"),
+            Ok(None) => {}
+            Err(e) => tracing::warn!("{e}"),
         }
         Ok(())
     }
 
     /// With all repetitions in: publish the DemonstrationSet, write it into the bag, hold.
     fn complete_if_done(&mut self, now_ns: u64) -> anyhow::Result<()> {
-        let Some(session) = self.session.as_mut() else {
+        let Some(Taught {
+            set,
+            starts_ns: starts,
+        }) = self.session.as_mut().and_then(Teaching::take_complete)
+        else {
             return Ok(());
         };
-        if session.reps.len() < self.p.session.repetitions as usize {
-            return Ok(());
-        }
-        let reps: Vec<_> = session.reps.drain(..).collect();
-        let set = DemoSet {
-            joint_names: session.joint_names.clone(),
-            repetitions: reps.iter().map(|(r, _)| r.clone()).collect(),
-        };
-        let starts: Vec<i64> = reps.iter().map(|(_, s)| *s).collect();
         let source = format!("{} teaching session", self.name);
         let msg = agree_bag::convert::to_message(
             &set,
@@ -230,7 +203,7 @@ impl Recording {
         }
         tracing::info!(
             "{} repetitions of {}: DemonstrationSet published on {topic}",
-            reps.len(),
+            set.repetitions.len(),
             self.p.session.exercise
         );
         let hold = ModeCommand {
@@ -442,11 +415,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let participant = node.context().domain_participant();
     let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
     let mut rec = Recording {
-        session: p.session.enabled.then(|| Session {
-            seg: Segmenter::new(p.session.segmenter()),
-            reps: Vec::new(),
-            joint_names: Vec::new(),
-        }),
+        session: p.session.enabled.then(|| Teaching::new(&p.session)),
         ids: HashMap::new(),
         received: vec![0; topics.len()],
         lost: vec![0; topics.len()],
