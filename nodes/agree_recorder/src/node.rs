@@ -189,7 +189,23 @@ impl Recording {
             now_ns as i64,
             &starts,
         );
+        // The learner waits for the set and the arm for its hold: both go out before the bag
+        // write (encoding and compressing 1.4 MB took 0.28 s of the learning latency).
         let topic = format!("/{}", DEMONSTRATIONS.name);
+        if let Err(e) = self.demo_pub.publish(msg.clone()) {
+            tracing::error!("publishing the DemonstrationSet failed: {e:?}");
+        }
+        let hold = ModeCommand {
+            mode: ModeCommand::MODE_HOLD,
+            requested_by: self.name.clone(),
+            ..Default::default()
+        };
+        let _ = self.mode_pub.publish(hold);
+        tracing::info!(
+            "{} repetitions of {}: DemonstrationSet published on {topic}",
+            set.repetitions.len(),
+            self.p.session.exercise
+        );
         let id = self.writer.add_topic(
             &topic,
             DemonstrationSet::ROS_TYPE,
@@ -198,20 +214,6 @@ impl Recording {
         )?;
         self.writer
             .write(id, now_ns, now_ns, &agree_msgs::encode(&msg)?)?;
-        if let Err(e) = self.demo_pub.publish(msg) {
-            tracing::error!("publishing the DemonstrationSet failed: {e:?}");
-        }
-        tracing::info!(
-            "{} repetitions of {}: DemonstrationSet published on {topic}",
-            set.repetitions.len(),
-            self.p.session.exercise
-        );
-        let hold = ModeCommand {
-            mode: ModeCommand::MODE_HOLD,
-            requested_by: self.name.clone(),
-            ..Default::default()
-        };
-        let _ = self.mode_pub.publish(hold);
         // Teaching is over: what the arm does next (exercises) is recorded, not segmented.
         self.session = None;
         Ok(())
