@@ -22,6 +22,17 @@ use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
 
+/// The two tests of this file take turns. The session's 1 s from the last demonstration to the
+/// learned trajectory is its own latency on this machine's 2 cores; the other test's simulator,
+/// session node and DDS traffic running beside it took a core from it (CI: 1.09 s, learning
+/// 0.35 s instead of about 0.2 s).
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn take_turn() -> std::sync::MutexGuard<'static, ()> {
+    // A test that failed holding it poisons it; the other still runs.
+    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The stamp of the last impedance command sent at or before `t_ns`.
 fn commands_before(bag: &BagReader, t_ns: i64) -> i64 {
     decode_all::<ImpedanceCommand>(bag, "/agree/impedance_command")
@@ -155,6 +166,7 @@ fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
 
 #[test]
 fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
+    let _turn = take_turn();
     let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
     let mut c = node_command("agree_launch", 103);
@@ -443,8 +455,18 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
 /// The session's safety check: the first impedance command outside the patient's range raises
 /// the e-stop, sent until the device's status shows it. Here the device starts only after the
 /// check fired, so a single e-stop sample would have reached nobody.
-#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_it() {
+#[test]
+fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_it() {
+    let _turn = take_turn();
+    tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .expect("a tokio runtime")
+        .block_on(estop_until_the_device_shows_it());
+}
+
+async fn estop_until_the_device_shows_it() {
     use agree_runtime::topics::{IMPEDANCE_COMMAND, PATIENT_PROFILE, STATUS};
     use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
     use futures::StreamExt;
