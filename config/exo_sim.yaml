@@ -83,3 +83,13 @@
       spasticity_velocity: 0.8       # rad/s
       voluntary_effort: 0.0          # > 0 helps toward the reference, < 0 resists (share of command stiffness)
       fatigue_time_constant_s: 900.0 # voluntary effort decays with this time constant over the session
+      # Over a course of therapy: the patient above is day 0; day `session` has recovered part of
+      # the way toward `recovered_*` and varies from day to day (seeded by `seed` and the day).
+      course:
+        session: 0                   # sessions before this one (0 = the patient exactly as above)
+        recovered_min_deg: [-110.0, -115.0, -65.0, 0.0]   # the range recovery tends to
+        recovered_max_deg: [5.0, 5.0, 45.0, 130.0]
+        range_recovery: 0.05         # share of the gap to the recovered range closed per session
+        resistance_recovery: 0.03    # share of resistance stiffness and spasticity lost per session
+        day_range_std_deg: 1.5       # day-to-day spread of each range edge (from day 1 on)
+        day_effort_std: 0.02         # day-to-day spread of the voluntary effort (from day 1 on)

@@ -128,6 +128,25 @@ pub struct PatientParams {
     pub spasticity_velocity: f64,
     pub voluntary_effort: f64,
     pub fatigue_time_constant_s: f64,
+    pub course: CourseParams,
+}
+
+/// How the virtual patient changes over a course of sessions (`patient.course.*`).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CourseParams {
+    /// Sessions before this one; 0 is the configured patient itself.
+    pub session: u32,
+    pub recovered_min_deg: Vec<f64>,
+    pub recovered_max_deg: Vec<f64>,
+    /// Share of the gap to the recovered range closed per session.
+    pub range_recovery: f64,
+    /// Share of the resistance stiffness and the spasticity lost per session.
+    pub resistance_recovery: f64,
+    /// Standard deviation of each range edge from day to day, deg.
+    pub day_range_std_deg: f64,
+    /// Standard deviation of the voluntary effort from day to day.
+    pub day_effort_std: f64,
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -225,6 +244,14 @@ impl NodeParams for ExoSimParams {
             (
                 "patient.spasticity_damping",
                 &self.patient.spasticity_damping,
+            ),
+            (
+                "patient.course.recovered_min_deg",
+                &self.patient.course.recovered_min_deg,
+            ),
+            (
+                "patient.course.recovered_max_deg",
+                &self.patient.course.recovered_max_deg,
             ),
         ] {
             per_joint(name, v, n)?;
@@ -379,6 +406,28 @@ impl NodeParams for ExoSimParams {
             0.1,
             90.0,
         )?;
+        let c = &self.patient.course;
+        check_range("patient.course.session", c.session, 0, 10_000)?;
+        check_range("patient.course.range_recovery", c.range_recovery, 0.0, 1.0)?;
+        check_range(
+            "patient.course.resistance_recovery",
+            c.resistance_recovery,
+            0.0,
+            1.0,
+        )?;
+        check_range(
+            "patient.course.day_range_std_deg",
+            c.day_range_std_deg,
+            0.0,
+            20.0,
+        )?;
+        check_range("patient.course.day_effort_std", c.day_effort_std, 0.0, 1.0)?;
+        if let Some(k) = (0..n).find(|&k| c.recovered_min_deg[k] >= c.recovered_max_deg[k]) {
+            return Err(invalid(
+                "patient.course.recovered_min_deg",
+                format!("joint {k}: min must be below max"),
+            ));
+        }
         Ok(())
     }
 }
@@ -413,6 +462,18 @@ mod tests {
                 "circle.segment_s",
             ),
             ("initial_mode:=floating", "initial_mode"),
+            (
+                "patient.course.recovered_max_deg:=[5.0, 5.0, -90.0, 130.0]",
+                "patient.course.recovered_min_deg",
+            ),
+            (
+                "patient.course.range_recovery:=1.5",
+                "patient.course.range_recovery",
+            ),
+            (
+                "patient.course.recovered_min_deg:=[0.0]",
+                "patient.course.recovered_min_deg",
+            ),
         ] {
             let e =
                 NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["x", "--ros-args", "-p", arg])

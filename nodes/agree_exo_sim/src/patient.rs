@@ -3,6 +3,57 @@
 //! effort toward (or against) the device's reference, and fatigue that wears the effort down.
 
 use crate::params::PatientParams;
+use rand::rngs::StdRng;
+use rand::SeedableRng;
+use rand_distr::{Distribution, Normal};
+
+/// The patient on the day `course.session` of a course: each range edge has closed
+/// `range_recovery` of its gap to the recovered range per session (a geometric approach, as
+/// recovery slows near its plateau), resistance and spasticity have lost `resistance_recovery`
+/// per session, and from day 1 on each edge and the voluntary effort vary from day to day,
+/// drawn from `seed` and the day so a course is reproducible. Day 0 is the patient as given.
+pub fn on_session(p: &PatientParams, seed: u64) -> PatientParams {
+    let c = &p.course;
+    let days = c.session as i32;
+    let range_left = (1.0 - c.range_recovery).powi(days);
+    let resistance_left = (1.0 - c.resistance_recovery).powi(days);
+    let approach = |from: &[f64], to: &[f64]| -> Vec<f64> {
+        from.iter()
+            .zip(to)
+            .map(|(a, b)| b + (a - b) * range_left)
+            .collect()
+    };
+    let mut min = approach(&p.comfortable_min_deg, &c.recovered_min_deg);
+    let mut max = approach(&p.comfortable_max_deg, &c.recovered_max_deg);
+    let mut effort = p.voluntary_effort;
+    if c.session > 0 {
+        let mut rng = StdRng::seed_from_u64(seed ^ (u64::from(c.session) << 32));
+        let normal = |std: f64| Normal::new(0.0, std).expect("std checked in 0..=20");
+        let (edge, day_effort) = (normal(c.day_range_std_deg), normal(c.day_effort_std));
+        for j in 0..min.len() {
+            min[j] += edge.sample(&mut rng);
+            max[j] += edge.sample(&mut rng);
+            // A bad day narrows the range; it never inverts it.
+            if max[j] - min[j] < 1.0 {
+                let mid = 0.5 * (min[j] + max[j]);
+                (min[j], max[j]) = (mid - 0.5, mid + 0.5);
+            }
+        }
+        effort += day_effort.sample(&mut rng);
+    }
+    PatientParams {
+        comfortable_min_deg: min,
+        comfortable_max_deg: max,
+        resistance_stiffness: p.resistance_stiffness * resistance_left,
+        spasticity_damping: p
+            .spasticity_damping
+            .iter()
+            .map(|d| d * resistance_left)
+            .collect(),
+        voluntary_effort: effort,
+        ..p.clone()
+    }
+}
 
 #[derive(Debug, Clone)]
 pub struct Patient {
@@ -107,6 +158,61 @@ mod tests {
             spasticity_velocity: 1.0,
             voluntary_effort: 0.5,
             fatigue_time_constant_s: 100.0,
+            course: crate::params::CourseParams {
+                session: 0,
+                recovered_min_deg: vec![-30.0],
+                recovered_max_deg: vec![30.0],
+                range_recovery: 0.1,
+                resistance_recovery: 0.05,
+                day_range_std_deg: 0.0,
+                day_effort_std: 0.0,
+            },
+        }
+    }
+
+    fn course(session: u32, day_range_std_deg: f64) -> PatientParams {
+        let p = params();
+        PatientParams {
+            course: crate::params::CourseParams {
+                session,
+                day_range_std_deg,
+                ..p.course.clone()
+            },
+            ..p
+        }
+    }
+
+    #[test]
+    fn day_zero_is_the_configured_patient() {
+        let p = course(0, 2.0);
+        assert_eq!(on_session(&p, 7), p);
+    }
+
+    #[test]
+    fn the_range_recovers_geometrically_and_resistance_falls() {
+        // Without day-to-day spread: the gap 20 deg shrinks by 10 % a session.
+        let day10 = on_session(&course(10, 0.0), 7);
+        let gap = 20.0 * 0.9f64.powi(10);
+        assert!((day10.comfortable_max_deg[0] - (30.0 - gap)).abs() < 1e-9);
+        assert!((day10.comfortable_min_deg[0] + (30.0 - gap)).abs() < 1e-9);
+        assert!((day10.resistance_stiffness - 4.0 * 0.95f64.powi(10)).abs() < 1e-12);
+        assert!((day10.spasticity_damping[0] - 0.5 * 0.95f64.powi(10)).abs() < 1e-12);
+        let day100 = on_session(&course(100, 0.0), 7);
+        assert!(
+            (day100.comfortable_max_deg[0] - 30.0).abs() < 1e-3,
+            "the plateau"
+        );
+    }
+
+    #[test]
+    fn days_vary_reproducibly_and_never_invert_the_range() {
+        let a = on_session(&course(3, 2.0), 7);
+        assert_eq!(a, on_session(&course(3, 2.0), 7), "same seed, same day");
+        assert_ne!(a, on_session(&course(4, 2.0), 7));
+        assert_ne!(a, on_session(&course(3, 2.0), 8));
+        for day in 1..200 {
+            let p = on_session(&course(day, 20.0), 1);
+            assert!(p.comfortable_max_deg[0] - p.comfortable_min_deg[0] >= 1.0 - 1e-9);
         }
     }
 

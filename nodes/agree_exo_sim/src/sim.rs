@@ -102,7 +102,7 @@ impl Simulation {
         Ok(Simulation {
             device: Device::new(p, model.clone(), plant_params.clone(), mode, &q0),
             plant: Plant::new(model.clone(), plant_params, &q0),
-            patient: Patient::new(&p.patient),
+            patient: Patient::new(&crate::patient::on_session(&p.patient, p.seed)),
             model,
             params: p.clone(),
             estimators,
