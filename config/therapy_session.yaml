@@ -20,10 +20,11 @@ agree_recorder:
   ros__parameters:
     session:
       repetitions: 5
-      # A repetition ends after 0.3 s below stop_speed, but only back within 10 deg of where it
+      # A repetition ends after 0.2 s below stop_speed, but only back within 10 deg of where it
       # started: the slow-down and pause at a via posture (up to about 0.55 s below stop_speed)
-      # cannot cut it in two, and the set goes out 0.3 s after the last one ends.
-      still_s: 0.3
+      # cannot cut it in two, and the set goes out 0.2 s after the last one ends. Its end is
+      # where the arm came to rest, whatever still_s: still_s only delays the set.
+      still_s: 0.2
       return_deg: 10.0
 
 agree_hmm_learner:
