@@ -106,14 +106,6 @@ impl<const N: usize> Dynamics<N> {
         &self.links
     }
 
-    pub fn armature(&self) -> &[f64; N] {
-        &self.armature
-    }
-
-    pub fn gravity(&self) -> Vector3<f64> {
-        self.gravity
-    }
-
     /// `T(i-1, i)` of every joint at `q`: computed once and shared by the RNEA passes of a step.
     #[inline]
     pub fn joint_frames(&self, q: &[f64; N]) -> [JointFrame; N] {
