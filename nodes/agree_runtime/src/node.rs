@@ -56,6 +56,26 @@ pub struct NodeConfig<P> {
     pub info: NodeInfo,
 }
 
+impl NodeInfo {
+    /// The node's parameters without a command line or DDS: its defaults, then each YAML
+    /// parameter file given as `(origin, text)` (its section for this node's name), validated.
+    /// For running a node's core in another process, as the in-process course does.
+    pub fn params_with<P: NodeParams>(&self, files: &[(&str, &str)]) -> Result<P, RuntimeError> {
+        let fqn = format!("/{}", self.name);
+        let mut set = ParamSet::new();
+        for (file, yaml) in self.defaults {
+            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
+        }
+        for (origin, yaml) in files {
+            set.add_yaml(yaml, Origin::File(origin.to_string()), &fqn)?;
+        }
+        set.take_bool(USE_SIM_TIME)?;
+        let params: P = set.resolve()?;
+        params.validate()?;
+        Ok(params)
+    }
+}
+
 impl<P: NodeParams> NodeConfig<P> {
     /// Resolve the command line (program name first) against the node's defaults.
     pub fn from_args<I, S>(info: &NodeInfo, argv: I) -> Result<NodeConfig<P>, RuntimeError>
