@@ -4,17 +4,18 @@
 //! make the same decisions in the same order.
 
 use crate::config::PlayerParams;
-use crate::cycle::Ending;
+use crate::cycle::{Cycle, Decision, Ending};
 use crate::limits::SafetyLimits;
 use crate::modes::AssistanceMode;
 use crate::monitor::{Behaviour, Summary};
-use crate::player::{Execution, Measured};
+use crate::player::{Execution, Measured, Setpoint};
 use crate::trajectory::Trajectory;
 use crate::validate::validate;
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ImpedanceCommand, PatientProfile};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Header;
 
 /// The arm may differ this much from the posture the soft start was planned from, rad.
 pub const START_TOLERANCE_RAD: f64 = 0.02;
@@ -88,6 +89,22 @@ pub fn prepare(
     })
 }
 
+/// A job's outcome to fill in (who, what, which target) with the job prepared, or why it was
+/// refused, nothing having moved.
+pub fn begin(
+    p: &PlayerParams,
+    model: &ArmModel,
+    trajectory: &Trajectory,
+    exercise: &str,
+    target_id: Option<u32>,
+    profile: Option<&PatientProfile>,
+    now: Option<&Measured>,
+) -> (ExerciseOutcome, Result<Prepared, String>) {
+    let patient = profile.map_or("", |p| p.patient_id.as_str());
+    let out = outcome_base(patient, exercise, target_id, &model.joint_names);
+    (out, prepare(p, model, trajectory, exercise, profile, now))
+}
+
 /// Why the job must not start: the arm moved away from the posture it was planned from, or
 /// is moving, while it was prepared (`None`: it may start).
 pub fn moved_since_prepared(
@@ -109,6 +126,59 @@ pub fn moved_since_prepared(
                 m.qd[i]
             )
         })
+}
+
+/// Why a prepared job must not start after all: the arm moved (see [`moved_since_prepared`]),
+/// or the device has not said what mode it is in.
+pub fn start_refusal(
+    names: &[String],
+    start_q: &[f64],
+    m: Option<&Measured>,
+    status_seen: bool,
+) -> Option<String> {
+    moved_since_prepared(names, start_q, m)
+        .or_else(|| (!status_seen).then(|| "no /agree/status from the device yet".to_string()))
+}
+
+/// A started job: its execution cycle by cycle, and the outcome it fills in.
+pub struct Run {
+    pub exec: Execution,
+    pub out: ExerciseOutcome,
+    final_q: Vec<f64>,
+}
+
+impl Run {
+    pub fn new(exec: Execution, final_q: Vec<f64>, out: ExerciseOutcome) -> Run {
+        Run { exec, out, final_q }
+    }
+
+    /// This cycle's decision; a completion records how far the hand ended from the goal.
+    pub fn decide(&mut self, model: &ArmModel, cycle: &Cycle) -> Decision {
+        let d = self.exec.decide(cycle);
+        if let (Decision::End(Ending::Completed), Some(m)) = (&d, cycle.measured) {
+            self.out.final_hand_error = final_hand_error(model, &m.q, &self.final_q);
+        }
+        d
+    }
+
+    /// The outcome of the ended execution, `duration_s` after its start (hold included).
+    pub fn finish(mut self, ending: &Ending, duration_s: f64) -> ExerciseOutcome {
+        record_ending(&mut self.out, ending, &self.exec.summary(), duration_s);
+        self.out
+    }
+}
+
+/// The device's command for a setpoint: impedance about it, no feed-forward torque.
+pub fn command(names: &[String], s: Setpoint, header: Header) -> ImpedanceCommand {
+    ImpedanceCommand {
+        header,
+        joint_names: names.to_vec(),
+        position: s.q,
+        velocity: s.qd,
+        stiffness: s.stiffness,
+        damping: s.damping,
+        feedforward_torque: vec![0.0; names.len()],
+    }
 }
 
 /// The outcome before anything is known of the execution: who, what, which target.

@@ -9,11 +9,8 @@ use crate::config::PlayerParams;
 use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
 use crate::follow::{GoalEvent, GoalLink, Progress};
 use crate::goal::outside_goal;
-use crate::job::{
-    final_hand_error, measured, moved_since_prepared, outcome_base, prepare, record_ending, refuse,
-    Prepared,
-};
-use crate::trajectory::Trajectory;
+use crate::job::{begin, command, measured, refuse, start_refusal, Prepared, Run};
+use crate::trajectory::{Trajectory, TrajectoryError};
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
     ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
@@ -21,6 +18,7 @@ use agree_msgs::agree_msgs::msg::{
 };
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
+use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use agree_runtime::ros2_client::Publisher;
 use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, JOINT_STATES, LEARNED_TRAJECTORY, MODE,
@@ -59,6 +57,38 @@ pub struct Job {
     pub goal: Option<GoalLink>,
 }
 
+impl Job {
+    /// A learned trajectory, played as its exercise.
+    pub fn learned(m: &LearnedTrajectory) -> Result<Job, TrajectoryError> {
+        let origin = format!("learned {} ({})", m.exercise, m.method);
+        Ok(Job {
+            trajectory: Trajectory::from_msg(&m.trajectory, &origin)?,
+            exercise: m.exercise.clone(),
+            target_id: None,
+            origin,
+            goal: None,
+        })
+    }
+
+    /// A planned trajectory, labelled with the latest exercise target.
+    pub fn planned(
+        m: &JointTrajectory,
+        target: Option<&ExerciseTarget>,
+    ) -> Result<Job, TrajectoryError> {
+        let origin = match target {
+            Some(t) => format!("planned target {} (level {})", t.target_id, t.level),
+            None => "planned trajectory".to_string(),
+        };
+        Ok(Job {
+            trajectory: Trajectory::from_msg(m, &origin)?,
+            exercise: target.map(|t| t.exercise.clone()).unwrap_or_default(),
+            target_id: target.map(|t| t.target_id),
+            origin,
+            goal: None,
+        })
+    }
+}
+
 /// How a job went: its outcome (also published), and the execution's ending unless it was
 /// refused before anything moved.
 pub struct Played {
@@ -89,11 +119,6 @@ fn play(
         stamp: io.clock.now(),
         frame_id: String::new(),
     };
-    let mut out = {
-        let l = latest.lock().expect("not poisoned");
-        let patient = l.profile.as_ref().map_or("", |p| p.patient_id.as_str());
-        outcome_base(patient, &job.exercise, job.target_id, names)
-    };
     let finish = |mut o: ExerciseOutcome| {
         o.header = header(io);
         if let Err(e) = io.outcome.publish(o.clone()) {
@@ -121,14 +146,16 @@ fn play(
     };
     let profile = latest.lock().expect("not poisoned").profile.clone();
     let now = fresh_state(Duration::from_millis(200));
-    let prepared = match prepare(
+    let (out, prepared) = begin(
         p,
         model,
         &job.trajectory,
         &job.exercise,
+        job.target_id,
         profile.as_ref(),
         now.as_ref(),
-    ) {
+    );
+    let prepared = match prepared {
         Ok(prepared) => prepared,
         Err(why) => return reject(out, why),
     };
@@ -167,11 +194,14 @@ fn play(
         mode
     );
     // Preparing took time: the arm must still be where the soft start begins, and at rest.
-    if let Some(why) = moved_since_prepared(names, &start_q, fresh_state(STALE_STATE).as_ref()) {
+    let status_seen = latest.lock().expect("not poisoned").status.is_some();
+    if let Some(why) = start_refusal(
+        names,
+        &start_q,
+        fresh_state(STALE_STATE).as_ref(),
+        status_seen,
+    ) {
         return reject(out, why);
-    }
-    if latest.lock().expect("not poisoned").status.is_none() {
-        return reject(out, "no /agree/status from the device yet".into());
     }
     set_mode(ModeCommand::MODE_IMPEDANCE);
     if let Some(g) = &job.goal {
@@ -182,6 +212,7 @@ fn play(
             .as_ref()
             .is_some_and(|g| g.cancel.load(Ordering::SeqCst))
     };
+    let mut run = Run::new(exec, final_q.clone(), out);
     let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
     let start = Instant::now();
     let mut last_woke: Option<Instant> = None;
@@ -210,7 +241,7 @@ fn play(
                 shutdown: shutdown.is_requested(),
                 cancel: cancel(),
             };
-            let d = exec.decide(&cycle);
+            let d = run.decide(model, &cycle);
             if let (Some(g), Decision::Send(s), Some(m)) = (&job.goal, &d, &m) {
                 *g.progress.lock().expect("not poisoned") = Progress {
                     t,
@@ -220,25 +251,11 @@ fn play(
                     actual_qd: m.qd.clone(),
                 };
             }
-            if matches!(d, Decision::End(Ending::Completed)) {
-                if let Some(m) = &m {
-                    out.final_hand_error = final_hand_error(model, &m.q, &final_q);
-                }
-            }
             d
         };
         match decision {
             Decision::Send(s) => {
-                let msg = ImpedanceCommand {
-                    header: header(io),
-                    joint_names: names.clone(),
-                    position: s.q,
-                    velocity: s.qd,
-                    stiffness: s.stiffness,
-                    damping: s.damping,
-                    feedforward_torque: vec![0.0; names.len()],
-                };
-                if let Err(e) = io.command.publish(msg) {
+                if let Err(e) = io.command.publish(command(names, s, header(io))) {
                     tracing::error!("impedance command: publish failed: {e:?}");
                 }
             }
@@ -256,12 +273,7 @@ fn play(
             confirm_hold(latest, &io.name, sent, &|| set_mode(ModeCommand::MODE_HOLD));
         }
     }
-    record_ending(
-        &mut out,
-        &ending,
-        &exec.summary(),
-        start.elapsed().as_secs_f64(),
-    );
+    let out = run.finish(&ending, start.elapsed().as_secs_f64());
     let (result, reason) = (out.result, out.reason.clone());
     let rms_deg: Vec<String> = out
         .rms_tracking_error
@@ -430,21 +442,16 @@ pub async fn run_node(
                 node.resolve(LEARNED_TRAJECTORY.name)?,
                 shutdown.clone(),
                 move |m: LearnedTrajectory, _| {
-                    let origin = format!("learned {} ({})", m.exercise, m.method);
                     if m.header.stamp.to_nanos() < started {
-                        tracing::info!("{origin}: stored before this player started: not played");
+                        tracing::info!(
+                            "learned {} ({}): stored before this player started: not played",
+                            m.exercise,
+                            m.method
+                        );
                         return true;
                     }
-                    match Trajectory::from_msg(&m.trajectory, &origin) {
-                        Ok(trajectory) => tx
-                            .send(Job {
-                                trajectory,
-                                exercise: m.exercise,
-                                target_id: None,
-                                origin,
-                                goal: None,
-                            })
-                            .is_ok(),
+                    match Job::learned(&m) {
+                        Ok(job) => tx.send(job).is_ok(),
                         Err(e) => {
                             tracing::warn!("{e}");
                             true
@@ -471,23 +478,8 @@ pub async fn run_node(
                         return true;
                     }
                     let target = l.lock().expect("not poisoned").target.clone();
-                    let origin = match &target {
-                        Some(t) => format!("planned target {} (level {})", t.target_id, t.level),
-                        None => "planned trajectory".to_string(),
-                    };
-                    match Trajectory::from_msg(&m, &origin) {
-                        Ok(trajectory) => tx
-                            .send(Job {
-                                trajectory,
-                                exercise: target
-                                    .as_ref()
-                                    .map(|t| t.exercise.clone())
-                                    .unwrap_or_default(),
-                                target_id: target.map(|t| t.target_id),
-                                origin,
-                                goal: None,
-                            })
-                            .is_ok(),
+                    match Job::planned(&m, target.as_ref()) {
+                        Ok(job) => tx.send(job).is_ok(),
                         Err(e) => {
                             tracing::warn!("{e}");
                             true
