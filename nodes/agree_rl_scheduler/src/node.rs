@@ -11,7 +11,7 @@ use crate::nn::Mlp;
 use crate::policy::Policy;
 use crate::profile::Profile;
 use crate::schedule::{Event, ScheduleError, Scheduler};
-use crate::train::train;
+use crate::train::{train, Trained};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, PatientProfile};
 use agree_msgs::std_msgs::msg::Header;
 use agree_runtime::ros2_client::Gid;
@@ -67,6 +67,17 @@ pub fn obtain_policy(
             return Ok((policy.actor, policy.file.env));
         }
     }
+    let trained = train_policy(p, profile)?;
+    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, profile);
+    if let Err(e) = policy.save(&cached) {
+        tracing::warn!("policy not kept: {e}");
+    }
+    Ok((trained.actor, p.env.clone()))
+}
+
+/// A policy trained now for `profile` with `p`'s task and training parameters (deterministic
+/// for `p.train.seed`), on a thread of its own at the lowest priority.
+pub fn train_policy(p: &SchedulerParams, profile: &Profile) -> anyhow::Result<Trained> {
     let model = p.arm_model();
     let ladder = Ladder::build(&model, profile, &p.lattice);
     tracing::info!(
@@ -107,11 +118,7 @@ pub fn obtain_policy(
         trained.best.reached,
         trained.best.targets
     );
-    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, profile);
-    if let Err(e) = policy.save(&cached) {
-        tracing::warn!("policy not kept: {e}");
-    }
-    Ok((trained.actor, p.env.clone()))
+    Ok(trained)
 }
 
 pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()> {
@@ -183,30 +190,30 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                 );
                 let mut sched = opened.start(&mut source)?;
                 let publish = |sched: &mut Scheduler| {
-                    let header = Header {
+                    let a = sched.announce(Header {
                         stamp: clock.now(),
                         frame_id: String::new(),
-                    };
-                    publish_profile(sched.profile(), &header);
+                    });
+                    if let Some(pp) = &profile_pub {
+                        if let Err(e) = pp.publish(a.profile) {
+                            tracing::error!("patient profile: publish failed: {e:?}");
+                        }
+                    }
                     for c in &sched.cut {
                         tracing::info!("device limits: {c}");
                     }
                     for u in &sched.unplanned {
                         tracing::warn!("left off the ladder: {u}");
                     }
-                    // The target goes first: a player labels the trajectory with the latest
-                    // target, and both carry the same stamp.
-                    let target = sched.target_message(header.clone());
-                    if let Some(t) = &target {
+                    if let Some(t) = &a.target {
                         if let Err(e) = target_pub.publish(t.clone()) {
                             tracing::error!("exercise target: publish failed: {e:?}");
                         }
                     }
-                    if let Err(e) = trajectory_pub.publish(sched.trajectory_message(header.clone()))
-                    {
+                    if let Err(e) = trajectory_pub.publish(a.trajectory) {
                         tracing::error!("planned trajectory: publish failed: {e:?}");
                     }
-                    let Some(t) = target else {
+                    let Some(t) = a.target else {
                         tracing::error!("{}: no target could be planned", sched.state.patient_id);
                         return;
                     };
@@ -224,7 +231,6 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                         t.difficulty,
                         sched.current().map_or(0.0, |c| c.checks.duration)
                     );
-                    sched.mark_published(header.stamp);
                 };
                 tracing::info!(
                     "{}: {} lattice points, {} levels planned, state in {}",

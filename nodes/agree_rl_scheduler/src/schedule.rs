@@ -11,7 +11,7 @@ use crate::profile::Profile;
 use crate::profile::ProfileError;
 use crate::progress::{Applied, PatientState, StateError};
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExerciseTarget};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExerciseTarget, PatientProfile};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::geometry_msgs::msg::Point;
@@ -37,6 +37,15 @@ pub struct Scheduler {
     pub state_dir: PathBuf,
     /// Stamp of the current target's publication: older outcomes are stale.
     published_at: Option<Time>,
+}
+
+/// What the scheduler says after a change (see [`Scheduler::announce`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Announcement {
+    pub profile: PatientProfile,
+    /// `None` when no target could be planned.
+    pub target: Option<ExerciseTarget>,
+    pub trajectory: JointTrajectory,
 }
 
 /// What a handled message changed.
@@ -236,6 +245,24 @@ impl Scheduler {
         Ok(Event::Reassessed {
             levels: self.plans.len(),
         })
+    }
+
+    /// Everything to publish after a change, in publication order, all with one stamp: the
+    /// assessed profile, the target (the player labels a trajectory with the latest target),
+    /// and its trajectory. With a target, outcomes stamped before `header` are stale from now.
+    pub fn announce(&mut self, header: Header) -> Announcement {
+        let mut profile = self.profile().to_msg();
+        profile.header = header.clone();
+        let target = self.target_message(header.clone());
+        let trajectory = self.trajectory_message(header.clone());
+        if target.is_some() {
+            self.mark_published(header.stamp);
+        }
+        Announcement {
+            profile,
+            target,
+            trajectory,
+        }
     }
 
     pub fn target_message(&self, header: Header) -> Option<ExerciseTarget> {
