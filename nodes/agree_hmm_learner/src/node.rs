@@ -67,9 +67,20 @@ pub fn learn_set(p: &LearnerNodeParams, demos: &Demos, method: Method) -> Result
     run(demos, method, &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
 }
 
+/// The learned trajectory as published for the set's exercise.
+pub fn learned_message(exercise: &str, o: &Outcome, header: Header) -> LearnedTrajectory {
+    LearnedTrajectory {
+        header: header.clone(),
+        exercise: exercise.to_string(),
+        method: o.learned.method.name().to_string(),
+        trajectory: joint_trajectory(o, header),
+        metrics: metrics_message(o),
+    }
+}
+
 /// After publishing: every method on the same demonstrations, written as `learn --method all`
 /// writes them (one subdirectory per method, `comparison.svg`, a summary `report.json`).
-fn write_outputs(
+pub fn write_outputs(
     p: &LearnerNodeParams,
     set: &DemonstrationSet,
     demos: &Demos,
@@ -137,13 +148,7 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                             stamp: clock.now(),
                             frame_id: String::new(),
                         };
-                        let msg = LearnedTrajectory {
-                            header: header.clone(),
-                            exercise: set.exercise.clone(),
-                            method: o.learned.method.name().to_string(),
-                            trajectory: joint_trajectory(&o, header),
-                            metrics: metrics_message(&o),
-                        };
+                        let msg = learned_message(&set.exercise, &o, header);
                         tracing::info!(
                             "{}: {} from {n} demonstrations in {:.0} ms ({:.1} s, {})",
                             set.exercise,
