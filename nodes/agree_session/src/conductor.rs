@@ -4,7 +4,9 @@
 //! the player only plays what the conductor forwards) and when the session is over.
 
 use crate::config::Script;
-use crate::record::{rel, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord};
+use crate::record::{
+    rel, CommandCheck, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord,
+};
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
 };
@@ -142,6 +144,29 @@ impl Conductor {
         self.log.ended_s = now_s;
         self.enter(Phase::Done, now_s);
         vec![Action::Finish]
+    }
+
+    /// The session is over (finished, or stopped from outside at `now_s`): the independent
+    /// check of every impedance command goes into the log, and a range violation, or commands
+    /// none of which could be checked, fail a session that had not failed already.
+    pub fn close(&mut self, commands: CommandCheck, now_s: f64) {
+        if self.phase != Phase::Done {
+            self.log.failure = Some(format!("stopped during {}", self.phase.name()));
+            self.log.ended_s = now_s;
+        }
+        if self.log.failure.is_none() {
+            if commands.outside > 0 {
+                self.log.failure = Some(format!(
+                    "{} impedance command(s) outside the patient's range (first: {})",
+                    commands.outside,
+                    commands.first_violation.as_deref().unwrap_or("?")
+                ));
+            } else if commands.commands > 0 && commands.unchecked == commands.commands {
+                self.log.failure =
+                    Some("no impedance command could be checked against a profile".into());
+            }
+        }
+        self.log.commands = commands;
     }
 
     fn after_learned_exercise(&mut self, now_s: f64) {

@@ -273,26 +273,9 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                     }
                 }
             }
-            if !finished {
-                // Stopped from outside (SIGINT): the report says how far it got.
-                let now = since(&c);
-                c.log.failure = Some(format!("stopped during {}", c.phase.name()));
-                c.log.ended_s = now;
-            }
-            c.log.commands = commands.lock().expect("not poisoned").clone();
-            let checked = &c.log.commands;
-            if c.log.failure.is_none() {
-                if checked.outside > 0 {
-                    c.log.failure = Some(format!(
-                        "{} impedance command(s) outside the patient's range (first: {})",
-                        checked.outside,
-                        checked.first_violation.as_deref().unwrap_or("?")
-                    ));
-                } else if checked.commands > 0 && checked.unchecked == checked.commands {
-                    c.log.failure =
-                        Some("no impedance command could be checked against a profile".into());
-                }
-            }
+            // Stopped from outside (SIGINT) unless finished: the report says how far it got.
+            let now = since(&c);
+            c.close(commands.lock().expect("not poisoned").clone(), now);
             let dir = if p.report_dir.is_empty() {
                 PathBuf::from("therapy_session_report")
             } else {
