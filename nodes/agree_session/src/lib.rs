@@ -3,9 +3,11 @@
 //! impedance command against the patient's range, and writes the session report.
 //!
 //! The script is a pure state machine ([`conductor`]) on plain messages; [`node`] is the DDS side.
+//! [`course`] runs many sessions of many patients in one process on the same cores.
 
 pub mod conductor;
 pub mod config;
+pub mod course;
 pub mod node;
 pub mod plot;
 pub mod record;

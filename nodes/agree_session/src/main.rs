@@ -1,9 +1,52 @@
-//! `agree_session`: the therapy session's conductor node (ROS args after --ros-args). Started by
+//! `agree_session`: the therapy session's conductor node (ROS args after --ros-args), started by
 //! `launch_scripts/therapy_session.launch.yaml`; it ends the launch when the session is over.
+//! `agree_session course` runs a course of simulated sessions in one process.
 
 use agree_runtime::NodeConfig;
 use agree_session::config::{SessionParams, NODE_INFO};
+use agree_session::course::{course_command, CourseParams};
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
 use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    version,
+    about = "The therapy session's conductor (node by default; ROS args after --ros-args)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// A course of therapy sessions for a cohort of virtual patients, in one process on a
+    /// simulated clock (config/course.yaml); writes each session's report and course.md.
+    Course {
+        /// Virtual patients (default: config/course.yaml).
+        #[arg(long)]
+        patients: Option<usize>,
+        /// Sessions per patient, one a day.
+        #[arg(long)]
+        sessions: Option<u32>,
+        /// The first assessment (default: config/patient_case_study.yaml).
+        #[arg(long)]
+        profile: Option<PathBuf>,
+        /// Patient i is simulated with seed + i.
+        #[arg(long)]
+        seed: Option<u64>,
+        /// Exercises from the ladder per session (the launch argument of the same name).
+        #[arg(long)]
+        scheduled_exercises: Option<usize>,
+        /// Also learn tep and poly at each session, for the reports' comparison.
+        #[arg(long)]
+        compare: bool,
+        /// Output directory (created).
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
 
 fn main() -> ExitCode {
     agree_runtime::exit_code(run())
@@ -11,13 +54,36 @@ fn main() -> ExitCode {
 
 fn run() -> anyhow::Result<()> {
     let config = NodeConfig::<SessionParams>::from_args(&NODE_INFO, std::env::args())?;
-    let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
-    if let Some(a) = config.args.user_args.get(1) {
-        anyhow::bail!("unexpected argument `{a}` (agree_session takes only ROS arguments)");
+    let cli = Cli::parse_from(&config.args.user_args);
+    match cli.command {
+        None => {
+            let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
+            tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()?
+                .block_on(agree_session::node::run_node(config))
+        }
+        Some(Command::Course {
+            patients,
+            sessions,
+            profile,
+            seed,
+            scheduled_exercises,
+            compare,
+            out,
+        }) => {
+            // A course logs only what goes wrong: hundreds of sessions would drown the rest.
+            let level = config.args.log_level.as_deref().or(Some("warn"));
+            let _log = agree_runtime::log::init("therapy_course", level);
+            let mut p = CourseParams::defaults();
+            p.patients = patients.unwrap_or(p.patients);
+            p.sessions = sessions.unwrap_or(p.sessions);
+            p.seed = seed.unwrap_or(p.seed);
+            p.scheduled_exercises = scheduled_exercises.unwrap_or(p.scheduled_exercises);
+            p.compare_methods |= compare;
+            agree_runtime::NodeParams::validate(&p)?;
+            course_command(&p, profile.as_deref(), &out)
+        }
     }
-    tokio::runtime::Builder::new_multi_thread()
-        .worker_threads(2)
-        .enable_all()
-        .build()?
-        .block_on(agree_session::node::run_node(config))
 }

@@ -1,0 +1,14 @@
+# `agree_session course`: a course of simulated therapy sessions in one process, without DDS, on
+# a simulated clock. Each session is the therapy session's script
+# (launch_scripts/therapy_session.launch.yaml) with config/therapy_session.yaml, the nodes' cores
+# called in one 1 kHz loop; what follows is what the course adds. A command-line flag of the
+# same name overrides each of the first four and compare_methods.
+therapy_course:
+  ros__parameters:
+    patients: 10                 # virtual patients, run in parallel on every core (--patients)
+    sessions: 20                 # sessions per patient, one a day (--sessions)
+    seed: 1                      # patient i (from 0) is simulated with seed + i: the first is the live session's (--seed)
+    exercise: reach_table        # what the virtual therapist demonstrates at each session
+    scheduled_exercises: 8       # exercises from the ladder per session, as the launch file's default (--scheduled-exercises)
+    compare_methods: false       # also learn tep and poly every session for the report's comparison (--compare)
+    first_day_unix_s: 1799053200 # the simulated clock of the first session: 2027-01-04 09:00 UTC; one day apart

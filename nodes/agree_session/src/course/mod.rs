@@ -1,0 +1,398 @@
+//! A course of therapy in one process: N virtual patients, M sessions each (one a day), every
+//! session the therapy session's script run by [`world`] on a simulated clock, the patients in
+//! parallel. Deterministic for a seed: the same seed gives the same files.
+
+pub mod nodes;
+pub mod report;
+pub mod world;
+
+use crate::config::NODE_INFO as SESSION_INFO;
+use crate::report::{write_report, Sources};
+use agree_rl_scheduler::env::EnvParams;
+use agree_rl_scheduler::nn::Mlp;
+use agree_rl_scheduler::node::train_policy;
+use agree_rl_scheduler::profile::Profile;
+use agree_runtime::params::check_range;
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+use nodes::Nodes;
+use rayon::prelude::*;
+use report::{PatientCourse, SessionSummary};
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex, OnceLock};
+
+pub const NODE_INFO: NodeInfo = NodeInfo {
+    name: "therapy_course",
+    defaults: &[(
+        "config/course.yaml",
+        include_str!("../../../../config/course.yaml"),
+    )],
+};
+
+/// `config/course.yaml`; the command line overrides each.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CourseParams {
+    pub patients: usize,
+    pub sessions: u32,
+    pub seed: u64,
+    pub exercise: String,
+    pub scheduled_exercises: usize,
+    pub compare_methods: bool,
+    pub first_day_unix_s: i64,
+}
+
+impl NodeParams for CourseParams {
+    fn validate(&self) -> Result<(), ParamError> {
+        check_range("patients", self.patients, 1, 1000)?;
+        check_range("sessions", self.sessions, 1, 365)?;
+        check_range("scheduled_exercises", self.scheduled_exercises, 0, 100)?;
+        check_range("first_day_unix_s", self.first_day_unix_s, 0, 1 << 40)
+    }
+}
+
+impl CourseParams {
+    pub fn defaults() -> CourseParams {
+        NODE_INFO
+            .params_with(&[])
+            .expect("config/course.yaml is valid")
+    }
+
+    /// The simulator's seed of patient `i` (0-based): the first patient is the live session's.
+    pub fn patient_seed(&self, i: usize) -> u64 {
+        self.seed.wrapping_add(i as u64)
+    }
+}
+
+/// What a course did, and where its files are.
+pub struct Course {
+    pub patients: Vec<PatientCourse>,
+    pub report: PathBuf,
+    /// Policies trained (one per distinct assessed range).
+    pub trainings: usize,
+}
+
+/// One policy per assessed range and task, trained by whichever patient first needs it; the
+/// others wait for it. Training is deterministic, so who trains changes nothing.
+#[derive(Default)]
+struct Policies {
+    trained: Mutex<HashMap<String, Arc<OnceLock<Trained>>>>,
+}
+
+/// A policy, or why none could be trained.
+type Trained = Result<(Mlp, EnvParams), String>;
+
+impl Policies {
+    fn get(&self, nodes: &Nodes, profile: &Profile) -> Result<(Mlp, EnvParams), String> {
+        let anonymous = Profile {
+            patient_id: String::new(),
+            ..profile.clone()
+        };
+        let key = serde_json::to_string(&(&anonymous, &nodes.scheduler.env))
+            .map_err(|e| e.to_string())?;
+        let cell = self
+            .trained
+            .lock()
+            .expect("not poisoned")
+            .entry(key)
+            .or_default()
+            .clone();
+        cell.get_or_init(|| {
+            train_policy(&nodes.scheduler, &anonymous)
+                .map(|t| (t.actor, nodes.scheduler.env.clone()))
+                .map_err(|e| format!("{e:#}"))
+        })
+        .clone()
+    }
+
+    fn count(&self) -> usize {
+        self.trained.lock().expect("not poisoned").len()
+    }
+}
+
+/// The stand-in for the assessment protocol (issue 19) at a stage's completion: the range the
+/// virtual patient can now move through comfortably, the postures kept inside it.
+fn reassessed(profile: &Profile, nodes: &Nodes) -> Profile {
+    let day = agree_exo_sim::patient::on_session(&nodes.sim.patient, nodes.sim.seed);
+    let min: Vec<f64> = day
+        .comfortable_min_deg
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
+    let max: Vec<f64> = day
+        .comfortable_max_deg
+        .iter()
+        .map(|d| d.to_radians())
+        .collect();
+    let clamp = |q: &[f64]| -> Vec<f64> {
+        q.iter()
+            .enumerate()
+            .map(|(j, x)| x.clamp(min[j], max[j]))
+            .collect()
+    };
+    Profile {
+        limiting_posture: clamp(&profile.limiting_posture),
+        start_posture: clamp(&profile.start_posture),
+        min,
+        max,
+        ..profile.clone()
+    }
+}
+
+/// Runs the course into `out`: `out/<patient>/session_<k>/report/` per session, the scheduler's
+/// state per patient, and `out/course.md` with its plots.
+pub fn run_course(
+    params: &CourseParams,
+    profile: &Profile,
+    profile_origin: &str,
+    out: &Path,
+    progress: bool,
+) -> anyhow::Result<Course> {
+    run_course_with(
+        params,
+        profile,
+        profile_origin,
+        out,
+        progress,
+        &Policies::default(),
+    )
+}
+
+fn run_course_with(
+    params: &CourseParams,
+    profile: &Profile,
+    profile_origin: &str,
+    out: &Path,
+    progress: bool,
+    policies: &Policies,
+) -> anyhow::Result<Course> {
+    let nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
+    std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
+    let total = params.patients as u64 * u64::from(params.sessions);
+    let bar = if progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} sessions ({per_sec}, eta {eta}) {msg}",
+        )
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    let patients: anyhow::Result<Vec<PatientCourse>> = (0..params.patients)
+        .into_par_iter()
+        .map(|i| {
+            let r = run_patient(params, &nodes, profile, i, out, policies, &bar);
+            r.with_context(|| format!("patient {}", i + 1))
+        })
+        .collect();
+    bar.finish_and_clear();
+    let patients = patients?;
+    let report = report::write_course(out, params, profile_origin, &patients)?;
+    Ok(Course {
+        patients,
+        report,
+        trainings: policies.count(),
+    })
+}
+
+fn run_patient(
+    params: &CourseParams,
+    nodes: &Nodes,
+    profile: &Profile,
+    i: usize,
+    out: &Path,
+    policies: &Policies,
+    bar: &ProgressBar,
+) -> anyhow::Result<PatientCourse> {
+    let id = format!("{}_{:02}", profile.patient_id, i + 1);
+    let dir = out.join(&id);
+    let state_dir = dir.join("scheduler");
+    let mut file_profile = Profile {
+        patient_id: id.clone(),
+        ..profile.clone()
+    };
+    let mut sessions = Vec::new();
+    let mut reassessments = Vec::new();
+    for day in 0..params.sessions {
+        let mut n = nodes.clone();
+        n.sim.seed = params.patient_seed(i);
+        n.sim.patient.course.session = day;
+        let session_dir = dir.join(format!("session_{:02}", day + 1));
+        let learner_dir = params.compare_methods.then(|| session_dir.join("learner"));
+        let epoch_ns = (params.first_day_unix_s + i64::from(day) * 86_400) * 1_000_000_000;
+        let mut source = |p: &Profile| policies.get(&n, p);
+        let run = world::run_session(
+            &n,
+            file_profile.clone(),
+            &state_dir,
+            &mut source,
+            epoch_ns,
+            learner_dir.as_deref(),
+        )?;
+        let sources = Sources {
+            bag: None,
+            comparison_svg: run.comparison_svg.clone(),
+        };
+        write_report(&session_dir.join("report"), &run.log, &sources)?;
+        let summary = SessionSummary::of(day + 1, &run);
+        bar.inc(1);
+        if run.stage_complete {
+            // The next session starts from a new assessment, as an edited profile file starts
+            // the node's: the scheduler moves the patient to the next stage at level 0.
+            let mut next = n.clone();
+            next.sim.patient.course.session = day + 1;
+            file_profile = reassessed(&file_profile, &next);
+            reassessments.push(day + 1);
+            bar.set_message(format!("{id} re-assessed after session {}", day + 1));
+        }
+        sessions.push(summary);
+    }
+    Ok(PatientCourse {
+        patient_id: id,
+        seed: params.patient_seed(i),
+        sessions,
+        reassessed_after: reassessments,
+    })
+}
+
+/// The first assessment: `profile_file`, or the paper's case study.
+pub fn first_profile(profile_file: Option<&Path>) -> anyhow::Result<(Profile, String)> {
+    let session = SESSION_INFO.params_with::<crate::config::SessionParams>(&[])?;
+    let model = agree_model::ArmModel::new(&session.model, &session.human)?;
+    Ok(match profile_file {
+        Some(f) => (
+            Profile::load(f, &model.joint_names, model.limb_length())?,
+            f.display().to_string(),
+        ),
+        None => (
+            Profile::from_yaml(
+                agree_rl_scheduler::CASE_STUDY_YAML,
+                agree_rl_scheduler::CASE_STUDY_FILE,
+                &model.joint_names,
+                model.limb_length(),
+            )?,
+            agree_rl_scheduler::CASE_STUDY_FILE.to_string(),
+        ),
+    })
+}
+
+/// `agree_session course` on the command line.
+pub fn course_command(
+    params: &CourseParams,
+    profile_file: Option<&Path>,
+    out: &Path,
+) -> anyhow::Result<()> {
+    let (profile, origin) = first_profile(profile_file)?;
+    let t0 = std::time::Instant::now();
+    let course = run_course(params, &profile, &origin, out, true)?;
+    let sessions: usize = course.patients.iter().map(|p| p.sessions.len()).sum();
+    println!(
+        "course of {} patient(s) x {} session(s) ({sessions} sessions, {} polic{} trained) in \
+         {:.1} s\n  report: {}",
+        params.patients,
+        params.sessions,
+        course.trainings,
+        if course.trainings == 1 { "y" } else { "ies" },
+        t0.elapsed().as_secs_f64(),
+        course.report.display()
+    );
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every file under `dir`, by path relative to it, with its bytes.
+    fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
+        let mut out = Vec::new();
+        let mut stack = vec![dir.to_path_buf()];
+        while let Some(d) = stack.pop() {
+            for e in std::fs::read_dir(&d).unwrap() {
+                let path = e.unwrap().path();
+                if path.is_dir() {
+                    stack.push(path);
+                } else {
+                    let bytes = std::fs::read(&path).unwrap();
+                    out.push((path.strip_prefix(dir).unwrap().to_path_buf(), bytes));
+                }
+            }
+        }
+        out.sort();
+        out
+    }
+
+    #[test]
+    fn a_reassessment_takes_the_range_of_the_day_and_keeps_the_postures_inside_it() {
+        let mut nodes = Nodes::resolve("reach_table", 8).unwrap();
+        nodes.sim.patient.course.session = 6;
+        let (profile, _) = first_profile(None).unwrap();
+        let r = reassessed(&profile, &nodes);
+        let day = agree_exo_sim::patient::on_session(&nodes.sim.patient, nodes.sim.seed);
+        for j in 0..4 {
+            assert!((r.min[j].to_degrees() - day.comfortable_min_deg[j]).abs() < 1e-9);
+            assert!((r.max[j].to_degrees() - day.comfortable_max_deg[j]).abs() < 1e-9);
+            for q in [&r.limiting_posture, &r.start_posture] {
+                assert!(r.min[j] <= q[j] && q[j] <= r.max[j], "{} outside", q[j]);
+            }
+        }
+        // Shoulder flexion's limiting posture (-72 deg) is inside the day's range; abduction's
+        // case-study range (-120 deg) is not the patient's.
+        assert_eq!(r.limiting_posture[1], profile.limiting_posture[1]);
+        assert_ne!(r.min[0], profile.min[0]);
+        assert_eq!(
+            (r.patient_id.as_str(), r.max_hand_speed),
+            (profile.patient_id.as_str(), profile.max_hand_speed)
+        );
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_files_and_the_patient_climbs() {
+        let mut p = CourseParams::defaults();
+        (p.patients, p.sessions, p.scheduled_exercises) = (1, 2, 3);
+        let (profile, origin) = first_profile(None).unwrap();
+        let root = std::env::temp_dir().join(format!("agree_course_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        // One policy for both runs: training's own determinism is the scheduler's test.
+        let policies = Policies::default();
+        let runs: Vec<Course> = ["a", "b"]
+            .iter()
+            .map(|d| {
+                run_course_with(&p, &profile, &origin, &root.join(d), false, &policies).unwrap()
+            })
+            .collect();
+        let (a, b) = (files(&root.join("a")), files(&root.join("b")));
+        let names: Vec<_> = a.iter().map(|(n, _)| n.clone()).collect();
+        assert_eq!(names, b.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>());
+        for ((name, x), (_, y)) in a.iter().zip(&b) {
+            assert!(x == y, "{} differs between two runs", name.display());
+        }
+        for f in ["course.md", "course.json", "levels.svg", "rates.svg"] {
+            assert!(names.contains(&PathBuf::from(f)), "{f} missing: {names:?}");
+        }
+        for k in ["session_01", "session_02"] {
+            let report = PathBuf::from("case_study_01").join(k).join("report");
+            for f in ["report.md", "session.json", "ladder.svg", "tracking.svg"] {
+                assert!(names.contains(&report.join(f)), "{k}/{f} missing");
+            }
+        }
+        // Day 1 climbs the easy first levels; the scheduler's state carries over to day 2.
+        let patient = &runs[0].patients[0];
+        let (day1, day2) = (&patient.sessions[0], &patient.sessions[1]);
+        assert_eq!(
+            (day1.failure.as_deref(), day2.failure.as_deref()),
+            (None, None)
+        );
+        assert_eq!((day1.scheduled, day1.completed, day1.level), (3, 3, 3));
+        assert_eq!(day2.target_ids.first(), day1.target_ids.last());
+        assert!(day1.rms_tracking_deg > 0.0 && day1.rms_tracking_deg < 0.5);
+        assert_eq!(runs[0].trainings, 1);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+}

@@ -1,0 +1,70 @@
+//! Every node's parameters for a course's sessions: each node's own defaults, then its section of
+//! `config/therapy_session.yaml`, then what the launch file sets inline (the parameters a
+//! launch argument gives), as `agree_launch` would resolve them for the live session.
+
+use crate::config::{SessionParams, NODE_INFO as SESSION_INFO};
+use agree_exo_sim::params::{ExoSimParams, NODE_INFO as SIM_INFO};
+use agree_hmm_learner::config::{LearnerNodeParams, NODE_INFO as LEARNER_INFO};
+use agree_impedance_player::config::{PlayerParams, NODE_INFO as PLAYER_INFO};
+use agree_recorder::params::{RecorderParams, NODE_INFO as RECORDER_INFO};
+use agree_rl_scheduler::config::{SchedulerParams, NODE_INFO as SCHEDULER_INFO};
+use agree_runtime::RuntimeError;
+
+/// The therapy session's parameter file, as the launch file passes it to every node.
+pub const SESSION_FILE: &str = "config/therapy_session.yaml";
+pub const SESSION_YAML: &str = include_str!("../../../../config/therapy_session.yaml");
+
+/// One session's nodes, as configured for the live session.
+#[derive(Debug, Clone)]
+pub struct Nodes {
+    pub sim: ExoSimParams,
+    pub recorder: RecorderParams,
+    pub learner: LearnerNodeParams,
+    pub scheduler: SchedulerParams,
+    pub player: PlayerParams,
+    pub session: SessionParams,
+}
+
+impl Nodes {
+    /// `exercise` and `scheduled_exercises` are the launch arguments of the same names.
+    pub fn resolve(exercise: &str, scheduled_exercises: usize) -> Result<Nodes, RuntimeError> {
+        let file = [(SESSION_FILE, SESSION_YAML)];
+        let sim: ExoSimParams = SIM_INFO.params_with(&file)?;
+        let launch = format!(
+            "agree_recorder:\n  ros__parameters:\n    session:\n      enabled: true\n      \
+             ask_simulator: true\n      exercise: {exercise}\n\
+             therapy_session:\n  ros__parameters:\n    scheduled_exercises: {scheduled_exercises}\n"
+        );
+        let with_launch = [(SESSION_FILE, SESSION_YAML), ("the launch file", &launch)];
+        Ok(Nodes {
+            sim,
+            recorder: RECORDER_INFO.params_with(&with_launch)?,
+            learner: LEARNER_INFO.params_with(&file)?,
+            scheduler: SCHEDULER_INFO.params_with(&file)?,
+            player: PLAYER_INFO.params_with(&file)?,
+            session: SESSION_INFO.params_with(&with_launch)?,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_session_file_and_the_launch_arguments_reach_each_node() {
+        let n = Nodes::resolve("reach_table", 8).unwrap();
+        assert!(n.recorder.session.enabled);
+        assert_eq!(n.recorder.session.exercise, "reach_table");
+        assert_eq!(n.recorder.session.still_s, 0.2);
+        assert_eq!(n.session.scheduled_exercises, 8);
+        assert_eq!(n.session.demonstrations, 5);
+        assert_eq!(n.learner.max_demonstrations, 5);
+        assert_eq!(n.scheduler.train.algo, "td3");
+        assert!(n.player.require_profile);
+        assert_eq!(
+            n.sim.patient.comfortable_max_deg,
+            vec![5.0, 0.0, 5.0, 120.0]
+        );
+    }
+}

@@ -1,0 +1,340 @@
+//! The course's report: per patient the level and stage over sessions, success and abort rates,
+//! re-assessments and the sessions to a stage's completion; `course.md`, `course.json` and two
+//! SVG plots.
+
+use super::world::SessionRun;
+use super::CourseParams;
+use crate::report::ReportError;
+use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use plotters::prelude::*;
+use serde::Serialize;
+use std::fmt::Write;
+use std::path::{Path, PathBuf};
+
+/// One session of a patient's course, as the course report needs it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SessionSummary {
+    /// 1-based.
+    pub session: u32,
+    pub stage: u32,
+    /// Where the patient ended the session, and the ladder's length.
+    pub level: usize,
+    pub level_count: usize,
+    pub stage_complete: bool,
+    /// Scheduled exercises and how they ended.
+    pub scheduled: usize,
+    pub completed: usize,
+    pub aborted: usize,
+    /// Faults of the device, the network or a process: never the patient's.
+    pub faults: usize,
+    pub rejected: usize,
+    /// The targets offered, in order.
+    pub target_ids: Vec<u32>,
+    /// RMS tracking error over the session's exercises, deg (mean over joints and exercises).
+    pub rms_tracking_deg: f64,
+    pub failure: Option<String>,
+    pub simulated_s: f64,
+}
+
+impl SessionSummary {
+    pub fn of(session: u32, run: &SessionRun) -> SessionSummary {
+        let scheduled: Vec<_> = run
+            .log
+            .exercises
+            .iter()
+            .filter(|e| e.kind == "scheduled")
+            .collect();
+        let count = |f: &dyn Fn(u8) -> bool| scheduled.iter().filter(|e| f(e.result)).count();
+        let rms: Vec<f64> = run
+            .log
+            .exercises
+            .iter()
+            .flat_map(|e| e.rms_tracking_error.iter().map(|r| r.to_degrees()))
+            .collect();
+        SessionSummary {
+            session,
+            stage: run.stage,
+            level: run.level,
+            level_count: run.level_count,
+            stage_complete: run.stage_complete,
+            scheduled: scheduled.len(),
+            completed: count(&|r| r == ExerciseOutcome::RESULT_COMPLETED),
+            aborted: count(&|r| {
+                r == ExerciseOutcome::RESULT_ABORTED_TRACKING
+                    || r == ExerciseOutcome::RESULT_ABORTED_TORQUE
+            }),
+            faults: count(&|r| r == ExerciseOutcome::RESULT_FAULT),
+            rejected: count(&|r| r == ExerciseOutcome::RESULT_REJECTED),
+            target_ids: run.log.ladder.iter().map(|p| p.target_id).collect(),
+            rms_tracking_deg: if rms.is_empty() {
+                f64::NAN
+            } else {
+                rms.iter().sum::<f64>() / rms.len() as f64
+            },
+            failure: run.log.failure.clone(),
+            simulated_s: run.steps as f64 * 1e-3,
+        }
+    }
+}
+
+/// One patient's course.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PatientCourse {
+    pub patient_id: String,
+    /// The simulator's seed for this patient.
+    pub seed: u64,
+    pub sessions: Vec<SessionSummary>,
+    /// Sessions after which the patient was re-assessed (a stage completed).
+    pub reassessed_after: Vec<u32>,
+}
+
+#[derive(Serialize)]
+struct CourseFile<'a> {
+    format: &'static str,
+    patients: usize,
+    sessions: u32,
+    seed: u64,
+    exercise: &'a str,
+    scheduled_exercises: usize,
+    profile: &'a str,
+    course: &'a [PatientCourse],
+}
+
+fn rate(n: usize, of: usize) -> String {
+    if of == 0 {
+        "n/a".into()
+    } else {
+        format!("{:.0} %", 100.0 * n as f64 / of as f64)
+    }
+}
+
+/// Writes `course.md`, `course.json`, `levels.svg` and `rates.svg` into `dir`.
+pub fn write_course(
+    dir: &Path,
+    params: &CourseParams,
+    profile: &str,
+    patients: &[PatientCourse],
+) -> Result<PathBuf, ReportError> {
+    let io = |path: &Path| {
+        let path = path.to_path_buf();
+        move |source| ReportError::Io { path, source }
+    };
+    let file = CourseFile {
+        format: "agree_course/1",
+        patients: params.patients,
+        sessions: params.sessions,
+        seed: params.seed,
+        exercise: &params.exercise,
+        scheduled_exercises: params.scheduled_exercises,
+        profile,
+        course: patients,
+    };
+    let json = dir.join("course.json");
+    let text = serde_json::to_string_pretty(&file).expect("plain data serializes");
+    std::fs::write(&json, text + "\n").map_err(io(&json))?;
+    levels_plot(&dir.join("levels.svg"), patients).map_err(ReportError::Plot)?;
+    rates_plot(&dir.join("rates.svg"), patients, params.sessions).map_err(ReportError::Plot)?;
+    let md = dir.join("course.md");
+    std::fs::write(&md, markdown(params, profile, patients)).map_err(io(&md))?;
+    Ok(md)
+}
+
+fn markdown(params: &CourseParams, profile: &str, patients: &[PatientCourse]) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "# Course of therapy: {} patient(s) x {} session(s)\n\n\
+         Simulated in one process (no DDS, a simulated clock), seed {}: each session is the \
+         therapy session's script on `{}` ({} scheduled exercises), the virtual patient \
+         recovering from session to session (`config/exo_sim.yaml`: `patient.course`). The \
+         first profile is `{profile}`; a completed stage re-assesses the patient from the range \
+         they now move through comfortably. Each session's report is in \
+         `<patient>/session_<k>/report/`.\n",
+        params.patients, params.sessions, params.seed, params.exercise, params.scheduled_exercises,
+    );
+    let _ = writeln!(
+        s,
+        "![level over sessions](levels.svg)\n\n![success and abort rates](rates.svg)\n\n\
+         ## Patients\n\n\
+         | patient | seed | final stage | final level | completed | aborted | faults (not the \
+         patient's) | rejected | re-assessed after session | sessions to the first stage |\n\
+         |---|---|---|---|---|---|---|---|---|---|"
+    );
+    for p in patients {
+        let sum = |f: fn(&SessionSummary) -> usize| p.sessions.iter().map(f).sum::<usize>();
+        let scheduled = sum(|x| x.scheduled);
+        let last = p.sessions.last();
+        let reassessed: Vec<String> = p.reassessed_after.iter().map(|d| d.to_string()).collect();
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} | {} of {} | {} | {} | {} | {} | {} | {} |",
+            p.patient_id,
+            p.seed,
+            last.map_or(0, |x| x.stage),
+            last.map_or(0, |x| x.level),
+            last.map_or(0, |x| x.level_count),
+            rate(sum(|x| x.completed), scheduled),
+            rate(sum(|x| x.aborted), scheduled),
+            sum(|x| x.faults),
+            sum(|x| x.rejected),
+            if reassessed.is_empty() {
+                "never".to_string()
+            } else {
+                reassessed.join(", ")
+            },
+            p.reassessed_after
+                .first()
+                .map_or("not reached".to_string(), |d| d.to_string()),
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Sessions\n\n\
+         | patient | session | stage | level at the end | completed / scheduled | aborted | \
+         faults | RMS tracking (deg) | outcome |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for p in patients {
+        for x in &p.sessions {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} of {}{} | {} / {} | {} | {} | {:.2} | {} |",
+                p.patient_id,
+                x.session,
+                x.stage,
+                x.level,
+                x.level_count,
+                if x.stage_complete {
+                    " (stage complete)"
+                } else {
+                    ""
+                },
+                x.completed,
+                x.scheduled,
+                x.aborted,
+                x.faults,
+                x.rms_tracking_deg,
+                x.failure.as_deref().unwrap_or("completed"),
+            );
+        }
+    }
+    s
+}
+
+fn err(path: &Path) -> impl Fn(DrawingAreaErrorKind<std::io::Error>) -> String + '_ {
+    move |e| format!("{}: {e}", path.display())
+}
+
+/// The level at each session's end, one line per patient; a ring where a stage completed.
+fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
+    let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(err(path))?;
+    let sessions = patients.iter().map(|p| p.sessions.len()).max().unwrap_or(1);
+    let top = patients
+        .iter()
+        .flat_map(|p| p.sessions.iter().map(|x| x.level))
+        .max()
+        .unwrap_or(0) as f64
+        + 1.0;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "level on the ladder at each session's end (ring: stage complete, re-assessed)",
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0.5..sessions as f64 + 0.5, -0.5..top + 0.5)
+        .map_err(err(path))?;
+    chart
+        .configure_mesh()
+        .x_desc("session")
+        .y_desc("level")
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err(path))?;
+    for (i, p) in patients.iter().enumerate() {
+        let color = Palette99::pick(i).to_rgba();
+        let points: Vec<(f64, f64)> = p
+            .sessions
+            .iter()
+            .map(|x| (f64::from(x.session), x.level as f64))
+            .collect();
+        chart
+            .draw_series(LineSeries::new(points, color.stroke_width(2)))
+            .map_err(err(path))?
+            .label(p.patient_id.clone())
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
+        chart
+            .draw_series(p.sessions.iter().filter(|x| x.stage_complete).map(|x| {
+                Circle::new(
+                    (f64::from(x.session), x.level as f64),
+                    6,
+                    color.stroke_width(2),
+                )
+            }))
+            .map_err(err(path))?;
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperLeft)
+        .draw()
+        .map_err(err(path))?;
+    root.present().map_err(err(path))
+}
+
+/// Over all patients, the share of each session's scheduled exercises completed and aborted.
+fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<(), String> {
+    let root = SVGBackend::new(path, (900, 320)).into_drawing_area();
+    root.fill(&WHITE).map_err(err(path))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(
+            "scheduled exercises completed and aborted, all patients",
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(0.5..f64::from(sessions) + 0.5, 0.0..100.0)
+        .map_err(err(path))?;
+    chart
+        .configure_mesh()
+        .x_desc("session")
+        .y_desc("% of scheduled exercises")
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err(path))?;
+    let share = |f: fn(&SessionSummary) -> usize| -> Vec<(f64, f64)> {
+        (1..=sessions)
+            .filter_map(|k| {
+                let of: Vec<&SessionSummary> = patients
+                    .iter()
+                    .filter_map(|p| p.sessions.iter().find(|x| x.session == k))
+                    .collect();
+                let n: usize = of.iter().map(|x| x.scheduled).sum();
+                (n > 0).then(|| {
+                    let hits: usize = of.iter().map(|x| f(x)).sum();
+                    (f64::from(k), 100.0 * hits as f64 / n as f64)
+                })
+            })
+            .collect()
+    };
+    for (name, color, points) in [
+        ("completed", GREEN, share(|x| x.completed)),
+        ("aborted", RED, share(|x| x.aborted)),
+    ] {
+        chart
+            .draw_series(LineSeries::new(points, color.stroke_width(2)))
+            .map_err(err(path))?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err(path))?;
+    root.present().map_err(err(path))
+}

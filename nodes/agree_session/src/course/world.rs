@@ -1,0 +1,367 @@
+//! One therapy session in one thread, on a simulated clock: the simulator, the recorder's
+//! teaching, the learner, the scheduler, the player and the conductor, each through the library
+//! code its node runs, in one 1 kHz loop. What a node publishes reaches the others in the same
+//! cycle; what reaches the device takes effect at its next step, as over DDS.
+
+use super::nodes::Nodes;
+use crate::conductor::{Action, Conductor, Input};
+use crate::record::{comparison_rows, CommandCheck, SessionLog};
+use agree_exo_sim::sim::Simulation;
+use agree_hmm_learner::node::{demos_of, learn_set, learned_message, write_outputs};
+use agree_impedance_player::cycle::{Cycle, Decision, Device, Ending};
+use agree_impedance_player::job::{begin, command, refuse, start_refusal, Run};
+use agree_impedance_player::node::Job;
+use agree_impedance_player::player::Measured;
+use agree_model::ArmModel;
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, ModeCommand,
+    PatientProfile,
+};
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::std_msgs::msg::Header;
+use agree_recorder::teaching::Teaching;
+use agree_rl_scheduler::profile::Profile;
+use agree_rl_scheduler::schedule::{Event, PolicySource, Scheduler};
+use std::path::{Path, PathBuf};
+
+/// The recorder asks for the demonstration this long after it asked for transparent mode (its
+/// node waits for the device's confirmation, then 300 ms).
+const DEMONSTRATE_AFTER_S: f64 = 0.3;
+/// The session node's loop wakes at least this often.
+const CONDUCTOR_TICK_S: f64 = 0.05;
+/// After the script's own timeout the conductor has finished; this bounds the loop regardless.
+const OVERRUN_S: f64 = 10.0;
+/// Who asks the device for each mode, as the live nodes name themselves.
+const RECORDER: &str = "/agree_recorder";
+const PLAYER: &str = "/agree_impedance_player";
+
+/// How one simulated session went.
+pub struct SessionRun {
+    pub log: SessionLog,
+    pub comparison_svg: Option<PathBuf>,
+    /// The simulator's steps (1 per simulated ms at the default rate).
+    pub steps: u64,
+    /// Where the patient stands on the ladder after the session.
+    pub stage: u32,
+    pub level: usize,
+    pub level_count: usize,
+    pub stage_complete: bool,
+}
+
+/// What the device is told, applied before its next step.
+enum ToDevice {
+    Mode(u8, &'static str),
+    Command(ImpedanceCommand),
+}
+
+struct World<'a> {
+    nodes: &'a Nodes,
+    epoch_ns: i64,
+    dt: f64,
+    sim: Simulation,
+    model: ArmModel,
+    conductor: Conductor,
+    check: CommandCheck,
+    sched: Scheduler,
+    /// The latest /agree/patient_profile and /agree/exercise_target (the player's and the
+    /// session's view).
+    profile: Option<PatientProfile>,
+    target: Option<ExerciseTarget>,
+    /// The device's status as last published (on every change, as the node does).
+    status: ExoStatus,
+    status_revision: u64,
+    /// The player's execution and the cycle it started at.
+    running: Option<(Run, u64)>,
+    to_device: Vec<ToDevice>,
+    /// The conductor's actions not yet taken.
+    actions: std::collections::VecDeque<Action>,
+    finished: bool,
+}
+
+/// One session. `epoch_ns` is the simulated clock's zero on the nodes' stamp clock;
+/// `learner_dir`, when given, receives every method's comparison (as the live learner's
+/// `output_dir`) and the report includes it.
+pub fn run_session(
+    nodes: &Nodes,
+    file_profile: Profile,
+    state_dir: &Path,
+    policy: &mut PolicySource,
+    epoch_ns: i64,
+    learner_dir: Option<&Path>,
+) -> anyhow::Result<SessionRun> {
+    let sim = Simulation::new(&nodes.sim).map_err(anyhow::Error::msg)?;
+    let mut script = nodes.session.script();
+    if learner_dir.is_none() {
+        // Nothing will compare the methods: closing waits for the scheduler only.
+        script.comparison_wait_s = 0.0;
+    }
+    let timeout_s = script.timeout_s;
+    let sched =
+        Scheduler::open(nodes.scheduler.clone(), file_profile, state_dir.into())?.start(policy)?;
+    let mut w = World {
+        nodes,
+        epoch_ns,
+        dt: sim.dt(),
+        model: nodes.player.arm_model(),
+        status: sim.device.status(),
+        status_revision: sim.device.revision,
+        sim,
+        conductor: Conductor::new(script, epoch_ns),
+        check: CommandCheck::default(),
+        sched,
+        profile: None,
+        target: None,
+        running: None,
+        to_device: vec![ToDevice::Mode(ModeCommand::MODE_TRANSPARENT, RECORDER)],
+        actions: Default::default(),
+        finished: false,
+    };
+    w.announce(0.0);
+    let mut teaching = Some(Teaching::new(&nodes.recorder.session));
+    let mut demonstrating = false;
+    let mut comparison_svg = None;
+    let mut last_q = w.sim.plant.q;
+    let mut next_tick = 0.0;
+    let mut k: u64 = 0;
+    let mut now = 0.0;
+    while !w.finished && now < timeout_s + OVERRUN_S {
+        now = k as f64 * w.dt;
+        for input in std::mem::take(&mut w.to_device) {
+            // A refusal is the device's to report: its status says it.
+            let _ = match input {
+                ToDevice::Mode(mode, by) => w.sim.device.request_mode(mode, by, &last_q, now),
+                ToDevice::Command(c) => w.sim.device.command(&c, now),
+            };
+        }
+        if !demonstrating && now >= DEMONSTRATE_AFTER_S {
+            w.sim
+                .start_demonstration(
+                    &nodes.recorder.session.exercise,
+                    nodes.recorder.session.repetitions as usize,
+                )
+                .map_err(anyhow::Error::msg)?;
+            demonstrating = true;
+        }
+        let s = w.sim.step();
+        w.sim.take_events();
+        if w.sim.device.revision != w.status_revision {
+            w.status = w.sim.device.status();
+            w.status_revision = w.sim.device.revision;
+        }
+        last_q = s.position;
+        let m = Measured {
+            q: s.position.to_vec(),
+            qd: s.velocity.to_vec(),
+            tau: s.effort.to_vec(),
+        };
+        if let Some(t) = teaching.as_mut() {
+            let stamp_s = (epoch_ns as f64 * 1e-9) + s.time;
+            t.on_joint_state(stamp_s, &w.model.joint_names, &s.position, &s.velocity);
+            if let Some(taught) = t.take_complete() {
+                teaching = None;
+                let set = agree_bag::convert::to_message(
+                    &taught.set,
+                    &nodes.recorder.session.exercise,
+                    "/agree_recorder teaching session",
+                    w.stamp(now).to_nanos(),
+                    &taught.starts_ns,
+                );
+                w.to_device
+                    .push(ToDevice::Mode(ModeCommand::MODE_HOLD, RECORDER));
+                w.tell_conductor(Input::Demonstrations(set.clone()), now);
+                comparison_svg = w.learn(&set, learner_dir, &m, k, now)?;
+            }
+        }
+        w.play(&m, k, now)?;
+        if now >= next_tick {
+            next_tick += CONDUCTOR_TICK_S;
+            let actions = w.conductor.tick(now);
+            w.actions.extend(actions);
+        }
+        w.act(&m, k, now)?;
+        k += 1;
+    }
+    w.conductor.close(w.check.clone(), now);
+    let state = &w.sched.state;
+    Ok(SessionRun {
+        stage: state.stage,
+        level: state.level,
+        level_count: w.sched.plans.len(),
+        stage_complete: state.stage_complete,
+        log: w.conductor.log,
+        comparison_svg,
+        steps: k,
+    })
+}
+
+impl World<'_> {
+    fn stamp(&self, t: f64) -> Time {
+        Time::from_nanos(self.epoch_ns + (t * 1e9).round() as i64)
+    }
+
+    fn header(&self, t: f64) -> Header {
+        Header {
+            stamp: self.stamp(t),
+            frame_id: String::new(),
+        }
+    }
+
+    fn tell_conductor(&mut self, input: Input, now: f64) {
+        let actions = self.conductor.on_input(input, now);
+        self.actions.extend(actions);
+    }
+
+    /// The conductor's actions, in order, with whatever they lead to.
+    fn act(&mut self, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
+        while let Some(a) = self.actions.pop_front() {
+            match a {
+                Action::Approve(mut plan) => {
+                    plan.header.stamp = self.stamp(now);
+                    match Job::planned(&plan, self.target.as_ref()) {
+                        Ok(job) => self.start(job, m, k, now)?,
+                        Err(e) => tracing::warn!("{e}"),
+                    }
+                }
+                Action::Finish => self.finished = true,
+            }
+        }
+        Ok(())
+    }
+
+    /// What the scheduler publishes after a change, to the player and the session.
+    fn announce(&mut self, now: f64) {
+        let a = self.sched.announce(self.header(now));
+        self.profile = Some(a.profile.clone());
+        self.tell_conductor(Input::Profile(a.profile), now);
+        if let Some(t) = a.target {
+            self.target = Some(t.clone());
+            self.tell_conductor(Input::Target(t), now);
+        }
+        self.tell_conductor(Input::Planned(a.trajectory), now);
+    }
+
+    /// The learner's answer to the DemonstrationSet, and the player's start on it.
+    fn learn(
+        &mut self,
+        set: &DemonstrationSet,
+        dir: Option<&Path>,
+        m: &Measured,
+        k: u64,
+        now: f64,
+    ) -> anyhow::Result<Option<PathBuf>> {
+        let p = &self.nodes.learner;
+        let learned =
+            demos_of(p, set).and_then(|demos| learn_set(p, &demos, p.method()).map(|o| (demos, o)));
+        let (demos, mut o) = match learned {
+            Ok(x) => x,
+            Err(e) => {
+                // As the learner node: logged, nothing published; the session times out.
+                tracing::error!("{}: demonstrations not learned: {e}", set.exercise);
+                return Ok(None);
+            }
+        };
+        // Measured on the wall clock, it would make a course's files differ run to run.
+        o.computation_time_s = f64::NAN;
+        let msg = learned_message(&set.exercise, &o, self.header(now));
+        match Job::learned(&msg) {
+            Ok(job) => self.start(job, m, k, now)?,
+            Err(e) => tracing::warn!("{e}"),
+        }
+        self.tell_conductor(Input::Learned(msg), now);
+        let Some(dir) = dir else { return Ok(None) };
+        let dir = dir.join(&set.exercise);
+        write_outputs(p, set, &demos, o, &dir).map_err(anyhow::Error::msg)?;
+        let report = std::fs::read_to_string(dir.join("report.json"))?;
+        self.conductor.log.comparison =
+            comparison_rows(&serde_json::from_str(&report)?).map_err(anyhow::Error::msg)?;
+        self.tell_conductor(Input::ComparisonReady, now);
+        Ok(Some(dir.join("comparison.svg")))
+    }
+
+    /// The player takes a job when idle, as its node: checked and prepared, or refused.
+    fn start(&mut self, job: Job, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
+        if self.running.is_some() {
+            tracing::warn!("{}: arrived during an execution: dropped", job.origin);
+            return Ok(());
+        }
+        let (mut out, prepared) = begin(
+            &self.nodes.player,
+            &self.model,
+            &job.trajectory,
+            &job.exercise,
+            job.target_id,
+            self.profile.as_ref(),
+            Some(m),
+        );
+        let refusal = match &prepared {
+            Ok(p) => start_refusal(&self.model.joint_names, &p.start_q, Some(m), true),
+            Err(why) => Some(why.clone()),
+        };
+        match (prepared, refusal) {
+            (Ok(p), None) => {
+                self.to_device
+                    .push(ToDevice::Mode(ModeCommand::MODE_IMPEDANCE, PLAYER));
+                self.running = Some((Run::new(p.exec, p.final_q, out), k));
+                // The first setpoint goes out in this cycle, after the mode request.
+                self.play(m, k, now)
+            }
+            (_, Some(why)) | (Err(why), _) => {
+                tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
+                refuse(&mut out, &why);
+                self.outcome(out, now)
+            }
+        }
+    }
+
+    /// One cycle of the player's execution, if one is running.
+    fn play(&mut self, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
+        let Some((run, k0)) = self.running.as_mut() else {
+            return Ok(());
+        };
+        let status = &self.status;
+        let cycle = Cycle {
+            t: (k - *k0) as f64 * self.dt,
+            since_last_cycle_s: (k > *k0).then_some(self.dt),
+            measured: Some(m),
+            state_age_s: Some(0.0),
+            state_delay_s: Some(0.0),
+            device: Some(Device {
+                mode: status.mode,
+                requested_by: &status.mode_requested_by,
+                message: &status.message,
+            }),
+            shutdown: false,
+            cancel: false,
+        };
+        match run.decide(&self.model, &cycle) {
+            Decision::Send(s) => {
+                let cmd = command(&self.model.joint_names, s, self.header(now));
+                self.check.check(&cmd, self.profile.as_ref());
+                self.to_device.push(ToDevice::Command(cmd));
+                Ok(())
+            }
+            Decision::End(ending) => {
+                if !matches!(ending, Ending::Estop { .. }) {
+                    self.to_device
+                        .push(ToDevice::Mode(ModeCommand::MODE_HOLD, PLAYER));
+                }
+                let (run, k0) = self.running.take().expect("running");
+                let out = run.finish(&ending, (k + 1 - k0) as f64 * self.dt);
+                self.outcome(out, now)
+            }
+        }
+    }
+
+    /// An outcome on /agree/exercise_outcome: to the session, then to the scheduler, whose
+    /// answer goes out at once.
+    fn outcome(&mut self, mut o: ExerciseOutcome, now: f64) -> anyhow::Result<()> {
+        o.header = self.header(now);
+        self.tell_conductor(Input::Outcome(o.clone()), now);
+        let time_s = o.header.stamp.to_nanos() as f64 * 1e-9;
+        match self.sched.on_outcome(&o, time_s)? {
+            Event::Ignored(why) => tracing::debug!("scheduler ignored: {why}"),
+            Event::Progressed(_) | Event::Reassessed { .. } => self.announce(now),
+        }
+        Ok(())
+    }
+}
