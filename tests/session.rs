@@ -17,7 +17,7 @@ use agree_msgs::agree_msgs::msg::{
     PatientProfile,
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
-use agree_system_tests::{node_command, project_root, python_with, skip, Proc};
+use agree_system_tests::{bin, node_command, project_root, python_with, skip, Proc};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -402,6 +402,7 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     plans.extend(approved.iter().map(|(_, t)| t.clone()));
     the_urdf_puts_the_hand_where_the_suite_does(&out, &plans);
     the_bag_shows_the_arm_and_the_exercise(&bag, &targets);
+    the_course_agrees_with_the_live_session(&summary, &out);
 
     // The independent readers see the same bag.
     match python_with("rosbags, mcap_ros2") {
@@ -450,6 +451,67 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         }
     }
     std::fs::remove_dir_all(&out).ok();
+}
+
+/// The in-process course's first session on the same seed and profile plays what the live
+/// session played, as far as this test lets the live session run undisturbed: the same targets
+/// with the same results, tracking within 0.1 deg RMS per joint. The live session's third
+/// exercise ends in the fault this test causes (the player stopped); the course has none.
+fn the_course_agrees_with_the_live_session(live: &serde_json::Value, out: &std::path::Path) {
+    let dir = out.join("course");
+    let o = Command::new(bin("agree_session"))
+        .args(["course", "--patients", "1", "--sessions", "1"])
+        .args(["--scheduled-exercises", "2", "--out"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let path = dir.join("case_study_01/session_01/report/session.json");
+    let course: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let ids = |v: &serde_json::Value| -> Vec<u64> {
+        v["ladder"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["target_id"].as_u64().unwrap())
+            .collect()
+    };
+    let (live_ids, course_ids) = (ids(live), ids(&course));
+    eprintln!("targets offered: live {live_ids:?}, course {course_ids:?}");
+    assert_eq!(live_ids[..2], course_ids[..2]);
+    let exercises = |v: &serde_json::Value| v["exercises"].as_array().unwrap().clone();
+    let (live_ex, course_ex) = (exercises(live), exercises(&course));
+    assert_eq!((live_ex.len(), course_ex.len()), (3, 3));
+    for (k, (l, c)) in live_ex.iter().zip(&course_ex).take(2).enumerate() {
+        for field in ["kind", "exercise", "result"] {
+            assert_eq!(l[field], c[field], "exercise {k}: {field}");
+        }
+        assert_eq!(
+            l["target"]["target_id"], c["target"]["target_id"],
+            "exercise {k}"
+        );
+        let rms = |v: &serde_json::Value| -> Vec<f64> {
+            v["rms_tracking_error"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|x| x.as_f64().unwrap().to_degrees())
+                .collect()
+        };
+        let (lr, cr) = (rms(l), rms(c));
+        eprintln!("exercise {k}: RMS tracking live {lr:.3?} deg, course {cr:.3?} deg");
+        for j in 0..lr.len() {
+            assert!(
+                (lr[j] - cr[j]).abs() < 0.1,
+                "exercise {k} joint {j}: {lr:?} vs {cr:?}"
+            );
+        }
+    }
+    assert_eq!(
+        course_ex[2]["result"].as_u64(),
+        Some(u64::from(ExerciseOutcome::RESULT_COMPLETED))
+    );
 }
 
 /// The session's safety check: the first impedance command outside the patient's range raises
