@@ -380,7 +380,8 @@ impl Conductor {
                 let waited = now_s - self.closing_since_s;
                 let comparison = self.comparison_ready || waited >= self.script.comparison_wait_s;
                 if (level_known || waited >= self.script.closing_wait_s) && comparison {
-                    if !self.comparison_ready {
+                    // No wait: none was expected (a course without the comparison).
+                    if !self.comparison_ready && self.script.comparison_wait_s > 0.0 {
                         tracing::warn!("session: the learner's comparison did not arrive");
                     }
                     let moved = self
