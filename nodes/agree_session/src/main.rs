@@ -39,6 +39,9 @@ enum Command {
         /// Exercises from the ladder per session (the launch argument of the same name).
         #[arg(long)]
         scheduled_exercises: Option<usize>,
+        /// RK4 substeps of the simulated arm per 1 ms (default: the simulator's own).
+        #[arg(long)]
+        physics_substeps: Option<u32>,
         /// Also learn tep and poly at each session, for the reports' comparison.
         #[arg(long)]
         compare: bool,
@@ -70,6 +73,7 @@ fn run() -> anyhow::Result<()> {
             profile,
             seed,
             scheduled_exercises,
+            physics_substeps,
             compare,
             out,
         }) => {
@@ -81,6 +85,7 @@ fn run() -> anyhow::Result<()> {
             p.sessions = sessions.unwrap_or(p.sessions);
             p.seed = seed.unwrap_or(p.seed);
             p.scheduled_exercises = scheduled_exercises.unwrap_or(p.scheduled_exercises);
+            p.physics_substeps = physics_substeps.unwrap_or(p.physics_substeps);
             p.compare_methods |= compare;
             agree_runtime::NodeParams::validate(&p)?;
             course_command(&p, profile.as_deref(), &out)

@@ -3,6 +3,8 @@
 
 use crate::record::SessionLog;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -12,8 +14,37 @@ const GREEN: RGBColor = RGBColor(0, 150, 70);
 const GREY: RGBColor = RGBColor(170, 170, 170);
 const JOINT_COLOURS: [RGBColor; 4] = [BLUE, RED, GREEN, RGBColor(230, 159, 0)];
 
-fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
+pub(crate) fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ {
     move |e| format!("{}: {e:?}", path.display())
+}
+
+/// A white SVG of `size` with one chart: the caption, light grid lines, both axes named.
+pub(crate) type Chart<'a, 'b> =
+    ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+pub(crate) fn chart<'a, 'b>(
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    path: &Path,
+    caption: &str,
+    (x, x_desc): (std::ops::Range<f64>, &str),
+    (y, y_desc): (std::ops::Range<f64>, &str),
+) -> Result<Chart<'a, 'b>, String> {
+    root.fill(&WHITE).map_err(err(path))?;
+    let mut chart = ChartBuilder::on(root)
+        .caption(caption, ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(40)
+        .build_cartesian_2d(x, y)
+        .map_err(err(path))?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(err(path))?;
+    Ok(chart)
 }
 
 /// Every k-th point, so a 1 kHz curve draws with at most about `MAX_POINTS` (the SVG stays
@@ -125,29 +156,18 @@ pub fn demonstrations(path: &Path, log: &SessionLog) -> Result<(), String> {
 /// (green completed and followed, red otherwise).
 pub fn ladder(path: &Path, log: &SessionLog) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 320)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(path))?;
     let t_max = log
         .ended_s
         .max(log.ladder.last().map_or(1.0, |p| p.t_s + 1.0));
     let top = log.ladder.iter().map(|p| p.level).max().unwrap_or(0) as f64 + 1.0;
     let count = log.ladder.last().map_or(0, |p| p.level_count);
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            format!("difficulty ladder ({count} levels): level offered over the session"),
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.0..t_max, -0.5..top + 0.5)
-        .map_err(err(path))?;
-    chart
-        .configure_mesh()
-        .x_desc("t since the session start (s)")
-        .y_desc("level")
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err(path))?;
+    let mut chart = chart(
+        &root,
+        path,
+        &format!("difficulty ladder ({count} levels): level offered over the session"),
+        (0.0..t_max, "t since the session start (s)"),
+        (-0.5..top + 0.5, "level"),
+    )?;
     // A step line: a level holds until the next offer.
     let mut steps = Vec::new();
     for (i, p) in log.ladder.iter().enumerate() {

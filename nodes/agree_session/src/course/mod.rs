@@ -12,6 +12,7 @@ use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
 use agree_rl_scheduler::node::train_policy;
 use agree_rl_scheduler::profile::Profile;
+use agree_rl_scheduler::schedule::Scheduler;
 use agree_runtime::params::check_range;
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use anyhow::Context;
@@ -43,6 +44,9 @@ pub struct CourseParams {
     pub scheduled_exercises: usize,
     pub compare_methods: bool,
     pub first_day_unix_s: i64,
+    /// RK4 substeps of the simulator's arm per 1 ms; 0 keeps its own parameter (the live
+    /// session's).
+    pub physics_substeps: u32,
 }
 
 impl NodeParams for CourseParams {
@@ -50,6 +54,7 @@ impl NodeParams for CourseParams {
         check_range("patients", self.patients, 1, 1000)?;
         check_range("sessions", self.sessions, 1, 365)?;
         check_range("scheduled_exercises", self.scheduled_exercises, 0, 100)?;
+        check_range("physics_substeps", self.physics_substeps, 0, 100)?;
         check_range("first_day_unix_s", self.first_day_unix_s, 0, 1 << 40)
     }
 }
@@ -169,7 +174,10 @@ fn run_course_with(
     progress: bool,
     policies: &Policies,
 ) -> anyhow::Result<Course> {
-    let nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
+    let mut nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
+    if params.physics_substeps > 0 {
+        nodes.sim.physics_substeps = params.physics_substeps;
+    }
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
     let total = params.patients as u64 * u64::from(params.sessions);
     let bar = if progress {
@@ -193,7 +201,8 @@ fn run_course_with(
         .collect();
     bar.finish_and_clear();
     let patients = patients?;
-    let report = report::write_course(out, params, profile_origin, &patients)?;
+    let substeps = nodes.sim.physics_substeps;
+    let report = report::write_course(out, params, profile_origin, substeps, &patients)?;
     Ok(Course {
         patients,
         report,
@@ -213,45 +222,42 @@ fn run_patient(
     let id = format!("{}_{:02}", profile.patient_id, i + 1);
     let dir = out.join(&id);
     let state_dir = dir.join("scheduler");
-    let mut file_profile = Profile {
+    let file_profile = Profile {
         patient_id: id.clone(),
         ..profile.clone()
     };
+    let mut n = nodes.clone();
+    n.sim.seed = params.patient_seed(i);
+    let mut source = |p: &Profile| policies.get(nodes, p);
+    // One scheduler for the whole course, as a node that keeps running: planning the ladder
+    // once per assessment, not once per session.
+    let mut sched =
+        Scheduler::open(nodes.scheduler.clone(), file_profile, state_dir)?.start(&mut source)?;
     let mut sessions = Vec::new();
     let mut reassessments = Vec::new();
     for day in 0..params.sessions {
-        let mut n = nodes.clone();
-        n.sim.seed = params.patient_seed(i);
         n.sim.patient.course.session = day;
         let session_dir = dir.join(format!("session_{:02}", day + 1));
         let learner_dir = params.compare_methods.then(|| session_dir.join("learner"));
         let epoch_ns = (params.first_day_unix_s + i64::from(day) * 86_400) * 1_000_000_000;
-        let mut source = |p: &Profile| policies.get(&n, p);
-        let run = world::run_session(
-            &n,
-            file_profile.clone(),
-            &state_dir,
-            &mut source,
-            epoch_ns,
-            learner_dir.as_deref(),
-        )?;
+        let run = world::run_session(&n, &mut sched, epoch_ns, learner_dir.as_deref())?;
         let sources = Sources {
             bag: None,
             comparison_svg: run.comparison_svg.clone(),
         };
         write_report(&session_dir.join("report"), &run.log, &sources)?;
-        let summary = SessionSummary::of(day + 1, &run);
+        sessions.push(SessionSummary::of(day + 1, &run));
         bar.inc(1);
-        if run.stage_complete {
-            // The next session starts from a new assessment, as an edited profile file starts
-            // the node's: the scheduler moves the patient to the next stage at level 0.
+        if run.stage_complete && day + 1 < params.sessions {
+            // Re-assessed before the next session, as a profile on /agree/patient_profile
+            // re-assesses the node: the next stage, from level 0, with a new ladder.
             let mut next = n.clone();
             next.sim.patient.course.session = day + 1;
-            file_profile = reassessed(&file_profile, &next);
+            let profile = reassessed(sched.profile(), &next);
+            sched.on_profile(profile, &mut source)?;
             reassessments.push(day + 1);
             bar.set_message(format!("{id} re-assessed after session {}", day + 1));
         }
-        sessions.push(summary);
     }
     Ok(PatientCourse {
         patient_id: id,

@@ -4,6 +4,7 @@
 
 use super::world::SessionRun;
 use super::CourseParams;
+use crate::plot::{chart, err};
 use crate::report::ReportError;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::prelude::*;
@@ -96,6 +97,7 @@ struct CourseFile<'a> {
     seed: u64,
     exercise: &'a str,
     scheduled_exercises: usize,
+    physics_substeps: u32,
     profile: &'a str,
     course: &'a [PatientCourse],
 }
@@ -113,6 +115,7 @@ pub fn write_course(
     dir: &Path,
     params: &CourseParams,
     profile: &str,
+    substeps: u32,
     patients: &[PatientCourse],
 ) -> Result<PathBuf, ReportError> {
     let io = |path: &Path| {
@@ -126,6 +129,7 @@ pub fn write_course(
         seed: params.seed,
         exercise: &params.exercise,
         scheduled_exercises: params.scheduled_exercises,
+        physics_substeps: substeps,
         profile,
         course: patients,
     };
@@ -135,18 +139,23 @@ pub fn write_course(
     levels_plot(&dir.join("levels.svg"), patients).map_err(ReportError::Plot)?;
     rates_plot(&dir.join("rates.svg"), patients, params.sessions).map_err(ReportError::Plot)?;
     let md = dir.join("course.md");
-    std::fs::write(&md, markdown(params, profile, patients)).map_err(io(&md))?;
+    std::fs::write(&md, markdown(params, profile, substeps, patients)).map_err(io(&md))?;
     Ok(md)
 }
 
-fn markdown(params: &CourseParams, profile: &str, patients: &[PatientCourse]) -> String {
+fn markdown(
+    params: &CourseParams,
+    profile: &str,
+    substeps: u32,
+    patients: &[PatientCourse],
+) -> String {
     let mut s = String::new();
     let _ = writeln!(
         s,
         "# Course of therapy: {} patient(s) x {} session(s)\n\n\
          Simulated in one process (no DDS, a simulated clock), seed {}: each session is the \
-         therapy session's script on `{}` ({} scheduled exercises), the virtual patient \
-         recovering from session to session (`config/exo_sim.yaml`: `patient.course`). The \
+         therapy session's script on `{}` ({} scheduled exercises, the arm integrated in {substeps} \
+         RK4 step(s) per ms), the virtual patient recovering from session to session (`config/exo_sim.yaml`: `patient.course`). The \
          first profile is `{profile}`; a completed stage re-assesses the patient from the range \
          they now move through comfortably. Each session's report is in \
          `<patient>/session_<k>/report/`.\n",
@@ -182,9 +191,10 @@ fn markdown(params: &CourseParams, profile: &str, patients: &[PatientCourse]) ->
             } else {
                 reassessed.join(", ")
             },
-            p.reassessed_after
-                .first()
-                .map_or("not reached".to_string(), |d| d.to_string()),
+            p.sessions
+                .iter()
+                .find(|x| x.stage_complete)
+                .map_or("not reached".to_string(), |x| x.session.to_string()),
         );
     }
     let _ = writeln!(
@@ -220,14 +230,9 @@ fn markdown(params: &CourseParams, profile: &str, patients: &[PatientCourse]) ->
     s
 }
 
-fn err(path: &Path) -> impl Fn(DrawingAreaErrorKind<std::io::Error>) -> String + '_ {
-    move |e| format!("{}: {e}", path.display())
-}
-
 /// The level at each session's end, one line per patient; a ring where a stage completed.
 fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(path))?;
     let sessions = patients.iter().map(|p| p.sessions.len()).max().unwrap_or(1);
     let top = patients
         .iter()
@@ -235,23 +240,13 @@ fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
         .max()
         .unwrap_or(0) as f64
         + 1.0;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "level on the ladder at each session's end (ring: stage complete, re-assessed)",
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.5..sessions as f64 + 0.5, -0.5..top + 0.5)
-        .map_err(err(path))?;
-    chart
-        .configure_mesh()
-        .x_desc("session")
-        .y_desc("level")
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err(path))?;
+    let mut chart = chart(
+        &root,
+        path,
+        "level on the ladder at each session's end (ring: stage complete, re-assessed)",
+        (0.5..sessions as f64 + 0.5, "session"),
+        (-0.5..top + 0.5, "level"),
+    )?;
     for (i, p) in patients.iter().enumerate() {
         let color = Palette99::pick(i).to_rgba();
         let points: Vec<(f64, f64)> = p
@@ -287,24 +282,13 @@ fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
 /// Over all patients, the share of each session's scheduled exercises completed and aborted.
 fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 320)).into_drawing_area();
-    root.fill(&WHITE).map_err(err(path))?;
-    let mut chart = ChartBuilder::on(&root)
-        .caption(
-            "scheduled exercises completed and aborted, all patients",
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(40)
-        .build_cartesian_2d(0.5..f64::from(sessions) + 0.5, 0.0..100.0)
-        .map_err(err(path))?;
-    chart
-        .configure_mesh()
-        .x_desc("session")
-        .y_desc("% of scheduled exercises")
-        .light_line_style(RGBColor(235, 235, 235))
-        .draw()
-        .map_err(err(path))?;
+    let mut chart = chart(
+        &root,
+        path,
+        "scheduled exercises completed and aborted, all patients",
+        (0.5..f64::from(sessions) + 0.5, "session"),
+        (0.0..100.0, "% of scheduled exercises"),
+    )?;
     let share = |f: fn(&SessionSummary) -> usize| -> Vec<(f64, f64)> {
         (1..=sessions)
             .filter_map(|k| {

@@ -20,8 +20,7 @@ use agree_msgs::agree_msgs::msg::{
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::std_msgs::msg::Header;
 use agree_recorder::teaching::Teaching;
-use agree_rl_scheduler::profile::Profile;
-use agree_rl_scheduler::schedule::{Event, PolicySource, Scheduler};
+use agree_rl_scheduler::schedule::{Event, Scheduler};
 use std::path::{Path, PathBuf};
 
 /// The recorder asks for the demonstration this long after it asked for transparent mode (its
@@ -62,7 +61,7 @@ struct World<'a> {
     model: ArmModel,
     conductor: Conductor,
     check: CommandCheck,
-    sched: Scheduler,
+    sched: &'a mut Scheduler,
     /// The latest /agree/patient_profile and /agree/exercise_target (the player's and the
     /// session's view).
     profile: Option<PatientProfile>,
@@ -78,14 +77,13 @@ struct World<'a> {
     finished: bool,
 }
 
-/// One session. `epoch_ns` is the simulated clock's zero on the nodes' stamp clock;
-/// `learner_dir`, when given, receives every method's comparison (as the live learner's
-/// `output_dir`) and the report includes it.
+/// One session with the patient's scheduler (kept from session to session, as a scheduler node
+/// that keeps running; its state is saved after every outcome). `epoch_ns` is the simulated
+/// clock's zero on the nodes' stamp clock; `learner_dir`, when given, receives every method's
+/// comparison (as the live learner's `output_dir`) and the report includes it.
 pub fn run_session(
     nodes: &Nodes,
-    file_profile: Profile,
-    state_dir: &Path,
-    policy: &mut PolicySource,
+    sched: &mut Scheduler,
     epoch_ns: i64,
     learner_dir: Option<&Path>,
 ) -> anyhow::Result<SessionRun> {
@@ -96,8 +94,6 @@ pub fn run_session(
         script.comparison_wait_s = 0.0;
     }
     let timeout_s = script.timeout_s;
-    let sched =
-        Scheduler::open(nodes.scheduler.clone(), file_profile, state_dir.into())?.start(policy)?;
     let mut w = World {
         nodes,
         epoch_ns,
