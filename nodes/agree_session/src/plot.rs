@@ -22,6 +22,23 @@ pub(crate) fn err<E: std::fmt::Debug>(path: &Path) -> impl Fn(E) -> String + '_ 
 pub(crate) type Chart<'a, 'b> =
     ChartContext<'a, SVGBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
+/// The series' legend at `position`, then the file written.
+pub(crate) fn legend_and_save<'a, 'b>(
+    chart: &mut Chart<'a, 'b>,
+    root: &'a DrawingArea<SVGBackend<'b>, Shift>,
+    path: &Path,
+    position: SeriesLabelPosition,
+) -> Result<(), String> {
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(position)
+        .draw()
+        .map_err(err(path))?;
+    root.present().map_err(err(path))
+}
+
 pub(crate) fn chart<'a, 'b>(
     root: &'a DrawingArea<SVGBackend<'b>, Shift>,
     path: &Path,
@@ -245,13 +262,7 @@ pub fn tracking(path: &Path, log: &SessionLog) -> Result<(), String> {
             .label(name.clone())
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], colour.filled()));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err(path))?;
-    root.present().map_err(err(path))
+    legend_and_save(&mut chart, &root, path, SeriesLabelPosition::MiddleRight)
 }
 
 #[cfg(test)]

@@ -4,7 +4,7 @@
 
 use super::world::SessionRun;
 use super::CourseParams;
-use crate::plot::{chart, err};
+use crate::plot::{chart, err, legend_and_save};
 use crate::report::ReportError;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::prelude::*;
@@ -269,14 +269,7 @@ fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
             }))
             .map_err(err(path))?;
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
-        .draw()
-        .map_err(err(path))?;
-    root.present().map_err(err(path))
+    legend_and_save(&mut chart, &root, path, SeriesLabelPosition::UpperLeft)
 }
 
 /// Over all patients, the share of each session's scheduled exercises completed and aborted.
@@ -314,11 +307,5 @@ fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<
             .label(name)
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
     }
-    chart
-        .configure_series_labels()
-        .background_style(WHITE.mix(0.8))
-        .border_style(BLACK)
-        .draw()
-        .map_err(err(path))?;
-    root.present().map_err(err(path))
+    legend_and_save(&mut chart, &root, path, SeriesLabelPosition::MiddleRight)
 }
