@@ -2,7 +2,7 @@
 # a simulated clock. Each session is the therapy session's script
 # (launch_scripts/therapy_session.launch.yaml) with config/therapy_session.yaml, the nodes' cores
 # called in one 1 kHz loop; what follows is what the course adds. A command-line flag of the
-# same name overrides each of the first four, compare_methods and physics_substeps.
+# same name overrides each of the first four, compare_methods, policy_dir and physics_substeps.
 therapy_course:
   ros__parameters:
     patients: 10                 # virtual patients, run in parallel on every core (--patients)
@@ -12,5 +12,7 @@ therapy_course:
     scheduled_exercises: 8       # exercises from the ladder per session, as the launch file's default (--scheduled-exercises)
     compare_methods: false       # also learn tep and poly every session for the report's comparison (--compare)
     first_day_unix_s: 1799053200 # the simulated clock of the first session: 2027-01-04 09:00 UTC; one day apart
+    policy_dir: ~                # a trained policy (agree_rl_scheduler train --out DIR) for every patient and stage; ~ = train
+                                 # one per assessed range, as the live scheduler does (--policy-dir)
     physics_substeps: 1          # RK4 substeps of the arm per 1 ms (MuJoCo's integration; the live simulator's is 4, 0 keeps it): the
                                  # first session agrees with the live one either way (--physics-substeps)

@@ -456,16 +456,29 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
 /// The in-process course's first session on the same seed and profile plays what the live
 /// session played, as far as this test lets the live session run undisturbed: the same targets
 /// with the same results, tracking within 0.1 deg RMS per joint. The live session's third
-/// exercise ends in the fault this test causes (the player stopped); the course has none.
+/// exercise ends in the fault this test causes (the player stopped); the course has none. The
+/// course plans with the policy the live scheduler trained and kept: training is deterministic
+/// for a seed (the scheduler's unit test), and the course's own training is its unit test's.
 fn the_course_agrees_with_the_live_session(live: &serde_json::Value, out: &std::path::Path) {
     let dir = out.join("course");
     let o = Command::new(bin("agree_session"))
         .args(["course", "--patients", "1", "--sessions", "1"])
-        .args(["--scheduled-exercises", "2", "--out"])
+        .args(["--scheduled-exercises", "2", "--policy-dir"])
+        .arg(out.join("scheduler/case_study_policy"))
+        .arg("--out")
         .arg(&dir)
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("course.json")).unwrap()).unwrap();
+    assert!(
+        summary["policy_dir"]
+            .as_str()
+            .is_some_and(|d| d.ends_with("scheduler/case_study_policy")),
+        "the course did not say which policy it used: {}",
+        summary["policy_dir"]
+    );
     let path = dir.join("case_study_01/session_01/report/session.json");
     let course: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();

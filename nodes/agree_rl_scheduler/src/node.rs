@@ -41,6 +41,28 @@ pub fn state_dir(param: &str) -> PathBuf {
     ros_home.join("agree_rl_scheduler")
 }
 
+/// The policy in `policy_dir`, when one is given (None: none is), for planning `profile`'s
+/// ladder. One trained for other limits is used all the same, with a warning: every plan is
+/// still checked against `profile`.
+pub fn given_policy(
+    p: &SchedulerParams,
+    profile: &Profile,
+) -> anyhow::Result<Option<(Mlp, EnvParams)>> {
+    if p.policy_dir.is_empty() {
+        return Ok(None);
+    }
+    let policy = Policy::load(Path::new(&p.policy_dir)).context("policy_dir")?;
+    tracing::info!("policy from {} ({})", p.policy_dir, policy.file.algo);
+    if !policy.file.profile.same_limits(profile) {
+        tracing::warn!(
+            "policy_dir {} was trained for other limits ({}): every plan is still checked",
+            p.policy_dir,
+            policy.file.profile.patient_id
+        );
+    }
+    Ok(Some((policy.actor, policy.file.env)))
+}
+
 /// The policy to plan with: `policy_dir` when given; else the one trained earlier for exactly
 /// this profile and task (kept in the state directory); else one trained now and kept there.
 pub fn obtain_policy(
@@ -48,17 +70,8 @@ pub fn obtain_policy(
     profile: &Profile,
     state_dir: &Path,
 ) -> anyhow::Result<(Mlp, EnvParams)> {
-    if !p.policy_dir.is_empty() {
-        let policy = Policy::load(Path::new(&p.policy_dir)).context("policy_dir")?;
-        tracing::info!("policy from {} ({})", p.policy_dir, policy.file.algo);
-        if &policy.file.profile != profile {
-            tracing::warn!(
-                "policy_dir {} was trained for other limits ({}): every plan is still checked",
-                p.policy_dir,
-                policy.file.profile.patient_id
-            );
-        }
-        return Ok((policy.actor, policy.file.env));
+    if let Some(given) = given_policy(p, profile)? {
+        return Ok(given);
     }
     let cached = state_dir.join(format!("{}_policy", profile.patient_id));
     if let Ok(policy) = Policy::load(&cached) {

@@ -62,6 +62,15 @@ pub struct Profile {
 }
 
 impl Profile {
+    /// The same patient limits, whoever they belong to: what a policy is trained for.
+    pub fn same_limits(&self, other: &Profile) -> bool {
+        let renamed = Profile {
+            patient_id: other.patient_id.clone(),
+            ..self.clone()
+        };
+        renamed == *other
+    }
+
     /// Reads a profile file; `joint_names` is the device's order, `model_limb_length` is used
     /// when the file gives none.
     pub fn load(
@@ -373,6 +382,19 @@ mod tests {
     }
 
     const CASE: &str = include_str!("../../../config/patient_case_study.yaml");
+
+    #[test]
+    fn limits_are_the_same_whoever_the_patient_is() {
+        let p = Profile::from_yaml(CASE, "case", &names(), 0.65).unwrap();
+        let renamed = Profile {
+            patient_id: "another".into(),
+            ..p.clone()
+        };
+        assert!(p.same_limits(&renamed) && renamed.same_limits(&p));
+        let mut narrower = p.clone();
+        narrower.max[3] -= 0.1;
+        assert!(!p.same_limits(&narrower));
+    }
 
     #[test]
     fn the_case_study_loads_with_seed_000s_limits() {

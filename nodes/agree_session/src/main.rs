@@ -42,6 +42,10 @@ enum Command {
         /// RK4 substeps of the simulated arm per 1 ms (default: the simulator's own).
         #[arg(long)]
         physics_substeps: Option<u32>,
+        /// A trained policy (agree_rl_scheduler train --out DIR) for every patient and stage;
+        /// default: one trained per assessed range.
+        #[arg(long)]
+        policy_dir: Option<PathBuf>,
         /// Also learn tep and poly at each session, for the reports' comparison.
         #[arg(long)]
         compare: bool,
@@ -74,6 +78,7 @@ fn run() -> anyhow::Result<()> {
             seed,
             scheduled_exercises,
             physics_substeps,
+            policy_dir,
             compare,
             out,
         }) => {
@@ -87,6 +92,7 @@ fn run() -> anyhow::Result<()> {
             p.scheduled_exercises = scheduled_exercises.unwrap_or(p.scheduled_exercises);
             p.physics_substeps = physics_substeps.unwrap_or(p.physics_substeps);
             p.compare_methods |= compare;
+            p.policy_dir = policy_dir.or(p.policy_dir);
             agree_runtime::NodeParams::validate(&p)?;
             course_command(&p, profile.as_deref(), &out)
         }

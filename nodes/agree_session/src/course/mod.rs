@@ -10,7 +10,7 @@ use crate::config::NODE_INFO as SESSION_INFO;
 use crate::report::{write_report, Sources};
 use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
-use agree_rl_scheduler::node::train_policy;
+use agree_rl_scheduler::node::{given_policy, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::Scheduler;
 use agree_runtime::params::check_range;
@@ -23,6 +23,7 @@ use report::{PatientCourse, SessionSummary};
 use serde::Deserialize;
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex, OnceLock};
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
@@ -44,6 +45,9 @@ pub struct CourseParams {
     pub scheduled_exercises: usize,
     pub compare_methods: bool,
     pub first_day_unix_s: i64,
+    /// A trained policy for every patient and stage (the scheduler's `policy_dir`); None: one
+    /// trained per assessed range.
+    pub policy_dir: Option<PathBuf>,
     /// RK4 substeps of the simulator's arm per 1 ms; 0 keeps its own parameter (the live
     /// session's).
     pub physics_substeps: u32,
@@ -85,6 +89,7 @@ pub struct Course {
 #[derive(Default)]
 struct Policies {
     trained: Mutex<HashMap<String, Arc<OnceLock<Trained>>>>,
+    trainings: AtomicUsize,
 }
 
 /// A policy, or why none could be trained.
@@ -106,6 +111,13 @@ impl Policies {
             .or_default()
             .clone();
         cell.get_or_init(|| {
+            // The live scheduler's choice: a given policy_dir, else one trained now.
+            match given_policy(&nodes.scheduler, profile) {
+                Ok(Some(given)) => return Ok(given),
+                Ok(None) => {}
+                Err(e) => return Err(format!("{e:#}")),
+            }
+            self.trainings.fetch_add(1, Ordering::Relaxed);
             train_policy(&nodes.scheduler, &anonymous)
                 .map(|t| (t.actor, nodes.scheduler.env.clone()))
                 .map_err(|e| format!("{e:#}"))
@@ -113,8 +125,9 @@ impl Policies {
         .clone()
     }
 
+    /// Policies trained, not loaded.
     fn count(&self) -> usize {
-        self.trained.lock().expect("not poisoned").len()
+        self.trainings.load(Ordering::Relaxed)
     }
 }
 
@@ -156,28 +169,40 @@ pub fn run_course(
     out: &Path,
     progress: bool,
 ) -> anyhow::Result<Course> {
+    let nodes = course_nodes(params)?;
+    let policies = Policies::default();
     run_course_with(
         params,
+        &nodes,
         profile,
         profile_origin,
         out,
         progress,
-        &Policies::default(),
+        &policies,
     )
+}
+
+/// The live session's nodes, with what the course changes in them.
+fn course_nodes(params: &CourseParams) -> anyhow::Result<Nodes> {
+    let mut nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
+    if params.physics_substeps > 0 {
+        nodes.sim.physics_substeps = params.physics_substeps;
+    }
+    if let Some(dir) = &params.policy_dir {
+        nodes.scheduler.policy_dir = dir.display().to_string();
+    }
+    Ok(nodes)
 }
 
 fn run_course_with(
     params: &CourseParams,
+    nodes: &Nodes,
     profile: &Profile,
     profile_origin: &str,
     out: &Path,
     progress: bool,
     policies: &Policies,
 ) -> anyhow::Result<Course> {
-    let mut nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
-    if params.physics_substeps > 0 {
-        nodes.sim.physics_substeps = params.physics_substeps;
-    }
     std::fs::create_dir_all(out).with_context(|| out.display().to_string())?;
     let total = params.patients as u64 * u64::from(params.sessions);
     let bar = if progress {
@@ -195,7 +220,7 @@ fn run_course_with(
     let patients: anyhow::Result<Vec<PatientCourse>> = (0..params.patients)
         .into_par_iter()
         .map(|i| {
-            let r = run_patient(params, &nodes, profile, i, out, policies, &bar);
+            let r = run_patient(params, nodes, profile, i, out, policies, &bar);
             r.with_context(|| format!("patient {}", i + 1))
         })
         .collect();
@@ -365,12 +390,16 @@ mod tests {
         let (profile, origin) = first_profile(None).unwrap();
         let root = std::env::temp_dir().join(format!("agree_course_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
-        // One policy for both runs: training's own determinism is the scheduler's test.
+        // One policy for both runs: training's own determinism is the scheduler's test. Trained
+        // in full: a policy of 150 episodes (52 of the 55 targets) reaches target 17 through
+        // more shoulder rotation than the virtual patient allows, and day 1 aborts.
         let policies = Policies::default();
+        let nodes = course_nodes(&p).unwrap();
         let runs: Vec<Course> = ["a", "b"]
             .iter()
             .map(|d| {
-                run_course_with(&p, &profile, &origin, &root.join(d), false, &policies).unwrap()
+                let out = root.join(d);
+                run_course_with(&p, &nodes, &profile, &origin, &out, false, &policies).unwrap()
             })
             .collect();
         let (a, b) = (files(&root.join("a")), files(&root.join("b")));

@@ -99,6 +99,8 @@ struct CourseFile<'a> {
     scheduled_exercises: usize,
     physics_substeps: u32,
     profile: &'a str,
+    /// The policy every patient planned with; None: one trained per assessed range.
+    policy_dir: Option<String>,
     course: &'a [PatientCourse],
 }
 
@@ -131,6 +133,7 @@ pub fn write_course(
         scheduled_exercises: params.scheduled_exercises,
         physics_substeps: substeps,
         profile,
+        policy_dir: params.policy_dir.as_ref().map(|d| d.display().to_string()),
         course: patients,
     };
     let json = dir.join("course.json");
@@ -158,8 +161,19 @@ fn markdown(
          RK4 step(s) per ms), the virtual patient recovering from session to session (`config/exo_sim.yaml`: `patient.course`). The \
          first profile is `{profile}`; a completed stage re-assesses the patient from the range \
          they now move through comfortably. Each session's report is in \
-         `<patient>/session_<k>/report/`.\n",
-        params.patients, params.sessions, params.seed, params.exercise, params.scheduled_exercises,
+         `<patient>/session_<k>/report/`. {}\n",
+        params.patients,
+        params.sessions,
+        params.seed,
+        params.exercise,
+        params.scheduled_exercises,
+        match &params.policy_dir {
+            Some(d) => format!(
+                "Every patient and stage is planned with the policy in `{}`.",
+                d.display()
+            ),
+            None => "The scheduler's policy is trained once per assessed range.".into(),
+        },
     );
     let _ = writeln!(
         s,
