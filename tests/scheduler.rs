@@ -50,14 +50,9 @@ fn csv(path: &Path) -> (Vec<String>, Vec<Vec<f64>>) {
 
 const CASE: &str = "config/patient_case_study.yaml";
 
-/// Train once for the tests of this file (TD3, the default).
-fn trained_policy() -> &'static PathBuf {
-    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = tmp("policy");
-        scheduler(&["train", "--profile", CASE, "--out", dir.to_str().unwrap()]).expect_success();
-        dir
-    })
+/// The case study's policy (TD3, the default), trained once for the suite's tests.
+fn trained_policy() -> &'static Path {
+    agree_system_tests::case_study_policy()
 }
 
 #[test]

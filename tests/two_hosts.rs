@@ -155,17 +155,12 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
     // shared cores while the device host plays the learned exercise: a load no real device host
     // shares with its clinic. The session test trains at start.
     let state = tmp.path().join("scheduler");
-    let mut train = Command::new(agree_system_tests::bin("agree_rl_scheduler"));
-    train
-        .args([
-            "train",
-            "--profile",
-            "config/patient_case_study.yaml",
-            "--out",
-        ])
-        .arg(state.join("case_study_policy"))
-        .current_dir(project_root());
-    agree_system_tests::run(train, Duration::from_secs(300)).expect_success();
+    let kept = state.join("case_study_policy");
+    std::fs::create_dir_all(&kept).unwrap();
+    for f in std::fs::read_dir(agree_system_tests::case_study_policy()).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, kept.join(f.file_name().unwrap())).unwrap();
+    }
     let wire = Wire::capture(&hosts, tmp.path());
     let out = tmp.path().join("session");
 

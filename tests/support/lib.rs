@@ -284,6 +284,47 @@ pub fn project_root() -> &'static Path {
     Path::new(env!("CARGO_MANIFEST_DIR"))
 }
 
+/// The case study's policy, as `agree_rl_scheduler train --profile config/patient_case_study.yaml`
+/// writes it with the default parameters: trained once for all the test binaries of a build
+/// (20 s of CPU each time otherwise). It is kept in `target/<profile>/test_policies/`, named by a
+/// hash of the scheduler's binary (its embedded defaults) and the profile file, so a rebuilt
+/// scheduler or an edited profile trains afresh.
+pub fn case_study_policy() -> &'static Path {
+    static DIR: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        use std::hash::{Hash, Hasher};
+        let scheduler = bin("agree_rl_scheduler");
+        let profile = "config/patient_case_study.yaml";
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        let meta = std::fs::metadata(&scheduler).expect("the scheduler's binary");
+        (meta.len(), meta.modified().ok()).hash(&mut h);
+        std::fs::read(project_root().join(profile))
+            .expect("the case study's profile")
+            .hash(&mut h);
+        let dir = target_dir()
+            .join("test_policies")
+            .join(format!("case_study_{:016x}", h.finish()));
+        if dir.join("policy.json").exists() {
+            return dir;
+        }
+        // Trained beside it and renamed: a test binary never sees half a policy.
+        let partial = dir.with_extension(format!("partial{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&partial);
+        let mut train = Command::new(&scheduler);
+        train
+            .args(["train", "--profile", profile, "--out"])
+            .arg(&partial)
+            .current_dir(project_root());
+        run(train, Duration::from_secs(300)).expect_success();
+        if std::fs::rename(&partial, &dir).is_err() {
+            // Another test binary trained it meanwhile: the same policy (training is
+            // deterministic).
+            let _ = std::fs::remove_dir_all(&partial);
+        }
+        dir
+    })
+}
+
 /// A Python interpreter that has `module`, preferring the project's `.venv` (set up by `.ci/run`),
 /// or the reason there is none (printed by tests that then skip).
 pub fn python_with(module: &str) -> Result<PathBuf, String> {
