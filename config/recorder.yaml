@@ -16,11 +16,13 @@
       enabled: false
       exercise: reach_table
       repetitions: 5
-      start_speed: 0.15         # rad/s (norm over the joints): a repetition starts above this...
-      stop_speed: 0.06          # ...and ends below this (hysteresis)
-      start_hold_s: 0.03        # speed must stay above start_speed this long to start
-      still_s: 0.6              # and below stop_speed this long to end (longer than a pause at a via posture)
-      min_duration_s: 0.6       # shorter movements are not repetitions
-      pre_roll_s: 0.1           # samples kept from before the detected start
-      return_deg: 0.0           # end only back within this of the start posture, every joint (0 = anywhere)
+      # How a repetition is cut out of the stream (also `agree_hmm_learner learn` on a JointState bag).
+      segment:
+        start_speed: 0.15       # rad/s (norm over the joints): a repetition starts above this...
+        stop_speed: 0.06        # ...and ends below this (hysteresis)
+        start_hold_s: 0.03      # speed must stay above start_speed this long to start
+        still_s: 0.6            # and below stop_speed this long to end (longer than a pause at a via posture)
+        min_duration_s: 0.6     # shorter movements are not repetitions
+        pre_roll_s: 0.1         # samples kept from before the detected start
+        return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate

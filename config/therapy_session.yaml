@@ -24,8 +24,9 @@ agree_recorder:
       # started: the slow-down and pause at a via posture (up to about 0.55 s below stop_speed)
       # cannot cut it in two, and the set goes out 0.2 s after the last one ends. Its end is
       # where the arm came to rest, whatever still_s: still_s only delays the set.
-      still_s: 0.2
-      return_deg: 10.0
+      segment:
+        still_s: 0.2
+        return_deg: 10.0
 
 agree_hmm_learner:
   ros__parameters:

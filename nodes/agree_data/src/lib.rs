@@ -1,9 +1,13 @@
-//! Demonstration data shared by the simulator, the bag tool and the learner.
+//! Demonstration data shared by the simulator, the recorder, the bag tool and the learner: the
+//! repetitions, their CSV layout, their DemonstrationSet message ([`message`]) and how a joint
+//! stream is cut into them ([`segment`]).
 //!
 //! The CSV layout is the one of the HuG-MP demonstrations: `rep,t_s,<joint>_deg|_rad,...`, one row per
 //! sample, `t_s` restarting at 0 in each repetition, repetitions contiguous. Angles are kept in rad.
 
 pub mod csv;
+pub mod message;
+pub mod segment;
 pub mod stats;
 
 pub use csv::{read_csv, read_csv_raw, read_csv_str, read_csv_str_raw, write_csv, CsvError, Unit};

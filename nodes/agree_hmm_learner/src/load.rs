@@ -3,12 +3,13 @@
 //! repetitions by the recorder's segmenter, with its default thresholds).
 
 use agree_bag::{BagReader, Filter};
+use agree_data::segment::{SegmentParams, Segmenter};
 use agree_data::{DemoSet, Repetition};
 use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::RosMessage;
-use agree_recorder::segment::{SegmentParams, Segmenter};
 use anyhow::{bail, Context};
+use serde::Deserialize;
 use std::path::Path;
 
 /// Where the demonstrations came from, for the report.
@@ -124,13 +125,27 @@ pub fn load(path: &Path, topic: Option<&str>, segment: &SegmentParams) -> anyhow
     })
 }
 
-/// The recorder's segmentation thresholds (its `session.*` defaults), so a JointState bag is cut
-/// into repetitions exactly as the recorder would have cut it live.
+/// The recorder's segmentation thresholds (its `session.segment` defaults, read from the
+/// parameter file the recorder embeds), so a JointState bag is cut into repetitions exactly as
+/// the recorder would have cut it live.
 pub fn recorder_segmenter() -> anyhow::Result<SegmentParams> {
-    let info = &agree_recorder::params::NODE_INFO;
-    let c = agree_runtime::NodeConfig::<agree_recorder::params::RecorderParams>::from_args(
-        info,
-        [info.name],
-    )?;
-    Ok(c.params.session.segmenter())
+    // Only the thresholds are read here; the recorder checks the rest of its file.
+    #[derive(Deserialize)]
+    struct Recorder {
+        session: Session,
+    }
+    #[derive(Deserialize)]
+    struct Session {
+        segment: SegmentParams,
+    }
+    impl agree_runtime::NodeParams for Recorder {}
+    const RECORDER: agree_runtime::NodeInfo = agree_runtime::NodeInfo {
+        name: "agree_recorder",
+        defaults: &[(
+            "config/recorder.yaml",
+            include_str!("../../../config/recorder.yaml"),
+        )],
+    };
+    let r: Recorder = RECORDER.params_with(&[])?;
+    Ok(r.session.segment)
 }

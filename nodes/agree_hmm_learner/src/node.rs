@@ -54,7 +54,7 @@ pub fn metrics_message(o: &Outcome) -> TrajectoryMetrics {
 
 /// The demonstrations of a received set that are learned; Err is a message for the log.
 pub fn demos_of(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Demos, String> {
-    let mut demo_set = agree_bag::convert::from_message(set)?;
+    let mut demo_set = agree_data::message::from_message(set)?;
     if p.max_demonstrations > 0 {
         demo_set.repetitions.truncate(p.max_demonstrations);
     }

@@ -1,8 +1,7 @@
 //! agree_recorder: records topics into a rosbag2 MCAP bag ([`node`]) and, in a transparent-mode
-//! teaching session, cuts the therapist's repetitions out of `/joint_states` ([`segment`], kept
+//! teaching session, cuts the therapist's repetitions out of `/joint_states` (agree_data's segmenter, kept
 //! together in [`teaching`]).
 
 pub mod node;
 pub mod params;
-pub mod segment;
 pub mod teaching;

@@ -182,7 +182,7 @@ impl Recording {
             return Ok(());
         };
         let source = format!("{} teaching session", self.name);
-        let msg = agree_bag::convert::to_message(
+        let msg = agree_data::message::to_message(
             &set,
             &self.p.session.exercise,
             &source,

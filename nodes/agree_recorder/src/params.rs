@@ -1,6 +1,6 @@
 //! Parameters of agree_recorder (defaults: `config/recorder.yaml`).
 
-use crate::segment::SegmentParams;
+use agree_data::segment::SegmentParams;
 use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 
@@ -27,28 +27,9 @@ pub struct SessionParams {
     pub enabled: bool,
     pub exercise: String,
     pub repetitions: u32,
-    pub start_speed: f64,
-    pub stop_speed: f64,
-    pub start_hold_s: f64,
-    pub still_s: f64,
-    pub min_duration_s: f64,
-    pub pre_roll_s: f64,
-    pub return_deg: f64,
+    /// How repetitions are cut out of `/joint_states`.
+    pub segment: SegmentParams,
     pub ask_simulator: bool,
-}
-
-impl SessionParams {
-    pub fn segmenter(&self) -> SegmentParams {
-        SegmentParams {
-            start_speed: self.start_speed,
-            stop_speed: self.stop_speed,
-            start_hold_s: self.start_hold_s,
-            still_s: self.still_s,
-            min_duration_s: self.min_duration_s,
-            pre_roll_s: self.pre_roll_s,
-            return_tolerance: self.return_deg.to_radians(),
-        }
-    }
 }
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
@@ -96,8 +77,19 @@ impl NodeParams for RecorderParams {
         )?;
         let s = &self.session;
         check_range("session.repetitions", s.repetitions, 1, 100)?;
-        check_range("session.stop_speed", s.stop_speed, 1e-4, s.start_speed)?;
-        check_range("session.min_duration_s", s.min_duration_s, 0.0, 60.0)?;
+        let g = &s.segment;
+        check_range(
+            "session.segment.stop_speed",
+            g.stop_speed,
+            1e-4,
+            g.start_speed,
+        )?;
+        check_range(
+            "session.segment.min_duration_s",
+            g.min_duration_s,
+            0.0,
+            60.0,
+        )?;
         if s.enabled && !self.topics.iter().any(|t| t == "/joint_states") {
             return Err(invalid(
                 "topics",

@@ -3,7 +3,7 @@
 //! samples' own), so the node and an in-process course cut the same repetitions.
 
 use crate::params::SessionParams;
-use crate::segment::Segmenter;
+use agree_data::segment::Segmenter;
 use agree_data::{DemoSet, Repetition};
 
 /// A repetition just cut, and how.
@@ -35,7 +35,7 @@ pub struct Teaching {
 impl Teaching {
     pub fn new(p: &SessionParams) -> Teaching {
         Teaching {
-            seg: Segmenter::new(p.segmenter()),
+            seg: Segmenter::new(p.segment.clone()),
             wanted: p.repetitions as usize,
             reps: Vec::new(),
             joint_names: Vec::new(),

@@ -51,12 +51,21 @@ impl Nodes {
 mod tests {
     use super::*;
 
+    /// The learner cuts a JointState bag as the recorder would, reading the recorder's file
+    /// without depending on the recorder.
+    #[test]
+    fn the_learner_segments_with_the_recorders_defaults() {
+        let recorder: RecorderParams = RECORDER_INFO.params_with(&[]).unwrap();
+        let learner = agree_hmm_learner::load::recorder_segmenter().unwrap();
+        assert_eq!(learner, recorder.session.segment);
+    }
+
     #[test]
     fn the_session_file_and_the_launch_arguments_reach_each_node() {
         let n = Nodes::resolve("reach_table", 8).unwrap();
         assert!(n.recorder.session.enabled);
         assert_eq!(n.recorder.session.exercise, "reach_table");
-        assert_eq!(n.recorder.session.still_s, 0.2);
+        assert_eq!(n.recorder.session.segment.still_s, 0.2);
         assert_eq!(n.session.scheduled_exercises, 8);
         assert_eq!(n.session.demonstrations, 5);
         assert_eq!(n.learner.max_demonstrations, 5);

@@ -155,7 +155,7 @@ pub fn run_session(
             t.on_joint_state(stamp_s, &w.model.joint_names, &s.position, &s.velocity);
             if let Some(taught) = t.take_complete() {
                 teaching = None;
-                let set = agree_bag::convert::to_message(
+                let set = agree_data::message::to_message(
                     &taught.set,
                     &nodes.recorder.session.exercise,
                     "/agree_recorder teaching session",

@@ -3,10 +3,15 @@
 //! lower stop threshold (hysteresis) for a while; too-short movements are dropped. Explicit
 //! start/stop markers override the detector.
 
-use agree_data::Repetition;
+use crate::Repetition;
+use serde::{Deserialize, Deserializer};
 
-#[derive(Debug, Clone, PartialEq)]
+/// The detector's thresholds, as the recorder's `session.segment` parameters hold them
+/// (`config/recorder.yaml`, their one set of defaults).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct SegmentParams {
+    /// rad/s, the norm over the joints.
     pub start_speed: f64,
     pub stop_speed: f64,
     pub start_hold_s: f64,
@@ -14,8 +19,14 @@ pub struct SegmentParams {
     pub min_duration_s: f64,
     pub pre_roll_s: f64,
     /// A repetition ends only back within this of its first posture (every joint), rad;
-    /// 0 = anywhere. A pause at a via posture then cannot end it, however long.
+    /// 0 = anywhere. A pause at a via posture then cannot end it, however long. Given in
+    /// degrees, as `return_deg`.
+    #[serde(rename = "return_deg", deserialize_with = "radians_of_degrees")]
     pub return_tolerance: f64,
+}
+
+fn radians_of_degrees<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    f64::deserialize(d).map(f64::to_radians)
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
