@@ -8,9 +8,11 @@
 pub mod cdr;
 pub mod msgdef;
 mod outcome;
+pub mod qos;
 #[doc(hidden)]
 pub mod testgen;
 mod time;
+pub mod topics;
 
 pub use cdr::{decode, encode, CdrError};
 

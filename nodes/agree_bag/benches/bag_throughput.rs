@@ -3,9 +3,9 @@
 
 use agree_bag::{BagReader, BagWriter, Filter, WriterOptions};
 use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::qos::QosSpec;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
-use agree_runtime::QosSpec;
 use std::time::Instant;
 
 fn main() {

@@ -10,8 +10,8 @@ use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
+use agree_msgs::topics::{DEMONSTRATIONS, JOINT_STATES};
 use agree_msgs::RosMessage;
-use agree_runtime::topics::{DEMONSTRATIONS, JOINT_STATES};
 use std::path::Path;
 
 /// `agree_bag import-csv`: every sample as a JointState on /joint_states (repetitions one after

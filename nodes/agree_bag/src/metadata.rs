@@ -3,7 +3,7 @@
 
 use crate::error::BagError;
 use crate::qos::{parse_qos_list, qos_yaml, BagVersion};
-use agree_runtime::QosSpec;
+use agree_msgs::qos::QosSpec;
 use serde_yaml_ng::Value;
 
 /// One topic of a bag.

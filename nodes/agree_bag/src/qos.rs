@@ -1,7 +1,7 @@
 //! Offered QoS profiles as rosbag2 stores them: `offered_qos_profiles` in each MCAP channel's
 //! metadata and in metadata.yaml, written identically (rosbags reads no messages when they differ).
 
-use agree_runtime::QosSpec;
+use agree_msgs::qos::QosSpec;
 
 /// rosbag2's "infinite" duration.
 const INFINITE: (i64, i64) = (9_223_372_036, 854_775_807);

@@ -10,7 +10,7 @@
 use crate::error::{io, BagError};
 use crate::metadata::{BagInfo, FileInfo, TopicInfo};
 use crate::qos::{qos_yaml, BagVersion};
-use agree_runtime::QosSpec;
+use agree_msgs::qos::QosSpec;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Compression, WriteOptions, Writer};
 use std::collections::BTreeMap;

@@ -3,9 +3,9 @@
 use agree_bag::recover::recover;
 use agree_bag::{BagReader, BagVersion, BagWriter, Filter, WriterOptions};
 use agree_msgs::agree_msgs::msg::ExoStatus;
+use agree_msgs::qos::QosSpec;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::testgen::{Gen, Random};
-use agree_runtime::QosSpec;
 use proptest::prelude::*;
 use std::path::PathBuf;
 

@@ -3,7 +3,7 @@
 //! ros2-client's action server takes its own `Message` trait; [`Wire`] carries a suite type
 //! through it unchanged (serde-transparent, so the CDR is the type's own).
 
-use crate::qos::QosSpec;
+use crate::qos::{DdsQos, QosSpec};
 use agree_msgs::RosMessage;
 use ros2_client::action::ActionServerQosPolicies;
 use serde::{Deserialize, Serialize};

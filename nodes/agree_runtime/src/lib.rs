@@ -25,7 +25,7 @@ pub use clock::{Clock, PeriodStats, PeriodicLoop};
 pub use context::{DdsConfig, DiscoveryRange, RpcPeers};
 pub use node::{on_each, NodeConfig, NodeInfo, RosNode, RuntimeError};
 pub use params::{check_range, NoParams, NodeParams, ParamError};
-pub use qos::QosSpec;
+pub use qos::{DdsQos, QosSpec};
 pub use shutdown::Shutdown;
 
 /// Re-exported so node crates use the same versions.

@@ -6,7 +6,7 @@ use crate::clock::Clock;
 use crate::context::{DdsConfig, EnvError};
 use crate::names::{self, NameError};
 use crate::params::{NodeParams, Origin, ParamError, ParamSet, USE_SIM_TIME};
-use crate::qos::QosSpec;
+use crate::qos::{DdsQos, QosSpec};
 use crate::security::{self, Security, SecurityError};
 use crate::shutdown::Shutdown;
 use crate::topics::{TopicSpec, CLOCK};

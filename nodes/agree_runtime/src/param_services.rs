@@ -9,7 +9,7 @@ use crate::actions::Wire;
 use crate::node::{NodeConfig, RosNode, RuntimeError};
 use crate::param_server::{docs_from_yaml, LiveParams, RuntimeParam};
 use crate::params::NodeParams;
-use crate::qos::QosSpec;
+use crate::qos::{DdsQos, QosSpec};
 use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent};
 use agree_msgs::rcl_interfaces::srv::*;
 use agree_msgs::RosMessage;

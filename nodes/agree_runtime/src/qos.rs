@@ -1,51 +1,20 @@
-//! QoS profiles as rclcpp defines them (rmw_qos_profile_default, _sensor_data, and the usual
-//! "latched" transient-local profile), as RustDDS policies.
+//! The contract's QoS profiles ([`QosSpec`], agree_msgs) as RustDDS policies.
 
+pub use agree_msgs::qos::QosSpec;
 use ros2_client::qos::{Durability, History, Reliability, WhenFull};
 use ros2_client::QosProfile;
 use rustdds::QosPolicies;
 
-/// The reliability, durability and history of a profile, as data (also written into bags).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct QosSpec {
-    pub reliable: bool,
-    pub transient_local: bool,
-    /// `None` = keep all.
-    pub depth: Option<u32>,
+/// A [`QosSpec`] as DDS sees it.
+pub trait DdsQos {
+    /// As a ros2-client profile (automatic liveliness, infinite deadline and lifespan, as rclcpp).
+    fn profile(&self) -> QosProfile;
+    /// As RustDDS policies.
+    fn policies(&self) -> QosPolicies;
 }
 
-impl QosSpec {
-    /// rmw_qos_profile_default: reliable, volatile, keep last 10.
-    pub const DEFAULT: QosSpec = QosSpec {
-        reliable: true,
-        transient_local: false,
-        depth: Some(10),
-    };
-    /// rmw_qos_profile_sensor_data: best effort, volatile, keep last 5.
-    pub const SENSOR_DATA: QosSpec = QosSpec {
-        reliable: false,
-        transient_local: false,
-        depth: Some(5),
-    };
-    /// Latched: reliable, transient local, keep last 1 (late joiners get the last sample).
-    pub const LATCHED: QosSpec = QosSpec {
-        reliable: true,
-        transient_local: true,
-        depth: Some(1),
-    };
-
-    /// Reliable and volatile with a deeper history, for 1 kHz streams that must not lose samples
-    /// when a reader is a few milliseconds late.
-    pub const fn reliable_stream(depth: u32) -> QosSpec {
-        QosSpec {
-            reliable: true,
-            transient_local: false,
-            depth: Some(depth),
-        }
-    }
-
-    /// As a ros2-client profile (automatic liveliness, infinite deadline and lifespan, as rclcpp).
-    pub fn profile(&self) -> QosProfile {
+impl DdsQos for QosSpec {
+    fn profile(&self) -> QosProfile {
         let history = match self.depth {
             Some(d) => History::KeepLast { depth: d as usize },
             None => History::KeepAll,
@@ -69,8 +38,7 @@ impl QosSpec {
             .history(history)
     }
 
-    /// As RustDDS policies.
-    pub fn policies(&self) -> QosPolicies {
+    fn policies(&self) -> QosPolicies {
         QosPolicies::from(&self.profile())
     }
 }
