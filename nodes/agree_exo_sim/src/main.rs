@@ -2,7 +2,7 @@
 //! `urdf` prints the robot model.
 
 use agree_exo_sim::headless;
-use agree_exo_sim::params::{ExoSimParams, EXERCISES, NODE_INFO};
+use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
 use agree_runtime::NodeConfig;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
@@ -71,10 +71,12 @@ fn run() -> anyhow::Result<()> {
             csv,
             decimate,
         }) => {
-            if !EXERCISES.contains(&exercise.as_str()) {
+            let exercises = &config.params.therapist.exercises;
+            if !exercises.contains_key(&exercise) {
+                let names: Vec<&str> = exercises.keys().map(String::as_str).collect();
                 anyhow::bail!(
-                    "--exercise {exercise}: expected one of {}",
-                    EXERCISES.join(", ")
+                    "--exercise {exercise}: expected one of {} (therapist.exercises)",
+                    names.join(", ")
                 );
             }
             let d = headless::simulate(&config.params, &exercise, reps, decimate)

@@ -173,15 +173,6 @@ pub struct ExoSimParams {
     pub human: HumanParams,
 }
 
-/// The exercise names of seed 001, in the order the suite lists them.
-pub const EXERCISES: [&str; 5] = [
-    "reach_table",
-    "hand_to_mouth",
-    "reach_bottle",
-    "leg_to_shoulder",
-    "circle",
-];
-
 fn invalid(name: &str, message: impl Into<String>) -> ParamError {
     ParamError::Invalid {
         name: name.to_string(),
@@ -375,12 +366,11 @@ impl NodeParams for ExoSimParams {
             0.0,
             1.0,
         )?;
-        for name in EXERCISES {
-            let e = self
-                .therapist
-                .exercises
-                .get(name)
-                .ok_or_else(|| invalid(&format!("therapist.exercises.{name}"), "missing"))?;
+        // Every exercise the files hold, the five of seed 001 and any a user's file adds.
+        if self.therapist.exercises.is_empty() {
+            return Err(invalid("therapist.exercises", "name at least one exercise"));
+        }
+        for (name, e) in &self.therapist.exercises {
             let field = |f: &str| format!("therapist.exercises.{name}.{f}");
             if e.via_deg.is_empty() || e.via_deg.len() % n != 0 {
                 return Err(invalid(
@@ -442,7 +432,47 @@ mod tests {
         let c = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"]).unwrap();
         assert_eq!(c.params.rate_hz, 1000.0);
         assert_eq!(c.params.model.joint_names, agree_msgs::JOINT_NAMES);
-        assert_eq!(c.params.therapist.exercises.len(), EXERCISES.len());
+        let names: Vec<&str> = c
+            .params
+            .therapist
+            .exercises
+            .keys()
+            .map(String::as_str)
+            .collect();
+        // Seed 001's five exercises.
+        assert_eq!(
+            names,
+            [
+                "circle",
+                "hand_to_mouth",
+                "leg_to_shoulder",
+                "reach_bottle",
+                "reach_table"
+            ]
+        );
+    }
+
+    /// An exercise a parameter file adds is checked like the embedded ones: a path of three
+    /// values for four joints is refused, naming the exercise; a well-formed one is accepted.
+    #[test]
+    fn an_exercise_added_by_a_file_is_validated() {
+        let file = |via: &str| {
+            format!(
+                "agree_exo_sim:\n  ros__parameters:\n    therapist:\n      exercises:\n        \
+                 wave: {{kind: via, via_deg: {via}, segment_s: 1.5}}\n"
+            )
+        };
+        let bad = file("[-30.0, -40.0, -20.0]");
+        let e = NODE_INFO
+            .params_with::<ExoSimParams>(&[("wave.yaml", &bad)])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("therapist.exercises.wave.via_deg"), "{e}");
+        assert!(e.contains("multiple of 4"), "{e}");
+        let good = file("[-30.0, -40.0, -20.0, 70.0]");
+        let p: ExoSimParams = NODE_INFO.params_with(&[("wave.yaml", &good)]).unwrap();
+        assert_eq!(p.therapist.exercises.len(), 6);
+        assert_eq!(p.therapist.exercises["wave"].via_deg.len(), 4);
     }
 
     #[test]
