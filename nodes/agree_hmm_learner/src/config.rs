@@ -3,7 +3,7 @@
 
 use crate::learn::Method;
 use crate::params::LearnParams;
-use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 
@@ -24,7 +24,7 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearnerNodeParams {
-    pub method: String,
+    pub method: Method,
     pub max_demonstrations: usize,
     pub output_dir: String,
     pub learner: LearnParams,
@@ -33,12 +33,9 @@ pub struct LearnerNodeParams {
 }
 
 impl LearnerNodeParams {
-    pub fn method(&self) -> Method {
-        Method::parse(&self.method).expect("validated")
-    }
-
-    pub fn arm_model(&self) -> ArmModel {
-        ArmModel::new(&self.model, &self.human).expect("validated")
+    /// The arm the parameters describe (checked by `validate`, which builds it too).
+    pub fn arm_model(&self) -> Result<ArmModel, ModelError> {
+        ArmModel::new(&self.model, &self.human)
     }
 }
 
@@ -49,16 +46,11 @@ impl NodeParams for LearnerNodeParams {
             origin: "the merged parameters".to_string(),
             message,
         };
-        if Method::parse(&self.method).is_none() {
-            return Err(invalid(
-                "method",
-                format!("{:?}: expected hmm, tep or poly", self.method),
-            ));
-        }
         self.learner
             .check()
             .map_err(|e| invalid(&format!("learner.{}", e.field), e.message))?;
-        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        self.arm_model()
+            .map_err(|e| invalid("model", e.to_string()))?;
         Ok(())
     }
 }
@@ -73,7 +65,7 @@ mod tests {
         let c =
             NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, ["agree_hmm_learner"]).unwrap();
         assert_eq!(c.params.learner, LearnParams::default());
-        assert_eq!(c.params.method(), Method::Hmm);
+        assert_eq!(c.params.method, Method::Hmm);
     }
 
     #[test]

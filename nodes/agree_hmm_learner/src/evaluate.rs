@@ -214,6 +214,7 @@ mod tests {
             .unwrap()
             .params
             .arm_model()
+            .unwrap()
     }
 
     fn reach(elbow_end: f64) -> Vec<Vec<f64>> {

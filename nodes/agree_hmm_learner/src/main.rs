@@ -121,7 +121,7 @@ fn run_main() -> anyhow::Result<()> {
         if let Some(s) = seed {
             learner.seed = *s;
         }
-        return benchmark_cmd::benchmark(input, out, *demos, &learner, &config.params.arm_model());
+        return benchmark_cmd::benchmark(input, out, *demos, &learner, &config.params.arm_model()?);
     }
     let Some(Command::Learn {
         input,
@@ -158,7 +158,7 @@ fn run_main() -> anyhow::Result<()> {
         MethodArg::Poly => vec![Method::Poly],
         MethodArg::All => Method::ALL.to_vec(),
     };
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let mut progress = Progress {
         start: Instant::now(),
         total: methods

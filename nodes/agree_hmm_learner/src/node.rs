@@ -63,7 +63,7 @@ pub fn demos_of(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Demos, 
 
 /// Learn one received set with `method`; Err is a message for the log.
 pub fn learn_set(p: &LearnerNodeParams, demos: &Demos, method: Method) -> Result<Outcome, String> {
-    let model = p.arm_model();
+    let model = p.arm_model().map_err(|e| e.to_string())?;
     run(demos, method, &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
 }
 
@@ -95,7 +95,7 @@ pub fn write_outputs(
     };
     let mut outcomes = vec![published];
     for m in Method::ALL {
-        if m != p.method() {
+        if m != p.method {
             // One method failing leaves the others' comparison.
             match learn_set(p, demos, m) {
                 Ok(o) => outcomes.push(o),
@@ -141,7 +141,7 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                 };
                 let n = set.demonstrations.len();
                 let learned = demos_of(&p, &set)
-                    .and_then(|demos| learn_set(&p, &demos, p.method()).map(|o| (demos, o)));
+                    .and_then(|demos| learn_set(&p, &demos, p.method).map(|o| (demos, o)));
                 match learned {
                     Ok((demos, o)) => {
                         let header = Header {

@@ -4,7 +4,7 @@
 use crate::modes::{AssistanceMode, ModeGains};
 use crate::monitor::MonitorParams;
 use crate::player::MotionParams;
-use agree_model::{ArmModel, HumanParams, ModelParams};
+use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 
@@ -51,9 +51,9 @@ pub struct PlayerParams {
     pub play_learned: bool,
     pub play_planned: bool,
     pub require_profile: bool,
-    pub mode: String,
+    pub mode: AssistanceMode,
     /// `exercise:mode` entries: the assistance mode per exercise (others use `mode`).
-    pub exercise_modes: Vec<String>,
+    pub exercise_modes: Vec<ExerciseMode>,
     pub retime: bool,
     pub rate_hz: f64,
     pub realtime: bool,
@@ -65,23 +65,46 @@ pub struct PlayerParams {
     pub human: HumanParams,
 }
 
-impl PlayerParams {
-    pub fn arm_model(&self) -> ArmModel {
-        ArmModel::new(&self.model, &self.human).expect("validated")
-    }
+/// One `exercise:mode` entry of `exercise_modes`, parsed as it is read.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(try_from = "String")]
+pub struct ExerciseMode {
+    pub exercise: String,
+    pub mode: AssistanceMode,
+}
 
-    pub fn mode(&self) -> AssistanceMode {
-        AssistanceMode::parse(&self.mode).expect("validated")
+impl TryFrom<String> for ExerciseMode {
+    type Error = String;
+    fn try_from(entry: String) -> Result<Self, Self::Error> {
+        let expected = || {
+            format!(
+                "{entry:?}: expected exercise:passive_assisted|active_assisted|active_resistive"
+            )
+        };
+        let (exercise, mode) = entry.split_once(':').ok_or_else(expected)?;
+        let mode = AssistanceMode::parse(mode).ok_or_else(expected)?;
+        if exercise.is_empty() {
+            return Err(expected());
+        }
+        Ok(ExerciseMode {
+            exercise: exercise.to_string(),
+            mode,
+        })
+    }
+}
+
+impl PlayerParams {
+    /// The arm the parameters describe (checked by `validate`, which builds it too).
+    pub fn arm_model(&self) -> Result<ArmModel, ModelError> {
+        ArmModel::new(&self.model, &self.human)
     }
 
     /// The assistance mode of an exercise.
     pub fn mode_for(&self, exercise: &str) -> AssistanceMode {
         self.exercise_modes
             .iter()
-            .filter_map(|e| e.split_once(':'))
-            .find(|(name, _)| *name == exercise)
-            .and_then(|(_, m)| AssistanceMode::parse(m))
-            .unwrap_or_else(|| self.mode())
+            .find(|e| e.exercise == exercise)
+            .map_or(self.mode, |e| e.mode)
     }
 
     pub fn monitor(&self) -> MonitorParams {
@@ -110,29 +133,10 @@ fn invalid(name: &str, message: impl Into<String>) -> ParamError {
 
 impl NodeParams for PlayerParams {
     fn validate(&self) -> Result<(), ParamError> {
-        let model =
-            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        let model = self
+            .arm_model()
+            .map_err(|e| invalid("model", e.to_string()))?;
         let n = model.joint_names.len();
-        if AssistanceMode::parse(&self.mode).is_none() {
-            return Err(invalid(
-                "mode",
-                format!(
-                    "{:?}: expected passive_assisted, active_assisted or active_resistive",
-                    self.mode
-                ),
-            ));
-        }
-        for e in &self.exercise_modes {
-            let ok = e
-                .split_once(':')
-                .is_some_and(|(n, m)| !n.is_empty() && AssistanceMode::parse(m).is_some());
-            if !ok {
-                return Err(invalid(
-                    "exercise_modes",
-                    format!("{e:?}: expected exercise:passive_assisted|active_assisted|active_resistive"),
-                ));
-            }
-        }
         agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
         agree_runtime::check_range("realtime_priority", self.realtime_priority, 1, 99)?;
         agree_runtime::check_range(
@@ -231,7 +235,7 @@ mod tests {
     #[test]
     fn the_defaults_load_and_a_bad_mode_is_named() {
         let c = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, ["p"]).unwrap();
-        assert_eq!(c.params.mode(), AssistanceMode::PassiveAssisted);
+        assert_eq!(c.params.mode, AssistanceMode::PassiveAssisted);
         assert_eq!(c.params.motion, MotionParams::default());
         let e = NodeConfig::<PlayerParams>::from_args(
             &NODE_INFO,

@@ -377,7 +377,7 @@ pub async fn run_node(
 ) -> anyhow::Result<Option<ExerciseOutcome>> {
     let mut node = RosNode::new(&config)?;
     let p = config.params.clone();
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let io = Io {
         mode: node.publisher(MODE)?,
         command: node.publisher(IMPEDANCE_COMMAND)?,

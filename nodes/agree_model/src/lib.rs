@@ -18,4 +18,4 @@ pub const DOF: usize = 4;
 
 /// The dynamics of the AGREE arm.
 pub type ArmDynamics = Dynamics<DOF>;
-pub use params::{ArmModel, HumanParams, JointLimits, ModelParams};
+pub use params::{ArmModel, HumanParams, JointLimits, ModelError, ModelParams};

@@ -19,7 +19,7 @@ fn main() {
     let base = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, ["bench"])
         .unwrap()
         .params;
-    let model = base.arm_model();
+    let model = base.arm_model().expect("the default arm model");
     let profile = Profile::from_yaml(
         agree_rl_scheduler::CASE_STUDY_YAML,
         agree_rl_scheduler::CASE_STUDY_FILE,

@@ -47,8 +47,9 @@ pub struct SchedulerParams {
 }
 
 impl SchedulerParams {
-    pub fn arm_model(&self) -> ArmModel {
-        ArmModel::new(&self.model, &self.human).expect("validated")
+    /// The arm the parameters describe (checked by `validate`, which builds it too).
+    pub fn arm_model(&self) -> Result<ArmModel, agree_model::ModelError> {
+        ArmModel::new(&self.model, &self.human)
     }
 }
 

@@ -117,7 +117,7 @@ fn run_main() -> anyhow::Result<()> {
 
 /// The assessed profile, cut to the device's limits (what can be planned on it).
 fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let assessed = Profile::load(path, &model.joint_names, model.limb_length())?;
     let (effective, cut) = assessed
         .within_device(&model.limits)
@@ -130,7 +130,7 @@ fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
 
 fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Result<()> {
     let start = Instant::now();
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let profile = load_profile(p, profile_path)?;
     let ladder = Ladder::build(&model, &profile, &p.lattice);
     if ladder.targets.is_empty() {
@@ -224,7 +224,7 @@ fn run_plan(
     out: &Path,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let profile = load_profile(p, profile_path)?;
     let policy = Policy::load(policy_path)?;
     policy

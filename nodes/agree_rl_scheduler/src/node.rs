@@ -91,7 +91,7 @@ pub fn obtain_policy(
 /// A policy trained now for `profile` with `p`'s task and training parameters (deterministic
 /// for `p.train.seed`), on a thread of its own at the lowest priority.
 pub fn train_policy(p: &SchedulerParams, profile: &Profile) -> anyhow::Result<Trained> {
-    let model = p.arm_model();
+    let model = p.arm_model()?;
     let ladder = Ladder::build(&model, profile, &p.lattice);
     tracing::info!(
         "training a {} policy for {} ({} targets)",
@@ -172,7 +172,7 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         .name("scheduler".into())
         .spawn(move || {
             let run = || -> anyhow::Result<()> {
-                let model = p.arm_model();
+                let model = p.arm_model()?;
                 let file_profile = Profile::load(
                     Path::new(&p.profile_file),
                     &model.joint_names,

@@ -64,6 +64,8 @@ pub enum ScheduleError {
     Profile(#[from] ProfileError),
     #[error("policy: {0}")]
     Policy(String),
+    #[error(transparent)]
+    Model(#[from] agree_model::ModelError),
 }
 
 /// Gives the policy for an (effective) profile: loaded, or trained.
@@ -88,7 +90,7 @@ impl Scheduler {
         file_profile: Profile,
         state_dir: PathBuf,
     ) -> Result<Opened, ScheduleError> {
-        let model = params.arm_model();
+        let model = params.arm_model()?;
         let state = match PatientState::load(&state_dir, &file_profile.patient_id)? {
             Some(mut s) => {
                 if s.file_profile.as_ref() != Some(&file_profile) {

@@ -98,7 +98,7 @@ pub fn run_session(
         nodes,
         epoch_ns,
         dt: sim.dt(),
-        model: nodes.player.arm_model(),
+        model: nodes.player.arm_model()?,
         status: sim.device.status(),
         status_revision: sim.device.revision,
         sim,
@@ -247,7 +247,7 @@ impl World<'_> {
     ) -> anyhow::Result<Option<PathBuf>> {
         let p = &self.nodes.learner;
         let learned =
-            demos_of(p, set).and_then(|demos| learn_set(p, &demos, p.method()).map(|o| (demos, o)));
+            demos_of(p, set).and_then(|demos| learn_set(p, &demos, p.method).map(|o| (demos, o)));
         let (demos, mut o) = match learned {
             Ok(x) => x,
             Err(e) => {
