@@ -5,7 +5,8 @@
 
 use crate::config::Script;
 use crate::record::{
-    rel, CommandCheck, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog, TargetRecord,
+    rel, CommandCheck, ExerciseKind, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog,
+    TargetRecord,
 };
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
@@ -273,9 +274,13 @@ impl Conductor {
                 if self.log.learned.as_ref().map(|l| &l.exercise) == Some(&o.exercise) =>
             {
                 let started = self.learned_started_s.unwrap_or(now_s);
-                self.log
-                    .exercises
-                    .push(ExerciseRecord::new("learned", None, started, now_s, &o));
+                self.log.exercises.push(ExerciseRecord::new(
+                    ExerciseKind::Learned,
+                    None,
+                    started,
+                    now_s,
+                    &o,
+                ));
                 self.after_learned_exercise(now_s);
             }
             // The learned exercise's outcome before the learned trajectory reached us.
@@ -295,7 +300,7 @@ impl Conductor {
                 }
                 let f = self.in_flight.take().expect("checked");
                 self.log.exercises.push(ExerciseRecord::new(
-                    "scheduled",
+                    ExerciseKind::Scheduled,
                     Some(TargetRecord::from_msg(&f.target)),
                     f.approved_s,
                     now_s,
@@ -372,11 +377,10 @@ impl Conductor {
                 vec![Action::Approve(plan)]
             }
             Phase::Closing => {
-                let level_known = self
-                    .log
-                    .exercises
-                    .last()
-                    .is_none_or(|e| e.kind != "scheduled" || e.level_after.is_some());
+                let level_known =
+                    self.log.exercises.last().is_none_or(|e| {
+                        e.kind != ExerciseKind::Scheduled || e.level_after.is_some()
+                    });
                 let waited = now_s - self.closing_since_s;
                 let comparison = self.comparison_ready || waited >= self.script.comparison_wait_s;
                 if (level_known || waited >= self.script.closing_wait_s) && comparison {
@@ -408,7 +412,7 @@ impl Conductor {
             return;
         }
         if let Some(last) = self.log.exercises.last_mut() {
-            if last.kind == "scheduled" && last.level_after.is_none() {
+            if last.kind == ExerciseKind::Scheduled && last.level_after.is_none() {
                 last.level_after = Some(t.level);
             }
         }

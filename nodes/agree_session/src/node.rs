@@ -5,7 +5,7 @@
 
 use crate::conductor::{Action, Conductor, Input, Phase};
 use crate::config::SessionParams;
-use crate::record::{comparison_rows, CommandCheck, SessionLog};
+use crate::record::{comparison_rows, CommandCheck, ExerciseKind, SessionLog};
 use crate::report::{write_report, Sources};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, PatientProfile};
 use agree_msgs::std_msgs::msg::Bool;
@@ -44,7 +44,7 @@ pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
     let scheduled: Vec<_> = log
         .exercises
         .iter()
-        .filter(|e| e.kind == "scheduled")
+        .filter(|e| e.kind == ExerciseKind::Scheduled)
         .collect();
     let levels: Vec<String> = log.ladder.iter().map(|p| p.level.to_string()).collect();
     let faults: Vec<_> = log
@@ -325,8 +325,13 @@ mod tests {
         };
         let mut log = SessionLog::default();
         let done = o(ExerciseOutcome::RESULT_COMPLETED, "completed: 2.1 s");
-        log.exercises
-            .push(ExerciseRecord::new("scheduled", None, 0.0, 1.0, &done));
+        log.exercises.push(ExerciseRecord::new(
+            ExerciseKind::Scheduled,
+            None,
+            0.0,
+            1.0,
+            &done,
+        ));
         let clean = summary(&log, "", Path::new("r.md"));
         assert!(clean.starts_with("therapy session completed in"), "{clean}");
         let fault = o(
@@ -334,7 +339,7 @@ mod tests {
             "fault: the player did not run for 212 ms",
         );
         log.exercises.push(ExerciseRecord::new(
-            "scheduled",
+            ExerciseKind::Scheduled,
             Some(target),
             1.0,
             2.0,

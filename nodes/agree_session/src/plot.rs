@@ -1,7 +1,7 @@
 //! The report's SVG plots: the demonstrations against the learned trajectory, the ladder over the
 //! session, and the tracking errors per exercise.
 
-use crate::record::SessionLog;
+use crate::record::{ExerciseKind, SessionLog};
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
@@ -195,7 +195,11 @@ pub fn ladder(path: &Path, log: &SessionLog) -> Result<(), String> {
     chart
         .draw_series(LineSeries::new(steps, BLUE.stroke_width(2)))
         .map_err(err(path))?;
-    for e in log.exercises.iter().filter(|e| e.kind == "scheduled") {
+    for e in log
+        .exercises
+        .iter()
+        .filter(|e| e.kind == ExerciseKind::Scheduled)
+    {
         let Some(t) = &e.target else { continue };
         let ok = e.result == ExerciseOutcome::RESULT_COMPLETED
             && e.patient_behaviour != ExerciseOutcome::PATIENT_RESISTED;

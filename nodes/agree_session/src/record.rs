@@ -76,11 +76,20 @@ impl TargetRecord {
     }
 }
 
+/// Which part of the session's script an exercise was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ExerciseKind {
+    /// The trajectory learned from the therapist's demonstrations.
+    Learned,
+    /// A target of the scheduler's ladder.
+    Scheduled,
+}
+
 /// One exercise played on the patient and how it went.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ExerciseRecord {
-    /// `learned` or `scheduled`.
-    pub kind: String,
+    pub kind: ExerciseKind,
     pub exercise: String,
     pub target: Option<TargetRecord>,
     pub started_s: f64,
@@ -99,14 +108,14 @@ pub struct ExerciseRecord {
 
 impl ExerciseRecord {
     pub fn new(
-        kind: &str,
+        kind: ExerciseKind,
         target: Option<TargetRecord>,
         started_s: f64,
         ended_s: f64,
         o: &ExerciseOutcome,
     ) -> ExerciseRecord {
         ExerciseRecord {
-            kind: kind.to_string(),
+            kind,
             exercise: o.exercise.clone(),
             target,
             started_s,

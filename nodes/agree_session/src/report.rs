@@ -341,7 +341,7 @@ fn hmm_against_tep(rows: &[MethodRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{ExerciseRecord, LadderPoint, MethodRow, TargetRecord};
+    use crate::record::{ExerciseKind, ExerciseRecord, LadderPoint, MethodRow, TargetRecord};
 
     fn log() -> SessionLog {
         let o = ExerciseOutcome {
@@ -355,7 +355,7 @@ mod tests {
             ..Default::default()
         };
         let mut e = ExerciseRecord::new(
-            "scheduled",
+            ExerciseKind::Scheduled,
             Some(TargetRecord {
                 target_id: 4,
                 level: 2,

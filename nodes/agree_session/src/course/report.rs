@@ -5,6 +5,7 @@
 use super::world::SessionRun;
 use super::CourseParams;
 use crate::plot::{chart, err, legend_and_save};
+use crate::record::ExerciseKind;
 use crate::report::ReportError;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::prelude::*;
@@ -43,7 +44,7 @@ impl SessionSummary {
             .log
             .exercises
             .iter()
-            .filter(|e| e.kind == "scheduled")
+            .filter(|e| e.kind == ExerciseKind::Scheduled)
             .collect();
         let count = |f: &dyn Fn(u8) -> bool| scheduled.iter().filter(|e| f(e.result)).count();
         let rms: Vec<f64> = run
