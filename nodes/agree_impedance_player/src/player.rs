@@ -6,7 +6,7 @@
 use crate::limits::SafetyLimits;
 use crate::modes::{velocity_reference, AssistanceMode, Gains};
 use crate::monitor::{Abort, Monitor, MonitorParams, Summary};
-use crate::validate::{check_spline, Rejection, Validated};
+use crate::validate::{check_spline, Part, Problem, Rejection, Validated};
 use agree_model::spline::{Sample, Spline};
 use agree_model::ArmModel;
 use serde::{Deserialize, Serialize};
@@ -146,15 +146,13 @@ impl Execution {
             return Err(Rejection {
                 point: 0,
                 t: 0.0,
-                what: format!(
-                    "the arm is at {:.1} deg on {}, outside {:.1}..{:.1} deg: bring it into the \
-                     range first",
-                    q_now[i].to_degrees(),
-                    names[i],
-                    limits.min[i].to_degrees(),
-                    limits.max[i].to_degrees()
-                ),
-                retimable: false,
+                part: Part::SoftStart,
+                problem: Problem::StartOutsideRange {
+                    joint: names[i].clone(),
+                    q: q_now[i],
+                    min: limits.min[i],
+                    max: limits.max[i],
+                },
             });
         }
         let main = &validated.spline;
@@ -182,19 +180,13 @@ impl Execution {
             lead = Spline::transition(&rest, &first, 0.0, duration);
         }
         if let Some(r) = check_spline(&lead, limits, model).0 {
-            return Err(Rejection {
-                what: format!("soft start: {}", r.what),
-                ..r
-            });
+            return Err(r.in_part(Part::SoftStart));
         }
         let mut spline = main.clone().after(lead);
         // A gradual stop when the trajectory ends in motion (seed 000: no sudden stop).
         let last = spline.last();
         if last.qd.iter().any(|v| v.abs() > 1e-6) {
-            let stop = stop_from(&last, limits, share, model).map_err(|r| Rejection {
-                what: format!("the trajectory ends in motion and cannot stop: {}", r.what),
-                ..r
-            })?;
+            let stop = stop_from(&last, limits, share, model).map_err(|r| r.in_part(Part::Stop))?;
             spline = stop.after(spline);
         }
         Ok(Execution {
@@ -502,7 +494,11 @@ mod tests {
         let e = prepare(&m, &limits, &v, &q, AssistanceMode::PassiveAssisted)
             .err()
             .unwrap();
-        assert!(e.what.contains("bring it into the range"), "{e}");
+        assert!(
+            matches!(e.problem, Problem::StartOutsideRange { .. })
+                && e.to_string().contains("bring it into the range"),
+            "{e}"
+        );
     }
 
     #[test]

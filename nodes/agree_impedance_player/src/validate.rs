@@ -6,29 +6,115 @@
 
 use crate::limits::SafetyLimits;
 use crate::trajectory::Trajectory;
-use agree_model::spline::{check, Spline};
+use agree_model::spline::{check, Spline, Violation};
 use agree_model::ArmModel;
 use std::fmt;
 
 pub use agree_model::spline::CHECK_RATE_HZ;
 
+/// Why a trajectory cannot be played, at its first offending point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Rejection {
     /// Index of the first offending point of the input (the segment's start for a violation
     /// between points).
     pub point: usize,
     pub t: f64,
-    pub what: String,
-    /// Only too fast: retiming would fix it.
-    pub retimable: bool,
+    /// Which part of what would be played breaks the check.
+    pub part: Part,
+    pub problem: Problem,
+}
+
+/// The parts of an execution: the trajectory given, and what the player adds around it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Part {
+    Trajectory,
+    /// The transition from where the arm is to the trajectory's first point.
+    SoftStart,
+    /// The gradual stop after a trajectory that ends in motion.
+    Stop,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum Problem {
+    NoPoints,
+    /// The joints are not the device's (names in the order given, and the device's).
+    Joints {
+        given: Vec<String>,
+        device: Vec<String>,
+    },
+    TimeNotIncreasing,
+    /// Closer to the previous point than the checks' grid.
+    TooDense,
+    NotFinite,
+    /// The spline breaks a limit of the patient or the device.
+    Limit {
+        violation: Violation,
+        joint_names: Vec<String>,
+    },
+    /// The arm is outside the patient's range before anything moves.
+    StartOutsideRange {
+        joint: String,
+        q: f64,
+        min: f64,
+        max: f64,
+    },
+}
+
+impl Rejection {
+    /// Only too fast: slowing the trajectory down uniformly would fix it.
+    pub fn retimable(&self) -> bool {
+        matches!(&self.problem, Problem::Limit { violation, .. } if violation.retimable())
+    }
+
+    /// The same problem, found in another part of the execution.
+    pub fn in_part(self, part: Part) -> Rejection {
+        Rejection { part, ..self }
+    }
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Problem::NoPoints => write!(f, "the trajectory has no points"),
+            Problem::Joints { given, device } => {
+                write!(f, "joints {given:?} do not match the device's {device:?}")
+            }
+            Problem::TimeNotIncreasing => {
+                write!(f, "time does not increase from the previous point")
+            }
+            Problem::TooDense => write!(
+                f,
+                "less than {:.0} ms after the previous point",
+                1e3 / CHECK_RATE_HZ
+            ),
+            Problem::NotFinite => write!(f, "a position or velocity is NaN or infinite"),
+            Problem::Limit {
+                violation,
+                joint_names,
+            } => write!(f, "{}", violation.describe(joint_names)),
+            Problem::StartOutsideRange { joint, q, min, max } => write!(
+                f,
+                "the arm is at {:.1} deg on {joint}, outside {:.1}..{:.1} deg: bring it into the \
+                 range first",
+                q.to_degrees(),
+                min.to_degrees(),
+                max.to_degrees()
+            ),
+        }
+    }
 }
 
 impl fmt::Display for Rejection {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let part = match self.part {
+            Part::Trajectory => "",
+            Part::SoftStart => "soft start: ",
+            Part::Stop => "the trajectory ends in motion and cannot stop: ",
+        };
         write!(
             f,
-            "point {} (t = {:.3} s): {}",
-            self.point, self.t, self.what
+            "point {} (t = {:.3} s): {part}{}",
+            self.point, self.t, self.problem
         )
     }
 }
@@ -44,12 +130,12 @@ pub struct Validated {
     pub slowed_by: f64,
 }
 
-fn reject(point: usize, t: f64, what: String) -> Rejection {
+fn reject(point: usize, t: f64, problem: Problem) -> Rejection {
     Rejection {
         point,
         t,
-        what,
-        retimable: false,
+        part: Part::Trajectory,
+        problem,
     }
 }
 
@@ -57,7 +143,7 @@ fn reject(point: usize, t: f64, what: String) -> Rejection {
 pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rejection> {
     let names = &limits.joint_names;
     if tr.is_empty() {
-        return Err(reject(0, 0.0, "the trajectory has no points".into()));
+        return Err(reject(0, 0.0, Problem::NoPoints));
     }
     let same_set =
         tr.joint_names.len() == names.len() && names.iter().all(|n| tr.joint_names.contains(n));
@@ -65,10 +151,10 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
         return Err(reject(
             0,
             tr.t[0],
-            format!(
-                "joints {:?} do not match the device's {:?}",
-                tr.joint_names, names
-            ),
+            Problem::Joints {
+                given: tr.joint_names.clone(),
+                device: names.clone(),
+            },
         ));
     }
     let order: Vec<usize> = names
@@ -83,24 +169,13 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
     let pick = |v: &Vec<f64>| order.iter().map(|&k| v[k]).collect::<Vec<f64>>();
     for k in 0..tr.len() {
         if !tr.t[k].is_finite() || (k > 0 && tr.t[k] <= tr.t[k - 1]) {
-            return Err(reject(
-                k,
-                tr.t[k],
-                "time does not increase from the previous point".into(),
-            ));
+            return Err(reject(k, tr.t[k], Problem::TimeNotIncreasing));
         }
         // Points closer than the checks' grid could hide a knot between two checks.
         // A 1 kHz trajectory is fine: its times, through nanosecond Durations, may come out a
         // rounding error under 1 ms apart.
         if k > 0 && tr.t[k] - tr.t[k - 1] < 1.0 / CHECK_RATE_HZ - 1e-6 {
-            return Err(reject(
-                k,
-                tr.t[k],
-                format!(
-                    "less than {:.0} ms after the previous point",
-                    1e3 / CHECK_RATE_HZ
-                ),
-            ));
+            return Err(reject(k, tr.t[k], Problem::TooDense));
         }
         let finite = tr.q[k].iter().all(|x| x.is_finite())
             && tr
@@ -108,11 +183,7 @@ pub fn conform(tr: &Trajectory, limits: &SafetyLimits) -> Result<Trajectory, Rej
                 .as_ref()
                 .is_none_or(|v| v[k].iter().all(|x| x.is_finite()));
         if !finite {
-            return Err(reject(
-                k,
-                tr.t[k],
-                "a position or velocity is NaN or infinite".into(),
-            ));
+            return Err(reject(k, tr.t[k], Problem::NotFinite));
         }
     }
     Ok(Trajectory {
@@ -135,8 +206,11 @@ pub fn check_spline(
     let first = c.first.map(|b| Rejection {
         point: b.knot,
         t: b.t,
-        what: b.violation.describe(&limits.joint_names).to_string(),
-        retimable: b.violation.retimable(),
+        part: Part::Trajectory,
+        problem: Problem::Limit {
+            violation: b.violation,
+            joint_names: limits.joint_names.clone(),
+        },
     });
     (first, c.slowdown)
 }
@@ -162,7 +236,7 @@ pub fn validate(
                     slowed_by,
                 })
             }
-            Some(r) if r.retimable && retime => {
+            Some(r) if r.retimable() && retime => {
                 let f = factor * 1.02;
                 slowed_by *= f;
                 trajectory.t.iter_mut().for_each(|t| *t *= f);
@@ -232,7 +306,10 @@ mod tests {
         let mut far = TO;
         far[3] = 1.8; // the patient's elbow stops at 1.6 rad
         let e = validate(&reach(&m, FROM, far, 3.0), &limits, &m, true).unwrap_err();
-        assert!(e.what.contains("elbow_flexion at") && !e.retimable, "{e}");
+        assert!(
+            e.to_string().contains("elbow_flexion at") && !e.retimable(),
+            "{e}"
+        );
         assert!(e.point > 100 && e.point < 300, "{e}");
         let mut tr = reach(&m, FROM, TO, 3.0);
         tr.t[57] = tr.t[56];
@@ -250,7 +327,7 @@ mod tests {
         tr.joint_names[3] = "elbow".into();
         assert!(validate(&tr, &limits, &m, true)
             .unwrap_err()
-            .what
+            .to_string()
             .contains("do not match the device"));
     }
 
@@ -271,7 +348,7 @@ mod tests {
         validate(&tr, &limits, &m, false).unwrap();
         tr.t[40] = tr.t[39] + 0.9e-3;
         let e = validate(&tr, &limits, &m, false).unwrap_err();
-        assert!(e.point == 40 && e.what.contains("less than 1 ms"), "{e}");
+        assert!(e.point == 40 && e.problem == Problem::TooDense, "{e}");
     }
 
     #[test]
@@ -280,7 +357,7 @@ mod tests {
         let limits = patient_limits(&m);
         let fast = reach(&m, FROM, TO, 0.4);
         let e = validate(&fast, &limits, &m, false).unwrap_err();
-        assert!(e.retimable, "{e}");
+        assert!(e.retimable(), "{e}");
         let v = validate(&fast, &limits, &m, true).unwrap();
         assert!(v.slowed_by > 1.5, "{}", v.slowed_by);
         // What is played now keeps every limit.
