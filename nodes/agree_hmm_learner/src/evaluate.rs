@@ -7,15 +7,28 @@ use crate::metrics::{ldlj, mean_jerk, njs, njs_path, sal};
 use crate::sync::shoulder_elbow_delay;
 use crate::trajectory::Trajectory;
 use agree_model::ArmModel;
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
+
+/// serde_json writes a NaN as null: read back, it is NaN again.
+fn nan_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
+}
+
+fn nans_if_null<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    Vec::<Option<f64>>::deserialize(d)
+        .map(|v| v.into_iter().map(|x| x.unwrap_or(f64::NAN)).collect())
+}
 
 /// A metric that cannot be computed (a joint that does not move has no NJS) is None.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Metrics {
+    #[serde(deserialize_with = "nan_if_null")]
     pub duration_s: f64,
     /// Final point minus the demonstrations' mean final point, rad, per joint.
+    #[serde(deserialize_with = "nans_if_null")]
     pub end_point_error: Vec<f64>,
     /// The same for the first point.
+    #[serde(deserialize_with = "nans_if_null")]
     pub start_point_error: Vec<f64>,
     /// Distance of the final hand position from the demonstrations' mean final hand position, m.
     pub hand_end_point_error: Option<f64>,
@@ -33,8 +46,11 @@ pub struct Metrics {
     /// Fidelity: distance from the demonstrations' per-sample median, each of them and the
     /// trajectory brought to [`FIDELITY_SAMPLES`] samples over its own duration. Per sample the
     /// joint-space distance (deg, all joints); its RMS and largest value, and the RMS per joint.
+    #[serde(deserialize_with = "nan_if_null")]
     pub fidelity_rms_deg: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub fidelity_max_deg: f64,
+    #[serde(deserialize_with = "nans_if_null")]
     pub fidelity_rms_per_joint_deg: Vec<f64>,
 }
 

@@ -1,13 +1,17 @@
 //! What `agree_hmm_learner learn` leaves in its output directory: `trajectory.csv`, `report.json`
 //! and `plot.svg` per method.
 
+use crate::evaluate::Metrics;
 use crate::input::Demos;
 use crate::learn::Details;
+use crate::learn::Method;
 use crate::params::LearnParams;
 use crate::plot::{plot, Curve};
 use crate::run::Outcome;
 use crate::trajectory::Trajectory;
+use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -146,31 +150,49 @@ pub fn write_comparison(
         None,
     )
     .map_err(ReportError::Plot)?;
-    let methods: serde_json::Map<String, Value> = outcomes
-        .iter()
-        .map(|o| {
-            (
-                o.learned.method.name().to_string(),
-                json!({
-                    "metrics": o.metrics,
-                    "computation_time_s": o.computation_time_s,
-                    "files": o.learned.method.name(),
-                }),
-            )
-        })
-        .collect();
-    let v = json!({
-        "input": info.input,
-        "source": info.source,
-        "joint_names": demos.joint_names,
-        "demonstrations": demos.demos.len(),
-        "seed": info.params.seed,
-        "methods": methods,
-    });
+    let c = Comparison {
+        input: info.input.to_string(),
+        source: info.source.to_string(),
+        joint_names: demos.joint_names.clone(),
+        demonstrations: demos.demos.len(),
+        seed: info.params.seed,
+        methods: outcomes
+            .iter()
+            .map(|o| {
+                let m = o.learned.method;
+                let result = MethodResult {
+                    metrics: o.metrics.clone(),
+                    computation_time_s: o.computation_time_s,
+                    files: m.name().to_string(),
+                };
+                (m, result)
+            })
+            .collect(),
+    };
     write(
         &dir.join("report.json"),
-        &serde_json::to_string_pretty(&v).expect("JSON values serialize"),
+        &serde_json::to_string_pretty(&c).expect("plain data serializes"),
     )
+}
+
+/// `report.json` of a comparison (`learn --method all`, or the node's `output_dir`): what the
+/// therapy session reads back, in the learner's own types.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Comparison {
+    pub input: String,
+    pub source: String,
+    pub joint_names: Vec<String>,
+    pub demonstrations: usize,
+    pub seed: u64,
+    pub methods: BTreeMap<Method, MethodResult>,
+}
+
+/// One method's scores, and the folder of its files.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MethodResult {
+    pub metrics: Metrics,
+    pub computation_time_s: f64,
+    pub files: String,
 }
 
 /// "NJS 23.1, SPARC -1.52, fidelity 2.10 deg RMS, hand end error 0.8 cm" for titles and the

@@ -7,6 +7,7 @@ use crate::conductor::{Action, Conductor, Input, Phase};
 use crate::config::SessionParams;
 use crate::record::{comparison_rows, CommandCheck, ExerciseKind, SessionLog};
 use crate::report::{write_report, Sources};
+use agree_hmm_learner::report::Comparison;
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, PatientProfile};
 use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::confirm::{until_confirmed, Repeat};
@@ -20,12 +21,13 @@ use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
 
-/// The learner's comparison for `exercise`, once it has been written in this session.
+/// The learner's comparison for `exercise`, once it has been written in this session: None
+/// while there is none (or it is still being written), Err when it is not a comparison.
 fn read_comparison(
     dir: &Path,
     exercise: &str,
     since_unix_ns: i64,
-) -> Option<(PathBuf, serde_json::Value)> {
+) -> Option<(PathBuf, Result<Comparison, String>)> {
     let path = dir.join(exercise).join("report.json");
     let modified = std::fs::metadata(&path).ok()?.modified().ok()?;
     let modified_ns = modified
@@ -36,7 +38,12 @@ fn read_comparison(
         return None;
     }
     let text = std::fs::read_to_string(&path).ok()?;
-    Some((path, serde_json::from_str(&text).ok()?))
+    match serde_json::from_str::<Comparison>(&text) {
+        Ok(c) => Some((path, Ok(c))),
+        // Cut short: the learner is still writing it.
+        Err(e) if e.is_eof() || e.is_syntax() => None,
+        Err(e) => Some((path, Err(e.to_string()))),
+    }
 }
 
 /// One line per fact a user looks for first.
@@ -244,8 +251,8 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                         &c.log.exercise,
                         started_ns,
                     );
-                    if let Some((path, v)) = found {
-                        match comparison_rows(&v) {
+                    if let Some((path, comparison)) = found {
+                        match comparison.and_then(|r| comparison_rows(&r)) {
                             Ok(rows) => {
                                 c.log.comparison = rows;
                                 comparison_svg = Some(path.with_file_name("comparison.svg"));

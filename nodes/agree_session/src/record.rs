@@ -1,6 +1,7 @@
 //! What a session did, as plain data: filled by the conductor from the messages it saw, read by
 //! the report. Times are seconds since the session started, on the node's clock.
 
+use agree_hmm_learner::report::Comparison;
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory,
 };
@@ -266,57 +267,41 @@ impl SessionLog {
     }
 }
 
-/// The learner's summary `report.json` (written by `learn --method all` or its output_dir) as
-/// table rows.
-pub fn comparison_rows(summary: &serde_json::Value) -> Result<Vec<MethodRow>, String> {
-    let methods = summary
-        .get("methods")
-        .and_then(|m| m.as_object())
-        .ok_or("no `methods` object")?;
-    let num = |v: &serde_json::Value| v.as_f64().unwrap_or(f64::NAN);
-    let mean = |v: Option<&serde_json::Value>| {
-        let xs: Vec<f64> = v
-            .and_then(|v| v.as_array())
-            .map(|a| a.iter().filter_map(|x| x.as_f64()).collect())
-            .unwrap_or_default();
+/// The learner's comparison (`report.json`, written by `learn --method all` or its output_dir)
+/// as the report's rows, HMM first.
+pub fn comparison_rows(c: &Comparison) -> Result<Vec<MethodRow>, String> {
+    let mean = |v: &[Option<f64>]| {
+        let xs: Vec<f64> = v.iter().flatten().copied().collect();
         if xs.is_empty() {
             f64::NAN
         } else {
             xs.iter().sum::<f64>() / xs.len() as f64
         }
     };
-    let mut rows = Vec::new();
-    for name in ["hmm", "tep", "poly"] {
-        let Some(m) = methods.get(name) else {
-            continue;
-        };
-        let metrics = m
-            .get("metrics")
-            .ok_or_else(|| format!("methods.{name}: no `metrics`"))?;
-        let end = metrics
-            .get("end_point_error")
-            .and_then(|v| v.as_array())
-            .map(|a| {
-                a.iter()
-                    .filter_map(|x| x.as_f64())
-                    .map(f64::abs)
-                    .fold(f64::NAN, f64::max)
-            })
-            .unwrap_or(f64::NAN);
-        rows.push(MethodRow {
-            method: name.to_string(),
-            njs_mean: mean(metrics.get("njs")),
-            sparc_mean: mean(metrics.get("sparc")),
-            hand_end_point_error_m: metrics.get("hand_end_point_error").map_or(f64::NAN, num),
-            max_joint_end_error: end,
-            fidelity_rms_deg: metrics.get("fidelity_rms_deg").map_or(f64::NAN, num),
-            fidelity_max_deg: metrics.get("fidelity_max_deg").map_or(f64::NAN, num),
-            duration_s: metrics.get("duration_s").map_or(f64::NAN, num),
-            computation_time_s: m.get("computation_time_s").map_or(f64::NAN, num),
-        });
-    }
+    let rows: Vec<MethodRow> = c
+        .methods
+        .iter()
+        .map(|(method, r)| {
+            let m = &r.metrics;
+            MethodRow {
+                method: method.name().to_string(),
+                njs_mean: mean(&m.njs),
+                sparc_mean: mean(&m.sparc),
+                hand_end_point_error_m: m.hand_end_point_error.unwrap_or(f64::NAN),
+                max_joint_end_error: m
+                    .end_point_error
+                    .iter()
+                    .map(|e| e.abs())
+                    .fold(f64::NAN, f64::max),
+                fidelity_rms_deg: m.fidelity_rms_deg,
+                fidelity_max_deg: m.fidelity_max_deg,
+                duration_s: m.duration_s,
+                computation_time_s: r.computation_time_s,
+            }
+        })
+        .collect();
     if rows.is_empty() {
-        return Err("none of hmm, tep, poly in `methods`".into());
+        return Err("the comparison lists no method".into());
     }
     Ok(rows)
 }
@@ -324,6 +309,9 @@ pub fn comparison_rows(summary: &serde_json::Value) -> Result<Vec<MethodRow>, St
 #[cfg(test)]
 mod tests {
     use super::*;
+    use agree_hmm_learner::evaluate::Metrics;
+    use agree_hmm_learner::learn::Method;
+    use agree_hmm_learner::report::MethodResult;
     use agree_msgs::agree_msgs::msg::Demonstration;
     use agree_msgs::builtin_interfaces::msg::Time;
     use agree_msgs::std_msgs::msg::Header;
@@ -359,16 +347,59 @@ mod tests {
 
     #[test]
     fn the_learner_summary_becomes_rows_in_method_order() {
-        let v = serde_json::json!({"methods": {
-            "poly": {"metrics": {"njs": [2.0, 4.0], "sparc": [-1.0, null],
-                "end_point_error": [0.01, -0.03], "hand_end_point_error": 0.02,
-                "duration_s": 3.0}, "computation_time_s": 0.01},
-            "hmm": {"metrics": {"njs": [1.0, null], "sparc": [-2.0, -4.0],
-                "end_point_error": [0.0, 0.0], "hand_end_point_error": null,
-                "fidelity_rms_deg": 1.5, "fidelity_max_deg": 4.0,
-                "duration_s": 3.1}, "computation_time_s": 0.2}
-        }});
-        let rows = comparison_rows(&v).unwrap();
+        let metrics = |njs: Vec<Option<f64>>, end: Vec<f64>, hand: Option<f64>, fid: f64| Metrics {
+            duration_s: 3.0,
+            end_point_error: end,
+            start_point_error: vec![0.0, 0.0],
+            hand_end_point_error: hand,
+            njs,
+            mean_jerk: vec![None, None],
+            sparc: vec![Some(-2.0), Some(-4.0)],
+            ldlj: vec![None, None],
+            hand_njs: None,
+            hand_sparc: None,
+            shoulder_elbow_delay: None,
+            demo_shoulder_elbow_delay: None,
+            fidelity_rms_deg: fid,
+            fidelity_max_deg: 4.0,
+            fidelity_rms_per_joint_deg: vec![fid, fid],
+        };
+        let result = |m: Metrics, t: f64| MethodResult {
+            metrics: m,
+            computation_time_s: t,
+            files: String::new(),
+        };
+        let mut c = Comparison {
+            input: "x".into(),
+            source: "y".into(),
+            joint_names: vec!["a".into(), "b".into()],
+            demonstrations: 5,
+            seed: 1,
+            methods: Default::default(),
+        };
+        c.methods.insert(
+            Method::Poly,
+            result(
+                metrics(
+                    vec![Some(2.0), Some(4.0)],
+                    vec![0.01, -0.03],
+                    Some(0.02),
+                    f64::NAN,
+                ),
+                0.01,
+            ),
+        );
+        c.methods.insert(
+            Method::Hmm,
+            result(
+                metrics(vec![Some(1.0), None], vec![0.0, 0.0], None, 1.5),
+                0.2,
+            ),
+        );
+        // Through the file as the session reads it: a NaN is written as null and read as NaN.
+        let text = serde_json::to_string(&c).unwrap();
+        let back: Comparison = serde_json::from_str(&text).unwrap();
+        let rows = comparison_rows(&back).unwrap();
         assert_eq!(rows[0].method, "hmm");
         assert_eq!((rows[0].njs_mean, rows[0].sparc_mean), (1.0, -3.0));
         assert!(rows[0].hand_end_point_error_m.is_nan());
@@ -379,6 +410,7 @@ mod tests {
         assert!(rows[1].fidelity_rms_deg.is_nan());
         assert_eq!(rows[1].method, "poly");
         assert_eq!((rows[1].njs_mean, rows[1].max_joint_end_error), (3.0, 0.03));
-        assert!(comparison_rows(&serde_json::json!({})).is_err());
+        c.methods.clear();
+        assert!(comparison_rows(&c).is_err());
     }
 }

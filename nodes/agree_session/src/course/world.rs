@@ -8,6 +8,7 @@ use crate::conductor::{Action, Conductor, Input};
 use crate::record::{comparison_rows, CommandCheck, SessionLog};
 use agree_exo_sim::sim::Simulation;
 use agree_hmm_learner::node::{demos_of, learn_set, learned_message, write_outputs};
+use agree_hmm_learner::report::Comparison;
 use agree_impedance_player::cycle::{Cycle, Decision, Device, Ending};
 use agree_impedance_player::job::{begin, command, refuse, start_refusal, Run};
 use agree_impedance_player::node::Job;
@@ -268,8 +269,8 @@ impl World<'_> {
         let dir = dir.join(&set.exercise);
         write_outputs(p, set, &demos, o, &dir).map_err(anyhow::Error::msg)?;
         let report = std::fs::read_to_string(dir.join("report.json"))?;
-        self.conductor.log.comparison =
-            comparison_rows(&serde_json::from_str(&report)?).map_err(anyhow::Error::msg)?;
+        let comparison: Comparison = serde_json::from_str(&report)?;
+        self.conductor.log.comparison = comparison_rows(&comparison).map_err(anyhow::Error::msg)?;
         self.tell_conductor(Input::ComparisonReady, now);
         Ok(Some(dir.join("comparison.svg")))
     }
