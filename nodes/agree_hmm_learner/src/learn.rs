@@ -35,10 +35,6 @@ impl Method {
             Method::Poly => "poly",
         }
     }
-
-    pub fn parse(s: &str) -> Option<Method> {
-        Method::ALL.into_iter().find(|m| m.name() == s)
-    }
 }
 
 impl std::fmt::Display for Method {
