@@ -19,6 +19,7 @@ pub mod learn;
 pub mod load;
 pub mod metrics;
 pub mod node;
+pub mod online;
 pub mod params;
 pub mod plot;
 pub mod poly;

@@ -9,7 +9,8 @@
 
 use crate::cycle::Ending;
 use crate::goal::{result_of, Goal, GoalEnd, Tolerances};
-use crate::node::Job;
+use crate::job::Job;
+use crate::node::Work;
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::control_msgs::action::{
     FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult,
@@ -81,7 +82,7 @@ impl GoalLink {
 /// Serves goals until shutdown. `busy` is the execution thread's: set while anything plays.
 pub async fn serve(
     server: Server,
-    jobs: mpsc::Sender<Job>,
+    jobs: mpsc::Sender<Work>,
     busy: Arc<AtomicBool>,
     joints: Vec<String>,
     clock: Clock,
@@ -123,11 +124,13 @@ pub async fn serve(
             events: events_tx,
         };
         let (cancel, progress) = (link.cancel.clone(), link.progress.clone());
-        let job = Job {
-            trajectory: goal.trajectory,
-            exercise: EXERCISE.into(),
-            target_id: None,
-            origin: format!("goal {id}"),
+        let job = Work {
+            job: Job {
+                trajectory: goal.trajectory,
+                exercise: EXERCISE.into(),
+                target_id: None,
+                origin: format!("goal {id}"),
+            },
             goal: Some(link),
         };
         if jobs.send(job).is_err() {

@@ -9,13 +9,55 @@ use crate::limits::SafetyLimits;
 use crate::modes::AssistanceMode;
 use crate::monitor::{Behaviour, Summary};
 use crate::player::{Execution, Measured, Setpoint};
-use crate::trajectory::Trajectory;
+use crate::trajectory::{Trajectory, TrajectoryError};
 use crate::validate::validate;
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ImpedanceCommand, PatientProfile};
+use agree_msgs::agree_msgs::msg::{
+    ExerciseOutcome, ExerciseTarget, ImpedanceCommand, LearnedTrajectory, PatientProfile,
+};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
+use agree_msgs::trajectory_msgs::msg::JointTrajectory;
+
+/// A trajectory to play and what to report it as.
+pub struct Job {
+    pub trajectory: Trajectory,
+    pub exercise: String,
+    /// The scheduler's target, for a planned trajectory.
+    pub target_id: Option<u32>,
+    pub origin: String,
+}
+
+impl Job {
+    /// A learned trajectory, played as its exercise.
+    pub fn learned(m: &LearnedTrajectory) -> Result<Job, TrajectoryError> {
+        let origin = format!("learned {} ({})", m.exercise, m.method);
+        Ok(Job {
+            trajectory: Trajectory::from_msg(&m.trajectory, &origin)?,
+            exercise: m.exercise.clone(),
+            target_id: None,
+            origin,
+        })
+    }
+
+    /// A planned trajectory, labelled with the latest exercise target.
+    pub fn planned(
+        m: &JointTrajectory,
+        target: Option<&ExerciseTarget>,
+    ) -> Result<Job, TrajectoryError> {
+        let origin = match target {
+            Some(t) => format!("planned target {} (level {})", t.target_id, t.level),
+            None => "planned trajectory".to_string(),
+        };
+        Ok(Job {
+            trajectory: Trajectory::from_msg(m, &origin)?,
+            exercise: target.map(|t| t.exercise.clone()).unwrap_or_default(),
+            target_id: target.map(|t| t.target_id),
+            origin,
+        })
+    }
+}
 
 /// The arm may differ this much from the posture the soft start was planned from, rad.
 pub const START_TOLERANCE_RAD: f64 = 0.02;

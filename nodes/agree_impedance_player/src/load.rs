@@ -1,7 +1,7 @@
 //! `trajectory_file`: a CSV (the learner's or the scheduler's layout) or a bag holding a
 //! LearnedTrajectory or a JointTrajectory.
 
-use crate::node::Job;
+use crate::job::Job;
 use crate::trajectory::Trajectory;
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::LearnedTrajectory;
@@ -22,7 +22,6 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
             exercise,
             target_id: None,
             origin: shown,
-            goal: None,
         });
     }
     let bag = BagReader::open(path).with_context(|| shown.clone())?;
@@ -49,7 +48,6 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
                 exercise: m.exercise,
                 target_id: None,
                 origin,
-                goal: None,
             });
         }
         let m: JointTrajectory =
@@ -59,7 +57,6 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
             exercise,
             target_id: None,
             origin,
-            goal: None,
         });
     }
     Err(anyhow!("{shown}: no trajectory on {}", topics.join(" or ")))

@@ -9,8 +9,7 @@ use crate::config::PlayerParams;
 use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
 use crate::follow::{GoalEvent, GoalLink, Progress};
 use crate::goal::outside_goal;
-use crate::job::{begin, command, measured, refuse, start_refusal, Prepared, Run};
-use crate::trajectory::{Trajectory, TrajectoryError};
+use crate::job::{begin, command, measured, refuse, start_refusal, Job, Prepared, Run};
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
     ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
@@ -18,7 +17,6 @@ use agree_msgs::agree_msgs::msg::{
 };
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
-use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use agree_runtime::ros2_client::Publisher;
 use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, JOINT_STATES, LEARNED_TRAJECTORY, MODE,
@@ -46,46 +44,16 @@ struct Latest {
     statuses: u64,
 }
 
-/// A trajectory to play and what to report it as.
-pub struct Job {
-    pub trajectory: Trajectory,
-    pub exercise: String,
-    /// The scheduler's target, for a planned trajectory.
-    pub target_id: Option<u32>,
-    pub origin: String,
+/// A job for the execution thread, with the action goal it serves if it came as one.
+pub struct Work {
+    pub job: Job,
     /// A FollowJointTrajectory goal's tolerances, cancel and reports.
     pub goal: Option<GoalLink>,
 }
 
-impl Job {
-    /// A learned trajectory, played as its exercise.
-    pub fn learned(m: &LearnedTrajectory) -> Result<Job, TrajectoryError> {
-        let origin = format!("learned {} ({})", m.exercise, m.method);
-        Ok(Job {
-            trajectory: Trajectory::from_msg(&m.trajectory, &origin)?,
-            exercise: m.exercise.clone(),
-            target_id: None,
-            origin,
-            goal: None,
-        })
-    }
-
-    /// A planned trajectory, labelled with the latest exercise target.
-    pub fn planned(
-        m: &JointTrajectory,
-        target: Option<&ExerciseTarget>,
-    ) -> Result<Job, TrajectoryError> {
-        let origin = match target {
-            Some(t) => format!("planned target {} (level {})", t.target_id, t.level),
-            None => "planned trajectory".to_string(),
-        };
-        Ok(Job {
-            trajectory: Trajectory::from_msg(m, &origin)?,
-            exercise: target.map(|t| t.exercise.clone()).unwrap_or_default(),
-            target_id: target.map(|t| t.target_id),
-            origin,
-            goal: None,
-        })
+impl From<Job> for Work {
+    fn from(job: Job) -> Work {
+        Work { job, goal: None }
     }
 }
 
@@ -108,12 +76,13 @@ struct Io {
 fn play(
     p: &PlayerParams,
     model: &ArmModel,
-    job: &Job,
+    work: &Work,
     latest: &Arc<Mutex<Latest>>,
     io: &Io,
     shutdown: &Shutdown,
     last: bool,
 ) -> Played {
+    let job = &work.job;
     let names = &model.joint_names;
     let header = |io: &Io| Header {
         stamp: io.clock.now(),
@@ -128,7 +97,7 @@ fn play(
     };
     let reject = |mut o: ExerciseOutcome, why: String| {
         tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
-        if let Some(g) = &job.goal {
+        if let Some(g) = &work.goal {
             g.send(GoalEvent::Refused(why.clone()));
         }
         refuse(&mut o, &why);
@@ -173,7 +142,7 @@ fn play(
         final_q,
         ..
     } = prepared;
-    if let Some(g) = &job.goal {
+    if let Some(g) = &work.goal {
         exec.set_path_tolerance(g.tolerances.path.clone());
     }
     let set_mode = |mode: u8| {
@@ -204,11 +173,11 @@ fn play(
         return reject(out, why);
     }
     set_mode(ModeCommand::MODE_IMPEDANCE);
-    if let Some(g) = &job.goal {
+    if let Some(g) = &work.goal {
         g.send(GoalEvent::Started);
     }
     let cancel = || {
-        job.goal
+        work.goal
             .as_ref()
             .is_some_and(|g| g.cancel.load(Ordering::SeqCst))
     };
@@ -242,7 +211,7 @@ fn play(
                 cancel: cancel(),
             };
             let d = run.decide(model, &cycle);
-            if let (Some(g), Decision::Send(s), Some(m)) = (&job.goal, &d, &m) {
+            if let (Some(g), Decision::Send(s), Some(m)) = (&work.goal, &d, &m) {
                 *g.progress.lock().expect("not poisoned") = Progress {
                     t,
                     desired_q: s.q.clone(),
@@ -302,7 +271,7 @@ fn play(
             clock.late_cycles
         );
     }
-    if let Some(g) = &job.goal {
+    if let Some(g) = &work.goal {
         let outside_goal = match ending {
             Ending::Completed => settle_into_goal(g, &final_q, names, latest),
             _ => None,
@@ -387,7 +356,7 @@ pub async fn run_node(
     };
     let shutdown = node.shutdown();
     let latest = Arc::new(Mutex::new(Latest::default()));
-    let (tx, rx) = mpsc::channel::<Job>();
+    let (tx, rx) = mpsc::channel::<Work>();
     // Latched trajectories from before this start are not played on their own.
     let started = io.clock.now().to_nanos();
     let l = latest.clone();
@@ -451,7 +420,7 @@ pub async fn run_node(
                         return true;
                     }
                     match Job::learned(&m) {
-                        Ok(job) => tx.send(job).is_ok(),
+                        Ok(job) => tx.send(job.into()).is_ok(),
                         Err(e) => {
                             tracing::warn!("{e}");
                             true
@@ -479,7 +448,7 @@ pub async fn run_node(
                     }
                     let target = l.lock().expect("not poisoned").target.clone();
                     match Job::planned(&m, target.as_ref()) {
-                        Ok(job) => tx.send(job).is_ok(),
+                        Ok(job) => tx.send(job.into()).is_ok(),
                         Err(e) => {
                             tracing::warn!("{e}");
                             true
@@ -490,7 +459,7 @@ pub async fn run_node(
         }
     }
     if let Some(job) = one_job {
-        tx.send(job).ok();
+        tx.send(job.into()).ok();
     }
     let node_mode = config.params.trajectory_file.is_empty();
     // Gains, thresholds, modes and the soft start may change between exercises; a change is
@@ -519,7 +488,7 @@ pub async fn run_node(
             }
             let mut last = None;
             while !worker_shutdown.is_requested() {
-                let Ok(job) = rx.recv_timeout(Duration::from_millis(100)) else {
+                let Ok(work) = rx.recv_timeout(Duration::from_millis(100)) else {
                     continue;
                 };
                 if !node_mode {
@@ -541,15 +510,16 @@ pub async fn run_node(
                 worker_busy.store(true, Ordering::SeqCst);
                 let now = live.as_ref().map(|l| l.borrow().clone());
                 let p = now.as_ref().unwrap_or(&p);
-                last =
-                    Some(play(p, &model, &job, &latest, &io, &worker_shutdown, !node_mode).outcome);
+                last = Some(
+                    play(p, &model, &work, &latest, &io, &worker_shutdown, !node_mode).outcome,
+                );
                 if !node_mode {
                     break;
                 }
                 // What arrived during the execution (or before an abort) is not played after
                 // it: the sender gets the outcome and sends again.
                 while let Ok(j) = rx.try_recv() {
-                    tracing::warn!("{}: arrived during an execution: not played", j.origin);
+                    tracing::warn!("{}: arrived during an execution: not played", j.job.origin);
                     if let Some(g) = &j.goal {
                         g.send(GoalEvent::Refused("another motion was playing".into()));
                     }

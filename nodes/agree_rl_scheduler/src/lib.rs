@@ -8,6 +8,7 @@ pub mod env;
 pub mod kin;
 pub mod lattice;
 pub mod nn;
+pub mod obtain;
 pub mod node;
 pub mod plan;
 pub mod policy;

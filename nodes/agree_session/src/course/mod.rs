@@ -10,7 +10,7 @@ use crate::config::NODE_INFO as SESSION_INFO;
 use crate::report::{write_report, Sources};
 use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
-use agree_rl_scheduler::node::{given_policy, train_policy};
+use agree_rl_scheduler::obtain::{given_policy, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::Scheduler;
 use agree_runtime::params::check_range;

@@ -7,11 +7,11 @@ use super::nodes::Nodes;
 use crate::conductor::{Action, Conductor, Input};
 use crate::record::{comparison_rows, CommandCheck, SessionLog};
 use agree_exo_sim::sim::Simulation;
-use agree_hmm_learner::node::{demos_of, learn_set, learned_message, write_outputs};
+use agree_hmm_learner::online::{demos_of, learn_set, learned_message, write_outputs};
 use agree_hmm_learner::report::Comparison;
 use agree_impedance_player::cycle::{Cycle, Decision, Device, Ending};
+use agree_impedance_player::job::Job;
 use agree_impedance_player::job::{begin, command, refuse, start_refusal, Run};
-use agree_impedance_player::node::Job;
 use agree_impedance_player::player::Measured;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
