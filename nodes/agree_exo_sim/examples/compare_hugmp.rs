@@ -9,7 +9,6 @@
 
 use agree_data::stats::{mean_std, rep_stats, RepStats};
 use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
-use agree_runtime::NodeConfig;
 use std::path::PathBuf;
 
 fn summarize(label: &str, stats: &[RepStats]) {
@@ -51,7 +50,7 @@ fn main() -> anyhow::Result<()> {
             .nth(1)
             .unwrap_or_else(|| "../shared/data/hugmp".into()),
     );
-    let p = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"])?.params;
+    let p = NODE_INFO.resolve::<ExoSimParams>(["agree_exo_sim"])?.params;
     println!("| demonstrations | reps | duration s | peak speed deg/s (abd / flex / rot / elbow) | sub-movements | elbow - shoulder onset s |");
     println!("|---|---|---|---|---|---|");
     let groups: [(&str, &[u32]); 4] = [

@@ -425,11 +425,12 @@ impl NodeParams for ExoSimParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn embedded_defaults_are_complete_and_valid() {
-        let c = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"]).unwrap();
+        let c = NODE_INFO
+            .resolve::<ExoSimParams>(["agree_exo_sim"])
+            .unwrap();
         assert_eq!(c.params.rate_hz, 1000.0);
         assert_eq!(c.params.model.joint_names, agree_msgs::JOINT_NAMES);
         let names: Vec<&str> = c
@@ -505,10 +506,10 @@ mod tests {
                 "patient.course.recovered_min_deg",
             ),
         ] {
-            let e =
-                NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["x", "--ros-args", "-p", arg])
-                    .unwrap_err()
-                    .to_string();
+            let e = NODE_INFO
+                .resolve::<ExoSimParams>(["x", "--ros-args", "-p", arg])
+                .unwrap_err()
+                .to_string();
             assert!(e.contains(needle), "{arg}: {e}");
         }
     }

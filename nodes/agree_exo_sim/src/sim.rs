@@ -258,11 +258,11 @@ mod tests {
     use super::*;
     use crate::params::{ExoSimParams, NODE_INFO};
     use agree_msgs::agree_msgs::msg::ModeCommand;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn the_therapist_lets_go_when_the_device_takes_over() {
-        let p = NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, ["agree_exo_sim"])
+        let p = NODE_INFO
+            .resolve::<ExoSimParams>(["agree_exo_sim"])
             .unwrap()
             .params;
         let mut sim = Simulation::new(&p).unwrap();

@@ -3,7 +3,6 @@
 use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
 use agree_exo_sim::sim::Simulation;
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
-use agree_runtime::NodeConfig;
 
 fn params(extra: &[&str]) -> ExoSimParams {
     let mut argv = vec!["agree_exo_sim", "--ros-args"];
@@ -11,9 +10,7 @@ fn params(extra: &[&str]) -> ExoSimParams {
         argv.push("-p");
         argv.push(e);
     }
-    NodeConfig::<ExoSimParams>::from_args(&NODE_INFO, argv)
-        .unwrap()
-        .params
+    NODE_INFO.resolve::<ExoSimParams>(argv).unwrap().params
 }
 
 #[test]

@@ -58,29 +58,25 @@ impl NodeParams for LearnerNodeParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn the_config_file_holds_the_library_defaults() {
-        let c =
-            NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, ["agree_hmm_learner"]).unwrap();
+        let c = NODE_INFO
+            .resolve::<LearnerNodeParams>(["agree_hmm_learner"])
+            .unwrap();
         assert_eq!(c.params.learner, LearnParams::default());
         assert_eq!(c.params.method, Method::Hmm);
     }
 
     #[test]
     fn a_bad_value_is_named() {
-        let e = NodeConfig::<LearnerNodeParams>::from_args(
-            &NODE_INFO,
-            ["x", "--ros-args", "-p", "learner.codebook_size:=12"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<LearnerNodeParams>(["x", "--ros-args", "-p", "learner.codebook_size:=12"])
+            .unwrap_err();
         assert!(e.to_string().contains("learner.codebook_size"), "{e}");
-        let e = NodeConfig::<LearnerNodeParams>::from_args(
-            &NODE_INFO,
-            ["x", "--ros-args", "-p", "method:=dmp"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<LearnerNodeParams>(["x", "--ros-args", "-p", "method:=dmp"])
+            .unwrap_err();
         assert!(e.to_string().contains("method"), "{e}");
     }
 }

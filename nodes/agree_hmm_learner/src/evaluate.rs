@@ -223,10 +223,10 @@ pub fn evaluate(
 mod tests {
     use super::*;
     use crate::config::{LearnerNodeParams, NODE_INFO};
-    use agree_runtime::NodeConfig;
 
     fn model() -> ArmModel {
-        NodeConfig::<LearnerNodeParams>::from_args(&NODE_INFO, ["t"])
+        NODE_INFO
+            .resolve::<LearnerNodeParams>(["t"])
             .unwrap()
             .params
             .arm_model()

@@ -193,7 +193,6 @@ impl NodeParams for PlayerParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn every_documented_range_is_the_one_validation_enforces() {
@@ -213,10 +212,12 @@ mod tests {
                 } else {
                     format!("{v:?}")
                 };
-                NodeConfig::<PlayerParams>::from_args(
-                    &NODE_INFO,
-                    ["p", "--ros-args", "-p", &format!("{name}:={v}")],
-                )
+                NODE_INFO.resolve::<PlayerParams>([
+                    "p",
+                    "--ros-args",
+                    "-p",
+                    &format!("{name}:={v}"),
+                ])
             };
             assert!(
                 at(lo).is_ok() && at(hi).is_ok(),
@@ -234,34 +235,28 @@ mod tests {
 
     #[test]
     fn the_defaults_load_and_a_bad_mode_is_named() {
-        let c = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, ["p"]).unwrap();
+        let c = NODE_INFO.resolve::<PlayerParams>(["p"]).unwrap();
         assert_eq!(c.params.mode, AssistanceMode::PassiveAssisted);
         assert_eq!(c.params.motion, MotionParams::default());
-        let e = NodeConfig::<PlayerParams>::from_args(
-            &NODE_INFO,
-            ["p", "--ros-args", "-p", "mode:=fast"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<PlayerParams>(["p", "--ros-args", "-p", "mode:=fast"])
+            .unwrap_err();
         assert!(e.to_string().contains("passive_assisted"), "{e}");
-        let c = NodeConfig::<PlayerParams>::from_args(
-            &NODE_INFO,
-            [
+        let c = NODE_INFO
+            .resolve::<PlayerParams>([
                 "p",
                 "--ros-args",
                 "-p",
                 "exercise_modes:=['circle:active_assisted']",
-            ],
-        )
-        .unwrap();
+            ])
+            .unwrap();
         assert_eq!(c.params.mode_for("circle"), AssistanceMode::ActiveAssisted);
         assert_eq!(
             c.params.mode_for("reach_table"),
             AssistanceMode::PassiveAssisted
         );
-        assert!(NodeConfig::<PlayerParams>::from_args(
-            &NODE_INFO,
-            ["p", "--ros-args", "-p", "exercise_modes:=['circle:fast']"],
-        )
-        .is_err());
+        assert!(NODE_INFO
+            .resolve::<PlayerParams>(["p", "--ros-args", "-p", "exercise_modes:=['circle:fast']"],)
+            .is_err());
     }
 }

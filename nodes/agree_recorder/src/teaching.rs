@@ -106,10 +106,10 @@ impl Teaching {
 mod tests {
     use super::*;
     use crate::params::{RecorderParams, NODE_INFO};
-    use agree_runtime::NodeConfig;
 
     fn session(repetitions: u32) -> SessionParams {
-        let mut p = NodeConfig::<RecorderParams>::from_args(&NODE_INFO, ["agree_recorder"])
+        let mut p = NODE_INFO
+            .resolve::<RecorderParams>(["agree_recorder"])
             .unwrap()
             .params
             .session;

@@ -8,7 +8,6 @@ use agree_rl_scheduler::lattice::Ladder;
 use agree_rl_scheduler::plan::{plan_ladder, summarize};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::train::train;
-use agree_runtime::NodeConfig;
 use std::time::Instant;
 
 fn main() {
@@ -16,7 +15,8 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(5);
-    let base = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, ["bench"])
+    let base = NODE_INFO
+        .resolve::<SchedulerParams>(["bench"])
         .unwrap()
         .params;
     let model = base.arm_model().expect("the default arm model");

@@ -126,11 +126,10 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn the_config_file_holds_the_library_defaults() {
-        let c = NodeConfig::<SchedulerParams>::from_args(&NODE_INFO, ["s"]).unwrap();
+        let c = NODE_INFO.resolve::<SchedulerParams>(["s"]).unwrap();
         assert_eq!(c.params.lattice, LatticeParams::default());
         assert_eq!(c.params.env, EnvParams::default());
         assert_eq!(c.params.train, TrainParams::default());
@@ -139,17 +138,13 @@ mod tests {
 
     #[test]
     fn a_bad_value_is_named() {
-        let e = NodeConfig::<SchedulerParams>::from_args(
-            &NODE_INFO,
-            ["s", "--ros-args", "-p", "env.speed_fraction:=1.5"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<SchedulerParams>(["s", "--ros-args", "-p", "env.speed_fraction:=1.5"])
+            .unwrap_err();
         assert!(e.to_string().contains("env.speed_fraction"), "{e}");
-        let e = NodeConfig::<SchedulerParams>::from_args(
-            &NODE_INFO,
-            ["s", "--ros-args", "-p", "train.algo:=ppo"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<SchedulerParams>(["s", "--ros-args", "-p", "train.algo:=ppo"])
+            .unwrap_err();
         assert!(e.to_string().contains("td3 or ddpg"), "{e}");
     }
 }

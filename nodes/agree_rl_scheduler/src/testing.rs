@@ -25,12 +25,10 @@ pub fn effective_case_study() -> Profile {
 
 /// The scheduler's default parameters (config/rl_scheduler.yaml).
 pub fn params() -> crate::config::SchedulerParams {
-    agree_runtime::NodeConfig::<crate::config::SchedulerParams>::from_args(
-        &crate::config::NODE_INFO,
-        ["t"],
-    )
-    .unwrap()
-    .params
+    crate::config::NODE_INFO
+        .resolve::<crate::config::SchedulerParams>(["t"])
+        .unwrap()
+        .params
 }
 
 /// A TD3 policy trained once for the case study with the default parameters.

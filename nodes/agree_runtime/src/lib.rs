@@ -1,35 +1,57 @@
 //! ROS 2 conventions shared by every node of the AGREE suite: command line and parameters,
 //! DDS context (domain, localhost-only discovery), QoS profiles, the topic contract, name
 //! resolution, ROS time, logging and shutdown.
+//!
+//! Without its default feature `dds` the crate is the part the nodes' cores use: arguments,
+//! typed parameters and their documentation, names, the clock, logging. A core that reached
+//! for DDS would not compile that way, and the cores' unit tests are built that way.
 
-pub mod actions;
 pub mod args;
 pub mod clock;
-pub mod confirm;
-pub mod context;
 pub mod cpu;
+pub mod info;
 pub mod log;
 pub mod names;
-pub mod node;
 pub mod param_server;
-pub mod param_services;
 pub mod params;
-pub mod qos;
 pub mod realtime;
 pub mod security;
-pub mod shutdown;
 pub mod topics;
 
+#[cfg(feature = "dds")]
+pub mod actions;
+#[cfg(feature = "dds")]
+pub mod confirm;
+#[cfg(feature = "dds")]
+pub mod context;
+#[cfg(feature = "dds")]
+pub mod node;
+#[cfg(feature = "dds")]
+pub mod param_services;
+#[cfg(feature = "dds")]
+pub mod qos;
+#[cfg(feature = "dds")]
+pub mod shutdown;
+
+pub use agree_msgs::qos::QosSpec;
 pub use args::RosArgs;
 pub use clock::{Clock, PeriodStats, PeriodicLoop};
-pub use context::{DdsConfig, DiscoveryRange, RpcPeers};
-pub use node::{on_each, NodeConfig, NodeInfo, RosNode, RuntimeError};
+pub use info::{ConfigError, NodeInfo};
 pub use params::{check_range, NoParams, NodeParams, ParamError};
-pub use qos::{DdsQos, QosSpec};
+
+#[cfg(feature = "dds")]
+pub use context::{DdsConfig, DiscoveryRange, RpcPeers};
+#[cfg(feature = "dds")]
+pub use node::{on_each, NodeConfig, RosNode, RuntimeError};
+#[cfg(feature = "dds")]
+pub use qos::DdsQos;
+#[cfg(feature = "dds")]
 pub use shutdown::Shutdown;
 
 /// Re-exported so node crates use the same versions.
+#[cfg(feature = "dds")]
 pub use ros2_client;
+#[cfg(feature = "dds")]
 pub use rustdds;
 
 /// The end of every node's `main`: print an error with its causes as one readable message

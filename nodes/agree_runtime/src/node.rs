@@ -4,8 +4,9 @@
 use crate::args::{ArgsError, RosArgs};
 use crate::clock::Clock;
 use crate::context::{DdsConfig, EnvError};
+use crate::info::{ConfigError, NodeInfo, ResolvedArgs};
 use crate::names::{self, NameError};
-use crate::params::{NodeParams, Origin, ParamError, ParamSet, USE_SIM_TIME};
+use crate::params::{NodeParams, ParamError, ParamSet};
 use crate::qos::{DdsQos, QosSpec};
 use crate::security::{self, Security, SecurityError};
 use crate::shutdown::Shutdown;
@@ -32,14 +33,13 @@ pub enum RuntimeError {
     Signals(#[from] std::io::Error),
 }
 
-/// What a node binary tells the runtime about itself.
-#[derive(Debug, Clone, Copy)]
-pub struct NodeInfo {
-    /// Default node name (`-r __node:=` overrides it).
-    pub name: &'static str,
-    /// The node's `config/` files as `(file name, text)`, embedded at build time; together they
-    /// set every parameter (e.g. the node's own file and the shared `agree_model.yaml`).
-    pub defaults: &'static [(&'static str, &'static str)],
+impl From<ConfigError> for RuntimeError {
+    fn from(e: ConfigError) -> RuntimeError {
+        match e {
+            ConfigError::Args(e) => RuntimeError::Args(e),
+            ConfigError::Params(e) => RuntimeError::Params(e),
+        }
+    }
 }
 
 /// Arguments and parameters resolved for one node, before any DDS entity exists.
@@ -56,53 +56,22 @@ pub struct NodeConfig<P> {
     pub info: NodeInfo,
 }
 
-impl NodeInfo {
-    /// The node's parameters without a command line or DDS: its defaults, then each YAML
-    /// parameter file given as `(origin, text)` (its section for this node's name), validated.
-    /// For running a node's core in another process, as the in-process course does.
-    pub fn params_with<P: NodeParams>(&self, files: &[(&str, &str)]) -> Result<P, RuntimeError> {
-        let fqn = format!("/{}", self.name);
-        let mut set = ParamSet::new();
-        for (file, yaml) in self.defaults {
-            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
-        }
-        for (origin, yaml) in files {
-            set.add_yaml(yaml, Origin::File(origin.to_string()), &fqn)?;
-        }
-        set.take_bool(USE_SIM_TIME)?;
-        let params: P = set.resolve()?;
-        params.validate()?;
-        Ok(params)
-    }
-}
-
 impl<P: NodeParams> NodeConfig<P> {
-    /// Resolve the command line (program name first) against the node's defaults.
+    /// Resolve the command line (program name first) against the node's defaults, and the
+    /// participant's settings from the ROS 2 environment.
     pub fn from_args<I, S>(info: &NodeInfo, argv: I) -> Result<NodeConfig<P>, RuntimeError>
     where
         I: IntoIterator<Item = S>,
         S: Into<String>,
     {
-        let args = RosArgs::parse(argv)?;
-        let name = args
-            .node_name
-            .clone()
-            .unwrap_or_else(|| info.name.to_string());
-        let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
-        let fqn = format!("{}/{}", namespace.trim_end_matches('/'), name);
-        let mut set = ParamSet::new();
-        for (file, yaml) in info.defaults {
-            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
-        }
-        for file in &args.params_files {
-            set.add_file(file, &fqn)?;
-        }
-        for (k, v) in &args.params {
-            set.set_from_command_line(k, v)?;
-        }
-        let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
-        let params: P = set.resolve()?;
-        params.validate()?;
+        let ResolvedArgs {
+            args,
+            name,
+            namespace,
+            params,
+            use_sim_time,
+            param_set,
+        } = info.resolve(argv)?;
         let mut dds = DdsConfig::from_env(args.discovery_range.as_deref())?;
         let domain = dds.domain_id;
         if let Some(enclave) = &args.enclave {
@@ -120,7 +89,7 @@ impl<P: NodeParams> NodeConfig<P> {
             params,
             use_sim_time,
             dds,
-            param_set: set,
+            param_set,
             info: *info,
         })
     }

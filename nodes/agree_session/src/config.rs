@@ -127,21 +127,20 @@ impl NodeParams for SessionParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn the_config_file_holds_the_script_defaults() {
-        let c = NodeConfig::<SessionParams>::from_args(&NODE_INFO, ["agree_session"]).unwrap();
+        let c = NODE_INFO
+            .resolve::<SessionParams>(["agree_session"])
+            .unwrap();
         assert_eq!(c.params.script(), Script::default());
     }
 
     #[test]
     fn a_bad_value_is_named() {
-        let e = NodeConfig::<SessionParams>::from_args(
-            &NODE_INFO,
-            ["x", "--ros-args", "-p", "rest_between_s:=-1.0"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<SessionParams>(["x", "--ros-args", "-p", "rest_between_s:=-1.0"])
+            .unwrap_err();
         assert!(e.to_string().contains("rest_between_s"), "{e}");
     }
 }

@@ -61,11 +61,10 @@ impl NodeParams for StateParams {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use agree_runtime::NodeConfig;
 
     #[test]
     fn the_urdf_efforts_are_the_simulators_saturation() {
-        let c = NodeConfig::<StateParams>::from_args(&NODE_INFO, ["s"]).unwrap();
+        let c = NODE_INFO.resolve::<StateParams>(["s"]).unwrap();
         let sim: serde_yaml_ng::Value =
             serde_yaml_ng::from_str(include_str!("../../../config/exo_sim.yaml")).unwrap();
         let torque: Vec<f64> = serde_yaml_ng::from_value(
@@ -73,11 +72,9 @@ mod tests {
         )
         .unwrap();
         assert_eq!(c.params.max_effort, torque);
-        let e = NodeConfig::<StateParams>::from_args(
-            &NODE_INFO,
-            ["s", "--ros-args", "-p", "max_effort:=[1.0]"],
-        )
-        .unwrap_err();
+        let e = NODE_INFO
+            .resolve::<StateParams>(["s", "--ros-args", "-p", "max_effort:=[1.0]"])
+            .unwrap_err();
         assert!(e.to_string().contains("max_effort"), "{e}");
     }
 }

@@ -8,7 +8,7 @@ use agree_hmm_learner::config::{LearnerNodeParams, NODE_INFO as LEARNER_INFO};
 use agree_impedance_player::config::{PlayerParams, NODE_INFO as PLAYER_INFO};
 use agree_recorder::params::{RecorderParams, NODE_INFO as RECORDER_INFO};
 use agree_rl_scheduler::config::{SchedulerParams, NODE_INFO as SCHEDULER_INFO};
-use agree_runtime::RuntimeError;
+use agree_runtime::ParamError;
 
 /// The therapy session's parameter file, as the launch file passes it to every node.
 pub const SESSION_FILE: &str = "config/therapy_session.yaml";
@@ -27,7 +27,7 @@ pub struct Nodes {
 
 impl Nodes {
     /// `exercise` and `scheduled_exercises` are the launch arguments of the same names.
-    pub fn resolve(exercise: &str, scheduled_exercises: usize) -> Result<Nodes, RuntimeError> {
+    pub fn resolve(exercise: &str, scheduled_exercises: usize) -> Result<Nodes, ParamError> {
         let file = [(SESSION_FILE, SESSION_YAML)];
         let sim: ExoSimParams = SIM_INFO.params_with(&file)?;
         let launch = format!(

@@ -1,0 +1,92 @@
+//! What a node is before it touches DDS: its name, its embedded defaults, and its command line
+//! resolved into typed parameters. The cores (and their tests, and the in-process course) use
+//! this without the DDS stack; `NodeConfig` adds the participant's settings on top.
+
+use crate::args::{ArgsError, RosArgs};
+use crate::params::{NodeParams, Origin, ParamError, ParamSet, USE_SIM_TIME};
+
+/// What a node binary tells the runtime about itself.
+#[derive(Debug, Clone, Copy)]
+pub struct NodeInfo {
+    /// Default node name (`-r __node:=` overrides it).
+    pub name: &'static str,
+    /// The node's `config/` files as `(file name, text)`, embedded at build time; together they
+    /// set every parameter (e.g. the node's own file and the shared `agree_model.yaml`).
+    pub defaults: &'static [(&'static str, &'static str)],
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ConfigError {
+    #[error(transparent)]
+    Args(#[from] ArgsError),
+    #[error(transparent)]
+    Params(#[from] ParamError),
+}
+
+/// A command line resolved against a node's defaults: everything but DDS.
+#[derive(Debug, Clone)]
+pub struct ResolvedArgs<P> {
+    pub args: RosArgs,
+    pub name: String,
+    pub namespace: String,
+    pub params: P,
+    pub use_sim_time: bool,
+    /// The merged values behind `params`, by dotted name (what the parameter services serve).
+    pub param_set: ParamSet,
+}
+
+impl NodeInfo {
+    /// Resolve the command line (program name first): defaults, then `--params-file`s, then
+    /// `-p name:=value`, validated.
+    pub fn resolve<P: NodeParams>(
+        &self,
+        argv: impl IntoIterator<Item = impl Into<String>>,
+    ) -> Result<ResolvedArgs<P>, ConfigError> {
+        let args = RosArgs::parse(argv)?;
+        let name = args
+            .node_name
+            .clone()
+            .unwrap_or_else(|| self.name.to_string());
+        let namespace = args.namespace.clone().unwrap_or_else(|| "/".to_string());
+        let fqn = format!("{}/{}", namespace.trim_end_matches('/'), name);
+        let mut set = ParamSet::new();
+        for (file, yaml) in self.defaults {
+            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
+        }
+        for file in &args.params_files {
+            set.add_file(file, &fqn)?;
+        }
+        for (k, v) in &args.params {
+            set.set_from_command_line(k, v)?;
+        }
+        let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
+        let params: P = set.resolve()?;
+        params.validate()?;
+        Ok(ResolvedArgs {
+            args,
+            name,
+            namespace,
+            params,
+            use_sim_time,
+            param_set: set,
+        })
+    }
+
+    /// The node's parameters without a command line: its defaults, then each YAML parameter
+    /// file given as `(origin, text)` (its section for this node's name), validated. For running
+    /// a node's core in another process, as the in-process course does.
+    pub fn params_with<P: NodeParams>(&self, files: &[(&str, &str)]) -> Result<P, ParamError> {
+        let fqn = format!("/{}", self.name);
+        let mut set = ParamSet::new();
+        for (file, yaml) in self.defaults {
+            set.add_yaml(yaml, Origin::Defaults(file.to_string()), &fqn)?;
+        }
+        for (origin, yaml) in files {
+            set.add_yaml(yaml, Origin::File(origin.to_string()), &fqn)?;
+        }
+        set.take_bool(USE_SIM_TIME)?;
+        let params: P = set.resolve()?;
+        params.validate()?;
+        Ok(params)
+    }
+}
