@@ -4,6 +4,7 @@
 
 pub mod device;
 pub mod headless;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod params;
 pub mod patient;

@@ -18,6 +18,7 @@ pub mod lbg;
 pub mod learn;
 pub mod load;
 pub mod metrics;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod online;
 pub mod params;

@@ -9,6 +9,7 @@
 
 pub mod config;
 pub mod cycle;
+#[cfg(feature = "node")]
 pub mod follow;
 pub mod goal;
 pub mod job;
@@ -17,6 +18,7 @@ pub mod link;
 pub mod load;
 pub mod modes;
 pub mod monitor;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod player;
 #[cfg(test)]

@@ -8,8 +8,9 @@ pub mod env;
 pub mod kin;
 pub mod lattice;
 pub mod nn;
-pub mod obtain;
+#[cfg(feature = "node")]
 pub mod node;
+pub mod obtain;
 pub mod plan;
 pub mod policy;
 pub mod profile;

@@ -8,6 +8,7 @@
 pub mod conductor;
 pub mod config;
 pub mod course;
+#[cfg(feature = "node")]
 pub mod node;
 pub mod plot;
 pub mod record;

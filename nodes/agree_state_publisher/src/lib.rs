@@ -6,4 +6,5 @@
 
 pub mod config;
 pub mod frames;
+#[cfg(feature = "node")]
 pub mod node;
