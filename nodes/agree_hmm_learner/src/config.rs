@@ -6,6 +6,7 @@ use crate::params::LearnParams;
 use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_hmm_learner",
@@ -26,7 +27,8 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 pub struct LearnerNodeParams {
     pub method: Method,
     pub max_demonstrations: usize,
-    pub output_dir: String,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub output_dir: Option<PathBuf>,
     pub learner: LearnParams,
     pub model: ModelParams,
     pub human: HumanParams,

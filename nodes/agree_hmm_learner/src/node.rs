@@ -9,7 +9,6 @@ use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::std_msgs::msg::Header;
 use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
 use agree_runtime::{on_each, NodeConfig, RosNode};
-use std::path::Path;
 use std::sync::mpsc;
 
 pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
@@ -69,8 +68,8 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                         if let Err(e) = publisher.publish(msg) {
                             tracing::error!("{out_topic}: publish failed: {e:?}");
                         }
-                        if !p.output_dir.is_empty() {
-                            let dir = Path::new(&p.output_dir).join(&set.exercise);
+                        if let Some(out) = &p.output_dir {
+                            let dir = out.join(&set.exercise);
                             match write_outputs(&p, &set, &demos, o, &dir) {
                                 Ok(()) => tracing::info!(
                                     "{}: every method compared in {}",

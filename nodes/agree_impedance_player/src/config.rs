@@ -7,6 +7,7 @@ use crate::player::MotionParams;
 use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_impedance_player",
@@ -46,8 +47,11 @@ pub struct MonitorConfig {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlayerParams {
-    pub trajectory_file: String,
-    pub trajectory_topic: String,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub trajectory_file: Option<PathBuf>,
+    /// The bag topic of `trajectory_file`; None: the learned, then the planned trajectory.
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub trajectory_topic: Option<String>,
     pub play_learned: bool,
     pub play_planned: bool,
     pub require_profile: bool,

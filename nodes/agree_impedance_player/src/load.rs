@@ -5,11 +5,12 @@ use crate::job::Job;
 use crate::trajectory::Trajectory;
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::LearnedTrajectory;
+use agree_msgs::topics::{LEARNED_TRAJECTORY, PLANNED_TRAJECTORY};
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 use anyhow::{anyhow, Context};
 use std::path::Path;
 
-pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
+pub fn load(path: &Path, topic: Option<&str>) -> anyhow::Result<Job> {
     let shown = path.display().to_string();
     let exercise = path
         .file_stem()
@@ -25,13 +26,12 @@ pub fn load(path: &Path, topic: &str) -> anyhow::Result<Job> {
         });
     }
     let bag = BagReader::open(path).with_context(|| shown.clone())?;
-    let topics: Vec<String> = if topic.is_empty() {
-        vec![
-            "/agree/learned_trajectory".into(),
-            "/agree/planned_trajectory".into(),
-        ]
-    } else {
-        vec![topic.to_string()]
+    let topics: Vec<String> = match topic {
+        None => vec![
+            LEARNED_TRAJECTORY.name.into(),
+            PLANNED_TRAJECTORY.name.into(),
+        ],
+        Some(topic) => vec![topic.to_string()],
     };
     for t in &topics {
         let msgs = bag.messages(&Filter {

@@ -16,23 +16,21 @@ fn run_main() -> anyhow::Result<()> {
     let config = NodeConfig::<PlayerParams>::from_args(&NODE_INFO, std::env::args())?;
     let _log = agree_runtime::log::init(&config.name, config.args.log_level.as_deref());
     let file = config.params.trajectory_file.clone();
-    let job = if file.is_empty() {
-        None
-    } else {
-        Some(agree_impedance_player::load::load(
-            std::path::Path::new(&file),
-            &config.params.trajectory_topic,
-        )?)
+    let job = match &file {
+        None => None,
+        Some(file) => Some(agree_impedance_player::load::load(
+            file,
+            config.params.trajectory_topic.as_deref(),
+        )?),
     };
-    let one_shot = job.is_some();
     let outcome = tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()?
         .block_on(run_node(config, job))?;
-    if !one_shot {
+    let Some(file) = file.map(|f| f.display().to_string()) else {
         return Ok(());
-    }
+    };
     let Some(o) = outcome else {
         anyhow::bail!("{file}: stopped before the exercise ended");
     };

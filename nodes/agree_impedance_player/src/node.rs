@@ -461,7 +461,7 @@ pub async fn run_node(
     if let Some(job) = one_job {
         tx.send(job.into()).ok();
     }
-    let node_mode = config.params.trajectory_file.is_empty();
+    let node_mode = config.params.trajectory_file.is_none();
     // Gains, thresholds, modes and the soft start may change between exercises; a change is
     // validated as at start-up and taken by the next job.
     let live = if node_mode {

@@ -310,18 +310,18 @@ fn offered_qos(
     }
 }
 
-fn default_output() -> String {
+fn default_output() -> std::path::PathBuf {
     let t = agree_msgs::builtin_interfaces::msg::Time::now_system();
     // UTC, like ros2 bag's default name (which uses local time).
     let days = t.sec.div_euclid(86_400) as i64;
     let secs = t.sec.rem_euclid(86_400);
     let (y, m, d) = civil_from_days(days);
-    format!(
+    std::path::PathBuf::from(format!(
         "agree_bag_{y:04}_{m:02}_{d:02}-{:02}_{:02}_{:02}",
         secs / 3600,
         secs / 60 % 60,
         secs % 60
-    )
+    ))
 }
 
 /// Days since 1970-01-01 to (year, month, day) (H. Hinnant's algorithm).
@@ -343,11 +343,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
     node.serve_parameters(&config, &[])?;
     let shutdown = node.shutdown();
-    let out = if p.output.is_empty() {
-        default_output()
-    } else {
-        p.output.clone()
-    };
+    let out = p.output.clone().unwrap_or_else(default_output);
     let opts = WriterOptions {
         version: if p.storage.humble {
             BagVersion::V8
@@ -361,7 +357,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
             .then_some((p.storage.max_file_duration_s * 1e9) as u64),
         ..WriterOptions::default()
     };
-    let writer = BagWriter::create(std::path::Path::new(&out), opts)?;
+    let writer = BagWriter::create(&out, opts)?;
     let (tx, rx) = mpsc::channel();
     let mut topics = Vec::new();
     if node.secured() && p.session.enabled {
@@ -396,7 +392,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
             .unwrap_or_default();
         topics.push((t.clone(), ros_type, schema, qos));
     }
-    tracing::info!("recording {} topic(s) into {out}", topics.len());
+    tracing::info!("recording {} topic(s) into {}", topics.len(), out.display());
     let mode_pub: Publisher<ModeCommand> = node.publisher(MODE)?;
     let demo_pub: Publisher<DemonstrationSet> = node.publisher(DEMONSTRATIONS)?;
     let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;

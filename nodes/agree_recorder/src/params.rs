@@ -3,6 +3,7 @@
 use agree_data::segment::SegmentParams;
 use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_recorder",
@@ -35,7 +36,9 @@ pub struct SessionParams {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RecorderParams {
-    pub output: String,
+    /// The bag to write; None (`""`): `agree_bag_<UTC date-time>` in the working directory.
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub output: Option<PathBuf>,
     pub topics: Vec<String>,
     pub storage: StorageParams,
     pub session: SessionParams,

@@ -2,6 +2,7 @@
 //! targets reached, and the plans' worst end error, speed and distance to a joint limit.
 //! `cargo bench -p agree_rl_scheduler --bench train_plan [-- SEEDS]` (default 5 seeds).
 
+use agree_rl_scheduler::agent::Algo;
 use agree_rl_scheduler::config::{SchedulerParams, NODE_INFO};
 use agree_rl_scheduler::env::ReachEnv;
 use agree_rl_scheduler::lattice::Ladder;
@@ -40,11 +41,11 @@ fn main() {
     println!(
         "algo  seed  episodes  train_s  plan_s  reached  planned  end_err_mm  policy_err_mm  max_speed  max_accel  min_margin_deg"
     );
-    for algo in ["td3", "ddpg"] {
+    for algo in [Algo::Td3, Algo::Ddpg] {
         let mut times = Vec::new();
         for seed in 1..=seeds {
             let mut p = base.clone();
-            p.train.algo = algo.into();
+            p.train.algo = algo;
             p.train.seed = seed;
             let t0 = Instant::now();
             let trained = train(&model, &profile, &ladder, &p.env, &p.train, |_| {});

@@ -15,19 +15,17 @@ pub enum Algo {
 }
 
 impl Algo {
-    pub fn parse(s: &str) -> Option<Algo> {
-        match s {
-            "ddpg" => Some(Algo::Ddpg),
-            "td3" => Some(Algo::Td3),
-            _ => None,
-        }
-    }
-
     pub fn name(self) -> &'static str {
         match self {
             Algo::Ddpg => "ddpg",
             Algo::Td3 => "td3",
         }
+    }
+}
+
+impl std::fmt::Display for Algo {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 

@@ -1,13 +1,13 @@
 //! Parameters of the agree_rl_scheduler node and commands (defaults: `config/rl_scheduler.yaml`
 //! and `config/agree_model.yaml`).
 
-use crate::agent::Algo;
 use crate::env::EnvParams;
 use crate::lattice::LatticeParams;
 use crate::train::TrainParams;
 use agree_model::{ArmModel, HumanParams, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_rl_scheduler",
@@ -27,12 +27,14 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 #[serde(deny_unknown_fields)]
 pub struct SchedulerParams {
     /// Patient profile YAML read at start (a PatientProfile message replaces it).
-    pub profile_file: String,
-    /// Directory of a trained policy; empty = train one at start (and keep it in the state).
-    pub policy_dir: String,
-    /// Where each patient's ladder position and history are kept; empty = $ROS_HOME or
+    pub profile_file: PathBuf,
+    /// Directory of a trained policy; None (`""`) = train one at start (and keep it in the state).
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub policy_dir: Option<PathBuf>,
+    /// Where each patient's ladder position and history are kept; None (`""`) = $ROS_HOME or
     /// ~/.ros, then agree_rl_scheduler.
-    pub state_dir: String,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub state_dir: Option<PathBuf>,
     /// Exercise name put on each ExerciseTarget.
     pub exercise: String,
     /// Largest final hand error of a completed exercise that still counts as reached, m.
@@ -76,12 +78,6 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
             Err(invalid(name, format!("{v}: must be > 0")))
         }
     };
-    if Algo::parse(&p.train.algo).is_none() {
-        return Err(invalid(
-            "train.algo",
-            format!("{:?}: expected td3 or ddpg", p.train.algo),
-        ));
-    }
     positive("lattice.step_m", p.lattice.step_m)?;
     if p.lattice.limit_margin_deg.is_nan() || p.lattice.limit_margin_deg < 0.0 {
         return Err(invalid("lattice.limit_margin_deg", "must be >= 0"));
@@ -133,7 +129,10 @@ mod tests {
         assert_eq!(c.params.lattice, LatticeParams::default());
         assert_eq!(c.params.env, EnvParams::default());
         assert_eq!(c.params.train, TrainParams::default());
-        assert_eq!(c.params.profile_file, crate::CASE_STUDY_FILE);
+        assert_eq!(
+            c.params.profile_file,
+            std::path::Path::new(crate::CASE_STUDY_FILE)
+        );
     }
 
     #[test]
@@ -145,6 +144,10 @@ mod tests {
         let e = NODE_INFO
             .resolve::<SchedulerParams>(["s", "--ros-args", "-p", "train.algo:=ppo"])
             .unwrap_err();
-        assert!(e.to_string().contains("td3 or ddpg"), "{e}");
+        let e = e.to_string();
+        assert!(
+            e.contains("train.algo") && e.contains("ddpg") && e.contains("ppo"),
+            "{e}"
+        );
     }
 }

@@ -94,9 +94,7 @@ fn run_main() -> anyhow::Result<()> {
                 p.train.algo = match a {
                     AlgoArg::Td3 => Algo::Td3,
                     AlgoArg::Ddpg => Algo::Ddpg,
-                }
-                .name()
-                .into();
+                };
             }
             if let Some(s) = seed {
                 p.train.seed = s;

@@ -16,7 +16,6 @@ use agree_runtime::topics::{
 };
 use agree_runtime::{on_each, NodeConfig, RosNode};
 use anyhow::{anyhow, Context};
-use std::path::Path;
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -64,13 +63,10 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         .spawn(move || {
             let run = || -> anyhow::Result<()> {
                 let model = p.arm_model()?;
-                let file_profile = Profile::load(
-                    Path::new(&p.profile_file),
-                    &model.joint_names,
-                    model.limb_length(),
-                )
-                .context("profile_file")?;
-                let dir = state_dir(&p.state_dir);
+                let file_profile =
+                    Profile::load(&p.profile_file, &model.joint_names, model.limb_length())
+                        .context("profile_file")?;
+                let dir = state_dir(p.state_dir.as_deref());
                 let mut source =
                     |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
                 let publish_profile = |profile: &Profile, header: &Header| {

@@ -13,9 +13,9 @@ use anyhow::Context;
 use std::path::{Path, PathBuf};
 
 /// `state_dir`, or $ROS_HOME/agree_rl_scheduler (ROS_HOME defaulting to ~/.ros, as in ROS 2).
-pub fn state_dir(param: &str) -> PathBuf {
-    if !param.is_empty() {
-        return PathBuf::from(param);
+pub fn state_dir(param: Option<&Path>) -> PathBuf {
+    if let Some(dir) = param {
+        return dir.to_path_buf();
     }
     let ros_home = std::env::var_os("ROS_HOME")
         .map(PathBuf::from)
@@ -31,15 +31,15 @@ pub fn given_policy(
     p: &SchedulerParams,
     profile: &Profile,
 ) -> anyhow::Result<Option<(Mlp, EnvParams)>> {
-    if p.policy_dir.is_empty() {
+    let Some(dir) = &p.policy_dir else {
         return Ok(None);
-    }
-    let policy = Policy::load(Path::new(&p.policy_dir)).context("policy_dir")?;
-    tracing::info!("policy from {} ({})", p.policy_dir, policy.file.algo);
+    };
+    let policy = Policy::load(dir).context("policy_dir")?;
+    tracing::info!("policy from {} ({})", dir.display(), policy.file.algo);
     if !policy.file.profile.same_limits(profile) {
         tracing::warn!(
             "policy_dir {} was trained for other limits ({}): every plan is still checked",
-            p.policy_dir,
+            dir.display(),
             policy.file.profile.patient_id
         );
     }

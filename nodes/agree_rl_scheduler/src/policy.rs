@@ -1,6 +1,7 @@
 //! A trained policy on disk: `policy.json` in a directory, versioned, with what it was trained
 //! for (the environment and the profile), so a plan never runs a policy on a task it did not learn.
 
+use crate::agent::Algo;
 use crate::env::{EnvParams, ACTION_DIM, STATE_DIM};
 use crate::nn::{Mlp, Output};
 use crate::profile::Profile;
@@ -30,7 +31,7 @@ pub enum PolicyError {
 pub struct PolicyFile {
     pub format: String,
     pub version: u32,
-    pub algo: String,
+    pub algo: Algo,
     pub seed: u64,
     pub state_dim: usize,
     pub action_dim: usize,
@@ -54,7 +55,7 @@ impl Policy {
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         actor: Mlp,
-        algo: &str,
+        algo: Algo,
         seed: u64,
         env: &EnvParams,
         profile: &Profile,
@@ -67,7 +68,7 @@ impl Policy {
             file: PolicyFile {
                 format: FORMAT.into(),
                 version: VERSION,
-                algo: algo.into(),
+                algo,
                 seed,
                 state_dim: STATE_DIM,
                 action_dim: ACTION_DIM,
@@ -94,7 +95,7 @@ impl Policy {
     ) -> Policy {
         Policy::new(
             trained.actor.clone(),
-            trained.algo.name(),
+            trained.algo,
             seed,
             env,
             profile,
@@ -191,7 +192,7 @@ mod tests {
         };
         Policy::new(
             actor,
-            "td3",
+            Algo::Td3,
             7,
             &EnvParams::default(),
             &case_study(),

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrainParams {
-    pub algo: String,
+    pub algo: Algo,
     pub seed: u64,
     /// Most episodes to run.
     pub episodes: usize,
@@ -43,7 +43,7 @@ pub struct TrainParams {
 impl Default for TrainParams {
     fn default() -> Self {
         TrainParams {
-            algo: "td3".into(),
+            algo: Algo::Td3,
             seed: 1,
             episodes: 1500,
             warmup_steps: 2000,
@@ -54,12 +54,6 @@ impl Default for TrainParams {
             jitter_share: 0.3,
             agent: AgentParams::default(),
         }
-    }
-}
-
-impl TrainParams {
-    pub fn algo(&self) -> Option<Algo> {
-        Algo::parse(&self.algo)
     }
 }
 
@@ -110,7 +104,7 @@ pub fn train(
     params: &TrainParams,
     mut on_episode: impl FnMut(&EpisodeLog),
 ) -> Trained {
-    let algo = params.algo().unwrap_or(Algo::Td3);
+    let algo = params.algo;
     let env = ReachEnv {
         model,
         profile,
@@ -303,18 +297,18 @@ mod tests {
     use super::*;
     use crate::testing::{case_study, model, params};
 
-    fn short(seed: u64, algo: &str) -> Trained {
+    fn short(seed: u64, algo: Algo) -> Trained {
         let (m, p, mut sp) = (model(), case_study(), params());
         sp.train.episodes = 60;
         sp.train.seed = seed;
-        sp.train.algo = algo.into();
+        sp.train.algo = algo;
         let ladder = Ladder::build(&m, &p, &sp.lattice);
         train(&m, &p, &ladder, &sp.env, &sp.train, |_| {})
     }
 
     #[test]
     fn the_same_seed_gives_the_same_policy() {
-        for algo in ["td3", "ddpg"] {
+        for algo in [Algo::Td3, Algo::Ddpg] {
             let (a, b, c) = (short(4, algo), short(4, algo), short(5, algo));
             assert_eq!(a.actor.parameters(), b.actor.parameters(), "{algo}");
             assert_eq!(a.curve, b.curve);

@@ -308,6 +308,17 @@ pub trait NodeParams: DeserializeOwned {
     }
 }
 
+/// For a parameter that may be unset: ROS 2 parameters have no null, so an unset path or name is
+/// `""` in a parameter file and `None` in the node (`#[serde(deserialize_with = ...)]`).
+pub fn empty_is_none<'de, D, T>(d: D) -> Result<Option<T>, D::Error>
+where
+    D: serde::Deserializer<'de>,
+    T: From<String>,
+{
+    let s: Option<String> = serde::Deserialize::deserialize(d)?;
+    Ok(s.filter(|s| !s.is_empty()).map(T::from))
+}
+
 /// For tools that take no parameters of their own: any parameter given is an error.
 #[derive(Debug, Clone, Default, serde::Deserialize, PartialEq, Eq)]
 #[serde(deny_unknown_fields)]
@@ -319,6 +330,20 @@ impl NodeParams for NoParams {}
 mod tests {
     use super::*;
     use serde::Deserialize;
+
+    #[test]
+    fn an_empty_path_is_none() {
+        #[derive(Debug, Deserialize)]
+        struct Out {
+            #[serde(deserialize_with = "empty_is_none")]
+            dir: Option<std::path::PathBuf>,
+        }
+        let out = |yaml: &str| serde_yaml_ng::from_str::<Out>(yaml).map(|o| o.dir);
+        assert_eq!(out("dir: \"\"").unwrap(), None);
+        assert_eq!(out("dir: ~").unwrap(), None);
+        assert_eq!(out("dir: a/b").unwrap(), Some("a/b".into()));
+        assert!(out("dir: [1]").is_err());
+    }
 
     #[derive(Debug, Deserialize, PartialEq)]
     #[serde(deny_unknown_fields)]

@@ -2,6 +2,7 @@
 
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "therapy_session",
@@ -20,9 +21,12 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SessionParams {
-    pub report_dir: String,
-    pub bag: String,
-    pub learner_output_dir: String,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub report_dir: Option<PathBuf>,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub bag: Option<PathBuf>,
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub learner_output_dir: Option<PathBuf>,
     pub demonstrations: u32,
     pub play_learned: bool,
     pub scheduled_exercises: u32,

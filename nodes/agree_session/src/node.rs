@@ -47,7 +47,7 @@ fn read_comparison(
 }
 
 /// One line per fact a user looks for first.
-pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
+pub fn summary(log: &SessionLog, bag: Option<&Path>, report: &Path) -> String {
     let scheduled: Vec<_> = log
         .exercises
         .iter()
@@ -91,8 +91,8 @@ pub fn summary(log: &SessionLog, bag: &str, report: &Path) -> String {
             e.exercise, e.reason
         ));
     }
-    if !bag.is_empty() {
-        s.push_str(&format!("  bag:    {bag}\n"));
+    if let Some(bag) = bag {
+        s.push_str(&format!("  bag:    {}\n", bag.display()));
     }
     s.push_str(&format!("  report: {}\n", report.display()));
     s
@@ -239,18 +239,15 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                     Err(mpsc::RecvTimeoutError::Timeout) => c.tick(now),
                     Err(mpsc::RecvTimeoutError::Disconnected) => break,
                 };
-                if c.log.comparison.is_empty()
-                    && !p.learner_output_dir.is_empty()
-                    && matches!(
-                        c.phase,
-                        Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
-                    )
-                {
-                    let found = read_comparison(
-                        Path::new(&p.learner_output_dir),
-                        &c.log.exercise,
-                        started_ns,
-                    );
+                let learner_output = p.learner_output_dir.as_deref().filter(|_| {
+                    c.log.comparison.is_empty()
+                        && matches!(
+                            c.phase,
+                            Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
+                        )
+                });
+                if let Some(learner_output) = learner_output {
+                    let found = read_comparison(learner_output, &c.log.exercise, started_ns);
                     if let Some((path, comparison)) = found {
                         match comparison.and_then(|r| comparison_rows(&r)) {
                             Ok(rows) => {
@@ -283,19 +280,18 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
             // Stopped from outside (SIGINT) unless finished: the report says how far it got.
             let now = since(&c);
             c.close(commands.lock().expect("not poisoned").clone(), now);
-            let dir = if p.report_dir.is_empty() {
-                PathBuf::from("therapy_session_report")
-            } else {
-                PathBuf::from(&p.report_dir)
-            };
+            let dir = p
+                .report_dir
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("therapy_session_report"));
             let sources = Sources {
-                bag: (!p.bag.is_empty()).then(|| PathBuf::from(&p.bag)),
+                bag: p.bag.clone(),
                 comparison_svg,
             };
             let result = write_report(&dir, &c.log, &sources)
                 .map_err(anyhow::Error::from)
                 .and_then(|path| {
-                    print!("{}", summary(&c.log, &p.bag, &path));
+                    print!("{}", summary(&c.log, p.bag.as_deref(), &path));
                     match &c.log.failure {
                         None => Ok(()),
                         Some(f) => Err(anyhow::anyhow!("the therapy session failed: {f}")),
@@ -339,7 +335,7 @@ mod tests {
             1.0,
             &done,
         ));
-        let clean = summary(&log, "", Path::new("r.md"));
+        let clean = summary(&log, None, Path::new("r.md"));
         assert!(clean.starts_with("therapy session completed in"), "{clean}");
         let fault = o(
             ExerciseOutcome::RESULT_FAULT,
@@ -352,7 +348,7 @@ mod tests {
             2.0,
             &fault,
         ));
-        let s = summary(&log, "", Path::new("r.md"));
+        let s = summary(&log, None, Path::new("r.md"));
         assert!(
             s.starts_with("therapy session completed with 1 fault(s) in"),
             "{s}"
@@ -365,6 +361,6 @@ mod tests {
             "{s}"
         );
         log.failure = Some("timed out".into());
-        assert!(summary(&log, "", Path::new("r.md")).starts_with("therapy session FAILED"));
+        assert!(summary(&log, None, Path::new("r.md")).starts_with("therapy session FAILED"));
     }
 }

@@ -189,7 +189,7 @@ fn course_nodes(params: &CourseParams) -> anyhow::Result<Nodes> {
         nodes.sim.physics_substeps = params.physics_substeps;
     }
     if let Some(dir) = &params.policy_dir {
-        nodes.scheduler.policy_dir = dir.display().to_string();
+        nodes.scheduler.policy_dir = Some(dir.clone());
     }
     Ok(nodes)
 }

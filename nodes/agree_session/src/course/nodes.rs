@@ -69,7 +69,7 @@ mod tests {
         assert_eq!(n.session.scheduled_exercises, 8);
         assert_eq!(n.session.demonstrations, 5);
         assert_eq!(n.learner.max_demonstrations, 5);
-        assert_eq!(n.scheduler.train.algo, "td3");
+        assert_eq!(n.scheduler.train.algo, agree_rl_scheduler::agent::Algo::Td3);
         assert!(n.player.require_profile);
         assert_eq!(
             n.sim.patient.comfortable_max_deg,
