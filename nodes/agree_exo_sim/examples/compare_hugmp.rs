@@ -8,7 +8,7 @@
 //! repetition correspond to two HuG-MP motions.
 
 use agree_data::stats::{mean_std, rep_stats, RepStats};
-use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
+use agree_exo_sim::config::{ExoSimParams, NODE_INFO};
 use std::path::PathBuf;
 
 fn summarize(label: &str, stats: &[RepStats]) {

@@ -2,7 +2,7 @@
 //! e-stop), command validation, the command watchdog, software joint limits, velocity and torque
 //! limits. Time comes in as an argument (seconds of device time); nothing here reads a clock.
 
-use crate::params::{ControllerParams, EstopBehaviour, ExoSimParams};
+use crate::config::{ControllerParams, EstopBehaviour, ExoSimParams};
 use crate::plant::PlantParams;
 use agree_model::{ArmModel, DOF};
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};

@@ -1,7 +1,7 @@
 //! Runs without DDS: `simulate` (the therapist's demonstrations, faster than real time) and
 //! `bench` (physics steps per second).
 
-use crate::params::ExoSimParams;
+use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
 use agree_data::{DemoSet, Repetition};
 use agree_model::DOF;

@@ -2,11 +2,11 @@
 //! controller ([`device`]), the virtual therapist ([`therapist`]) and patient ([`patient`]), joined
 //! in [`sim`]; headless runs in [`headless`]. The DDS adapter is [`node`].
 
+pub mod config;
 pub mod device;
 pub mod headless;
 #[cfg(feature = "node")]
 pub mod node;
-pub mod params;
 pub mod patient;
 pub mod plant;
 pub mod sensors;

@@ -1,8 +1,8 @@
 //! `agree_exo_sim`: the simulated AGREE exoskeleton node; `simulate` and `bench` run headless,
 //! `urdf` prints the robot model.
 
+use agree_exo_sim::config::{ExoSimParams, NODE_INFO};
 use agree_exo_sim::headless;
-use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
 use agree_runtime::NodeConfig;
 use anyhow::Context;
 use clap::{Parser, Subcommand};

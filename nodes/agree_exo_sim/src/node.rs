@@ -2,7 +2,7 @@
 //! channel; the control thread runs the simulation at the configured rate on the steady clock and
 //! publishes `/joint_states` every cycle and `/agree/status` at its rate and on every change.
 
-use crate::params::ExoSimParams;
+use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
 use agree_msgs::agree_msgs::msg::{DemonstrationRequest, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;

@@ -2,7 +2,7 @@
 //! Reduced range with resistance growing past its edges, velocity-dependent spasticity, voluntary
 //! effort toward (or against) the device's reference, and fatigue that wears the effort down.
 
-use crate::params::PatientParams;
+use crate::config::PatientParams;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -158,7 +158,7 @@ mod tests {
             spasticity_velocity: 1.0,
             voluntary_effort: 0.5,
             fatigue_time_constant_s: 100.0,
-            course: crate::params::CourseParams {
+            course: crate::config::CourseParams {
                 session: 0,
                 recovered_min_deg: vec![-30.0],
                 recovered_max_deg: vec![30.0],
@@ -173,7 +173,7 @@ mod tests {
     fn course(session: u32, day_range_std_deg: f64) -> PatientParams {
         let p = params();
         PatientParams {
-            course: crate::params::CourseParams {
+            course: crate::config::CourseParams {
                 session,
                 day_range_std_deg,
                 ..p.course.clone()

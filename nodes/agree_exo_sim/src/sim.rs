@@ -1,8 +1,8 @@
 //! One simulated device: sensors -> device controller -> motors + human -> arm dynamics, one
 //! control period per [`Simulation::step`]. Deterministic for a given seed and input sequence.
 
+use crate::config::{ExoSimParams, InitialMode};
 use crate::device::{Device, Mode};
-use crate::params::{ExoSimParams, InitialMode};
 use crate::patient::Patient;
 use crate::plant::{Plant, PlantParams};
 use crate::sensors::{quantize, TorqueSensor, VelocityEstimator};
@@ -256,7 +256,7 @@ impl Simulation {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::{ExoSimParams, NODE_INFO};
+    use crate::config::{ExoSimParams, NODE_INFO};
     use agree_msgs::agree_msgs::msg::ModeCommand;
 
     #[test]

@@ -7,7 +7,7 @@
 //! demonstration. The therapist's hand acts like a stiff spring-damper around the planned path with
 //! a feed-forward of the arm's inertia, as a person anticipates the arm they move.
 
-use crate::params::{ExerciseParams, PathKind, TherapistParams};
+use crate::config::{ExerciseParams, PathKind, TherapistParams};
 use agree_model::spline::Quintic;
 use agree_model::{ArmModel, DOF};
 use rand::rngs::StdRng;

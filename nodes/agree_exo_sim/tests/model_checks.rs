@@ -1,6 +1,6 @@
 //! Checks of the simulated device's physics and of its controller, without DDS.
 
-use agree_exo_sim::params::{ExoSimParams, NODE_INFO};
+use agree_exo_sim::config::{ExoSimParams, NODE_INFO};
 use agree_exo_sim::sim::Simulation;
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
 

@@ -1,6 +1,6 @@
 //! `agree_recorder --ros-args -p output:=BAG -p topics:="['/joint_states', '/agree/status']"`
 
-use agree_recorder::params::{RecorderParams, NODE_INFO};
+use agree_recorder::config::{RecorderParams, NODE_INFO};
 use agree_runtime::NodeConfig;
 use std::process::ExitCode;
 

@@ -2,7 +2,7 @@
 //! time, source time, publisher, sequence number) to the writer thread, which owns the bag, counts
 //! losses from sequence gaps, closes chunks on time, and runs the teaching session.
 
-use crate::params::RecorderParams;
+use crate::config::RecorderParams;
 use crate::teaching::{Taught, Teaching};
 use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
 use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand};

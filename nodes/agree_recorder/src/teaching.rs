@@ -2,7 +2,7 @@
 //! demonstration set once the session has its repetitions. No DDS and no clock (times are the
 //! samples' own), so the node and an in-process course cut the same repetitions.
 
-use crate::params::SessionParams;
+use crate::config::SessionParams;
 use agree_data::segment::Segmenter;
 use agree_data::{DemoSet, Repetition};
 
@@ -105,7 +105,7 @@ impl Teaching {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::params::{RecorderParams, NODE_INFO};
+    use crate::config::{RecorderParams, NODE_INFO};
 
     fn session(repetitions: u32) -> SessionParams {
         let mut p = NODE_INFO

@@ -4,7 +4,7 @@
 //! the player only plays what the conductor forwards) and when the session is over.
 
 use crate::config::Script;
-use crate::record::{
+use crate::session_log::{
     rel, CommandCheck, ExerciseKind, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog,
     TargetRecord,
 };

@@ -11,6 +11,6 @@ pub mod course;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod plot;
-pub mod record;
 pub mod report;
 pub mod safety;
+pub mod session_log;

@@ -5,8 +5,8 @@
 
 use crate::conductor::{Action, Conductor, Input, Phase};
 use crate::config::SessionParams;
-use crate::record::{comparison_rows, CommandCheck, ExerciseKind, SessionLog};
 use crate::report::{write_report, Sources};
+use crate::session_log::{comparison_rows, CommandCheck, ExerciseKind, SessionLog};
 use agree_hmm_learner::report::Comparison;
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, PatientProfile};
 use agree_msgs::std_msgs::msg::Bool;
@@ -309,7 +309,7 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{ExerciseRecord, TargetRecord};
+    use crate::session_log::{ExerciseRecord, TargetRecord};
 
     #[test]
     fn the_summary_names_each_fault_and_says_the_session_completed_with_it() {

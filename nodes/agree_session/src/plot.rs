@@ -1,7 +1,7 @@
 //! The report's SVG plots: the demonstrations against the learned trajectory, the ladder over the
 //! session, and the tracking errors per exercise.
 
-use crate::record::{ExerciseKind, SessionLog};
+use crate::session_log::{ExerciseKind, SessionLog};
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;

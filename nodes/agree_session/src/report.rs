@@ -2,7 +2,7 @@
 //! directory.
 
 use crate::plot;
-use crate::record::{MethodRow, SessionLog};
+use crate::session_log::{MethodRow, SessionLog};
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -341,7 +341,7 @@ fn hmm_against_tep(rows: &[MethodRow]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::record::{ExerciseKind, ExerciseRecord, LadderPoint, MethodRow, TargetRecord};
+    use crate::session_log::{ExerciseKind, ExerciseRecord, LadderPoint, MethodRow, TargetRecord};
 
     fn log() -> SessionLog {
         let o = ExerciseOutcome {

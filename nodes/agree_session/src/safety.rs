@@ -1,7 +1,7 @@
 //! An independent check of every impedance command against the patient's range: the player
 //! validates before it moves, this watches what it actually sent.
 
-use crate::record::CommandCheck;
+use crate::session_log::CommandCheck;
 use agree_msgs::agree_msgs::msg::{ImpedanceCommand, PatientProfile};
 
 /// Tolerance on the range's ends, rad (the commands are computed in f64 from splines that end

@@ -3,10 +3,10 @@
 //! launch argument gives), as `agree_launch` would resolve them for the live session.
 
 use crate::config::{SessionParams, NODE_INFO as SESSION_INFO};
-use agree_exo_sim::params::{ExoSimParams, NODE_INFO as SIM_INFO};
+use agree_exo_sim::config::{ExoSimParams, NODE_INFO as SIM_INFO};
 use agree_hmm_learner::config::{LearnerNodeParams, NODE_INFO as LEARNER_INFO};
 use agree_impedance_player::config::{PlayerParams, NODE_INFO as PLAYER_INFO};
-use agree_recorder::params::{RecorderParams, NODE_INFO as RECORDER_INFO};
+use agree_recorder::config::{RecorderParams, NODE_INFO as RECORDER_INFO};
 use agree_rl_scheduler::config::{SchedulerParams, NODE_INFO as SCHEDULER_INFO};
 use agree_runtime::ParamError;
 

@@ -5,8 +5,8 @@
 use super::world::SessionRun;
 use super::CourseParams;
 use crate::plot::{chart, err, legend_and_save};
-use crate::record::ExerciseKind;
 use crate::report::ReportError;
+use crate::session_log::ExerciseKind;
 use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use plotters::prelude::*;
 use serde::Serialize;

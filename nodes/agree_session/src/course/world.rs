@@ -5,7 +5,7 @@
 
 use super::nodes::Nodes;
 use crate::conductor::{Action, Conductor, Input};
-use crate::record::{comparison_rows, CommandCheck, SessionLog};
+use crate::session_log::{comparison_rows, CommandCheck, SessionLog};
 use agree_exo_sim::sim::Simulation;
 use agree_hmm_learner::online::{demos_of, learn_set, learned_message, write_outputs};
 use agree_hmm_learner::report::Comparison;
