@@ -291,16 +291,28 @@ fn add(rules: &mut DdsRules, rule: Option<Rule>, publish: bool, topics: &[String
     set.extend(topics.iter().cloned());
 }
 
+/// The DDS topic of a ROS topic (rmw's name mangling, as in rmw_dds_common).
+fn dds_topic(fqn: &str) -> String {
+    format!("rt{fqn}")
+}
+
+/// The DDS topic of a ROS service's requests.
+fn dds_request(fqn: &str) -> String {
+    format!("rq{fqn}Request")
+}
+
+/// The DDS topic of a ROS service's replies.
+fn dds_reply(fqn: &str) -> String {
+    format!("rr{fqn}Reply")
+}
+
 /// The five DDS topics behind a ROS action, split by who writes them.
 fn action_topics(fqn: &str) -> (Vec<String>, Vec<String>) {
-    let requests = ["cancel_goal", "get_result", "send_goal"]
-        .map(|s| format!("rq{fqn}/_action/{s}Request"))
-        .to_vec();
-    let mut replies: Vec<String> = ["cancel_goal", "get_result", "send_goal"]
-        .map(|s| format!("rr{fqn}/_action/{s}Reply"))
-        .to_vec();
-    replies.push(format!("rt{fqn}/_action/feedback"));
-    replies.push(format!("rt{fqn}/_action/status"));
+    let services = ["cancel_goal", "get_result", "send_goal"].map(|s| format!("{fqn}/_action/{s}"));
+    let requests = services.iter().map(|s| dds_request(s)).collect();
+    let mut replies: Vec<String> = services.iter().map(|s| dds_reply(s)).collect();
+    replies.push(dds_topic(&format!("{fqn}/_action/feedback")));
+    replies.push(dds_topic(&format!("{fqn}/_action/status")));
     (requests, replies)
 }
 
@@ -319,7 +331,7 @@ impl Enclave {
                     } => {
                         let t: Vec<String> = names
                             .iter()
-                            .map(|n| format!("rt{}", resolve(&p.ns, &p.node, n)))
+                            .map(|n| dds_topic(&resolve(&p.ns, &p.node, n)))
                             .collect();
                         add(&mut rules, *publish, true, &t);
                         add(&mut rules, *subscribe, false, &t);
@@ -331,8 +343,8 @@ impl Enclave {
                     } => {
                         let fq: Vec<String> =
                             names.iter().map(|n| resolve(&p.ns, &p.node, n)).collect();
-                        let rq: Vec<String> = fq.iter().map(|f| format!("rq{f}Request")).collect();
-                        let rr: Vec<String> = fq.iter().map(|f| format!("rr{f}Reply")).collect();
+                        let rq: Vec<String> = fq.iter().map(|f| dds_request(f)).collect();
+                        let rr: Vec<String> = fq.iter().map(|f| dds_reply(f)).collect();
                         // A client writes requests and reads replies; a server the reverse.
                         add(&mut rules, *request, true, &rq);
                         add(&mut rules, *request, false, &rr);
