@@ -10,6 +10,7 @@ therapy_course:
     seed: 1                      # patient i (from 0) is simulated with seed + i: the first is the live session's (--seed)
     exercise: reach_table        # what the virtual therapist demonstrates at each session
     scheduled_exercises: 8       # exercises from the ladder per session, as the launch file's default (--scheduled-exercises)
+    repetitions: 5               # demonstrations by the therapist per session, as the launch file's default
     compare_methods: false       # also learn tep and poly every session for the report's comparison (--compare)
     first_day_unix_s: 1799053200 # the simulated clock of the first session: 2027-01-04 09:00 UTC; one day apart
     policy_dir: ~                # a trained policy (agree_rl_scheduler train --out DIR) for every patient and stage; ~ = train

@@ -19,7 +19,6 @@ agree_exo_sim:
 agree_recorder:
   ros__parameters:
     session:
-      repetitions: 5
       # A repetition ends after 0.2 s below stop_speed, but only back within 10 deg of where it
       # started: the slow-down and pause at a via posture (up to about 0.55 s below stop_speed)
       # cannot cut it in two, and the set goes out 0.2 s after the last one ends. Its end is
@@ -31,7 +30,6 @@ agree_recorder:
 agree_hmm_learner:
   ros__parameters:
     method: hmm
-    max_demonstrations: 5
 
 agree_rl_scheduler:
   ros__parameters:
@@ -44,5 +42,4 @@ agree_impedance_player:
 
 therapy_session:
   ros__parameters:
-    demonstrations: 5
     rest_between_s: 1.0

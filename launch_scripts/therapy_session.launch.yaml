@@ -1,6 +1,6 @@
 # A simulated therapy session on AGREE, the suite's main command:
 #   agree_launch launch_scripts/therapy_session.launch.yaml [output:=DIR] [scheduled_exercises:=N]
-# 1. The simulator's virtual therapist demonstrates `exercise` 5 times in transparent mode; the
+# 1. The simulator's virtual therapist demonstrates `exercise` `repetitions` times (5) in transparent mode; the
 #    recorder cuts the repetitions out of /joint_states and publishes them as a DemonstrationSet.
 # 2. The learner learns them (hmm; tep and poly for the report's comparison).
 # 3. The scheduler trains a policy for the patient's profile and offers targets from its ladder.
@@ -18,6 +18,7 @@
 launch:
 - arg: {name: output, default: "sessions/$(anon therapy)", description: "directory of this session's bag, learner output, patient state and report"}
 - arg: {name: exercise, default: reach_table, description: "what the therapist demonstrates (config/exo_sim.yaml: therapist.exercises)"}
+- arg: {name: repetitions, default: "5", description: "how often the therapist demonstrates the exercise: the recorder's set, the demonstrations the learner uses and the session expects"}
 - arg: {name: scheduled_exercises, default: "8", description: "exercises from the scheduler's ladder after the learned one"}
 - arg: {name: profile, default: "$(dirname)/../config/patient_case_study.yaml", description: "the patient's assessed profile"}
 - arg: {name: state_dir, default: "$(var output)/scheduler", description: "the scheduler's patient state; point it at a lasting directory to continue a patient's progress across sessions"}
@@ -60,6 +61,7 @@ launch:
     - {name: session.enabled, value: true}
     - {name: session.ask_simulator, value: true}
     - {name: session.exercise, value: "$(var exercise)"}
+    - {name: session.repetitions, value: "$(var repetitions)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/recorder"
 
@@ -70,6 +72,7 @@ launch:
     name: agree_hmm_learner
     param:
     - {name: output_dir, value: "$(var output)/learner"}
+    - {name: max_demonstrations, value: "$(var repetitions)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/hmm_learner"
 
@@ -114,6 +117,7 @@ launch:
     - {name: bag, value: "$(var output)/bag"}
     - {name: learner_output_dir, value: "$(var output)/learner"}
     - {name: scheduled_exercises, value: "$(var scheduled_exercises)"}
+    - {name: demonstrations, value: "$(var repetitions)"}
     - {from: "$(dirname)/../config/therapy_session.yaml"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/session"
     # The session's end is the launch's end.

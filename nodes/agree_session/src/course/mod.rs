@@ -43,6 +43,8 @@ pub struct CourseParams {
     pub seed: u64,
     pub exercise: String,
     pub scheduled_exercises: usize,
+    /// The therapist's demonstrations per session (the launch argument `repetitions`).
+    pub repetitions: u32,
     pub compare_methods: bool,
     pub first_day_unix_s: i64,
     /// A trained policy for every patient and stage (the scheduler's `policy_dir`); None: one
@@ -58,6 +60,7 @@ impl NodeParams for CourseParams {
         check_range("patients", self.patients, 1, 1000)?;
         check_range("sessions", self.sessions, 1, 365)?;
         check_range("scheduled_exercises", self.scheduled_exercises, 0, 100)?;
+        check_range("repetitions", self.repetitions, 1, 50)?;
         check_range("physics_substeps", self.physics_substeps, 0, 100)?;
         check_range("first_day_unix_s", self.first_day_unix_s, 0, 1 << 40)
     }
@@ -184,7 +187,11 @@ pub fn run_course(
 
 /// The live session's nodes, with what the course changes in them.
 fn course_nodes(params: &CourseParams) -> anyhow::Result<Nodes> {
-    let mut nodes = Nodes::resolve(&params.exercise, params.scheduled_exercises)?;
+    let mut nodes = Nodes::resolve(
+        &params.exercise,
+        params.scheduled_exercises,
+        params.repetitions,
+    )?;
     if params.physics_substeps > 0 {
         nodes.sim.physics_substeps = params.physics_substeps;
     }
@@ -361,7 +368,7 @@ mod tests {
 
     #[test]
     fn a_reassessment_takes_the_range_of_the_day_and_keeps_the_postures_inside_it() {
-        let mut nodes = Nodes::resolve("reach_table", 8).unwrap();
+        let mut nodes = Nodes::resolve("reach_table", 8, 5).unwrap();
         nodes.sim.patient.course.session = 6;
         let (profile, _) = first_profile(None).unwrap();
         let r = reassessed(&profile, &nodes);

@@ -26,20 +26,27 @@ pub struct Nodes {
 }
 
 impl Nodes {
-    /// `exercise` and `scheduled_exercises` are the launch arguments of the same names.
-    pub fn resolve(exercise: &str, scheduled_exercises: usize) -> Result<Nodes, ParamError> {
+    /// `exercise`, `scheduled_exercises` and `repetitions` are the launch arguments of the same
+    /// names, passed to the nodes as the launch file passes them.
+    pub fn resolve(
+        exercise: &str,
+        scheduled_exercises: usize,
+        repetitions: u32,
+    ) -> Result<Nodes, ParamError> {
         let file = [(SESSION_FILE, SESSION_YAML)];
         let sim: ExoSimParams = SIM_INFO.params_with(&file)?;
         let launch = format!(
             "agree_recorder:\n  ros__parameters:\n    session:\n      enabled: true\n      \
-             ask_simulator: true\n      exercise: {exercise}\n\
-             therapy_session:\n  ros__parameters:\n    scheduled_exercises: {scheduled_exercises}\n"
+             ask_simulator: true\n      exercise: {exercise}\n      repetitions: {repetitions}\n\
+             agree_hmm_learner:\n  ros__parameters:\n    max_demonstrations: {repetitions}\n\
+             therapy_session:\n  ros__parameters:\n    scheduled_exercises: {scheduled_exercises}\n    \
+             demonstrations: {repetitions}\n"
         );
         let with_launch = [(SESSION_FILE, SESSION_YAML), ("the launch file", &launch)];
         Ok(Nodes {
             sim,
             recorder: RECORDER_INFO.params_with(&with_launch)?,
-            learner: LEARNER_INFO.params_with(&file)?,
+            learner: LEARNER_INFO.params_with(&with_launch)?,
             scheduler: SCHEDULER_INFO.params_with(&file)?,
             player: PLAYER_INFO.params_with(&file)?,
             session: SESSION_INFO.params_with(&with_launch)?,
@@ -62,13 +69,14 @@ mod tests {
 
     #[test]
     fn the_session_file_and_the_launch_arguments_reach_each_node() {
-        let n = Nodes::resolve("reach_table", 8).unwrap();
+        let n = Nodes::resolve("reach_table", 8, 4).unwrap();
         assert!(n.recorder.session.enabled);
         assert_eq!(n.recorder.session.exercise, "reach_table");
         assert_eq!(n.recorder.session.segment.still_s, 0.2);
         assert_eq!(n.session.scheduled_exercises, 8);
-        assert_eq!(n.session.demonstrations, 5);
-        assert_eq!(n.learner.max_demonstrations, 5);
+        assert_eq!(n.recorder.session.repetitions, 4);
+        assert_eq!(n.session.demonstrations, 4);
+        assert_eq!(n.learner.max_demonstrations, 4);
         assert_eq!(n.scheduler.train.algo, agree_rl_scheduler::agent::Algo::Td3);
         assert!(n.player.require_profile);
         assert_eq!(
