@@ -299,7 +299,7 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
             points: (0..=60)
                 .map(|k| {
                     let u = k as f64 / 60.0;
-                    let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+                    let mj = agree_model::spline::min_jerk(u);
                     JointTrajectoryPoint {
                         positions: (0..4)
                             .map(|i| (from[i] + (to[i] - from[i]) * mj).to_radians())

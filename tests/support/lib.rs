@@ -430,7 +430,7 @@ pub fn reach_csv(path: &Path, to_deg: [f64; 4], duration: f64) -> PathBuf {
     let n = (duration * 100.0) as usize;
     for k in 0..=n {
         let u = k as f64 / n as f64;
-        let mj = 10.0 * u.powi(3) - 15.0 * u.powi(4) + 6.0 * u.powi(5);
+        let mj = agree_model::spline::min_jerk(u);
         s += &format!("{:.3}", k as f64 / 100.0);
         for i in 0..4 {
             s += &format!(

@@ -14,10 +14,7 @@ use std::time::Instant;
 fn demos(n: usize, seconds: f64, fs: f64, seed: u64) -> Demos {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let samples = (seconds * fs) as usize;
-    let mj = |s: f64| {
-        let s = s.clamp(0.0, 1.0);
-        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
-    };
+    let mj = agree_model::spline::min_jerk;
     let demos = (0..n)
         .map(|_| {
             (0..4)

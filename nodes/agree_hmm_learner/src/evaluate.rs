@@ -234,7 +234,7 @@ mod tests {
     }
 
     fn reach(elbow_end: f64) -> Vec<Vec<f64>> {
-        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let mj = agree_model::spline::min_jerk;
         let ends = [-0.3, -0.8, 0.1, elbow_end];
         ends.iter()
             .map(|e| (0..=150).map(|i| e * mj(i as f64 / 150.0)).collect())
@@ -278,7 +278,7 @@ mod tests {
         // Three reaches of different durations; the median at every normalized time is the
         // middle one, so a trajectory equal to it (at yet another duration) has fidelity 0.
         let reach = |amp: f64, n: usize| -> Vec<Vec<f64>> {
-            let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+            let mj = agree_model::spline::min_jerk;
             vec![
                 (0..n)
                     .map(|i| amp * mj(i as f64 / (n - 1) as f64))
@@ -308,7 +308,7 @@ mod tests {
 
     #[test]
     fn hand_njs_of_a_straight_reach_is_the_one_dimensional_value() {
-        let mj = |s: f64| 10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5);
+        let mj = agree_model::spline::min_jerk;
         let x: Vec<f64> = (0..=1000).map(|i| 0.3 * mj(i as f64 / 1000.0)).collect();
         let y: Vec<f64> = x.iter().map(|v| 0.5 * v).collect();
         let z: Vec<f64> = x.iter().map(|v| -0.2 * v).collect();

@@ -286,10 +286,7 @@ pub(crate) mod tests {
         }
     }
 
-    pub(crate) fn mj(s: f64) -> f64 {
-        let s = s.clamp(0.0, 1.0);
-        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
-    }
+    pub(crate) use agree_model::spline::min_jerk as mj;
 
     /// Repetition `rep` (1-based) of five minimum-jerk reaches of the four AGREE joints at
     /// 100 Hz, 1.49 to 1.69 s, from rest to rest; `path(s)` shapes it in normalized time.

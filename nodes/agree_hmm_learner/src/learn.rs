@@ -518,10 +518,7 @@ mod tests {
     /// Five reaches of four joints; demonstration `odd` gets an extra back-and-forth in the middle.
     fn reaches(odd: usize) -> Demos {
         let fs = 100.0;
-        let mj = |s: f64| {
-            let s = s.clamp(0.0, 1.0);
-            10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
-        };
+        let mj = agree_model::spline::min_jerk;
         let demos = (0..5)
             .map(|n| {
                 let len = 200 + 7 * n;

@@ -192,8 +192,9 @@ mod tests {
         let (mut p, mut v) = (Vec::new(), Vec::new());
         for i in 0..=n {
             let s = i as f64 / n as f64;
-            p.push(d * (10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)));
-            v.push(d / t * (30.0 * s * s - 60.0 * s.powi(3) + 30.0 * s.powi(4)));
+            let [x, xd, _] = agree_model::spline::Quintic::min_jerk().at(s);
+            p.push(d * x);
+            v.push(d / t * xd);
         }
         (p, v)
     }

@@ -293,10 +293,7 @@ mod tests {
         checks_per_span: 2,
     };
 
-    fn min_jerk(s: f64) -> f64 {
-        let s = s.clamp(0.0, 1.0);
-        10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
-    }
+    use agree_model::spline::min_jerk;
 
     fn sampled(sol: &JerkSolution, fs: f64, n: usize) -> Vec<f64> {
         (0..n).map(|i| sol.spline.eval(i as f64 / fs)).collect()

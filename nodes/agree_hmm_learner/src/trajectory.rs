@@ -213,10 +213,7 @@ mod tests {
     fn a_trajectory_at_rest_is_left_alone() {
         let fs = 100.0;
         let x: Vec<f64> = (0..=100)
-            .map(|i| {
-                let s = i as f64 / 100.0;
-                10.0 * s.powi(3) - 15.0 * s.powi(4) + 6.0 * s.powi(5)
-            })
+            .map(|i| agree_model::spline::min_jerk(i as f64 / 100.0))
             .collect();
         let mut t = Trajectory::from_positions(vec!["a".into()], fs, vec![x]);
         let p = SettleParams {

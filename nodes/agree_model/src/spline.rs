@@ -58,6 +58,12 @@ impl Quintic {
     }
 }
 
+/// The minimum-jerk position at normalized time `s` (clamped to [0, 1]): 10 s^3 - 15 s^4 + 6 s^5,
+/// from 0 to 1, at rest at both ends. The test fixtures' reach.
+pub fn min_jerk(s: f64) -> f64 {
+    Quintic::min_jerk().at(s)[0]
+}
+
 /// d/dt of `x` sampled at times `t`: central differences inside, one-sided at the ends.
 pub fn differentiate(t: &[f64], x: &[f64]) -> Vec<f64> {
     derivative(x, |a, b| t[b] - t[a])
@@ -467,7 +473,9 @@ mod tests {
         for s in [0.0f64, 0.25, 0.5, 0.8, 1.0] {
             let x = 10.0 * s * s * s - 15.0 * s.powi(4) + 6.0 * s.powi(5);
             assert!((m.at(s)[0] - x).abs() < 1e-12, "{s}");
+            assert_eq!(min_jerk(s), m.at(s)[0]);
         }
+        assert_eq!((min_jerk(-0.5), min_jerk(1.5)), (0.0, 1.0));
         // Peak speed 1.875, at the middle.
         assert!((m.at(0.5)[1] - 1.875).abs() < 1e-12);
     }
