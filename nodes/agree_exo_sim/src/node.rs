@@ -7,12 +7,10 @@ use crate::sim::{SimEvent, Simulation};
 use agree_msgs::agree_msgs::msg::{DemonstrationRequest, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
-use agree_msgs::RosMessage;
 use agree_runtime::topics::{
     ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
 };
-use agree_runtime::{on_each, NodeConfig, PeriodicLoop, RosNode, Shutdown};
-use ros2_client::Subscription;
+use agree_runtime::{NodeConfig, PeriodicLoop, RosNode};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -26,18 +24,6 @@ enum Input {
     Demonstrate(DemonstrationRequest),
 }
 
-fn forward<M: RosMessage>(
-    sub: Subscription<M>,
-    tx: mpsc::Sender<Input>,
-    wrap: fn(M) -> Input,
-    topic: &'static str,
-    shutdown: Shutdown,
-) {
-    on_each(sub, topic, shutdown, move |msg, _| {
-        tx.send(wrap(msg)).is_ok()
-    });
-}
-
 pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     let p = config.params.clone();
     let mut sim = Simulation::new(&p).map_err(anyhow::Error::msg)?;
@@ -49,41 +35,12 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     let shutdown = node.shutdown();
     let clock = node.clock();
     let (tx, rx) = mpsc::channel();
-    forward(
-        node.subscription(MODE)?,
-        tx.clone(),
-        Input::Mode,
-        "/agree/mode",
-        shutdown.clone(),
-    );
-    forward(
-        node.subscription(IMPEDANCE_COMMAND)?,
-        tx.clone(),
-        Input::Command,
-        "/agree/impedance_command",
-        shutdown.clone(),
-    );
-    forward(
-        node.subscription(ESTOP)?,
-        tx.clone(),
-        |b: Bool| Input::Estop(b.data),
-        "/agree/estop",
-        shutdown.clone(),
-    );
-    forward(
-        node.subscription(ESTOP_RELEASE)?,
-        tx.clone(),
-        |b: Bool| Input::EstopRelease(b.data),
-        "/agree/estop_release",
-        shutdown.clone(),
-    );
-    forward(
-        node.subscription(SIM_DEMONSTRATE)?,
-        tx,
-        Input::Demonstrate,
-        "/agree/sim/demonstrate",
-        shutdown.clone(),
-    );
+    node.forward(MODE, &tx, Input::Mode)?;
+    node.forward(IMPEDANCE_COMMAND, &tx, Input::Command)?;
+    node.forward(ESTOP, &tx, |b: Bool| Input::Estop(b.data))?;
+    node.forward(ESTOP_RELEASE, &tx, |b: Bool| Input::EstopRelease(b.data))?;
+    node.forward(SIM_DEMONSTRATE, &tx, Input::Demonstrate)?;
+    drop(tx);
 
     if p.wait_for_subscribers > 0 {
         let deadline = Instant::now() + Duration::from_secs_f64(p.wait_timeout_s);

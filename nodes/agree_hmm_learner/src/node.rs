@@ -8,7 +8,7 @@ use crate::online::{demos_of, learn_set, learned_message, write_outputs};
 use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::std_msgs::msg::Header;
 use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
-use agree_runtime::{on_each, NodeConfig, RosNode};
+use agree_runtime::{NodeConfig, RosNode};
 use std::sync::mpsc;
 
 pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
@@ -16,14 +16,12 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
     // Read-only here, for ROS 2 tools (`ros2 param get/describe`).
     node.serve_parameters(&config, &[])?;
     let publisher = node.publisher(LEARNED_TRAJECTORY)?;
-    let sub = node.subscription(DEMONSTRATIONS)?;
     let shutdown = node.shutdown();
     let clock = node.clock();
     let topic = node.resolve(DEMONSTRATIONS.name)?;
     let (tx, rx) = mpsc::channel::<DemonstrationSet>();
-    on_each(sub, topic.clone(), shutdown.clone(), move |msg, _| {
-        tx.send(msg).is_ok()
-    });
+    node.forward(DEMONSTRATIONS, &tx, |set| set)?;
+    drop(tx);
     let p = config.params.clone();
     let out_topic = node.resolve(LEARNED_TRAJECTORY.name)?;
     tracing::info!(

@@ -40,13 +40,8 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
     let shutdown = node.shutdown();
     let clock = node.clock();
     let (tx, rx) = mpsc::channel::<Input>();
-    let tx2 = tx.clone();
-    on_each(
-        node.subscription(EXERCISE_OUTCOME)?,
-        node.resolve(EXERCISE_OUTCOME.name)?,
-        shutdown.clone(),
-        move |m, _| tx.send(Input::Outcome(m)).is_ok(),
-    );
+    node.forward(EXERCISE_OUTCOME, &tx, Input::Outcome)?;
+    let tx2 = tx;
     on_each(
         node.subscription(PATIENT_PROFILE)?,
         node.resolve(PATIENT_PROFILE.name)?,

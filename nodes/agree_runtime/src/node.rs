@@ -280,6 +280,24 @@ impl RosNode {
             .map_err(dds_err)
     }
 
+    /// Every sample of a topic of the contract, wrapped by `wrap`, into `tx`: how a node hands
+    /// its inputs to the one thread that decides. Until shutdown or until the receiver is gone;
+    /// read errors are logged with the resolved name.
+    pub fn forward<M: RosMessage, T: Send + 'static>(
+        &mut self,
+        spec: TopicSpec<M>,
+        tx: &std::sync::mpsc::Sender<T>,
+        wrap: impl Fn(M) -> T + Send + 'static,
+    ) -> Result<(), RuntimeError> {
+        let sub = self.subscription(spec)?;
+        let topic = self.resolve(spec.name)?;
+        let tx = tx.clone();
+        on_each(sub, topic, self.shutdown(), move |m, _| {
+            tx.send(wrap(m)).is_ok()
+        });
+        Ok(())
+    }
+
     /// An action server `name` (resolved like a topic: `~/follow_joint_trajectory` is under the
     /// node) of the action whose goal type is `G`, named and QoS'd as rcl_action does, on the
     /// request/reply mapping of `RMW_IMPLEMENTATION`.

@@ -150,22 +150,11 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
         anyhow::bail!("use_sim_time: the therapy session runs on system time");
     }
     let (tx, rx) = mpsc::channel::<Input>();
-    macro_rules! forward {
-        ($topic:expr, $variant:ident) => {{
-            let tx = tx.clone();
-            on_each(
-                node.subscription($topic)?,
-                node.resolve($topic.name)?,
-                shutdown.clone(),
-                move |m, _| tx.send(Input::$variant(m)).is_ok(),
-            );
-        }};
-    }
-    forward!(DEMONSTRATIONS, Demonstrations);
-    forward!(LEARNED_TRAJECTORY, Learned);
-    forward!(EXERCISE_TARGET, Target);
-    forward!(PLANNED_TRAJECTORY, Planned);
-    forward!(EXERCISE_OUTCOME, Outcome);
+    node.forward(DEMONSTRATIONS, &tx, Input::Demonstrations)?;
+    node.forward(LEARNED_TRAJECTORY, &tx, Input::Learned)?;
+    node.forward(EXERCISE_TARGET, &tx, Input::Target)?;
+    node.forward(PLANNED_TRAJECTORY, &tx, Input::Planned)?;
+    node.forward(EXERCISE_OUTCOME, &tx, Input::Outcome)?;
     // The profile is needed both by the conductor and, at 1 kHz, by the command check.
     let profile: Arc<Mutex<Option<PatientProfile>>> = Arc::default();
     let commands: Arc<Mutex<CommandCheck>> = Arc::default();
