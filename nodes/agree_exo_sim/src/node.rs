@@ -10,7 +10,7 @@ use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_runtime::topics::{
     ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
 };
-use agree_runtime::{NodeConfig, PeriodicLoop, RosNode};
+use agree_runtime::{spawn_worker, NodeConfig, PeriodicLoop, RosNode};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
@@ -66,69 +66,67 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
 
     // The control loop runs on its own thread so the async runtime's scheduling cannot delay it.
     let loop_shutdown = shutdown.clone();
-    let loop_thread = std::thread::Builder::new()
-        .name("exo_control".into())
-        .spawn(move || {
-            let shutdown = loop_shutdown;
-            if p.realtime {
-                agree_runtime::realtime::enter("control", p.realtime_priority);
+    let control = spawn_worker("exo_control", move || {
+        let shutdown = loop_shutdown;
+        if p.realtime {
+            agree_runtime::realtime::enter("control", p.realtime_priority);
+        }
+        let names = p.model.joint_names.clone();
+        let mut rate = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
+        let status_every = Duration::from_secs_f64(1.0 / p.status_rate_hz);
+        let mut last_status = Instant::now() - status_every;
+        let mut published_revision = u64::MAX;
+        let mut period_stats = None;
+        let mut last_stats = Instant::now();
+        let mut last_position = sim.plant.q;
+        while !shutdown.is_requested() && (p.max_cycles == 0 || rate.cycles < p.max_cycles) {
+            let woke = rate.wait();
+            let now = sim.time();
+            for input in rx.try_iter() {
+                apply(&mut sim, input, &last_position, now);
             }
-            let names = p.model.joint_names.clone();
-            let mut rate = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
-            let status_every = Duration::from_secs_f64(1.0 / p.status_rate_hz);
-            let mut last_status = Instant::now() - status_every;
-            let mut published_revision = u64::MAX;
-            let mut period_stats = None;
-            let mut last_stats = Instant::now();
-            let mut last_position = sim.plant.q;
-            while !shutdown.is_requested() && (p.max_cycles == 0 || rate.cycles < p.max_cycles) {
-                let woke = rate.wait();
-                let now = sim.time();
-                for input in rx.try_iter() {
-                    apply(&mut sim, input, &last_position, now);
-                }
-                let s = sim.step();
-                for e in sim.take_events() {
-                    log_event(&e);
-                }
-                last_position = s.position;
-                let msg = JointState {
-                    header: Header {
-                        stamp: clock.now(),
-                        frame_id: p.frame_id.clone(),
-                    },
-                    name: names.clone(),
-                    position: s.position.to_vec(),
-                    velocity: s.velocity.to_vec(),
-                    effort: s.effort.to_vec(),
+            let s = sim.step();
+            for e in sim.take_events() {
+                log_event(&e);
+            }
+            last_position = s.position;
+            let msg = JointState {
+                header: Header {
+                    stamp: clock.now(),
+                    frame_id: p.frame_id.clone(),
+                },
+                name: names.clone(),
+                position: s.position.to_vec(),
+                velocity: s.velocity.to_vec(),
+                effort: s.effort.to_vec(),
+            };
+            if let Err(e) = js_pub.publish(msg) {
+                tracing::warn!("publishing /joint_states failed: {e:?}");
+            }
+            if woke - last_stats >= Duration::from_secs(1) {
+                last_stats = woke;
+                period_stats = rate.take_period_stats();
+            }
+            if woke - last_status >= status_every || sim.device.revision != published_revision {
+                last_status = woke;
+                published_revision = sim.device.revision;
+                let mut st = sim.device.status();
+                st.header = Header {
+                    stamp: clock.now(),
+                    frame_id: p.frame_id.clone(),
                 };
-                if let Err(e) = js_pub.publish(msg) {
-                    tracing::warn!("publishing /joint_states failed: {e:?}");
+                st.late_cycles = rate.late_cycles;
+                if let Some(ps) = period_stats {
+                    (st.loop_period_p50, st.loop_period_p99, st.loop_period_max) =
+                        (ps.p50, ps.p99, ps.max);
                 }
-                if woke - last_stats >= Duration::from_secs(1) {
-                    last_stats = woke;
-                    period_stats = rate.take_period_stats();
-                }
-                if woke - last_status >= status_every || sim.device.revision != published_revision {
-                    last_status = woke;
-                    published_revision = sim.device.revision;
-                    let mut st = sim.device.status();
-                    st.header = Header {
-                        stamp: clock.now(),
-                        frame_id: p.frame_id.clone(),
-                    };
-                    st.late_cycles = rate.late_cycles;
-                    if let Some(ps) = period_stats {
-                        (st.loop_period_p50, st.loop_period_p99, st.loop_period_max) =
-                            (ps.p50, ps.p99, ps.max);
-                    }
-                    if let Err(e) = status_pub.publish(st) {
-                        tracing::warn!("publishing /agree/status failed: {e:?}");
-                    }
+                if let Err(e) = status_pub.publish(st) {
+                    tracing::warn!("publishing /agree/status failed: {e:?}");
                 }
             }
-            if let Some(ps) = rate.run_period_stats() {
-                tracing::info!(
+        }
+        if let Some(ps) = rate.run_period_stats() {
+            tracing::info!(
                     "loop period over the run: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} periods, {} late, {} skipped)",
                     ps.p50 * 1e3,
                     ps.p99 * 1e3,
@@ -137,14 +135,12 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
                     rate.late_cycles,
                     rate.skipped_cycles
                 );
-            }
-            // Let reliable retransmissions of the last samples finish before the writers go.
-            std::thread::sleep(Duration::from_millis(300));
-            (rate.cycles, rate.late_cycles)
-        })?;
-    let (cycles, late) = tokio::task::spawn_blocking(move || loop_thread.join())
-        .await?
-        .map_err(|_| anyhow::anyhow!("the control loop thread panicked"))?;
+        }
+        // Let reliable retransmissions of the last samples finish before the writers go.
+        std::thread::sleep(Duration::from_millis(300));
+        (rate.cycles, rate.late_cycles)
+    })?;
+    let (cycles, late) = control.await?;
     let cpu = agree_runtime::cpu::process_cpu_seconds();
     tracing::info!(
         "stopped after {cycles} cycles ({late} late); cpu {:.3} s",

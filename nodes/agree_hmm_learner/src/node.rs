@@ -8,7 +8,7 @@ use crate::online::{demos_of, learn_set, learned_message, write_outputs};
 use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::std_msgs::msg::Header;
 use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
-use agree_runtime::{NodeConfig, RosNode};
+use agree_runtime::{spawn_worker, NodeConfig, RosNode};
 use std::sync::mpsc;
 
 pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<()> {
@@ -29,64 +29,60 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
         p.method
     );
     let worker_shutdown = shutdown.clone();
-    let worker = std::thread::Builder::new()
-        .name("learner".into())
-        .spawn(move || {
-            while !worker_shutdown.is_requested() {
-                let Ok(set) = rx.recv_timeout(std::time::Duration::from_millis(100)) else {
-                    continue;
-                };
-                let n = set.demonstrations.len();
-                let learned = demos_of(&p, &set)
-                    .and_then(|demos| learn_set(&p, &demos, p.method).map(|o| (demos, o)));
-                match learned {
-                    Ok((demos, o)) => {
-                        let header = Header {
-                            stamp: clock.now(),
-                            frame_id: String::new(),
-                        };
-                        let msg = learned_message(&set.exercise, &o, header);
-                        tracing::info!(
-                            "{}: {} from {n} demonstrations in {:.0} ms ({:.1} s, {})",
+    let worker = spawn_worker("learner", move || {
+        while !worker_shutdown.is_requested() {
+            let Ok(set) = rx.recv_timeout(std::time::Duration::from_millis(100)) else {
+                continue;
+            };
+            let n = set.demonstrations.len();
+            let learned = demos_of(&p, &set)
+                .and_then(|demos| learn_set(&p, &demos, p.method).map(|o| (demos, o)));
+            match learned {
+                Ok((demos, o)) => {
+                    let header = Header {
+                        stamp: clock.now(),
+                        frame_id: String::new(),
+                    };
+                    let msg = learned_message(&set.exercise, &o, header);
+                    tracing::info!(
+                        "{}: {} from {n} demonstrations in {:.0} ms ({:.1} s, {})",
+                        set.exercise,
+                        p.method,
+                        o.computation_time_s * 1e3,
+                        o.learned.trajectory.duration(),
+                        crate::report::summary_line(&o)
+                    );
+                    // Said where the operator sees it, not only in report.json.
+                    for e in &o.excluded {
+                        tracing::warn!(
+                            "{}: demonstration {} left out: {}",
                             set.exercise,
-                            p.method,
-                            o.computation_time_s * 1e3,
-                            o.learned.trajectory.duration(),
-                            crate::report::summary_line(&o)
+                            e.demo,
+                            e.reason
                         );
-                        // Said where the operator sees it, not only in report.json.
-                        for e in &o.excluded {
-                            tracing::warn!(
-                                "{}: demonstration {} left out: {}",
-                                set.exercise,
-                                e.demo,
-                                e.reason
-                            );
-                        }
-                        if let Err(e) = publisher.publish(msg) {
-                            tracing::error!("{out_topic}: publish failed: {e:?}");
-                        }
-                        if let Some(out) = &p.output_dir {
-                            let dir = out.join(&set.exercise);
-                            match write_outputs(&p, &set, &demos, o, &dir) {
-                                Ok(()) => tracing::info!(
-                                    "{}: every method compared in {}",
-                                    set.exercise,
-                                    dir.display()
-                                ),
-                                Err(e) => tracing::error!("{}: {e}", dir.display()),
-                            }
-                        }
                     }
-                    Err(e) => {
-                        tracing::error!("{}: {n} demonstrations not learned: {e}", set.exercise)
+                    if let Err(e) = publisher.publish(msg) {
+                        tracing::error!("{out_topic}: publish failed: {e:?}");
+                    }
+                    if let Some(out) = &p.output_dir {
+                        let dir = out.join(&set.exercise);
+                        match write_outputs(&p, &set, &demos, o, &dir) {
+                            Ok(()) => tracing::info!(
+                                "{}: every method compared in {}",
+                                set.exercise,
+                                dir.display()
+                            ),
+                            Err(e) => tracing::error!("{}: {e}", dir.display()),
+                        }
                     }
                 }
+                Err(e) => {
+                    tracing::error!("{}: {n} demonstrations not learned: {e}", set.exercise)
+                }
             }
-        })?;
+        }
+    })?;
     shutdown.wait().await;
-    worker
-        .join()
-        .map_err(|_| anyhow::anyhow!("the learner thread panicked"))?;
+    worker.await?;
     Ok(())
 }

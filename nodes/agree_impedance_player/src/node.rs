@@ -22,8 +22,7 @@ use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND, JOINT_STATES, LEARNED_TRAJECTORY, MODE,
     PATIENT_PROFILE, PLANNED_TRAJECTORY, STATUS,
 };
-use agree_runtime::{on_each, Clock, NodeConfig, PeriodicLoop, RosNode, Shutdown};
-use anyhow::anyhow;
+use agree_runtime::{on_each, spawn_worker, Clock, NodeConfig, PeriodicLoop, RosNode, Shutdown};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
@@ -479,69 +478,63 @@ pub async fn run_node(
     let joints = model.joint_names.clone();
     let goal_clock = node.clock();
     let worker_shutdown = shutdown.clone();
-    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<Option<ExerciseOutcome>>();
-    std::thread::Builder::new()
-        .name("player".into())
-        .spawn(move || {
-            if p.realtime {
-                agree_runtime::realtime::enter("setpoint", p.realtime_priority);
-            }
-            let mut last = None;
-            while !worker_shutdown.is_requested() {
-                let Ok(work) = rx.recv_timeout(Duration::from_millis(100)) else {
-                    continue;
+    let mut worker = spawn_worker("player", move || {
+        if p.realtime {
+            agree_runtime::realtime::enter("setpoint", p.realtime_priority);
+        }
+        let mut last = None;
+        while !worker_shutdown.is_requested() {
+            let Ok(work) = rx.recv_timeout(Duration::from_millis(100)) else {
+                continue;
+            };
+            if !node_mode {
+                // One-shot: wait for the device's state and status, and the profile when
+                // one is required (up to 30 s).
+                let t0 = Instant::now();
+                let ready = |l: &Latest| {
+                    l.joints.is_some()
+                        && l.status.is_some()
+                        && (l.profile.is_some() || !p.require_profile)
                 };
-                if !node_mode {
-                    // One-shot: wait for the device's state and status, and the profile when
-                    // one is required (up to 30 s).
-                    let t0 = Instant::now();
-                    let ready = |l: &Latest| {
-                        l.joints.is_some()
-                            && l.status.is_some()
-                            && (l.profile.is_some() || !p.require_profile)
-                    };
-                    while !ready(&latest.lock().expect("not poisoned"))
-                        && t0.elapsed() < Duration::from_secs(30)
-                        && !worker_shutdown.is_requested()
-                    {
-                        std::thread::sleep(Duration::from_millis(20));
-                    }
+                while !ready(&latest.lock().expect("not poisoned"))
+                    && t0.elapsed() < Duration::from_secs(30)
+                    && !worker_shutdown.is_requested()
+                {
+                    std::thread::sleep(Duration::from_millis(20));
                 }
-                worker_busy.store(true, Ordering::SeqCst);
-                let now = live.as_ref().map(|l| l.borrow().clone());
-                let p = now.as_ref().unwrap_or(&p);
-                last = Some(
-                    play(p, &model, &work, &latest, &io, &worker_shutdown, !node_mode).outcome,
-                );
-                if !node_mode {
-                    break;
-                }
-                // What arrived during the execution (or before an abort) is not played after
-                // it: the sender gets the outcome and sends again.
-                while let Ok(j) = rx.try_recv() {
-                    tracing::warn!("{}: arrived during an execution: not played", j.job.origin);
-                    if let Some(g) = &j.goal {
-                        g.send(GoalEvent::Refused("another motion was playing".into()));
-                    }
-                }
-                worker_busy.store(false, Ordering::SeqCst);
             }
-            let _ = done_tx.send(last);
-        })?;
+            worker_busy.store(true, Ordering::SeqCst);
+            let now = live.as_ref().map(|l| l.borrow().clone());
+            let p = now.as_ref().unwrap_or(&p);
+            last = Some(play(p, &model, &work, &latest, &io, &worker_shutdown, !node_mode).outcome);
+            if !node_mode {
+                break;
+            }
+            // What arrived during the execution (or before an abort) is not played after
+            // it: the sender gets the outcome and sends again.
+            while let Ok(j) = rx.try_recv() {
+                tracing::warn!("{}: arrived during an execution: not played", j.job.origin);
+                if let Some(g) = &j.goal {
+                    g.send(GoalEvent::Refused("another motion was playing".into()));
+                }
+            }
+            worker_busy.store(false, Ordering::SeqCst);
+        }
+        last
+    })?;
     if let Some(goals) = goals {
         crate::follow::serve(goals, tx, busy, joints, goal_clock, shutdown.clone()).await;
         shutdown.wait().await;
         // Let a motion in progress end with a hold and its outcome.
-        let _ = tokio::time::timeout(Duration::from_secs(2), done_rx).await;
+        let _ = tokio::time::timeout(Duration::from_secs(2), worker).await;
         return Ok(None);
     }
-    let mut done_rx = done_rx;
     tokio::select! {
         _ = shutdown.wait() => {
             // The motion in progress ends with a hold and its outcome.
-            let r = tokio::time::timeout(Duration::from_secs(2), &mut done_rx).await;
+            let r = tokio::time::timeout(Duration::from_secs(2), &mut worker).await;
             Ok(r.ok().and_then(|r| r.ok()).flatten())
         }
-        r = &mut done_rx => r.map_err(|_| anyhow!("the player thread panicked")),
+        r = &mut worker => Ok(r?),
     }
 }

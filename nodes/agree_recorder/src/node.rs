@@ -13,7 +13,7 @@ use agree_runtime::confirm::{self, Repeat};
 use agree_runtime::topics::{
     contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
 };
-use agree_runtime::{on_each, NodeConfig, QosSpec, RosNode, Shutdown};
+use agree_runtime::{on_each, spawn_worker, NodeConfig, QosSpec, RosNode, Shutdown};
 use futures::StreamExt;
 use ros2_client::Publisher;
 use std::collections::HashMap;
@@ -427,26 +427,22 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         name: config.name.clone(),
         p: p.clone(),
     };
-    let writer_thread = std::thread::Builder::new()
-        .name("bag_writer".into())
-        .spawn(move || -> anyhow::Result<()> {
-            let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
-            loop {
-                match rx.recv_timeout(flush_every) {
-                    Ok(Event::Sample(s)) => rec.on_sample(s)?,
-                    Ok(Event::Marker(m, at)) => rec.on_marker(&m, at)?,
-                    // Nothing arrived for a flush interval: close the chunk anyway.
-                    Err(mpsc::RecvTimeoutError::Timeout) => rec.writer.flush()?,
-                    Ok(Event::Finish) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                }
+    let writer = spawn_worker("bag_writer", move || -> anyhow::Result<()> {
+        let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
+        loop {
+            match rx.recv_timeout(flush_every) {
+                Ok(Event::Sample(s)) => rec.on_sample(s)?,
+                Ok(Event::Marker(m, at)) => rec.on_marker(&m, at)?,
+                // Nothing arrived for a flush interval: close the chunk anyway.
+                Err(mpsc::RecvTimeoutError::Timeout) => rec.writer.flush()?,
+                Ok(Event::Finish) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
             }
-            rec.finish()
-        })?;
+        }
+        rec.finish()
+    })?;
     shutdown.wait().await;
     let _ = tx.send(Event::Finish);
-    tokio::task::spawn_blocking(move || writer_thread.join())
-        .await?
-        .map_err(|_| anyhow::anyhow!("the bag writer thread panicked"))??;
+    writer.await??;
     Ok(())
 }
 

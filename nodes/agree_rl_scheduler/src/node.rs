@@ -14,8 +14,8 @@ use agree_runtime::ros2_client::Gid;
 use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
 };
-use agree_runtime::{on_each, NodeConfig, RosNode};
-use anyhow::{anyhow, Context};
+use agree_runtime::{on_each, spawn_worker, NodeConfig, RosNode};
+use anyhow::Context;
 use std::sync::mpsc;
 use std::time::Duration;
 
@@ -51,147 +51,141 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         },
     );
     let p = config.params.clone();
-    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<anyhow::Result<()>>();
     let worker_shutdown = shutdown.clone();
-    std::thread::Builder::new()
-        .name("scheduler".into())
-        .spawn(move || {
-            let run = || -> anyhow::Result<()> {
-                let model = p.arm_model()?;
-                let file_profile =
-                    Profile::load(&p.profile_file, &model.joint_names, model.limb_length())
-                        .context("profile_file")?;
-                let dir = state_dir(p.state_dir.as_deref());
-                let mut source =
-                    |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
-                let publish_profile = |profile: &Profile, header: &Header| {
-                    if let Some(pp) = &profile_pub {
-                        let mut m = profile.to_msg();
-                        m.header = header.clone();
-                        if let Err(e) = pp.publish(m) {
-                            tracing::error!("patient profile: publish failed: {e:?}");
-                        }
+    let worker = spawn_worker("scheduler", move || {
+        let run = || -> anyhow::Result<()> {
+            let model = p.arm_model()?;
+            let file_profile =
+                Profile::load(&p.profile_file, &model.joint_names, model.limb_length())
+                    .context("profile_file")?;
+            let dir = state_dir(p.state_dir.as_deref());
+            let mut source =
+                |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
+            let publish_profile = |profile: &Profile, header: &Header| {
+                if let Some(pp) = &profile_pub {
+                    let mut m = profile.to_msg();
+                    m.header = header.clone();
+                    if let Err(e) = pp.publish(m) {
+                        tracing::error!("patient profile: publish failed: {e:?}");
                     }
-                };
-                // The player checks every exercise against the profile, and the learned
-                // exercise comes before a policy trained from scratch is ready.
-                let opened = Scheduler::open(p.clone(), file_profile, dir.clone())?;
-                publish_profile(
-                    opened.profile(),
-                    &Header {
-                        stamp: clock.now(),
-                        frame_id: String::new(),
-                    },
-                );
-                let mut sched = opened.start(&mut source)?;
-                let publish = |sched: &mut Scheduler| {
-                    let a = sched.announce(Header {
-                        stamp: clock.now(),
-                        frame_id: String::new(),
-                    });
-                    if let Some(pp) = &profile_pub {
-                        if let Err(e) = pp.publish(a.profile) {
-                            tracing::error!("patient profile: publish failed: {e:?}");
-                        }
+                }
+            };
+            // The player checks every exercise against the profile, and the learned
+            // exercise comes before a policy trained from scratch is ready.
+            let opened = Scheduler::open(p.clone(), file_profile, dir.clone())?;
+            publish_profile(
+                opened.profile(),
+                &Header {
+                    stamp: clock.now(),
+                    frame_id: String::new(),
+                },
+            );
+            let mut sched = opened.start(&mut source)?;
+            let publish = |sched: &mut Scheduler| {
+                let a = sched.announce(Header {
+                    stamp: clock.now(),
+                    frame_id: String::new(),
+                });
+                if let Some(pp) = &profile_pub {
+                    if let Err(e) = pp.publish(a.profile) {
+                        tracing::error!("patient profile: publish failed: {e:?}");
                     }
-                    for c in &sched.cut {
-                        tracing::info!("device limits: {c}");
+                }
+                for c in &sched.cut {
+                    tracing::info!("device limits: {c}");
+                }
+                for u in &sched.unplanned {
+                    tracing::warn!("left off the ladder: {u}");
+                }
+                if let Some(t) = &a.target {
+                    if let Err(e) = target_pub.publish(t.clone()) {
+                        tracing::error!("exercise target: publish failed: {e:?}");
                     }
-                    for u in &sched.unplanned {
-                        tracing::warn!("left off the ladder: {u}");
-                    }
-                    if let Some(t) = &a.target {
-                        if let Err(e) = target_pub.publish(t.clone()) {
-                            tracing::error!("exercise target: publish failed: {e:?}");
-                        }
-                    }
-                    if let Err(e) = trajectory_pub.publish(a.trajectory) {
-                        tracing::error!("planned trajectory: publish failed: {e:?}");
-                    }
-                    let Some(t) = a.target else {
-                        tracing::error!("{}: no target could be planned", sched.state.patient_id);
-                        return;
-                    };
-                    tracing::info!(
-                        "{}: level {} of {} (stage {}): target {} at ({:.3}, {:.3}, {:.3}) m, \
-                         difficulty {:.3} m, {:.2} s",
-                        t.patient_id,
-                        t.level,
-                        t.level_count,
-                        sched.state.stage,
-                        t.target_id,
-                        t.position.x,
-                        t.position.y,
-                        t.position.z,
-                        t.difficulty,
-                        sched.current().map_or(0.0, |c| c.checks.duration)
-                    );
+                }
+                if let Err(e) = trajectory_pub.publish(a.trajectory) {
+                    tracing::error!("planned trajectory: publish failed: {e:?}");
+                }
+                let Some(t) = a.target else {
+                    tracing::error!("{}: no target could be planned", sched.state.patient_id);
+                    return;
                 };
                 tracing::info!(
-                    "{}: {} lattice points, {} levels planned, state in {}",
-                    sched.state.patient_id,
-                    sched.lattice_count,
-                    sched.plans.len(),
-                    dir.display()
+                    "{}: level {} of {} (stage {}): target {} at ({:.3}, {:.3}, {:.3}) m, \
+                         difficulty {:.3} m, {:.2} s",
+                    t.patient_id,
+                    t.level,
+                    t.level_count,
+                    sched.state.stage,
+                    t.target_id,
+                    t.position.x,
+                    t.position.y,
+                    t.position.z,
+                    t.difficulty,
+                    sched.current().map_or(0.0, |c| c.checks.duration)
                 );
-                publish(&mut sched);
-                while !worker_shutdown.is_requested() {
-                    let Ok(input) = rx.recv_timeout(Duration::from_millis(100)) else {
-                        continue;
-                    };
-                    let event = match input {
-                        Input::Outcome(m) => sched.on_outcome(&m, clock.now().to_secs_f64())?,
-                        Input::Profile(m) => {
-                            let start = sched.profile().start_posture.clone();
-                            match Profile::from_msg(&m, &model.joint_names, &start) {
-                                Ok(profile) => match sched.on_profile(profile, &mut source) {
-                                    Ok(e) => e,
-                                    // A profile the device cannot serve is refused; the
-                                    // current assessment stays in force.
-                                    Err(ScheduleError::Profile(e)) => {
-                                        tracing::warn!("re-assessment refused: {e}");
-                                        continue;
-                                    }
-                                    Err(e) => return Err(e.into()),
-                                },
-                                Err(e) => {
+            };
+            tracing::info!(
+                "{}: {} lattice points, {} levels planned, state in {}",
+                sched.state.patient_id,
+                sched.lattice_count,
+                sched.plans.len(),
+                dir.display()
+            );
+            publish(&mut sched);
+            while !worker_shutdown.is_requested() {
+                let Ok(input) = rx.recv_timeout(Duration::from_millis(100)) else {
+                    continue;
+                };
+                let event = match input {
+                    Input::Outcome(m) => sched.on_outcome(&m, clock.now().to_secs_f64())?,
+                    Input::Profile(m) => {
+                        let start = sched.profile().start_posture.clone();
+                        match Profile::from_msg(&m, &model.joint_names, &start) {
+                            Ok(profile) => match sched.on_profile(profile, &mut source) {
+                                Ok(e) => e,
+                                // A profile the device cannot serve is refused; the
+                                // current assessment stays in force.
+                                Err(ScheduleError::Profile(e)) => {
                                     tracing::warn!("re-assessment refused: {e}");
                                     continue;
                                 }
+                                Err(e) => return Err(e.into()),
+                            },
+                            Err(e) => {
+                                tracing::warn!("re-assessment refused: {e}");
+                                continue;
                             }
                         }
-                    };
-                    match event {
-                        Event::Ignored(why) => tracing::info!("ignored: {why}"),
-                        Event::Progressed(a) => {
-                            tracing::info!(
-                                "{:?}: level {} -> {}{}",
-                                a.verdict,
-                                a.level_before,
-                                a.level,
-                                if a.stage_complete {
-                                    " (stage complete: re-assess the patient)"
-                                } else {
-                                    ""
-                                }
-                            );
-                            publish(&mut sched);
-                        }
-                        Event::Reassessed { levels } => {
-                            tracing::info!(
-                                "re-assessed: stage {}, {levels} levels",
-                                sched.state.stage
-                            );
-                            publish(&mut sched);
-                        }
+                    }
+                };
+                match event {
+                    Event::Ignored(why) => tracing::info!("ignored: {why}"),
+                    Event::Progressed(a) => {
+                        tracing::info!(
+                            "{:?}: level {} -> {}{}",
+                            a.verdict,
+                            a.level_before,
+                            a.level,
+                            if a.stage_complete {
+                                " (stage complete: re-assess the patient)"
+                            } else {
+                                ""
+                            }
+                        );
+                        publish(&mut sched);
+                    }
+                    Event::Reassessed { levels } => {
+                        tracing::info!("re-assessed: stage {}, {levels} levels", sched.state.stage);
+                        publish(&mut sched);
                     }
                 }
-                Ok(())
-            };
-            let _ = done_tx.send(run());
-        })?;
+            }
+            Ok(())
+        };
+        run()
+    })?;
     tokio::select! {
         _ = shutdown.wait() => Ok(()),
-        r = done_rx => r.map_err(|_| anyhow!("the scheduler thread panicked"))?,
+        r = worker => r?,
     }
 }

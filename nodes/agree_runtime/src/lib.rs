@@ -32,6 +32,8 @@ pub mod param_services;
 pub mod qos;
 #[cfg(feature = "dds")]
 pub mod shutdown;
+#[cfg(feature = "dds")]
+pub mod worker;
 
 pub use agree_msgs::qos::QosSpec;
 pub use args::RosArgs;
@@ -47,6 +49,8 @@ pub use node::{on_each, NodeConfig, RosNode, RuntimeError};
 pub use qos::DdsQos;
 #[cfg(feature = "dds")]
 pub use shutdown::Shutdown;
+#[cfg(feature = "dds")]
+pub use worker::{spawn_worker, Worker};
 
 /// Re-exported so node crates use the same versions.
 #[cfg(feature = "dds")]

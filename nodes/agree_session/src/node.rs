@@ -16,7 +16,7 @@ use agree_runtime::topics::{
     DEMONSTRATIONS, ESTOP, EXERCISE_OUTCOME, EXERCISE_TARGET, IMPEDANCE_COMMAND,
     LEARNED_TRAJECTORY, PATIENT_PROFILE, PLANNED_TRAJECTORY, SESSION_APPROVED_TRAJECTORY, STATUS,
 };
-use agree_runtime::{on_each, NodeConfig, RosNode};
+use agree_runtime::{on_each, spawn_worker, NodeConfig, RosNode};
 use std::path::{Path, PathBuf};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::Duration;
@@ -211,86 +211,81 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
         node.resolve(SESSION_APPROVED_TRAJECTORY.name)?
     );
     let worker_shutdown = shutdown.clone();
-    let (done_tx, done_rx) = tokio::sync::oneshot::channel::<anyhow::Result<()>>();
-    std::thread::Builder::new()
-        .name("session".into())
-        .spawn(move || {
-            let mut c = Conductor::new(p.script(), started_ns);
-            let since = |c: &Conductor| c.since_start(clock.now().to_nanos());
-            let mut comparison_svg = None;
-            let mut comparison_warned = false;
-            let mut finished = false;
-            while !finished && !worker_shutdown.is_requested() {
-                let input = rx.recv_timeout(Duration::from_millis(50));
-                let now = since(&c);
-                let mut actions = match input {
-                    Ok(i) => c.on_input(i, now),
-                    Err(mpsc::RecvTimeoutError::Timeout) => c.tick(now),
-                    Err(mpsc::RecvTimeoutError::Disconnected) => break,
-                };
-                let learner_output = p.learner_output_dir.as_deref().filter(|_| {
-                    c.log.comparison.is_empty()
-                        && matches!(
-                            c.phase,
-                            Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
-                        )
-                });
-                if let Some(learner_output) = learner_output {
-                    let found = read_comparison(learner_output, &c.log.exercise, started_ns);
-                    if let Some((path, comparison)) = found {
-                        match comparison.and_then(|r| comparison_rows(&r)) {
-                            Ok(rows) => {
-                                c.log.comparison = rows;
-                                comparison_svg = Some(path.with_file_name("comparison.svg"));
-                                actions.extend(c.on_input(Input::ComparisonReady, now));
-                            }
-                            Err(e) if !comparison_warned => {
-                                comparison_warned = true;
-                                tracing::warn!("{}: {e}", path.display());
-                            }
-                            Err(_) => {}
+    let worker = spawn_worker("session", move || {
+        let mut c = Conductor::new(p.script(), started_ns);
+        let since = |c: &Conductor| c.since_start(clock.now().to_nanos());
+        let mut comparison_svg = None;
+        let mut comparison_warned = false;
+        let mut finished = false;
+        while !finished && !worker_shutdown.is_requested() {
+            let input = rx.recv_timeout(Duration::from_millis(50));
+            let now = since(&c);
+            let mut actions = match input {
+                Ok(i) => c.on_input(i, now),
+                Err(mpsc::RecvTimeoutError::Timeout) => c.tick(now),
+                Err(mpsc::RecvTimeoutError::Disconnected) => break,
+            };
+            let learner_output = p.learner_output_dir.as_deref().filter(|_| {
+                c.log.comparison.is_empty()
+                    && matches!(
+                        c.phase,
+                        Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
+                    )
+            });
+            if let Some(learner_output) = learner_output {
+                let found = read_comparison(learner_output, &c.log.exercise, started_ns);
+                if let Some((path, comparison)) = found {
+                    match comparison.and_then(|r| comparison_rows(&r)) {
+                        Ok(rows) => {
+                            c.log.comparison = rows;
+                            comparison_svg = Some(path.with_file_name("comparison.svg"));
+                            actions.extend(c.on_input(Input::ComparisonReady, now));
                         }
-                    }
-                }
-                for a in actions {
-                    match a {
-                        Action::Approve(mut plan) => {
-                            // Stamped at approval: a player started after the scheduler
-                            // published it would otherwise take it for an old one.
-                            plan.header.stamp = clock.now();
-                            if let Err(e) = approved.publish(plan) {
-                                tracing::error!("approved trajectory: publish failed: {e:?}");
-                            }
+                        Err(e) if !comparison_warned => {
+                            comparison_warned = true;
+                            tracing::warn!("{}: {e}", path.display());
                         }
-                        Action::Finish => finished = true,
+                        Err(_) => {}
                     }
                 }
             }
-            // Stopped from outside (SIGINT) unless finished: the report says how far it got.
-            let now = since(&c);
-            c.close(commands.lock().expect("not poisoned").clone(), now);
-            let dir = p
-                .report_dir
-                .clone()
-                .unwrap_or_else(|| PathBuf::from("therapy_session_report"));
-            let sources = Sources {
-                bag: p.bag.clone(),
-                comparison_svg,
-            };
-            let result = write_report(&dir, &c.log, &sources)
-                .map_err(anyhow::Error::from)
-                .and_then(|path| {
-                    print!("{}", summary(&c.log, p.bag.as_deref(), &path));
-                    match &c.log.failure {
-                        None => Ok(()),
-                        Some(f) => Err(anyhow::anyhow!("the therapy session failed: {f}")),
+            for a in actions {
+                match a {
+                    Action::Approve(mut plan) => {
+                        // Stamped at approval: a player started after the scheduler
+                        // published it would otherwise take it for an old one.
+                        plan.header.stamp = clock.now();
+                        if let Err(e) = approved.publish(plan) {
+                            tracing::error!("approved trajectory: publish failed: {e:?}");
+                        }
                     }
-                });
-            let _ = done_tx.send(result);
-        })?;
-    let result = done_rx
-        .await
-        .map_err(|_| anyhow::anyhow!("the session thread panicked"))?;
+                    Action::Finish => finished = true,
+                }
+            }
+        }
+        // Stopped from outside (SIGINT) unless finished: the report says how far it got.
+        let now = since(&c);
+        c.close(commands.lock().expect("not poisoned").clone(), now);
+        let dir = p
+            .report_dir
+            .clone()
+            .unwrap_or_else(|| PathBuf::from("therapy_session_report"));
+        let sources = Sources {
+            bag: p.bag.clone(),
+            comparison_svg,
+        };
+        let result = write_report(&dir, &c.log, &sources)
+            .map_err(anyhow::Error::from)
+            .and_then(|path| {
+                print!("{}", summary(&c.log, p.bag.as_deref(), &path));
+                match &c.log.failure {
+                    None => Ok(()),
+                    Some(f) => Err(anyhow::anyhow!("the therapy session failed: {f}")),
+                }
+            });
+        result
+    })?;
+    let result = worker.await?;
     shutdown.request();
     result
 }
