@@ -341,11 +341,13 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     assert_eq!(o.target_id, 8);
     assert!(o.reason.contains("elbow_flexion"), "{}", o.reason);
     tokio::task::block_in_place(|| follow_joint_trajectory_from_an_independent_client(domain));
-    // A gain set through the parameter services is the next exercise's.
+    // A gain set through the parameter services is the next exercise's (without the client,
+    // config/impedance_player.yaml's stays).
     let commands = node
         .subscription(agree_runtime::topics::IMPEDANCE_COMMAND)
         .unwrap();
-    tokio::task::block_in_place(|| parameters_from_an_independent_client(domain));
+    let stiffness = tokio::task::block_in_place(|| parameters_from_an_independent_client(domain))
+        .unwrap_or_else(|| vec![250.0, 250.0, 120.0, 120.0]);
     while let Ok(Some(_)) = commands.take() {}
     targets.publish(target(9)).unwrap();
     tokio::time::sleep(Duration::from_millis(300)).await;
@@ -368,7 +370,7 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     }
     assert!(last.len() > 10, "{} commands", last.len());
     for c in &last {
-        assert_eq!(c.stiffness, vec![200.0, 200.0, 100.0, 100.0]);
+        assert_eq!(c.stiffness, stiffness);
     }
     player.signal(libc::SIGINT);
     let p = player.wait(Duration::from_secs(10));
@@ -459,11 +461,15 @@ fn follow_joint_trajectory_from_an_independent_client(domain: u16) {
 
 /// rclcpp's parameter services on the running player, through Cyclone DDS
 /// (tests/python/param_client.py): describe, get, a gain set, refusals with their reasons.
-fn parameters_from_an_independent_client(domain: u16) {
+/// The passive-assisted stiffness it set; None when the client is not installed.
+fn parameters_from_an_independent_client(domain: u16) -> Option<Vec<f64>> {
     let test = "parameters_from_an_independent_client";
     let py = match agree_system_tests::python_with("cyclonedds") {
         Ok(py) => py,
-        Err(why) => return agree_system_tests::skip(test, &why),
+        Err(why) => {
+            agree_system_tests::skip(test, &why);
+            return None;
+        }
     };
     let stiffness = "gains.passive_assisted.stiffness";
     let steps = serde_json::json!([
@@ -531,4 +537,5 @@ fn parameters_from_an_independent_client(domain: u16) {
             {"node": "/agree_impedance_player", "changed": ["log_level"]}
         ])
     );
+    Some(vec![200.0, 200.0, 100.0, 100.0])
 }
