@@ -14,3 +14,4 @@ pub mod plot;
 pub mod report;
 pub mod safety;
 pub mod session_log;
+pub mod summary;
