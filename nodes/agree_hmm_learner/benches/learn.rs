@@ -5,7 +5,7 @@
 //! cargo bench -p agree_hmm_learner --bench learn
 
 use agree_hmm_learner::learn::{learn, Method};
-use agree_hmm_learner::{evaluate, Demos, LearnParams};
+use agree_hmm_learner::{evaluate, Demos};
 use rand::{Rng, SeedableRng};
 use std::time::Instant;
 
@@ -47,7 +47,10 @@ fn demos(n: usize, seconds: f64, fs: f64, seed: u64) -> Demos {
 
 fn main() {
     let d = demos(5, 5.0, 1000.0, 1);
-    let p = LearnParams::default();
+    let p = agree_hmm_learner::config::NODE_INFO
+        .params_with::<agree_hmm_learner::config::LearnerNodeParams>(&[])
+        .expect("config/hmm_learner.yaml")
+        .learner;
     let reps = 20;
     // The demonstrations' own smoothness, for reading the methods' NJS.
     let raw: Vec<String> = d

@@ -57,16 +57,27 @@ impl NodeParams for LearnerNodeParams {
     }
 }
 
+/// The learning parameters of config/hmm_learner.yaml, where their defaults live.
+#[cfg(test)]
+pub(crate) fn default_learn_params() -> LearnParams {
+    NODE_INFO
+        .params_with::<LearnerNodeParams>(&[])
+        .expect("config/hmm_learner.yaml resolves (tested)")
+        .learner
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    /// A few of seed 001's values, read from the file.
     #[test]
-    fn the_config_file_holds_the_library_defaults() {
+    fn the_config_file_holds_the_defaults() {
         let c = NODE_INFO
             .resolve::<LearnerNodeParams>(["agree_hmm_learner"])
             .unwrap();
-        assert_eq!(c.params.learner, LearnParams::default());
+        assert_eq!(c.params.learner.subintervals, 32);
+        assert_eq!(c.params.learner.lbg_eps, 0.01);
         assert_eq!(c.params.method, Method::Hmm);
     }
 

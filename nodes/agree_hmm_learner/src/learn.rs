@@ -592,7 +592,7 @@ mod tests {
 
     #[test]
     fn the_odd_demonstration_is_never_preferred() {
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         for odd in [0, 2, 4] {
             let l = learn(&reaches(odd), Method::Hmm, &p, &mut |_| {}).unwrap();
             for j in &hmm_report(&l).joints {
@@ -610,7 +610,7 @@ mod tests {
     #[test]
     fn deterministic_for_a_seed_and_from_rest_to_rest() {
         let d = reaches(1);
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         let b = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         assert_eq!(a, b);
@@ -642,7 +642,7 @@ mod tests {
         let l = learn(
             &reaches(1),
             Method::Hmm,
-            &LearnParams::default(),
+            &crate::config::default_learn_params(),
             &mut |_| {},
         )
         .unwrap();
@@ -660,7 +660,7 @@ mod tests {
     #[test]
     fn a_different_seed_trains_from_a_different_start() {
         let d = reaches(3);
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         let b = learn(&d, Method::Hmm, &LearnParams { seed: 9, ..p }, &mut |_| {}).unwrap();
         assert_ne!(hmm_report(&a).joints[0].b, hmm_report(&b).joints[0].b);
@@ -671,7 +671,7 @@ mod tests {
         let d = reaches(0);
         let p = LearnParams {
             codebook_size: 12,
-            ..LearnParams::default()
+            ..crate::config::default_learn_params()
         };
         let e = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap_err();
         assert_eq!(

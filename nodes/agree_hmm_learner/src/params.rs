@@ -1,5 +1,6 @@
-//! Every parameter of the learner, with seed 001's values where the paper gives one. The node reads
-//! them from `config/hmm_learner.yaml` (group `learner`); the library defaults are the same values.
+//! Every parameter of the learner. Their defaults, with seed 001's values where the paper gives
+//! one, are in `config/hmm_learner.yaml` (group `learner`) and nowhere else: the node, the
+//! `learn` command, the tests and the benches read them from there.
 
 use serde::{Deserialize, Serialize};
 
@@ -73,50 +74,6 @@ pub struct LearnParams {
     pub submovement_prominence: f64,
     /// Seed of the initial emission perturbation.
     pub seed: u64,
-}
-
-impl Default for LearnParams {
-    fn default() -> Self {
-        LearnParams {
-            subintervals: 32,
-            codebook_size: 16,
-            lbg_eps: 0.01,
-            lbg_max_iter: 100,
-            states: 0,
-            stft_window_subintervals: 2,
-            stft_hop_subintervals: 1,
-            stft_energy_floor: 0.05,
-            bakis_delta: 2,
-            baum_welch_max_iter: 100,
-            baum_welch_tol: 1e-6,
-            emission_floor: 1e-4,
-            init_noise: 0.05,
-            onset_fraction: 0.05,
-            shoulder_joints: vec!["shoulder_abduction".into(), "shoulder_flexion".into()],
-            elbow_joint: "elbow_flexion".into(),
-            knot_spacing_s: 0.04,
-            jerk_checks_per_span: 1,
-            jerk_band_std: 1.0,
-            jerk_band_floor_deg: 1.0,
-            jerk_median_pull: 10.0,
-            tep_order: 4,
-            tep_cutoff_hz: 2.0,
-            tep_demo: 1,
-            poly_min_reduction: 5e-5,
-            poly_max_order: 20,
-            settle_max_s: 0.5,
-            settle_acceleration: 2.0,
-            settle_jerk: 20.0,
-            rest_velocity: 1e-4,
-            rest_acceleration: 1e-3,
-            min_duration_ratio: 0.5,
-            max_duration_ratio: 2.0,
-            max_posture_deviation_deg: 30.0,
-            max_extra_submovements: 1,
-            submovement_prominence: 0.3,
-            seed: 0,
-        }
-    }
 }
 
 #[derive(Debug, thiserror::Error, PartialEq)]

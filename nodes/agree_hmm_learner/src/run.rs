@@ -69,7 +69,7 @@ mod tests {
             r.position.iter_mut().for_each(|row| *row = still.clone());
         });
         let demos = Demos::from_demoset(&set).unwrap();
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         let o = run(&demos, Method::Hmm, &p, None, &mut |_| {}).unwrap();
         assert_eq!(o.used, [1, 2, 4, 5]);
         assert_eq!(
@@ -92,7 +92,7 @@ mod tests {
         let e = run(
             &demos,
             Method::Hmm,
-            &LearnParams::default(),
+            &crate::config::default_learn_params(),
             None,
             &mut |_| {},
         );

@@ -241,7 +241,7 @@ mod tests {
     fn the_defaults_load_and_a_bad_mode_is_named() {
         let c = NODE_INFO.resolve::<PlayerParams>(["p"]).unwrap();
         assert_eq!(c.params.mode, AssistanceMode::PassiveAssisted);
-        assert_eq!(c.params.motion, MotionParams::default());
+        assert_eq!(c.params.motion.soft_start_min_s, 1.0);
         let e = NODE_INFO
             .resolve::<PlayerParams>(["p", "--ros-args", "-p", "mode:=fast"])
             .unwrap_err();

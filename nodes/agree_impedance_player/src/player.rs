@@ -20,15 +20,6 @@ pub struct MotionParams {
     pub transition_share: f64,
 }
 
-impl Default for MotionParams {
-    fn default() -> Self {
-        MotionParams {
-            soft_start_min_s: 1.0,
-            transition_share: 0.3,
-        }
-    }
-}
-
 /// One impedance setpoint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Setpoint {
@@ -372,7 +363,7 @@ mod tests {
             q,
             limits,
             m,
-            &MotionParams::default(),
+            &crate::testing::motion(),
             mode,
             &gains(),
             monitor(),

@@ -25,7 +25,7 @@ pub fn reach(m: &ArmModel, from: [f64; 4], to: [f64; 4], duration: f64) -> Traje
 pub fn execution() -> (crate::player::Execution, Vec<f64>) {
     use crate::limits::SafetyLimits;
     use crate::modes::AssistanceMode;
-    use crate::player::{Execution, MotionParams};
+    use crate::player::Execution;
     let m = ArmModel::from_defaults();
     let limits = SafetyLimits::device(&m);
     let tr = reach(&m, [-0.3, -0.3, 0.0, 0.6], [-0.5, -1.0, 0.2, 1.2], 3.0);
@@ -36,13 +36,21 @@ pub fn execution() -> (crate::player::Execution, Vec<f64>) {
         &q0,
         &limits,
         &m,
-        &MotionParams::default(),
+        &motion(),
         AssistanceMode::PassiveAssisted,
         &gains(),
         monitor(),
     )
     .expect("prepared");
     (e, q0)
+}
+
+/// The soft start and stop of config/impedance_player.yaml, where their defaults live.
+pub fn motion() -> crate::player::MotionParams {
+    crate::config::NODE_INFO
+        .params_with::<crate::config::PlayerParams>(&[])
+        .expect("config/impedance_player.yaml resolves (tested)")
+        .motion
 }
 
 /// The unit tests' impedance gains.

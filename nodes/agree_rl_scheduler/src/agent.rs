@@ -50,25 +50,6 @@ pub struct AgentParams {
     pub ou_theta: f64,
 }
 
-impl Default for AgentParams {
-    fn default() -> Self {
-        AgentParams {
-            hidden: vec![64, 64],
-            actor_lr: 1e-3,
-            critic_lr: 1e-3,
-            gamma: 0.98,
-            tau: 5e-3,
-            batch: 64,
-            buffer: 100_000,
-            policy_delay: 2,
-            target_noise: 0.2,
-            target_noise_clip: 0.5,
-            exploration_sigma: 0.2,
-            ou_theta: 0.15,
-        }
-    }
-}
-
 /// A transition ring buffer, flat: s, a, r, s', done.
 pub struct Replay {
     s_dim: usize,
@@ -322,7 +303,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let params = AgentParams {
             hidden: vec![32, 32],
-            ..AgentParams::default()
+            ..crate::testing::params().train.agent
         };
         let mut agent = Agent::new(algo, &params, 1, 1, &mut rng);
         let mut replay = Replay::new(1, 1, 10_000);
@@ -360,7 +341,7 @@ mod tests {
             hidden: vec![32, 32],
             gamma: 0.9,
             tau: 0.02,
-            ..AgentParams::default()
+            ..crate::testing::params().train.agent
         };
         let mut agent = Agent::new(algo, &params, 1, 1, &mut rng);
         let mut replay = Replay::new(1, 1, 20_000);

@@ -123,12 +123,13 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
 mod tests {
     use super::*;
 
+    /// The defaults live in config/rl_scheduler.yaml only; a few of seed 000's values.
     #[test]
-    fn the_config_file_holds_the_library_defaults() {
+    fn the_config_file_holds_the_defaults() {
         let c = NODE_INFO.resolve::<SchedulerParams>(["s"]).unwrap();
-        assert_eq!(c.params.lattice, LatticeParams::default());
-        assert_eq!(c.params.env, EnvParams::default());
-        assert_eq!(c.params.train, TrainParams::default());
+        assert_eq!(c.params.lattice.step_m, 0.05);
+        assert_eq!(c.params.train.algo, crate::agent::Algo::Td3);
+        assert_eq!(c.params.train.agent.hidden, [64, 64]);
         assert_eq!(
             c.params.profile_file,
             std::path::Path::new(crate::CASE_STUDY_FILE)

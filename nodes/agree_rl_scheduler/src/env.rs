@@ -51,24 +51,6 @@ pub struct EnvParams {
     pub start_jitter_deg: f64,
 }
 
-impl Default for EnvParams {
-    fn default() -> Self {
-        EnvParams {
-            dt: 0.05,
-            max_steps: 80,
-            speed_fraction: 0.9,
-            max_hand_accel: 1.5,
-            max_swivel_rate: 0.8,
-            max_joint_speed: 1.5,
-            max_joint_accel: 6.5,
-            limit_margin_deg: 1.0,
-            capture_radius: 0.02,
-            capture_speed: 0.08,
-            start_jitter_deg: 3.0,
-        }
-    }
-}
-
 impl EnvParams {
     /// Checks the values (also those read back from a policy file) against the device.
     pub fn check(&self, device: &agree_model::JointLimits) -> Result<(), (String, String)> {
@@ -346,7 +328,7 @@ mod tests {
 
     #[test]
     fn the_shield_keeps_speed_acceleration_and_range_whatever_the_action() {
-        let (m, p, params) = (model(), case_study(), EnvParams::default());
+        let (m, p, params) = (model(), case_study(), crate::testing::params().env);
         let env = ReachEnv {
             model: &m,
             profile: &p,
@@ -387,7 +369,7 @@ mod tests {
 
     #[test]
     fn a_proportional_controller_captures_and_is_paid_the_absorbing_value() {
-        let (m, p, params) = (model(), case_study(), EnvParams::default());
+        let (m, p, params) = (model(), case_study(), crate::testing::params().env);
         let env = ReachEnv {
             model: &m,
             profile: &p,

@@ -24,16 +24,6 @@ pub struct LatticeParams {
     pub limit_margin_deg: f64,
 }
 
-impl Default for LatticeParams {
-    fn default() -> Self {
-        LatticeParams {
-            step_m: 0.05,
-            box_steps: 2,
-            limit_margin_deg: 2.0,
-        }
-    }
-}
-
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Target {
     /// Index in the lattice (stable for a profile and parameters).
@@ -116,7 +106,7 @@ mod tests {
     #[test]
     fn lattice_count_is_that_of_integer_points_in_the_sphere() {
         let (m, p) = (model(), case_study());
-        let params = LatticeParams::default();
+        let params = crate::testing::params().lattice;
         let ladder = Ladder::build(&m, &p, &params);
         // r / step = 0.130 / 0.05 = 2.6: integer points with i^2 + j^2 + k^2 <= 6.76, |i| <= 2.
         let mut expect = 0;
@@ -150,7 +140,7 @@ mod tests {
     #[test]
     fn targets_are_reachable_in_range_and_ordered_by_difficulty() {
         let (m, p) = (model(), case_study());
-        let ladder = Ladder::build(&m, &p, &LatticeParams::default());
+        let ladder = Ladder::build(&m, &p, &crate::testing::params().lattice);
         eprintln!(
             "lattice {} unreachable {} center {:?} start {:?}",
             ladder.lattice_count,

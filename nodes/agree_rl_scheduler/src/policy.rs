@@ -194,7 +194,7 @@ mod tests {
             actor,
             Algo::Td3,
             7,
-            &EnvParams::default(),
+            &crate::testing::params().env,
             &case_study(),
             10,
             500,

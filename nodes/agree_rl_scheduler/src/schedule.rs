@@ -91,6 +91,8 @@ impl Scheduler {
         state_dir: PathBuf,
     ) -> Result<Opened, ScheduleError> {
         let model = params.arm_model()?;
+        // Until a policy is obtained, with the task it will be trained or read for.
+        let env = params.env.clone();
         let state = match PatientState::load(&state_dir, &file_profile.patient_id)? {
             Some(mut s) => {
                 if s.file_profile.as_ref() != Some(&file_profile) {
@@ -109,7 +111,7 @@ impl Scheduler {
                 layers: Vec::new(),
                 output: crate::nn::Output::Tanh,
             },
-            env: EnvParams::default(),
+            env,
             plans: Vec::new(),
             lattice_count: 0,
             unplanned: Vec::new(),

@@ -40,23 +40,6 @@ pub struct TrainParams {
     pub agent: AgentParams,
 }
 
-impl Default for TrainParams {
-    fn default() -> Self {
-        TrainParams {
-            algo: Algo::Td3,
-            seed: 1,
-            episodes: 1500,
-            warmup_steps: 2000,
-            guided_episodes: 50,
-            guide_noise: 0.3,
-            eval_every: 25,
-            stop_when_all_reached: true,
-            jitter_share: 0.3,
-            agent: AgentParams::default(),
-        }
-    }
-}
-
 /// One row of the learning curve.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeLog {

@@ -445,7 +445,10 @@ mod tests {
         Script {
             scheduled_exercises: scheduled,
             comparison_wait_s: 5.0,
-            ..Script::default()
+            ..crate::config::NODE_INFO
+                .params_with::<crate::config::SessionParams>(&[])
+                .expect("config/session.yaml resolves (tested)")
+                .script()
         }
     }
 

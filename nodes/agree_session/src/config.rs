@@ -68,21 +68,6 @@ pub struct Script {
     pub exercise_timeout_s: f64,
 }
 
-impl Default for Script {
-    fn default() -> Script {
-        Script {
-            demonstrations: 5,
-            play_learned: true,
-            scheduled_exercises: 4,
-            rest_between_s: 1.0,
-            timeout_s: 170.0,
-            closing_wait_s: 3.0,
-            comparison_wait_s: 30.0,
-            exercise_timeout_s: 30.0,
-        }
-    }
-}
-
 fn invalid(name: &str, message: String) -> ParamError {
     ParamError::Invalid {
         name: name.to_string(),
@@ -137,7 +122,9 @@ mod tests {
         let c = NODE_INFO
             .resolve::<SessionParams>(["agree_session"])
             .unwrap();
-        assert_eq!(c.params.script(), Script::default());
+        let s = c.params.script();
+        assert_eq!((s.demonstrations, s.scheduled_exercises), (5, 4));
+        assert!(s.play_learned);
     }
 
     #[test]

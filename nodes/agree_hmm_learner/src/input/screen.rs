@@ -265,7 +265,7 @@ mod tests {
     /// from them; returns the reason repetition 3 is left out.
     fn excluded_reason(set: &DemoSet) -> String {
         let d = Demos::from_demoset(set).unwrap();
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         let (_, used, excluded) = d.screen(&p).unwrap();
         assert_eq!(used, [1, 2, 4, 5], "{excluded:?}");
         assert_eq!(excluded.len(), 1);
@@ -281,7 +281,7 @@ mod tests {
     #[test]
     fn good_reaches_are_all_kept() {
         let d = Demos::from_demoset(&reaches_with(|_| {})).unwrap();
-        let (kept, used, excluded) = d.screen(&LearnParams::default()).unwrap();
+        let (kept, used, excluded) = d.screen(&crate::config::default_learn_params()).unwrap();
         assert_eq!((used, excluded), (vec![1, 2, 3, 4, 5], vec![]));
         assert_eq!(kept, d);
     }
@@ -349,7 +349,7 @@ mod tests {
         let mut d = demos(&[100, 104, 98, 30, 101]);
         let last = d.demos[4][0].len() - 1;
         d.demos[4][0][last] = 2.0;
-        let (kept, numbers, excluded) = d.screen(&LearnParams::default()).unwrap();
+        let (kept, numbers, excluded) = d.screen(&crate::config::default_learn_params()).unwrap();
         assert_eq!(numbers, vec![1, 2, 3], "{excluded:?}");
         assert_eq!(kept.demos.len(), 3);
         assert_eq!(excluded[0].demo, 4);
@@ -362,7 +362,7 @@ mod tests {
         // Fewer samples than subintervals, though all are that short.
         let p = LearnParams {
             subintervals: 64,
-            ..LearnParams::default()
+            ..crate::config::default_learn_params()
         };
         let e = demos(&[50, 52, 51]).screen(&p).unwrap_err();
         assert!(
@@ -381,7 +381,7 @@ mod tests {
     fn hugmp_screening_leaves_out_a_handful() {
         let root =
             std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/hugmp");
-        let p = LearnParams::default();
+        let p = crate::config::default_learn_params();
         let (mut total, mut left_out) = (0, 0);
         for s in 1..=7 {
             for m in 1..=30 {
