@@ -202,6 +202,8 @@ fn non_negative(name: &str, v: &[f64]) -> Result<(), ParamError> {
 }
 
 impl NodeParams for ExoSimParams {
+    type Built = ();
+
     fn validate(&self) -> Result<(), ParamError> {
         let n = self.model.joint_names.len();
         check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;

@@ -42,7 +42,9 @@ impl LearnerNodeParams {
 }
 
 impl NodeParams for LearnerNodeParams {
-    fn validate(&self) -> Result<(), ParamError> {
+    type Built = ArmModel;
+
+    fn validate(&self) -> Result<ArmModel, ParamError> {
         let invalid = |name: &str, message: String| ParamError::Invalid {
             name: name.to_string(),
             origin: "the merged parameters".to_string(),
@@ -52,8 +54,7 @@ impl NodeParams for LearnerNodeParams {
             .check()
             .map_err(|e| invalid(&format!("learner.{}", e.field), e.message))?;
         self.arm_model()
-            .map_err(|e| invalid("model", e.to_string()))?;
-        Ok(())
+            .map_err(|e| invalid("model", e.to_string()))
     }
 }
 

@@ -138,7 +138,13 @@ pub fn recorder_segmenter() -> anyhow::Result<SegmentParams> {
     struct Session {
         segment: SegmentParams,
     }
-    impl agree_runtime::NodeParams for Recorder {}
+    impl agree_runtime::NodeParams for Recorder {
+        type Built = ();
+
+        fn validate(&self) -> Result<(), agree_runtime::ParamError> {
+            Ok(())
+        }
+    }
     const RECORDER: agree_runtime::NodeInfo = agree_runtime::NodeInfo {
         name: "agree_recorder",
         defaults: &[(

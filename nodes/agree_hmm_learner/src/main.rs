@@ -121,7 +121,7 @@ fn run_main() -> anyhow::Result<()> {
         if let Some(s) = seed {
             learner.seed = *s;
         }
-        return benchmark_cmd::benchmark(input, out, *demos, &learner, &config.params.arm_model()?);
+        return benchmark_cmd::benchmark(input, out, *demos, &learner, &config.built);
     }
     let Some(Command::Learn {
         input,
@@ -158,7 +158,7 @@ fn run_main() -> anyhow::Result<()> {
         MethodArg::Poly => vec![Method::Poly],
         MethodArg::All => Method::ALL.to_vec(),
     };
-    let model = p.arm_model()?;
+    let model = &config.built;
     let mut progress = Progress {
         start: Instant::now(),
         total: methods
@@ -182,10 +182,8 @@ fn run_main() -> anyhow::Result<()> {
     };
     let mut outcomes = Vec::new();
     for m in &methods {
-        let o = run(&demos, *m, &learner, Some(&model), &mut |s| {
-            progress.step(s)
-        })
-        .with_context(|| format!("{} on {}", m.name(), input.display()))?;
+        let o = run(&demos, *m, &learner, Some(model), &mut |s| progress.step(s))
+            .with_context(|| format!("{} on {}", m.name(), input.display()))?;
         let dir = if methods.len() > 1 {
             out.join(m.name())
         } else {

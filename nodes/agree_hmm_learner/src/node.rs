@@ -23,6 +23,7 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
     node.forward(DEMONSTRATIONS, &tx, |set| set)?;
     drop(tx);
     let p = config.params.clone();
+    let model = config.built.clone();
     let out_topic = node.resolve(LEARNED_TRAJECTORY.name)?;
     tracing::info!(
         "learning {} from {topic}, publishing on {out_topic}",
@@ -36,7 +37,7 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
             };
             let n = set.demonstrations.len();
             let learned = demos_of(&p, &set)
-                .and_then(|demos| learn_set(&p, &demos, p.method).map(|o| (demos, o)));
+                .and_then(|demos| learn_set(&p, &model, &demos, p.method).map(|o| (demos, o)));
             match learned {
                 Ok((demos, o)) => {
                     let header = Header {
@@ -66,7 +67,7 @@ pub async fn run_node(config: NodeConfig<LearnerNodeParams>) -> anyhow::Result<(
                     }
                     if let Some(out) = &p.output_dir {
                         let dir = out.join(&set.exercise);
-                        match write_outputs(&p, &set, &demos, o, &dir) {
+                        match write_outputs(&p, &model, &set, &demos, o, &dir) {
                             Ok(()) => tracing::info!(
                                 "{}: every method compared in {}",
                                 set.exercise,

@@ -7,6 +7,7 @@ use crate::input::Demos;
 use crate::learn::Method;
 use crate::report::{write_comparison, write_method, RunInfo};
 use crate::run::{run, Outcome};
+use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{DemonstrationSet, LearnedTrajectory, TrajectoryMetrics};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::std_msgs::msg::Header;
@@ -58,10 +59,15 @@ pub fn demos_of(p: &LearnerNodeParams, set: &DemonstrationSet) -> Result<Demos, 
     Demos::from_demoset(&demo_set).map_err(|e| e.to_string())
 }
 
-/// Learn one received set with `method`; Err is a message for the log.
-pub fn learn_set(p: &LearnerNodeParams, demos: &Demos, method: Method) -> Result<Outcome, String> {
-    let model = p.arm_model().map_err(|e| e.to_string())?;
-    run(demos, method, &p.learner, Some(&model), &mut |_| {}).map_err(|e| e.to_string())
+/// Learn one received set with `method` for the arm `model` (the one validating `p` built); Err
+/// is a message for the log.
+pub fn learn_set(
+    p: &LearnerNodeParams,
+    model: &ArmModel,
+    demos: &Demos,
+    method: Method,
+) -> Result<Outcome, String> {
+    run(demos, method, &p.learner, Some(model), &mut |_| {}).map_err(|e| e.to_string())
 }
 
 /// The learned trajectory as published for the set's exercise.
@@ -79,6 +85,7 @@ pub fn learned_message(exercise: &str, o: &Outcome, header: Header) -> LearnedTr
 /// writes them (one subdirectory per method, `comparison.svg`, a summary `report.json`).
 pub fn write_outputs(
     p: &LearnerNodeParams,
+    model: &ArmModel,
     set: &DemonstrationSet,
     demos: &Demos,
     published: Outcome,
@@ -94,7 +101,7 @@ pub fn write_outputs(
     for m in Method::ALL {
         if m != p.method {
             // One method failing leaves the others' comparison.
-            match learn_set(p, demos, m) {
+            match learn_set(p, model, demos, m) {
                 Ok(o) => outcomes.push(o),
                 Err(e) => tracing::warn!("{}: {} not compared: {e}", set.exercise, m.name()),
             }

@@ -136,7 +136,9 @@ fn invalid(name: &str, message: impl Into<String>) -> ParamError {
 }
 
 impl NodeParams for PlayerParams {
-    fn validate(&self) -> Result<(), ParamError> {
+    type Built = ArmModel;
+
+    fn validate(&self) -> Result<ArmModel, ParamError> {
         let model = self
             .arm_model()
             .map_err(|e| invalid("model", e.to_string()))?;
@@ -190,7 +192,7 @@ impl NodeParams for PlayerParams {
         }
         agree_runtime::check_range("monitor.tracking_hold_s", m.tracking_hold_s, 0.0, 10.0)?;
         agree_runtime::check_range("monitor.torque_hold_s", m.torque_hold_s, 0.0, 10.0)?;
-        Ok(())
+        Ok(model)
     }
 }
 

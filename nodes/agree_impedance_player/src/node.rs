@@ -345,7 +345,7 @@ pub async fn run_node(
 ) -> anyhow::Result<Option<ExerciseOutcome>> {
     let mut node = RosNode::new(&config)?;
     let p = config.params.clone();
-    let model = p.arm_model()?;
+    let model = config.built.clone();
     let io = Io {
         mode: node.publisher(MODE)?,
         command: node.publisher(IMPEDANCE_COMMAND)?,

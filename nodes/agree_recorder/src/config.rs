@@ -45,6 +45,8 @@ pub struct RecorderParams {
 }
 
 impl NodeParams for RecorderParams {
+    type Built = ();
+
     fn validate(&self) -> Result<(), ParamError> {
         let invalid = |name: &str, m: &str| ParamError::Invalid {
             name: name.into(),

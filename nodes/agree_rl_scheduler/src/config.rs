@@ -64,13 +64,16 @@ fn invalid(name: &str, message: impl Into<String>) -> ParamError {
 }
 
 impl NodeParams for SchedulerParams {
-    fn validate(&self) -> Result<(), ParamError> {
+    type Built = ArmModel;
+
+    fn validate(&self) -> Result<ArmModel, ParamError> {
         check(self)
     }
 }
 
-/// The checks of every scheduler parameter group, also used by the commands.
-pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
+/// The checks of every scheduler parameter group, also used by the commands; the arm model
+/// they built.
+pub fn check(p: &SchedulerParams) -> Result<ArmModel, ParamError> {
     let positive = |name: &str, v: f64| {
         if v.is_finite() && v > 0.0 {
             Ok(())
@@ -83,11 +86,9 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
         return Err(invalid("lattice.limit_margin_deg", "must be >= 0"));
     }
     positive("success_tolerance_m", p.success_tolerance_m)?;
-    let device = ArmModel::new(&p.model, &p.human)
-        .map_err(|e| invalid("model", e.to_string()))?
-        .limits;
+    let model = ArmModel::new(&p.model, &p.human).map_err(|e| invalid("model", e.to_string()))?;
     p.env
-        .check(&device)
+        .check(&model.limits)
         .map_err(|(name, message)| invalid(&name, message))?;
     let a = &p.train.agent;
     if !(a.gamma > 0.0 && a.gamma < 1.0) {
@@ -116,7 +117,7 @@ pub fn check(p: &SchedulerParams) -> Result<(), ParamError> {
             format!("{:?}: widths > 0", a.hidden),
         ));
     }
-    Ok(())
+    Ok(model)
 }
 
 #[cfg(test)]

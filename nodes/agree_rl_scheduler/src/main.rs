@@ -1,6 +1,7 @@
 //! `agree_rl_scheduler`: the scheduling node (by default; ROS args after --ros-args), and the
 //! `train` and `plan` commands.
 
+use agree_model::ArmModel;
 use agree_rl_scheduler::config::{self, SchedulerParams, NODE_INFO};
 use agree_rl_scheduler::env::ReachEnv;
 use agree_rl_scheduler::lattice::Ladder;
@@ -102,20 +103,20 @@ fn run_main() -> anyhow::Result<()> {
             if let Some(n) = episodes {
                 p.train.episodes = n;
             }
-            config::check(&p)?;
-            run_train(&p, &profile, &out)
+            // The arm the edited parameters describe, checked again with them.
+            let model = config::check(&p)?;
+            run_train(&p, &model, &profile, &out)
         }
         Some(Command::Plan {
             profile,
             policy,
             out,
-        }) => run_plan(&config.params, &profile, &policy, &out),
+        }) => run_plan(&config.params, &config.built, &profile, &policy, &out),
     }
 }
 
 /// The assessed profile, cut to the device's limits (what can be planned on it).
-fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
-    let model = p.arm_model()?;
+fn load_profile(model: &ArmModel, path: &Path) -> anyhow::Result<Profile> {
     let assessed = Profile::load(path, &model.joint_names, model.limb_length())?;
     let (effective, cut) = assessed
         .within_device(&model.limits)
@@ -126,11 +127,15 @@ fn load_profile(p: &SchedulerParams, path: &Path) -> anyhow::Result<Profile> {
     Ok(effective)
 }
 
-fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Result<()> {
+fn run_train(
+    p: &SchedulerParams,
+    model: &ArmModel,
+    profile_path: &Path,
+    out: &Path,
+) -> anyhow::Result<()> {
     let start = Instant::now();
-    let model = p.arm_model()?;
-    let profile = load_profile(p, profile_path)?;
-    let ladder = Ladder::build(&model, &profile, &p.lattice);
+    let profile = load_profile(model, profile_path)?;
+    let ladder = Ladder::build(model, &profile, &p.lattice);
     if ladder.targets.is_empty() {
         return Err(anyhow!(
             "{}: no lattice point is reachable inside the patient's range",
@@ -145,7 +150,7 @@ fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Re
     let mut recent = std::collections::VecDeque::new();
     let mut last_eval = 0.0;
     let trained = train(
-        &model,
+        model,
         &profile,
         &ladder,
         &p.env,
@@ -217,13 +222,13 @@ fn run_train(p: &SchedulerParams, profile_path: &Path, out: &Path) -> anyhow::Re
 
 fn run_plan(
     p: &SchedulerParams,
+    model: &ArmModel,
     profile_path: &Path,
     policy_path: &Path,
     out: &Path,
 ) -> anyhow::Result<()> {
     let start = Instant::now();
-    let model = p.arm_model()?;
-    let profile = load_profile(p, profile_path)?;
+    let profile = load_profile(model, profile_path)?;
     let policy = Policy::load(policy_path)?;
     policy
         .file
@@ -238,9 +243,9 @@ fn run_plan(
             policy.file.profile.patient_id
         );
     }
-    let ladder = Ladder::build(&model, &profile, &p.lattice);
+    let ladder = Ladder::build(model, &profile, &p.lattice);
     let env = ReachEnv {
-        model: &model,
+        model,
         profile: &profile,
         params: &policy.file.env,
         gamma: p.train.agent.gamma,

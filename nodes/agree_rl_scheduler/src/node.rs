@@ -51,16 +51,17 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         },
     );
     let p = config.params.clone();
+    let model = config.built.clone();
     let worker_shutdown = shutdown.clone();
     let worker = spawn_worker("scheduler", move || {
         let run = || -> anyhow::Result<()> {
-            let model = p.arm_model()?;
             let file_profile =
                 Profile::load(&p.profile_file, &model.joint_names, model.limb_length())
                     .context("profile_file")?;
             let dir = state_dir(p.state_dir.as_deref());
-            let mut source =
-                |prof: &Profile| obtain_policy(&p, prof, &dir).map_err(|e| format!("{e:#}"));
+            let mut source = |prof: &Profile| {
+                obtain_policy(&p, &model, prof, &dir).map_err(|e| format!("{e:#}"))
+            };
             let publish_profile = |profile: &Profile, header: &Header| {
                 if let Some(pp) = &profile_pub {
                     let mut m = profile.to_msg();
@@ -72,7 +73,7 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
             };
             // The player checks every exercise against the profile, and the learned
             // exercise comes before a policy trained from scratch is ready.
-            let opened = Scheduler::open(p.clone(), file_profile, dir.clone())?;
+            let opened = Scheduler::open(p.clone(), model.clone(), file_profile, dir.clone())?;
             publish_profile(
                 opened.profile(),
                 &Header {

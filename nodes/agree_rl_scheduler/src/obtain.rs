@@ -9,6 +9,7 @@ use crate::nn::Mlp;
 use crate::policy::Policy;
 use crate::profile::Profile;
 use crate::train::{train, Trained};
+use agree_model::ArmModel;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
 
@@ -50,6 +51,7 @@ pub fn given_policy(
 /// this profile and task (kept in the state directory); else one trained now and kept there.
 pub fn obtain_policy(
     p: &SchedulerParams,
+    model: &ArmModel,
     profile: &Profile,
     state_dir: &Path,
 ) -> anyhow::Result<(Mlp, EnvParams)> {
@@ -63,7 +65,7 @@ pub fn obtain_policy(
             return Ok((policy.actor, policy.file.env));
         }
     }
-    let trained = train_policy(p, profile)?;
+    let trained = train_policy(p, model, profile)?;
     let policy = Policy::from_trained(&trained, p.train.seed, &p.env, profile);
     if let Err(e) = policy.save(&cached) {
         tracing::warn!("policy not kept: {e}");
@@ -71,11 +73,14 @@ pub fn obtain_policy(
     Ok((trained.actor, p.env.clone()))
 }
 
-/// A policy trained now for `profile` with `p`'s task and training parameters (deterministic
-/// for `p.train.seed`), on a thread of its own at the lowest priority.
-pub fn train_policy(p: &SchedulerParams, profile: &Profile) -> anyhow::Result<Trained> {
-    let model = p.arm_model()?;
-    let ladder = Ladder::build(&model, profile, &p.lattice);
+/// A policy trained now for `profile` on the arm `model` with `p`'s task and training parameters
+/// (deterministic for `p.train.seed`), on a thread of its own at the lowest priority.
+pub fn train_policy(
+    p: &SchedulerParams,
+    model: &ArmModel,
+    profile: &Profile,
+) -> anyhow::Result<Trained> {
+    let ladder = Ladder::build(model, profile, &p.lattice);
     tracing::info!(
         "training a {} policy for {} ({} targets)",
         p.train.algo,
@@ -94,7 +99,7 @@ pub fn train_policy(p: &SchedulerParams, profile: &Profile) -> anyhow::Result<Tr
                 if let Err(e) = agree_runtime::realtime::background_current_thread(19) {
                     tracing::warn!("training at normal priority: {e}");
                 }
-                train(&model, profile, &ladder, &p.env, &p.train, |e| {
+                train(model, profile, &ladder, &p.env, &p.train, |e| {
                     if let Some(r) = e.eval_reached {
                         tracing::debug!("episode {}: greedy reaches {:.0} %", e.episode, 100.0 * r);
                     }

@@ -76,21 +76,23 @@ impl Scheduler {
     /// file has not changed since it was last read (a later assessment may have come by message).
     pub fn start(
         params: SchedulerParams,
+        model: ArmModel,
         file_profile: Profile,
         state_dir: PathBuf,
         policy: &mut PolicySource,
     ) -> Result<Scheduler, ScheduleError> {
-        Scheduler::open(params, file_profile, state_dir)?.start(policy)
+        Scheduler::open(params, model, file_profile, state_dir)?.start(policy)
     }
 
     /// The patient's state, before any policy is obtained (training may take a minute; the
     /// profile is known at once and others need it meanwhile).
+    /// `model` is the arm validating `params` built.
     pub fn open(
         params: SchedulerParams,
+        model: ArmModel,
         file_profile: Profile,
         state_dir: PathBuf,
     ) -> Result<Opened, ScheduleError> {
-        let model = params.arm_model()?;
         // Until a policy is obtained, with the task it will be trained or read for.
         let env = params.env.clone();
         let state = match PatientState::load(&state_dir, &file_profile.patient_id)? {
@@ -337,7 +339,7 @@ impl Opened {
 mod tests {
     use super::*;
     use crate::progress::Verdict;
-    use crate::testing::{case_study, params, trained};
+    use crate::testing::{case_study, model, params, trained};
 
     fn fixture_policy(_: &Profile) -> Result<(Mlp, EnvParams), String> {
         let (actor, env) = trained();
@@ -345,7 +347,14 @@ mod tests {
     }
 
     fn scheduler(dir: &std::path::Path) -> Scheduler {
-        Scheduler::start(params(), case_study(), dir.into(), &mut fixture_policy).unwrap()
+        Scheduler::start(
+            params(),
+            model(),
+            case_study(),
+            dir.into(),
+            &mut fixture_policy,
+        )
+        .unwrap()
     }
 
     fn outcome(s: &Scheduler, result: u8) -> ExerciseOutcome {
@@ -432,16 +441,22 @@ mod tests {
         // An edited profile file is a re-assessment at the next start; an unchanged one keeps
         // the assessment received since.
         // The profile is known before a policy is obtained (the player needs it meanwhile).
-        let opened = Scheduler::open(params(), case_study(), dir.clone()).unwrap();
+        let opened = Scheduler::open(params(), model(), case_study(), dir.clone()).unwrap();
         assert_eq!(opened.profile(), &better);
         let again = scheduler(&dir);
         assert_eq!((again.state.stage, again.profile()), (2, &better));
         let mut edited = case_study();
         edited.max_hand_speed = 0.4;
-        let opened = Scheduler::open(params(), edited.clone(), dir.clone()).unwrap();
+        let opened = Scheduler::open(params(), model(), edited.clone(), dir.clone()).unwrap();
         assert_eq!(opened.profile(), &edited);
-        let next =
-            Scheduler::start(params(), edited.clone(), dir.clone(), &mut fixture_policy).unwrap();
+        let next = Scheduler::start(
+            params(),
+            model(),
+            edited.clone(),
+            dir.clone(),
+            &mut fixture_policy,
+        )
+        .unwrap();
         assert_eq!((next.state.stage, next.profile()), (3, &edited));
         std::fs::remove_dir_all(&dir).unwrap();
     }

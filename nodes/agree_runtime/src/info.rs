@@ -25,11 +25,13 @@ pub enum ConfigError {
 
 /// A command line resolved against a node's defaults: everything but DDS.
 #[derive(Debug, Clone)]
-pub struct ResolvedArgs<P> {
+pub struct ResolvedArgs<P: NodeParams> {
     pub args: RosArgs,
     pub name: String,
     pub namespace: String,
     pub params: P,
+    /// What validating `params` built (the arm model).
+    pub built: P::Built,
     pub use_sim_time: bool,
     /// The merged values behind `params`, by dotted name (what the parameter services serve).
     pub param_set: ParamSet,
@@ -61,12 +63,13 @@ impl NodeInfo {
         }
         let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
         let params: P = set.resolve()?;
-        params.validate()?;
+        let built = params.validate()?;
         Ok(ResolvedArgs {
             args,
             name,
             namespace,
             params,
+            built,
             use_sim_time,
             param_set: set,
         })
@@ -76,6 +79,14 @@ impl NodeInfo {
     /// file given as `(origin, text)` (its section for this node's name), validated. For running
     /// a node's core in another process, as the in-process course does.
     pub fn params_with<P: NodeParams>(&self, files: &[(&str, &str)]) -> Result<P, ParamError> {
+        Ok(self.built_with(files)?.0)
+    }
+
+    /// [`NodeInfo::params_with`], and what validating them built (the arm model).
+    pub fn built_with<P: NodeParams>(
+        &self,
+        files: &[(&str, &str)],
+    ) -> Result<(P, P::Built), ParamError> {
         let fqn = format!("/{}", self.name);
         let mut set = ParamSet::new();
         for (file, yaml) in self.defaults {
@@ -86,7 +97,7 @@ impl NodeInfo {
         }
         set.take_bool(USE_SIM_TIME)?;
         let params: P = set.resolve()?;
-        params.validate()?;
-        Ok(params)
+        let built = params.validate()?;
+        Ok((params, built))
     }
 }

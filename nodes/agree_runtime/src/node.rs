@@ -44,11 +44,13 @@ impl From<ConfigError> for RuntimeError {
 
 /// Arguments and parameters resolved for one node, before any DDS entity exists.
 #[derive(Debug, Clone)]
-pub struct NodeConfig<P> {
+pub struct NodeConfig<P: NodeParams> {
     pub args: RosArgs,
     pub name: String,
     pub namespace: String,
     pub params: P,
+    /// What validating `params` built (the arm model), for the node to run on.
+    pub built: P::Built,
     pub use_sim_time: bool,
     pub dds: DdsConfig,
     /// The merged values behind `params`, by dotted name (what the parameter services serve).
@@ -69,6 +71,7 @@ impl<P: NodeParams> NodeConfig<P> {
             name,
             namespace,
             params,
+            built,
             use_sim_time,
             param_set,
         } = info.resolve(argv)?;
@@ -87,6 +90,7 @@ impl<P: NodeParams> NodeConfig<P> {
             name,
             namespace,
             params,
+            built,
             use_sim_time,
             dds,
             param_set,
@@ -147,7 +151,7 @@ fn dds_err(e: impl std::fmt::Debug) -> RuntimeError {
 }
 
 impl RosNode {
-    pub fn new<P>(config: &NodeConfig<P>) -> Result<RosNode, RuntimeError> {
+    pub fn new<P: NodeParams>(config: &NodeConfig<P>) -> Result<RosNode, RuntimeError> {
         // Signals first, so a stop request during start-up is still a clean shutdown.
         let shutdown = Shutdown::new();
         shutdown.install_signal_handlers()?;

@@ -435,7 +435,7 @@ impl<P: NodeParams + Clone> LiveParams<P> {
         next.set_value(name, value, Origin::Service);
         let parsed: Result<P, ParamError> = next.resolve();
         parsed
-            .and_then(|q| q.validate())
+            .and_then(|q| q.validate().map(|_| ()))
             .map_err(|e| e.to_string())?;
         Ok((next, None))
     }
@@ -540,6 +540,8 @@ mod tests {
     }
 
     impl NodeParams for P {
+        type Built = ();
+
         fn validate(&self) -> Result<(), ParamError> {
             if self.gains.stiffness.len() != 2 {
                 return Err(ParamError::Invalid {

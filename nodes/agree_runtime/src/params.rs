@@ -303,9 +303,11 @@ pub fn check_range<T: PartialOrd + fmt::Display>(
 
 /// A node's parameter struct: deserialized from the merged set, then validated (ranges, relations).
 pub trait NodeParams: DeserializeOwned {
-    fn validate(&self) -> Result<(), ParamError> {
-        Ok(())
-    }
+    /// What checking the parameters builds and the node then runs on (the arm model): built
+    /// once, so what was checked is what runs. `()` where checking builds nothing.
+    type Built: Clone + fmt::Debug + Send + 'static;
+
+    fn validate(&self) -> Result<Self::Built, ParamError>;
 }
 
 /// For a parameter that may be unset: ROS 2 parameters have no null, so an unset path or name is
@@ -324,7 +326,13 @@ where
 #[serde(deny_unknown_fields)]
 pub struct NoParams {}
 
-impl NodeParams for NoParams {}
+impl NodeParams for NoParams {
+    type Built = ();
+
+    fn validate(&self) -> Result<(), ParamError> {
+        Ok(())
+    }
+}
 
 #[cfg(test)]
 mod tests {

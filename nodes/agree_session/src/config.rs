@@ -77,6 +77,8 @@ fn invalid(name: &str, message: String) -> ParamError {
 }
 
 impl NodeParams for SessionParams {
+    type Built = ();
+
     fn validate(&self) -> Result<(), ParamError> {
         let s = self.script();
         if s.demonstrations == 0 {

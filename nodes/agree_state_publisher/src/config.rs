@@ -37,7 +37,9 @@ impl StateParams {
 }
 
 impl NodeParams for StateParams {
-    fn validate(&self) -> Result<(), ParamError> {
+    type Built = ArmModel;
+
+    fn validate(&self) -> Result<ArmModel, ParamError> {
         let invalid = |name: &str, message: String| ParamError::Invalid {
             name: name.into(),
             origin: "the merged parameters".into(),
@@ -54,7 +56,7 @@ impl NodeParams for StateParams {
                 format!("{n} values > 0 expected, got {:?}", self.max_effort),
             ));
         }
-        Ok(())
+        Ok(model)
     }
 }
 

@@ -14,7 +14,7 @@ pub async fn run(config: NodeConfig<StateParams>) -> anyhow::Result<()> {
     let mut node = RosNode::new(&config)?;
     node.serve_parameters(&config, &[])?;
     let p = &config.params;
-    let model = p.arm_model()?;
+    let model = config.built.clone();
     let urdf = agree_model::urdf::urdf(&model, "agree", &p.max_effort);
     let frames = Arc::new(Mutex::new(Frames::new(
         model,

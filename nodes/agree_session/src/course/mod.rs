@@ -56,6 +56,8 @@ pub struct CourseParams {
 }
 
 impl NodeParams for CourseParams {
+    type Built = ();
+
     fn validate(&self) -> Result<(), ParamError> {
         check_range("patients", self.patients, 1, 1000)?;
         check_range("sessions", self.sessions, 1, 365)?;
@@ -121,7 +123,7 @@ impl Policies {
                 Err(e) => return Err(format!("{e:#}")),
             }
             self.trainings.fetch_add(1, Ordering::Relaxed);
-            train_policy(&nodes.scheduler, &anonymous)
+            train_policy(&nodes.scheduler, &nodes.models.scheduler, &anonymous)
                 .map(|t| (t.actor, nodes.scheduler.env.clone()))
                 .map_err(|e| format!("{e:#}"))
         })
@@ -263,8 +265,13 @@ fn run_patient(
     let mut source = |p: &Profile| policies.get(nodes, p);
     // One scheduler for the whole course, as a node that keeps running: planning the ladder
     // once per assessment, not once per session.
-    let mut sched =
-        Scheduler::open(nodes.scheduler.clone(), file_profile, state_dir)?.start(&mut source)?;
+    let mut sched = Scheduler::open(
+        nodes.scheduler.clone(),
+        nodes.models.scheduler.clone(),
+        file_profile,
+        state_dir,
+    )?
+    .start(&mut source)?;
     let mut sessions = Vec::new();
     let mut reassessments = Vec::new();
     for day in 0..params.sessions {

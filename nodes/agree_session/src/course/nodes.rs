@@ -6,6 +6,7 @@ use crate::config::{SessionParams, NODE_INFO as SESSION_INFO};
 use agree_exo_sim::config::{ExoSimParams, NODE_INFO as SIM_INFO};
 use agree_hmm_learner::config::{LearnerNodeParams, NODE_INFO as LEARNER_INFO};
 use agree_impedance_player::config::{PlayerParams, NODE_INFO as PLAYER_INFO};
+use agree_model::ArmModel;
 use agree_recorder::config::{RecorderParams, NODE_INFO as RECORDER_INFO};
 use agree_rl_scheduler::config::{SchedulerParams, NODE_INFO as SCHEDULER_INFO};
 use agree_runtime::ParamError;
@@ -23,6 +24,16 @@ pub struct Nodes {
     pub scheduler: SchedulerParams,
     pub player: PlayerParams,
     pub session: SessionParams,
+    /// The arm models validating the learner's, the scheduler's and the player's parameters
+    /// built: what each of them runs on.
+    pub models: Models,
+}
+
+#[derive(Debug, Clone)]
+pub struct Models {
+    pub learner: ArmModel,
+    pub scheduler: ArmModel,
+    pub player: ArmModel,
 }
 
 impl Nodes {
@@ -43,13 +54,21 @@ impl Nodes {
              demonstrations: {repetitions}\n"
         );
         let with_launch = [(SESSION_FILE, SESSION_YAML), ("the launch file", &launch)];
+        let (learner, learner_model) = LEARNER_INFO.built_with(&with_launch)?;
+        let (scheduler, scheduler_model) = SCHEDULER_INFO.built_with(&file)?;
+        let (player, player_model) = PLAYER_INFO.built_with(&file)?;
         Ok(Nodes {
             sim,
             recorder: RECORDER_INFO.params_with(&with_launch)?,
-            learner: LEARNER_INFO.params_with(&with_launch)?,
-            scheduler: SCHEDULER_INFO.params_with(&file)?,
-            player: PLAYER_INFO.params_with(&file)?,
+            learner,
+            scheduler,
+            player,
             session: SESSION_INFO.params_with(&with_launch)?,
+            models: Models {
+                learner: learner_model,
+                scheduler: scheduler_model,
+                player: player_model,
+            },
         })
     }
 }
@@ -79,6 +98,9 @@ mod tests {
         assert_eq!(n.learner.max_demonstrations, 4);
         assert_eq!(n.scheduler.train.algo, agree_rl_scheduler::agent::Algo::Td3);
         assert!(n.player.require_profile);
+        // The three share config/agree_model.yaml: one arm.
+        assert_eq!(n.models.learner, n.models.player);
+        assert_eq!(n.models.scheduler, n.models.player);
         assert_eq!(
             n.sim.patient.comfortable_max_deg,
             vec![5.0, 0.0, 5.0, 120.0]

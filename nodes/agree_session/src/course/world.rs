@@ -99,7 +99,7 @@ pub fn run_session(
         nodes,
         epoch_ns,
         dt: sim.dt(),
-        model: nodes.player.arm_model()?,
+        model: nodes.models.player.clone(),
         status: sim.device.status(),
         status_revision: sim.device.revision,
         sim,
@@ -246,9 +246,9 @@ impl World<'_> {
         k: u64,
         now: f64,
     ) -> anyhow::Result<Option<PathBuf>> {
-        let p = &self.nodes.learner;
-        let learned =
-            demos_of(p, set).and_then(|demos| learn_set(p, &demos, p.method).map(|o| (demos, o)));
+        let (p, model) = (&self.nodes.learner, &self.nodes.models.learner);
+        let learned = demos_of(p, set)
+            .and_then(|demos| learn_set(p, model, &demos, p.method).map(|o| (demos, o)));
         let (demos, mut o) = match learned {
             Ok(x) => x,
             Err(e) => {
@@ -267,7 +267,7 @@ impl World<'_> {
         self.tell_conductor(Input::Learned(msg), now);
         let Some(dir) = dir else { return Ok(None) };
         let dir = dir.join(&set.exercise);
-        write_outputs(p, set, &demos, o, &dir).map_err(anyhow::Error::msg)?;
+        write_outputs(p, model, set, &demos, o, &dir).map_err(anyhow::Error::msg)?;
         let report = std::fs::read_to_string(dir.join("report.json"))?;
         let comparison: Comparison = serde_json::from_str(&report)?;
         self.conductor.log.comparison = comparison_rows(&comparison).map_err(anyhow::Error::msg)?;
