@@ -3,7 +3,7 @@
 
 use crate::learn::Method;
 use crate::params::LearnParams;
-use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
+use agree_model::{ArmModel, HumanParams, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -34,13 +34,6 @@ pub struct LearnerNodeParams {
     pub human: HumanParams,
 }
 
-impl LearnerNodeParams {
-    /// The arm the parameters describe (checked by `validate`, which builds it too).
-    pub fn arm_model(&self) -> Result<ArmModel, ModelError> {
-        ArmModel::new(&self.model, &self.human)
-    }
-}
-
 impl NodeParams for LearnerNodeParams {
     type Built = ArmModel;
 
@@ -53,8 +46,7 @@ impl NodeParams for LearnerNodeParams {
         self.learner
             .check()
             .map_err(|e| invalid(&format!("learner.{}", e.field), e.message))?;
-        self.arm_model()
-            .map_err(|e| invalid("model", e.to_string()))
+        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))
     }
 }
 

@@ -225,12 +225,7 @@ mod tests {
     use crate::config::{LearnerNodeParams, NODE_INFO};
 
     fn model() -> ArmModel {
-        NODE_INFO
-            .resolve::<LearnerNodeParams>(["t"])
-            .unwrap()
-            .params
-            .arm_model()
-            .unwrap()
+        NODE_INFO.resolve::<LearnerNodeParams>(["t"]).unwrap().built
     }
 
     fn reach(elbow_end: f64) -> Vec<Vec<f64>> {

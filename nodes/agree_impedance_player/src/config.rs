@@ -4,7 +4,7 @@
 use crate::modes::{AssistanceMode, ModeGains};
 use crate::monitor::MonitorParams;
 use crate::player::MotionParams;
-use agree_model::{ArmModel, HumanParams, ModelError, ModelParams};
+use agree_model::{ArmModel, HumanParams, ModelParams};
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 use std::path::PathBuf;
@@ -98,11 +98,6 @@ impl TryFrom<String> for ExerciseMode {
 }
 
 impl PlayerParams {
-    /// The arm the parameters describe (checked by `validate`, which builds it too).
-    pub fn arm_model(&self) -> Result<ArmModel, ModelError> {
-        ArmModel::new(&self.model, &self.human)
-    }
-
     /// The assistance mode of an exercise.
     pub fn mode_for(&self, exercise: &str) -> AssistanceMode {
         self.exercise_modes
@@ -139,9 +134,8 @@ impl NodeParams for PlayerParams {
     type Built = ArmModel;
 
     fn validate(&self) -> Result<ArmModel, ParamError> {
-        let model = self
-            .arm_model()
-            .map_err(|e| invalid("model", e.to_string()))?;
+        let model =
+            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
         let n = model.joint_names.len();
         agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
         agree_runtime::check_range("realtime_priority", self.realtime_priority, 1, 99)?;

@@ -16,11 +16,8 @@ fn main() {
         .skip(1)
         .find_map(|a| a.parse().ok())
         .unwrap_or(5);
-    let base = NODE_INFO
-        .resolve::<SchedulerParams>(["bench"])
-        .unwrap()
-        .params;
-    let model = base.arm_model().expect("the default arm model");
+    let config = NODE_INFO.resolve::<SchedulerParams>(["bench"]).unwrap();
+    let (base, model) = (config.params, config.built);
     let profile = Profile::from_yaml(
         agree_rl_scheduler::CASE_STUDY_YAML,
         agree_rl_scheduler::CASE_STUDY_FILE,

@@ -48,13 +48,6 @@ pub struct SchedulerParams {
     pub human: HumanParams,
 }
 
-impl SchedulerParams {
-    /// The arm the parameters describe (checked by `validate`, which builds it too).
-    pub fn arm_model(&self) -> Result<ArmModel, agree_model::ModelError> {
-        ArmModel::new(&self.model, &self.human)
-    }
-}
-
 fn invalid(name: &str, message: impl Into<String>) -> ParamError {
     ParamError::Invalid {
         name: name.to_string(),

@@ -29,13 +29,6 @@ pub struct StateParams {
     pub human: HumanParams,
 }
 
-impl StateParams {
-    /// The arm the parameters describe (checked by `validate`, which builds it too).
-    pub fn arm_model(&self) -> Result<ArmModel, agree_model::ModelError> {
-        ArmModel::new(&self.model, &self.human)
-    }
-}
-
 impl NodeParams for StateParams {
     type Built = ArmModel;
 
