@@ -2,7 +2,7 @@
 //! `T(i-1, i) = RotX(alpha_{i-1}) TransX(a_{i-1}) RotZ(theta_i) TransZ(d_i)`, with
 //! `theta_i = sign_i * q_i + offset_i` so the joint coordinates keep the demonstrations' signs.
 
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
 /// One row of the modified DH table (angles in rad, lengths in m).
@@ -37,7 +37,18 @@ impl DhRow {
     /// they do not change with the joint.
     #[inline]
     pub fn frame_with(&self, sa: f64, ca: f64, q: f64) -> JointFrame {
-        let (st, ct) = (self.sign * q + self.offset).sin_cos();
+        self.frame_of(sa, ca, self.theta(q).sin_cos())
+    }
+
+    /// theta = sign * q + offset, the angle about z_i.
+    #[inline]
+    pub fn theta(&self, q: f64) -> f64 {
+        self.sign * q + self.offset
+    }
+
+    /// [`DhRow::frame_with`] with `(sin, cos)` of theta given as well.
+    #[inline]
+    pub fn frame_of(&self, sa: f64, ca: f64, (st, ct): (f64, f64)) -> JointFrame {
         // RotX(alpha) RotZ(theta), and the origin RotX(alpha) (a, 0, 0) + R (0, 0, d).
         JointFrame {
             rotation: Matrix3::new(ct, -st, 0.0, ca * st, ca * ct, -sa, sa * st, sa * ct, ca),
@@ -77,56 +88,74 @@ impl Chain {
         self.rows.len()
     }
 
+    /// `T(0, i)` for i = 1..=n, as rotation matrices and origins: composed by matrix products,
+    /// with no allocation. The hand's position and speed are checked at 1 kHz over every planned
+    /// and played trajectory; through `Isometry3` each pose also cost a rotation-to-quaternion
+    /// conversion and each call a `Vec`.
+    pub fn poses<'a>(&'a self, q: &'a [f64]) -> impl Iterator<Item = JointFrame> + 'a {
+        let base = JointFrame {
+            rotation: Matrix3::identity(),
+            origin: Vector3::zeros(),
+        };
+        self.rows.iter().zip(q).scan(base, |t, (row, &qi)| {
+            let f = row.frame(qi);
+            *t = JointFrame {
+                origin: t.origin + t.rotation * f.origin,
+                rotation: t.rotation * f.rotation,
+            };
+            Some(*t)
+        })
+    }
+
     /// `T(0, i)` for i = 1..=n.
     pub fn frames(&self, q: &[f64]) -> Vec<Isometry3<f64>> {
-        let mut t = Isometry3::identity();
-        self.rows
-            .iter()
-            .zip(q)
-            .map(|(row, &qi)| {
-                t *= row.transform(qi);
-                t
-            })
-            .collect()
+        self.poses(q).map(|f| f.isometry()).collect()
+    }
+
+    /// The hand in the base frame, given the last pose (the base itself for no joint).
+    fn hand_of(&self, last: Option<JointFrame>) -> Vector3<f64> {
+        last.map_or(self.tool, |t| t.origin + t.rotation * self.tool)
     }
 
     /// Hand position in the base frame, m.
     pub fn hand_position(&self, q: &[f64]) -> Vector3<f64> {
-        let last = self
-            .frames(q)
-            .last()
-            .copied()
-            .unwrap_or_else(Isometry3::identity);
-        (last * Point3::from(self.tool)).coords
+        self.hand_of(self.poses(q).last())
     }
 
     /// Hand position Jacobian (3 x dof, m/rad): column i is the hand velocity for a unit rate of
     /// joint i, the same geometry as [`Chain::hand_velocity`].
     pub fn hand_jacobian(&self, q: &[f64]) -> nalgebra::DMatrix<f64> {
-        let frames = self.frames(q);
-        let p = self.hand_position(q);
-        let mut j = nalgebra::DMatrix::zeros(3, frames.len());
-        for (i, (f, row)) in frames.iter().zip(&self.rows).enumerate() {
-            let z = f.rotation * Vector3::z();
-            j.set_column(i, &(z.cross(&(p - f.translation.vector)) * row.sign));
+        // Column i is sign_i z_i x (p - o_i): z_i and z_i x o_i first, p once the chain ends.
+        let mut last = None;
+        let axes: Vec<(Vector3<f64>, Vector3<f64>)> = self
+            .poses(q)
+            .zip(&self.rows)
+            .map(|(f, row)| {
+                let z = f.rotation.column(2) * row.sign;
+                last = Some(f);
+                (z, z.cross(&f.origin))
+            })
+            .collect();
+        let p = self.hand_of(last);
+        let mut j = nalgebra::DMatrix::zeros(3, axes.len());
+        for (i, (z, zo)) in axes.iter().enumerate() {
+            j.set_column(i, &(z.cross(&p) - zo));
         }
         j
     }
 
-    /// Hand linear velocity, m/s, by the geometric Jacobian: v = sum_i sign_i qd_i z_i x (p - o_i).
+    /// Hand linear velocity, m/s, by the geometric Jacobian: v = sum_i sign_i qd_i z_i x (p - o_i),
+    /// summed in one pass as (sum_i w_i z_i) x p - sum_i w_i z_i x o_i, w_i = sign_i qd_i.
     pub fn hand_velocity(&self, q: &[f64], qd: &[f64]) -> Vector3<f64> {
-        let frames = self.frames(q);
-        let p = self.hand_position(q);
-        frames
-            .iter()
-            .zip(&self.rows)
-            .zip(qd)
-            .map(|((f, row), &w)| {
-                let z = f.rotation * Vector3::z();
-                let o = f.translation.vector;
-                z.cross(&(p - o)) * (row.sign * w)
-            })
-            .sum()
+        let (mut omega, mut moment) = (Vector3::zeros(), Vector3::zeros());
+        let mut last = None;
+        for ((f, row), &w) in self.poses(q).zip(&self.rows).zip(qd) {
+            let z = f.rotation.column(2) * (row.sign * w);
+            omega += z;
+            moment += z.cross(&f.origin);
+            last = Some(f);
+        }
+        omega.cross(&self.hand_of(last)) - moment
     }
 }
 
