@@ -329,7 +329,8 @@ impl Device {
             tau[j] = match self.mode {
                 Mode::Transparent => {
                     let f = &self.friction;
-                    let coulomb = f.coulomb[j] * (qd[j] / self.ctrl.friction_velocity).tanh();
+                    let coulomb = f.coulomb[j]
+                        * crate::plant::saturating_tanh(qd[j] / self.ctrl.friction_velocity);
                     gravity[j] + self.ctrl.friction_compensation * (f.viscous[j] * qd[j] + coulomb)
                 }
                 Mode::Impedance => match &self.setpoint {

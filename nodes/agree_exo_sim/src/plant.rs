@@ -1,6 +1,7 @@
 //! The physical arm: rigid-body dynamics of robot + human arm, joint friction and mechanical hard
 //! stops, integrated with classical Runge-Kutta (RK4) at the control period.
 
+use agree_model::dynamics::JointTrig;
 use agree_model::{ArmModel, DOF};
 
 /// Mechanical properties beyond the rigid bodies, per joint (rad, N m, s).
@@ -22,7 +23,7 @@ pub struct PlantParams {
 impl PlantParams {
     /// Joint friction torque opposing `qd` (N m).
     pub fn friction(&self, j: usize, qd: f64) -> f64 {
-        self.viscous[j] * qd + self.coulomb[j] * (qd / self.coulomb_velocity).tanh()
+        self.viscous[j] * qd + self.coulomb[j] * saturating_tanh(qd / self.coulomb_velocity)
     }
 
     /// Contact torque of the mechanical stops (N m); zero between them.
@@ -34,6 +35,18 @@ impl PlantParams {
         } else {
             0.0
         }
+    }
+}
+
+/// `tanh(x)`, which is +-1 to the last bit beyond |x| = 19.1 (1 - tanh is then under half an ulp
+/// of 1): the Coulomb term's smoothing is that far out at any speed above 0.04 rad/s, and libm
+/// computes an exponential until |x| = 22.
+#[inline]
+pub fn saturating_tanh(x: f64) -> f64 {
+    if x.abs() > 19.1 {
+        x.signum()
+    } else {
+        x.tanh()
     }
 }
 
@@ -64,8 +77,15 @@ impl Plant {
         }
     }
 
+    /// The acceleration at (`q`, `qd`), the posture's `trig` given.
     #[inline]
-    fn accel(&self, q: &[f64; DOF], qd: &[f64; DOF], tau_in: &[f64; DOF]) -> [f64; DOF] {
+    fn accel(
+        &self,
+        trig: &JointTrig<DOF>,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        tau_in: &[f64; DOF],
+    ) -> [f64; DOF] {
         let tau = if self.ideal {
             *tau_in
         } else {
@@ -73,7 +93,7 @@ impl Plant {
                 tau_in[j] - self.params.friction(j, qd[j]) + self.params.hard_stop(j, q[j], qd[j])
             })
         };
-        self.model.dynamics.forward(q, qd, &tau).into()
+        self.model.dynamics.forward_trig(trig, qd, &tau).into()
     }
 
     /// Advance by `dt` in `substeps` RK4 steps, the torques held over the period.
@@ -97,13 +117,21 @@ impl Plant {
             std::array::from_fn(|j| a[j] + h * b[j])
         };
         let (q0, v0) = (self.q, self.qd);
-        let a1 = self.accel(&q0, &v0, tau);
-        let (q2, v2) = (add(&q0, &v0, dt / 2.0), add(&v0, &a1, dt / 2.0));
-        let a2 = self.accel(&q2, &v2, tau);
-        let (q3, v3) = (add(&q0, &v2, dt / 2.0), add(&v0, &a2, dt / 2.0));
-        let a3 = self.accel(&q3, &v3, tau);
-        let (q4, v4) = (add(&q0, &v3, dt), add(&v0, &a3, dt));
-        let a4 = self.accel(&q4, &v4, tau);
+        let d = &self.model.dynamics;
+        // One sine and cosine per joint and step: the stages' postures are a small step from q0.
+        let trig0 = d.joint_trig(&q0);
+        let near = |dq: &[f64; DOF]| d.joint_trig_near(&trig0, &q0, dq);
+        let scale = |v: &[f64; DOF], h: f64| -> [f64; DOF] { std::array::from_fn(|j| h * v[j]) };
+        let a1 = self.accel(&trig0, &q0, &v0, tau);
+        let (dq2, v2) = (scale(&v0, dt / 2.0), add(&v0, &a1, dt / 2.0));
+        let q2 = add(&q0, &v0, dt / 2.0);
+        let a2 = self.accel(&near(&dq2), &q2, &v2, tau);
+        let (dq3, v3) = (scale(&v2, dt / 2.0), add(&v0, &a2, dt / 2.0));
+        let q3 = add(&q0, &v2, dt / 2.0);
+        let a3 = self.accel(&near(&dq3), &q3, &v3, tau);
+        let (dq4, v4) = (scale(&v3, dt), add(&v0, &a3, dt));
+        let q4 = add(&q0, &v3, dt);
+        let a4 = self.accel(&near(&dq4), &q4, &v4, tau);
         for j in 0..DOF {
             self.q[j] = q0[j] + dt / 6.0 * (v0[j] + 2.0 * v2[j] + 2.0 * v3[j] + v4[j]);
             self.qd[j] = v0[j] + dt / 6.0 * (a1[j] + 2.0 * a2[j] + 2.0 * a3[j] + a4[j]);

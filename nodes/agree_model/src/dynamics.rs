@@ -70,6 +70,23 @@ pub struct Dynamics<const N: usize> {
 /// A vector of one value per joint.
 pub type JointVector<const N: usize> = SVector<f64, N>;
 
+/// The chain at one posture in base coordinates, what the composite-body algorithms need.
+struct BaseFrames<const N: usize> {
+    /// R(0, i) of each link.
+    rotation: [Matrix3<f64>; N],
+    /// Joint axes z_i (times the coordinate's sign).
+    axis: [Vector3<f64>; N],
+    /// Joint origins o_i.
+    origin: [Vector3<f64>; N],
+    /// Each link's centre of mass.
+    com: [Vector3<f64>; N],
+}
+
+/// `(sin, cos)` of each joint's DH angle theta at one posture: a posture's only transcendental
+/// functions.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTrig<const N: usize>(pub [(f64, f64); N]);
+
 impl<const N: usize> Dynamics<N> {
     /// `chain` must have `N` rows.
     pub fn new(
@@ -112,6 +129,52 @@ impl<const N: usize> Dynamics<N> {
         std::array::from_fn(|i| {
             let (sa, ca) = self.alpha[i];
             self.chain.rows[i].frame_with(sa, ca, q[i])
+        })
+    }
+
+    /// `(sin, cos)` of every joint's DH angle theta at `q`.
+    #[inline]
+    pub fn joint_trig(&self, q: &[f64; N]) -> JointTrig<N> {
+        JointTrig(std::array::from_fn(|i| {
+            self.chain.rows[i].theta(q[i]).sin_cos()
+        }))
+    }
+
+    /// [`Dynamics::joint_trig`] at `q + dq`, from `trig` at `q`: what an integrator's stages
+    /// need, a small step away from where the step began. By the angle-addition formulas, with
+    /// sin and cos of the small angle by their Taylor series: where |theta step| < 1/16 rad the
+    /// series' first omitted term is below 1e-20, so the result is libm's to rounding, for a
+    /// quarter of the time. A larger step calls libm.
+    #[inline]
+    pub fn joint_trig_near(
+        &self,
+        trig: &JointTrig<N>,
+        q: &[f64; N],
+        dq: &[f64; N],
+    ) -> JointTrig<N> {
+        JointTrig(std::array::from_fn(|i| {
+            let row = &self.chain.rows[i];
+            let d = row.sign * dq[i];
+            if d.abs() >= 0.0625 {
+                return row.theta(q[i] + dq[i]).sin_cos();
+            }
+            let d2 = d * d;
+            let sd =
+                d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+            let cd = 1.0
+                - d2 / 2.0
+                    * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+            let (s, c) = trig.0[i];
+            (s * cd + c * sd, c * cd - s * sd)
+        }))
+    }
+
+    /// The joint frames from the angles' sines and cosines.
+    #[inline]
+    fn frames_of(&self, trig: &JointTrig<N>) -> [JointFrame; N] {
+        std::array::from_fn(|i| {
+            let (sa, ca) = self.alpha[i];
+            self.chain.rows[i].frame_of(sa, ca, trig.0[i])
         })
     }
 
@@ -189,6 +252,27 @@ impl<const N: usize> Dynamics<N> {
         tau
     }
 
+    /// Each link's rotation, joint axis and origin, and centre of mass, in the base frame.
+    #[inline]
+    fn in_base(&self, frames: &[JointFrame; N]) -> BaseFrames<N> {
+        let mut b = BaseFrames {
+            rotation: [Matrix3::identity(); N],
+            axis: [Vector3::zeros(); N],
+            origin: [Vector3::zeros(); N],
+            com: [Vector3::zeros(); N],
+        };
+        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
+        for i in 0..N {
+            o += r * frames[i].origin;
+            r *= frames[i].rotation;
+            b.rotation[i] = r;
+            b.axis[i] = r.column(2) * self.chain.rows[i].sign;
+            b.origin[i] = o;
+            b.com[i] = o + r * self.links[i].com;
+        }
+        b
+    }
+
     /// Joint-space mass matrix M(q).
     pub fn mass_matrix(&self, q: &[f64; N]) -> SMatrix<f64, N, N> {
         self.mass_matrix_with(&self.joint_frames(q))
@@ -200,24 +284,17 @@ impl<const N: usize> Dynamics<N> {
     /// the base origin describe them. About a fifth of the work of N unit-acceleration RNEAs.
     #[inline]
     fn mass_matrix_with(&self, frames: &[JointFrame; N]) -> SMatrix<f64, N, N> {
-        // Joint axes z_i (times the coordinate's sign) and origins o_i in the base frame.
-        let mut axis = [Vector3::zeros(); N];
-        let mut origin = [Vector3::zeros(); N];
-        // Each link's mass, first moment m c and inertia about the base origin, base axes.
-        let mut first = [Vector3::zeros(); N];
-        let mut inertia = [Matrix3::zeros(); N];
-        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
-        for i in 0..N {
-            o += r * frames[i].origin;
-            r *= frames[i].rotation;
-            axis[i] = r.column(2) * self.chain.rows[i].sign;
-            origin[i] = o;
-            let link = &self.links[i];
-            let c = o + r * link.com;
-            first[i] = c * link.mass;
-            inertia[i] = r * link.inertia * r.transpose()
-                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass;
-        }
+        let base = self.in_base(frames);
+        let BaseFrames {
+            axis, origin, com, ..
+        } = &base;
+        // Each link's first moment m c, and inertia about the base origin in base axes.
+        let first: [Vector3<f64>; N] = std::array::from_fn(|i| com[i] * self.links[i].mass);
+        let inertia: [Matrix3<f64>; N] = std::array::from_fn(|i| {
+            let (r, link, c) = (&base.rotation[i], &self.links[i], com[i]);
+            r * link.inertia * r.transpose()
+                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass
+        });
         let mut m = SMatrix::<f64, N, N>::zeros();
         let (mut mass, mut h, mut j_o) = (0.0, Vector3::zeros(), Matrix3::zeros());
         for i in (0..N).rev() {
@@ -240,10 +317,22 @@ impl<const N: usize> Dynamics<N> {
         m
     }
 
-    /// Gravity torques g(q).
+    /// Gravity torques g(q), by composite bodies as in [`Dynamics::mass_matrix`]: joint k holds
+    /// the links k..N, whose weight acts at their common centre of mass. The device compensates
+    /// gravity at every 1 kHz cycle; this is a third of the work of an RNEA at rest.
     pub fn gravity_torque(&self, q: &[f64; N]) -> JointVector<N> {
-        let zero = [0.0; N];
-        self.rnea(q, &zero, &zero, true)
+        let BaseFrames {
+            axis, origin, com, ..
+        } = self.in_base(&self.joint_frames(q));
+        let mut tau = JointVector::<N>::zeros();
+        let (mut mass, mut h) = (0.0, Vector3::zeros());
+        for i in (0..N).rev() {
+            mass += self.links[i].mass;
+            h += com[i] * self.links[i].mass;
+            // The moment about joint i's axis of the composite's weight, held by the joint.
+            tau[i] = axis[i].dot(&(h - origin[i] * mass).cross(&-self.gravity));
+        }
+        tau
     }
 
     /// Coriolis, centrifugal and gravity torques h(q, qd) = C(q, qd) qd + g(q).
@@ -254,12 +343,23 @@ impl<const N: usize> Dynamics<N> {
     /// Forward dynamics: qdd = M(q)^-1 (tau - h(q, qd)).
     #[inline]
     pub fn forward(&self, q: &[f64; N], qd: &[f64; N], tau: &[f64; N]) -> JointVector<N> {
-        let frames = self.joint_frames(q);
+        self.forward_trig(&self.joint_trig(q), qd, tau)
+    }
+
+    /// [`Dynamics::forward`] at the posture whose [`Dynamics::joint_trig`] is `trig`.
+    #[inline]
+    pub fn forward_trig(
+        &self,
+        trig: &JointTrig<N>,
+        qd: &[f64; N],
+        tau: &[f64; N],
+    ) -> JointVector<N> {
+        let frames = self.frames_of(trig);
         let m = self.mass_matrix_with(&frames);
         let bias = self.rnea_with(&frames, qd, &[0.0; N], true);
         let rhs = JointVector::<N>::from(*tau) - bias;
-        match m.cholesky() {
-            Some(ch) => ch.solve(&rhs),
+        match solve_spd(&m, &rhs) {
+            Some(x) => x,
             // M is positive definite for any physical parameters; LU (dynamic-size, so it
             // allocates) only guards a degenerate configuration.
             None => nalgebra::DMatrix::from_column_slice(N, N, m.as_slice())
@@ -291,6 +391,53 @@ impl<const N: usize> Dynamics<N> {
             })
             .sum()
     }
+}
+
+/// `x` with `m x = b`, `m` symmetric positive definite, by `m = L D L^T` on plain arrays: no
+/// square root, one division per row. nalgebra's Cholesky (views, a square root per row) took
+/// 90 ns at N = 4 here, this 21 ns, of a forward-dynamics call of about 500. `None` when `m` is
+/// not positive definite.
+#[inline]
+fn solve_spd<const N: usize>(m: &SMatrix<f64, N, N>, b: &JointVector<N>) -> Option<JointVector<N>> {
+    // L is unit lower triangular; only its strict lower part is stored.
+    let mut l = [[0.0; N]; N];
+    let (mut d, mut inv_d) = ([0.0; N], [0.0; N]);
+    for j in 0..N {
+        let mut dj = m[(j, j)];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        // NaN is refused too.
+        if dj.is_nan() || dj <= 0.0 {
+            return None;
+        }
+        (d[j], inv_d[j]) = (dj, 1.0 / dj);
+        for i in j + 1..N {
+            let mut s = m[(i, j)];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s * inv_d[j];
+        }
+    }
+    // L y = b, then D L^T x = y.
+    let mut y = [0.0; N];
+    for i in 0..N {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i][k] * y[k];
+        }
+        y[i] = s;
+    }
+    let mut x = JointVector::<N>::zeros();
+    for i in (0..N).rev() {
+        let mut s = y[i] * inv_d[i];
+        for k in i + 1..N {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s;
+    }
+    Some(x)
 }
 
 #[cfg(test)]
@@ -386,7 +533,7 @@ mod tests {
     }
 
     #[test]
-    fn mass_matrix_columns_are_unit_acceleration_torques() {
+    fn mass_matrix_columns_and_gravity_are_rneas() {
         // A twisted chain (alphas off 90 deg, offsets, mixed signs, off-axis COMs, full
         // inertias, armature) so every term of the composite-body algorithm matters.
         let rows: Vec<DhRow> = (0..4)
@@ -428,6 +575,12 @@ mod tests {
         )
         .unwrap();
         for q in [[0.0; 4], [0.3, -0.8, 1.4, 0.2], [-2.0, 1.1, -0.4, 2.6]] {
+            let g = d.gravity_torque(&q);
+            let by_rnea = d.rnea(&q, &[0.0; 4], &[0.0; 4], true);
+            assert!(
+                (g - by_rnea).norm() < 1e-12,
+                "q {q:?}: {g} against {by_rnea}"
+            );
             let m = d.mass_matrix(&q);
             for i in 0..4 {
                 let mut e = [0.0; 4];
@@ -435,6 +588,50 @@ mod tests {
                 let column = d.rnea(&q, &[0.0; 4], &e, false);
                 assert!((m.column(i) - column).norm() < 1e-12, "q {q:?} column {i}");
             }
+        }
+    }
+
+    #[test]
+    fn the_ldl_solve_agrees_with_cholesky_and_refuses_what_is_not_positive_definite() {
+        for k in 0..50 {
+            let a = SMatrix::<f64, 4, 4>::from_fn(|i, j| ((i * 7 + j * 3 + k) as f64 * 0.37).sin());
+            let m = a * a.transpose() + SMatrix::<f64, 4, 4>::identity() * 0.01;
+            let b = JointVector::<4>::from_fn(|i, _| (i + k) as f64 - 1.5);
+            let expect = m.cholesky().unwrap().solve(&b);
+            let x = solve_spd(&m, &b).unwrap();
+            assert!((x - expect).norm() <= 1e-9 * expect.norm(), "k {k}");
+            assert!((m * x - b).norm() < 1e-9 * b.norm().max(1.0));
+        }
+        let mut indefinite = SMatrix::<f64, 4, 4>::identity();
+        indefinite[(2, 2)] = -1.0;
+        assert!(solve_spd(&indefinite, &JointVector::<4>::zeros()).is_none());
+        let mut nan = SMatrix::<f64, 4, 4>::identity();
+        nan[(1, 1)] = f64::NAN;
+        assert!(solve_spd(&nan, &JointVector::<4>::zeros()).is_none());
+    }
+
+    #[test]
+    fn the_trig_of_a_nearby_posture_is_libms_to_rounding() {
+        let d = pendulum([0.3, 0.25, 0.2], [2.0, 1.5, 1.0], [0.02, 0.01, 0.005]);
+        let q = [0.3, -2.8, 1.4];
+        let trig = d.joint_trig(&q);
+        // Small steps go through the series, the last one through libm.
+        for step in [0.0, 1e-9, -3e-4, 0.01, -0.06, 0.2] {
+            let dq = [step, -0.5 * step, 0.9 * step];
+            let near = d.joint_trig_near(&trig, &q, &dq);
+            let q2: [f64; 3] = std::array::from_fn(|i| q[i] + dq[i]);
+            let exact = d.joint_trig(&q2);
+            for i in 0..3 {
+                let (s, c) = near.0[i];
+                let (se, ce) = exact.0[i];
+                assert!(
+                    (s - se).abs() < 4e-16 && (c - ce).abs() < 4e-16,
+                    "step {step} joint {i}"
+                );
+            }
+            let (qd, tau) = ([0.5, 0.2, -1.0], [1.0, -2.0, 0.3]);
+            let a = d.forward_trig(&near, &qd, &tau);
+            assert!((a - d.forward(&q2, &qd, &tau)).norm() < 1e-12);
         }
     }
 
