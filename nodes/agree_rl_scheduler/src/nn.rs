@@ -83,10 +83,8 @@ impl Mlp {
         let mut pre = Vec::with_capacity(n);
         let mut h = x.clone();
         for (k, layer) in self.layers.iter().enumerate() {
-            let mut z = &layer.w * &h;
-            for mut col in z.column_iter_mut() {
-                col += &layer.b;
-            }
+            let mut z = DMatrix::from_fn(layer.b.len(), h.ncols(), |i, _| layer.b[i]);
+            gemm(1.0, (&layer.w, false), (&h, false), 1.0, &mut z);
             inputs.push(h);
             h = if k + 1 < n {
                 z.map(|v| v.max(0.0))
@@ -116,9 +114,12 @@ impl Mlp {
         let mut gw = vec![DMatrix::zeros(0, 0); n];
         let mut gb = vec![DVector::zeros(0); n];
         for k in (0..n).rev() {
-            gw[k] = &dz * cache.inputs[k].transpose();
+            let (w, input) = (&self.layers[k].w, &cache.inputs[k]);
+            gw[k] = DMatrix::zeros(dz.nrows(), input.nrows());
+            gemm(1.0, (&dz, false), (input, true), 0.0, &mut gw[k]);
             gb[k] = dz.column_sum();
-            let dh = self.layers[k].w.transpose() * &dz;
+            let mut dh = DMatrix::zeros(w.ncols(), dz.ncols());
+            gemm(1.0, (w, true), (&dz, false), 0.0, &mut dh);
             if k == 0 {
                 return (Grads { w: gw, b: gb }, dh);
             }
@@ -171,6 +172,57 @@ impl Mlp {
     }
 }
 
+/// `c <- alpha op(a) op(b) + beta c`, each operand with whether it is transposed. Every product of
+/// a training step goes to matrixmultiply's kernel: nalgebra's `*` falls back to column-by-column
+/// loops when a side has at most 5 rows (the critic's output layer has 1), and a `transpose()`
+/// copies. Here a transpose is only a swap of the strides. `beta` 0 leaves `c` unread.
+fn gemm(
+    alpha: f64,
+    (a, ta): (&DMatrix<f64>, bool),
+    (b, tb): (&DMatrix<f64>, bool),
+    beta: f64,
+    c: &mut DMatrix<f64>,
+) {
+    // (rows, cols, row stride, column stride) of op(x), x column-major.
+    let view = |x: &DMatrix<f64>, t: bool| {
+        let ld = x.nrows() as isize;
+        if t {
+            (x.ncols(), x.nrows(), ld, 1)
+        } else {
+            (x.nrows(), x.ncols(), 1, ld)
+        }
+    };
+    let (m, k, rsa, csa) = view(a, ta);
+    let (kb, n, rsb, csb) = view(b, tb);
+    assert!(
+        k == kb && c.nrows() == m && c.ncols() == n,
+        "gemm: {m}x{k} times {kb}x{n} into {}x{}",
+        c.nrows(),
+        c.ncols()
+    );
+    let csc = m as isize;
+    // SAFETY: the shapes are checked above, so a, b and c hold m x k, k x n and m x n elements
+    // at these strides; `c` is borrowed mutably, so it aliases neither operand.
+    unsafe {
+        matrixmultiply::dgemm(
+            m,
+            k,
+            n,
+            alpha,
+            a.as_ptr(),
+            rsa,
+            csa,
+            b.as_ptr(),
+            rsb,
+            csb,
+            beta,
+            c.as_mut_ptr(),
+            1,
+            csc,
+        );
+    }
+}
+
 /// Adam (Kingma & Ba) with the usual betas.
 #[derive(Debug, Clone)]
 pub struct Adam {
@@ -202,8 +254,12 @@ impl Adam {
         let c1 = 1.0 - B1.powi(self.t);
         let c2 = 1.0 - B2.powi(self.t);
         let lr = self.lr;
+        // Slices cut to one length, so the loop has no bounds checks and runs two lanes at a
+        // time (sqrtpd, divpd): the same arithmetic, element by element.
         let update = |p: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64]| {
-            for i in 0..p.len() {
+            let n = p.len();
+            let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
+            for i in 0..n {
                 m[i] = B1 * m[i] + (1.0 - B1) * g[i];
                 v[i] = B2 * v[i] + (1.0 - B2) * g[i] * g[i];
                 p[i] -= lr * (m[i] / c1) / ((v[i] / c2).sqrt() + EPS);
@@ -270,6 +326,40 @@ mod tests {
                 xm.as_mut_slice()[idx] -= h;
                 let fd = (loss(&net, &xp, &c) - loss(&net, &xm, &c)) / (2.0 * h);
                 assert!(close(fd, dx.as_slice()[idx]), "x[{idx}] {fd}");
+            }
+        }
+    }
+
+    #[test]
+    fn every_product_shape_and_transpose_matches_the_textbook_sum() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut random = |r, c| DMatrix::from_fn(r, c, |_, _| rng.random_range(-1.0..1.0));
+        // The layers' shapes (1-row outputs, 1-column single states) and odd ones.
+        for (m, k, n) in [(1, 64, 64), (64, 1, 64), (64, 64, 1), (3, 5, 7), (7, 2, 1)] {
+            for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
+                let a = if ta { random(k, m) } else { random(m, k) };
+                let b = if tb { random(n, k) } else { random(k, n) };
+                let (oa, ob) = (
+                    if ta { a.transpose() } else { a.clone() },
+                    if tb { b.transpose() } else { b.clone() },
+                );
+                let c0 = random(m, n);
+                let mut c = c0.clone();
+                gemm(0.5, (&a, ta), (&b, tb), 2.0, &mut c);
+                for i in 0..m {
+                    for j in 0..n {
+                        let sum: f64 = (0..k).map(|l| oa[(i, l)] * ob[(l, j)]).sum();
+                        let expect = 0.5 * sum + 2.0 * c0[(i, j)];
+                        assert!(
+                            (c[(i, j)] - expect).abs() < 1e-12,
+                            "{m}x{k}x{n} ta {ta} tb {tb} at ({i}, {j})"
+                        );
+                    }
+                }
+                // beta 0 ignores what c held, NaN included.
+                let mut c = DMatrix::from_element(m, n, f64::NAN);
+                gemm(1.0, (&a, ta), (&b, tb), 0.0, &mut c);
+                assert!(c.iter().all(|x| x.is_finite()));
             }
         }
     }
