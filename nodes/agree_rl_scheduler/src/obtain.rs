@@ -1,14 +1,15 @@
 //! Where the scheduler's policy comes from: the one given in `policy_dir`, the one trained
-//! earlier for exactly this profile and task (kept in the state directory), or one trained now.
+//! earlier for this patient and task (kept in the state directory) when it was trained for
+//! exactly this profile or still plans every target of its ladder, or one trained now.
 //! No DDS: the node and the in-process course obtain their policies here.
 
 use crate::config::SchedulerParams;
-use crate::env::EnvParams;
+use crate::env::{EnvParams, ReachEnv};
 use crate::lattice::Ladder;
 use crate::nn::Mlp;
 use crate::policy::Policy;
 use crate::profile::Profile;
-use crate::train::{train, Trained};
+use crate::train::{evaluate, train, Trained};
 use agree_model::ArmModel;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -47,8 +48,31 @@ pub fn given_policy(
     Ok(Some((policy.actor, policy.file.env)))
 }
 
-/// The policy to plan with: `policy_dir` when given; else the one trained earlier for exactly
-/// this profile and task (kept in the state directory); else one trained now and kept there.
+/// Whether `actor` plans every target of `profile`'s ladder, each plan passing every check a
+/// freshly trained policy's must (the evaluation training stops on). A re-assessed patient keeps
+/// the policy of an earlier assessment that does: a new one could not be told apart by any check,
+/// and training it keeps the patient waiting (8 s of a core in a release build, 20 s in debug).
+pub fn plans_every_target(
+    p: &SchedulerParams,
+    model: &ArmModel,
+    profile: &Profile,
+    (actor, env): (&Mlp, &EnvParams),
+) -> bool {
+    let ladder = Ladder::build(model, profile, &p.lattice);
+    let env = ReachEnv {
+        model,
+        profile,
+        params: env,
+        gamma: p.train.agent.gamma,
+    };
+    let e = evaluate(&env, actor, &ladder);
+    e.targets > 0 && e.reached == e.targets
+}
+
+/// The policy to plan with: `policy_dir` when given; else the one trained earlier for this
+/// patient and task (kept in the state directory) when it was trained for exactly this profile
+/// or plans every target of its ladder ([`plans_every_target`]); else one trained now and kept
+/// there.
 pub fn obtain_policy(
     p: &SchedulerParams,
     model: &ArmModel,
@@ -60,9 +84,20 @@ pub fn obtain_policy(
     }
     let cached = state_dir.join(format!("{}_policy", profile.patient_id));
     if let Ok(policy) = Policy::load(&cached) {
-        if &policy.file.profile == profile && policy.file.env == p.env {
-            tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
-            return Ok((policy.actor, policy.file.env));
+        if policy.file.env == p.env {
+            if &policy.file.profile == profile {
+                tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
+                return Ok((policy.actor, policy.file.env));
+            }
+            if plans_every_target(p, model, profile, (&policy.actor, &policy.file.env)) {
+                tracing::info!(
+                    "policy from {} ({}), trained for an earlier assessment: it plans every \
+                     target of this one's ladder",
+                    cached.display(),
+                    policy.file.algo
+                );
+                return Ok((policy.actor, policy.file.env));
+            }
         }
     }
     let trained = train_policy(p, model, profile)?;
@@ -120,4 +155,48 @@ pub fn train_policy(
         trained.best.targets
     );
     Ok(trained)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::testing::{effective_case_study, model, params, trained};
+    use crate::train::Evaluation;
+
+    #[test]
+    fn a_reassessment_keeps_the_policy_that_plans_its_whole_ladder() {
+        let (m, p) = (model(), params());
+        let (actor, env) = trained();
+        let first = effective_case_study();
+        assert!(plans_every_target(&p, &m, &first, (actor, env)));
+        // The elbow recovered 10 deg less than assessed: a narrower range, the same targets
+        // or fewer.
+        let mut narrower = first.clone();
+        narrower.max[3] -= 10f64.to_radians();
+        assert!(plans_every_target(&p, &m, &narrower, (actor, env)));
+        // The lattice about another posture, arm raised sideways: hand positions the policy
+        // never went to.
+        let mut elsewhere = first.clone();
+        for (j, deg) in [(0, -80.0), (1, -30.0), (3, 20.0)] {
+            elsewhere.limiting_posture[j] = f64::to_radians(deg);
+        }
+        assert!(!Ladder::build(&m, &elsewhere, &p.lattice).targets.is_empty());
+        assert!(!plans_every_target(&p, &m, &elsewhere, (actor, env)));
+
+        // The node's path: the policy kept in the state directory for the first assessment
+        // serves the narrower one as it is (one trained for it would be another).
+        let dir = std::env::temp_dir().join(format!("agree_obtain_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let eval = Evaluation {
+            reached: 1,
+            targets: 1,
+            mean_final_distance: 0.0,
+        };
+        let kept = Policy::new(actor.clone(), p.train.algo, 0, env, &first, 1, 1, 1, &eval);
+        kept.save(&dir.join(format!("{}_policy", first.patient_id)))
+            .unwrap();
+        let (got, got_env) = obtain_policy(&p, &m, &narrower, &dir).unwrap();
+        assert_eq!((&got, &got_env), (actor, env));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

@@ -10,7 +10,7 @@ use crate::config::NODE_INFO as SESSION_INFO;
 use crate::report::{write_report, Sources};
 use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
-use agree_rl_scheduler::obtain::{given_policy, train_policy};
+use agree_rl_scheduler::obtain::{given_policy, plans_every_target, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::Scheduler;
 use agree_runtime::params::check_range;
@@ -262,7 +262,23 @@ fn run_patient(
     };
     let mut n = nodes.clone();
     n.sim.seed = params.patient_seed(i);
-    let mut source = |p: &Profile| policies.get(nodes, p);
+    // What the node's state directory keeps: the policy last trained (or given) for this
+    // patient, which a re-assessment keeps when it plans every target of the new ladder.
+    let mut kept: Option<(Mlp, EnvParams)> = None;
+    let mut source = |p: &Profile| {
+        if let Some(k) = &kept {
+            let s = &nodes.scheduler;
+            if s.policy_dir.is_none()
+                && k.1 == s.env
+                && plans_every_target(s, &nodes.models.scheduler, p, (&k.0, &k.1))
+            {
+                return Ok(k.clone());
+            }
+        }
+        let got = policies.get(nodes, p)?;
+        kept = Some(got.clone());
+        Ok(got)
+    };
     // One scheduler for the whole course, as a node that keeps running: planning the ladder
     // once per assessment, not once per session.
     let mut sched = Scheduler::open(

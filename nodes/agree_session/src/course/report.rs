@@ -173,7 +173,9 @@ fn markdown(
                 "Every patient and stage is planned with the policy in `{}`.",
                 d.display()
             ),
-            None => "The scheduler's policy is trained once per assessed range.".into(),
+            None => "The scheduler's policy is trained once per assessed range, unless the \
+                     patient's policy plans every target of the new range's ladder."
+                .into(),
         },
     );
     let _ = writeln!(
