@@ -5,6 +5,7 @@
 //! The CSV layout is the one of the HuG-MP demonstrations: `rep,t_s,<joint>_deg|_rad,...`, one row per
 //! sample, `t_s` restarting at 0 in each repetition, repetitions contiguous. Angles are kept in rad.
 
+pub mod assess;
 pub mod csv;
 pub mod message;
 pub mod segment;
