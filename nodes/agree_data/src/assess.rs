@@ -4,16 +4,22 @@
 //! and the hand speed V_m, each with how it was derived, or why it could not be.
 //!
 //! Robust by construction, so that one bad sample or one bad repetition does not move a limit:
-//! - a repetition's extreme is taken after a running median over [`GLITCH_WINDOW`] samples, which
-//!   removes a glitch of up to two samples and keeps a held posture;
+//! - a repetition's extreme is the farthest posture held for [`HELD_S`] (a running median over
+//!   that span): a glitch or a transient overshoot shorter than half of it does not count;
 //! - an edge is the median of the repetitions' extremes (of an even count, the one nearer the
 //!   range's inside): one overshoot or one repetition cut short among three moves it to the next
 //!   repetition's value, not beyond.
 
 use crate::Repetition;
 
-/// Samples in the running median that screens glitches: 5 ms at 1 kHz.
+/// Samples in the running median that screens glitches from the positions a hand speed is
+/// computed from: 5 ms at 1 kHz.
 pub const GLITCH_WINDOW: usize = 5;
+
+/// How long a posture must be held to count as reached, s: the running median of an edge spans
+/// it, so a transient overshoot of the approach (or a glitch) shorter than half of it does not
+/// count.
+pub const HELD_S: f64 = 0.1;
 
 /// Repetitions an edge or V_m needs to be robust to one bad repetition.
 pub const ROBUST_REPETITIONS: usize = 3;
@@ -115,9 +121,24 @@ fn inner_median(values: &mut [f64], toward: End) -> Option<f64> {
     Some(values[values.len() / 2])
 }
 
+/// Samples in [`HELD_S`] at the repetition's mean sample period, odd, at least
+/// [`GLITCH_WINDOW`].
+fn held_window(r: &Repetition) -> usize {
+    let n = r.time.len();
+    if n < 2 {
+        return GLITCH_WINDOW;
+    }
+    let period = (r.time[n - 1] - r.time[0]) / (n - 1) as f64;
+    let w = (HELD_S / period).round();
+    if !w.is_finite() || w < GLITCH_WINDOW as f64 {
+        return GLITCH_WINDOW;
+    }
+    (w as usize).min(n) | 1
+}
+
 /// The farthest glitch-free sample of joint `j` toward `toward`: (its index, its value).
 fn extreme(r: &Repetition, j: usize, toward: End) -> Option<(usize, f64)> {
-    let clean = running_median(&r.joint(j), GLITCH_WINDOW);
+    let clean = running_median(&r.joint(j), held_window(r));
     let better = |a: f64, b: f64| match toward {
         End::Max => a > b,
         End::Min => a < b,
@@ -132,18 +153,26 @@ fn extreme(r: &Repetition, j: usize, toward: End) -> Option<(usize, f64)> {
         })
 }
 
-/// Hand speed along a repetition (m/s), from glitch-screened positions and central differences.
+/// Half the baseline of the central differences that give joint rates, s. An encoder count
+/// (0.003 rad at 2048 per turn) over 1 ms would be 3 rad/s of noise; over 100 ms it is 0.03
+/// rad/s, while a minimum-jerk movement of duration T loses 2.7 (h/T)^2 of its peak (1 % at
+/// T = 0.5 s).
+pub const SPEED_HALF_BASELINE_S: f64 = 0.05;
+
+/// Hand speed along a repetition (m/s), from glitch-screened positions and central differences
+/// over +-[`SPEED_HALF_BASELINE_S`] (shorter at the ends).
 fn hand_speeds(r: &Repetition, hand_speed: &dyn Fn(&[f64], &[f64]) -> f64) -> Vec<f64> {
     let joints = r.position.first().map_or(0, Vec::len);
     let clean: Vec<Vec<f64>> = (0..joints)
         .map(|j| running_median(&r.joint(j), GLITCH_WINDOW))
         .collect();
-    let n = r.time.len();
-    (0..n)
+    let t = &r.time;
+    (0..t.len())
         .map(|i| {
-            let (a, b) = (i.saturating_sub(1), (i + 1).min(n - 1));
-            let dt = r.time[b] - r.time[a];
-            if b == a || dt <= 0.0 {
+            let a = t.partition_point(|&x| x < t[i] - SPEED_HALF_BASELINE_S);
+            let b = t.partition_point(|&x| x <= t[i] + SPEED_HALF_BASELINE_S) - 1;
+            let dt = t[b] - t[a];
+            if b <= a || dt <= 0.0 {
                 return 0.0;
             }
             let q: Vec<f64> = clean.iter().map(|x| x[i]).collect();
@@ -201,7 +230,7 @@ fn fastest_movement(
                 derivation: format!(
                     "the fastest movement (toward {name} {end}): median of its {} fast \
                      repetitions' peak hand speed (positions after a {GLITCH_WINDOW}-sample \
-                     running median, central differences)",
+                     running median, central differences over +-{SPEED_HALF_BASELINE_S} s)",
                     reps.len()
                 ),
             });
@@ -254,8 +283,8 @@ pub fn assess(
                     repetitions: reached.len(),
                     spread: spread.abs(),
                     derivation: format!(
-                        "median of {} repetitions' farthest {end} (each after a {GLITCH_WINDOW}-sample \
-                         running median), spread {:.1} deg",
+                        "median of {} repetitions' farthest {end} held for {HELD_S} s (a running \
+                         median over that span), spread {:.1} deg",
                         reached.len(),
                         spread.abs().to_degrees()
                     ),
@@ -373,20 +402,21 @@ mod tests {
     #[test]
     fn the_hand_speed_is_the_median_fast_peak() {
         // Minimum jerk peaks at 1.875 amplitude / duration; on a 0.5 m lever.
-        let trials: Vec<Trial> = [0.4, 0.3, 0.5]
+        let trials: Vec<Trial> = [0.8, 0.6, 1.0]
             .iter()
             .map(|&t| trial(0, End::Max, Effort::Fast, reach(0, 0.6, t)))
             .collect();
         // A slower movement of another joint, from two repetitions: a gap, not V_m.
         let mut trials = trials;
-        for t in [1.0, 1.2] {
+        for t in [1.5, 1.8] {
             trials.push(trial(2, End::Min, Effort::Fast, reach(2, -0.6, t)));
         }
         let a = assess(&trials, &names(), &lever);
         let s = a.speed.unwrap();
-        let expect = 0.5 * 1.875 * 0.6 / 0.4;
+        // Less the central differences' 2.7 (h / T)^2 = 1 %.
+        let expect = 0.5 * 1.875 * 0.6 / 0.8;
         assert!(
-            (s.peak - expect).abs() < 0.01 * expect,
+            (s.peak - expect).abs() < 0.02 * expect,
             "{} vs {expect}",
             s.peak
         );
