@@ -93,3 +93,17 @@
         resistance_recovery: 0.03    # share of resistance stiffness and spasticity lost per session
         day_range_std_deg: 1.5       # day-to-day spread of each range edge (from day 1 on)
         day_effort_std: 0.02         # day-to-day spread of the voluntary effort (from day 1 on)
+      # An active assessment (agree_exo_sim simulate --assessment): for each joint and direction,
+      # from the rest posture and back, `repetitions` movements as far as comfortable (to the
+      # comfortable edge of the day, missed by reach_std_deg) and as many as fast as comfortable.
+      assessment:
+        strength_nm: [10.0, 10.0, 6.0, 6.0]   # the most voluntary torque per joint
+        stiffness: 40.0              # N m/rad: the patient's muscles about the movement they intend
+        damping: 4.0                 # N m s/rad
+        repetitions: 3               # per joint and direction, far and then fast
+        far_move_s: 2.0              # each way of a movement as far as comfortable
+        hold_s: 1.0                  # held at its end
+        fast_move_s: 1.0             # each way of a movement as fast as comfortable
+        fast_share: 0.4              # ... which goes this share of the way to the edge
+        rest_s: 1.0                  # between repetitions
+        reach_std_deg: 1.0           # how far a repetition misses the edge, one standard deviation

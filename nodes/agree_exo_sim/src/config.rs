@@ -129,6 +129,32 @@ pub struct PatientParams {
     pub voluntary_effort: f64,
     pub fatigue_time_constant_s: f64,
     pub course: CourseParams,
+    pub assessment: AssessmentParams,
+}
+
+/// How the virtual patient performs an active assessment (`patient.assessment.*`): their own
+/// muscles, and the protocol's timing.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssessmentParams {
+    /// The most voluntary torque per joint, N m.
+    pub strength_nm: Vec<f64>,
+    /// Stiffness and damping of the patient's muscles about the movement they intend.
+    pub stiffness: f64,
+    pub damping: f64,
+    /// Repetitions per joint and direction, as far and then as fast as comfortable.
+    pub repetitions: usize,
+    /// Duration of each way of a movement as far as comfortable, and the hold at its end, s.
+    pub far_move_s: f64,
+    pub hold_s: f64,
+    /// Duration of each way of a movement as fast as comfortable, s, and its share of the way
+    /// from rest to the comfortable edge.
+    pub fast_move_s: f64,
+    pub fast_share: f64,
+    /// Rest between repetitions, s.
+    pub rest_s: f64,
+    /// How far a repetition misses the comfortable edge, one standard deviation, deg.
+    pub reach_std_deg: f64,
 }
 
 /// How the virtual patient changes over a course of sessions (`patient.course.*`).
@@ -245,6 +271,10 @@ impl NodeParams for ExoSimParams {
             (
                 "patient.course.recovered_max_deg",
                 &self.patient.course.recovered_max_deg,
+            ),
+            (
+                "patient.assessment.strength_nm",
+                &self.patient.assessment.strength_nm,
             ),
         ] {
             per_joint(name, v, n)?;
@@ -414,6 +444,20 @@ impl NodeParams for ExoSimParams {
             20.0,
         )?;
         check_range("patient.course.day_effort_std", c.day_effort_std, 0.0, 1.0)?;
+        let a = &self.patient.assessment;
+        check_range("patient.assessment.repetitions", a.repetitions, 1, 20)?;
+        for (name, v, lo, hi) in [
+            ("stiffness", a.stiffness, 0.1, 1000.0),
+            ("damping", a.damping, 0.0, 100.0),
+            ("far_move_s", a.far_move_s, 0.2, 30.0),
+            ("hold_s", a.hold_s, 0.0, 30.0),
+            ("fast_move_s", a.fast_move_s, 0.1, 30.0),
+            ("fast_share", a.fast_share, 0.05, 1.0),
+            ("rest_s", a.rest_s, 0.0, 30.0),
+            ("reach_std_deg", a.reach_std_deg, 0.0, 20.0),
+        ] {
+            check_range(&format!("patient.assessment.{name}"), v, lo, hi)?;
+        }
         if let Some(k) = (0..n).find(|&k| c.recovered_min_deg[k] >= c.recovered_max_deg[k]) {
             return Err(invalid(
                 "patient.course.recovered_min_deg",
@@ -506,6 +550,14 @@ mod tests {
             (
                 "patient.course.recovered_min_deg:=[0.0]",
                 "patient.course.recovered_min_deg",
+            ),
+            (
+                "patient.assessment.fast_share:=2.0",
+                "patient.assessment.fast_share",
+            ),
+            (
+                "patient.assessment.strength_nm:=[1.0, 2.0]",
+                "patient.assessment.strength_nm",
             ),
         ] {
             let e = NODE_INFO

@@ -1,8 +1,9 @@
-//! Runs without DDS: `simulate` (the therapist's demonstrations, faster than real time) and
-//! `bench` (physics steps per second).
+//! Runs without DDS: `simulate` (the therapist's demonstrations, faster than real time), the
+//! virtual patient's active assessment, and `bench` (physics steps per second).
 
 use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
+use agree_data::assess::{Effort, Trial};
 use agree_data::{DemoSet, Repetition};
 use agree_model::DOF;
 use agree_msgs::agree_msgs::msg::ModeCommand;
@@ -65,6 +66,110 @@ pub fn simulate(
         sim_seconds: sim.time(),
         wall_seconds: wall.elapsed().as_secs_f64(),
     })
+}
+
+/// An active assessment as a recorder sees it, and what the simulation knows besides.
+pub struct SimulatedAssessment {
+    /// Each trial's measured joint positions, t from its prompt.
+    pub trials: Vec<Trial>,
+    /// Each trial's peak hand speed in the true state of the arm, m/s.
+    pub true_peak_hand_speed: Vec<f64>,
+    pub sim_seconds: f64,
+}
+
+/// Put the device in transparent mode and let the virtual patient perform the assessment.
+pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, String> {
+    let mut sim = Simulation::new(p)?;
+    start_transparent(&mut sim, "simulate")?;
+    let planned = sim.start_assessment()?.trials.clone();
+    let mut trials: Vec<Trial> = Vec::new();
+    let mut peaks = Vec::new();
+    let mut current: Option<f64> = None;
+    while sim.assessing() {
+        let s = sim.step();
+        for e in sim.take_events() {
+            match e {
+                SimEvent::TrialStarted(i) => {
+                    let t = &planned[i];
+                    trials.push(Trial {
+                        joint: t.joint,
+                        toward: t.toward,
+                        effort: t.effort,
+                        samples: Repetition {
+                            rep: trials.len() as u32 + 1,
+                            time: Vec::new(),
+                            position: Vec::new(),
+                        },
+                    });
+                    peaks.push(0.0f64);
+                    current = Some(s.time);
+                }
+                SimEvent::TrialEnded(_) => current = None,
+                SimEvent::AssessmentAbandoned { trial } => {
+                    return Err(format!("the assessment stopped in trial {trial:?}"))
+                }
+                _ => {}
+            }
+        }
+        if let Some(start) = current {
+            let r = &mut trials.last_mut().expect("started").samples;
+            r.time.push(s.time - start);
+            r.position.push(s.position.to_vec());
+            let v = sim.model().hand_speed(&sim.plant.q, &sim.plant.qd);
+            let peak = peaks.last_mut().expect("started");
+            *peak = peak.max(v);
+        }
+    }
+    Ok(SimulatedAssessment {
+        trials,
+        true_peak_hand_speed: peaks,
+        sim_seconds: sim.time(),
+    })
+}
+
+/// What the virtual patient can reach, `[min, max]` per joint (rad): where the arm settles, in
+/// its true state, when the patient aims at each comfortable edge without missing it and holds
+/// it for 4 s (the mean of its last 0.5 s), against friction, resistance and fatigue as in the
+/// assessment. The reference an assessment is checked against.
+pub fn reachable_range(p: &ExoSimParams) -> Result<Vec<[f64; 2]>, String> {
+    let mut q = p.clone();
+    let a = &mut q.patient.assessment;
+    (a.repetitions, a.reach_std_deg, a.hold_s) = (1, 0.0, 4.0);
+    let mut sim = Simulation::new(&q)?;
+    start_transparent(&mut sim, "reference")?;
+    let planned = sim.start_assessment()?.trials.clone();
+    let mut range = vec![[f64::NAN; 2]; DOF];
+    let mut held: Vec<f64> = Vec::new();
+    let mut current = None;
+    while sim.assessing() {
+        let t0 = sim.time();
+        sim.step();
+        for e in sim.take_events() {
+            match e {
+                SimEvent::TrialStarted(i) => (current, held) = (Some((i, t0)), Vec::new()),
+                SimEvent::TrialEnded(i) => {
+                    let t = &planned[i];
+                    if t.effort == Effort::Far {
+                        range[t.joint][t.toward as usize] =
+                            held.iter().sum::<f64>() / held.len().max(1) as f64;
+                    }
+                    current = None;
+                }
+                _ => {}
+            }
+        }
+        if let Some((i, start)) = current {
+            let t = &planned[i];
+            let into = t0 - start;
+            // The last 0.5 s of the hold: after the far_move_s approach and 3.5 s of holding.
+            if into >= q.patient.assessment.far_move_s + 3.5
+                && into < q.patient.assessment.far_move_s + 4.0
+            {
+                held.push(sim.plant.q[t.joint]);
+            }
+        }
+    }
+    Ok(range)
 }
 
 /// Steps per second of one configuration of the full model.

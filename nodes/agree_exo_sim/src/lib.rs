@@ -1,7 +1,8 @@
 //! Simulated AGREE exoskeleton. Pure model: the arm ([`plant`]), sensors ([`sensors`]), AGREE's
-//! controller ([`device`]), the virtual therapist ([`therapist`]) and patient ([`patient`]), joined
-//! in [`sim`]; headless runs in [`headless`]. The DDS adapter is [`node`].
+//! controller ([`device`]), the virtual therapist ([`therapist`]) and patient ([`patient`], who also performs an
+//! active [`assessment`]), joined in [`sim`]; headless runs in [`headless`]. The DDS adapter is [`node`].
 
+pub mod assessment;
 pub mod config;
 pub mod device;
 pub mod headless;

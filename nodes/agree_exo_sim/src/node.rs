@@ -203,5 +203,15 @@ fn log_event(e: &SimEvent) {
             "virtual therapist: let go of {exercise}{}: the device left transparent mode",
             repetition.map_or(String::new(), |r| format!(" in repetition {r}"))
         ),
+        SimEvent::AssessmentStarted { trials } => {
+            tracing::info!("virtual patient: assessing, {trials} trials")
+        }
+        SimEvent::TrialStarted(i) => tracing::info!("virtual patient: trial {} started", i + 1),
+        SimEvent::TrialEnded(i) => tracing::info!("virtual patient: trial {} done", i + 1),
+        SimEvent::AssessmentFinished => tracing::info!("virtual patient: assessment finished"),
+        SimEvent::AssessmentAbandoned { trial } => tracing::warn!(
+            "virtual patient: stopped the assessment{}: the device left transparent mode",
+            trial.map_or(String::new(), |i| format!(" in trial {}", i + 1))
+        ),
     }
 }

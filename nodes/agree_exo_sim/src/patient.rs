@@ -2,7 +2,7 @@
 //! Reduced range with resistance growing past its edges, velocity-dependent spasticity, voluntary
 //! effort toward (or against) the device's reference, and fatigue that wears the effort down.
 
-use crate::config::PatientParams;
+use crate::config::{AssessmentParams, PatientParams};
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 use rand_distr::{Distribution, Normal};
@@ -144,6 +144,28 @@ impl Patient {
     }
 }
 
+impl Patient {
+    /// Torque of the patient moving on their own toward the posture they intend (`intent`:
+    /// angles and rates): their muscles as a spring-damper about it, each joint's torque within
+    /// its `strength`, worn down by fatigue as in impedance mode; plus their resistance and
+    /// spasticity. In an active assessment, on a transparent device.
+    pub fn active_torque<const N: usize>(
+        &mut self,
+        (q, qd): (&[f64; N], &[f64; N]),
+        (qi, qdi): (&[f64; N], &[f64; N]),
+        a: &AssessmentParams,
+        dt: f64,
+    ) -> [f64; N] {
+        self.active_time += dt;
+        let fatigue = (-self.active_time / self.fatigue_tau).exp();
+        std::array::from_fn(|j| {
+            let s = a.strength_nm[j] * fatigue;
+            let muscle = (a.stiffness * (qi[j] - q[j]) + a.damping * (qdi[j] - qd[j])).clamp(-s, s);
+            muscle + self.resistance(j, q[j]) + self.spasticity(j, qd[j])
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -166,6 +188,18 @@ mod tests {
                 resistance_recovery: 0.05,
                 day_range_std_deg: 0.0,
                 day_effort_std: 0.0,
+            },
+            assessment: crate::config::AssessmentParams {
+                strength_nm: vec![5.0],
+                stiffness: 40.0,
+                damping: 4.0,
+                repetitions: 3,
+                far_move_s: 2.0,
+                hold_s: 1.0,
+                fast_move_s: 0.6,
+                fast_share: 0.5,
+                rest_s: 1.0,
+                reach_std_deg: 1.0,
             },
         }
     }

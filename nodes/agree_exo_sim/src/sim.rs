@@ -1,6 +1,7 @@
 //! One simulated device: sensors -> device controller -> motors + human -> arm dynamics, one
 //! control period per [`Simulation::step`]. Deterministic for a given seed and input sequence.
 
+use crate::assessment::AssessmentPlan;
 use crate::config::{ExoSimParams, InitialMode};
 use crate::device::{Device, Mode};
 use crate::patient::Patient;
@@ -39,6 +40,26 @@ pub enum SimEvent {
         exercise: String,
         repetition: Option<usize>,
     },
+    AssessmentStarted {
+        trials: usize,
+    },
+    /// Trial `i` of the assessment plan begins (its prompt) or ends.
+    TrialStarted(usize),
+    TrialEnded(usize),
+    AssessmentFinished,
+    /// The device left transparent mode during an assessment: the patient stopped.
+    AssessmentAbandoned {
+        trial: Option<usize>,
+    },
+}
+
+/// An assessment under way: the plan, when it started, the trial under way, and whether the
+/// device has been transparent since.
+struct Assessing {
+    plan: AssessmentPlan,
+    start: f64,
+    current: Option<usize>,
+    in_transparent: bool,
 }
 
 pub struct Simulation {
@@ -59,6 +80,7 @@ pub struct Simulation {
     demo_in_transparent: bool,
     events: Vec<SimEvent>,
     human_torque: [f64; DOF],
+    assessing: Option<Assessing>,
 }
 
 fn to_rad(v: &[f64]) -> Vec<f64> {
@@ -116,6 +138,7 @@ impl Simulation {
             demo_in_transparent: false,
             events: Vec::new(),
             human_torque: [0.0; DOF],
+            assessing: None,
         })
     }
 
@@ -167,6 +190,75 @@ impl Simulation {
 
     pub fn demonstrating(&self) -> bool {
         self.demo.is_some()
+    }
+
+    /// Start the virtual patient on the active assessment (`patient.assessment`) from the rest
+    /// posture; it waits for a transparent device.
+    pub fn start_assessment(&mut self) -> Result<&AssessmentPlan, String> {
+        if self.demo.is_some() || self.assessing.is_some() {
+            return Err("a demonstration or an assessment is already running".into());
+        }
+        let today = crate::patient::on_session(&self.params.patient, self.params.seed);
+        let rest: [f64; DOF] = self.rest.clone().try_into().map_err(|_| "rest posture")?;
+        let plan = AssessmentPlan::plan(&today.assessment, &today, &rest, &mut self.rng);
+        self.events.push(SimEvent::AssessmentStarted {
+            trials: plan.trials.len(),
+        });
+        self.device.note(
+            0,
+            format!("virtual patient assessing: {} trials", plan.trials.len()),
+        );
+        self.assessing = Some(Assessing {
+            plan,
+            start: self.time,
+            current: None,
+            in_transparent: false,
+        });
+        Ok(&self.assessing.as_ref().expect("just set").plan)
+    }
+
+    pub fn assessing(&self) -> bool {
+        self.assessing.is_some()
+    }
+
+    /// The patient's torque while assessing, with the plan's events; `None` once it stops.
+    fn assessment_torque(&mut self, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> Option<[f64; DOF]> {
+        let a = self.assessing.as_mut()?;
+        if self.device.mode() == Mode::Transparent {
+            a.in_transparent = true;
+        } else if a.in_transparent {
+            let trial = a.current;
+            self.assessing = None;
+            self.events.push(SimEvent::AssessmentAbandoned { trial });
+            return None;
+        } else {
+            // Not yet transparent: the patient waits, arm relaxed.
+            return Some(self.patient.torque(q, qd, None, self.dt));
+        }
+        let ta = t - a.start;
+        let trial = a.plan.trial_at(ta);
+        if trial != a.current {
+            if let Some(i) = a.current {
+                self.events.push(SimEvent::TrialEnded(i));
+            }
+            if let Some(i) = trial {
+                self.events.push(SimEvent::TrialStarted(i));
+            }
+            a.current = trial;
+        }
+        let (qi, qdi) = a.plan.intent(ta);
+        let done = ta >= a.plan.duration;
+        let tau = self.patient.active_torque(
+            (q, qd),
+            (&qi, &qdi),
+            &self.params.patient.assessment,
+            self.dt,
+        );
+        if done {
+            self.assessing = None;
+            self.events.push(SimEvent::AssessmentFinished);
+        }
+        Some(tau)
     }
 
     /// Events since the last call.
@@ -227,6 +319,10 @@ impl Simulation {
                 }
                 tau
             }
+            None if self.assessing.is_some() => match self.assessment_torque(t, &q, &qd) {
+                Some(tau) => tau,
+                None => self.patient.torque(&q, &qd, None, self.dt),
+            },
             None => {
                 let reference = match (self.device.mode(), self.device.setpoint()) {
                     (Mode::Impedance, Some(s)) => {
