@@ -290,8 +290,13 @@ impl Profile {
             if v.len() != n {
                 return Err((field.into(), format!("{} values for {n} joints", v.len())));
             }
-            if v.iter().any(|x| !x.is_finite()) {
-                return Err((field.into(), "values must be finite".into()));
+            // NaN is how a message carries a value an assessment could not measure: a ladder
+            // is never built around a joint whose range is unknown.
+            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+                return Err((
+                    format!("{field}.{}", self.joint_names[i]),
+                    format!("{} is not a measured value: no ladder without it", v[i]),
+                ));
             }
         }
         for i in 0..n {
@@ -436,6 +441,33 @@ mod tests {
         let e = Profile::from_msg(&msg, &names(), &[0.0; 4]).unwrap_err();
         assert!(
             e.to_string().contains("limiting_posture.elbow_flexion"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_joint_without_a_range_is_refused_by_name() {
+        // In a file: the joint left out of `joints`.
+        let without = CASE
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("shoulder_rotation:  {"))
+            .collect::<Vec<_>>()
+            .join("\n");
+        let e = Profile::from_yaml(&without, "f.yaml", &names(), 0.65).unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("joints has no entry for \"shoulder_rotation\""),
+            "{e}"
+        );
+        // In a message: NaN where nothing was measured.
+        let mut msg = Profile::from_yaml(CASE, "c", &names(), 0.65)
+            .unwrap()
+            .to_msg();
+        msg.max_position[2] = f64::NAN;
+        let e = Profile::from_msg(&msg, &names(), &[0.0; 4]).unwrap_err();
+        assert!(
+            e.to_string().contains("max_position.shoulder_rotation")
+                && e.to_string().contains("no ladder without it"),
             "{e}"
         );
     }
