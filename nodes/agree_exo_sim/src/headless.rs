@@ -72,6 +72,8 @@ pub fn simulate(
 pub struct SimulatedAssessment {
     /// Each trial's measured joint positions, t from its prompt.
     pub trials: Vec<Trial>,
+    /// Each trial's joint positions in the true state of the arm, at the same times.
+    pub true_positions: Vec<Repetition>,
     /// Each trial's peak hand speed in the true state of the arm, m/s.
     pub true_peak_hand_speed: Vec<f64>,
     pub sim_seconds: f64,
@@ -83,6 +85,7 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
     start_transparent(&mut sim, "simulate")?;
     let planned = sim.start_assessment()?.trials.clone();
     let mut trials: Vec<Trial> = Vec::new();
+    let mut truth: Vec<Repetition> = Vec::new();
     let mut peaks = Vec::new();
     let mut current: Option<f64> = None;
     while sim.assessing() {
@@ -91,15 +94,17 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
             match e {
                 SimEvent::TrialStarted(i) => {
                     let t = &planned[i];
+                    let empty = Repetition {
+                        rep: trials.len() as u32 + 1,
+                        time: Vec::new(),
+                        position: Vec::new(),
+                    };
+                    truth.push(empty.clone());
                     trials.push(Trial {
                         joint: t.joint,
                         toward: t.toward,
                         effort: t.effort,
-                        samples: Repetition {
-                            rep: trials.len() as u32 + 1,
-                            time: Vec::new(),
-                            position: Vec::new(),
-                        },
+                        samples: empty,
                     });
                     peaks.push(0.0f64);
                     current = Some(s.time);
@@ -115,6 +120,9 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
             let r = &mut trials.last_mut().expect("started").samples;
             r.time.push(s.time - start);
             r.position.push(s.position.to_vec());
+            let r = truth.last_mut().expect("started");
+            r.time.push(s.time - start);
+            r.position.push(sim.plant.q.to_vec());
             let v = sim.model().hand_speed(&sim.plant.q, &sim.plant.qd);
             let peak = peaks.last_mut().expect("started");
             *peak = peak.max(v);
@@ -122,6 +130,7 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
     }
     Ok(SimulatedAssessment {
         trials,
+        true_positions: truth,
         true_peak_hand_speed: peaks,
         sim_seconds: sim.time(),
     })
@@ -132,42 +141,26 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
 /// it for 4 s (the mean of its last 0.5 s), against friction, resistance and fatigue as in the
 /// assessment. The reference an assessment is checked against.
 pub fn reachable_range(p: &ExoSimParams) -> Result<Vec<[f64; 2]>, String> {
+    const HOLD_S: f64 = 4.0;
     let mut q = p.clone();
     let a = &mut q.patient.assessment;
-    (a.repetitions, a.reach_std_deg, a.hold_s) = (1, 0.0, 4.0);
-    let mut sim = Simulation::new(&q)?;
-    start_transparent(&mut sim, "reference")?;
-    let planned = sim.start_assessment()?.trials.clone();
+    (a.repetitions, a.reach_std_deg, a.hold_s) = (1, 0.0, HOLD_S);
+    let run = simulate_assessment(&q)?;
+    // The last 0.5 s of the hold, which begins after the far_move_s approach.
+    let end = q.patient.assessment.far_move_s + HOLD_S;
     let mut range = vec![[f64::NAN; 2]; DOF];
-    let mut held: Vec<f64> = Vec::new();
-    let mut current = None;
-    while sim.assessing() {
-        let t0 = sim.time();
-        sim.step();
-        for e in sim.take_events() {
-            match e {
-                SimEvent::TrialStarted(i) => (current, held) = (Some((i, t0)), Vec::new()),
-                SimEvent::TrialEnded(i) => {
-                    let t = &planned[i];
-                    if t.effort == Effort::Far {
-                        range[t.joint][t.toward as usize] =
-                            held.iter().sum::<f64>() / held.len().max(1) as f64;
-                    }
-                    current = None;
-                }
-                _ => {}
-            }
+    for (t, truth) in run.trials.iter().zip(&run.true_positions) {
+        if t.effort != Effort::Far {
+            continue;
         }
-        if let Some((i, start)) = current {
-            let t = &planned[i];
-            let into = t0 - start;
-            // The last 0.5 s of the hold: after the far_move_s approach and 3.5 s of holding.
-            if into >= q.patient.assessment.far_move_s + 3.5
-                && into < q.patient.assessment.far_move_s + 4.0
-            {
-                held.push(sim.plant.q[t.joint]);
-            }
-        }
+        let held: Vec<f64> = truth
+            .time
+            .iter()
+            .zip(&truth.position)
+            .filter(|(&s, _)| s >= end - 0.5 && s < end)
+            .map(|(_, x)| x[t.joint])
+            .collect();
+        range[t.joint][t.toward as usize] = held.iter().sum::<f64>() / held.len().max(1) as f64;
     }
     Ok(range)
 }

@@ -126,10 +126,7 @@ impl<const N: usize> Dynamics<N> {
     /// `T(i-1, i)` of every joint at `q`: computed once and shared by the RNEA passes of a step.
     #[inline]
     pub fn joint_frames(&self, q: &[f64; N]) -> [JointFrame; N] {
-        std::array::from_fn(|i| {
-            let (sa, ca) = self.alpha[i];
-            self.chain.rows[i].frame_with(sa, ca, q[i])
-        })
+        self.frames_of(&self.joint_trig(q))
     }
 
     /// `(sin, cos)` of every joint's DH angle theta at `q`.

@@ -69,6 +69,19 @@ pub fn plans_every_target(
     e.targets > 0 && e.reached == e.targets
 }
 
+/// Whether a policy kept for the patient (`actor` on the task `env`) serves their new
+/// assessment `profile` instead of a new training: no `policy_dir` fixes the policy, it was
+/// trained for this task, and it [`plans_every_target`] of the new ladder. The node applies it to
+/// the policy in its state directory, the course to the patient's last one.
+pub fn kept_policy_serves(
+    p: &SchedulerParams,
+    model: &ArmModel,
+    profile: &Profile,
+    (actor, env): (&Mlp, &EnvParams),
+) -> bool {
+    p.policy_dir.is_none() && *env == p.env && plans_every_target(p, model, profile, (actor, env))
+}
+
 /// The policy to plan with: `policy_dir` when given; else the one trained earlier for this
 /// patient and task (kept in the state directory) when it was trained for exactly this profile
 /// or plans every target of its ladder ([`plans_every_target`]); else one trained now and kept
@@ -84,20 +97,18 @@ pub fn obtain_policy(
     }
     let cached = state_dir.join(format!("{}_policy", profile.patient_id));
     if let Ok(policy) = Policy::load(&cached) {
-        if policy.file.env == p.env {
-            if &policy.file.profile == profile {
-                tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
-                return Ok((policy.actor, policy.file.env));
-            }
-            if plans_every_target(p, model, profile, (&policy.actor, &policy.file.env)) {
-                tracing::info!(
-                    "policy from {} ({}), trained for an earlier assessment: it plans every \
-                     target of this one's ladder",
-                    cached.display(),
-                    policy.file.algo
-                );
-                return Ok((policy.actor, policy.file.env));
-            }
+        if policy.file.env == p.env && &policy.file.profile == profile {
+            tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
+            return Ok((policy.actor, policy.file.env));
+        }
+        if kept_policy_serves(p, model, profile, (&policy.actor, &policy.file.env)) {
+            tracing::info!(
+                "policy from {} ({}), trained for an earlier assessment: it plans every target \
+                 of this one's ladder",
+                cached.display(),
+                policy.file.algo
+            );
+            return Ok((policy.actor, policy.file.env));
         }
     }
     let trained = train_policy(p, model, profile)?;

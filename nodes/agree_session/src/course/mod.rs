@@ -10,7 +10,7 @@ use crate::config::NODE_INFO as SESSION_INFO;
 use crate::report::{write_report, Sources};
 use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
-use agree_rl_scheduler::obtain::{given_policy, plans_every_target, train_policy};
+use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::Scheduler;
 use agree_runtime::params::check_range;
@@ -267,11 +267,7 @@ fn run_patient(
     let mut kept: Option<(Mlp, EnvParams)> = None;
     let mut source = |p: &Profile| {
         if let Some(k) = &kept {
-            let s = &nodes.scheduler;
-            if s.policy_dir.is_none()
-                && k.1 == s.env
-                && plans_every_target(s, &nodes.models.scheduler, p, (&k.0, &k.1))
-            {
+            if kept_policy_serves(&nodes.scheduler, &nodes.models.scheduler, p, (&k.0, &k.1)) {
                 return Ok(k.clone());
             }
         }
