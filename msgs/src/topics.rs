@@ -6,8 +6,8 @@
 //! resolved to absolute names before reaching ros2-client. `/clock` is absolute, as in ROS 2.
 
 use crate::agree_msgs::msg::{
-    DemonstrationRequest, DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus,
-    ImpedanceCommand, LearnedTrajectory, ModeCommand, PatientProfile,
+    AssessmentPrompt, DemonstrationRequest, DemonstrationSet, ExerciseOutcome, ExerciseTarget,
+    ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand, PatientProfile,
 };
 use crate::qos::QosSpec;
 use crate::rosgraph_msgs::msg::Clock;
@@ -79,6 +79,13 @@ pub const SESSION_APPROVED_TRAJECTORY: TopicSpec<JointTrajectory> =
 /// Simulator only: ask the virtual therapist for a demonstration.
 pub const SIM_DEMONSTRATE: TopicSpec<DemonstrationRequest> =
     TopicSpec::new("agree/sim/demonstrate", QosSpec::DEFAULT);
+/// The active assessment's prompts, as the patient is shown them; the assessor cuts its trials
+/// out of `/joint_states` by them. Reliable with a deep history: a lost END would merge trials.
+pub const ASSESSMENT_PROMPT: TopicSpec<AssessmentPrompt> =
+    TopicSpec::new("agree/assessment/prompt", QosSpec::reliable_stream(100));
+/// Simulator only: `true` asks the virtual patient to perform the active assessment (the device
+/// in transparent mode), prompting each trial on `agree/assessment/prompt`.
+pub const SIM_ASSESS: TopicSpec<Bool> = TopicSpec::new("agree/sim/assess", QosSpec::DEFAULT);
 /// Recorder: explicit repetition markers, `start` / `stop` (std_msgs/String).
 pub const RECORDER_MARKER: TopicSpec<StringMsg> =
     TopicSpec::new("agree/recorder/marker", QosSpec::DEFAULT);
@@ -127,6 +134,8 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(EXERCISE_OUTCOME),
         row(SESSION_APPROVED_TRAJECTORY),
         row(SIM_DEMONSTRATE),
+        row(ASSESSMENT_PROMPT),
+        row(SIM_ASSESS),
         row(RECORDER_MARKER),
         row(ROBOT_DESCRIPTION),
         row(TF),
