@@ -24,6 +24,10 @@ pub const HELD_S: f64 = 0.1;
 /// Repetitions an edge or V_m needs to be robust to one bad repetition.
 pub const ROBUST_REPETITIONS: usize = 3;
 
+/// A repetition whose extreme lies this far from its edge (rad, 10 deg) is named as outvoted:
+/// cut short, or an overshoot held.
+pub const OUTVOTED_RAD: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
 /// Which end of a joint's range a movement goes toward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
 pub enum End {
@@ -256,15 +260,15 @@ pub fn assess(
         .map(|(j, name)| {
             [End::Min, End::Max].map(|toward| {
                 let end = if toward == End::Max { "max" } else { "min" };
-                let reached: Vec<(f64, Vec<f64>)> = trials
+                let reached: Vec<(f64, Vec<f64>, u32)> = trials
                     .iter()
                     .filter(|t| t.joint == j && t.toward == toward && t.effort == Effort::Far)
                     .filter_map(|t| {
                         let (i, v) = extreme(&t.samples, j, toward)?;
-                        Some((v, t.samples.position[i].clone()))
+                        Some((v, t.samples.position[i].clone(), t.samples.rep))
                     })
                     .collect();
-                let mut values: Vec<f64> = reached.iter().map(|(v, _)| *v).collect();
+                let mut values: Vec<f64> = reached.iter().map(|(v, _, _)| *v).collect();
                 let Some(value) = inner_median(&mut values, toward) else {
                     gaps.push(format!("{name} {end}: not measured (no repetition)"));
                     return None;
@@ -275,9 +279,23 @@ pub fn assess(
                 let spread = values[0] - values[values.len() - 1];
                 let posture = reached
                     .iter()
-                    .find(|(v, _)| *v == value)
-                    .map(|(_, p)| p.clone())
+                    .find(|(v, _, _)| *v == value)
+                    .map(|(_, p, _)| p.clone())
                     .unwrap_or_default();
+                for (v, _, rep) in &reached {
+                    let past = match toward {
+                        End::Max => v - value,
+                        End::Min => value - v,
+                    };
+                    if past.abs() > OUTVOTED_RAD {
+                        gaps.push(format!(
+                            "{name} {end}: trial {rep} {} {:.1} deg {} the edge, outvoted",
+                            if past < 0.0 { "stopped" } else { "went" },
+                            past.abs().to_degrees(),
+                            if past < 0.0 { "short of" } else { "past" },
+                        ));
+                    }
+                }
                 Some(Edge {
                     value,
                     repetitions: reached.len(),
@@ -376,8 +394,13 @@ mod tests {
             .gaps
             .iter()
             .any(|g| g.starts_with("hand speed: not measured")));
-        assert!(!a.gaps.iter().any(|g| g.starts_with("b max")));
-        assert_eq!(a.gaps.len(), 7 + 1);
+        // The held overshoot is named; the glitch is not even seen.
+        let b_max: Vec<_> = a.gaps.iter().filter(|g| g.starts_with("b max")).collect();
+        assert_eq!(
+            b_max,
+            ["b max: trial 1 went 17.2 deg past the edge, outvoted"]
+        );
+        assert_eq!(a.gaps.len(), 7 + 1 + 1);
     }
 
     #[test]
@@ -389,6 +412,9 @@ mod tests {
         ];
         let a = assess(&trials, &names(), &lever);
         assert!((a.edge(3, End::Min).unwrap().value - (0.3 - 0.85)).abs() < 1e-9);
+        assert!(a
+            .gaps
+            .contains(&"d min: trial 1 stopped 37.2 deg short of the edge, outvoted".into()));
         let two = assess(&[trials[0].clone(), trials[2].clone()], &names(), &lever);
         let e = two.edge(3, End::Min).unwrap();
         // Of two, the one nearer the inside: the range is not widened on one repetition.

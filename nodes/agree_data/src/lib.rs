@@ -8,6 +8,8 @@
 pub mod assess;
 pub mod csv;
 pub mod message;
+pub mod profile;
+pub mod prompted;
 pub mod segment;
 pub mod stats;
 

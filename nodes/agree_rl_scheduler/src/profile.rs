@@ -21,28 +21,7 @@ pub enum ProfileError {
     Parse { origin: String, message: String },
 }
 
-/// One joint's range in the YAML file, degrees, signs as in `config/agree_model.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RangeDeg {
-    pub min_deg: f64,
-    pub max_deg: f64,
-}
-
-/// The YAML layout of `config/patient_case_study.yaml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct ProfileFile {
-    pub patient_id: String,
-    pub joints: BTreeMap<String, RangeDeg>,
-    pub limiting_posture_deg: BTreeMap<String, f64>,
-    pub start_posture_deg: BTreeMap<String, f64>,
-    pub max_hand_speed: f64,
-    pub healthy_hand_speed: f64,
-    /// Shoulder to hand, m; absent = the arm model's.
-    #[serde(default)]
-    pub limb_length: Option<f64>,
-}
+pub use agree_data::profile::{ProfileFile, RangeDeg};
 
 /// A checked profile in radians, joints in the device's order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -108,7 +87,27 @@ impl Profile {
                 .map(|n| map[n].to_radians())
                 .collect::<Vec<_>>())
         };
-        check_names("joints", file.joints.keys(), joint_names).map_err(|m| invalid("joints", m))?;
+        check_names("joints", file.joints.keys(), joint_names).map_err(|m| {
+            // A measured profile says why a joint is missing: the assessment's own words.
+            let why: Vec<&str> = joint_names
+                .iter()
+                .filter(|n| !file.joints.contains_key(*n))
+                .flat_map(|n| {
+                    file.assessment_gaps
+                        .iter()
+                        .filter(move |g| g.starts_with(n.as_str()))
+                })
+                .map(String::as_str)
+                .collect();
+            if why.is_empty() {
+                invalid("joints", m)
+            } else {
+                invalid(
+                    "joints",
+                    format!("{m} (the assessment: {})", why.join("; ")),
+                )
+            }
+        })?;
         let profile = Profile {
             patient_id: file.patient_id,
             joint_names: joint_names.to_vec(),
@@ -332,6 +331,12 @@ impl Profile {
             ("max_hand_speed", self.max_hand_speed),
             ("healthy_hand_speed", self.healthy_hand_speed),
         ] {
+            if !v.is_finite() {
+                return Err((
+                    field.into(),
+                    format!("{v} is not a measured value: no ladder without it"),
+                ));
+            }
             if !(v > 0.0 && v < 5.0) {
                 return Err((field.into(), format!("{v} m/s: expected 0 to 5 m/s")));
             }
@@ -458,6 +463,13 @@ mod tests {
             e.to_string()
                 .contains("joints has no entry for \"shoulder_rotation\""),
             "{e}"
+        );
+        // An assessment without a fast movement: V_m is NaN in the file.
+        let nan = CASE.replace("max_hand_speed: 0.45", "max_hand_speed: .nan");
+        let e = Profile::from_yaml(&nan, "f.yaml", &names(), 0.65).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "f.yaml: max_hand_speed: NaN is not a measured value: no ladder without it"
         );
         // In a message: NaN where nothing was measured.
         let mut msg = Profile::from_yaml(CASE, "c", &names(), 0.65)
