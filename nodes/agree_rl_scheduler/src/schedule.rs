@@ -234,6 +234,21 @@ impl Scheduler {
         if profile == self.state.profile {
             return Ok(Event::Ignored("the profile is the current one".into()));
         }
+        // A refused profile (the device cannot serve it, no policy) leaves the assessment in
+        // force as it was: the state is changed only once the new ladder is adopted.
+        let before = self.state.clone();
+        let result = self.reassess(profile, policy);
+        if result.is_err() {
+            self.state = before;
+        }
+        result
+    }
+
+    fn reassess(
+        &mut self,
+        profile: Profile,
+        policy: &mut PolicySource,
+    ) -> Result<Event, ScheduleError> {
         if profile.patient_id != self.state.patient_id {
             self.state = match PatientState::load(&self.state_dir, &profile.patient_id)? {
                 Some(mut s) => {
@@ -435,6 +450,19 @@ mod tests {
         assert_eq!(levels, s.plans.len());
         assert!(levels > 0);
         assert_eq!(s.profile(), &better);
+        // One the device cannot serve (a start posture past its flexion limit) changes nothing.
+        let mut unservable = better.clone();
+        unservable.max[1] = 0.3;
+        unservable.start_posture[1] = 0.2;
+        let level_count = s.plans.len();
+        assert!(matches!(
+            s.on_profile(unservable, &mut fixture_policy),
+            Err(ScheduleError::Profile(_))
+        ));
+        assert_eq!(
+            (s.profile(), s.state.stage, s.plans.len()),
+            (&better, 2, level_count)
+        );
         for p in &s.plans {
             assert!(s.effective.within_limits(&p.points.last().unwrap().q, 0.0));
         }
