@@ -9,9 +9,14 @@
 //! (`reach_std_deg`). The plan is made once from a seeded RNG, like a demonstration.
 
 use crate::config::{AssessmentParams, PatientParams};
+use crate::sim::SimEvent;
 use agree_data::assess::{Effort, End};
+use agree_data::prompted::{effort_name, end_name, prompt_text};
 use agree_model::spline::Quintic;
 use agree_model::DOF;
+use agree_msgs::agree_msgs::msg::AssessmentPrompt;
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::std_msgs::msg::Header;
 use rand::rngs::StdRng;
 use rand_distr::{Distribution, Normal};
 
@@ -123,11 +128,64 @@ impl AssessmentPlan {
     }
 }
 
+/// The prompt the patient is shown for `event` of `plan`, stamped `stamp` (the clock of the
+/// joint states); `None` for an event that is not a prompt.
+pub fn prompt(
+    event: &SimEvent,
+    plan: &AssessmentPlan,
+    joint_names: &[String],
+    stamp: Time,
+    frame_id: &str,
+) -> Option<AssessmentPrompt> {
+    let count = plan.trials.len() as u32;
+    let of_trial = |i: usize, kind: u8| {
+        let t = plan.trials.get(i)?;
+        let name = joint_names.get(t.joint)?.clone();
+        Some(AssessmentPrompt {
+            event: kind,
+            trial: i as u32,
+            joint_name: name.clone(),
+            toward: end_name(t.toward).into(),
+            effort: effort_name(t.effort).into(),
+            text: if kind == AssessmentPrompt::START {
+                prompt_text(&name, t.toward, t.effort)
+            } else {
+                "rest".into()
+            },
+            ..Default::default()
+        })
+    };
+    let mut m = match event {
+        SimEvent::TrialStarted(i) => of_trial(*i, AssessmentPrompt::START)?,
+        SimEvent::TrialEnded(i) => of_trial(*i, AssessmentPrompt::END)?,
+        SimEvent::AssessmentFinished => AssessmentPrompt {
+            event: AssessmentPrompt::FINISHED,
+            trial: count,
+            text: "the assessment is complete: thank you".into(),
+            ..Default::default()
+        },
+        SimEvent::AssessmentAbandoned { trial } => AssessmentPrompt {
+            event: AssessmentPrompt::ABANDONED,
+            trial: trial.map_or(0, |i| i as u32),
+            text: "the device left transparent mode: the patient stopped".into(),
+            ..Default::default()
+        },
+        _ => return None,
+    };
+    m.trial_count = count;
+    m.header = Header {
+        stamp,
+        frame_id: frame_id.to_string(),
+    };
+    Some(m)
+}
+
 #[cfg(test)]
 mod tests {
     use crate::config::{ExoSimParams, NODE_INFO};
-    use crate::headless::{reachable_range, simulate_assessment};
+    use crate::headless::{reachable_range, run_assessment, simulate_assessment, Recorded};
     use agree_data::assess::{assess, Effort, End};
+    use agree_data::prompted::{Progress, PromptedRecording};
     use agree_model::{ArmModel, DOF};
 
     /// The default virtual patient, one 8 deg narrower and one 8 deg wider at every edge (kept
@@ -154,20 +212,37 @@ mod tests {
     fn the_assessment_measures_what_the_virtual_patient_reaches() {
         for (name, p) in patients() {
             let model = ArmModel::new(&p.model, &p.human).unwrap();
-            let run = simulate_assessment(&p).unwrap();
-            assert_eq!(
-                run.trials.len(),
-                DOF * 2 * 2 * p.patient.assessment.repetitions
-            );
-            let a = assess(&run.trials, &p.model.joint_names, &|q, qd| {
+            // Measured as a recorder does: the trials cut out of the joint states by the prompts.
+            let mut rec = PromptedRecording::new();
+            let mut progress = Progress::Running;
+            run_assessment(&p, &mut |r| {
+                match r {
+                    Recorded::JointState(m) => {
+                        rec.on_joint_state(m.header.stamp.to_secs_f64(), &m.name, &m.position)?
+                    }
+                    Recorded::Prompt(m) => progress = rec.on_prompt(m)?,
+                }
+                Ok(())
+            })
+            .unwrap();
+            assert_eq!(progress, Progress::Finished);
+            let collected = rec.collect();
+            assert!(collected.gaps.is_empty(), "{:?}", collected.gaps);
+            let trials = DOF * 2 * 2 * p.patient.assessment.repetitions;
+            assert_eq!(collected.trials.len(), trials);
+            let a = assess(&collected.trials, &p.model.joint_names, &|q, qd| {
                 model.hand_speed(q, qd)
             });
+            // The same run (same seed) in the arm's true state, for V_m's reference.
+            let run = simulate_assessment(&p).unwrap();
+            assert_eq!(run.trials.len(), trials);
             assert!(a.gaps.is_empty(), "{name}: {:?}", a.gaps);
             let reference = reachable_range(&p).unwrap();
             for j in 0..DOF {
                 for end in [End::Min, End::Max] {
                     let measured = a.edge(j, end).unwrap().value.to_degrees();
                     let reached = reference[j][end as usize].to_degrees();
+                    println!("{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg");
                     assert!(
                         (measured - reached).abs() < 3.0,
                         "{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg"
@@ -192,6 +267,7 @@ mod tests {
                 }
             }
             let s = a.speed.unwrap();
+            println!("{name}: V_m measured {:.4} m/s, true {vm:.4} m/s", s.peak);
             assert!(
                 (s.peak - vm).abs() < 0.1 * vm,
                 "{name}: V_m {} against {vm}",

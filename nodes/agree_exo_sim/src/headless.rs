@@ -3,10 +3,16 @@
 
 use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
+use agree_bag::{BagWriter, WriterOptions};
 use agree_data::assess::{Effort, Trial};
 use agree_data::{DemoSet, Repetition};
 use agree_model::DOF;
-use agree_msgs::agree_msgs::msg::ModeCommand;
+use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommand};
+use agree_msgs::builtin_interfaces::msg::Time;
+use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::Header;
+use agree_msgs::topics::{ASSESSMENT_PROMPT, JOINT_STATES};
+use std::path::Path;
 use std::time::Instant;
 
 /// Demonstrations recorded the way a recorder would: samples of each repetition, t from its start.
@@ -133,6 +139,100 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
         true_positions: truth,
         true_peak_hand_speed: peaks,
         sim_seconds: sim.time(),
+    })
+}
+
+/// What the device gives a recorder of an assessment, in order.
+pub enum Recorded<'a> {
+    JointState(&'a JointState),
+    Prompt(&'a AssessmentPrompt),
+}
+
+/// The virtual patient's assessment as a recorder gets it: every joint state and every prompt,
+/// stamped with the simulated time from 0, to `sink` (an error from it stops the run). Returns
+/// the trials planned and the simulated seconds.
+pub fn run_assessment(
+    p: &ExoSimParams,
+    sink: &mut dyn FnMut(Recorded) -> Result<(), String>,
+) -> Result<(usize, f64), String> {
+    let mut sim = Simulation::new(p)?;
+    start_transparent(&mut sim, "simulate")?;
+    let plan = sim.start_assessment()?.clone();
+    let names = &p.model.joint_names;
+    while sim.assessing() {
+        let s = sim.step();
+        let stamp = Time::from_nanos((s.time * 1e9).round() as i64);
+        let msg = JointState {
+            header: Header {
+                stamp: stamp.clone(),
+                frame_id: p.frame_id.clone(),
+            },
+            name: names.clone(),
+            position: s.position.to_vec(),
+            velocity: s.velocity.to_vec(),
+            effort: s.effort.to_vec(),
+        };
+        sink(Recorded::JointState(&msg))?;
+        for e in sim.take_events() {
+            let prompt = crate::assessment::prompt(&e, &plan, names, stamp.clone(), &p.frame_id);
+            if let Some(m) = prompt {
+                sink(Recorded::Prompt(&m))?;
+            }
+        }
+    }
+    Ok((plan.trials.len(), sim.time()))
+}
+
+/// What `simulate --assessment` wrote.
+pub struct RecordedAssessment {
+    pub trials: usize,
+    pub joint_states: u64,
+    pub prompts: u64,
+    pub sim_seconds: f64,
+    pub wall_seconds: f64,
+}
+
+/// [`run_assessment`] into the bag `out`: `/joint_states` and `/agree/assessment/prompt`.
+pub fn record_assessment(p: &ExoSimParams, out: &Path) -> Result<RecordedAssessment, String> {
+    let bag_err = |e: agree_bag::BagError| format!("{}: {e}", out.display());
+    let mut w = BagWriter::create(out, WriterOptions::default()).map_err(bag_err)?;
+    let js = w
+        .add_typed_topic::<JointState>(&format!("/{}", JOINT_STATES.name), vec![JOINT_STATES.qos])
+        .map_err(bag_err)?;
+    let pr = w
+        .add_typed_topic::<AssessmentPrompt>(
+            &format!("/{}", ASSESSMENT_PROMPT.name),
+            vec![ASSESSMENT_PROMPT.qos],
+        )
+        .map_err(bag_err)?;
+    let wall = Instant::now();
+    let (mut joint_states, mut prompts) = (0u64, 0u64);
+    let (trials, sim_seconds) = run_assessment(p, &mut |r| {
+        let (topic, stamp, bytes) = match r {
+            Recorded::JointState(m) => {
+                joint_states += 1;
+                (js, &m.header.stamp, agree_msgs::encode(m))
+            }
+            Recorded::Prompt(m) => {
+                if m.event == AssessmentPrompt::ABANDONED {
+                    return Err(format!("the assessment stopped: {}", m.text));
+                }
+                prompts += 1;
+                (pr, &m.header.stamp, agree_msgs::encode(m))
+            }
+        };
+        let ns = stamp.to_nanos() as u64;
+        let bytes = bytes.map_err(|e| e.to_string())?;
+        w.write(topic, ns, ns, &bytes).map_err(bag_err)
+    })?;
+    w.set_custom("agree_exo_sim.seed", &p.seed.to_string());
+    w.finish().map_err(bag_err)?;
+    Ok(RecordedAssessment {
+        trials,
+        joint_states,
+        prompts,
+        sim_seconds,
+        wall_seconds: wall.elapsed().as_secs_f64(),
     })
 }
 

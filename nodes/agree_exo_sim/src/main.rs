@@ -22,11 +22,20 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Run the virtual therapist's demonstrations faster than real time and write them as a
-    /// rosbag2 MCAP bag (JointState on /joint_states, the DemonstrationSet on /agree/demonstrations).
+    /// rosbag2 MCAP bag (JointState on /joint_states, the DemonstrationSet on /agree/demonstrations);
+    /// with --assessment, the virtual patient's active assessment instead (JointState on
+    /// /joint_states, its prompts on /agree/assessment/prompt: `agree_recorder assess` reads it).
     Simulate {
         /// reach_table, hand_to_mouth, reach_bottle, leg_to_shoulder or circle.
+        #[arg(
+            long,
+            required_unless_present = "assessment",
+            conflicts_with = "assessment"
+        )]
+        exercise: Option<String>,
+        /// The virtual patient performs the active assessment (patient.assessment.*).
         #[arg(long)]
-        exercise: String,
+        assessment: bool,
         #[arg(long, default_value_t = 5)]
         reps: usize,
         /// Bag directory to create.
@@ -65,12 +74,35 @@ fn run() -> anyhow::Result<()> {
             .build()?
             .block_on(agree_exo_sim::node::run(config)),
         Some(Command::Simulate {
+            assessment: true,
+            out,
+            ..
+        }) => {
+            let r =
+                headless::record_assessment(&config.params, &out).map_err(anyhow::Error::msg)?;
+            println!(
+                "the virtual patient's assessment (seed {}): {} trials, {:.1} s simulated in {:.2} s \
+                 ({:.0}x real time) -> {} ({} joint states, {} prompts)",
+                config.params.seed,
+                r.trials,
+                r.sim_seconds,
+                r.wall_seconds,
+                r.sim_seconds / r.wall_seconds,
+                out.display(),
+                r.joint_states,
+                r.prompts
+            );
+            Ok(())
+        }
+        Some(Command::Simulate {
             exercise,
             reps,
             out,
             csv,
             decimate,
+            ..
         }) => {
+            let exercise = exercise.expect("clap requires it without --assessment");
             let exercises = &config.params.therapist.exercises;
             if !exercises.contains_key(&exercise) {
                 let names: Vec<&str> = exercises.keys().map(String::as_str).collect();
