@@ -42,6 +42,10 @@ pub struct ProfileFile {
 }
 
 impl ProfileFile {
+    pub fn from_yaml(text: &str) -> Result<ProfileFile, String> {
+        serde_yaml_ng::from_str(text).map_err(|e| e.to_string())
+    }
+
     pub fn to_yaml(&self) -> String {
         serde_yaml_ng::to_string(self).expect("a profile serializes")
     }
@@ -61,6 +65,7 @@ impl ProfileFile {
             min_position: per_joint(&|n| self.joints.get(n).map(|r| r.min_deg)),
             max_position: per_joint(&|n| self.joints.get(n).map(|r| r.max_deg)),
             limiting_posture: per_joint(&|n| self.limiting_posture_deg.get(n).copied()),
+            start_posture: per_joint(&|n| self.start_posture_deg.get(n).copied()),
             max_hand_speed: self.max_hand_speed,
             healthy_hand_speed: self.healthy_hand_speed,
             limb_length: self.limb_length.unwrap_or(limb_length),

@@ -129,8 +129,8 @@ impl Profile {
         Ok(profile)
     }
 
-    /// From the message, its joints put in the device's order (`joint_names`); `start_posture`
-    /// is not part of the message and comes from the caller (the posture exercises start from).
+    /// From the message, its joints put in the device's order (`joint_names`); a message without
+    /// a start posture keeps the caller's `start_posture` (the posture exercises start from).
     pub fn from_msg(
         msg: &PatientProfile,
         joint_names: &[String],
@@ -142,12 +142,14 @@ impl Profile {
             message,
         };
         let n = msg.joint_names.len();
+        let given_start = !msg.start_posture.is_empty();
         for (field, v) in [
             ("min_position", &msg.min_position),
             ("max_position", &msg.max_position),
             ("limiting_posture", &msg.limiting_posture),
+            ("start_posture", &msg.start_posture),
         ] {
-            if v.len() != n {
+            if v.len() != n && (field != "start_posture" || given_start) {
                 return Err(invalid(
                     field,
                     format!("{} values for {n} joint names", v.len()),
@@ -179,7 +181,11 @@ impl Profile {
             min: pick(&msg.min_position),
             max: pick(&msg.max_position),
             limiting_posture: pick(&msg.limiting_posture),
-            start_posture: start_posture.to_vec(),
+            start_posture: if given_start {
+                pick(&msg.start_posture)
+            } else {
+                start_posture.to_vec()
+            },
             max_hand_speed: msg.max_hand_speed,
             healthy_hand_speed: msg.healthy_hand_speed,
             limb_length: msg.limb_length,
@@ -201,6 +207,7 @@ impl Profile {
             min_position: self.min.clone(),
             max_position: self.max.clone(),
             limiting_posture: self.limiting_posture.clone(),
+            start_posture: self.start_posture.clone(),
             max_hand_speed: self.max_hand_speed,
             healthy_hand_speed: self.healthy_hand_speed,
             limb_length: self.limb_length,
@@ -423,10 +430,13 @@ mod tests {
         msg.min_position.swap(0, 3);
         msg.max_position.swap(0, 3);
         msg.limiting_posture.swap(0, 3);
-        assert_eq!(
-            Profile::from_msg(&msg, &names(), &p.start_posture).unwrap(),
-            p
-        );
+        msg.start_posture.swap(0, 3);
+        assert_eq!(Profile::from_msg(&msg, &names(), &[0.0; 4]).unwrap(), p);
+        // Without a start posture the receiver's is kept.
+        let mut without = p.to_msg();
+        without.start_posture.clear();
+        let kept = Profile::from_msg(&without, &names(), &p.limiting_posture).unwrap();
+        assert_eq!(kept.start_posture, p.limiting_posture);
         msg.joint_names.pop();
         assert!(Profile::from_msg(&msg, &names(), &p.start_posture).is_err());
     }
