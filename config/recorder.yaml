@@ -26,3 +26,23 @@
         pre_roll_s: 0.1         # samples kept from before the detected start
         return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate
+    # Active assessment (seed 000: the patient's range and speed measured): put the device in
+    # transparent mode, cut the trials out of /joint_states by the prompts on
+    # /agree/assessment/prompt, and publish the measured profile on /agree/patient_profile
+    # (and write it as YAML). With session.enabled too, the teaching session follows it.
+    assessment:
+      enabled: false
+      ask_simulator: false      # ask agree_exo_sim's virtual patient to perform it
+      patient_id: patient
+      profile_out: ""           # empty = profile.yaml beside the bag
+      timeout_s: 600.0          # longest wait for the protocol's end
+      # The limiting posture (the lattice's centre) as a signed share of the measured edge per
+      # joint: -0.8 is 0.8 x the min edge. The case study's proportions: 80 % of the forward
+      # raise and of elbow flexion (where seed 000's Eq. 5 rewards fully), a sixth of the
+      # sideways raise, neutral rotation.
+      limiting_share:
+        shoulder_abduction: -0.17
+        shoulder_flexion: -0.8
+        shoulder_rotation: 0.0
+        elbow_flexion: 0.8
+      healthy_hand_speed: 0.6   # m/s, V_a: not measured (seed 000's healthy average)

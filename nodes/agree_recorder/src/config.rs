@@ -1,17 +1,44 @@
 //! Parameters of agree_recorder (defaults: `config/recorder.yaml`).
 
 use agree_data::segment::SegmentParams;
+use agree_model::{HumanParams, ModelParams};
 use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
+use std::collections::BTreeMap;
 use std::path::PathBuf;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_recorder",
-    defaults: &[(
-        "config/recorder.yaml",
-        include_str!("../../../config/recorder.yaml"),
-    )],
+    defaults: &[
+        (
+            agree_model::params::DEFAULTS_FILE,
+            agree_model::params::DEFAULTS_YAML,
+        ),
+        (
+            "config/recorder.yaml",
+            include_str!("../../../config/recorder.yaml"),
+        ),
+    ],
 };
+
+/// The active assessment (before a teaching session, or alone).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AssessmentParams {
+    pub enabled: bool,
+    /// Ask the simulator's virtual patient to perform it (`/agree/sim/assess`).
+    pub ask_simulator: bool,
+    pub patient_id: String,
+    /// The measured profile's YAML; None (`""`): `profile.yaml` beside the bag.
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub profile_out: Option<PathBuf>,
+    /// Longest wait for the protocol's end, s.
+    pub timeout_s: f64,
+    /// Where the limiting posture lies, per joint, as a signed share of a measured edge.
+    pub limiting_share: BTreeMap<String, f64>,
+    /// V_a, m/s (not measured).
+    pub healthy_hand_speed: f64,
+}
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -42,6 +69,10 @@ pub struct RecorderParams {
     pub topics: Vec<String>,
     pub storage: StorageParams,
     pub session: SessionParams,
+    pub assessment: AssessmentParams,
+    /// The arm model: the hand speed of an assessment's movements.
+    pub model: ModelParams,
+    pub human: HumanParams,
 }
 
 impl NodeParams for RecorderParams {
@@ -95,12 +126,75 @@ impl NodeParams for RecorderParams {
             0.0,
             60.0,
         )?;
-        if s.enabled && !self.topics.iter().any(|t| t == "/joint_states") {
+        let a = &self.assessment;
+        check_range("assessment.timeout_s", a.timeout_s, 1.0, 3600.0)?;
+        check_range(
+            "assessment.healthy_hand_speed",
+            a.healthy_hand_speed,
+            0.01,
+            5.0,
+        )?;
+        for (joint, share) in &a.limiting_share {
+            if !self.model.joint_names.contains(joint) {
+                return Err(invalid(
+                    "assessment.limiting_share",
+                    &format!(
+                        "{joint:?} is not a joint of the model {:?}",
+                        self.model.joint_names
+                    ),
+                ));
+            }
+            check_range(
+                &format!("assessment.limiting_share.{joint}"),
+                *share,
+                -1.0,
+                1.0,
+            )?;
+        }
+        if a.patient_id.is_empty()
+            || !a
+                .patient_id
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        {
+            return Err(invalid(
+                "assessment.patient_id",
+                "use letters, digits, _ and - (it names the patient's state file)",
+            ));
+        }
+        if (s.enabled || a.enabled) && !self.topics.iter().any(|t| t == "/joint_states") {
             return Err(invalid(
                 "topics",
-                "a teaching session needs /joint_states among the topics",
+                "a teaching session or an assessment needs /joint_states among the topics",
             ));
         }
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn with(yaml: &str) -> Result<RecorderParams, ParamError> {
+        let file = format!("agree_recorder:\n  ros__parameters:\n{yaml}");
+        NODE_INFO.params_with(&[("t.yaml", &file)])
+    }
+
+    #[test]
+    fn the_assessments_rules_are_checked_by_name() {
+        let p = with("    topics: [/joint_states]\n").unwrap();
+        assert_eq!(p.assessment.limiting_share["shoulder_flexion"], -0.8);
+        let e = with("    assessment:\n      limiting_share: {elbow: 0.5}\n").unwrap_err();
+        assert!(e.to_string().contains("assessment.limiting_share"), "{e}");
+        assert!(e.to_string().contains("\"elbow\" is not a joint"), "{e}");
+        let e = with("    assessment:\n      limiting_share: {elbow_flexion: 1.5}\n").unwrap_err();
+        assert!(
+            e.to_string()
+                .contains("assessment.limiting_share.elbow_flexion"),
+            "{e}"
+        );
+        let e = with("    assessment:\n      patient_id: \"a b\"\n").unwrap_err();
+        assert!(e.to_string().contains("assessment.patient_id"), "{e}");
     }
 }

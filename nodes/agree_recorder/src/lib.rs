@@ -2,6 +2,7 @@
 //! teaching session, cuts the therapist's repetitions out of `/joint_states` (agree_data's segmenter, kept
 //! together in [`teaching`]).
 
+pub mod assessing;
 pub mod config;
 #[cfg(feature = "node")]
 pub mod node;
