@@ -2,7 +2,8 @@
 # a simulated clock. Each session is the therapy session's script
 # (launch_scripts/therapy_session.launch.yaml) with config/therapy_session.yaml, the nodes' cores
 # called in one 1 kHz loop; what follows is what the course adds. A command-line flag of the
-# same name overrides each of the first four, compare_methods, policy_dir and physics_substeps.
+# same name overrides each of the first four, compare_methods, policy_dir and physics_substeps;
+# --profile FILE or --case-study gives the first profile instead of the assessment.
 therapy_course:
   ros__parameters:
     patients: 10                 # virtual patients, run in parallel on every core (--patients)
@@ -17,3 +18,5 @@ therapy_course:
                                  # one per assessed range, as the live scheduler does (--policy-dir)
     physics_substeps: 1          # RK4 substeps of the arm per 1 ms (MuJoCo's integration; the live simulator's is 4, 0 keeps it): the
                                  # first session agrees with the live one either way (--physics-substeps)
+    assessment: true             # each patient's first profile is measured by the assessment protocol, as the
+                                 # launch argument assessment:=true does; false: --profile FILE or the case study

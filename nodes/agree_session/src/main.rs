@@ -30,9 +30,13 @@ enum Command {
         /// Sessions per patient, one a day.
         #[arg(long)]
         sessions: Option<u32>,
-        /// The first assessment (default: config/patient_case_study.yaml).
+        /// The first profile, instead of the assessment protocol.
         #[arg(long)]
         profile: Option<PathBuf>,
+        /// The first profile is the paper's case study (config/patient_case_study.yaml), not
+        /// measured.
+        #[arg(long, conflicts_with = "profile")]
+        case_study: bool,
         /// Patient i is simulated with seed + i.
         #[arg(long)]
         seed: Option<u64>,
@@ -75,6 +79,7 @@ fn run() -> anyhow::Result<()> {
             patients,
             sessions,
             profile,
+            case_study,
             seed,
             scheduled_exercises,
             physics_substeps,
@@ -93,6 +98,7 @@ fn run() -> anyhow::Result<()> {
             p.physics_substeps = physics_substeps.unwrap_or(p.physics_substeps);
             p.compare_methods |= compare;
             p.policy_dir = policy_dir.or(p.policy_dir);
+            p.assessment &= !case_study;
             agree_runtime::NodeParams::validate(&p)?;
             course_command(&p, profile.as_deref(), &out)
         }

@@ -2,6 +2,7 @@
 //! session the therapy session's script run by [`world`] on a simulated clock, the patients in
 //! parallel. Deterministic for a seed: the same seed gives the same files.
 
+pub mod assessment;
 pub mod nodes;
 pub mod report;
 pub mod world;
@@ -12,10 +13,11 @@ use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
 use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy};
 use agree_rl_scheduler::profile::Profile;
-use agree_rl_scheduler::schedule::Scheduler;
+use agree_rl_scheduler::schedule::{ScheduleError, Scheduler};
 use agree_runtime::params::check_range;
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use anyhow::Context;
+use assessment::{assess_virtual_patient, scheduler_profile, AssessmentRecord};
 use indicatif::{ProgressBar, ProgressStyle};
 use nodes::Nodes;
 use rayon::prelude::*;
@@ -53,6 +55,9 @@ pub struct CourseParams {
     /// RK4 substeps of the simulator's arm per 1 ms; 0 keeps its own parameter (the live
     /// session's).
     pub physics_substeps: u32,
+    /// Each patient's first profile is measured by the assessment protocol (the live session's
+    /// `assessment:=true`); false: the profile file (the case study by default).
+    pub assessment: bool,
 }
 
 impl NodeParams for CourseParams {
@@ -136,32 +141,21 @@ impl Policies {
     }
 }
 
-/// The stand-in for the assessment protocol (issue 19) at a stage's completion: the range the
-/// virtual patient can now move through comfortably, the postures kept inside it.
-fn reassessed(profile: &Profile, nodes: &Nodes) -> Profile {
-    let day = agree_exo_sim::patient::on_session(&nodes.sim.patient, nodes.sim.seed);
-    let min: Vec<f64> = day
-        .comfortable_min_deg
-        .iter()
-        .map(|d| d.to_radians())
-        .collect();
-    let max: Vec<f64> = day
-        .comfortable_max_deg
-        .iter()
-        .map(|d| d.to_radians())
-        .collect();
-    let clamp = |q: &[f64]| -> Vec<f64> {
-        q.iter()
-            .enumerate()
-            .map(|(j, x)| x.clamp(min[j], max[j]))
-            .collect()
-    };
-    Profile {
-        limiting_posture: clamp(&profile.limiting_posture),
-        start_posture: clamp(&profile.start_posture),
-        min,
-        max,
-        ..profile.clone()
+/// Where each patient's first profile comes from.
+#[derive(Debug, Clone)]
+pub enum FirstProfile {
+    /// The assessment protocol, before the first session.
+    Measured,
+    /// A profile (a file's, or the case study), and where it came from.
+    Given(Box<Profile>, String),
+}
+
+impl FirstProfile {
+    fn origin(&self) -> String {
+        match self {
+            FirstProfile::Measured => "measured by the assessment protocol before session 1".into(),
+            FirstProfile::Given(_, origin) => format!("`{origin}`"),
+        }
     }
 }
 
@@ -169,22 +163,13 @@ fn reassessed(profile: &Profile, nodes: &Nodes) -> Profile {
 /// state per patient, and `out/course.md` with its plots.
 pub fn run_course(
     params: &CourseParams,
-    profile: &Profile,
-    profile_origin: &str,
+    first: &FirstProfile,
     out: &Path,
     progress: bool,
 ) -> anyhow::Result<Course> {
     let nodes = course_nodes(params)?;
     let policies = Policies::default();
-    run_course_with(
-        params,
-        &nodes,
-        profile,
-        profile_origin,
-        out,
-        progress,
-        &policies,
-    )
+    run_course_with(params, &nodes, first, out, progress, &policies)
 }
 
 /// The live session's nodes, with what the course changes in them.
@@ -206,8 +191,7 @@ fn course_nodes(params: &CourseParams) -> anyhow::Result<Nodes> {
 fn run_course_with(
     params: &CourseParams,
     nodes: &Nodes,
-    profile: &Profile,
-    profile_origin: &str,
+    first: &FirstProfile,
     out: &Path,
     progress: bool,
     policies: &Policies,
@@ -229,14 +213,14 @@ fn run_course_with(
     let patients: anyhow::Result<Vec<PatientCourse>> = (0..params.patients)
         .into_par_iter()
         .map(|i| {
-            let r = run_patient(params, nodes, profile, i, out, policies, &bar);
+            let r = run_patient(params, nodes, first, i, out, policies, &bar);
             r.with_context(|| format!("patient {}", i + 1))
         })
         .collect();
     bar.finish_and_clear();
     let patients = patients?;
     let substeps = nodes.sim.physics_substeps;
-    let report = report::write_course(out, params, profile_origin, substeps, &patients)?;
+    let report = report::write_course(out, params, &first.origin(), substeps, &patients)?;
     Ok(Course {
         patients,
         report,
@@ -247,21 +231,35 @@ fn run_course_with(
 fn run_patient(
     params: &CourseParams,
     nodes: &Nodes,
-    profile: &Profile,
+    first: &FirstProfile,
     i: usize,
     out: &Path,
     policies: &Policies,
     bar: &ProgressBar,
 ) -> anyhow::Result<PatientCourse> {
-    let id = format!("{}_{:02}", profile.patient_id, i + 1);
-    let dir = out.join(&id);
-    let state_dir = dir.join("scheduler");
-    let file_profile = Profile {
-        patient_id: id.clone(),
-        ..profile.clone()
-    };
     let mut n = nodes.clone();
     n.sim.seed = params.patient_seed(i);
+    n.sim.patient.course.session = 0;
+    let mut assessments = Vec::new();
+    let (id, file_profile) = match first {
+        FirstProfile::Given(profile, _) => {
+            let id = format!("{}_{:02}", profile.patient_id, i + 1);
+            let p = Profile {
+                patient_id: id.clone(),
+                ..(**profile).clone()
+            };
+            (id, p)
+        }
+        FirstProfile::Measured => {
+            let id = format!("{}_{:02}", nodes.recorder.assessment.patient_id, i + 1);
+            let (measured, record) = assess(&n, &id, out, 1, None)?;
+            let profile = measured.map_err(|e| anyhow::anyhow!("the first assessment: {e}"))?;
+            assessments.push(record);
+            (id, profile)
+        }
+    };
+    let dir = out.join(&id);
+    let state_dir = dir.join("scheduler");
     // What the node's state directory keeps: the policy last trained (or given) for this
     // patient, which a re-assessment keeps when it plans every target of the new ladder.
     let mut kept: Option<(Mlp, EnvParams)> = None;
@@ -295,17 +293,27 @@ fn run_patient(
         let sources = Sources {
             bag: None,
             comparison_svg: run.comparison_svg.clone(),
+            ..Sources::default()
         };
         write_report(&session_dir.join("report"), &run.log, &sources)?;
         sessions.push(SessionSummary::of(day + 1, &run));
         bar.inc(1);
         if run.stage_complete && day + 1 < params.sessions {
-            // Re-assessed before the next session, as a profile on /agree/patient_profile
-            // re-assesses the node: the next stage, from level 0, with a new ladder.
+            // Re-assessed before the next session (seed 000 §3.3), as the recorder's
+            // PatientProfile re-assesses the node: the next stage, from level 0, a new ladder.
             let mut next = n.clone();
             next.sim.patient.course.session = day + 1;
-            let profile = reassessed(sched.profile(), &next);
-            sched.on_profile(profile, &mut source)?;
+            let previous = sched.profile().clone();
+            let (measured, mut record) = assess(&next, &id, out, day + 2, Some(&previous))?;
+            match measured {
+                Ok(profile) => match sched.on_profile(profile, &mut source) {
+                    Ok(_) => {}
+                    Err(ScheduleError::Profile(e)) => record.refused = Some(e.to_string()),
+                    Err(e) => return Err(e.into()),
+                },
+                Err(e) => record.refused = Some(e.to_string()),
+            }
+            assessments.push(record);
             reassessments.push(day + 1);
             bar.set_message(format!("{id} re-assessed after session {}", day + 1));
         }
@@ -315,7 +323,35 @@ fn run_patient(
         seed: params.patient_seed(i),
         sessions,
         reassessed_after: reassessments,
+        assessments,
     })
+}
+
+/// The virtual patient of `nodes` assessed before session `before_session`: the measured
+/// profile written to `<id>/assessment_<k>.yaml`, and the scheduler's reading of it.
+fn assess(
+    nodes: &Nodes,
+    id: &str,
+    out: &Path,
+    before_session: u32,
+    previous: Option<&Profile>,
+) -> anyhow::Result<(Result<Profile, String>, AssessmentRecord)> {
+    let m = assess_virtual_patient(&nodes.sim, &nodes.recorder, id).map_err(anyhow::Error::msg)?;
+    let rel = PathBuf::from(id).join(format!("assessment_{before_session:02}.yaml"));
+    let path = out.join(&rel);
+    std::fs::create_dir_all(path.parent().expect("has a parent"))?;
+    std::fs::write(&path, m.profile.to_yaml()).with_context(|| path.display().to_string())?;
+    let origin = rel.display().to_string();
+    let profile =
+        scheduler_profile(&m.profile, &origin, &nodes.models.scheduler).map_err(|e| e.to_string());
+    let record = AssessmentRecord::new(
+        before_session,
+        origin,
+        &m.profile,
+        previous,
+        profile.as_ref().err().cloned(),
+    );
+    Ok((profile, record))
 }
 
 /// The first assessment: `profile_file`, or the paper's case study.
@@ -339,15 +375,21 @@ pub fn first_profile(profile_file: Option<&Path>) -> anyhow::Result<(Profile, St
     })
 }
 
-/// `agree_session course` on the command line.
+/// `agree_session course` on the command line: `profile_file` (else, without the assessment,
+/// the case study) gives the first profile.
 pub fn course_command(
     params: &CourseParams,
     profile_file: Option<&Path>,
     out: &Path,
 ) -> anyhow::Result<()> {
-    let (profile, origin) = first_profile(profile_file)?;
+    let first = if params.assessment && profile_file.is_none() {
+        FirstProfile::Measured
+    } else {
+        let (profile, origin) = first_profile(profile_file)?;
+        FirstProfile::Given(Box::new(profile), origin)
+    };
     let t0 = std::time::Instant::now();
-    let course = run_course(params, &profile, &origin, out, true)?;
+    let course = run_course(params, &first, out, true)?;
     let sessions: usize = course.patients.iter().map(|p| p.sessions.len()).sum();
     println!(
         "course of {} patient(s) x {} session(s) ({sessions} sessions, {} polic{} trained) in \
@@ -386,34 +428,11 @@ mod tests {
     }
 
     #[test]
-    fn a_reassessment_takes_the_range_of_the_day_and_keeps_the_postures_inside_it() {
-        let mut nodes = Nodes::resolve("reach_table", 8, 5).unwrap();
-        nodes.sim.patient.course.session = 6;
-        let (profile, _) = first_profile(None).unwrap();
-        let r = reassessed(&profile, &nodes);
-        let day = agree_exo_sim::patient::on_session(&nodes.sim.patient, nodes.sim.seed);
-        for j in 0..4 {
-            assert!((r.min[j].to_degrees() - day.comfortable_min_deg[j]).abs() < 1e-9);
-            assert!((r.max[j].to_degrees() - day.comfortable_max_deg[j]).abs() < 1e-9);
-            for q in [&r.limiting_posture, &r.start_posture] {
-                assert!(r.min[j] <= q[j] && q[j] <= r.max[j], "{} outside", q[j]);
-            }
-        }
-        // Shoulder flexion's limiting posture (-72 deg) is inside the day's range; abduction's
-        // case-study range (-120 deg) is not the patient's.
-        assert_eq!(r.limiting_posture[1], profile.limiting_posture[1]);
-        assert_ne!(r.min[0], profile.min[0]);
-        assert_eq!(
-            (r.patient_id.as_str(), r.max_hand_speed),
-            (profile.patient_id.as_str(), profile.max_hand_speed)
-        );
-    }
-
-    #[test]
     fn the_same_seed_gives_the_same_files_and_the_patient_climbs() {
         let mut p = CourseParams::defaults();
         (p.patients, p.sessions, p.scheduled_exercises) = (1, 2, 3);
         let (profile, origin) = first_profile(None).unwrap();
+        let first = FirstProfile::Given(Box::new(profile), origin);
         let root = std::env::temp_dir().join(format!("agree_course_{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         // One policy for both runs: training's own determinism is the scheduler's test. Trained
@@ -425,7 +444,7 @@ mod tests {
             .iter()
             .map(|d| {
                 let out = root.join(d);
-                run_course_with(&p, &nodes, &profile, &origin, &out, false, &policies).unwrap()
+                run_course_with(&p, &nodes, &first, &out, false, &policies).unwrap()
             })
             .collect();
         let (a, b) = (files(&root.join("a")), files(&root.join("b")));
@@ -454,6 +473,47 @@ mod tests {
         assert_eq!(day2.target_ids.first(), day1.target_ids.last());
         assert!(day1.rms_tracking_deg > 0.0 && day1.rms_tracking_deg < 0.5);
         assert_eq!(runs[0].trainings, 1);
+        let _ = std::fs::remove_dir_all(&root);
+    }
+
+    #[test]
+    fn a_course_that_starts_with_the_assessment_plans_from_the_measured_profile() {
+        let mut p = CourseParams::defaults();
+        (p.patients, p.sessions, p.scheduled_exercises) = (1, 1, 3);
+        let root = std::env::temp_dir().join(format!("agree_course_m_{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let nodes = course_nodes(&p).unwrap();
+        let policies = Policies::default();
+        let c =
+            run_course_with(&p, &nodes, &FirstProfile::Measured, &root, false, &policies).unwrap();
+        let patient = &c.patients[0];
+        assert_eq!(patient.patient_id, "patient_01");
+        let a = &patient.assessments[0];
+        assert_eq!((a.before_session, &a.refused, &a.gaps), (1, &None, &vec![]));
+        // The scheduler planned from the profile the recorder's core wrote, value for value.
+        let m = &nodes.models.scheduler;
+        let written = Profile::load(&root.join(&a.file), &m.joint_names, m.limb_length()).unwrap();
+        let state = agree_rl_scheduler::progress::PatientState::load(
+            &root.join("patient_01").join("scheduler"),
+            "patient_01",
+        )
+        .unwrap()
+        .unwrap();
+        assert_eq!(state.profile, written);
+        // The therapy session's virtual patient: external rotation ends near 5 deg, not the
+        // case study's 79.
+        let rotation = &a.measured["shoulder_rotation"];
+        assert!((rotation.max_deg - 5.0).abs() < 3.0, "{rotation:?}");
+        // Every impedance command of the session was inside the measured range.
+        let day = &patient.sessions[0];
+        assert_eq!(
+            (day.failure.as_deref(), day.scheduled, day.completed),
+            (None, 3, 3)
+        );
+        assert!(day.commands > 10_000, "{}", day.commands);
+        assert_eq!((day.commands_outside, day.commands_unchecked), (0, 0));
+        let md = std::fs::read_to_string(root.join("course.md")).unwrap();
+        assert!(md.contains("## Assessments") && md.contains("`patient_01/assessment_01.yaml`"));
         let _ = std::fs::remove_dir_all(&root);
     }
 }

@@ -2,6 +2,7 @@
 //! re-assessments and the sessions to a stage's completion; `course.md`, `course.json` and two
 //! SVG plots.
 
+use super::assessment::AssessmentRecord;
 use super::world::SessionRun;
 use super::CourseParams;
 use crate::plot::{chart, err, legend_and_save};
@@ -30,6 +31,11 @@ pub struct SessionSummary {
     /// Faults of the device, the network or a process: never the patient's.
     pub faults: usize,
     pub rejected: usize,
+    /// Impedance commands the session checked against the patient's range, those outside it,
+    /// and those it could not check.
+    pub commands: u64,
+    pub commands_outside: u64,
+    pub commands_unchecked: u64,
     /// The targets offered, in order.
     pub target_ids: Vec<u32>,
     /// RMS tracking error over the session's exercises, deg (mean over joints and exercises).
@@ -67,6 +73,9 @@ impl SessionSummary {
             }),
             faults: count(&|r| r == ExerciseOutcome::RESULT_FAULT),
             rejected: count(&|r| r == ExerciseOutcome::RESULT_REJECTED),
+            commands: run.log.commands.commands,
+            commands_outside: run.log.commands.outside,
+            commands_unchecked: run.log.commands.unchecked,
             target_ids: run.log.ladder.iter().map(|p| p.target_id).collect(),
             rms_tracking_deg: if rms.is_empty() {
                 f64::NAN
@@ -88,6 +97,8 @@ pub struct PatientCourse {
     pub sessions: Vec<SessionSummary>,
     /// Sessions after which the patient was re-assessed (a stage completed).
     pub reassessed_after: Vec<u32>,
+    /// Every assessment protocol run (the first, when measured, and each re-assessment).
+    pub assessments: Vec<AssessmentRecord>,
 }
 
 #[derive(Serialize)]
@@ -160,8 +171,8 @@ fn markdown(
          Simulated in one process (no DDS, a simulated clock), seed {}: each session is the \
          therapy session's script on `{}` ({} scheduled exercises, the arm integrated in {substeps} \
          RK4 step(s) per ms), the virtual patient recovering from session to session (`config/exo_sim.yaml`: `patient.course`). The \
-         first profile is `{profile}`; a completed stage re-assesses the patient from the range \
-         they now move through comfortably. Each session's report is in \
+         first profile is {profile}; a completed stage re-assesses the patient by the assessment \
+         protocol. Each session's report is in \
          `<patient>/session_<k>/report/`. {}\n",
         params.patients,
         params.sessions,
@@ -214,17 +225,19 @@ fn markdown(
                 .map_or("not reached".to_string(), |x| x.session.to_string()),
         );
     }
+    assessments(&mut s, patients);
     let _ = writeln!(
         s,
         "\n## Sessions\n\n\
          | patient | session | stage | level at the end | completed / scheduled | aborted | \
-         faults | RMS tracking (deg) | outcome |\n|---|---|---|---|---|---|---|---|---|"
+         faults | RMS tracking (deg) | impedance commands outside the range (of checked) | \
+         outcome |\n|---|---|---|---|---|---|---|---|---|---|"
     );
     for p in patients {
         for x in &p.sessions {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} of {}{} | {} / {} | {} | {} | {:.2} | {} |",
+                "| {} | {} | {} | {} of {}{} | {} / {} | {} | {} | {:.2} | {} ({}{}) | {} |",
                 p.patient_id,
                 x.session,
                 x.stage,
@@ -240,11 +253,71 @@ fn markdown(
                 x.aborted,
                 x.faults,
                 x.rms_tracking_deg,
+                x.commands_outside,
+                x.commands - x.commands_unchecked,
+                if x.commands_unchecked > 0 {
+                    format!(", {} unchecked", x.commands_unchecked)
+                } else {
+                    String::new()
+                },
                 x.failure.as_deref().unwrap_or("completed"),
             );
         }
     }
     s
+}
+
+/// Each assessment's measured range beside the profile in force before it.
+fn assessments(s: &mut String, patients: &[PatientCourse]) {
+    if patients.iter().all(|p| p.assessments.is_empty()) {
+        return;
+    }
+    let _ = writeln!(
+        s,
+        "\n## Assessments\n\nThe virtual patient performs the assessment protocol (as far, \
+         then as fast, as comfortable; every joint and direction); the recorder's core measures it \
+         by the prompts. Ranges in degrees, min .. max; the profile in force before it in \
+         brackets.\n\n| patient | before session | file | range per joint: measured \
+         [before] | V_m, m/s | not measured or not robust | taken |\n|---|---|---|---|---|---|---|"
+    );
+    for p in patients {
+        for a in &p.assessments {
+            let ranges: Vec<String> = a
+                .measured
+                .iter()
+                .map(|(n, r)| {
+                    let before = a
+                        .previous
+                        .as_ref()
+                        .and_then(|b| b.get(n))
+                        .map_or(String::new(), |b| {
+                            format!(" [{:.1} .. {:.1}]", b.min_deg, b.max_deg)
+                        });
+                    format!("{n} {:.1} .. {:.1}{before}", r.min_deg, r.max_deg)
+                })
+                .collect();
+            let before_speed = a
+                .previous_max_hand_speed
+                .map_or(String::new(), |v| format!(" [{v:.3}]"));
+            let _ = writeln!(
+                s,
+                "| {} | {} | `{}` | {} | {:.3}{before_speed} | {} | {} |",
+                p.patient_id,
+                a.before_session,
+                a.file,
+                ranges.join("; "),
+                a.measured_max_hand_speed,
+                if a.gaps.is_empty() {
+                    "none".to_string()
+                } else {
+                    a.gaps.join("; ")
+                },
+                a.refused
+                    .as_ref()
+                    .map_or("yes".to_string(), |why| format!("refused: {why}")),
+            );
+        }
+    }
 }
 
 /// The level at each session's end, one line per patient; a ring where a stage completed.
