@@ -1,14 +1,17 @@
 //! The DDS side of agree_exo_sim. Subscriptions forward what arrives to the control thread over a
 //! channel; the control thread runs the simulation at the configured rate on the steady clock and
-//! publishes `/joint_states` every cycle and `/agree/status` at its rate and on every change.
+//! publishes `/joint_states` every cycle and `/agree/status` at its rate and on every change; while
+//! the virtual patient assesses, each prompt on `/agree/assessment/prompt` with its cycle's stamp.
 
+use crate::assessment::{prompt, AssessmentPlan};
 use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
 use agree_msgs::agree_msgs::msg::{DemonstrationRequest, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_runtime::topics::{
-    ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_DEMONSTRATE, STATUS,
+    ASSESSMENT_PROMPT, ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_ASSESS,
+    SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::{spawn_worker, NodeConfig, PeriodicLoop, RosNode};
 use std::sync::mpsc;
@@ -22,6 +25,7 @@ enum Input {
     Estop(bool),
     EstopRelease(bool),
     Demonstrate(DemonstrationRequest),
+    Assess(bool),
 }
 
 pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
@@ -32,6 +36,7 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     node.serve_parameters(&config, &[])?;
     let js_pub = node.publisher(JOINT_STATES)?;
     let status_pub = node.publisher(STATUS)?;
+    let prompt_pub = node.publisher(ASSESSMENT_PROMPT)?;
     let shutdown = node.shutdown();
     let clock = node.clock();
     let (tx, rx) = mpsc::channel();
@@ -40,6 +45,7 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     node.forward(ESTOP, &tx, |b: Bool| Input::Estop(b.data))?;
     node.forward(ESTOP_RELEASE, &tx, |b: Bool| Input::EstopRelease(b.data))?;
     node.forward(SIM_DEMONSTRATE, &tx, Input::Demonstrate)?;
+    node.forward(SIM_ASSESS, &tx, |b: Bool| Input::Assess(b.data))?;
     drop(tx);
 
     if p.wait_for_subscribers > 0 {
@@ -79,20 +85,34 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
         let mut period_stats = None;
         let mut last_stats = Instant::now();
         let mut last_position = sim.plant.q;
+        // The assessment under way: its prompts name its trials.
+        let mut plan: Option<AssessmentPlan> = None;
         while !shutdown.is_requested() && (p.max_cycles == 0 || rate.cycles < p.max_cycles) {
             let woke = rate.wait();
             let now = sim.time();
             for input in rx.try_iter() {
-                apply(&mut sim, input, &last_position, now);
+                if let Some(started) = apply(&mut sim, input, &last_position, now) {
+                    plan = Some(started);
+                }
             }
             let s = sim.step();
+            // The prompts and the joint state of this cycle share its stamp.
+            let stamp = clock.now();
             for e in sim.take_events() {
                 log_event(&e);
+                let prompt = plan
+                    .as_ref()
+                    .and_then(|a| prompt(&e, a, &names, stamp.clone(), &p.frame_id));
+                if let Some(m) = prompt {
+                    if let Err(e) = prompt_pub.publish(m) {
+                        tracing::warn!("publishing an assessment prompt failed: {e:?}");
+                    }
+                }
             }
             last_position = s.position;
             let msg = JointState {
                 header: Header {
-                    stamp: clock.now(),
+                    stamp,
                     frame_id: p.frame_id.clone(),
                 },
                 name: names.clone(),
@@ -149,7 +169,8 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     Ok(())
 }
 
-fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) {
+/// Applies one input; returns the plan of an assessment it started.
+fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) -> Option<AssessmentPlan> {
     match input {
         Input::Mode(m) => {
             let by = if m.requested_by.is_empty() {
@@ -178,7 +199,14 @@ fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) {
                 tracing::warn!("demonstration request refused: {e}");
             }
         }
+        Input::Assess(true) => match sim.start_assessment() {
+            Ok(plan) => return Some(plan.clone()),
+            // A repeated request while the patient assesses (it is sent until confirmed).
+            Err(e) => tracing::debug!("assessment request refused: {e}"),
+        },
+        Input::Assess(false) => {}
     }
+    None
 }
 
 fn log_event(e: &SimEvent) {
