@@ -1,23 +1,30 @@
 //! The DDS side of agree_recorder. One subscription per topic forwards each sample (CDR, receive
 //! time, source time, publisher, sequence number) to the writer thread, which owns the bag, counts
-//! losses from sequence gaps, closes chunks on time, and runs the teaching session.
+//! losses from sequence gaps, closes chunks on time, and runs the active assessment (then) the
+//! teaching session.
 
+use crate::assessing::{LiveAssessment, Measured};
 use crate::config::RecorderParams;
 use crate::teaching::{Taught, Teaching};
 use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
-use agree_msgs::agree_msgs::msg::{DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand};
+use agree_msgs::agree_msgs::msg::{
+    AssessmentPrompt, DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand,
+    PatientProfile,
+};
 use agree_msgs::sensor_msgs::msg::JointState;
+use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
 use agree_runtime::confirm::{self, Repeat};
 use agree_runtime::topics::{
-    contract, DEMONSTRATIONS, MODE, RECORDER_MARKER, SIM_DEMONSTRATE, STATUS,
+    contract, ASSESSMENT_PROMPT, DEMONSTRATIONS, MODE, PATIENT_PROFILE, RECORDER_MARKER,
+    SIM_ASSESS, SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::{on_each, spawn_worker, NodeConfig, QosSpec, RosNode, Shutdown};
 use futures::StreamExt;
 use ros2_client::Publisher;
 use std::collections::HashMap;
-use std::sync::mpsc;
+use std::sync::{mpsc, Arc};
 use std::time::{Duration, Instant};
 
 /// One received sample.
@@ -34,6 +41,9 @@ enum Event {
     Sample(Sample),
     /// An explicit repetition marker (`start` / `stop`) at a receive time, ns.
     Marker(String, u64),
+    Prompt(AssessmentPrompt),
+    /// The assessment's protocol did not end in time: measure what arrived.
+    AssessmentTimeout,
     Finish,
 }
 
@@ -99,10 +109,16 @@ struct Recording {
     lost: Vec<u64>,
     last_seq: HashMap<(usize, String), i64>,
     session: Option<Teaching>,
+    /// The active assessment, before the teaching session.
+    assessment: Option<LiveAssessment>,
+    /// Told once the assessment is measured (the teaching session may begin).
+    assessed: Option<tokio::sync::oneshot::Sender<()>>,
+    profile_pub: Publisher<PatientProfile>,
+    profile_out: std::path::PathBuf,
     js_index: Option<usize>,
     participant: agree_runtime::rustdds::DomainParticipant,
     demo_pub: Publisher<DemonstrationSet>,
-    mode_pub: Publisher<ModeCommand>,
+    mode_pub: Arc<Publisher<ModeCommand>>,
     name: String,
     p: RecorderParams,
 }
@@ -134,13 +150,23 @@ impl Recording {
         if Some(s.topic) != self.js_index {
             return Ok(());
         }
-        let Some(session) = self.session.as_mut() else {
+        let assessing = self.assessment.as_ref().is_some_and(|a| !a.done());
+        if self.session.is_none() && !assessing {
             return Ok(());
-        };
+        }
         let Ok(js) = agree_msgs::decode::<JointState>(&s.data) else {
             return Ok(());
         };
         let stamp = js.header.stamp.to_secs_f64();
+        if let Some(a) = self.assessment.as_mut().filter(|_| assessing) {
+            if let Err(e) = a.on_joint_state(stamp, &js.name, &js.position) {
+                tracing::warn!("assessment: {e}");
+            }
+            return Ok(());
+        }
+        let Some(session) = self.session.as_mut() else {
+            return Ok(());
+        };
         if let Some(r) = session.on_joint_state(stamp, &js.name, &js.position, &js.velocity) {
             tracing::info!(
                 "repetition {} recorded: {:.2} s, {} samples",
@@ -170,6 +196,99 @@ impl Recording {
             Err(e) => tracing::warn!("{e}"),
         }
         Ok(())
+    }
+
+    fn on_prompt(&mut self, p: &AssessmentPrompt) -> anyhow::Result<()> {
+        let Some(a) = self.assessment.as_mut() else {
+            return Ok(());
+        };
+        if p.event == AssessmentPrompt::START {
+            tracing::info!(
+                "assessment trial {} of {}: {}",
+                p.trial + 1,
+                p.trial_count,
+                p.text
+            );
+        }
+        match a.on_prompt(p) {
+            Ok(Some(m)) => self.assessed(m),
+            Ok(None) => Ok(()),
+            Err(e) => {
+                tracing::warn!("assessment prompt refused: {e}");
+                Ok(())
+            }
+        }
+    }
+
+    fn on_assessment_timeout(&mut self) -> anyhow::Result<()> {
+        let Some(a) = self.assessment.as_mut().filter(|a| !a.done()) else {
+            return Ok(());
+        };
+        tracing::error!(
+            "the assessment's protocol did not end within {} s: measuring what arrived",
+            self.p.assessment.timeout_s
+        );
+        match a.measure_now() {
+            Ok(m) => self.assessed(m),
+            Err(e) => {
+                tracing::error!("assessment: {e}: no profile");
+                self.begin_teaching();
+                Ok(())
+            }
+        }
+    }
+
+    /// The measured profile: written, published (latched), then the teaching session.
+    fn assessed(&mut self, m: Measured) -> anyhow::Result<()> {
+        let f = &m.profile;
+        for (name, r) in &f.joints {
+            tracing::info!(
+                "assessment: {name} {:.1} .. {:.1} deg",
+                r.min_deg,
+                r.max_deg
+            );
+        }
+        tracing::info!(
+            "assessment: V_m {:.3} m/s from {} trials",
+            f.max_hand_speed,
+            m.trials
+        );
+        for g in &f.assessment_gaps {
+            tracing::warn!("assessment: {g}");
+        }
+        if let Err(e) = std::fs::write(&self.profile_out, f.to_yaml()) {
+            tracing::error!("writing {}: {e}", self.profile_out.display());
+        } else {
+            tracing::info!(
+                "assessment: profile {} written to {}",
+                f.patient_id,
+                self.profile_out.display()
+            );
+        }
+        let model = agree_model::ArmModel::new(&self.p.model, &self.p.human)?;
+        let mut msg = f.to_msg(&model.joint_names, model.limb_length());
+        msg.header = Header {
+            stamp: agree_msgs::builtin_interfaces::msg::Time::now_system(),
+            frame_id: String::new(),
+        };
+        match self.profile_pub.publish(msg) {
+            Ok(()) => tracing::info!(
+                "assessment: PatientProfile published on /{}",
+                PATIENT_PROFILE.name
+            ),
+            Err(e) => tracing::error!("publishing the PatientProfile failed: {e:?}"),
+        }
+        self.begin_teaching();
+        Ok(())
+    }
+
+    fn begin_teaching(&mut self) {
+        if self.p.session.enabled && self.session.is_none() {
+            self.session = Some(Teaching::new(&self.p.session));
+        }
+        if let Some(tx) = self.assessed.take() {
+            let _ = tx.send(());
+        }
     }
 
     /// With all repetitions in: publish the DemonstrationSet, write it into the bag, hold.
@@ -360,10 +479,15 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     let writer = BagWriter::create(&out, opts)?;
     let (tx, rx) = mpsc::channel();
     let mut topics = Vec::new();
-    if node.secured() && p.session.enabled {
+    if node.secured() && (p.session.enabled || p.assessment.enabled) {
         // rustdds matches no secured writer to a reader of its own participant (see
         // vendor/rustdds/AGREE_PATCHES.md): what this node publishes is not in its own bag.
-        for own in [MODE.name, SIM_DEMONSTRATE.name] {
+        for own in [
+            MODE.name,
+            SIM_DEMONSTRATE.name,
+            SIM_ASSESS.name,
+            PATIENT_PROFILE.name,
+        ] {
             if p.topics.iter().any(|t| t.trim_start_matches('/') == own) {
                 tracing::warn!("secured: this recorder's own /{own} messages are not recorded");
             }
@@ -393,9 +517,20 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         topics.push((t.clone(), ros_type, schema, qos));
     }
     tracing::info!("recording {} topic(s) into {}", topics.len(), out.display());
-    let mode_pub: Publisher<ModeCommand> = node.publisher(MODE)?;
+    // Shared: the writer thread holds the arm after teaching, the start asks for transparency.
+    let mode_pub: Arc<Publisher<ModeCommand>> = Arc::new(node.publisher(MODE)?);
     let demo_pub: Publisher<DemonstrationSet> = node.publisher(DEMONSTRATIONS)?;
     let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;
+    let assess_pub: Publisher<Bool> = node.publisher(SIM_ASSESS)?;
+    let profile_pub: Publisher<PatientProfile> = node.publisher(PATIENT_PROFILE)?;
+    if p.assessment.enabled {
+        let prompts = node.subscription(ASSESSMENT_PROMPT)?;
+        let tx = tx.clone();
+        let topic = node.resolve(ASSESSMENT_PROMPT.name)?;
+        on_each(prompts, &topic, shutdown.clone(), move |m, _| {
+            tx.send(Event::Prompt(m)).is_ok()
+        });
+    }
     if p.session.enabled {
         let markers = node.subscription(RECORDER_MARKER)?;
         let tx = tx.clone();
@@ -408,12 +543,28 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
                 tx.send(Event::Marker(m.data, now)).is_ok()
             },
         );
-        start_session(&mut node, &p, &mode_pub, &request_pub).await?;
     }
     let participant = node.context().domain_participant();
     let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
+    let (assessed_tx, assessed_rx) = tokio::sync::oneshot::channel();
+    let assessment = if p.assessment.enabled {
+        let model = agree_model::ArmModel::new(&p.model, &p.human)?;
+        Some(LiveAssessment::new(model, p.assessment.clone()))
+    } else {
+        None
+    };
+    let profile_out = p.assessment.profile_out.clone().unwrap_or_else(|| {
+        // Beside the bag.
+        out.parent()
+            .map_or_else(|| "profile.yaml".into(), |d| d.join("profile.yaml"))
+    });
     let mut rec = Recording {
-        session: p.session.enabled.then(|| Teaching::new(&p.session)),
+        // After the assessment, when there is one.
+        session: (p.session.enabled && !p.assessment.enabled).then(|| Teaching::new(&p.session)),
+        assessment,
+        assessed: Some(assessed_tx),
+        profile_pub,
+        profile_out,
         ids: HashMap::new(),
         received: vec![0; topics.len()],
         lost: vec![0; topics.len()],
@@ -423,16 +574,18 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         js_index,
         participant,
         demo_pub,
-        mode_pub,
+        mode_pub: mode_pub.clone(),
         name: config.name.clone(),
         p: p.clone(),
     };
+    let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
     let writer = spawn_worker("bag_writer", move || -> anyhow::Result<()> {
-        let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
         loop {
             match rx.recv_timeout(flush_every) {
                 Ok(Event::Sample(s)) => rec.on_sample(s)?,
                 Ok(Event::Marker(m, at)) => rec.on_marker(&m, at)?,
+                Ok(Event::Prompt(m)) => rec.on_prompt(&m)?,
+                Ok(Event::AssessmentTimeout) => rec.on_assessment_timeout()?,
                 // Nothing arrived for a flush interval: close the chunk anyway.
                 Err(mpsc::RecvTimeoutError::Timeout) => rec.writer.flush()?,
                 Ok(Event::Finish) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
@@ -440,78 +593,132 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         }
         rec.finish()
     })?;
+    if p.session.enabled || p.assessment.enabled {
+        let started = Starting {
+            p: &p,
+            mode: &mode_pub,
+            request: &request_pub,
+            assess: &assess_pub,
+            events: &tx,
+        };
+        tokio::select! {
+            r = started.run(&mut node, assessed_rx) => r?,
+            _ = shutdown.wait() => {}
+        }
+    }
     shutdown.wait().await;
     let _ = tx.send(Event::Finish);
     writer.await??;
     Ok(())
 }
 
-/// Put the device in transparent mode (and ask the simulator's therapist to demonstrate).
-/// Each is confirmed by the device's status (its mode, then its message): a request is sent
-/// again (every 500 ms, for at most 20 s) until confirmed, because a one-shot sample can be
-/// lost. Secured, those sent while a new match's keys are still being exchanged are (about
-/// the first second); unsecured, one sent before its own writer has matched the device's
-/// reader is: on a loaded machine the demonstration request went unheard, and the recorder
-/// cut the arm's sagging in transparent mode as a 10.6 s "repetition".
-async fn start_session(
-    node: &mut RosNode,
-    p: &RecorderParams,
-    mode: &Publisher<ModeCommand>,
-    request: &Publisher<DemonstrationRequest>,
-) -> anyhow::Result<()> {
-    let status = node.subscription(STATUS)?;
-    let mode_topic = format!("/{}", MODE.name);
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while node
-        .context()
-        .domain_participant()
-        .discovered_readers()
-        .iter()
-        .all(|r| r.subscription_topic_data.topic_name() != &format!("rt{mode_topic}"))
-    {
-        if Instant::now() > deadline {
-            tracing::warn!("no subscriber on {mode_topic} after 10 s: is the device running?");
-            break;
+/// What starting an assessment or a teaching session needs.
+struct Starting<'a> {
+    p: &'a RecorderParams,
+    mode: &'a Publisher<ModeCommand>,
+    request: &'a Publisher<DemonstrationRequest>,
+    assess: &'a Publisher<Bool>,
+    events: &'a mpsc::Sender<Event>,
+}
+
+impl Starting<'_> {
+    /// Put the device in transparent mode; assess the patient (asking the simulator's virtual
+    /// patient) until the profile is measured; then ask the simulator's therapist to
+    /// demonstrate. Each request is confirmed by the device's status (its mode, then its
+    /// message): it is sent again (every 500 ms, for at most 20 s) until confirmed, because a
+    /// one-shot sample can be lost. Secured, those sent while a new match's keys are still
+    /// being exchanged are (about the first second); unsecured, one sent before its own writer
+    /// has matched the device's reader is: on a loaded machine the demonstration request went
+    /// unheard, and the recorder cut the arm's sagging in transparent mode as a 10.6 s
+    /// "repetition".
+    async fn run(
+        &self,
+        node: &mut RosNode,
+        assessed: tokio::sync::oneshot::Receiver<()>,
+    ) -> anyhow::Result<()> {
+        let p = self.p;
+        let status = node.subscription(STATUS)?;
+        let mode_topic = format!("/{}", MODE.name);
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while node
+            .context()
+            .domain_participant()
+            .discovered_readers()
+            .iter()
+            .all(|r| r.subscription_topic_data.topic_name() != &format!("rt{mode_topic}"))
+        {
+            if Instant::now() > deadline {
+                tracing::warn!("no subscriber on {mode_topic} after 10 s: is the device running?");
+                break;
+            }
+            tokio::time::sleep(Duration::from_millis(50)).await;
         }
-        tokio::time::sleep(Duration::from_millis(50)).await;
-    }
-    let transparent = || {
-        let _ = mode.publish(ModeCommand {
-            mode: ModeCommand::MODE_TRANSPARENT,
-            requested_by: "agree_recorder".into(),
-            ..Default::default()
-        });
-    };
-    let mut statuses = Box::pin(status.async_stream());
-    // The device's latched status first: then its answer to the request cannot be missed.
-    let _ = tokio::time::timeout(Duration::from_secs(5), statuses.next()).await;
-    let sent = until_confirmed("transparent mode", transparent, &mut statuses, |st| {
-        st.mode == ExoStatus::MODE_TRANSPARENT
-    })
-    .await;
-    tracing::info!(
-        "teaching session: device in transparent mode ({sent} request(s)), waiting for {} repetitions of {}",
-        p.session.repetitions,
-        p.session.exercise
-    );
-    if p.session.ask_simulator {
-        let ask = || {
-            let _ = request.publish(DemonstrationRequest {
-                exercise: p.session.exercise.clone(),
-                repetitions: p.session.repetitions,
+        let transparent = || {
+            let _ = self.mode.publish(ModeCommand {
+                mode: ModeCommand::MODE_TRANSPARENT,
+                requested_by: "agree_recorder".into(),
                 ..Default::default()
             });
         };
-        // Let the arm settle in transparent mode before the therapist takes it.
-        tokio::time::sleep(Duration::from_millis(300)).await;
-        // The simulator refuses a second request while its therapist demonstrates.
-        let sent = until_confirmed("the therapist's demonstration", ask, &mut statuses, |st| {
-            st.message.starts_with("virtual therapist demonstrating")
+        let mut statuses = Box::pin(status.async_stream());
+        // The device's latched status first: then its answer to the request cannot be missed.
+        let _ = tokio::time::timeout(Duration::from_secs(5), statuses.next()).await;
+        let sent = until_confirmed("transparent mode", transparent, &mut statuses, |st| {
+            st.mode == ExoStatus::MODE_TRANSPARENT
         })
         .await;
-        tracing::info!("the simulator's therapist is demonstrating ({sent} request(s))");
+        tracing::info!("device in transparent mode ({sent} request(s))");
+        if p.assessment.enabled {
+            if p.assessment.ask_simulator {
+                // Let the arm settle in transparent mode before the patient moves.
+                tokio::time::sleep(Duration::from_millis(300)).await;
+                let ask = || {
+                    let _ = self.assess.publish(Bool { data: true });
+                };
+                let sent = until_confirmed("the patient's assessment", ask, &mut statuses, |st| {
+                    st.message.starts_with("virtual patient assessing")
+                })
+                .await;
+                tracing::info!("the simulator's patient is assessing ({sent} request(s))");
+            }
+            tracing::info!(
+                "assessment: waiting for the protocol's prompts (at most {} s)",
+                p.assessment.timeout_s
+            );
+            let wait = Duration::from_secs_f64(p.assessment.timeout_s);
+            let mut assessed = assessed;
+            if tokio::time::timeout(wait, &mut assessed).await.is_err() {
+                let _ = self.events.send(Event::AssessmentTimeout);
+                let _ = assessed.await;
+            }
+        }
+        if !p.session.enabled {
+            return Ok(());
+        }
+        tracing::info!(
+            "teaching session: waiting for {} repetitions of {}",
+            p.session.repetitions,
+            p.session.exercise
+        );
+        if p.session.ask_simulator {
+            let ask = || {
+                let _ = self.request.publish(DemonstrationRequest {
+                    exercise: p.session.exercise.clone(),
+                    repetitions: p.session.repetitions,
+                    ..Default::default()
+                });
+            };
+            // Let the arm settle in transparent mode before the therapist takes it.
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            // The simulator refuses a second request while its therapist demonstrates.
+            let sent = until_confirmed("the therapist's demonstration", ask, &mut statuses, |st| {
+                st.message.starts_with("virtual therapist demonstrating")
+            })
+            .await;
+            tracing::info!("the simulator's therapist is demonstrating ({sent} request(s))");
+        }
+        Ok(())
     }
-    Ok(())
 }
 
 /// Every 500 ms, for at most 20 s; not confirmed in time is logged, and the session goes on
