@@ -4,6 +4,9 @@
     # Patient profile read at start; a PatientProfile on /agree/patient_profile replaces it
     # (a re-assessment). Relative paths are from the working directory.
     profile_file: config/patient_case_study.yaml
+    # Start from the first PatientProfile received (the recorder's assessment, the launch
+    # argument assessment:=true) instead of profile_file.
+    wait_for_assessment: false
     # Trained policy directory (agree_rl_scheduler train --out DIR); empty = train at start.
     policy_dir: ""
     # Per-patient ladder state; empty = $ROS_HOME/agree_rl_scheduler (ROS_HOME defaults to ~/.ros).

@@ -28,6 +28,9 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 pub struct SchedulerParams {
     /// Patient profile YAML read at start (a PatientProfile message replaces it).
     pub profile_file: PathBuf,
+    /// Start from the first PatientProfile received (the recorder's assessment), not from
+    /// `profile_file`.
+    pub wait_for_assessment: bool,
     /// Directory of a trained policy; None (`""`) = train one at start (and keep it in the state).
     #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
     pub policy_dir: Option<PathBuf>,
@@ -128,6 +131,7 @@ mod tests {
             c.params.profile_file,
             std::path::Path::new(crate::CASE_STUDY_FILE)
         );
+        assert!(!c.params.wait_for_assessment);
     }
 
     #[test]

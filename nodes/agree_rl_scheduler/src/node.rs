@@ -55,9 +55,15 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
     let worker_shutdown = shutdown.clone();
     let worker = spawn_worker("scheduler", move || {
         let run = || -> anyhow::Result<()> {
-            let file_profile =
+            let file_profile = if p.wait_for_assessment {
+                match first_profile(&rx, &model, &worker_shutdown) {
+                    Some(p) => p,
+                    None => return Ok(()),
+                }
+            } else {
                 Profile::load(&p.profile_file, &model.joint_names, model.limb_length())
-                    .context("profile_file")?;
+                    .context("profile_file")?
+            };
             let dir = state_dir(p.state_dir.as_deref());
             let mut source = |prof: &Profile| {
                 obtain_policy(&p, &model, prof, &dir).map_err(|e| format!("{e:#}"))
@@ -189,4 +195,41 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
         _ = shutdown.wait() => Ok(()),
         r = worker => r?,
     }
+}
+
+/// `wait_for_assessment`: the first PatientProfile that is a complete profile (an
+/// assessment's, with its start posture); one that is not is refused by name, and the next
+/// one is awaited. None on shutdown.
+fn first_profile(
+    rx: &mpsc::Receiver<Input>,
+    model: &agree_model::ArmModel,
+    shutdown: &agree_runtime::Shutdown,
+) -> Option<Profile> {
+    tracing::info!("waiting for a PatientProfile: the patient's assessment");
+    while !shutdown.is_requested() {
+        match rx.recv_timeout(Duration::from_millis(100)) {
+            Ok(Input::Profile(m)) => {
+                if m.start_posture.is_empty() {
+                    tracing::warn!(
+                        "profile {} refused: no start posture (an assessment gives one)",
+                        m.patient_id
+                    );
+                    continue;
+                }
+                match Profile::from_msg(&m, &model.joint_names, &[]) {
+                    Ok(p) => {
+                        tracing::info!("profile {} received: starting from it", p.patient_id);
+                        return Some(p);
+                    }
+                    Err(e) => tracing::warn!("profile refused: {e}"),
+                }
+            }
+            Ok(Input::Outcome(o)) => {
+                tracing::info!("outcome for target {} ignored: no profile yet", o.target_id)
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => return None,
+        }
+    }
+    None
 }
