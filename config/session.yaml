@@ -18,6 +18,12 @@
     exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration
     closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level
     comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files
+    # The active assessment first (the launch argument assessment:=true): the session waits for
+    # the recorder's measured PatientProfile, then teaching begins; timeout_s counts from then.
+    assessment: false
+    assessment_timeout_s: 600.0
+    assessment_profile: ""       # the measured profile's YAML (the recorder's), for the report
+    previous_profile: ""         # the profile the patient had before, shown beside the measured one
     # Safety: every impedance command is checked against the patient's range; on the first one
     # outside it the session sends /agree/estop until the device shows it (every 100 ms, at
     # most 5 s), and fails.

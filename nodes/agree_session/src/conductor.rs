@@ -5,8 +5,8 @@
 
 use crate::config::Script;
 use crate::session_log::{
-    rel, CommandCheck, ExerciseKind, ExerciseRecord, LadderPoint, PhaseRecord, SessionLog,
-    TargetRecord,
+    rel, CommandCheck, ExerciseKind, ExerciseRecord, LadderPoint, PhaseRecord, ProfileRecord,
+    SessionLog, TargetRecord,
 };
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
@@ -15,6 +15,7 @@ use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
+    Assessment,
     Teaching,
     Learning,
     LearnedExercise,
@@ -26,6 +27,7 @@ pub enum Phase {
 impl Phase {
     pub fn name(self) -> &'static str {
         match self {
+            Phase::Assessment => "assessment (the patient's range and speed, in transparent mode)",
             Phase::Teaching => "teaching (demonstrations in transparent mode)",
             Phase::Learning => "learning",
             Phase::LearnedExercise => "learned exercise",
@@ -69,6 +71,8 @@ pub struct Conductor {
     script: Script,
     pub phase: Phase,
     phase_start_s: f64,
+    /// When teaching began: `timeout_s` counts from it.
+    teaching_start_s: f64,
     pub log: SessionLog,
     /// The latest target and plan from the scheduler (a plan is played only with its target:
     /// both carry the same stamp).
@@ -94,8 +98,13 @@ impl Conductor {
     /// `started_unix_ns`: the session's start on the clock the nodes stamp with.
     pub fn new(script: Script, started_unix_ns: i64) -> Conductor {
         Conductor {
+            phase: if script.assessment {
+                Phase::Assessment
+            } else {
+                Phase::Teaching
+            },
             script,
-            phase: Phase::Teaching,
+            teaching_start_s: 0.0,
             phase_start_s: 0.0,
             log: SessionLog {
                 started_unix_ns,
@@ -132,6 +141,9 @@ impl Conductor {
         );
         self.phase = phase;
         self.phase_start_s = now_s;
+        if phase == Phase::Teaching {
+            self.teaching_start_s = now_s;
+        }
         if phase == Phase::Closing {
             self.closing_since_s = now_s;
         }
@@ -196,6 +208,10 @@ impl Conductor {
         }
         match input {
             Input::Demonstrations(set) => {
+                if self.phase == Phase::Assessment {
+                    self.pending.push(Input::Demonstrations(set));
+                    return Vec::new();
+                }
                 if self.phase != Phase::Teaching {
                     tracing::warn!(
                         "session: a second DemonstrationSet ({}): not used",
@@ -221,7 +237,7 @@ impl Conductor {
                 if m.header.stamp.to_nanos() < self.log.started_unix_ns {
                     return Vec::new();
                 }
-                if self.phase == Phase::Teaching {
+                if matches!(self.phase, Phase::Assessment | Phase::Teaching) {
                     self.pending.push(Input::Learned(m));
                     return Vec::new();
                 }
@@ -258,6 +274,30 @@ impl Conductor {
                 self.plan = (!p.points.is_empty()).then_some(p);
             }
             Input::Profile(p) => {
+                let record = ProfileRecord::of(&p, now_s);
+                if !self
+                    .log
+                    .profiles
+                    .last()
+                    .is_some_and(|r| r.same_values(&record))
+                {
+                    self.log.profiles.push(record.clone());
+                }
+                if self.phase == Phase::Assessment {
+                    // The recorder's measured profile ends the assessment.
+                    let unmeasured = record.unmeasured();
+                    if !unmeasured.is_empty() {
+                        let why = format!(
+                            "the assessment measured no range for {}: no ladder without it",
+                            unmeasured.join(", ")
+                        );
+                        self.log.assessed = Some(record);
+                        return self.finish(now_s, Some(why));
+                    }
+                    self.log.patient_id = p.patient_id.clone();
+                    self.log.assessed = Some(record);
+                    self.enter(Phase::Teaching, now_s);
+                }
                 if self.log.patient_id.is_empty() {
                     self.log.patient_id = p.patient_id;
                 }
@@ -325,7 +365,15 @@ impl Conductor {
         if self.phase == Phase::Done {
             return Vec::new();
         }
-        if now_s > self.script.timeout_s {
+        if self.phase == Phase::Assessment && now_s > self.script.assessment_timeout_s {
+            let why = format!(
+                "no measured profile within {:.0} s: the assessment did not end",
+                self.script.assessment_timeout_s
+            );
+            return self.finish(now_s, Some(why));
+        }
+        if self.phase != Phase::Assessment && now_s > self.teaching_start_s + self.script.timeout_s
+        {
             let why = format!(
                 "timed out after {:.0} s in {} ({} of {} scheduled exercises done)",
                 self.script.timeout_s,
@@ -605,6 +653,83 @@ mod tests {
         assert!(f.contains("learning") && f.contains("0 of 1"), "{f}");
         // Nothing happens after the end.
         assert!(c.on_input(Input::Learned(learned(22.0)), 172.0).is_empty());
+    }
+
+    fn profile(max_rotation: f64) -> PatientProfile {
+        PatientProfile {
+            patient_id: "p".into(),
+            joint_names: vec!["j".into(), "shoulder_rotation".into()],
+            min_position: vec![-1.0, -0.8],
+            max_position: vec![1.0, max_rotation],
+            max_hand_speed: 0.7,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn a_session_begun_with_the_assessment_teaches_once_the_profile_is_measured() {
+        let mut c = Conductor::new(
+            Script {
+                assessment: true,
+                ..script(2)
+            },
+            T0,
+        );
+        assert_eq!(c.phase, Phase::Assessment);
+        // The assessment takes longer than a whole session's timeout: its wait is its own.
+        let late = c.script.timeout_s + 50.0;
+        assert!(c.tick(late).is_empty());
+        // Demonstrations that come early wait for the teaching phase.
+        c.on_input(Input::Demonstrations(demos(5)), late + 1.0);
+        assert_eq!(c.phase, Phase::Assessment);
+        c.on_input(Input::Profile(profile(0.1)), late + 2.0);
+        assert_eq!(c.phase, Phase::Learning);
+        assert_eq!(
+            c.log.assessed.as_ref().unwrap().max_deg[1],
+            0.1f64.to_degrees()
+        );
+        // The scheduler's copy of the same profile is not recorded twice.
+        c.on_input(Input::Profile(profile(0.1)), late + 3.0);
+        assert_eq!(c.log.profiles.len(), 1);
+        // timeout_s counts from teaching.
+        assert!(c.tick(late + 2.0 + c.script.timeout_s - 1.0).is_empty());
+        assert_eq!(
+            c.tick(late + 3.0 + c.script.timeout_s),
+            vec![Action::Finish]
+        );
+
+        // A joint without a range ends the session before any exercise, by name.
+        let mut c = Conductor::new(
+            Script {
+                assessment: true,
+                ..script(2)
+            },
+            T0,
+        );
+        let a = c.on_input(Input::Profile(profile(f64::NAN)), 90.0);
+        assert_eq!(a, vec![Action::Finish]);
+        assert_eq!(
+            c.log.failure.as_deref(),
+            Some("the assessment measured no range for shoulder_rotation: no ladder without it")
+        );
+        // No profile at all: the assessment's own timeout.
+        let mut c = Conductor::new(
+            Script {
+                assessment: true,
+                ..script(2)
+            },
+            T0,
+        );
+        assert_eq!(
+            c.tick(c.script.assessment_timeout_s + 1.0),
+            vec![Action::Finish]
+        );
+        assert!(c
+            .log
+            .failure
+            .as_deref()
+            .unwrap()
+            .starts_with("no measured profile within"));
     }
 
     #[test]

@@ -35,6 +35,15 @@ pub struct SessionParams {
     pub closing_wait_s: f64,
     pub comparison_wait_s: f64,
     pub exercise_timeout_s: f64,
+    /// The session begins with the active assessment: it waits for the measured profile.
+    pub assessment: bool,
+    pub assessment_timeout_s: f64,
+    /// The measured profile's YAML (derivations, gaps) for the report.
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub assessment_profile: Option<PathBuf>,
+    /// The profile the patient had before the assessment, shown beside the measured one.
+    #[serde(deserialize_with = "agree_runtime::params::empty_is_none")]
+    pub previous_profile: Option<PathBuf>,
     pub estop_on_violation: bool,
     pub model: agree_model::ModelParams,
     pub human: agree_model::HumanParams,
@@ -51,6 +60,8 @@ impl SessionParams {
             closing_wait_s: self.closing_wait_s,
             comparison_wait_s: self.comparison_wait_s,
             exercise_timeout_s: self.exercise_timeout_s,
+            assessment: self.assessment,
+            assessment_timeout_s: self.assessment_timeout_s,
         }
     }
 }
@@ -66,6 +77,9 @@ pub struct Script {
     pub closing_wait_s: f64,
     pub comparison_wait_s: f64,
     pub exercise_timeout_s: f64,
+    /// Begin with the assessment; its wait is its own, and `timeout_s` counts from its end.
+    pub assessment: bool,
+    pub assessment_timeout_s: f64,
 }
 
 fn invalid(name: &str, message: String) -> ParamError {
@@ -98,6 +112,7 @@ impl NodeParams for SessionParams {
             ("exercise_timeout_s", s.exercise_timeout_s),
             ("closing_wait_s", s.closing_wait_s),
             ("comparison_wait_s", s.comparison_wait_s),
+            ("assessment_timeout_s", s.assessment_timeout_s),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(invalid(name, format!("{v}: must be >= 0")));

@@ -1,6 +1,6 @@
 //! agree_session: the therapy session's conductor. It runs the scripted session over the suite's
-//! nodes (teaching, learning, the learned exercise, the scheduler's exercises), checks every
-//! impedance command against the patient's range, and writes the session report.
+//! nodes (the assessment, teaching, learning, the learned exercise, the scheduler's exercises),
+//! checks every impedance command against the patient's range, and writes the session report.
 //!
 //! The script is a pure state machine ([`conductor`]) on plain messages; [`node`] is the DDS side.
 //! [`course`] runs many sessions of many patients in one process on the same cores.
@@ -11,6 +11,7 @@ pub mod course;
 #[cfg(feature = "node")]
 pub mod node;
 pub mod plot;
+pub mod profile_report;
 pub mod report;
 pub mod safety;
 pub mod session_log;

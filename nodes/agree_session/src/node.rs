@@ -222,6 +222,8 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
         let sources = Sources {
             bag: p.bag.clone(),
             comparison_svg,
+            assessment_profile: p.assessment_profile.clone(),
+            previous_profile: p.previous_profile.clone(),
         };
         let result = write_report(&dir, &c.log, &sources)
             .map_err(anyhow::Error::from)

@@ -24,6 +24,10 @@ pub struct Sources {
     pub bag: Option<PathBuf>,
     /// The learner's `comparison.svg`, if it wrote one.
     pub comparison_svg: Option<PathBuf>,
+    /// The recorder's measured profile (derivations, gaps), in a session begun with the
+    /// assessment; and the profile the patient had before it.
+    pub assessment_profile: Option<PathBuf>,
+    pub previous_profile: Option<PathBuf>,
 }
 
 /// `x` with `p` decimals, or "n/a" for NaN.
@@ -43,7 +47,7 @@ fn degs(v: &[f64]) -> String {
 }
 
 /// A path as seen from `dir` (for Markdown links), falling back to the path itself.
-fn relative(path: &Path, dir: &Path) -> String {
+pub(crate) fn relative(path: &Path, dir: &Path) -> String {
     let (Ok(p), Ok(d)) = (std::fs::canonicalize(path), std::fs::canonicalize(dir)) else {
         return path.display().to_string();
     };
@@ -95,6 +99,7 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
         );
     }
 
+    s += &crate::profile_report::section(log, sources, dir);
     let _ = writeln!(s, "## Demonstrations and the learned trajectory\n");
     if log.demos.is_empty() {
         let _ = writeln!(s, "No demonstrations arrived.\n");

@@ -3,7 +3,7 @@
 
 use agree_hmm_learner::report::Comparison;
 use agree_msgs::agree_msgs::msg::{
-    DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory,
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, LearnedTrajectory, PatientProfile,
 };
 use serde::Serialize;
 
@@ -143,6 +143,56 @@ pub struct LadderPoint {
     pub target_id: u32,
 }
 
+/// A patient profile the session received on /agree/patient_profile (the same values again
+/// are not recorded twice), degrees.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ProfileRecord {
+    pub received_s: f64,
+    pub patient_id: String,
+    pub joint_names: Vec<String>,
+    /// NaN where nothing was measured.
+    pub min_deg: Vec<f64>,
+    pub max_deg: Vec<f64>,
+    pub max_hand_speed: f64,
+}
+
+impl ProfileRecord {
+    pub fn of(p: &PatientProfile, received_s: f64) -> ProfileRecord {
+        let deg = |v: &[f64]| v.iter().map(|x| x.to_degrees()).collect();
+        ProfileRecord {
+            received_s,
+            patient_id: p.patient_id.clone(),
+            joint_names: p.joint_names.clone(),
+            min_deg: deg(&p.min_position),
+            max_deg: deg(&p.max_position),
+            max_hand_speed: p.max_hand_speed,
+        }
+    }
+
+    /// The same limits, whenever received.
+    pub fn same_values(&self, other: &ProfileRecord) -> bool {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        self.patient_id == other.patient_id
+            && self.joint_names == other.joint_names
+            && bits(&self.min_deg) == bits(&other.min_deg)
+            && bits(&self.max_deg) == bits(&other.max_deg)
+            && self.max_hand_speed.to_bits() == other.max_hand_speed.to_bits()
+    }
+
+    /// The joints without a measured range (NaN), by name.
+    pub fn unmeasured(&self) -> Vec<&str> {
+        self.joint_names
+            .iter()
+            .enumerate()
+            .filter(|(j, _)| {
+                !(self.min_deg.get(*j).is_some_and(|v| v.is_finite())
+                    && self.max_deg.get(*j).is_some_and(|v| v.is_finite()))
+            })
+            .map(|(_, n)| n.as_str())
+            .collect()
+    }
+}
+
 /// A step of the script and when it ran.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct PhaseRecord {
@@ -180,6 +230,10 @@ pub struct SessionLog {
     pub ladder: Vec<LadderPoint>,
     pub phases: Vec<PhaseRecord>,
     pub commands: CommandCheck,
+    /// Every distinct profile received, in order.
+    pub profiles: Vec<ProfileRecord>,
+    /// The one the assessment measured, in a session that began with it.
+    pub assessed: Option<ProfileRecord>,
     pub ended_s: f64,
     /// Why the session did not run to its end; None when it did.
     pub failure: Option<String>,
