@@ -6,7 +6,9 @@
      - Everyone may raise the e-stop (/agree/estop); only the operator may release it
        (/agree/estop_release).
      - /agree/mode: the player, and the recorder, which puts the device in transparent mode for
-       the therapist to teach and back in hold after; no one else.
+       the assessment and the therapist's teaching, and back in hold after; no one else.
+     - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
+       assessment measured) and the operator (a re-assessment).
      - Every ROS 2 node writes /rosout and /parameter_events, may read /clock, and serves
        rclcpp's parameter services.
      agree_security generate_artifacts -k KEYSTORE -p config/therapy_session.policy.xml -->
@@ -19,6 +21,7 @@
           <topics publish="ALLOW">
             <topic>/joint_states</topic>
             <topic>/agree/status</topic>
+            <topic>/agree/assessment/prompt</topic>
             <topic>/agree/estop</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
@@ -30,6 +33,7 @@
             <topic>/agree/estop</topic>
             <topic>/agree/estop_release</topic>
             <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/sim/assess</topic>
           </topics>
           <!-- rclcpp's parameter services -->
           <services reply="ALLOW">
@@ -43,7 +47,7 @@
         </profile>
       </profiles>
     </enclave>
-    <!-- teaching and the session's bag; it switches the device to transparent mode while the therapist teaches -->
+    <!-- the assessment, teaching and the session's bag; it switches the device to transparent mode while the patient is assessed and the therapist teaches -->
     <enclave path="/agree/recorder">
       <profiles>
         <profile ns="/" node="agree_recorder">
@@ -51,6 +55,8 @@
             <topic>/agree/demonstrations</topic>
             <topic>/agree/mode</topic>
             <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/sim/assess</topic>
+            <topic>/agree/patient_profile</topic>
             <topic>/agree/estop</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
@@ -71,6 +77,8 @@
             <topic>/agree/session/approved_trajectory</topic>
             <topic>/agree/exercise_outcome</topic>
             <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/assessment/prompt</topic>
+            <topic>/agree/sim/assess</topic>
             <topic>/agree/demonstrations</topic>
             <topic>/robot_description</topic>
             <topic>/tf</topic>
@@ -245,7 +253,7 @@
         </profile>
       </profiles>
     </enclave>
-    <!-- the clinician's console (agree_topic, a ROS 2 CLI): may release the e-stop, re-assess the patient, mark repetitions and watch everything, but not move the arm -->
+    <!-- the clinician's console (agree_topic, a ROS 2 CLI): may release the e-stop, re-assess the patient (or ask the simulator's patient for an assessment), mark repetitions and watch everything, but not move the arm -->
     <enclave path="/agree/operator">
       <profiles>
         <profile ns="/" node="operator">
@@ -254,6 +262,7 @@
             <topic>/agree/patient_profile</topic>
             <topic>/agree/recorder/marker</topic>
             <topic>/agree/sim/demonstrate</topic>
+            <topic>/agree/sim/assess</topic>
             <topic>/agree/estop</topic>
             <topic>/rosout</topic>
             <topic>/parameter_events</topic>
@@ -273,6 +282,7 @@
             <topic>/agree/planned_trajectory</topic>
             <topic>/agree/session/approved_trajectory</topic>
             <topic>/agree/exercise_outcome</topic>
+            <topic>/agree/assessment/prompt</topic>
           </topics>
         </profile>
       </profiles>

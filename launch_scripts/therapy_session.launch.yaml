@@ -8,6 +8,10 @@
 #    simulator's virtual patient; each outcome moves the patient up or down the ladder.
 # 5. The recorder keeps every topic in one bag; the session writes the report and ends the launch.
 #    The state publisher gives the arm's URDF, TF and the exercise's markers for RViz and Foxglove.
+# With `assessment:=true` the session begins with the active assessment: the simulator's virtual
+# patient moves each joint as far, then as fast, as comfortable, guided by prompts; the recorder
+# measures the profile (profile.yaml, published on /agree/patient_profile) and the scheduler's
+# ladder is built from it instead of `profile` (shown beside it in the report).
 # Everything lands in `output`: bag/, learner/, scheduler/ (the patient's state), report/.
 # Secured (SROS2): `secure:=true keystore:=DIR` runs every node in its enclave of DIR (made by
 # `agree_security generate_artifacts -k DIR -p config/therapy_session.policy.xml`), Enforce.
@@ -20,8 +24,11 @@ launch:
 - arg: {name: exercise, default: reach_table, description: "what the therapist demonstrates (config/exo_sim.yaml: therapist.exercises)"}
 - arg: {name: repetitions, default: "5", description: "how often the therapist demonstrates the exercise: the recorder's set, the demonstrations the learner uses and the session expects"}
 - arg: {name: scheduled_exercises, default: "8", description: "exercises from the scheduler's ladder after the learned one"}
-- arg: {name: profile, default: "$(dirname)/../config/patient_case_study.yaml", description: "the patient's assessed profile"}
+- arg: {name: profile, default: "$(dirname)/../config/patient_case_study.yaml", description: "the patient's assessed profile (with assessment:=true, the one shown beside the measured profile)"}
+- arg: {name: assessment, default: "false", description: "true: begin with the active assessment and build the ladder from the measured profile"}
+- arg: {name: patient, default: patient, description: "the assessed patient's id (with assessment:=true): names the patient's state"}
 - arg: {name: state_dir, default: "$(var output)/scheduler", description: "the scheduler's patient state; point it at a lasting directory to continue a patient's progress across sessions"}
+- arg: {name: params_file, default: "$(dirname)/../config/therapy_session.yaml", description: "the session's parameter file: what each node does differently from its own defaults"}
 - arg: {name: log_level, default: info, description: "log level of every node"}
 - arg: {name: secure, default: "$(env ROS_SECURITY_ENABLE false)", description: "true: every node joins DDS-Security (SROS2) with its enclave"}
 - arg: {name: keystore, default: "$(env ROS_SECURITY_KEYSTORE keystore)", description: "the SROS2 keystore of a secured session"}
@@ -40,7 +47,7 @@ launch:
     if: "$(var device)"
     name: agree_exo_sim
     param:
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {from: "$(var params_file)"}
     - {name: realtime, value: "$(var realtime)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/exo_sim"
 
@@ -56,13 +63,17 @@ launch:
       value: [/joint_states, /agree/status, /agree/mode, /agree/impedance_command, /agree/estop, /agree/estop_release,
               /agree/learned_trajectory, /agree/patient_profile, /agree/exercise_target,
               /agree/planned_trajectory, /agree/session/approved_trajectory,
-              /agree/exercise_outcome, /agree/sim/demonstrate,
+              /agree/exercise_outcome, /agree/sim/demonstrate, /agree/assessment/prompt, /agree/sim/assess,
               /robot_description, /tf, /tf_static, /agree/markers]
+    - {name: assessment.enabled, value: "$(var assessment)"}
+    - {name: assessment.ask_simulator, value: true}
+    - {name: assessment.patient_id, value: "$(var patient)"}
+    - {name: assessment.profile_out, value: "$(var output)/profile.yaml"}
     - {name: session.enabled, value: true}
     - {name: session.ask_simulator, value: true}
     - {name: session.exercise, value: "$(var exercise)"}
     - {name: session.repetitions, value: "$(var repetitions)"}
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {from: "$(var params_file)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/recorder"
 
 - node:
@@ -73,7 +84,7 @@ launch:
     param:
     - {name: output_dir, value: "$(var output)/learner"}
     - {name: max_demonstrations, value: "$(var repetitions)"}
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {from: "$(var params_file)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/hmm_learner"
 
 - node:
@@ -83,8 +94,9 @@ launch:
     name: agree_rl_scheduler
     param:
     - {name: profile_file, value: "$(var profile)"}
+    - {name: wait_for_assessment, value: "$(var assessment)"}
     - {name: state_dir, value: "$(var state_dir)"}
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {from: "$(var params_file)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/rl_scheduler"
 
 - node:
@@ -93,7 +105,7 @@ launch:
     if: "$(var device)"
     name: agree_impedance_player
     param:
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {from: "$(var params_file)"}
     - {name: realtime, value: "$(var realtime)"}
     # Scheduled exercises start when the session approves them.
     remap:
@@ -118,7 +130,10 @@ launch:
     - {name: learner_output_dir, value: "$(var output)/learner"}
     - {name: scheduled_exercises, value: "$(var scheduled_exercises)"}
     - {name: demonstrations, value: "$(var repetitions)"}
-    - {from: "$(dirname)/../config/therapy_session.yaml"}
+    - {name: assessment, value: "$(var assessment)"}
+    - {name: assessment_profile, value: "$(var output)/profile.yaml"}
+    - {name: previous_profile, value: "$(var profile)"}
+    - {from: "$(var params_file)"}
     args: "--ros-args --log-level $(var log_level) --enclave /agree/session"
     # The session's end is the launch's end.
     on_exit: shutdown
