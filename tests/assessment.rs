@@ -4,13 +4,13 @@
 //! ladder from the measured profile, every impedance command stays inside it, and measuring
 //! the session's own bag again offline gives the same profile.
 
-use agree_bag::{BagReader, Filter};
+use agree_bag::BagReader;
 use agree_data::profile::ProfileFile;
 use agree_msgs::agree_msgs::msg::{
     AssessmentPrompt, ExerciseTarget, ImpedanceCommand, PatientProfile,
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
-use agree_system_tests::{bin, node_command, project_root, run, Proc};
+use agree_system_tests::{bin, decode_all, node_command, project_root, run, Proc};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
@@ -19,17 +19,6 @@ fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("agree_assess_{}_{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
-}
-
-fn decode_all<M: agree_msgs::RosMessage>(bag: &BagReader, topic: &str) -> Vec<(u64, M)> {
-    bag.messages(&Filter {
-        topics: vec![topic.to_string()],
-        ..Filter::default()
-    })
-    .unwrap()
-    .into_iter()
-    .map(|m| (m.log_time, agree_msgs::decode::<M>(&m.data).unwrap()))
-    .collect()
 }
 
 fn assess(bag: &Path, out: &Path) -> agree_system_tests::ProcOutput {

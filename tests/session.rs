@@ -17,7 +17,7 @@ use agree_msgs::agree_msgs::msg::{
     PatientProfile,
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
-use agree_system_tests::{bin, node_command, project_root, python_with, skip, Proc};
+use agree_system_tests::{bin, decode_all, node_command, project_root, python_with, skip, Proc};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -41,21 +41,6 @@ fn commands_before(bag: &BagReader, t_ns: i64) -> i64 {
         .filter(|s| *s <= t_ns)
         .max()
         .expect("commands before the fault")
-}
-
-fn decode_all<M: agree_msgs::RosMessage>(bag: &BagReader, topic: &str) -> Vec<(u64, M)> {
-    bag.messages(&Filter {
-        topics: vec![topic.to_string()],
-        ..Filter::default()
-    })
-    .unwrap()
-    .into_iter()
-    .map(|m| {
-        let msg = agree_msgs::decode::<M>(&m.data)
-            .unwrap_or_else(|e| panic!("{topic}: a message does not decode: {e:?}"));
-        (m.log_time, msg)
-    })
-    .collect()
 }
 
 /// Stops the player for 200 ms in the middle of the `nth` exercise it plays. Returns when the

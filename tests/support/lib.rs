@@ -268,6 +268,25 @@ impl ProcOutput {
 }
 
 /// Run a command to completion (for commands that fail before opening DDS, or short tools).
+/// Every message of `topic` in `bag`, decoded, with its log time (ns).
+pub fn decode_all<M: agree_msgs::RosMessage>(
+    bag: &agree_bag::BagReader,
+    topic: &str,
+) -> Vec<(u64, M)> {
+    bag.messages(&agree_bag::Filter {
+        topics: vec![topic.to_string()],
+        ..agree_bag::Filter::default()
+    })
+    .unwrap()
+    .into_iter()
+    .map(|m| {
+        let msg = agree_msgs::decode::<M>(&m.data)
+            .unwrap_or_else(|e| panic!("{topic}: a message does not decode: {e:?}"));
+        (m.log_time, msg)
+    })
+    .collect()
+}
+
 pub fn run(mut cmd: Command, timeout: Duration) -> ProcOutput {
     let name = format!("{:?}", cmd.get_program());
     let _ = &mut cmd;

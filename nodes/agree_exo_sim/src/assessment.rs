@@ -183,9 +183,8 @@ pub fn prompt(
 #[cfg(test)]
 mod tests {
     use crate::config::{ExoSimParams, NODE_INFO};
-    use crate::headless::{reachable_range, run_assessment, simulate_assessment, Recorded};
+    use crate::headless::{collect_assessment, reachable_range, simulate_assessment};
     use agree_data::assess::{assess, Effort, End};
-    use agree_data::prompted::{Progress, PromptedRecording};
     use agree_model::{ArmModel, DOF};
 
     /// The default virtual patient, one 8 deg narrower and one 8 deg wider at every edge (kept
@@ -212,21 +211,9 @@ mod tests {
     fn the_assessment_measures_what_the_virtual_patient_reaches() {
         for (name, p) in patients() {
             let model = ArmModel::new(&p.model, &p.human).unwrap();
-            // Measured as a recorder does: the trials cut out of the joint states by the prompts.
-            let mut rec = PromptedRecording::new();
-            let mut progress = Progress::Running;
-            run_assessment(&p, &mut |r| {
-                match r {
-                    Recorded::JointState(m) => {
-                        rec.on_joint_state(m.header.stamp.to_secs_f64(), &m.name, &m.position)?
-                    }
-                    Recorded::Prompt(m) => progress = rec.on_prompt(m)?,
-                }
-                Ok(())
-            })
-            .unwrap();
-            assert_eq!(progress, Progress::Finished);
-            let collected = rec.collect();
+            // Measured as a recorder does: the trials cut out of the joint states by the prompts
+            // (a protocol that did not finish would be among the gaps).
+            let collected = collect_assessment(&p).unwrap();
             assert!(collected.gaps.is_empty(), "{:?}", collected.gaps);
             let trials = DOF * 2 * 2 * p.patient.assessment.repetitions;
             assert_eq!(collected.trials.len(), trials);

@@ -5,6 +5,7 @@ use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
 use agree_bag::{BagWriter, WriterOptions};
 use agree_data::assess::{Effort, Trial};
+use agree_data::prompted::{Collected, PromptedRecording};
 use agree_data::{DemoSet, Repetition};
 use agree_model::DOF;
 use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommand};
@@ -181,6 +182,24 @@ pub fn run_assessment(
         }
     }
     Ok((plan.trials.len(), sim.time()))
+}
+
+/// [`run_assessment`] as a recorder measures it: the trials cut out of the joint states by the
+/// prompts (agree_data's cutter, the recorder's).
+pub fn collect_assessment(p: &ExoSimParams) -> Result<Collected, String> {
+    let mut rec = PromptedRecording::new();
+    run_assessment(p, &mut |r| {
+        match r {
+            Recorded::JointState(m) => {
+                rec.on_joint_state(m.header.stamp.to_secs_f64(), &m.name, &m.position)?
+            }
+            Recorded::Prompt(m) => {
+                rec.on_prompt(m)?;
+            }
+        }
+        Ok(())
+    })?;
+    Ok(rec.collect())
 }
 
 /// What `simulate --assessment` wrote.

@@ -666,15 +666,17 @@ mod tests {
         }
     }
 
+    fn assessing() -> Conductor {
+        let script = Script {
+            assessment: true,
+            ..script(2)
+        };
+        Conductor::new(script, T0)
+    }
+
     #[test]
     fn a_session_begun_with_the_assessment_teaches_once_the_profile_is_measured() {
-        let mut c = Conductor::new(
-            Script {
-                assessment: true,
-                ..script(2)
-            },
-            T0,
-        );
+        let mut c = assessing();
         assert_eq!(c.phase, Phase::Assessment);
         // The assessment takes longer than a whole session's timeout: its wait is its own.
         let late = c.script.timeout_s + 50.0;
@@ -699,13 +701,7 @@ mod tests {
         );
 
         // A joint without a range ends the session before any exercise, by name.
-        let mut c = Conductor::new(
-            Script {
-                assessment: true,
-                ..script(2)
-            },
-            T0,
-        );
+        let mut c = assessing();
         let a = c.on_input(Input::Profile(profile(f64::NAN)), 90.0);
         assert_eq!(a, vec![Action::Finish]);
         assert_eq!(
@@ -713,13 +709,7 @@ mod tests {
             Some("the assessment measured no range for shoulder_rotation: no ladder without it")
         );
         // No profile at all: the assessment's own timeout.
-        let mut c = Conductor::new(
-            Script {
-                assessment: true,
-                ..script(2)
-            },
-            T0,
-        );
+        let mut c = assessing();
         assert_eq!(
             c.tick(c.script.assessment_timeout_s + 1.0),
             vec![Action::Finish]

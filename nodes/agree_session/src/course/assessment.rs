@@ -4,9 +4,8 @@
 //! recorder writes: what is checked is what is planned from.
 
 use agree_data::profile::ProfileFile;
-use agree_data::prompted::PromptedRecording;
 use agree_exo_sim::config::ExoSimParams;
-use agree_exo_sim::headless::{run_assessment, Recorded};
+use agree_exo_sim::headless::collect_assessment;
 use agree_model::ArmModel;
 use agree_recorder::assessing::{measure, Measured};
 use agree_recorder::config::RecorderParams;
@@ -21,19 +20,8 @@ pub fn assess_virtual_patient(
     patient_id: &str,
 ) -> Result<Measured, String> {
     let model = ArmModel::new(&recorder.model, &recorder.human).map_err(|e| e.to_string())?;
-    let mut rec = PromptedRecording::new();
-    run_assessment(sim, &mut |r| {
-        match r {
-            Recorded::JointState(m) => {
-                rec.on_joint_state(m.header.stamp.to_secs_f64(), &m.name, &m.position)?
-            }
-            Recorded::Prompt(m) => {
-                rec.on_prompt(m)?;
-            }
-        }
-        Ok(())
-    })?;
-    measure(&rec.collect(), &model, patient_id, &recorder.assessment).map_err(|e| e.to_string())
+    let collected = collect_assessment(sim)?;
+    measure(&collected, &model, patient_id, &recorder.assessment).map_err(|e| e.to_string())
 }
 
 /// The scheduler's profile from a measured one, through its YAML.
@@ -124,30 +112,12 @@ mod tests {
     use super::*;
     use crate::course::nodes::Nodes;
     use agree_data::assess::{Effort, End};
-    use agree_data::prompted::Collected;
-
-    fn collected(nodes: &Nodes) -> Collected {
-        let mut rec = PromptedRecording::new();
-        run_assessment(&nodes.sim, &mut |r| {
-            match r {
-                Recorded::JointState(m) => {
-                    rec.on_joint_state(m.header.stamp.to_secs_f64(), &m.name, &m.position)?
-                }
-                Recorded::Prompt(m) => {
-                    rec.on_prompt(m)?;
-                }
-            }
-            Ok(())
-        })
-        .unwrap();
-        rec.collect()
-    }
 
     #[test]
     fn a_noisy_or_incomplete_assessment_says_what_it_could_not_measure() {
         let nodes = Nodes::resolve("reach_table", 8, 5).unwrap();
         let model = ArmModel::new(&nodes.recorder.model, &nodes.recorder.human).unwrap();
-        let clean = collected(&nodes);
+        let clean = collect_assessment(&nodes.sim).unwrap();
         let rules = &nodes.recorder.assessment;
         let m = measure(&clean, &model, "p", rules).unwrap();
         assert!(
