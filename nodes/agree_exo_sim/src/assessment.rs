@@ -164,10 +164,14 @@ pub fn prompt(
             text: "the assessment is complete: thank you".into(),
             ..Default::default()
         },
-        SimEvent::AssessmentAbandoned { trial } => AssessmentPrompt {
+        SimEvent::AssessmentAbandoned { trial, device } => AssessmentPrompt {
             event: AssessmentPrompt::ABANDONED,
             trial: trial.map_or(0, |i| i as u32),
-            text: "the device left transparent mode: the patient stopped".into(),
+            text: if device.is_empty() {
+                "the device left transparent mode: the patient stopped".into()
+            } else {
+                format!("the device left transparent mode ({device}): the patient stopped")
+            },
             ..Default::default()
         },
         _ => return None,
@@ -261,5 +265,45 @@ mod tests {
                 s.peak
             );
         }
+    }
+
+    #[test]
+    fn leaving_transparent_mode_abandons_the_assessment_and_its_prompt_says_why() {
+        use crate::sim::{SimEvent, Simulation};
+        use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommand};
+        let p = NODE_INFO.resolve::<ExoSimParams>(["t"]).unwrap().params;
+        let mut sim = Simulation::new(&p).unwrap();
+        let q = sim.plant.q;
+        sim.device
+            .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.0)
+            .unwrap();
+        let plan = sim.start_assessment().unwrap().clone();
+        let mut events = Vec::new();
+        for k in 0..3000 {
+            sim.step();
+            if k == 2000 {
+                let (q, t) = (sim.plant.q, sim.time());
+                sim.device
+                    .request_mode(ModeCommand::MODE_HOLD, "operator", &q, t)
+                    .unwrap();
+            }
+            events.extend(sim.take_events());
+        }
+        assert!(!sim.assessing());
+        let abandoned = events
+            .iter()
+            .find(|e| matches!(e, SimEvent::AssessmentAbandoned { .. }))
+            .expect("abandoned");
+        let names = &p.model.joint_names;
+        let m = super::prompt(abandoned, &plan, names, Default::default(), "").unwrap();
+        assert_eq!(
+            (m.event, m.trial, m.trial_count),
+            (AssessmentPrompt::ABANDONED, 0, 48)
+        );
+        assert!(
+            m.text.starts_with("the device left transparent mode"),
+            "{}",
+            m.text
+        );
     }
 }

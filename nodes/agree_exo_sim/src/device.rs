@@ -386,6 +386,11 @@ impl Device {
             + gravity
     }
 
+    /// The status message (why it holds, after a fault).
+    pub fn message(&self) -> &str {
+        &self.message
+    }
+
     /// The status message fields this controller owns.
     pub fn status(&self) -> ExoStatus {
         ExoStatus {

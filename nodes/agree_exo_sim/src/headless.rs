@@ -117,8 +117,11 @@ pub fn simulate_assessment(p: &ExoSimParams) -> Result<SimulatedAssessment, Stri
                     current = Some(s.time);
                 }
                 SimEvent::TrialEnded(_) => current = None,
-                SimEvent::AssessmentAbandoned { trial } => {
-                    return Err(format!("the assessment stopped in trial {trial:?}"))
+                SimEvent::AssessmentAbandoned { trial, device } => {
+                    return Err(format!(
+                        "the assessment stopped in trial {trial:?}: the device left transparent \
+                         mode ({device})"
+                    ))
                 }
                 _ => {}
             }

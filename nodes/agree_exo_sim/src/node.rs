@@ -237,8 +237,8 @@ fn log_event(e: &SimEvent) {
         SimEvent::TrialStarted(i) => tracing::info!("virtual patient: trial {} started", i + 1),
         SimEvent::TrialEnded(i) => tracing::info!("virtual patient: trial {} done", i + 1),
         SimEvent::AssessmentFinished => tracing::info!("virtual patient: assessment finished"),
-        SimEvent::AssessmentAbandoned { trial } => tracing::warn!(
-            "virtual patient: stopped the assessment{}: the device left transparent mode",
+        SimEvent::AssessmentAbandoned { trial, device } => tracing::warn!(
+            "virtual patient: stopped the assessment{}: the device left transparent mode ({device})",
             trial.map_or(String::new(), |i| format!(" in trial {}", i + 1))
         ),
     }

@@ -47,9 +47,11 @@ pub enum SimEvent {
     TrialStarted(usize),
     TrialEnded(usize),
     AssessmentFinished,
-    /// The device left transparent mode during an assessment: the patient stopped.
+    /// The device left transparent mode during an assessment: the patient stopped. `device`
+    /// is the device's status message then (why it holds, after a fault).
     AssessmentAbandoned {
         trial: Option<usize>,
+        device: String,
     },
 }
 
@@ -229,7 +231,9 @@ impl Simulation {
         } else if a.in_transparent {
             let trial = a.current;
             self.assessing = None;
-            self.events.push(SimEvent::AssessmentAbandoned { trial });
+            let device = self.device.message().to_string();
+            self.events
+                .push(SimEvent::AssessmentAbandoned { trial, device });
             return None;
         } else {
             // Not yet transparent: the patient waits, arm relaxed.
