@@ -447,7 +447,15 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
 fn the_course_agrees_with_the_live_session(live: &serde_json::Value, out: &std::path::Path) {
     let dir = out.join("course");
     let o = Command::new(bin("agree_session"))
-        .args(["course", "--patients", "1", "--sessions", "1"])
+        // The live session's profile (the case study), not the course's assessment.
+        .args([
+            "course",
+            "--case-study",
+            "--patients",
+            "1",
+            "--sessions",
+            "1",
+        ])
         .args(["--scheduled-exercises", "2", "--policy-dir"])
         .arg(out.join("scheduler/case_study_policy"))
         .arg("--out")
