@@ -127,6 +127,15 @@ mod tests {
         );
         let scheduler = &nodes.models.scheduler;
         let profile = scheduler_profile(&m.profile, "clean.yaml", scheduler).unwrap();
+        // The message the recorder publishes is the file it writes, value for value: a later
+        // session that starts from the file continues the patient the message started.
+        let msg = m
+            .profile
+            .to_msg(&scheduler.joint_names, scheduler.limb_length());
+        assert_eq!(
+            Profile::from_msg(&msg, &scheduler.joint_names, &[]).unwrap(),
+            profile
+        );
         let joint = |name: &str| clean.joint_names.iter().position(|n| n == name).unwrap();
         let (abduction, rotation, elbow) = (
             joint("shoulder_abduction"),
