@@ -29,6 +29,9 @@
         elbow_flexion:      {mass: 0.6, com: [0.12, 0.0, 0.0],  inertia: [0.001, 0.004, 0.004]}
       # Reflected motor + gearbox inertia per joint, kg m^2.
       armature: [0.02, 0.02, 0.01, 0.01]
+      # Viscous friction of each joint's motor and gearbox, N m s/rad (the simulator's arm has it;
+      # the player counts on it when it checks the damping the drive renders stably, see drive).
+      viscous_friction: [0.3, 0.3, 0.15, 0.15]
       # The device's software limits, as its controller enforces them: what any planner or player
       # may command. The simulator's mechanical stops (config/exo_sim.yaml) lie its soft_margin_deg
       # outside these; the simulator refuses to start when the two files disagree.
@@ -41,6 +44,13 @@
         # a margin below the device's fault: the scheduler checks its plans and the player its
         # trajectories against the same share.
         trajectory_share: 0.5
+      # The device's joint controller: it closes the impedance loop at control_rate_hz with joint
+      # rates from an alpha-beta tracker on the encoders (velocity_cutoff_hz). Its lag bounds the
+      # damping the device renders stably where the arm's inertia is small; the player lowers a
+      # mode's damping there (agree_model::drive). The simulator's drive is this one.
+      drive:
+        control_rate_hz: 1000.0
+        velocity_cutoff_hz: 25.0
     human:
       height_m: 1.75
       mass_kg: 75.0

@@ -23,15 +23,13 @@
       soft_margin_deg: 3.0                             # software limits lie this far inside
       max_velocity: [3.5, 3.5, 3.5, 3.5]              # rad/s: above it the device faults to hold
       max_torque: [40.0, 40.0, 20.0, 20.0]            # N m, actuator saturation
-      viscous_friction: [0.3, 0.3, 0.15, 0.15]        # N m s/rad
-      coulomb_friction: [0.4, 0.4, 0.2, 0.2]          # N m
+      coulomb_friction: [0.4, 0.4, 0.2, 0.2]          # N m (the viscous part is the model's: agree_model.yaml)
       coulomb_velocity: 0.002                          # rad/s, smoothing of the Coulomb term (~stiction)
       stop_stiffness: 2000.0                           # N m/rad, hard-stop contact
       stop_damping: 20.0                               # N m s/rad
 
     sensors:
-      encoder_counts_per_rev: 2048   # at the joint
-      velocity_cutoff_hz: 25.0       # bandwidth of the alpha-beta velocity estimate
+      encoder_counts_per_rev: 2048   # at the joint; rates from them as model.drive (agree_model.yaml) says
       torque_noise: 0.02             # N m, standard deviation of the torque sensors
       torque_resolution: 0.005       # N m
 

@@ -42,7 +42,6 @@ pub struct JointParams {
     pub soft_margin_deg: f64,
     pub max_velocity: Vec<f64>,
     pub max_torque: Vec<f64>,
-    pub viscous_friction: Vec<f64>,
     pub coulomb_friction: Vec<f64>,
     pub coulomb_velocity: f64,
     pub stop_stiffness: f64,
@@ -53,7 +52,6 @@ pub struct JointParams {
 #[serde(deny_unknown_fields)]
 pub struct SensorParams {
     pub encoder_counts_per_rev: u32,
-    pub velocity_cutoff_hz: f64,
     pub torque_noise: f64,
     pub torque_resolution: f64,
 }
@@ -243,7 +241,6 @@ impl NodeParams for ExoSimParams {
             ("joints.stop_max_deg", &j.stop_max_deg),
             ("joints.max_velocity", &j.max_velocity),
             ("joints.max_torque", &j.max_torque),
-            ("joints.viscous_friction", &j.viscous_friction),
             ("joints.coulomb_friction", &j.coulomb_friction),
             ("controller.max_stiffness", &self.controller.max_stiffness),
             ("controller.max_damping", &self.controller.max_damping),
@@ -282,7 +279,6 @@ impl NodeParams for ExoSimParams {
         for (name, v) in [
             ("joints.max_velocity", &j.max_velocity),
             ("joints.max_torque", &j.max_torque),
-            ("joints.viscous_friction", &j.viscous_friction),
             ("joints.coulomb_friction", &j.coulomb_friction),
             ("controller.max_stiffness", &self.controller.max_stiffness),
             ("controller.max_damping", &self.controller.max_damping),
@@ -355,9 +351,10 @@ impl NodeParams for ExoSimParams {
             16,
             1 << 30,
         )?;
+        // The drive's velocity estimate is the model's (the player plans its damping on it).
         check_range(
-            "sensors.velocity_cutoff_hz",
-            self.sensors.velocity_cutoff_hz,
+            "model.drive.velocity_cutoff_hz",
+            self.model.drive.velocity_cutoff_hz,
             1.0,
             self.rate_hz / 4.0,
         )?;

@@ -22,12 +22,16 @@ pub struct VelocityEstimator {
 }
 
 impl VelocityEstimator {
-    /// `cutoff_hz` sets the discount factor theta = exp(-2 pi fc dt).
+    /// The drive's tracker (`agree_model::drive`, whose stability analysis assumes these gains).
     pub fn new(cutoff_hz: f64, dt: f64, x0: f64) -> VelocityEstimator {
-        let theta = (-std::f64::consts::TAU * cutoff_hz * dt).exp();
+        let (g, h) = agree_model::drive::Drive {
+            control_rate_hz: 1.0 / dt,
+            velocity_cutoff_hz: cutoff_hz,
+        }
+        .tracker_gains();
         VelocityEstimator {
-            g: 1.0 - theta * theta,
-            h: (1.0 - theta).powi(2),
+            g,
+            h,
             dt,
             x: x0,
             v: 0.0,

@@ -96,7 +96,7 @@ impl Simulation {
         let plant_params = PlantParams {
             stop_min: to_rad(&j.stop_min_deg),
             stop_max: to_rad(&j.stop_max_deg),
-            viscous: j.viscous_friction.clone(),
+            viscous: p.model.viscous_friction.clone(),
             coulomb: j.coulomb_friction.clone(),
             coulomb_velocity: j.coulomb_velocity,
             stop_stiffness: j.stop_stiffness,
@@ -117,7 +117,7 @@ impl Simulation {
             .iter()
             .map(|&q| {
                 VelocityEstimator::new(
-                    p.sensors.velocity_cutoff_hz,
+                    p.model.drive.velocity_cutoff_hz,
                     dt,
                     quantize(q, encoder_resolution),
                 )
@@ -401,6 +401,85 @@ mod tests {
             sim.human_torque().iter().all(|t| t.abs() < 1e-6),
             "{:?}",
             sim.human_torque()
+        );
+    }
+
+    /// The device held at a posture by an impedance command each cycle for 2 s, released 1.5 deg
+    /// off it on abduction and rotation in opposite senses (the direction of least inertia there):
+    /// the largest speed the drive estimated over the first 0.5 s and the last 0.5 s, and when it
+    /// faulted on velocity, s.
+    fn hold_at(q_deg: [f64; 4], damping: [f64; 4]) -> (f64, f64, Option<f64>) {
+        use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand};
+        let mut p = NODE_INFO
+            .resolve::<ExoSimParams>(["agree_exo_sim"])
+            .unwrap()
+            .params;
+        p.initial_position_deg = q_deg.to_vec();
+        let mut sim = Simulation::new(&p).unwrap();
+        let q = sim.plant.q;
+        sim.device
+            .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q, 0.0)
+            .unwrap();
+        let mut target = q_deg.map(f64::to_radians);
+        target[0] += 1.5f64.to_radians();
+        target[2] -= 1.5f64.to_radians();
+        let (mut early, mut late): (f64, f64) = (0.0, 0.0);
+        let mut faulted = None;
+        for k in 0..2000 {
+            let c = ImpedanceCommand {
+                joint_names: sim.model.joint_names.clone(),
+                position: target.to_vec(),
+                velocity: vec![0.0; 4],
+                // config/impedance_player.yaml's passive-assisted stiffness.
+                stiffness: vec![250.0, 250.0, 120.0, 120.0],
+                damping: damping.to_vec(),
+                feedforward_torque: vec![0.0; 4],
+                ..Default::default()
+            };
+            sim.device.command(&c, sim.time).unwrap();
+            let s = sim.step();
+            let fastest = s.velocity.iter().fold(0.0, |m: f64, v| m.max(v.abs()));
+            if k < 500 {
+                early = early.max(fastest);
+            } else if k >= 1500 {
+                late = late.max(fastest);
+            }
+            let velocity_fault = sim.device.status().faults & ExoStatus::FAULT_VELOCITY_LIMIT;
+            if velocity_fault != 0 && faulted.is_none() {
+                faulted = Some(s.time);
+            }
+        }
+        (early, late, faulted)
+    }
+
+    #[test]
+    fn the_damping_the_drive_analysis_allows_holds_still_where_the_full_one_rings() {
+        // Shoulder flexion -91 deg, where stage-2 course exercises faulted on velocity.
+        let q_deg = [-0.47f64, -1.59, 0.16, 1.93].map(f64::to_degrees);
+        // config/impedance_player.yaml's passive-assisted damping.
+        let full = [12.0, 12.0, 6.0, 6.0];
+        // Not the release itself (with the lowered damping it peaks at 1 rad/s): the oscillation
+        // grows until the fault, 0.32 s after it.
+        let (early, _, faulted) = hold_at(q_deg, full);
+        assert!(
+            faulted.is_some_and(|t| t > 0.25),
+            "the full damping: {early:.2} rad/s at first, fault at {faulted:?} s"
+        );
+        let model = agree_model::ArmModel::from_defaults();
+        let mass = model.dynamics.mass_matrix(&q_deg.map(f64::to_radians));
+        let share = agree_model::drive::stable_damping_share(
+            &mass,
+            &model.viscous_friction,
+            &[250.0, 250.0, 120.0, 120.0],
+            &full,
+            &model.drive,
+        )
+        .unwrap();
+        let (early, late, faulted) = hold_at(q_deg, full.map(|d| d * share));
+        // What is left is the encoders' quantization, a tenth of the fault's speed.
+        assert!(
+            faulted.is_none() && late < 0.35,
+            "{share}: {early:.2} rad/s, then {late:.2} rad/s, fault at {faulted:?} s"
         );
     }
 }

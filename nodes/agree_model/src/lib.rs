@@ -4,6 +4,7 @@
 //! ([`spline`]). One implementation, used by the simulator, the learner, the scheduler and the player.
 //! [`urdf`] writes the same model as URDF for ROS 2's tools.
 
+pub mod drive;
 pub mod dynamics;
 pub mod kinematics;
 pub mod params;

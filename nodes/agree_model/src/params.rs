@@ -1,5 +1,6 @@
 //! Model parameters (`config/agree_model.yaml`, groups `model` and `human`) and the model they build.
 
+use crate::drive::Drive;
 use crate::dynamics::{Dynamics, Inertial};
 use crate::kinematics::{Chain, DhRow};
 use crate::DOF;
@@ -40,6 +41,14 @@ pub struct LimitParams {
     pub trajectory_share: f64,
 }
 
+/// The device's joint controller (`model.drive`): see [`crate::drive`].
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DriveParams {
+    pub control_rate_hz: f64,
+    pub velocity_cutoff_hz: f64,
+}
+
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelParams {
@@ -48,7 +57,9 @@ pub struct ModelParams {
     pub dh: DhParams,
     pub links: BTreeMap<String, LinkParams>,
     pub armature: Vec<f64>,
+    pub viscous_friction: Vec<f64>,
     pub limits: LimitParams,
+    pub drive: DriveParams,
 }
 
 /// The device's joint limits in SI units (rad, rad/s, rad/s^2).
@@ -153,6 +164,10 @@ pub struct ArmModel {
     pub upper_arm_length: f64,
     /// Elbow to the hand point, m.
     pub forearm_length: f64,
+    /// The device's joint controller: the damping it renders stably depends on it.
+    pub drive: Drive,
+    /// Viscous friction per joint, N m s/rad.
+    pub viscous_friction: [f64; DOF],
 }
 
 impl ArmModel {
@@ -171,6 +186,7 @@ impl ArmModel {
             ("model.dh.offset_deg", &model.dh.offset_deg),
             ("model.dh.sign", &model.dh.sign),
             ("model.armature", &model.armature),
+            ("model.viscous_friction", &model.viscous_friction),
         ] {
             if v.len() != n {
                 return Err(invalid(
@@ -211,6 +227,25 @@ impl ArmModel {
             return Err(invalid(
                 "model.limits.trajectory_share",
                 format!("{} must be in (0.05, 1]", l.trajectory_share),
+            ));
+        }
+        if model.viscous_friction.iter().any(|b| *b < 0.0) {
+            return Err(invalid("model.viscous_friction", "values must be >= 0"));
+        }
+        let dr = &model.drive;
+        if !(dr.control_rate_hz >= 100.0 && dr.control_rate_hz <= 100_000.0) {
+            return Err(invalid(
+                "model.drive.control_rate_hz",
+                format!("{} must be in 100..100000 Hz", dr.control_rate_hz),
+            ));
+        }
+        if !(dr.velocity_cutoff_hz > 0.0 && dr.velocity_cutoff_hz < 0.25 * dr.control_rate_hz) {
+            return Err(invalid(
+                "model.drive.velocity_cutoff_hz",
+                format!(
+                    "{} must be above 0 and below a quarter of control_rate_hz",
+                    dr.velocity_cutoff_hz
+                ),
             ));
         }
         if model.dh.sign.iter().any(|s| s.abs() != 1.0) {
@@ -302,6 +337,11 @@ impl ArmModel {
             )?,
             upper_arm_length: lu,
             forearm_length: lf,
+            drive: Drive {
+                control_rate_hz: dr.control_rate_hz,
+                velocity_cutoff_hz: dr.velocity_cutoff_hz,
+            },
+            viscous_friction: std::array::from_fn(|i| model.viscous_friction[i]),
         })
     }
 
