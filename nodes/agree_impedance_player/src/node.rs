@@ -161,6 +161,9 @@ fn play(
         exec.trajectory_start,
         mode
     );
+    if let Some(lowered) = exec.damping.describe(&model.drive) {
+        tracing::info!("{}: {lowered}", job.origin);
+    }
     // Preparing took time: the arm must still be where the soft start begins, and at rest.
     let status_seen = latest.lock().expect("not poisoned").status.is_some();
     if let Some(why) = start_refusal(

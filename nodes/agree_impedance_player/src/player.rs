@@ -3,6 +3,7 @@
 //! rest; at every cycle the setpoint (checked once more against the limits) and the monitor's
 //! verdict. The node runs it at 1 kHz; tests run it against a model of the arm.
 
+use crate::damping::DampingSchedule;
 use crate::limits::SafetyLimits;
 use crate::modes::{velocity_reference, AssistanceMode, Gains};
 use crate::monitor::{Abort, Monitor, MonitorParams, Summary};
@@ -59,6 +60,8 @@ pub struct Execution {
     pub trajectory_start: f64,
     mode: AssistanceMode,
     gains: Gains,
+    /// The share of `gains.damping` commanded along `spline` (the device renders no more there).
+    pub damping: DampingSchedule,
     limits: SafetyLimits,
     monitor: Monitor,
     finished: bool,
@@ -180,11 +183,31 @@ impl Execution {
             let stop = stop_from(&last, limits, share, model).map_err(|r| r.in_part(Part::Stop))?;
             spline = stop.after(spline);
         }
+        let damping = DampingSchedule::plan(&spline, gains, model).map_err(|u| {
+            let end = duration + main.end_time();
+            Rejection {
+                point: 0,
+                t: (u.t - duration).max(0.0),
+                part: if u.t < duration {
+                    Part::SoftStart
+                } else if u.t > end + 1e-9 {
+                    Part::Stop
+                } else {
+                    Part::Trajectory
+                },
+                problem: Problem::Unrenderable {
+                    q: u.q,
+                    joint_names: names.clone(),
+                    velocity_cutoff_hz: model.drive.velocity_cutoff_hz,
+                },
+            }
+        })?;
         Ok(Execution {
             trajectory_start: duration,
             spline,
             mode,
             gains: gains.clone(),
+            damping,
             limits: limits.clone(),
             monitor: Monitor::new(monitor, names),
             finished: false,
@@ -265,7 +288,10 @@ impl Execution {
             qd: velocity_reference(self.mode, &s.qd),
             q: s.q,
             stiffness: self.gains.stiffness.clone(),
-            damping: self.gains.damping.clone(),
+            // A cancel's stop keeps the share where it began: it moves the arm very little.
+            damping: self
+                .damping
+                .damping(&self.gains, self.stop.as_ref().map_or(t, |s| t.min(s.0))),
         })
     }
 

@@ -51,6 +51,13 @@ pub enum Problem {
         violation: Violation,
         joint_names: Vec<String>,
     },
+    /// Not even a tenth of the mode's damping is stable at this posture on the device's drive
+    /// (`agree_model::drive`): the arm would oscillate.
+    Unrenderable {
+        q: Vec<f64>,
+        joint_names: Vec<String>,
+        velocity_cutoff_hz: f64,
+    },
     /// The arm is outside the patient's range before anything moves.
     StartOutsideRange {
         joint: String,
@@ -92,6 +99,24 @@ impl fmt::Display for Problem {
                 violation,
                 joint_names,
             } => write!(f, "{}", violation.describe(joint_names)),
+            Problem::Unrenderable {
+                q,
+                joint_names,
+                velocity_cutoff_hz,
+            } => {
+                let posture: Vec<String> = joint_names
+                    .iter()
+                    .zip(q)
+                    .map(|(n, q)| format!("{n} {:.1}", q.to_degrees()))
+                    .collect();
+                write!(
+                    f,
+                    "at {} deg the device cannot damp the arm stably with this mode's gains, \
+                     not even with a tenth of its damping: the arm's inertia is too small there \
+                     for the drive's {velocity_cutoff_hz:.0} Hz velocity estimate",
+                    posture.join(", ")
+                )
+            }
             Problem::StartOutsideRange { joint, q, min, max } => write!(
                 f,
                 "the arm is at {:.1} deg on {joint}, outside {:.1}..{:.1} deg: bring it into the \
