@@ -89,6 +89,8 @@ pub struct Conductor {
     last_played_target_ns: Option<i64>,
     closing_since_s: f64,
     comparison_ready: bool,
+    /// The scheduler's latest plan in this session was empty: its ladder has no target.
+    empty_ladder: bool,
     /// Messages that arrived before the phase they belong to (topics are not ordered with
     /// each other: the player may reject a learned trajectory before the conductor sees it).
     pending: Vec<Input>,
@@ -120,6 +122,7 @@ impl Conductor {
             last_played_target_ns: None,
             closing_since_s: 0.0,
             comparison_ready: false,
+            empty_ladder: false,
             pending: Vec::new(),
         }
     }
@@ -271,6 +274,9 @@ impl Conductor {
                 if self.last_approved_ns.is_some_and(|a| stamp <= a) {
                     return Vec::new();
                 }
+                // An empty plan is the scheduler's word that it planned no target (a latched
+                // one from before the session is not this patient's today).
+                self.empty_ladder = p.points.is_empty() && stamp >= self.log.started_unix_ns;
                 self.plan = (!p.points.is_empty()).then_some(p);
             }
             Input::Profile(p) => {
@@ -394,6 +400,14 @@ impl Conductor {
                 );
                 return self.finish(now_s, Some(why));
             }
+        }
+        if self.phase == Phase::Scheduled && self.in_flight.is_none() && self.empty_ladder {
+            let why = format!(
+                "the scheduler planned no target for this patient's profile: its ladder is empty \
+                 ({} of {} scheduled exercises done; its log names each target it left off and why)",
+                self.scheduled_done, self.script.scheduled_exercises
+            );
+            return self.finish(now_s, Some(why));
         }
         match self.phase {
             Phase::Scheduled if self.in_flight.is_none() && now_s >= self.rest_until_s => {
@@ -630,6 +644,48 @@ mod tests {
         assert_eq!(c.phase, Phase::Scheduled);
         assert_eq!(c.log.exercises.len(), 1);
         assert_eq!(c.log.exercises[0].result, ExerciseOutcome::RESULT_REJECTED);
+    }
+
+    #[test]
+    fn an_empty_ladder_ends_the_session_when_its_exercises_are_due_saying_so() {
+        let mut c = Conductor::new(script(2), T0);
+        // Latched from an earlier session: not today's word.
+        let mut stale = plan(-5.0);
+        stale.points.clear();
+        c.on_input(Input::Planned(stale), 0.5);
+        // Announced while the therapist teaches: the teaching and learning still happen.
+        let mut empty = plan(1.0);
+        empty.points.clear();
+        c.on_input(Input::Planned(empty), 1.0);
+        assert_eq!(c.phase, Phase::Teaching);
+        let mut rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
+        rejected.header = stamp(21.5);
+        c.on_input(Input::Outcome(rejected), 21.5);
+        c.on_input(Input::Learned(learned(21.3)), 21.6);
+        assert_eq!(
+            c.on_input(Input::Demonstrations(demos(5)), 21.7),
+            vec![Action::Finish]
+        );
+        let f = c.log.failure.clone().unwrap();
+        assert!(
+            f.contains("planned no target") && f.contains("0 of 2"),
+            "{f}"
+        );
+        // A plan after it is a ladder again.
+        let mut c = Conductor::new(script(1), T0);
+        let mut empty = plan(1.0);
+        empty.points.clear();
+        c.on_input(Input::Planned(empty), 1.0);
+        c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
+        c.on_input(Input::Planned(plan(2.0)), 2.0);
+        let mut rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
+        rejected.header = stamp(21.5);
+        c.on_input(Input::Outcome(rejected), 21.5);
+        c.on_input(Input::Learned(learned(21.3)), 21.6);
+        c.on_input(Input::Demonstrations(demos(5)), 21.7);
+        assert_eq!(c.phase, Phase::Scheduled);
+        let a = c.tick(21.7 + c.script.rest_between_s + 0.1);
+        assert!(matches!(a[..], [Action::Approve(_)]), "{a:?}");
     }
 
     #[test]
