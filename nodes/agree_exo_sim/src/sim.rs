@@ -404,6 +404,9 @@ mod tests {
         );
     }
 
+    /// config/impedance_player.yaml's passive-assisted stiffness.
+    const PASSIVE_STIFFNESS: [f64; 4] = [250.0, 250.0, 120.0, 120.0];
+
     /// The device held at a posture by an impedance command each cycle for 2 s, released 1.5 deg
     /// off it on abduction and rotation in opposite senses (the direction of least inertia there):
     /// the largest speed the drive estimated over the first 0.5 s and the last 0.5 s, and when it
@@ -430,8 +433,7 @@ mod tests {
                 joint_names: sim.model.joint_names.clone(),
                 position: target.to_vec(),
                 velocity: vec![0.0; 4],
-                // config/impedance_player.yaml's passive-assisted stiffness.
-                stiffness: vec![250.0, 250.0, 120.0, 120.0],
+                stiffness: PASSIVE_STIFFNESS.to_vec(),
                 damping: damping.to_vec(),
                 feedforward_torque: vec![0.0; 4],
                 ..Default::default()
@@ -470,7 +472,7 @@ mod tests {
         let share = agree_model::drive::stable_damping_share(
             &mass,
             &model.viscous_friction,
-            &[250.0, 250.0, 120.0, 120.0],
+            &PASSIVE_STIFFNESS,
             &full,
             &model.drive,
         )

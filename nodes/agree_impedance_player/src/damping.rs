@@ -26,11 +26,6 @@ pub struct Unrenderable {
 }
 
 impl DampingSchedule {
-    /// The full damping throughout (nothing to check against).
-    pub fn full() -> DampingSchedule {
-        DampingSchedule { shares: vec![1.0] }
-    }
-
     /// Checks `spline` from 0 to its end with `gains` on `model`'s drive.
     pub fn plan(spline: &Spline, gains: &Gains, model: &ArmModel) -> Result<Self, Unrenderable> {
         let k: [f64; DOF] = std::array::from_fn(|i| gains.stiffness[i]);

@@ -16,7 +16,8 @@ use crate::DOF;
 use nalgebra::{Matrix4, SMatrix, Vector4};
 
 /// The device's joint controller (`model.drive`).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct Drive {
     /// Rate the impedance loop is closed at, Hz.
     pub control_rate_hz: f64,

@@ -41,14 +41,6 @@ pub struct LimitParams {
     pub trajectory_share: f64,
 }
 
-/// The device's joint controller (`model.drive`): see [`crate::drive`].
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct DriveParams {
-    pub control_rate_hz: f64,
-    pub velocity_cutoff_hz: f64,
-}
-
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ModelParams {
@@ -59,7 +51,7 @@ pub struct ModelParams {
     pub armature: Vec<f64>,
     pub viscous_friction: Vec<f64>,
     pub limits: LimitParams,
-    pub drive: DriveParams,
+    pub drive: Drive,
 }
 
 /// The device's joint limits in SI units (rad, rad/s, rad/s^2).
@@ -337,10 +329,7 @@ impl ArmModel {
             )?,
             upper_arm_length: lu,
             forearm_length: lf,
-            drive: Drive {
-                control_rate_hz: dr.control_rate_hz,
-                velocity_cutoff_hz: dr.velocity_cutoff_hz,
-            },
+            drive: *dr,
             viscous_friction: std::array::from_fn(|i| model.viscous_friction[i]),
         })
     }

@@ -646,26 +646,33 @@ mod tests {
         assert_eq!(c.log.exercises[0].result, ExerciseOutcome::RESULT_REJECTED);
     }
 
-    #[test]
-    fn an_empty_ladder_ends_the_session_when_its_exercises_are_due_saying_so() {
-        let mut c = Conductor::new(script(2), T0);
-        // Latched from an earlier session: not today's word.
-        let mut stale = plan(-5.0);
-        stale.points.clear();
-        c.on_input(Input::Planned(stale), 0.5);
-        // Announced while the therapist teaches: the teaching and learning still happen.
-        let mut empty = plan(1.0);
-        empty.points.clear();
-        c.on_input(Input::Planned(empty), 1.0);
-        assert_eq!(c.phase, Phase::Teaching);
+    /// The scheduler's word that its ladder is empty, stamped at `s`.
+    fn empty_plan(s: f64) -> JointTrajectory {
+        JointTrajectory {
+            points: Vec::new(),
+            ..plan(s)
+        }
+    }
+
+    /// Teaching (five demonstrations) and a learned exercise the player rejected, by 21.7 s: what
+    /// the conductor does next.
+    fn teach(c: &mut Conductor) -> Vec<Action> {
         let mut rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
         rejected.header = stamp(21.5);
         c.on_input(Input::Outcome(rejected), 21.5);
         c.on_input(Input::Learned(learned(21.3)), 21.6);
-        assert_eq!(
-            c.on_input(Input::Demonstrations(demos(5)), 21.7),
-            vec![Action::Finish]
-        );
+        c.on_input(Input::Demonstrations(demos(5)), 21.7)
+    }
+
+    #[test]
+    fn an_empty_ladder_ends_the_session_when_its_exercises_are_due_saying_so() {
+        let mut c = Conductor::new(script(2), T0);
+        // Latched from an earlier session: not today's word.
+        c.on_input(Input::Planned(empty_plan(-5.0)), 0.5);
+        // Announced while the therapist teaches: the teaching and learning still happen.
+        c.on_input(Input::Planned(empty_plan(1.0)), 1.0);
+        assert_eq!(c.phase, Phase::Teaching);
+        assert_eq!(teach(&mut c), vec![Action::Finish]);
         let f = c.log.failure.clone().unwrap();
         assert!(
             f.contains("planned no target") && f.contains("0 of 2"),
@@ -673,16 +680,10 @@ mod tests {
         );
         // A plan after it is a ladder again.
         let mut c = Conductor::new(script(1), T0);
-        let mut empty = plan(1.0);
-        empty.points.clear();
-        c.on_input(Input::Planned(empty), 1.0);
+        c.on_input(Input::Planned(empty_plan(1.0)), 1.0);
         c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
         c.on_input(Input::Planned(plan(2.0)), 2.0);
-        let mut rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
-        rejected.header = stamp(21.5);
-        c.on_input(Input::Outcome(rejected), 21.5);
-        c.on_input(Input::Learned(learned(21.3)), 21.6);
-        c.on_input(Input::Demonstrations(demos(5)), 21.7);
+        teach(&mut c);
         assert_eq!(c.phase, Phase::Scheduled);
         let a = c.tick(21.7 + c.script.rest_between_s + 0.1);
         assert!(matches!(a[..], [Action::Approve(_)]), "{a:?}");
