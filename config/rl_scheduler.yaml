@@ -48,6 +48,11 @@
       eval_every: 25            # greedy evaluation over every target, episodes
       stop_when_all_reached: true
       jitter_share: 0.3         # episodes aimed near (not at) a lattice point
+      # m/s: the noise sigmas below and guide_noise are in action units, and an action's hand
+      # unit is the patient's speed cap (env.speed_fraction x V_m). Above this cap they shrink
+      # by speed / cap, so the noise in m/s stays what it is here (unscaled, a V_m 1.745 m/s
+      # patient's noise drowned the 0.08 m/s capture speed: 0 of 61 targets).
+      noise_reference_speed: 0.5
       agent:
         hidden: [64, 64]
         actor_lr: 0.001

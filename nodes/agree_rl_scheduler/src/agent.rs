@@ -132,16 +132,20 @@ pub struct Noise {
     algo: Algo,
     sigma: f64,
     theta: f64,
+    /// Per action component: the share of `sigma` it gets (see [`Agent::noise_scale`]).
+    scale: Vec<f64>,
     state: Vec<f64>,
 }
 
 impl Noise {
-    pub fn new(algo: Algo, params: &AgentParams, dim: usize) -> Noise {
+    /// `scale` gives each action component its share of the sigma (one per component).
+    pub fn new(algo: Algo, params: &AgentParams, scale: &[f64]) -> Noise {
         Noise {
             algo,
             sigma: params.exploration_sigma,
             theta: params.ou_theta,
-            state: vec![0.0; dim],
+            scale: scale.to_vec(),
+            state: vec![0.0; scale.len()],
         }
     }
 
@@ -150,11 +154,12 @@ impl Noise {
     }
 
     pub fn sample(&mut self, rng: &mut impl Rng) -> Vec<f64> {
-        for x in self.state.iter_mut() {
+        for (x, scale) in self.state.iter_mut().zip(&self.scale) {
             let n: f64 = rng.sample(StandardNormal);
+            let sigma = self.sigma * scale;
             *x = match self.algo {
-                Algo::Td3 => self.sigma * n,
-                Algo::Ddpg => *x - self.theta * *x + self.sigma * n,
+                Algo::Td3 => sigma * n,
+                Algo::Ddpg => *x - self.theta * *x + sigma * n,
             };
         }
         self.state.clone()
@@ -171,6 +176,9 @@ pub struct Agent {
     critic_targets: Vec<Mlp>,
     critic_opts: Vec<Adam>,
     updates: usize,
+    /// Per action component, the share of TD3's target smoothing noise it gets: 1 unless
+    /// [`Agent::set_noise_scale`] says otherwise.
+    noise_scale: Vec<f64>,
 }
 
 /// Statistics of one update, for the learning curve.
@@ -212,7 +220,16 @@ impl Agent {
             critics,
             actor,
             updates: 0,
+            noise_scale: vec![1.0; a_dim],
         }
+    }
+
+    /// Scales TD3's target smoothing noise (sigma and clip) per action component: where an
+    /// action unit stands for more of the task (a faster patient's hand speed), the same
+    /// smoothing in physical units is a smaller share of it.
+    pub fn set_noise_scale(&mut self, scale: &[f64]) {
+        assert_eq!(scale.len(), self.noise_scale.len(), "one scale per action");
+        self.noise_scale = scale.to_vec();
     }
 
     /// The deterministic action for one state.
@@ -225,11 +242,15 @@ impl Agent {
         let n = b.s.ncols();
         let mut a2 = self.actor_target.forward(&b.s2);
         if self.algo == Algo::Td3 {
-            let clip = p.target_noise_clip;
-            a2.apply(|x| {
-                let e: f64 = rng.sample(StandardNormal);
-                *x = (*x + (p.target_noise * e).clamp(-clip, clip)).clamp(-1.0, 1.0);
-            });
+            // One sample per column, the action's components in its rows (drawn column by
+            // column, in storage order).
+            for mut column in a2.column_iter_mut() {
+                for (x, scale) in column.iter_mut().zip(&self.noise_scale) {
+                    let (sigma, clip) = (p.target_noise * scale, p.target_noise_clip * scale);
+                    let e: f64 = rng.sample(StandardNormal);
+                    *x = (*x + (sigma * e).clamp(-clip, clip)).clamp(-1.0, 1.0);
+                }
+            }
         }
         let sa2 = stack(&b.s2, &a2);
         let q2 = self

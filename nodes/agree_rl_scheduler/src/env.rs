@@ -162,6 +162,12 @@ pub struct ReachEnv<'a> {
 }
 
 impl ReachEnv<'_> {
+    /// The fastest hand speed the agent may ask for, m/s: what one unit of the action's hand
+    /// components stands for.
+    pub fn hand_speed_cap(&self) -> f64 {
+        self.params.speed_fraction * self.profile.max_hand_speed
+    }
+
     pub fn reset(&self, start: &[f64], target: Vector3<f64>) -> EnvState {
         let q = start.to_vec();
         let hand = self.model.hand_position(&q);
@@ -202,7 +208,7 @@ impl ReachEnv<'_> {
 
     pub fn step(&self, s: &mut EnvState, action: &[f64]) -> Step {
         let p = self.params;
-        let v_cap = p.speed_fraction * self.profile.max_hand_speed;
+        let v_cap = self.hand_speed_cap();
         let mut ask = Vector3::new(action[0], action[1], action[2]);
         if ask.norm() > 1.0 {
             ask /= ask.norm();

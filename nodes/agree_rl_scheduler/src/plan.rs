@@ -221,7 +221,8 @@ pub fn summarize(plans: &[Result<Plan, PlanError>]) -> PlanSummary {
     }
 }
 
-fn point(
+/// A point of a plan with its hand position, speed and reward.
+pub(crate) fn point(
     env: &ReachEnv,
     goal: &Vector3<f64>,
     t: f64,
@@ -295,7 +296,7 @@ fn final_approach(
     q1: &[f64],
 ) -> Option<Vec<(f64, Vec<f64>, Vec<f64>)>> {
     let p = env.params;
-    let v_cap = p.speed_fraction * env.profile.max_hand_speed;
+    let v_cap = env.hand_speed_cap();
     let n = q0.len();
     let first = (0.3 / p.dt).ceil() as usize;
     let last = (3.0 / p.dt).ceil() as usize;

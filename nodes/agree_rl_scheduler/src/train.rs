@@ -37,6 +37,12 @@ pub struct TrainParams {
     /// Share of episodes whose target is moved off the lattice point by up to half a step
     /// (so the policy is not tied to the exact points).
     pub jitter_share: f64,
+    /// m/s. The noise sigmas (`guide_noise`, `agent.exploration_sigma`, `agent.target_noise`
+    /// and its clip) are in action units, and a hand component's unit is the patient's speed
+    /// cap (`env.speed_fraction` x V_m): for a cap above this speed they are scaled by
+    /// speed / cap, so that in m/s the noise stays what it is at this cap. Unscaled, a fast
+    /// patient's noise drowned the capture speed and training never saw an arrival.
+    pub noise_reference_speed: f64,
     pub agent: AgentParams,
 }
 
@@ -96,8 +102,10 @@ pub fn train(
     };
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let mut agent = Agent::new(algo, &params.agent, STATE_DIM, ACTION_DIM, &mut rng);
+    let noise_scale = noise_scale(&env, params);
+    agent.set_noise_scale(&noise_scale);
     let mut replay = Replay::new(STATE_DIM, ACTION_DIM, params.agent.buffer);
-    let mut noise = Noise::new(algo, &params.agent, ACTION_DIM);
+    let mut noise = Noise::new(algo, &params.agent, &noise_scale);
     let mut curve = Vec::with_capacity(params.episodes);
     let mut best = Evaluation {
         reached: 0,
@@ -137,9 +145,10 @@ pub fn train(
             let a: Vec<f64> = if episode <= params.guided_episodes {
                 guide(&env, &s)
                     .iter()
-                    .map(|x| {
+                    .zip(&noise_scale)
+                    .map(|(x, scale)| {
                         let e: f64 = rng.sample(StandardNormal);
-                        (x + params.guide_noise * e).clamp(-1.0, 1.0)
+                        (x + params.guide_noise * scale * e).clamp(-1.0, 1.0)
                     })
                     .collect()
             } else if steps_run < params.warmup_steps {
@@ -218,11 +227,24 @@ pub fn train(
     }
 }
 
+/// Each action component's share of the noise sigmas: the hand components' shrinks for a speed
+/// cap above `noise_reference_speed` (see [`TrainParams`]); the swivel's unit does not depend on
+/// the patient.
+fn noise_scale(env: &ReachEnv, params: &TrainParams) -> [f64; ACTION_DIM] {
+    let cap = env.hand_speed_cap();
+    let hand = if cap > params.noise_reference_speed {
+        params.noise_reference_speed / cap
+    } else {
+        1.0
+    };
+    [hand, hand, hand, 1.0]
+}
+
 /// The guide: ask for a hand velocity proportional to the error, slow enough near the target
 /// to stop within the acceleration limit; no swivel.
 fn guide(env: &ReachEnv, s: &EnvState) -> [f64; ACTION_DIM] {
     let e = s.target - s.hand;
-    let v_cap = env.params.speed_fraction * env.profile.max_hand_speed;
+    let v_cap = env.hand_speed_cap();
     // Speed that can still brake to rest over the remaining distance.
     let v = (2.0 * env.params.max_hand_accel * 0.7 * e.norm())
         .sqrt()
