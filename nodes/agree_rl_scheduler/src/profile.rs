@@ -460,6 +460,51 @@ mod tests {
         );
     }
 
+    /// Every way a profile can be unplannable is refused by its field before anything trains.
+    #[test]
+    fn unplannable_profiles_are_refused_naming_the_field() {
+        let p = Profile::from_yaml(CASE, "c", &names(), 0.65).unwrap();
+        let refused = |edit: &dyn Fn(&mut PatientProfile), field: &str| {
+            let mut msg = p.to_msg();
+            edit(&mut msg);
+            let e = Profile::from_msg(&msg, &names(), &p.start_posture).unwrap_err();
+            assert!(e.to_string().contains(field), "{field}: {e}");
+        };
+        // Zero-width and inverted ranges.
+        refused(
+            &|m| m.max_position[3] = m.min_position[3],
+            "joints.elbow_flexion",
+        );
+        // Inverted: flexion's min past its max (30 deg).
+        refused(&|m| m.min_position[1] = 0.6, "joints.shoulder_flexion");
+        // V_m not a positive finite number.
+        for v in [0.0, -0.3, f64::NAN, f64::INFINITY] {
+            refused(&|m| m.max_hand_speed = v, "max_hand_speed");
+        }
+        // Postures outside the range.
+        refused(
+            &|m| m.start_posture[3] = -0.2,
+            "start_posture.elbow_flexion",
+        );
+        refused(
+            &|m| m.limiting_posture[0] = 0.5,
+            "limiting_posture.shoulder_abduction",
+        );
+        // The same from a file.
+        let bad = CASE.replace(
+            "{min_deg: 0.0,    max_deg: 90.0}",
+            "{min_deg: 90.0, max_deg: 0.0}",
+        );
+        let e = Profile::from_yaml(&bad, "f.yaml", &names(), 0.65).unwrap_err();
+        assert!(
+            e.to_string().starts_with("f.yaml: joints.elbow_flexion"),
+            "{e}"
+        );
+        let bad = CASE.replace("max_hand_speed: 0.45", "max_hand_speed: .inf");
+        let e = Profile::from_yaml(&bad, "f.yaml", &names(), 0.65).unwrap_err();
+        assert!(e.to_string().starts_with("f.yaml: max_hand_speed"), "{e}");
+    }
+
     #[test]
     fn a_joint_without_a_range_is_refused_by_name() {
         // In a file: the joint left out of `joints`.
