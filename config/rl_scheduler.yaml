@@ -53,6 +53,9 @@
       # by speed / cap, so the noise in m/s stays what it is here (unscaled, a V_m 1.745 m/s
       # patient's noise drowned the 0.08 m/s capture speed: 0 of 61 targets).
       noise_reference_speed: 0.5
+      # Trainings at most, from seed, seed + 1, ...: until one plans every reachable target
+      # (one with a reference plan that passes every check); the best is kept.
+      attempts: 3
       agent:
         hidden: [64, 64]
         actor_lr: 0.001

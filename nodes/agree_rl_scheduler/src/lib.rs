@@ -15,6 +15,7 @@ pub mod plan;
 pub mod policy;
 pub mod profile;
 pub mod progress;
+pub mod reach;
 pub mod report;
 pub mod reward;
 pub mod schedule;

@@ -8,7 +8,7 @@ use agree_rl_scheduler::lattice::Ladder;
 use agree_rl_scheduler::plan::{plan_ladder, summarize};
 use agree_rl_scheduler::policy::Policy;
 use agree_rl_scheduler::profile::Profile;
-use agree_rl_scheduler::train::{train, EpisodeLog};
+use agree_rl_scheduler::train::{train_reachable, EpisodeLog};
 use agree_rl_scheduler::{agent::Algo, report};
 use agree_runtime::NodeConfig;
 use anyhow::{anyhow, Context};
@@ -149,13 +149,17 @@ fn run_train(
     );
     let mut recent = std::collections::VecDeque::new();
     let mut last_eval = 0.0;
-    let trained = train(
+    let training = train_reachable(
         model,
         &profile,
         &ladder,
         &p.env,
         &p.train,
-        |e: &EpisodeLog| {
+        |attempt, e: &EpisodeLog| {
+            if e.episode == 1 {
+                recent.clear();
+                last_eval = 0.0;
+            }
             recent.push_back(e.reward);
             if recent.len() > 25 {
                 recent.pop_front();
@@ -165,7 +169,8 @@ fn run_train(
             }
             bar.set_position(e.episode as u64);
             bar.set_message(format!(
-                "reward {:.1} (mean of 25: {:.1}), greedy reaches {:.0} %",
+                "training {}: reward {:.1} (mean of 25: {:.1}), greedy reaches {:.0} %",
+                attempt + 1,
                 e.reward,
                 recent.iter().sum::<f64>() / recent.len() as f64,
                 100.0 * last_eval
@@ -173,7 +178,8 @@ fn run_train(
         },
     );
     bar.finish_and_clear();
-    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, &profile);
+    let trained = &training.trained;
+    let policy = Policy::from_trained(trained, training.seed, &p.env, &profile);
     policy.save(out)?;
     report::write_curve_csv(&out.join("learning_curve.csv"), &trained.curve)
         .map_err(|e| anyhow!(e))?;
@@ -189,8 +195,10 @@ fn run_train(
         .map_err(|e| anyhow!(e))?;
     let summary = serde_json::json!({
         "algo": trained.algo.name(),
-        "seed": p.train.seed,
+        "seed": training.seed,
         "patient_id": profile.patient_id,
+        "attempts": training.attempts,
+        "unreachable_targets": training.unreachable.iter().map(|u| u.to_string()).collect::<Vec<_>>(),
         "episodes": trained.episodes_run,
         "steps": trained.steps_run,
         "best_episode": trained.best_episode,
@@ -206,15 +214,21 @@ fn run_train(
     let path = out.join("train.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| path.display().to_string())?;
+    for u in &training.unreachable {
+        println!("{u}");
+    }
     println!(
-        "{}: {} episodes ({} steps) in {:.1} s; the best policy (episode {}) reaches {} of {} targets",
+        "{}: {} training(s), {} episodes in {:.1} s; the best policy (seed {}, episode {}) \
+         plans {} of {} reachable targets ({} unreachable)",
         trained.algo.name(),
-        trained.episodes_run,
-        trained.steps_run,
+        training.attempts.len(),
+        training.episodes(),
         start.elapsed().as_secs_f64(),
+        training.seed,
         trained.best_episode,
         trained.best.reached,
-        trained.best.targets
+        trained.best.targets,
+        training.unreachable.len()
     );
     println!("wrote {}", out.display());
     Ok(())

@@ -9,7 +9,7 @@ use crate::lattice::Ladder;
 use crate::nn::Mlp;
 use crate::policy::Policy;
 use crate::profile::Profile;
-use crate::train::{evaluate, train, Trained};
+use crate::train::{evaluate, train_reachable, Training};
 use agree_model::ArmModel;
 use anyhow::Context;
 use std::path::{Path, PathBuf};
@@ -48,7 +48,7 @@ pub fn given_policy(
     Ok(Some((policy.actor, policy.file.env)))
 }
 
-/// Whether `actor` plans every target of `profile`'s ladder, each plan passing every check a
+/// Whether `actor` plans every reachable target of `profile`'s ladder, each plan passing every check a
 /// freshly trained policy's must (the evaluation training stops on). A re-assessed patient keeps
 /// the policy of an earlier assessment that does: a new one could not be told apart by any check,
 /// and training it keeps the patient waiting (8 s of a core in a release build, 20 s in debug).
@@ -65,7 +65,9 @@ pub fn plans_every_target(
         params: env,
         gamma: p.train.agent.gamma,
     };
-    let e = evaluate(&env, actor, &ladder);
+    // Only the reachable targets count: no policy plans the others.
+    let (reachable, _) = crate::reach::split(&env, &ladder);
+    let e = evaluate(&env, actor, &reachable);
     e.targets > 0 && e.reached == e.targets
 }
 
@@ -111,21 +113,22 @@ pub fn obtain_policy(
             return Ok((policy.actor, policy.file.env));
         }
     }
-    let trained = train_policy(p, model, profile)?;
-    let policy = Policy::from_trained(&trained, p.train.seed, &p.env, profile);
+    let training = train_policy(p, model, profile)?;
+    let policy = Policy::from_trained(&training.trained, training.seed, &p.env, profile);
     if let Err(e) = policy.save(&cached) {
         tracing::warn!("policy not kept: {e}");
     }
-    Ok((trained.actor, p.env.clone()))
+    Ok((training.trained.actor, p.env.clone()))
 }
 
 /// A policy trained now for `profile` on the arm `model` with `p`'s task and training parameters
-/// (deterministic for `p.train.seed`), on a thread of its own at the lowest priority.
+/// (deterministic for `p.train.seed`; [`train_reachable`]: trained again from other seeds while
+/// it misses a reachable target), on a thread of its own at the lowest priority.
 pub fn train_policy(
     p: &SchedulerParams,
     model: &ArmModel,
     profile: &Profile,
-) -> anyhow::Result<Trained> {
+) -> anyhow::Result<Training> {
     let ladder = Ladder::build(model, profile, &p.lattice);
     tracing::info!(
         "training a {} policy for {} ({} targets)",
@@ -145,9 +148,14 @@ pub fn train_policy(
                 if let Err(e) = agree_runtime::realtime::background_current_thread(19) {
                     tracing::warn!("training at normal priority: {e}");
                 }
-                train(model, profile, &ladder, &p.env, &p.train, |e| {
+                train_reachable(model, profile, &ladder, &p.env, &p.train, |k, e| {
                     if let Some(r) = e.eval_reached {
-                        tracing::debug!("episode {}: greedy reaches {:.0} %", e.episode, 100.0 * r);
+                        tracing::debug!(
+                            "training {}, episode {}: greedy reaches {:.0} %",
+                            k + 1,
+                            e.episode,
+                            100.0 * r
+                        );
                     }
                 })
             })
@@ -158,13 +166,36 @@ pub fn train_policy(
         Ok(Err(_)) => anyhow::bail!("the training thread panicked"),
         Err(e) => anyhow::bail!("no training thread: {e}"),
     };
-    tracing::info!(
-        "trained in {:.1} s ({} episodes): reaches {} of {} targets",
+    for u in &trained.unreachable {
+        tracing::warn!("{u}");
+    }
+    let attempts: Vec<String> = trained
+        .attempts
+        .iter()
+        .map(|a| {
+            format!(
+                "seed {}: {} of {} in {} episodes",
+                a.seed, a.best.reached, a.best.targets, a.episodes
+            )
+        })
+        .collect();
+    let best = &trained.trained.best;
+    let message = format!(
+        "trained in {:.1} s ({} episodes, {} training(s): {}): plans {} of {} reachable targets \
+         ({} unreachable)",
         t0.elapsed().as_secs_f64(),
-        trained.episodes_run,
-        trained.best.reached,
-        trained.best.targets
+        trained.episodes(),
+        trained.attempts.len(),
+        attempts.join("; "),
+        best.reached,
+        best.targets,
+        trained.unreachable.len()
     );
+    if trained.complete() {
+        tracing::info!("{message}");
+    } else {
+        tracing::warn!("{message}: the best training's misses are left off the ladder");
+    }
     Ok(trained)
 }
 

@@ -154,10 +154,21 @@ impl Scheduler {
             gamma: self.params.train.agent.gamma,
         };
         let (mut plans, mut unplanned) = (Vec::new(), Vec::new());
-        for r in plan_ladder(&env, &self.actor, &ladder) {
+        for (t, r) in ladder
+            .targets
+            .iter()
+            .zip(plan_ladder(&env, &self.actor, &ladder))
+        {
             match r {
                 Ok(p) => plans.push(p),
-                Err(e) => unplanned.push(e.to_string()),
+                // Whose failure it is: no plan can reach the target, or the policy missed it.
+                Err(e) => unplanned.push(match crate::reach::reference_plan(&env, t) {
+                    Err(unreachable) => unreachable.to_string(),
+                    Ok(_) => format!(
+                        "{e} (reachable: a minimum-jerk plan to it passes every check; the \
+                         policy misses it)"
+                    ),
+                }),
             }
         }
         self.lattice_count = ladder.lattice_count;

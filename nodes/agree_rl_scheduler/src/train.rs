@@ -8,6 +8,7 @@ use crate::kin;
 use crate::lattice::Ladder;
 use crate::nn::Mlp;
 use crate::profile::Profile;
+use crate::reach::Unreachable;
 use agree_model::ArmModel;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
@@ -43,6 +44,9 @@ pub struct TrainParams {
     /// speed / cap, so that in m/s the noise stays what it is at this cap. Unscaled, a fast
     /// patient's noise drowned the capture speed and training never saw an arrival.
     pub noise_reference_speed: f64,
+    /// Trainings at most, each from another seed (`seed`, `seed` + 1, ...), until one plans
+    /// every reachable target; the best is kept.
+    pub attempts: usize,
     pub agent: AgentParams,
 }
 
@@ -224,6 +228,94 @@ pub fn train(
         best_episode,
         episodes_run,
         steps_run,
+    }
+}
+
+/// One training of [`train_reachable`]: its seed and how far it got.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Attempt {
+    pub seed: u64,
+    pub episodes: usize,
+    pub steps: usize,
+    pub best: Evaluation,
+}
+
+/// What [`train_reachable`] gives: the best training's policy, every attempt, and the targets
+/// that no plan can reach whatever the policy (left out of training and of the ladder, each
+/// with its reason).
+pub struct Training {
+    pub trained: Trained,
+    /// The seed of the kept training.
+    pub seed: u64,
+    pub attempts: Vec<Attempt>,
+    pub unreachable: Vec<Unreachable>,
+}
+
+impl Training {
+    /// Whether the kept policy plans every reachable target.
+    pub fn complete(&self) -> bool {
+        self.trained.best.reached == self.trained.best.targets
+    }
+
+    /// Episodes over every attempt.
+    pub fn episodes(&self) -> usize {
+        self.attempts.iter().map(|a| a.episodes).sum()
+    }
+}
+
+/// Trains for the ladder's reachable targets ([`crate::reach`]) until a policy plans every one
+/// of them: a training that misses one (its greedy evaluation says so) is followed by another
+/// from the next seed, up to `params.attempts`; the best is kept. `on_episode` gets the attempt
+/// (from 0) with each episode.
+pub fn train_reachable(
+    model: &ArmModel,
+    profile: &Profile,
+    ladder: &Ladder,
+    env_params: &EnvParams,
+    params: &TrainParams,
+    mut on_episode: impl FnMut(usize, &EpisodeLog),
+) -> Training {
+    let env = ReachEnv {
+        model,
+        profile,
+        params: env_params,
+        gamma: params.agent.gamma,
+    };
+    let (reachable, unreachable) = crate::reach::split(&env, ladder);
+    let mut attempts = Vec::new();
+    let mut kept: Option<(Trained, u64)> = None;
+    for k in 0..params.attempts.max(1) {
+        let seed = params.seed.wrapping_add(k as u64);
+        let this = TrainParams {
+            seed,
+            ..params.clone()
+        };
+        let trained = train(model, profile, &reachable, env_params, &this, |e| {
+            on_episode(k, e)
+        });
+        attempts.push(Attempt {
+            seed,
+            episodes: trained.episodes_run,
+            steps: trained.steps_run,
+            best: trained.best,
+        });
+        let better = kept
+            .as_ref()
+            .is_none_or(|(t, _)| trained.best.better_than(&t.best));
+        if better {
+            kept = Some((trained, seed));
+        }
+        let (best, _) = kept.as_ref().expect("one attempt ran");
+        if best.best.reached == best.best.targets {
+            break;
+        }
+    }
+    let (trained, seed) = kept.expect("one attempt ran");
+    Training {
+        trained,
+        seed,
+        attempts,
+        unreachable,
     }
 }
 

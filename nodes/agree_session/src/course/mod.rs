@@ -129,7 +129,7 @@ impl Policies {
             }
             self.trainings.fetch_add(1, Ordering::Relaxed);
             train_policy(&nodes.scheduler, &nodes.models.scheduler, &anonymous)
-                .map(|t| (t.actor, nodes.scheduler.env.clone()))
+                .map(|t| (t.trained.actor, nodes.scheduler.env.clone()))
                 .map_err(|e| format!("{e:#}"))
         })
         .clone()
