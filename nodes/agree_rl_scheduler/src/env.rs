@@ -222,40 +222,34 @@ impl ReachEnv<'_> {
         let v = s.hand_velocity + dv;
         let j = self.model.hand_jacobian(&s.q);
         let swivel = action[3].clamp(-1.0, 1.0) * p.max_swivel_rate;
-        let qd = kin::dls_rates(&j, &v, 0.02) + kin::null_direction(&j) * swivel;
-        let margin = p.limit_margin_deg.to_radians();
-        let (a_max, dt) = (p.max_joint_accel, p.dt);
-        // Each joint's rate changes linearly over the step (bounded acceleration), so the step
-        // moves it by the mean of the old and new rate: the positions and rates stay consistent
-        // for a player interpolating between them.
+        // A joint the shield brakes at its band's edge no longer moves as the hand asks: the
+        // other joints are solved again for the rest of the hand velocity with its rate fixed
+        // (the clamping loop of limit-aware inverse kinematics), so the hand still goes where
+        // it is asked when the remaining joints can take it there. Without it, the hand slid
+        // off to the side of a target whose way passed a limit, and the policy never
+        // reached targets near two limits.
+        let mut fixed: [Option<f64>; 4] = [None; 4];
         let mut rates = vec![0.0; 4];
-        for i in 0..4 {
-            // The band the joint may move in; a start inside the margin is not snapped out of it.
-            let lo = (self.profile.min[i] + margin).min(s.q[i]);
-            let hi = (self.profile.max[i] - margin).max(s.q[i]);
-            let prev = s.joint_rates[i];
-            let mut w = qd[i]
-                .clamp(-p.max_joint_speed, p.max_joint_speed)
-                .clamp(prev - a_max * dt, prev + a_max * dt);
-            // Brake so the joint can always stop at the band's edge: after this step (moving
-            // (prev + w) dt / 2) it must still be able to stop from w at a_max. The fastest
-            // such w solves w^2 / (2 a) + w dt / 2 + prev dt / 2 = room.
-            let fastest = |room: f64, prev: f64| {
-                let (qa, qb, qc) = (0.5 / a_max, 0.5 * dt, 0.5 * prev * dt - room);
-                let disc = qb * qb - 4.0 * qa * qc;
-                if disc >= 0.0 {
-                    (-qb + disc.sqrt()) / (2.0 * qa)
-                } else {
-                    f64::NEG_INFINITY
-                }
+        for _ in 0..4 {
+            let qd = if fixed.iter().all(Option::is_none) {
+                kin::dls_rates(&j, &v, 0.02) + kin::null_direction(&j) * swivel
+            } else {
+                kin::dls_rates_with_fixed(&j, &v, &fixed, 0.02)
             };
-            let (up, down) = (hi - s.q[i], s.q[i] - lo);
-            // Braking wins over the other limits except the acceleration bound.
-            w = w
-                .min(fastest(up, prev).max(prev - a_max * dt))
-                .max((-fastest(down, -prev)).min(prev + a_max * dt));
-            rates[i] = w;
+            let mut braked_more = false;
+            for i in 0..4 {
+                let (w, braked) = self.shield(s, i, qd[i]);
+                rates[i] = w;
+                if braked && fixed[i].is_none() {
+                    fixed[i] = Some(w);
+                    braked_more = true;
+                }
+            }
+            if !braked_more {
+                break;
+            }
         }
+        let (dt, margin) = (p.dt, p.limit_margin_deg.to_radians());
         let step_to = |k: f64| -> Vec<f64> {
             (0..4)
                 .map(|i| s.q[i] + 0.5 * (s.joint_rates[i] + k * rates[i]) * dt)
@@ -306,6 +300,43 @@ impl ReachEnv<'_> {
             captured,
             truncated: !captured && s.steps >= p.max_steps,
         }
+    }
+
+    /// Joint `i`'s rate for this step from the asked `qd`: within the speed and acceleration
+    /// limits, and braked so the joint can always stop at its band's edge (`limit_margin_deg`
+    /// inside the range). Also whether the braking changed it.
+    fn shield(&self, s: &EnvState, i: usize, qd: f64) -> (f64, bool) {
+        let p = self.params;
+        let margin = p.limit_margin_deg.to_radians();
+        let (a_max, dt) = (p.max_joint_accel, p.dt);
+        // The band the joint may move in; a start inside the margin is not snapped out of it.
+        let lo = (self.profile.min[i] + margin).min(s.q[i]);
+        let hi = (self.profile.max[i] - margin).max(s.q[i]);
+        // Each joint's rate changes linearly over the step (bounded acceleration), so the step
+        // moves it by the mean of the old and new rate: the positions and rates stay consistent
+        // for a player interpolating between them.
+        let prev = s.joint_rates[i];
+        let w = qd
+            .clamp(-p.max_joint_speed, p.max_joint_speed)
+            .clamp(prev - a_max * dt, prev + a_max * dt);
+        // Brake so the joint can always stop at the band's edge: after this step (moving
+        // (prev + w) dt / 2) it must still be able to stop from w at a_max. The fastest
+        // such w solves w^2 / (2 a) + w dt / 2 + prev dt / 2 = room.
+        let fastest = |room: f64, prev: f64| {
+            let (qa, qb, qc) = (0.5 / a_max, 0.5 * dt, 0.5 * prev * dt - room);
+            let disc = qb * qb - 4.0 * qa * qc;
+            if disc >= 0.0 {
+                (-qb + disc.sqrt()) / (2.0 * qa)
+            } else {
+                f64::NEG_INFINITY
+            }
+        };
+        let (up, down) = (hi - s.q[i], s.q[i] - lo);
+        // Braking wins over the other limits except the acceleration bound.
+        let braked = w
+            .min(fastest(up, prev).max(prev - a_max * dt))
+            .max((-fastest(down, -prev)).min(prev + a_max * dt));
+        (braked, braked != w)
     }
 
     /// Eq. 9 at a posture, hand speed and distance.
@@ -371,6 +402,38 @@ mod tests {
             prev_rates = s.joint_rates.clone();
             prev_v = s.hand_velocity;
         }
+    }
+
+    #[test]
+    fn at_a_limit_the_other_joints_still_move_the_hand_as_asked() {
+        let (m, p, params) = (model(), case_study(), crate::testing::params().env);
+        let env = ReachEnv {
+            model: &m,
+            profile: &p,
+            params: &params,
+            gamma: 0.98,
+        };
+        // Rotation at its band's lower edge, the rest mid-range.
+        let band_edge = p.min[2] + params.limit_margin_deg.to_radians();
+        let q = vec![-0.3, -0.9, band_edge, 1.0];
+        // The hand velocity that rotating further inward would give: the three other joints can
+        // give it too.
+        let j = m.hand_jacobian(&q);
+        let asked = Vector3::new(-j[(0, 2)], -j[(1, 2)], -j[(2, 2)]).normalize() * 0.05;
+        let mut s = env.reset(&q, Vector3::zeros());
+        let start = s.hand;
+        let a = asked / env.hand_speed_cap();
+        for _ in 0..6 {
+            env.step(&mut s, &[a.x, a.y, a.z, 0.0]);
+            assert!(s.q[2] >= band_edge - 1e-12, "{}", s.q[2]);
+        }
+        let moved = s.hand - start;
+        assert!(
+            moved.normalize().dot(&asked.normalize()) > 0.99,
+            "moved {moved:?}, asked {asked:?}"
+        );
+        // Six steps of 50 ms toward 0.05 m/s, from rest under the acceleration bound.
+        assert!(moved.norm() > 0.6 * 0.05 * 0.3, "{}", moved.norm());
     }
 
     #[test]

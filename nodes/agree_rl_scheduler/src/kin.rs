@@ -14,6 +14,32 @@ pub fn dls_rates(j: &DMatrix<f64>, v: &Vector3<f64>, lambda: f64) -> DVector<f64
     j.transpose() * DVector::from_column_slice(x.as_slice())
 }
 
+/// Joint rates for a hand velocity with some joints' rates fixed (`Some`): the fixed joints'
+/// share of the hand velocity is taken off and the others are solved for the rest by damped
+/// least squares over their columns alone.
+pub fn dls_rates_with_fixed(
+    j: &DMatrix<f64>,
+    v: &Vector3<f64>,
+    fixed: &[Option<f64>],
+    lambda: f64,
+) -> DVector<f64> {
+    let mut free = j.clone();
+    let mut rest = *v;
+    for (i, f) in fixed.iter().enumerate() {
+        if let Some(w) = f {
+            rest -= j.fixed_view::<3, 1>(0, i) * *w;
+            free.column_mut(i).fill(0.0);
+        }
+    }
+    let mut qd = dls_rates(&free, &rest, lambda);
+    for (i, f) in fixed.iter().enumerate() {
+        if let Some(w) = f {
+            qd[i] = *w;
+        }
+    }
+    qd
+}
+
 /// Unit joint-space direction that does not move the hand (the 3 x 4 Jacobian's null space),
 /// with a sign that varies smoothly with the posture: the generalized cross product of J's rows,
 /// n_i = (-1)^i det(J without column i). Zero at a singular posture.
@@ -111,6 +137,22 @@ mod tests {
         let qd = dls_rates(&j, &v, 1e-4);
         let got = &j * &qd;
         assert!((Vector3::new(got[0], got[1], got[2]) - v).norm() < 1e-6);
+    }
+
+    #[test]
+    fn fixed_joints_keep_their_rate_and_the_others_give_the_rest() {
+        let m = model();
+        let q = [-0.3, -0.8, 0.2, 1.1];
+        let j = m.hand_jacobian(&q);
+        let v = Vector3::new(0.1, -0.2, 0.05);
+        let fixed = [None, None, Some(0.3), None];
+        let qd = dls_rates_with_fixed(&j, &v, &fixed, 1e-4);
+        assert_eq!(qd[2], 0.3);
+        let got = &j * &qd;
+        assert!((Vector3::new(got[0], got[1], got[2]) - v).norm() < 1e-6);
+        // Nothing fixed: the plain solution.
+        let plain = dls_rates_with_fixed(&j, &v, &[None; 4], 1e-4);
+        assert!((plain - dls_rates(&j, &v, 1e-4)).norm() < 1e-12);
     }
 
     #[test]
