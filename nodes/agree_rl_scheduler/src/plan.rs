@@ -104,7 +104,10 @@ pub fn plan(env: &ReachEnv, actor: &Mlp, target: &Target) -> Result<Plan, PlanEr
     let n = qs.len();
     let policy_final_error = (goal - s.hand).norm();
     let margin = p.limit_margin_deg.to_radians();
+    // From where the policy left the arm; else from the target's own posture (the lattice's,
+    // inside the range), where the search from the arm's posture stalls against a limit.
     let q_goal = kin::inverse(env.model, env.profile, &goal, &s.q, margin, 1e-5)
+        .or_else(|| kin::inverse(env.model, env.profile, &goal, &target.posture, margin, 1e-5))
         .ok_or(PlanError::NoPosture { id: target.id })?;
     let approach = final_approach(env, &s.q, &s.joint_rates, &q_goal)
         .ok_or(PlanError::NoApproach { id: target.id })?;
