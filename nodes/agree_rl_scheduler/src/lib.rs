@@ -12,6 +12,7 @@ pub mod nn;
 pub mod node;
 pub mod obtain;
 pub mod plan;
+pub mod plausible;
 pub mod policy;
 pub mod profile;
 pub mod progress;

@@ -18,6 +18,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod bench;
+
 #[derive(Parser)]
 #[command(
     version,
@@ -55,6 +57,25 @@ enum Command {
         /// Output directory (created).
         #[arg(long)]
         out: PathBuf,
+    },
+    /// Train and plan for N random plausible profiles (ranges narrow to wide and asymmetric,
+    /// V_m 0.2 to 1.8 m/s) and print how many plan every reachable target, with the training
+    /// times; a release build's figures.
+    BenchProfiles {
+        /// How many profiles.
+        count: u64,
+        /// The series (the same seed draws the same profiles).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Start at this profile of the series (to rerun one, or split a run).
+        #[arg(long, default_value_t = 0)]
+        skip: u64,
+        /// Profiles trained at once (default: the machine's cores).
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Write one row per profile here (CSV).
+        #[arg(long)]
+        csv: Option<PathBuf>,
     },
     /// Plan a trajectory to every target of the ladder; writes targets.csv,
     /// trajectories/target_<id>.csv, trajectories.svg and plan.json.
@@ -112,6 +133,20 @@ fn run_main() -> anyhow::Result<()> {
             policy,
             out,
         }) => run_plan(&config.params, &config.built, &profile, &policy, &out),
+        Some(Command::BenchProfiles {
+            count,
+            seed,
+            skip,
+            jobs,
+            csv,
+        }) => bench::run(
+            &config.params,
+            &config.built,
+            skip..skip + count,
+            seed,
+            jobs,
+            csv.as_deref(),
+        ),
     }
 }
 
