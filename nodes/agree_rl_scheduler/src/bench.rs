@@ -39,16 +39,7 @@ pub fn run(
                     eprintln!("{i:>5}   {m}");
                 }
                 let secs = t0.elapsed().as_secs_f64();
-                eprintln!(
-                    "{:>5} V_m {:.2}: {}/{} reachable planned ({} targets), {} training(s), {:.1} s",
-                    i,
-                    o.max_hand_speed,
-                    o.planned,
-                    o.reachable,
-                    o.targets,
-                    o.attempts.len(),
-                    secs
-                );
+                eprintln!("{i:>5} {o}, {secs:.1} s");
                 results.lock().expect("not poisoned").push((i, o, secs));
             });
         }
@@ -104,7 +95,7 @@ fn write_csv(path: &Path, results: &[(u64, Outcome, f64)]) -> std::io::Result<()
             o.reachable,
             o.planned,
             o.attempts.len(),
-            o.attempts.iter().map(|a| a.episodes).sum::<usize>()
+            o.episodes()
         )?;
     }
     f.flush()

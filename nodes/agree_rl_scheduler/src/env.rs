@@ -363,15 +363,20 @@ mod tests {
     use super::*;
     use crate::testing::{case_study, model};
 
+    /// The case study's reaching task with the default parameters.
+    fn case_env<'a>(m: &'a ArmModel, p: &'a Profile, params: &'a EnvParams) -> ReachEnv<'a> {
+        ReachEnv {
+            model: m,
+            profile: p,
+            params,
+            gamma: 0.98,
+        }
+    }
+
     #[test]
     fn the_shield_keeps_speed_acceleration_and_range_whatever_the_action() {
         let (m, p, params) = (model(), case_study(), crate::testing::params().env);
-        let env = ReachEnv {
-            model: &m,
-            profile: &p,
-            params: &params,
-            gamma: 0.98,
-        };
+        let env = case_env(&m, &p, &params);
         let target = m.hand_position(&p.limiting_posture);
         let mut s = env.reset(&p.start_posture, target);
         let v_cap = params.speed_fraction * p.max_hand_speed;
@@ -407,12 +412,7 @@ mod tests {
     #[test]
     fn at_a_limit_the_other_joints_still_move_the_hand_as_asked() {
         let (m, p, params) = (model(), case_study(), crate::testing::params().env);
-        let env = ReachEnv {
-            model: &m,
-            profile: &p,
-            params: &params,
-            gamma: 0.98,
-        };
+        let env = case_env(&m, &p, &params);
         // Rotation at its band's lower edge, the rest mid-range.
         let band_edge = p.min[2] + params.limit_margin_deg.to_radians();
         let q = vec![-0.3, -0.9, band_edge, 1.0];
@@ -439,12 +439,7 @@ mod tests {
     #[test]
     fn a_proportional_controller_captures_and_is_paid_the_absorbing_value() {
         let (m, p, params) = (model(), case_study(), crate::testing::params().env);
-        let env = ReachEnv {
-            model: &m,
-            profile: &p,
-            params: &params,
-            gamma: 0.98,
-        };
+        let env = case_env(&m, &p, &params);
         let target = m.hand_position(&p.limiting_posture);
         let mut s = env.reset(&p.start_posture, target);
         let mut last = None;

@@ -109,6 +109,28 @@ impl Outcome {
     pub fn complete(&self) -> bool {
         self.planned == self.reachable
     }
+
+    /// Episodes over every training.
+    pub fn episodes(&self) -> usize {
+        self.attempts.iter().map(|a| a.episodes).sum()
+    }
+}
+
+/// One line: speed, targets, what was planned, the trainings.
+impl std::fmt::Display for Outcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{}: V_m {:.2} m/s, {}/{} reachable planned ({} targets), {} training(s), {} episodes",
+            self.patient_id,
+            self.max_hand_speed,
+            self.planned,
+            self.reachable,
+            self.targets,
+            self.attempts.len(),
+            self.episodes()
+        )
+    }
 }
 
 /// Trains a policy for `profile` (cut to the device, as the scheduler does) with `p`'s
@@ -173,28 +195,10 @@ mod tests {
         for profile in &profiles {
             let o = train_and_plan(&p, &m, profile);
             assert!(o.targets > 0, "{}: an empty ladder", o.patient_id);
-            assert!(
-                o.complete(),
-                "{} (V_m {:.2}): {} of {} reachable planned; {:?}; trainings {:?}",
-                o.patient_id,
-                o.max_hand_speed,
-                o.planned,
-                o.reachable,
-                o.misses,
-                o.attempts
-            );
+            assert!(o.complete(), "{o}: {:?}; {:?}", o.misses, o.attempts);
             // Unreachable targets carry a reason; a reference plan's failure is not a miss.
             assert!(o.unreachable.iter().all(|u| u.contains("unreachable")));
-            eprintln!(
-                "{}: V_m {:.2} m/s, {} targets, {} reachable, {} planned, {} training(s), {} episodes",
-                o.patient_id,
-                o.max_hand_speed,
-                o.targets,
-                o.reachable,
-                o.planned,
-                o.attempts.len(),
-                o.attempts.iter().map(|a| a.episodes).sum::<usize>()
-            );
+            eprintln!("{o}");
         }
     }
 
