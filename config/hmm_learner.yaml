@@ -24,6 +24,21 @@
       onset_fraction: 0.05    # Algorithm 1: a joint starts moving above 5 % of its peak speed
       shoulder_joints: [shoulder_abduction, shoulder_flexion]
       elbow_joint: elbow_flexion
+      # The HMM method's composition: aligned = every usable repetition, aligned in time by its
+      # state path and averaged, a repetition that disagrees with the majority outvoted (named
+      # in the report); preferred = seed 001's, per joint the repetition of the highest likelihood.
+      composition: aligned
+      # Outvoting: where the repetitions' start or end posture on a joint (or their duration)
+      # splits into two groups, by a gap of at least outvote_posture_deg (outvote_duration_share
+      # of the median duration) and outvote_gap_ratio x the wider group's own spread, the smaller
+      # group is outvoted; two groups of one size are no majority: refused, naming them. Then a
+      # repetition whose aligned shape lies further (RMS) from the others' median than
+      # outvote_shape_deg and outvote_shape_ratio x the typical repetition's distance.
+      outvote_posture_deg: 10.0
+      outvote_duration_share: 0.2
+      outvote_gap_ratio: 2.0
+      outvote_shape_deg: 5.0
+      outvote_shape_ratio: 3.0
       # Jerk minimization: the least integrated squared jerk of a quintic spline that keeps
       # the composed trajectory's end points at rest and stays within a band around it: the
       # demonstrations' per-sample standard deviation x jerk_band_std, at least jerk_band_floor_deg.

@@ -87,6 +87,7 @@ fn main() {
         let m = evaluate(
             &l.trajectory,
             &d,
+            &l.learned_from(d.demos.len()),
             None,
             Some((&[0, 1], 3)),
             p.onset_fraction,

@@ -20,6 +20,15 @@ pub struct Scores {
     pub fidelity_max_deg: f64,
     pub hand_end_error_cm: f64,
     pub time_ms: f64,
+    /// Against the repetitions the method used, then against every usable one.
+    pub timing_free_fidelity_deg: f64,
+    pub timing_free_fidelity_all_deg: f64,
+    /// The largest start or end posture error over the joints, deg.
+    pub posture_error_deg: f64,
+    pub posture_error_all_deg: f64,
+    pub duration_ratio: f64,
+    pub duration_ratio_all: f64,
+    pub outvoted: usize,
 }
 
 impl Scores {
@@ -32,6 +41,13 @@ impl Scores {
             fidelity_max_deg: m.fidelity_max_deg,
             hand_end_error_cm: m.hand_end_point_error.map_or(f64::NAN, |e| e * 100.0),
             time_ms: o.computation_time_s * 1e3,
+            timing_free_fidelity_deg: m.used.timing_free_fidelity_deg,
+            timing_free_fidelity_all_deg: m.all.timing_free_fidelity_deg,
+            posture_error_deg: m.used.worst_posture_deg(),
+            posture_error_all_deg: m.all.worst_posture_deg(),
+            duration_ratio: m.used.duration_ratio,
+            duration_ratio_all: m.all.duration_ratio,
+            outvoted: m.all.repetitions - m.used.repetitions,
         }
     }
 }
@@ -111,7 +127,9 @@ pub fn sets_csv(results: &[SetResult]) -> String {
         let n = m.name();
         let _ = write!(
             s,
-            ",{n}_njs,{n}_sparc,{n}_fidelity_rms_deg,{n}_fidelity_max_deg,{n}_hand_end_error_cm,{n}_time_ms,{n}_error"
+            ",{n}_njs,{n}_sparc,{n}_fidelity_rms_deg,{n}_fidelity_max_deg,{n}_hand_end_error_cm,{n}_time_ms,\
+             {n}_dtw_fidelity_deg,{n}_dtw_fidelity_all_deg,{n}_posture_error_deg,{n}_posture_error_all_deg,\
+             {n}_duration_ratio,{n}_duration_ratio_all,{n}_outvoted,{n}_error"
         );
     }
     s.push('\n');
@@ -129,18 +147,25 @@ pub fn sets_csv(results: &[SetResult]) -> String {
                 Ok(x) => {
                     let _ = write!(
                         s,
-                        ",{:.3},{:.4},{:.3},{:.3},{:.3},{:.2},",
+                        ",{:.3},{:.4},{:.3},{:.3},{:.3},{:.2},{:.3},{:.3},{:.3},{:.3},{:.4},{:.4},{},",
                         x.njs,
                         x.sparc,
                         x.fidelity_rms_deg,
                         x.fidelity_max_deg,
                         x.hand_end_error_cm,
-                        x.time_ms
+                        x.time_ms,
+                        x.timing_free_fidelity_deg,
+                        x.timing_free_fidelity_all_deg,
+                        x.posture_error_deg,
+                        x.posture_error_all_deg,
+                        x.duration_ratio,
+                        x.duration_ratio_all,
+                        x.outvoted
                     );
                 }
                 // The message quoted, its quotes doubled (RFC 4180).
                 Err(e) => {
-                    let _ = write!(s, ",,,,,,,\"{}\"", e.replace('"', "\"\""));
+                    let _ = write!(s, ",,,,,,,,,,,,,,\"{}\"", e.replace('"', "\"\""));
                 }
             }
         }
@@ -283,6 +308,13 @@ mod tests {
             fidelity_max_deg: 2.0 * fidelity,
             hand_end_error_cm: 0.5,
             time_ms: 3.0,
+            timing_free_fidelity_deg: fidelity / 2.0,
+            timing_free_fidelity_all_deg: fidelity / 2.0,
+            posture_error_deg: 1.0,
+            posture_error_all_deg: 1.0,
+            duration_ratio: 1.0,
+            duration_ratio_all: 1.0,
+            outvoted: 0,
         }
     }
 

@@ -2,6 +2,7 @@
 //! end-point error in joint space and at the hand (through the AGREE kinematics), NJS, mean jerk,
 //! SPARC and LDLJ per joint and at the hand, and the shoulder-elbow start difference.
 
+use crate::dtw::dtw_rms;
 use crate::input::{resample, Demos};
 use crate::metrics::{ldlj, mean_jerk, njs, njs_path, sal};
 use crate::sync::shoulder_elbow_delay;
@@ -52,10 +53,98 @@ pub struct Metrics {
     pub fidelity_max_deg: f64,
     #[serde(deserialize_with = "nans_if_null")]
     pub fidelity_rms_per_joint_deg: Vec<f64>,
+    /// Against the repetitions the method used (for the HMM's aligned composition, those not
+    /// outvoted) and against every usable repetition of the set, so that outvoting cannot hide
+    /// a miss.
+    pub used: Agreement,
+    pub all: Agreement,
+}
+
+/// How closely a trajectory agrees with a group of repetitions, beyond time-normalized shape.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Agreement {
+    pub repetitions: usize,
+    /// RMS joint-space distance (deg) after dynamic time warping (Sakoe-Chiba band of
+    /// [`DTW_BAND`] of the length) to each repetition, the median over them.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub timing_free_fidelity_deg: f64,
+    /// First and last posture minus the repetitions' median posture, per joint, deg.
+    #[serde(deserialize_with = "nans_if_null")]
+    pub start_posture_error_deg: Vec<f64>,
+    #[serde(deserialize_with = "nans_if_null")]
+    pub end_posture_error_deg: Vec<f64>,
+    /// Duration over the repetitions' median duration.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub duration_ratio: f64,
+}
+
+impl Agreement {
+    /// The largest start or end posture error over the joints, deg.
+    pub fn worst_posture_deg(&self) -> f64 {
+        self.start_posture_error_deg
+            .iter()
+            .chain(&self.end_posture_error_deg)
+            .fold(0.0f64, |m, v| m.max(v.abs()))
+    }
 }
 
 /// Samples of the time normalization behind the fidelity metric.
 pub const FIDELITY_SAMPLES: usize = 200;
+
+/// The timing-free fidelity's Sakoe-Chiba band, a share of the length.
+pub const DTW_BAND: f64 = 0.1;
+
+/// The timing-free fidelity warps trajectories sampled at most this fast (a 1 kHz recording is
+/// brought down to it): the warping's cost grows with the square of the rate, its result does not.
+pub const DTW_RATE_HZ: f64 = 100.0;
+
+/// `position` against the repetitions `of` (indices into `demos`).
+pub fn agreement(position: &[Vec<f64>], fs: f64, demos: &Demos, of: &[usize]) -> Agreement {
+    let joints = position.len();
+    let reps: Vec<&Vec<Vec<f64>>> = of.iter().filter_map(|&k| demos.demos.get(k)).collect();
+    let posture = |last: bool| -> Vec<f64> {
+        (0..joints)
+            .map(|j| {
+                let mut v: Vec<f64> = reps
+                    .iter()
+                    .map(|d| if last { d[j][d[j].len() - 1] } else { d[j][0] })
+                    .collect();
+                let own = if last {
+                    position[j][position[j].len() - 1]
+                } else {
+                    position[j][0]
+                };
+                (own - median_of(&mut v)).to_degrees()
+            })
+            .collect()
+    };
+    let duration = |len: usize, rate: f64| (len.saturating_sub(1)) as f64 / rate;
+    let mut durations: Vec<f64> = reps
+        .iter()
+        .map(|d| duration(d[0].len(), demos.fs))
+        .collect();
+    let own = duration(position.first().map_or(0, |x| x.len()), fs);
+    // Both sides at one rate of at most DTW_RATE_HZ, in degrees.
+    let rate = demos.fs.min(fs).min(DTW_RATE_HZ);
+    let at_rate = |x: &[Vec<f64>], from: f64| -> Vec<Vec<f64>> {
+        let n = ((duration(x[0].len(), from) * rate).round() as usize + 1).max(2);
+        x.iter()
+            .map(|row| resample(row, n).into_iter().map(f64::to_degrees).collect())
+            .collect()
+    };
+    let learned = at_rate(position, fs);
+    let mut warped: Vec<f64> = reps
+        .iter()
+        .map(|d| dtw_rms(&learned, &at_rate(d, demos.fs), DTW_BAND))
+        .collect();
+    Agreement {
+        repetitions: reps.len(),
+        timing_free_fidelity_deg: median_of(&mut warped),
+        start_posture_error_deg: posture(false),
+        end_posture_error_deg: posture(true),
+        duration_ratio: own / median_of(&mut durations),
+    }
+}
 
 /// The median (the mean of the middle two for an even count; NaN for none). Sorts `v`.
 pub fn median_of(v: &mut [f64]) -> f64 {
@@ -123,10 +212,12 @@ fn model_order(names: &[String], model: &ArmModel) -> Option<Vec<usize>> {
         .collect()
 }
 
-/// `sync` = Algorithm 1's (shoulder joints, elbow joint), when the input has them.
+/// `sync` = Algorithm 1's (shoulder joints, elbow joint), when the input has them. `used`: the
+/// repetitions (indices into `demos`) the method learned from.
 pub fn evaluate(
     t: &Trajectory,
     demos: &Demos,
+    used: &[usize],
     model: Option<&ArmModel>,
     sync: Option<(&[usize], usize)>,
     onset_fraction: f64,
@@ -216,6 +307,13 @@ pub fn evaluate(
         fidelity_rms_deg,
         fidelity_max_deg,
         fidelity_rms_per_joint_deg,
+        used: agreement(&t.position, fs, demos, used),
+        all: agreement(
+            &t.position,
+            fs,
+            demos,
+            &(0..demos.demos.len()).collect::<Vec<_>>(),
+        ),
     }
 }
 
@@ -248,7 +346,7 @@ mod tests {
         };
         // A trajectory ending at the mean posture has no error.
         let t = Trajectory::from_positions(names.clone(), 100.0, reach(1.1));
-        let e = evaluate(&t, &demos, Some(&m), Some((&[0, 1], 3)), 0.05);
+        let e = evaluate(&t, &demos, &[0, 1], Some(&m), Some((&[0, 1], 3)), 0.05);
         assert!(e.end_point_error.iter().all(|v| v.abs() < 1e-12));
         // The hand error of the demos' two end points averages their hand positions.
         let hand = |q: &[f64]| m.hand_position(q);
@@ -257,7 +355,7 @@ mod tests {
         assert!((e.hand_end_point_error.unwrap() - want).abs() < 1e-12);
         // An elbow 0.1 rad short: the joint error says so, and the hand misses by centimetres.
         let short = Trajectory::from_positions(names, 100.0, reach(1.0));
-        let e = evaluate(&short, &demos, Some(&m), Some((&[0, 1], 3)), 0.05);
+        let e = evaluate(&short, &demos, &[0, 1], Some(&m), Some((&[0, 1], 3)), 0.05);
         assert!((e.end_point_error[3] + 0.1).abs() < 1e-12);
         let miss = e.hand_end_point_error.unwrap();
         assert!(miss > 0.01 && miss < 0.05, "{miss}");

@@ -106,6 +106,59 @@ impl Hmm {
         Ok(self.forward(obs)?.log_likelihood())
     }
 
+    /// The most likely state sequence (Viterbi, eq. 30-35, in logarithms): what aligns
+    /// repetitions in time, each state being one phase of the movement. Ties go to the lower
+    /// state, so a path is deterministic.
+    pub fn viterbi(&self, obs: &[usize]) -> Result<Vec<usize>, HmmError> {
+        let (n, m) = (self.states(), self.symbols());
+        if obs.is_empty() {
+            return Err(HmmError::Empty);
+        }
+        if let Some((t, &symbol)) = obs.iter().enumerate().find(|(_, s)| **s >= m) {
+            return Err(HmmError::BadSymbol {
+                t,
+                symbol,
+                alphabet: m,
+            });
+        }
+        let (_, cols) = self.support();
+        let ln = |p: f64| if p > 0.0 { p.ln() } else { f64::NEG_INFINITY };
+        let mut delta: Vec<f64> = (0..n)
+            .map(|i| ln(self.pi[i]) + ln(self.b[(i, obs[0])]))
+            .collect();
+        let mut back = vec![0usize; obs.len() * n];
+        let mut next = vec![f64::NEG_INFINITY; n];
+        for (t, &o) in obs.iter().enumerate().skip(1) {
+            for j in 0..n {
+                let (mut best, mut arg) = (f64::NEG_INFINITY, 0);
+                for i in cols[j].clone() {
+                    let v = delta[i] + ln(self.a[(i, j)]);
+                    if v > best {
+                        (best, arg) = (v, i);
+                    }
+                }
+                next[j] = best + ln(self.b[(j, o)]);
+                back[t * n + j] = arg;
+            }
+            std::mem::swap(&mut delta, &mut next);
+        }
+        let (mut state, mut best) = (0, f64::NEG_INFINITY);
+        for (i, v) in delta.iter().enumerate() {
+            if *v > best {
+                (state, best) = (i, *v);
+            }
+        }
+        if best == f64::NEG_INFINITY {
+            return Err(HmmError::Impossible { t: obs.len() - 1 });
+        }
+        let mut path = vec![0; obs.len()];
+        for t in (0..obs.len()).rev() {
+            path[t] = state;
+            state = back[t * n + state];
+        }
+        Ok(path)
+    }
+
     /// One Baum-Welch re-estimation over several sequences (eq. 109-110). pi stays at the Bakis
     /// start; a transition that is zero stays zero (its numerator is always zero). Emission
     /// probabilities are floored at `b_floor` (then renormalized) so that a symbol unseen in
@@ -330,6 +383,36 @@ mod tests {
         // alpha_3 = (0.063*0.7*0.1, (0.063*0.3 + 0.216)*0.8) = (0.00441, 0.18792).
         let ll = two_state().log_likelihood(&[0, 1, 1]).unwrap();
         assert!((ll - (0.00441f64 + 0.18792).ln()).abs() < 1e-12, "{ll}");
+    }
+
+    #[test]
+    fn viterbi_by_hand_and_by_brute_force() {
+        // [0, 1, 1]: staying in 0 then moving (0.9*0.3*0.8*1*0.8 = 0.1728) beats every other
+        // path (0.9*0.7*0.1*0.3*0.8 = 0.01512; 0.9*0.7*0.1*0.7*0.1 = 0.00441).
+        let h = two_state();
+        assert_eq!(h.viterbi(&[0, 1, 1]).unwrap(), [0, 1, 1]);
+        // A 3-state left-right model against every path, on every sequence of length 5.
+        let h = Hmm {
+            pi: vec![1.0, 0.0, 0.0],
+            a: DMatrix::from_row_slice(3, 3, &[0.6, 0.3, 0.1, 0.0, 0.5, 0.5, 0.0, 0.0, 1.0]),
+            b: DMatrix::from_row_slice(3, 2, &[0.8, 0.2, 0.4, 0.6, 0.1, 0.9]),
+        };
+        for code in 0..32usize {
+            let obs: Vec<usize> = (0..5).map(|t| (code >> t) & 1).collect();
+            let (mut best, mut arg) = (0.0, vec![]);
+            for p in 0..243usize {
+                let path: Vec<usize> = (0..5).map(|t| (p / 3usize.pow(t as u32)) % 3).collect();
+                let mut prob = h.pi[path[0]] * h.b[(path[0], obs[0])];
+                for t in 1..5 {
+                    prob *= h.a[(path[t - 1], path[t])] * h.b[(path[t], obs[t])];
+                }
+                if prob > best {
+                    (best, arg) = (prob, path);
+                }
+            }
+            assert_eq!(h.viterbi(&obs).unwrap(), arg, "{obs:?}");
+        }
+        assert_eq!(h.viterbi(&[]).unwrap_err(), HmmError::Empty);
     }
 
     #[test]

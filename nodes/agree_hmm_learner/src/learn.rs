@@ -1,6 +1,7 @@
 //! The three methods on one set of demonstrations: HMM learning by demonstration (seed 001), TeP
 //! (one filtered demonstration) and polynomial regression (seed 002).
 
+use crate::compose::{compose, ComposeError, Composition, Outvote};
 use crate::evaluate::median_of;
 use crate::filter::{butterworth_lowpass, filtfilt};
 use crate::hmm::{Hmm, HmmError};
@@ -57,6 +58,8 @@ pub enum LearnError {
     Smoothing { joint: String, source: JerkError },
     #[error("joint {joint}: too few samples for a polynomial fit")]
     Poly { joint: String },
+    #[error(transparent)]
+    Compose(#[from] ComposeError),
     #[error("learner.tep_demo: demonstration {want} does not exist ({have} given)")]
     TepDemo { want: usize, have: usize },
 }
@@ -84,6 +87,8 @@ pub struct JointModel {
     /// 1-based among the demonstrations used (report.json's `used_demonstrations` gives their
     /// numbers in the input).
     pub preferred_demo: usize,
+    /// The most likely state sequence of every demonstration (what aligns them).
+    pub state_paths: Vec<Vec<usize>>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -95,6 +100,13 @@ pub struct HmmReport {
     pub sync: Option<SyncSeconds>,
     /// The jerk minimization of every joint.
     pub smoothing: Vec<SmoothingReport>,
+    pub composition: Composition,
+    /// The demonstrations composed (1-based among those used) and the ones outvoted, with why.
+    pub composed_from: Vec<usize>,
+    pub outvoted: Vec<Outvote>,
+    /// Why more than one in five were outvoted, when they were.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub outvote_note: Option<String>,
 }
 
 /// What the jerk minimization of one joint did (angles in deg).
@@ -132,6 +144,20 @@ pub struct Learned {
     pub trajectory: Trajectory,
     pub details: Details,
     pub settling: Settling,
+}
+
+impl Learned {
+    /// The demonstrations (indices among those given) the trajectory was learned from: all of
+    /// them but the ones the aligned composition outvoted.
+    pub fn learned_from(&self, given: usize) -> Vec<usize> {
+        let out: &[Outvote] = match &self.details {
+            Details::Hmm(h) => &h.outvoted,
+            _ => &[],
+        };
+        (0..given)
+            .filter(|r| !out.iter().any(|o| o.demo == r + 1 && !o.kept))
+            .collect()
+    }
 }
 
 /// Run one method. `progress` is told each finished step (name), for a command-line progress bar.
@@ -315,6 +341,11 @@ fn learn_hmm(
             .map(|s| h.log_likelihood(s))
             .collect::<Result<_, _>>()
             .map_err(hmm_err)?;
+        let state_paths: Vec<Vec<usize>> = symbols
+            .iter()
+            .map(|s| h.viterbi(s))
+            .collect::<Result<_, _>>()
+            .map_err(hmm_err)?;
         // argmax, the first on ties.
         let preferred = ll
             .iter()
@@ -338,20 +369,46 @@ fn learn_hmm(
             training_log_likelihood: history,
             log_likelihood: ll,
             preferred_demo: preferred + 1,
+            state_paths,
         });
         progress(name);
     }
-    // Composition of the per-joint preferences, then Algorithm 1.
-    let mut composed: Vec<Vec<f64>> = joints
-        .iter()
-        .enumerate()
-        .map(|(j, m)| scaled[m.preferred_demo - 1][j].clone())
-        .collect();
-    let (mut bands, mut medians): (Vec<Vec<f64>>, Vec<Vec<f64>>) = (0..composed.len())
-        .map(|j| band_and_median(&scaled, j, p))
-        .unzip();
+    let (mut composed, mut bands, mut medians, sync_demos, outvoted, composed_from) =
+        match p.composition {
+            // Seed 001: the per-joint preferences, bands and medians over the time-scaled copies.
+            Composition::Preferred => {
+                let composed: Vec<Vec<f64>> = joints
+                    .iter()
+                    .enumerate()
+                    .map(|(j, m)| scaled[m.preferred_demo - 1][j].clone())
+                    .collect();
+                let (bands, medians) = (0..composed.len())
+                    .map(|j| band_and_median(&scaled, j, p))
+                    .unzip();
+                let all: Vec<usize> = (1..=scaled.len()).collect();
+                (composed, bands, medians, scaled, Vec::new(), all)
+            }
+            Composition::Aligned => {
+                let paths: Vec<Vec<Vec<usize>>> =
+                    joints.iter().map(|m| m.state_paths.clone()).collect();
+                let states: Vec<usize> = joints.iter().map(|m| m.states).collect();
+                let c = compose(&demos.demos, &demos.joint_names, &paths, &states, p)?;
+                let from = c.kept.iter().map(|r| r + 1).collect();
+                // Algorithm 1 compares with the delays as demonstrated, not as aligned.
+                let kept = c.kept.iter().map(|&r| demos.demos[r].clone()).collect();
+                (c.composed, c.band, c.median, kept, c.outvoted, from)
+            }
+        };
+    // Algorithm 1 on the composition, its band and median shifted with it.
+    let length = composed[0].len();
     let sync = sync_indices(&demos.joint_names, p).map(|(shoulder, elbow)| {
-        let r: SyncReport = synchronize(&mut composed, &scaled, &shoulder, elbow, p.onset_fraction);
+        let r: SyncReport = synchronize(
+            &mut composed,
+            &sync_demos,
+            &shoulder,
+            elbow,
+            p.onset_fraction,
+        );
         for (j, (b, m)) in bands.iter_mut().zip(medians.iter_mut()).enumerate() {
             apply_shift(b, j, elbow, r.elbow_shift);
             apply_shift(m, j, elbow, r.elbow_shift);
@@ -361,6 +418,29 @@ fn learn_hmm(
             composed_delay_s: r.composed_delay.map(|d| d / demos.fs),
             elbow_shift_s: r.elbow_shift as f64 / demos.fs,
         }
+    });
+    // The aligned composition lasts the median duration; a shift by Algorithm 1 keeps it, the
+    // whole composition brought back to its length (the delay scales with it).
+    if p.composition == Composition::Aligned {
+        for x in composed
+            .iter_mut()
+            .chain(bands.iter_mut())
+            .chain(medians.iter_mut())
+        {
+            if x.len() != length {
+                *x = crate::input::resample(x, length);
+            }
+        }
+    }
+    let left_out = outvoted.iter().filter(|o| !o.kept).count();
+    let outvote_note = (left_out * 5 > demos.demos.len()).then(|| {
+        format!(
+            "{} of {} repetitions outvoted, more than one in five: each disagrees with the \
+             majority of {} as its reason says",
+            left_out,
+            demos.demos.len(),
+            composed_from.len()
+        )
     });
     // Jerk minimization inside a band as wide as the demonstrations' own spread.
     let jp = JerkParams {
@@ -406,6 +486,10 @@ fn learn_hmm(
             joints,
             sync,
             smoothing,
+            composition: p.composition,
+            composed_from,
+            outvoted,
+            outvote_note,
         })),
         settling: Settling::default(),
     })
@@ -610,13 +694,17 @@ mod tests {
     #[test]
     fn deterministic_for_a_seed_and_from_rest_to_rest() {
         let d = reaches(1);
-        let p = crate::config::default_learn_params();
+        let p = LearnParams {
+            composition: Composition::Preferred,
+            ..crate::config::default_learn_params()
+        };
         let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         let b = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         assert_eq!(a, b);
         let t = &a.trajectory;
         assert!(t.starts_and_ends_at_rest(1e-9, 1e-9));
-        // Jerk minimization keeps the composed end points: the preferred demonstrations' ends.
+        // Seed 001's composition: jerk minimization keeps the composed end points, the
+        // preferred demonstrations' ends.
         for (j, m) in hmm_report(&a).joints.iter().enumerate() {
             let demo = &d.demos[m.preferred_demo - 1][j];
             assert!((t.position[j][0] - demo[0]).abs() < 1e-12);
@@ -632,6 +720,103 @@ mod tests {
                 m.name()
             );
         }
+    }
+
+    #[test]
+    fn the_aligned_composition_ends_at_the_median_and_lasts_the_median() {
+        let d = reaches(2);
+        let p = crate::config::default_learn_params();
+        assert_eq!(p.composition, Composition::Aligned);
+        let l = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
+        let t = &l.trajectory;
+        assert!(t.starts_and_ends_at_rest(1e-9, 1e-9));
+        let mut lengths: Vec<usize> = d.demos.iter().map(|x| x[0].len()).collect();
+        lengths.sort();
+        assert_eq!(t.len(), lengths[2]);
+        for j in 0..4 {
+            let mut ends: Vec<f64> = d.demos.iter().map(|x| x[j][x[j].len() - 1]).collect();
+            let mut starts: Vec<f64> = d.demos.iter().map(|x| x[j][0]).collect();
+            let (end, start) = (median_of(&mut ends), median_of(&mut starts));
+            assert!(
+                (t.position[j][t.len() - 1] - end).abs() < 1e-12,
+                "joint {j}"
+            );
+            assert!((t.position[j][0] - start).abs() < 1e-12, "joint {j}");
+        }
+        // The odd demonstration's extra back-and-forth is not in the result: the elbow at mid
+        // movement stays within 2 deg of the four others' median there.
+        let mid = |x: &[f64]| x[x.len() / 2];
+        let mut others: Vec<f64> = (0..5)
+            .filter(|&n| n != 2)
+            .map(|n| mid(&d.demos[n][3]))
+            .collect();
+        let want = median_of(&mut others);
+        assert!(
+            (mid(&t.position[3]) - want).abs() < 2f64.to_radians(),
+            "{} vs {want}",
+            mid(&t.position[3])
+        );
+    }
+
+    #[test]
+    fn a_repetition_that_ends_elsewhere_is_outvoted_and_named() {
+        let mut d = reaches(9);
+        // Repetition 4 stops 25 deg short on shoulder flexion.
+        let x = &mut d.demos[3][1];
+        let n = x.len();
+        for (i, v) in x.iter_mut().enumerate() {
+            *v -= 25f64.to_radians() * agree_model::spline::min_jerk(i as f64 / (n - 1) as f64);
+        }
+        let l = learn(
+            &d,
+            Method::Hmm,
+            &crate::config::default_learn_params(),
+            &mut |_| {},
+        )
+        .unwrap();
+        let h = hmm_report(&l);
+        assert_eq!(h.composed_from, [1, 2, 3, 5]);
+        assert_eq!(h.outvoted.len(), 1);
+        assert_eq!(h.outvoted[0].demo, 4);
+        assert!(
+            h.outvoted[0].reason.contains("end at shoulder_flexion"),
+            "{}",
+            h.outvoted[0].reason
+        );
+        assert_eq!(l.learned_from(5), [0, 1, 2, 4]);
+        assert!(h.outvote_note.is_none());
+    }
+
+    #[test]
+    fn two_groups_without_a_majority_are_refused_naming_them() {
+        let mut d = reaches(9);
+        d.demos.truncate(4);
+        for r in [0, 1] {
+            let x = &mut d.demos[r][3];
+            let n = x.len();
+            for (i, v) in x.iter_mut().enumerate() {
+                *v += 30f64.to_radians() * agree_model::spline::min_jerk(i as f64 / (n - 1) as f64);
+            }
+        }
+        let e = learn(
+            &d,
+            Method::Hmm,
+            &crate::config::default_learn_params(),
+            &mut |_| {},
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("no majority among the 4 repetitions (2 agree): repetitions 3, 4 end at elbow_flexion"), "{e}");
+        assert!(
+            e.contains("and repetitions 1, 2 end at elbow_flexion"),
+            "{e}"
+        );
+        // Seed 001's composition learns it, as the paper would.
+        let p = LearnParams {
+            composition: Composition::Preferred,
+            ..crate::config::default_learn_params()
+        };
+        assert!(learn(&d, Method::Hmm, &p, &mut |_| {}).is_ok());
     }
 
     /// The trained models' forward log-likelihoods, to the last bit, as the HMM code gave them

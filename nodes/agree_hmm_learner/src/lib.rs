@@ -9,7 +9,9 @@
 
 pub mod benchmark;
 pub mod bspline;
+pub mod compose;
 pub mod config;
+pub mod dtw;
 pub mod evaluate;
 pub mod filter;
 pub mod hmm;

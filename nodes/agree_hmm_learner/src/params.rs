@@ -35,6 +35,19 @@ pub struct LearnParams {
     /// Algorithm 1's shoulder joints (abduction and flexion) and elbow joint, by name.
     pub shoulder_joints: Vec<String>,
     pub elbow_joint: String,
+    /// How the HMM method composes the trajectory it smooths (see `compose`).
+    pub composition: crate::compose::Composition,
+    /// The aligned composition outvotes the smaller group of repetitions where their start or
+    /// end posture on a joint (or their duration) splits in two: a gap of at least
+    /// `outvote_posture_deg` (deg; `outvote_duration_share` of the median duration) that is
+    /// also `outvote_gap_ratio` times wider than the wider group's own spread. Then a
+    /// repetition whose aligned shape lies further (RMS) from the others' median than
+    /// `outvote_shape_deg` and `outvote_shape_ratio` times the typical repetition's distance.
+    pub outvote_posture_deg: f64,
+    pub outvote_duration_share: f64,
+    pub outvote_gap_ratio: f64,
+    pub outvote_shape_deg: f64,
+    pub outvote_shape_ratio: f64,
     /// Jerk minimization (a quadratic program, see `smooth`): quintic spline knot spacing (s),
     /// band check points per knot span, and the band's half-width around the composed
     /// trajectory: `jerk_band_std` times the demonstrations' standard deviation at that
@@ -127,6 +140,11 @@ impl LearnParams {
             ("settle_jerk", self.settle_jerk),
             ("max_duration_ratio", self.max_duration_ratio),
             ("max_posture_deviation_deg", self.max_posture_deviation_deg),
+            ("outvote_posture_deg", self.outvote_posture_deg),
+            ("outvote_duration_share", self.outvote_duration_share),
+            ("outvote_shape_deg", self.outvote_shape_deg),
+            ("outvote_gap_ratio", self.outvote_gap_ratio),
+            ("outvote_shape_ratio", self.outvote_shape_ratio),
         ] {
             if !(v > 0.0 && v.is_finite()) {
                 return bad(field, format!("{v} must be positive"));

@@ -39,9 +39,11 @@ pub fn run(
     let computation_time_s = start.elapsed().as_secs_f64();
     let sync = sync_indices(&demos.joint_names, p);
     // Scored against what the method was given: the end points of the prepared demonstrations.
+    let learned_from = learned.learned_from(prepared.demos.len());
     let metrics = evaluate(
         &learned.trajectory,
         &prepared,
+        &learned_from,
         model,
         sync.as_ref().map(|(s, e)| (s.as_slice(), *e)),
         p.onset_fraction,

@@ -399,6 +399,16 @@ mod tests {
         assert_eq!(log.joint_names, ["a", "b"]);
     }
 
+    fn agreement(fid: f64) -> agree_hmm_learner::evaluate::Agreement {
+        agree_hmm_learner::evaluate::Agreement {
+            repetitions: 5,
+            timing_free_fidelity_deg: fid / 2.0,
+            start_posture_error_deg: vec![0.5, -1.0],
+            end_posture_error_deg: vec![2.0, 0.0],
+            duration_ratio: 1.02,
+        }
+    }
+
     #[test]
     fn the_learner_summary_becomes_rows_in_method_order() {
         let metrics = |njs: Vec<Option<f64>>, end: Vec<f64>, hand: Option<f64>, fid: f64| Metrics {
@@ -417,6 +427,8 @@ mod tests {
             fidelity_rms_deg: fid,
             fidelity_max_deg: 4.0,
             fidelity_rms_per_joint_deg: vec![fid, fid],
+            used: agreement(fid),
+            all: agreement(fid),
         };
         let result = |m: Metrics, t: f64| MethodResult {
             metrics: m,
