@@ -2,7 +2,7 @@
 # The model and human groups come from agree_model.yaml (the hand end-point error uses them).
 /**:
   ros__parameters:
-    method: hmm               # what the node publishes on /agree/learned_trajectory: hmm | tep | poly
+    method: hmm               # what the node publishes on /agree/learned_trajectory: hmm | tep | poly | promp | dmp | gmr
     max_demonstrations: 0     # use the first N repetitions of a set (0 = all; seed 001 used 5)
     # Node: after publishing, also learn with the other methods and write what
     # `learn --method all` writes into output_dir/<exercise>/ (empty = write nothing).
@@ -39,6 +39,10 @@
       outvote_gap_ratio: 2.0
       outvote_shape_deg: 5.0
       outvote_shape_ratio: 3.0
+      # Each repetition's warp: the mean of its joints' state-path warps, taken this far from
+      # plain time normalization (0) to the full state-path alignment (1). Measured on the 210
+      # HuG-MP sets: 1 gives the best timing-free fidelity, 0.5 keeps the time-normalized one.
+      alignment_strength: 0.5
       # Jerk minimization: the least integrated squared jerk of a quintic spline that keeps
       # the composed trajectory's end points at rest and stays within a band around it: the
       # demonstrations' per-sample standard deviation x jerk_band_std, at least jerk_band_floor_deg.
@@ -46,12 +50,19 @@
       jerk_checks_per_span: 1 # band check points per knot span (the knots)
       jerk_band_std: 1.0
       jerk_band_floor_deg: 1.0
-      # Inside the band, a pull toward the demonstrations' per-sample median against the jerk
-      # (0 = least jerk alone): where the band leaves room, follow what the demonstrations agree on.
-      jerk_median_pull: 10.0
+      # Inside the band, a pull toward the demonstrations' per-sample median (in normalized time)
+      # against the jerk (0 = least jerk alone, seed 001's; it was 10 with the preferred
+      # composition): where the band leaves room, follow what the demonstrations agree on.
+      jerk_median_pull: 1000.0
       tep_order: 4            # TeP: 4th-order Butterworth, 2 Hz, zero phase (seed 001)
       tep_cutoff_hz: 2.0
       tep_demo: 1             # the one demonstration TeP filters (1-based)
+      # The comparison methods, configured as a lab would fit them (movement_primitives 0.9.1,
+      # gmr 2.0.3), each on the repetitions time-normalized to their median length.
+      promp_weights: 30       # ProMP basis functions per joint
+      dmp_weights: 30         # DMP weights per joint, fitted to the per-sample mean
+      gmr_components: 8       # GMR on (phase, q)
+      gmr_samples_per_repetition: 200  # GMR fits each repetition at most this many samples
       poly_min_reduction: 5.0e-5  # seed 002: stop raising the order below 0.005 % error reduction
       poly_max_order: 20
       # Lead-in/lead-out for a demonstration or result that starts or ends in motion: at most

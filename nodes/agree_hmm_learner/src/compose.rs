@@ -85,27 +85,10 @@ impl Warp {
     }
 }
 
-/// `x` (a repetition's samples) at the composed samples `0..n` through `warp`, linearly
-/// interpolated.
-fn warped(x: &[f64], warp: &Warp, n: usize) -> Vec<f64> {
-    let last = (x.len() - 1) as f64;
-    (0..n)
-        .map(|i| {
-            let pos = warp.at(i as f64 / (n - 1).max(1) as f64) * last;
-            let k = (pos.floor() as usize).min(x.len().saturating_sub(2));
-            let f = pos - k as f64;
-            if x.len() < 2 {
-                x[0]
-            } else {
-                x[k] * (1.0 - f) + x[k + 1] * f
-            }
-        })
-        .collect()
-}
-
 /// What the composition produced: per joint the composed samples, the band half-width the jerk
-/// minimization keeps to, and the aligned repetitions' median (its pull target); the aligned
-/// repetitions themselves (`aligned[r][j]`, r over `kept`) for Algorithm 1.
+/// minimization keeps to (the aligned repetitions' spread), and the time-normalized
+/// repetitions' per-sample median (its pull target); the aligned repetitions themselves
+/// (`aligned[r][j]`, r over `kept`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Composed {
     pub composed: Vec<Vec<f64>>,
@@ -132,9 +115,12 @@ pub fn compose(
         .into_iter()
         .filter(|r| !outvoted.iter().any(|o| o.demo == r + 1 && !o.kept))
         .collect();
-    let aligned = align(demos, paths, states, &kept);
-    let joints = joint_names.len();
+    let aligned = align(demos, paths, states, &kept, p.alignment_strength);
+    // The same repetitions on normalized time alone: their per-sample median is what the set
+    // agrees on at each moment of the movement, the jerk minimization's pull target.
     let n = aligned[0][0].len();
+    let normalized = align(demos, paths, states, &kept, 0.0);
+    let joints = joint_names.len();
     let floor = p.jerk_band_floor_deg.to_radians();
     let (mut composed, mut band, mut median) = (Vec::new(), Vec::new(), Vec::new());
     let mut column = vec![0.0; kept.len()];
@@ -157,7 +143,8 @@ pub fn compose(
             let w = agree_model::spline::min_jerk(i as f64 / (n - 1) as f64);
             c.push(mean + (1.0 - w) * (first.0 - first.1) + w * (last.0 - last.1));
             b.push((p.jerk_band_std * var.sqrt()).max(floor));
-            m.push(median_of(&mut column));
+            let mut at: Vec<f64> = normalized.iter().map(|a| a[j][i]).collect();
+            m.push(median_of(&mut at));
         }
         composed.push(c);
         band.push(b);
@@ -173,30 +160,64 @@ pub fn compose(
     })
 }
 
-/// The repetitions `of`, each joint warped onto the median state-entry times of `of` and
-/// sampled over their median duration.
+/// The repetitions `of` brought onto one time base of their median length. Repetition r's
+/// warp is the mean over the joints of their state-path warps (each joint's states entered at
+/// the median entry times of `of`), taken `strength` of the way from the identity (0 = plain
+/// time normalization): one warp for all joints keeps their coordination, and a partial one
+/// keeps the subinterval-wide steps of a state path from jittering the shape.
 fn align(
     demos: &[Vec<Vec<f64>>],
     paths: &[Vec<Vec<usize>>],
     states: &[usize],
     of: &[usize],
+    strength: f64,
 ) -> Vec<Vec<Vec<f64>>> {
     let mut durations: Vec<f64> = of.iter().map(|&r| demos[r][0].len() as f64).collect();
     let n = (median_of(&mut durations).round() as usize).max(2);
-    let mut out = vec![Vec::new(); of.len()];
-    for (j, (joint_paths, &s)) in paths.iter().zip(states).enumerate() {
-        let entries: Vec<Vec<f64>> = of
-            .iter()
-            .map(|&r| state_entries(&joint_paths[r], s))
-            .collect();
-        let target: Vec<f64> = (0..s.saturating_sub(1))
-            .map(|k| median_of(&mut entries.iter().map(|e| e[k]).collect::<Vec<_>>()))
-            .collect();
-        for (slot, (&r, e)) in out.iter_mut().zip(of.iter().zip(&entries)) {
-            slot.push(warped(&demos[r][j], &Warp::through(&target, e), n));
-        }
+    let warps: Vec<Vec<Warp>> = paths
+        .iter()
+        .zip(states)
+        .map(|(joint_paths, &s)| {
+            let entries: Vec<Vec<f64>> = of
+                .iter()
+                .map(|&r| state_entries(&joint_paths[r], s))
+                .collect();
+            let target: Vec<f64> = (0..s.saturating_sub(1))
+                .map(|k| median_of(&mut entries.iter().map(|e| e[k]).collect::<Vec<_>>()))
+                .collect();
+            entries.iter().map(|e| Warp::through(&target, e)).collect()
+        })
+        .collect();
+    of.iter()
+        .enumerate()
+        .map(|(a, &r)| {
+            let times: Vec<f64> = (0..n)
+                .map(|i| {
+                    let u = i as f64 / (n - 1) as f64;
+                    let w = warps.iter().map(|jw| jw[a].at(u)).sum::<f64>() / warps.len() as f64;
+                    u + strength * (w - u)
+                })
+                .collect();
+            demos[r].iter().map(|x| sample_at(x, &times)).collect()
+        })
+        .collect()
+}
+
+/// `x` at normalized times (0 = first sample, 1 = last), linearly interpolated.
+fn sample_at(x: &[f64], times: &[f64]) -> Vec<f64> {
+    if x.len() < 2 {
+        return vec![x[0]; times.len()];
     }
-    out
+    let last = (x.len() - 1) as f64;
+    times
+        .iter()
+        .map(|u| {
+            let pos = u.clamp(0.0, 1.0) * last;
+            let k = (pos.floor() as usize).min(x.len() - 2);
+            let f = pos - k as f64;
+            x[k] * (1.0 - f) + x[k + 1] * f
+        })
+        .collect()
 }
 
 /// Where a set of values (one per repetition) splits in two: the members of each side of the
@@ -302,10 +323,15 @@ fn votes(
         &|v| format!("last {:.0} % of the median duration", 100.0 * v),
         p.outvote_duration_share,
     )?;
-    let mut reasons = reasons;
     let shape_candidates: Vec<usize> = (0..count).filter(|&r| reasons[r].is_empty()).collect();
     if shape_candidates.len() >= 3 {
-        let aligned = align(demos, paths, states, &shape_candidates);
+        let aligned = align(
+            demos,
+            paths,
+            states,
+            &shape_candidates,
+            p.alignment_strength,
+        );
         let distance: Vec<f64> = (0..aligned.len())
             .map(|a| loo_distance_deg(&aligned, a))
             .collect();

@@ -81,7 +81,7 @@ mod tests {
             .unwrap_err();
         assert!(e.to_string().contains("learner.codebook_size"), "{e}");
         let e = NODE_INFO
-            .resolve::<LearnerNodeParams>(["x", "--ros-args", "-p", "method:=dmp"])
+            .resolve::<LearnerNodeParams>(["x", "--ros-args", "-p", "method:=spline"])
             .unwrap_err();
         assert!(e.to_string().contains("method"), "{e}");
     }

@@ -9,6 +9,10 @@ use crate::input::{Demos, InputError};
 use crate::lbg::{lbg, LbgError};
 use crate::params::{LearnParams, ParamsError};
 use crate::poly::fit_auto;
+use crate::primitives::dmp::Dmp;
+use crate::primitives::gmr::regress;
+use crate::primitives::promp::ProMp;
+use crate::primitives::time_normalized;
 use crate::smooth::{min_jerk_in_band, JerkError, JerkParams, JerkSolution, Pull};
 use crate::stft::key_points;
 use crate::sync::{apply_shift, synchronize, SyncReport};
@@ -24,16 +28,30 @@ pub enum Method {
     Hmm,
     Tep,
     Poly,
+    /// What a lab would use instead (see `primitives`).
+    Promp,
+    Dmp,
+    Gmr,
 }
 
 impl Method {
-    pub const ALL: [Method; 3] = [Method::Hmm, Method::Tep, Method::Poly];
+    pub const ALL: [Method; 6] = [
+        Method::Hmm,
+        Method::Tep,
+        Method::Poly,
+        Method::Promp,
+        Method::Dmp,
+        Method::Gmr,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
             Method::Hmm => "hmm",
             Method::Tep => "tep",
             Method::Poly => "poly",
+            Method::Promp => "promp",
+            Method::Dmp => "dmp",
+            Method::Gmr => "gmr",
         }
     }
 }
@@ -134,8 +152,35 @@ pub struct SyncSeconds {
 #[serde(untagged)]
 pub enum Details {
     Hmm(Box<HmmReport>),
-    Tep { demo: usize },
-    Poly { orders: Vec<usize>, mse: Vec<f64> },
+    Tep {
+        demo: usize,
+    },
+    Poly {
+        orders: Vec<usize>,
+        mse: Vec<f64>,
+    },
+    Promp(Box<PrompReport>),
+    Dmp {
+        weights_per_joint: usize,
+        samples: usize,
+    },
+    Gmr {
+        components: usize,
+        em_iterations: usize,
+        samples: usize,
+    },
+}
+
+/// What the ProMP fit concluded; `std` (per joint and sample, rad) draws its 2-sigma band.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PrompReport {
+    pub weights_per_joint: usize,
+    pub em_iterations: usize,
+    pub variance: f64,
+    /// Median over the samples of the 2-sigma band's half-width, per joint, deg.
+    pub band_median_deg: Vec<f64>,
+    #[serde(skip)]
+    pub std: Vec<Vec<f64>>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -173,6 +218,9 @@ pub fn learn(
         Method::Hmm => learn_hmm(demos, p, progress)?,
         Method::Tep => tep(demos, p)?,
         Method::Poly => poly(demos, p)?,
+        Method::Promp => promp(demos, p),
+        Method::Dmp => dmp(demos, p),
+        Method::Gmr => gmr(demos, p),
     };
     out.settling = out.trajectory.settle(&p.settle());
     progress(method.name());
@@ -593,6 +641,92 @@ fn poly(demos: &Demos, p: &LearnParams) -> Result<Learned, LearnError> {
         details: Details::Poly { orders, mse },
         settling: Settling::default(),
     })
+}
+
+/// ProMP on the repetitions time-normalized to their median length; its mean over that length.
+fn promp(demos: &Demos, p: &LearnParams) -> Learned {
+    let reps = time_normalized(demos);
+    let n = reps[0][0].len();
+    let fit = ProMp::imitate(&reps, p.promp_weights);
+    let (mean, std) = fit.mean_and_std(n);
+    let band_median_deg = std
+        .iter()
+        .map(|s| median_of(&mut s.iter().map(|v| 2.0 * v.to_degrees()).collect::<Vec<_>>()))
+        .collect();
+    Learned {
+        method: Method::Promp,
+        trajectory: Trajectory::from_positions(demos.joint_names.clone(), demos.fs, mean),
+        details: Details::Promp(Box::new(PrompReport {
+            weights_per_joint: p.promp_weights,
+            em_iterations: fit.iterations,
+            variance: fit.variance,
+            band_median_deg,
+            std,
+        })),
+        settling: Settling::default(),
+    }
+}
+
+/// A DMP fitted to the per-sample mean of the time-normalized repetitions, run open loop.
+fn dmp(demos: &Demos, p: &LearnParams) -> Learned {
+    let reps = time_normalized(demos);
+    let n = reps[0][0].len();
+    let mean: Vec<Vec<f64>> = (0..demos.joint_names.len())
+        .map(|j| {
+            (0..n)
+                .map(|s| reps.iter().map(|r| r[j][s]).sum::<f64>() / reps.len() as f64)
+                .collect()
+        })
+        .collect();
+    let fit = Dmp::imitate(&mean, 1.0 / demos.fs, p.dmp_weights);
+    let position = fit.open_loop();
+    Learned {
+        method: Method::Dmp,
+        trajectory: Trajectory::from_positions(demos.joint_names.clone(), demos.fs, position),
+        details: Details::Dmp {
+            weights_per_joint: p.dmp_weights,
+            samples: n,
+        },
+        settling: Settling::default(),
+    }
+}
+
+/// GMR on (phase, q) of the time-normalized repetitions, each fitted at most
+/// `gmr_samples_per_repetition` samples (a mixture of a few components gains nothing from
+/// 1 kHz), the conditional mean at the median length. The angles are in degrees while it fits,
+/// as a lab fits HuG-MP's recordings: `gmr`'s initial unit covariances are not invariant to
+/// units, and in radians they are far wider than the movement (median fidelity on the 210
+/// HuG-MP sets 4.44 deg fitted in radians, 3.79 in degrees).
+fn gmr(demos: &Demos, p: &LearnParams) -> Learned {
+    let reps = time_normalized(demos);
+    let n = reps[0][0].len();
+    let fit_len = n.min(p.gmr_samples_per_repetition);
+    let sparse: Vec<Vec<Vec<f64>>> = reps
+        .iter()
+        .map(|r| {
+            r.iter()
+                .map(|x| {
+                    let x: Vec<f64> = x.iter().map(|v| v.to_degrees()).collect();
+                    crate::input::resample(&x, fit_len)
+                })
+                .collect()
+        })
+        .collect();
+    let (degrees, _, em_iterations) = regress(&sparse, p.gmr_components, n);
+    let position = degrees
+        .into_iter()
+        .map(|x| x.into_iter().map(f64::to_radians).collect())
+        .collect();
+    Learned {
+        method: Method::Gmr,
+        trajectory: Trajectory::from_positions(demos.joint_names.clone(), demos.fs, position),
+        details: Details::Gmr {
+            components: p.gmr_components,
+            em_iterations,
+            samples: fit_len,
+        },
+        settling: Settling::default(),
+    }
 }
 
 #[cfg(test)]

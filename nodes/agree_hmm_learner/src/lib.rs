@@ -26,6 +26,7 @@ pub mod online;
 pub mod params;
 pub mod plot;
 pub mod poly;
+pub mod primitives;
 pub mod report;
 pub mod run;
 pub mod smooth;

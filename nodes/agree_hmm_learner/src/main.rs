@@ -31,6 +31,9 @@ enum MethodArg {
     Hmm,
     Tep,
     Poly,
+    Promp,
+    Dmp,
+    Gmr,
     All,
 }
 
@@ -156,6 +159,9 @@ fn run_main() -> anyhow::Result<()> {
         MethodArg::Hmm => vec![Method::Hmm],
         MethodArg::Tep => vec![Method::Tep],
         MethodArg::Poly => vec![Method::Poly],
+        MethodArg::Promp => vec![Method::Promp],
+        MethodArg::Dmp => vec![Method::Dmp],
+        MethodArg::Gmr => vec![Method::Gmr],
         MethodArg::All => Method::ALL.to_vec(),
     };
     let model = &config.built;

@@ -48,6 +48,9 @@ pub struct LearnParams {
     pub outvote_gap_ratio: f64,
     pub outvote_shape_deg: f64,
     pub outvote_shape_ratio: f64,
+    /// How far the aligned composition warps each repetition from plain time normalization (0)
+    /// to its state-path alignment (1).
+    pub alignment_strength: f64,
     /// Jerk minimization (a quadratic program, see `smooth`): quintic spline knot spacing (s),
     /// band check points per knot span, and the band's half-width around the composed
     /// trajectory: `jerk_band_std` times the demonstrations' standard deviation at that
@@ -63,6 +66,12 @@ pub struct LearnParams {
     pub tep_order: usize,
     pub tep_cutoff_hz: f64,
     pub tep_demo: usize,
+    /// The comparison methods (`primitives`): ProMP basis functions per joint, DMP weights per
+    /// joint, GMR mixture components and the samples per repetition GMR fits.
+    pub promp_weights: usize,
+    pub dmp_weights: usize,
+    pub gmr_components: usize,
+    pub gmr_samples_per_repetition: usize,
     /// Regression (seed 002): stop raising the order below this relative error reduction.
     pub poly_min_reduction: f64,
     pub poly_max_order: usize,
@@ -159,10 +168,17 @@ impl LearnParams {
             ("jerk_band_floor_deg", self.jerk_band_floor_deg),
             ("jerk_median_pull", self.jerk_median_pull),
             ("min_duration_ratio", self.min_duration_ratio),
+            ("alignment_strength", self.alignment_strength),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return bad(field, format!("{v} must be zero or positive"));
             }
+        }
+        if self.alignment_strength > 1.0 {
+            return bad(
+                "alignment_strength",
+                format!("{} must be in [0, 1]", self.alignment_strength),
+            );
         }
         if self.stft_window_subintervals == 0 || self.stft_hop_subintervals == 0 {
             return bad(
@@ -187,6 +203,20 @@ impl LearnParams {
                 "tep_order",
                 format!("{} must be even and positive", self.tep_order),
             );
+        }
+        for (field, v, min) in [
+            ("promp_weights", self.promp_weights, 2),
+            ("dmp_weights", self.dmp_weights, 2),
+            ("gmr_components", self.gmr_components, 1),
+            (
+                "gmr_samples_per_repetition",
+                self.gmr_samples_per_repetition,
+                2,
+            ),
+        ] {
+            if v < min {
+                return bad(field, format!("{v} must be at least {min}"));
+            }
         }
         if self.tep_demo == 0 {
             return bad("tep_demo", "demonstrations are numbered from 1".into());

@@ -80,6 +80,25 @@ pub fn report_json(info: &RunInfo, demos: &Demos, o: &Outcome) -> Value {
         Details::Hmm(h) => ("hmm", serde_json::to_value(h.as_ref())),
         Details::Tep { demo } => ("tep", Ok(json!({ "demo": demo }))),
         Details::Poly { orders, mse } => ("poly", Ok(json!({ "orders": orders, "mse": mse }))),
+        Details::Promp(r) => ("promp", serde_json::to_value(r.as_ref())),
+        Details::Dmp {
+            weights_per_joint,
+            samples,
+        } => (
+            "dmp",
+            Ok(json!({ "weights_per_joint": weights_per_joint, "samples": samples })),
+        ),
+        Details::Gmr {
+            components,
+            em_iterations,
+            samples,
+        } => (
+            "gmr",
+            Ok(
+                json!({ "components": components, "em_iterations": em_iterations,
+                       "samples_per_repetition": samples }),
+            ),
+        ),
     };
     v[detail.0] = detail.1.unwrap_or(Value::Null);
     v
