@@ -61,6 +61,8 @@ pub struct SetResult {
     pub demonstrations: usize,
     /// "demonstration N: reason" for each repetition left out.
     pub excluded: Vec<String>,
+    /// "demonstration N: reason" for each repetition hmm's composition outvoted.
+    pub outvoted: Vec<String>,
     pub scores: Vec<Result<Scores, String>>,
 }
 
@@ -69,44 +71,195 @@ impl SetResult {
         let i = Method::ALL.iter().position(|x| *x == m)?;
         self.scores.get(i)?.as_ref().ok()
     }
-
-    /// (hmm, tep) when both learned.
-    fn pair(&self) -> Option<(&Scores, &Scores)> {
-        Some((self.get(Method::Hmm)?, self.get(Method::Tep)?))
-    }
 }
 
-/// How hmm compares with tep over the sets both learned.
+/// How hmm compares with another method over the sets both learned.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Comparison {
+    pub other: Method,
     pub sets: usize,
     pub njs_lower: usize,
     pub sparc_higher: usize,
-    /// Fidelity RMS at most tep's.
+    /// Fidelity RMS (time-normalized) at most the other's.
     pub at_least_as_faithful: usize,
+    /// Timing-free (DTW) fidelity at most the other's.
+    pub at_least_as_faithful_timing_free: usize,
     pub njs: Option<Wilcoxon>,
     pub sparc: Option<Wilcoxon>,
     pub fidelity: Option<Wilcoxon>,
+    pub timing_free_fidelity: Option<Wilcoxon>,
 }
 
-pub fn compare<'a>(results: impl IntoIterator<Item = &'a SetResult>) -> Comparison {
-    let pairs: Vec<(&Scores, &Scores)> = results.into_iter().filter_map(|r| r.pair()).collect();
+pub fn compare<'a>(results: impl IntoIterator<Item = &'a SetResult>, other: Method) -> Comparison {
+    let pairs: Vec<(&Scores, &Scores)> = results
+        .into_iter()
+        .filter_map(|r| Some((r.get(Method::Hmm)?, r.get(other)?)))
+        .collect();
     let test = |f: fn(&Scores) -> f64| {
         let (h, t): (Vec<f64>, Vec<f64>) = pairs.iter().map(|(h, t)| (f(h), f(t))).unzip();
         signed_rank(&h, &t).ok()
     };
+    let count =
+        |f: &dyn Fn(&Scores, &Scores) -> bool| pairs.iter().filter(|(h, t)| f(h, t)).count();
     Comparison {
+        other,
         sets: pairs.len(),
-        njs_lower: pairs.iter().filter(|(h, t)| h.njs < t.njs).count(),
-        sparc_higher: pairs.iter().filter(|(h, t)| h.sparc > t.sparc).count(),
-        at_least_as_faithful: pairs
-            .iter()
-            .filter(|(h, t)| h.fidelity_rms_deg <= t.fidelity_rms_deg)
-            .count(),
+        njs_lower: count(&|h, t| h.njs < t.njs),
+        sparc_higher: count(&|h, t| h.sparc > t.sparc),
+        at_least_as_faithful: count(&|h, t| h.fidelity_rms_deg <= t.fidelity_rms_deg),
+        at_least_as_faithful_timing_free: count(&|h, t| {
+            h.timing_free_fidelity_deg <= t.timing_free_fidelity_deg
+        }),
         njs: test(|s| s.njs),
         sparc: test(|s| s.sparc),
         fidelity: test(|s| s.fidelity_rms_deg),
+        timing_free_fidelity: test(|s| s.timing_free_fidelity_deg),
     }
+}
+
+/// The methods hmm is compared with, in [`Method::ALL`] order.
+pub fn others() -> impl Iterator<Item = Method> {
+    Method::ALL.into_iter().filter(|m| *m != Method::Hmm)
+}
+
+/// The peer libraries' methods (what the timing-free goal is set against).
+pub const PEERS: [Method; 3] = [Method::Promp, Method::Dmp, Method::Gmr];
+
+/// One of issue 34's goals over a group of sets: what it asks and what was measured.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Goal {
+    pub goal: String,
+    pub measured: String,
+    pub met: bool,
+}
+
+/// Share of `sets` (every set, learned or not: a set hmm could not learn counts against it)
+/// where hmm's score passes `f`.
+fn share(rs: &[&SetResult], f: &dyn Fn(&Scores) -> bool) -> (usize, usize) {
+    let k = rs
+        .iter()
+        .filter(|r| r.get(Method::Hmm).is_some_and(f))
+        .count();
+    (k, rs.len())
+}
+
+fn pct_of((k, n): (usize, usize)) -> f64 {
+    if n == 0 {
+        f64::NAN
+    } else {
+        100.0 * k as f64 / n as f64
+    }
+}
+
+/// The goals of issue 34 over `rs`.
+pub fn goals(rs: &[&SetResult]) -> Vec<Goal> {
+    let med = |m: Method, f: fn(&Scores) -> f64| median(rs.iter().filter_map(|r| r.get(m).map(f)));
+    let mut out = Vec::new();
+    for m in others() {
+        let k = rs
+            .iter()
+            .filter(
+                |r| matches!((r.get(Method::Hmm), r.get(m)), (Some(h), Some(o)) if h.njs < o.njs),
+            )
+            .count();
+        let p = pct_of((k, rs.len()));
+        out.push(Goal {
+            goal: format!("NJS lower than {m} on >= 90 % of sets"),
+            measured: format!("{k}/{} ({p:.1} %)", rs.len()),
+            met: p >= 90.0,
+        });
+    }
+    let fid = med(Method::Hmm, |x| x.fidelity_rms_deg);
+    out.push(Goal {
+        goal: "time-normalized fidelity: median <= 1.0 deg".into(),
+        measured: format!("{fid:.2} deg"),
+        met: fid <= 1.0,
+    });
+    let k = rs
+        .iter()
+        .filter(|r| {
+            matches!((r.get(Method::Hmm), r.get(Method::Tep)),
+                (Some(h), Some(t)) if h.fidelity_rms_deg <= t.fidelity_rms_deg)
+        })
+        .count();
+    let p = pct_of((k, rs.len()));
+    out.push(Goal {
+        goal: "at least as faithful as tep on >= 90 % of sets".into(),
+        measured: format!("{k}/{} ({p:.1} %)", rs.len()),
+        met: p >= 90.0,
+    });
+    let dtw = med(Method::Hmm, |x| x.timing_free_fidelity_deg);
+    let best = PEERS
+        .iter()
+        .map(|m| (med(*m, |x| x.timing_free_fidelity_deg), *m))
+        .fold((f64::INFINITY, Method::Promp), |a, b| {
+            if b.0 < a.0 {
+                b
+            } else {
+                a
+            }
+        });
+    out.push(Goal {
+        goal: "timing-free fidelity: median <= the best of promp, dmp, gmr".into(),
+        measured: format!("{dtw:.2} deg against {} {:.2}", best.1, best.0),
+        met: dtw <= best.0,
+    });
+    let posture = share(rs, &|x| x.posture_error_deg <= 3.0);
+    out.push(Goal {
+        goal: "start and end posture within 3 deg of the median, every joint, >= 98 % of sets"
+            .into(),
+        measured: format!(
+            "{}/{} ({:.1} %); against all repetitions {:.1} %",
+            posture.0,
+            posture.1,
+            pct_of(posture),
+            pct_of(share(rs, &|x| x.posture_error_all_deg <= 3.0))
+        ),
+        met: pct_of(posture) >= 98.0,
+    });
+    let duration = share(rs, &|x| (x.duration_ratio - 1.0).abs() <= 0.05);
+    out.push(Goal {
+        goal: "duration within 5 % of the median on >= 95 % of sets".into(),
+        measured: format!(
+            "{}/{} ({:.1} %); against all repetitions {:.1} %",
+            duration.0,
+            duration.1,
+            pct_of(duration),
+            pct_of(share(rs, &|x| (x.duration_ratio_all - 1.0).abs() <= 0.05))
+        ),
+        met: pct_of(duration) >= 95.0,
+    });
+    let (hand, tep) = (
+        med(Method::Hmm, |x| x.hand_end_error_cm),
+        med(Method::Tep, |x| x.hand_end_error_cm),
+    );
+    out.push(Goal {
+        goal: "hand end-point error: median at most tep's".into(),
+        measured: format!("{hand:.2} cm against {tep:.2} cm"),
+        met: hand <= tep,
+    });
+    let (outvoted, reps): (usize, usize) = rs
+        .iter()
+        .filter_map(|r| {
+            r.get(Method::Hmm)
+                .map(|x| (x.outvoted, r.demonstrations - r.excluded.len()))
+        })
+        .fold((0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    let crowded = rs
+        .iter()
+        .filter(|r| {
+            r.get(Method::Hmm)
+                .is_some_and(|x| x.outvoted * 5 > r.demonstrations - r.excluded.len())
+        })
+        .count();
+    out.push(Goal {
+        goal: "at most one repetition in five outvoted (unless the report says why)".into(),
+        measured: format!(
+            "{outvoted} of {reps} usable repetitions; more than one in five in {crowded} sets (each report says why)"
+        ),
+        met: true,
+    });
+    out
 }
 
 /// The median of the finite values (NaN when there are none).
@@ -188,59 +341,123 @@ fn pct(k: usize, n: usize) -> String {
     }
 }
 
-/// `summary.md`: the per-subject table, the tests, the medians per method, what failed.
+fn wins(rs: &[&SetResult], other: Method, f: fn(&Scores, &Scores) -> bool) -> String {
+    let k = rs
+        .iter()
+        .filter(|r| matches!((r.get(Method::Hmm), r.get(other)), (Some(h), Some(o)) if f(h, o)))
+        .count();
+    format!("{:.0}", pct_of((k, rs.len())))
+}
+
+/// `summary.md`: the goals, the per-subject table, the medians per method, the tests of hmm
+/// against each method, what was outvoted, left out or not learned.
 pub fn summary_markdown(title: &str, results: &[SetResult]) -> String {
     let mut s = format!("# {title}\n\n");
+    let all: Vec<&SetResult> = results.iter().collect();
+    s.push_str(
+        "## Goals (issue 34), over every set\n\nA set hmm did not learn counts against it. \
+         Fidelity: RMS joint-space distance from the repetitions' per-sample median, each \
+         brought to 200 samples over its own duration; timing-free: after dynamic time warping \
+         (Sakoe-Chiba band 10 %), the median over the repetitions used; posture and duration \
+         against the median of the repetitions used (and of all usable ones).\n\n\
+         | goal | measured | met |\n|---|---|---|\n",
+    );
+    for g in goals(&all) {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            g.goal,
+            g.measured,
+            if g.met { "yes" } else { "**no**" }
+        );
+    }
     let mut subjects: BTreeMap<&str, Vec<&SetResult>> = BTreeMap::new();
     for r in results {
         subjects.entry(&r.subject).or_default().push(r);
     }
     s.push_str(
-        "hmm against tep on the sets both learned: NJS lower (smoother), SPARC higher \
-         (smoother), fidelity RMS at most tep's (as close to the demonstrations' per-sample \
-         median); medians hmm / tep / poly.\n\n",
+        "\n## Per subject\n\nShares in % of the subject's sets.\n\n\
+         | subject | sets | NJS hmm < tep / poly / promp / dmp / gmr | fidelity hmm <= tep | \
+         median fidelity hmm deg | median timing-free hmm / best peer deg | posture within 3 deg | \
+         duration within 5 % | median hand end error hmm / tep cm | outvoted |\n\
+         |---|---|---|---|---|---|---|---|---|---|\n",
     );
-    s.push_str("| subject | sets | NJS hmm < tep | SPARC hmm > tep | fidelity hmm <= tep | median NJS | median SPARC | median fidelity RMS deg | median hand end error cm |\n|---|---|---|---|---|---|---|---|---|\n");
     let mut row = |name: &str, rs: &[&SetResult]| {
-        let c = compare(rs.iter().copied());
-        let med = |f: fn(&Scores) -> f64, p: usize| {
-            Method::ALL
-                .iter()
-                .map(|m| format!("{:.p$}", median(rs.iter().filter_map(|r| r.get(*m).map(f)))))
-                .collect::<Vec<_>>()
-                .join(" / ")
-        };
+        let med =
+            |m: Method, f: fn(&Scores) -> f64| median(rs.iter().filter_map(|r| r.get(m).map(f)));
+        let njs: Vec<String> = others()
+            .map(|m| wins(rs, m, |h, o| h.njs < o.njs))
+            .collect();
+        let best_peer = PEERS
+            .iter()
+            .map(|m| med(*m, |x| x.timing_free_fidelity_deg))
+            .fold(f64::INFINITY, f64::min);
+        let outvoted: usize = rs
+            .iter()
+            .filter_map(|r| r.get(Method::Hmm))
+            .map(|x| x.outvoted)
+            .sum();
         let _ = writeln!(
             s,
-            "| {name} | {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {name} | {} | {} | {} | {:.2} | {:.2} / {:.2} | {:.0} | {:.0} | {:.2} / {:.2} | {outvoted} |",
             rs.len(),
-            pct(c.njs_lower, c.sets),
-            pct(c.sparc_higher, c.sets),
-            pct(c.at_least_as_faithful, c.sets),
-            med(|x| x.njs, 0),
-            med(|x| x.sparc, 2),
-            med(|x| x.fidelity_rms_deg, 2),
-            med(|x| x.hand_end_error_cm, 2),
+            njs.join(" / "),
+            wins(rs, Method::Tep, |h, o| h.fidelity_rms_deg <= o.fidelity_rms_deg),
+            med(Method::Hmm, |x| x.fidelity_rms_deg),
+            med(Method::Hmm, |x| x.timing_free_fidelity_deg),
+            best_peer,
+            pct_of(share(rs, &|x| x.posture_error_deg <= 3.0)),
+            pct_of(share(rs, &|x| (x.duration_ratio - 1.0).abs() <= 0.05)),
+            med(Method::Hmm, |x| x.hand_end_error_cm),
+            med(Method::Tep, |x| x.hand_end_error_cm),
         );
     };
     for (name, rs) in &subjects {
         row(name, rs);
     }
-    let all: Vec<&SetResult> = results.iter().collect();
     row("all", &all);
-    let c = compare(results);
-    let _ = write!(
-        s,
-        "\nPaired Wilcoxon signed-rank tests, hmm against tep, two-sided:\n\n\
-         | score | hmm better | test |\n|---|---|---|\n\
-         | NJS | {} | {} |\n| SPARC | {} | {} |\n| fidelity RMS | {} | {} |\n",
-        pct(c.njs_lower, c.sets),
-        wilcoxon_cell(&c.njs),
-        pct(c.sparc_higher, c.sets),
-        wilcoxon_cell(&c.sparc),
-        pct(c.at_least_as_faithful, c.sets),
-        wilcoxon_cell(&c.fidelity),
+    s.push_str(
+        "\n## Medians per method\n\n\
+         | method | sets learned | NJS | SPARC | fidelity deg | timing-free deg | timing-free, all repetitions, deg | \
+         worst posture error deg | duration / median | hand end error cm | time ms |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    for m in Method::ALL {
+        let c = |f: fn(&Scores) -> f64| median(column(results, m, f).into_iter());
+        let _ = writeln!(
+            s,
+            "| {m} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3} | {:.2} | {:.1} |",
+            column(results, m, |x| x.njs).len(),
+            c(|x| x.njs),
+            c(|x| x.sparc),
+            c(|x| x.fidelity_rms_deg),
+            c(|x| x.timing_free_fidelity_deg),
+            c(|x| x.timing_free_fidelity_all_deg),
+            c(|x| x.posture_error_deg),
+            c(|x| x.duration_ratio),
+            c(|x| x.hand_end_error_cm),
+            c(|x| x.time_ms),
+        );
+    }
+    s.push_str(
+        "\n## Paired Wilcoxon signed-rank tests, hmm against each method, two-sided\n\n\
+         Over the sets both learned: how often hmm is better, and the test.\n\n\
+         | method | NJS lower | NJS test | fidelity <= | fidelity test | timing-free <= | timing-free test |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for m in others() {
+        let c = compare(results, m);
+        let _ = writeln!(
+            s,
+            "| {m} | {} | {} | {} | {} | {} | {} |",
+            pct(c.njs_lower, c.sets),
+            wilcoxon_cell(&c.njs),
+            pct(c.at_least_as_faithful, c.sets),
+            wilcoxon_cell(&c.fidelity),
+            pct(c.at_least_as_faithful_timing_free, c.sets),
+            wilcoxon_cell(&c.timing_free_fidelity),
+        );
+    }
     s.push_str(
         "\nLearning time (the whole run: screening, preparation, learning) per method, ms: ",
     );
@@ -259,40 +476,49 @@ pub fn summary_markdown(title: &str, results: &[SetResult]) -> String {
         .collect();
     s.push_str(&times.join("; "));
     s.push_str(".\n");
-    let excluded: Vec<String> = results
-        .iter()
-        .flat_map(|r| {
-            r.excluded
-                .iter()
-                .map(move |e| format!("- {}/{}: {e}", r.subject, r.set))
-        })
-        .collect();
-    if !excluded.is_empty() {
-        let _ = write!(
-            s,
-            "\nDemonstrations left out ({}):\n\n{}\n",
-            excluded.len(),
-            excluded.join("\n")
-        );
-    }
-    let failed: Vec<String> = results
-        .iter()
-        .flat_map(|r| {
-            Method::ALL.iter().zip(&r.scores).filter_map(move |(m, x)| {
-                x.as_ref()
-                    .err()
-                    .map(|e| format!("- {}/{} ({}): {e}", r.subject, r.set, m.name()))
+    let list = |title: &str, items: Vec<String>, s: &mut String| {
+        if !items.is_empty() {
+            let _ = write!(s, "\n{title} ({}):\n\n{}\n", items.len(), items.join("\n"));
+        }
+    };
+    list(
+        "Repetitions outvoted by hmm's composition",
+        results
+            .iter()
+            .flat_map(|r| {
+                r.outvoted
+                    .iter()
+                    .map(move |e| format!("- {}/{}: {e}", r.subject, r.set))
             })
-        })
-        .collect();
-    if !failed.is_empty() {
-        let _ = write!(
-            s,
-            "\nNot learned ({}):\n\n{}\n",
-            failed.len(),
-            failed.join("\n")
-        );
-    }
+            .collect(),
+        &mut s,
+    );
+    list(
+        "Demonstrations left out by the screening",
+        results
+            .iter()
+            .flat_map(|r| {
+                r.excluded
+                    .iter()
+                    .map(move |e| format!("- {}/{}: {e}", r.subject, r.set))
+            })
+            .collect(),
+        &mut s,
+    );
+    list(
+        "Not learned",
+        results
+            .iter()
+            .flat_map(|r| {
+                Method::ALL.iter().zip(&r.scores).filter_map(move |(m, x)| {
+                    x.as_ref()
+                        .err()
+                        .map(|e| format!("- {}/{} ({}): {e}", r.subject, r.set, m.name()))
+                })
+            })
+            .collect(),
+        &mut s,
+    );
     s
 }
 
@@ -324,10 +550,14 @@ mod tests {
             set: format!("m{hmm}"),
             demonstrations: 5,
             excluded: vec![],
+            outvoted: vec![],
             scores: vec![
                 Ok(scores(hmm, fid.0)),
                 Ok(scores(tep, fid.1)),
                 Err("joint a: too few samples".into()),
+                Ok(scores(tep, fid.1)),
+                Ok(scores(tep, fid.1)),
+                Ok(scores(hmm - 1.0, fid.1)),
             ],
         }
     }
@@ -345,18 +575,39 @@ mod tests {
                 )
             })
             .collect();
-        let c = compare(&rs);
+        let c = compare(&rs, Method::Tep);
         assert_eq!(
             (c.sets, c.njs_lower, c.sparc_higher, c.at_least_as_faithful),
             (12, 12, 12, 12)
         );
+        assert_eq!(compare(&rs, Method::Poly).sets, 0);
+        assert_eq!(compare(&rs, Method::Gmr).njs_lower, 0);
         // Every difference has the same sign: the exact two-sided p of 12 pairs, 2 / 2^12.
         let w = c.njs.unwrap();
         assert_eq!(w.statistic, 0.0);
         assert!((w.p_value - 2.0 / 4096.0).abs() < 1e-15, "{}", w.p_value);
         let md = summary_markdown("test", &rs);
-        assert!(md.contains("| S01 | 6 | 6/6 (100 %) |"), "{md}");
-        assert!(md.contains("| all | 12 | 12/12 (100 %) |"), "{md}");
+        assert!(
+            md.contains("| NJS lower than tep on >= 90 % of sets | 12/12 (100.0 %) | yes |"),
+            "{md}"
+        );
+        // A method that learned nothing: hmm is not counted as better than it.
+        assert!(
+            md.contains("| NJS lower than poly on >= 90 % of sets | 0/12 (0.0 %) | **no** |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| S01 | 6 | 100 / 0 / 100 / 100 / 0 | 100 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| all | 12 | 100 / 0 / 100 / 100 / 0 | 100 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| tep | 12/12 (100 %) | W = 0, p = 4.88e-4 (n = 12) |"),
+            "{md}"
+        );
         assert!(md.contains("Not learned (12)"), "{md}");
         let csv = sets_csv(&rs);
         assert_eq!(csv.lines().count(), 13);
@@ -364,7 +615,7 @@ mod tests {
             .lines()
             .nth(1)
             .unwrap()
-            .ends_with(",\"joint a: too few samples\""));
+            .contains(",\"joint a: too few samples\","));
     }
 
     #[test]

@@ -4,6 +4,7 @@
 use agree_hmm_learner::benchmark::{
     column, compare, median, sets_csv, summary_markdown, Scores, SetResult,
 };
+use agree_hmm_learner::learn::Details;
 use agree_hmm_learner::plot::box_plot;
 use agree_hmm_learner::run::run;
 use agree_hmm_learner::{Demos, LearnParams, Method};
@@ -68,6 +69,7 @@ fn run_set(
         set: set.into(),
         demonstrations: n,
         excluded: vec![],
+        outvoted: vec![],
         scores: Method::ALL.iter().map(|_| Err(e.clone())).collect(),
     };
     let mut data = match agree_data::read_csv(path) {
@@ -95,11 +97,25 @@ fn run_set(
                 .map(|e| format!("demonstration {}: {}", e.demo, e.reason))
                 .collect()
         });
+    let outvoted = outcomes
+        .iter()
+        .flatten()
+        .find_map(|o| match &o.learned.details {
+            Details::Hmm(h) => Some(
+                h.outvoted
+                    .iter()
+                    .map(|v| format!("demonstration {}: {}", o.used[v.demo - 1], v.reason))
+                    .collect(),
+            ),
+            _ => None,
+        })
+        .unwrap_or_default();
     SetResult {
         subject: subject.into(),
         set: set.into(),
         demonstrations: n,
         excluded,
+        outvoted,
         scores: outcomes
             .into_iter()
             .map(|o| o.map(|o| Scores::of(&o)).map_err(|e| e.to_string()))
@@ -148,7 +164,10 @@ pub fn benchmark(
     );
     let md = summary_markdown(&title, &results);
     write("summary.md", &md)?;
-    let c = compare(&results);
+    let comparisons: Vec<_> = agree_hmm_learner::benchmark::others()
+        .map(|m| compare(&results, m))
+        .collect();
+    let all: Vec<&SetResult> = results.iter().collect();
     let medians = |f: fn(&Scores) -> f64| {
         Method::ALL
             .iter()
@@ -164,15 +183,19 @@ pub fn benchmark(
         "input": input.display().to_string(),
         "sets": results.len(),
         "demonstrations_per_set": demos,
-        "hmm_vs_tep": c,
+        "goals": agree_hmm_learner::benchmark::goals(&all),
+        "hmm_against": comparisons,
         "median_njs": medians(|x| x.njs),
         "median_sparc": medians(|x| x.sparc),
         "median_fidelity_rms_deg": medians(|x| x.fidelity_rms_deg),
+        "median_timing_free_fidelity_deg": medians(|x| x.timing_free_fidelity_deg),
+        "median_posture_error_deg": medians(|x| x.posture_error_deg),
+        "median_duration_ratio": medians(|x| x.duration_ratio),
         "median_hand_end_error_cm": medians(|x| x.hand_end_error_cm),
         "params": p,
     });
     write("summary.json", &serde_json::to_string_pretty(&summary)?)?;
-    let plots: [BoxPlotSpec; 4] = [
+    let plots: [BoxPlotSpec; 7] = [
         (
             "box_njs.svg",
             "NJS (log scale; lower is smoother)",
@@ -189,6 +212,24 @@ pub fn benchmark(
             "box_fidelity.svg",
             "fidelity: RMS distance from the demonstrations' median, deg",
             |x| x.fidelity_rms_deg,
+            false,
+        ),
+        (
+            "box_timing_free_fidelity.svg",
+            "timing-free fidelity: RMS after time warping to each repetition used, median, deg",
+            |x| x.timing_free_fidelity_deg,
+            false,
+        ),
+        (
+            "box_posture_error.svg",
+            "largest start or end posture error against the median, deg",
+            |x| x.posture_error_deg,
+            false,
+        ),
+        (
+            "box_duration.svg",
+            "duration / the median duration of the repetitions used",
+            |x| x.duration_ratio,
             false,
         ),
         (
