@@ -100,15 +100,8 @@ fn run_set(
     let outvoted = outcomes
         .iter()
         .flatten()
-        .find_map(|o| match &o.learned.details {
-            Details::Hmm(h) => Some(
-                h.outvoted
-                    .iter()
-                    .map(|v| format!("demonstration {}: {}", o.used[v.demo - 1], v.reason))
-                    .collect(),
-            ),
-            _ => None,
-        })
+        .find(|o| matches!(o.learned.details, Details::Hmm(_)))
+        .map(agree_hmm_learner::report::outvoted)
         .unwrap_or_default();
     SetResult {
         subject: subject.into(),

@@ -11,12 +11,18 @@ use std::path::Path;
 pub struct Curve<'a> {
     pub label: String,
     pub trajectory: &'a Trajectory,
+    /// A band to shade around the curve (ProMP's 2 sigma): per joint and sample its half-width
+    /// (rad), starting at the given time (s) into the trajectory.
+    pub band: Option<(Vec<Vec<f64>>, f64)>,
 }
 
-const COLOURS: [RGBColor; 3] = [
+const COLOURS: [RGBColor; 6] = [
     RGBColor(0, 90, 181),
     RGBColor(220, 50, 32),
     RGBColor(0, 150, 70),
+    RGBColor(150, 60, 170),
+    RGBColor(230, 140, 0),
+    RGBColor(0, 160, 170),
 ];
 
 /// Points drawn per curve at most: a 900-pixel-wide panel shows no more, and a 1 kHz recording
@@ -113,8 +119,35 @@ pub fn plot(
             }
         }
         for (k, c) in curves.iter().enumerate() {
-            let style = COLOURS[k % COLOURS.len()].stroke_width(2);
+            let colour = COLOURS[k % COLOURS.len()];
+            let style = colour.stroke_width(2);
             let t = c.trajectory;
+            if let Some((band, start)) = &c.band {
+                let first = (start * t.fs).round() as usize;
+                let edge = |sign: f64| -> Vec<(f64, f64)> {
+                    thinned(&band[j])
+                        .filter_map(|(i, w)| {
+                            let q = t.position[j].get(first + i)?;
+                            Some(((first + i) as f64 / t.fs, deg(q + sign * w)))
+                        })
+                        .collect()
+                };
+                let mut outline = edge(1.0);
+                outline.extend(edge(-1.0).into_iter().rev());
+                chart
+                    .draw_series(std::iter::once(Polygon::new(
+                        outline,
+                        colour.mix(0.18).filled(),
+                    )))
+                    .map_err(err)?
+                    .label(format!(
+                        "{}: 2 sigma",
+                        c.label.split(' ').next().unwrap_or("")
+                    ))
+                    .legend(move |(x, y)| {
+                        Rectangle::new([(x, y - 4), (x + 16, y + 4)], colour.mix(0.18).filled())
+                    });
+            }
             let s = chart
                 .draw_series(LineSeries::new(
                     thinned(&t.position[j]).map(|(i, v)| (i as f64 / t.fs, deg(v))),

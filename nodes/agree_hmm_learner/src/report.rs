@@ -141,6 +141,7 @@ pub fn write_method(
         &[Curve {
             label: o.learned.method.name().to_string(),
             trajectory: &o.learned.trajectory,
+            band: promp_band(o),
         }],
         preferred.as_deref(),
     )
@@ -159,6 +160,7 @@ pub fn write_comparison(
         .map(|o| Curve {
             label: format!("{} ({})", o.learned.method.name(), summary_line(o)),
             trajectory: &o.learned.trajectory,
+            band: promp_band(o),
         })
         .collect();
     plot(
@@ -183,6 +185,7 @@ pub fn write_comparison(
                     metrics: o.metrics.clone(),
                     computation_time_s: o.computation_time_s,
                     files: m.name().to_string(),
+                    outvoted: outvoted(o),
                 };
                 (m, result)
             })
@@ -212,6 +215,36 @@ pub struct MethodResult {
     pub metrics: Metrics,
     pub computation_time_s: f64,
     pub files: String,
+    /// "demonstration N: reason" (N as in the input) for each repetition the method's
+    /// composition outvoted (hmm's aligned composition; empty for the others).
+    #[serde(default)]
+    pub outvoted: Vec<String>,
+}
+
+/// ProMP's 2-sigma band, from where its mean starts (after any lead-in).
+fn promp_band(o: &Outcome) -> Option<(Vec<Vec<f64>>, f64)> {
+    match &o.learned.details {
+        Details::Promp(r) => Some((
+            r.std
+                .iter()
+                .map(|s| s.iter().map(|v| 2.0 * v).collect())
+                .collect(),
+            o.learned.settling.lead_in_s,
+        )),
+        _ => None,
+    }
+}
+
+/// The repetitions hmm's composition outvoted, numbered as in the input.
+pub fn outvoted(o: &Outcome) -> Vec<String> {
+    match &o.learned.details {
+        Details::Hmm(h) => h
+            .outvoted
+            .iter()
+            .map(|v| format!("demonstration {}: {}", o.used[v.demo - 1], v.reason))
+            .collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// "NJS 23.1, SPARC -1.52, fidelity 2.10 deg RMS, hand end error 0.8 cm" for titles and the

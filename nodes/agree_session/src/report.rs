@@ -143,20 +143,23 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
         let _ = writeln!(
             s,
             "| method | NJS (mean over joints) | SPARC (mean) | fidelity RMS (deg) | fidelity max \
-             (deg) | hand end-point error (cm) | largest joint end error (deg) | duration (s) | \
-             computation (ms) |\n|---|---|---|---|---|---|---|---|---|"
+             (deg) | timing-free fidelity (deg) | worst start/end posture error (deg) | duration / \
+             median | hand end-point error (cm) | duration (s) | computation (ms) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|"
         );
         for r in &log.comparison {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
                 r.method,
                 f(r.njs_mean, 1),
                 f(r.sparc_mean, 2),
                 f(r.fidelity_rms_deg, 2),
                 f(r.fidelity_max_deg, 2),
+                f(r.timing_free_fidelity_deg, 2),
+                f(r.posture_error_deg, 2),
+                f(r.duration_ratio, 3),
                 f(r.hand_end_point_error_m * 100.0, 2),
-                f(r.max_joint_end_error.to_degrees(), 2),
                 f(r.duration_s, 2),
                 f(r.computation_time_s * 1e3, 1)
             );
@@ -165,12 +168,30 @@ pub fn markdown(log: &SessionLog, sources: &Sources, dir: &Path) -> String {
             s,
             "\nNJS: normalized jerk (lower is smoother); SPARC: spectral arc length (closer to 0 \
              is smoother); fidelity: distance from the demonstrations' per-sample median after \
-             time normalization (lower is more faithful); end-point errors against the \
-             demonstrations' mean final posture.\n"
+             time normalization (lower is more faithful); timing-free fidelity: the distance \
+             after dynamic time warping to each repetition (Sakoe-Chiba band 10 %), the median \
+             over them; posture and duration against the median of the repetitions the method \
+             learned from. promp, dmp and gmr are what the LbD libraries movement_primitives \
+             and gmr fit (ported to Rust, checked against them).\n"
         );
+        for r in log.comparison.iter().filter(|r| !r.outvoted.is_empty()) {
+            let _ = writeln!(
+                s,
+                "{} left out of its composition, outvoted by the other repetitions:\n\n{}\n",
+                r.method,
+                r.outvoted
+                    .iter()
+                    .map(|o| format!("- {o}"))
+                    .collect::<Vec<_>>()
+                    .join("\n")
+            );
+        }
         let _ = writeln!(s, "{}\n", hmm_against_tep(&log.comparison));
+        if let Some(p) = hmm_against_peers(&log.comparison) {
+            let _ = writeln!(s, "{p}\n");
+        }
         if let Some(c) = &sources.comparison_svg {
-            let _ = writeln!(s, "![the three methods]({})\n", relative(c, dir));
+            let _ = writeln!(s, "![every method]({})\n", relative(c, dir));
         }
     }
 
@@ -316,6 +337,41 @@ pub fn write_report(
 }
 
 /// Whether the HMM result is smoother and as faithful as TeP's on this set, said plainly.
+/// hmm against the LbD libraries' methods, when the comparison has them.
+fn hmm_against_peers(rows: &[MethodRow]) -> Option<String> {
+    let hmm = rows.iter().find(|r| r.method == "hmm")?;
+    let peers: Vec<&MethodRow> = rows
+        .iter()
+        .filter(|r| ["promp", "dmp", "gmr"].contains(&r.method.as_str()))
+        .collect();
+    let best = peers.iter().min_by(|a, b| {
+        a.timing_free_fidelity_deg
+            .total_cmp(&b.timing_free_fidelity_deg)
+    })?;
+    let rougher: Vec<&str> = peers
+        .iter()
+        .filter(|p| hmm.njs_mean.partial_cmp(&p.njs_mean) != Some(std::cmp::Ordering::Less))
+        .map(|p| p.method.as_str())
+        .collect();
+    let smooth = if rougher.is_empty() {
+        format!(
+            "hmm is smoother than {}",
+            peers
+                .iter()
+                .map(|p| p.method.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    } else {
+        format!("hmm is not smoother than {}", rougher.join(", "))
+    };
+    Some(format!(
+        "Against the LbD libraries' methods: {smooth}; timing-free fidelity {:.2} deg against \
+         {:.2} deg for the best of them ({}).",
+        hmm.timing_free_fidelity_deg, best.timing_free_fidelity_deg, best.method
+    ))
+}
+
 fn hmm_against_tep(rows: &[MethodRow]) -> String {
     let row = |m: &str| rows.iter().find(|r| r.method == m);
     let (Some(h), Some(t)) = (row("hmm"), row("tep")) else {
@@ -386,8 +442,12 @@ mod tests {
                     max_joint_end_error: 0.01,
                     fidelity_rms_deg: 2.0,
                     fidelity_max_deg: 5.5,
+                    timing_free_fidelity_deg: 1.5,
+                    posture_error_deg: 0.0,
+                    duration_ratio: 1.0,
                     duration_s: 3.0,
                     computation_time_s: 0.2,
+                    outvoted: vec!["demonstration 4: ends 20 deg short".into()],
                 },
                 MethodRow {
                     method: "tep".into(),
@@ -397,8 +457,12 @@ mod tests {
                     max_joint_end_error: 0.02,
                     fidelity_rms_deg: 2.5,
                     fidelity_max_deg: 6.0,
+                    timing_free_fidelity_deg: 2.5,
+                    posture_error_deg: 4.0,
+                    duration_ratio: 1.07,
                     duration_s: 3.2,
                     computation_time_s: 0.002,
+                    outvoted: vec![],
                 },
             ],
             exercises: vec![e],
@@ -422,11 +486,37 @@ mod tests {
     }
 
     #[test]
+    fn hmm_is_measured_against_the_lbd_libraries() {
+        let mut rows = log().comparison;
+        assert_eq!(hmm_against_peers(&rows), None);
+        for (m, njs, dtw) in [
+            ("promp", 500.0, 1.2),
+            ("dmp", 10.0, 1.4),
+            ("gmr", 90.0, 3.0),
+        ] {
+            let mut r = rows[1].clone();
+            (r.method, r.njs_mean, r.timing_free_fidelity_deg) = (m.into(), njs, dtw);
+            rows.push(r);
+        }
+        assert_eq!(
+            hmm_against_peers(&rows).unwrap(),
+            "Against the LbD libraries' methods: hmm is not smoother than dmp; timing-free \
+             fidelity 1.50 deg against 1.20 deg for the best of them (promp)."
+        );
+    }
+
+    #[test]
     fn the_report_names_what_happened() {
         let dir = Path::new("/nonexistent");
         let md = markdown(&log(), &Sources::default(), dir);
         assert!(
-            md.contains("| hmm | 12.3 | -1.50 | 2.00 | 5.50 | n/a | 0.57 | 3.00 | 200.0 |"),
+            md.contains(
+                "| hmm | 12.3 | -1.50 | 2.00 | 5.50 | 1.50 | 0.00 | 1.000 | n/a | 3.00 | 200.0 |"
+            ),
+            "{md}"
+        );
+        assert!(
+            md.contains("hmm left out of its composition, outvoted by the other repetitions:\n\n- demonstration 4: ends 20 deg short"),
             "{md}"
         );
         assert!(

@@ -51,8 +51,16 @@ pub struct MethodRow {
     /// RMS and largest distance from the demonstrations' per-sample median, deg.
     pub fidelity_rms_deg: f64,
     pub fidelity_max_deg: f64,
+    /// After time warping to each repetition used (median over them), deg.
+    pub timing_free_fidelity_deg: f64,
+    /// Largest start or end posture error against the used repetitions' median, deg.
+    pub posture_error_deg: f64,
+    /// Duration over the used repetitions' median duration.
+    pub duration_ratio: f64,
     pub duration_s: f64,
     pub computation_time_s: f64,
+    /// Repetitions the method's composition outvoted, with why.
+    pub outvoted: Vec<String>,
 }
 
 /// A scheduler target as it was offered.
@@ -349,8 +357,12 @@ pub fn comparison_rows(c: &Comparison) -> Result<Vec<MethodRow>, String> {
                     .fold(f64::NAN, f64::max),
                 fidelity_rms_deg: m.fidelity_rms_deg,
                 fidelity_max_deg: m.fidelity_max_deg,
+                timing_free_fidelity_deg: m.used.timing_free_fidelity_deg,
+                posture_error_deg: m.used.worst_posture_deg(),
+                duration_ratio: m.used.duration_ratio,
                 duration_s: m.duration_s,
                 computation_time_s: r.computation_time_s,
+                outvoted: r.outvoted.clone(),
             }
         })
         .collect();
@@ -434,6 +446,7 @@ mod tests {
             metrics: m,
             computation_time_s: t,
             files: String::new(),
+            outvoted: vec!["demonstration 2: ends elsewhere".into()],
         };
         let mut c = Comparison {
             input: "x".into(),
