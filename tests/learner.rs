@@ -49,7 +49,7 @@ fn learns_real_demonstrations_with_every_method() {
     );
     assert!(out.join("comparison.svg").exists());
     let summary = json(&out.join("report.json"));
-    for m in ["hmm", "tep", "poly"] {
+    for m in ["hmm", "tep", "poly", "promp", "dmp", "gmr"] {
         let dir = out.join(m);
         for f in ["trajectory.csv", "report.json", "plot.svg"] {
             assert!(dir.join(f).exists(), "{m}/{f}");
@@ -61,6 +61,18 @@ fn learns_real_demonstrations_with_every_method() {
         assert_eq!(njs.len(), 4);
         assert!(njs.iter().all(|v| v.as_f64().unwrap() > 0.0));
         assert_eq!(summary["methods"][m]["metrics"], r["metrics"]);
+        // Against the repetitions used and all usable ones: every joint's posture, a duration.
+        for group in ["used", "all"] {
+            let g = &r["metrics"][group];
+            assert_eq!(
+                g["end_posture_error_deg"].as_array().unwrap().len(),
+                4,
+                "{m}"
+            );
+            assert!(g["timing_free_fidelity_deg"].as_f64().unwrap() > 0.0, "{m}");
+            let ratio = g["duration_ratio"].as_f64().unwrap();
+            assert!((0.5..2.0).contains(&ratio), "{m}: {ratio}");
+        }
         // The CSV: t_s then one column per joint in rad, ending at rest.
         let csv = std::fs::read_to_string(dir.join("trajectory.csv")).unwrap();
         let mut lines = csv.lines();
@@ -89,6 +101,23 @@ fn learns_real_demonstrations_with_every_method() {
     }
     // The HMM's model and decisions, all in the report.
     let h = &json(&out.join("hmm/report.json"))["hmm"];
+    assert_eq!(h["composition"], "aligned");
+    let from = h["composed_from"].as_array().unwrap().len();
+    let left_out = h["outvoted"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|o| o["kept"] == false)
+        .count();
+    assert_eq!(from + left_out, 5, "{h}");
+    // Composed from the median of what it used: starts and ends there.
+    let hmm = json(&out.join("hmm/report.json"));
+    for e in hmm["metrics"]["used"]["end_posture_error_deg"]
+        .as_array()
+        .unwrap()
+    {
+        assert!(e.as_f64().unwrap().abs() < 1e-6, "{e}");
+    }
     let joints = h["joints"].as_array().unwrap();
     assert_eq!(joints.len(), 4);
     for j in joints {

@@ -206,7 +206,14 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         "a plan was retimed by the player:\n{}",
         run.stdout
     );
-    for row in ["| hmm |", "| tep |", "| poly |"] {
+    for row in [
+        "| hmm |",
+        "| tep |",
+        "| poly |",
+        "| promp |",
+        "| dmp |",
+        "| gmr |",
+    ] {
         assert!(md.contains(row), "{row} missing from the comparison:\n{md}");
     }
     for svg in ["demonstrations.svg", "ladder.svg", "tracking.svg"] {

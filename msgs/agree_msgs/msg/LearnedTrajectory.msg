@@ -3,6 +3,9 @@
 string METHOD_HMM=hmm
 string METHOD_TEP=tep
 string METHOD_POLY=poly
+string METHOD_PROMP=promp
+string METHOD_DMP=dmp
+string METHOD_GMR=gmr
 
 std_msgs/Header header
 string exercise
