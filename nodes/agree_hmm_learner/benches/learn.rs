@@ -95,7 +95,7 @@ fn main() {
         let eval_ms = t0.elapsed().as_secs_f64() * 1e3;
         println!(
             "{:>4}: 5 demos x 4 joints x 5 s at 1 kHz: median {:.1} ms, min {:.1} ms, max {:.1} ms \
-             over {reps} runs (target < 20 ms for hmm); scoring {:.1} ms; mean NJS {:.1}",
+             over {reps} runs (issue 34: hmm at most 15 ms); scoring {:.1} ms; mean NJS {:.1}",
             method.name(),
             times[reps / 2],
             times[0],
@@ -108,7 +108,7 @@ fn main() {
 }
 
 /// The `learn` command as a user runs it: a CSV of the same demonstrations in, trajectory.csv,
-/// report.json and plot.svg out, timed from spawn to exit (target < 100 ms).
+/// report.json and plot.svg out, timed from spawn to exit (issue 34: at most 50 ms).
 fn whole_process(d: &Demos) {
     let dir = std::env::temp_dir().join(format!("agree_learn_bench_{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("temp dir");
@@ -150,7 +150,7 @@ fn whole_process(d: &Demos) {
     times.sort_by(f64::total_cmp);
     println!(
         "`agree_hmm_learner learn --method hmm` as a process (CSV in, trajectory.csv, report.json \
-         and plot.svg out): median {:.1} ms, min {:.1} ms, max {:.1} ms over 10 runs (target < 100 ms)",
+         and plot.svg out): median {:.1} ms, min {:.1} ms, max {:.1} ms over 10 runs (issue 34: at most 50 ms)",
         times[5], times[0], times[9]
     );
     let _ = std::fs::remove_dir_all(&dir);

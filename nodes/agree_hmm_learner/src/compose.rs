@@ -22,6 +22,12 @@ pub enum Composition {
     Preferred,
 }
 
+/// The composition's rate at most, Hz.
+const COMPOSE_RATE_HZ: f64 = 200.0;
+
+/// Samples per repetition at which shapes are compared for the vote.
+const VOTE_SAMPLES: usize = 250;
+
 /// A repetition that disagrees with the majority, 1-based among those given, and why; left out
 /// of the composition unless `kept` (outvoting it too would have left no majority).
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -87,8 +93,8 @@ impl Warp {
 
 /// What the composition produced: per joint the composed samples, the band half-width the jerk
 /// minimization keeps to (the aligned repetitions' spread), and the time-normalized
-/// repetitions' per-sample median (its pull target); the aligned repetitions themselves
-/// (`aligned[r][j]`, r over `kept`).
+/// repetitions' per-sample median (its pull target), all at the repetitions' rate; the aligned
+/// repetitions themselves (`aligned[r][j]`, r over `kept`, at most `COMPOSE_RATE_HZ`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Composed {
     pub composed: Vec<Vec<f64>>,
@@ -104,6 +110,7 @@ pub struct Composed {
 /// state count.
 pub fn compose(
     demos: &[Vec<Vec<f64>>],
+    fs: f64,
     joint_names: &[String],
     paths: &[Vec<Vec<usize>>],
     states: &[usize],
@@ -115,11 +122,16 @@ pub fn compose(
         .into_iter()
         .filter(|r| !outvoted.iter().any(|o| o.demo == r + 1 && !o.kept))
         .collect();
-    let aligned = align(demos, paths, states, &kept, p.alignment_strength);
+    // Composed at most COMPOSE_RATE_HZ, then interpolated to the demonstrations' rate: the
+    // jerk minimization reads it at its knots (25 Hz), and 1 kHz would cost five times as much.
+    let mut lengths: Vec<f64> = kept.iter().map(|&r| demos[r][0].len() as f64).collect();
+    let full = (median_of(&mut lengths).round() as usize).max(2);
+    let coarse = ((full - 1) as f64 * (COMPOSE_RATE_HZ / fs).min(1.0)).round() as usize + 1;
+    let aligned = align(demos, paths, states, &kept, p.alignment_strength, coarse);
     // The same repetitions on normalized time alone: their per-sample median is what the set
     // agrees on at each moment of the movement, the jerk minimization's pull target.
     let n = aligned[0][0].len();
-    let normalized = align(demos, paths, states, &kept, 0.0);
+    let normalized = align(demos, paths, states, &kept, 0.0, coarse);
     let joints = joint_names.len();
     let floor = p.jerk_band_floor_deg.to_radians();
     let (mut composed, mut band, mut median) = (Vec::new(), Vec::new(), Vec::new());
@@ -150,10 +162,15 @@ pub fn compose(
         band.push(b);
         median.push(m);
     }
+    let fine = |x: Vec<Vec<f64>>| -> Vec<Vec<f64>> {
+        x.into_iter()
+            .map(|row| crate::input::resample(&row, full))
+            .collect()
+    };
     Ok(Composed {
-        composed,
-        band,
-        median,
+        composed: fine(composed),
+        band: fine(band),
+        median: fine(median),
         aligned,
         kept,
         outvoted,
@@ -171,9 +188,10 @@ fn align(
     states: &[usize],
     of: &[usize],
     strength: f64,
+    at_most: usize,
 ) -> Vec<Vec<Vec<f64>>> {
     let mut durations: Vec<f64> = of.iter().map(|&r| demos[r][0].len() as f64).collect();
-    let n = (median_of(&mut durations).round() as usize).max(2);
+    let n = (median_of(&mut durations).round() as usize).clamp(2, at_most.max(2));
     let warps: Vec<Vec<Warp>> = paths
         .iter()
         .zip(states)
@@ -325,12 +343,14 @@ fn votes(
     )?;
     let shape_candidates: Vec<usize> = (0..count).filter(|&r| reasons[r].is_empty()).collect();
     if shape_candidates.len() >= 3 {
+        // A vote on shape needs no 1 kHz: the repetitions are compared at most VOTE_SAMPLES long.
         let aligned = align(
             demos,
             paths,
             states,
             &shape_candidates,
             p.alignment_strength,
+            VOTE_SAMPLES,
         );
         let distance: Vec<f64> = (0..aligned.len())
             .map(|a| loo_distance_deg(&aligned, a))

@@ -30,8 +30,21 @@ pub fn dtw_rms(a: &[Vec<f64>], b: &[Vec<f64>], band_fraction: f64) -> f64 {
         let hi = ((c + r).floor() as usize).min(m - 1);
         (lo, hi)
     };
-    let cost =
-        |i: usize, k: usize| -> f64 { a.iter().zip(b).map(|(x, y)| (x[i] - y[k]).powi(2)).sum() };
+    // Sample-major copies: the inner loop reads one sample's joints together.
+    let joints = a.len();
+    let major = |x: &[Vec<f64>], len: usize| -> Vec<f64> {
+        (0..len)
+            .flat_map(|i| x.iter().map(move |row| row[i]))
+            .collect()
+    };
+    let (fa, fb) = (major(a, n), major(b, m));
+    let cost = |i: usize, k: usize| -> f64 {
+        fa[i * joints..(i + 1) * joints]
+            .iter()
+            .zip(&fb[k * joints..(k + 1) * joints])
+            .map(|(x, y)| (x - y) * (x - y))
+            .sum()
+    };
     // (cost, steps) of the cheapest path to each cell; rows rolled.
     let inf = (f64::INFINITY, 0usize);
     let mut prev = vec![inf; m];

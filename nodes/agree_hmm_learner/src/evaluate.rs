@@ -291,6 +291,7 @@ pub fn evaluate(
     }
     let (fidelity_rms_deg, fidelity_max_deg, fidelity_rms_per_joint_deg) =
         fidelity(&t.position, demos);
+    let used_agreement = agreement(&t.position, fs, demos, used);
     Metrics {
         duration_s: t.duration(),
         end_point_error,
@@ -307,13 +308,14 @@ pub fn evaluate(
         fidelity_rms_deg,
         fidelity_max_deg,
         fidelity_rms_per_joint_deg,
-        used: agreement(&t.position, fs, demos, used),
-        all: agreement(
-            &t.position,
-            fs,
-            demos,
-            &(0..demos.demos.len()).collect::<Vec<_>>(),
-        ),
+        used: used_agreement.clone(),
+        // The same when the method used them all.
+        all: if used.len() == demos.demos.len() {
+            used_agreement
+        } else {
+            let all: Vec<usize> = (0..demos.demos.len()).collect();
+            agreement(&t.position, fs, demos, &all)
+        },
     }
 }
 

@@ -325,6 +325,73 @@ fn initial_model(
     h
 }
 
+/// One joint's quantized demonstrations and initial model, before Baum-Welch.
+struct Untrained {
+    joint: String,
+    states: usize,
+    stft_key_points: usize,
+    stft_columns: usize,
+    codebook: Vec<Vec<f64>>,
+    codebook_distortion: Vec<f64>,
+    symbols: Vec<Vec<usize>>,
+    hmm: Hmm,
+}
+
+/// Baum-Welch, then every demonstration's likelihood and state path.
+fn train_joint(u: Untrained, p: &LearnParams) -> Result<JointModel, LearnError> {
+    let hmm_err = |source| LearnError::Hmm {
+        joint: u.joint.clone(),
+        source,
+    };
+    let mut h = u.hmm;
+    let history = h
+        .train(
+            &u.symbols,
+            p.baum_welch_max_iter,
+            p.baum_welch_tol,
+            p.emission_floor,
+        )
+        .map_err(hmm_err)?;
+    let ll: Vec<f64> = u
+        .symbols
+        .iter()
+        .map(|s| h.log_likelihood(s))
+        .collect::<Result<_, _>>()
+        .map_err(hmm_err)?;
+    let state_paths: Vec<Vec<usize>> = u
+        .symbols
+        .iter()
+        .map(|s| h.viterbi(s))
+        .collect::<Result<_, _>>()
+        .map_err(hmm_err)?;
+    // argmax, the first on ties.
+    let preferred = ll
+        .iter()
+        .enumerate()
+        .fold(0, |best, (n, v)| if *v > ll[best] { n } else { best });
+    let states = u.states;
+    Ok(JointModel {
+        joint: u.joint,
+        states,
+        stft_key_points: u.stft_key_points,
+        stft_columns: u.stft_columns,
+        codebook: u.codebook,
+        codebook_distortion: u.codebook_distortion,
+        symbols: u.symbols,
+        pi: h.pi.clone(),
+        a: (0..states)
+            .map(|r| h.a.row(r).iter().copied().collect())
+            .collect(),
+        b: (0..states)
+            .map(|r| h.b.row(r).iter().copied().collect())
+            .collect(),
+        training_log_likelihood: history,
+        log_likelihood: ll,
+        preferred_demo: preferred + 1,
+        state_paths,
+    })
+}
+
 fn learn_hmm(
     demos: &Demos,
     p: &LearnParams,
@@ -334,7 +401,7 @@ fn learn_hmm(
     let mean_length = scaled[0][0].len();
     let k = p.subintervals;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(p.seed);
-    let mut joints = Vec::new();
+    let mut untrained = Vec::new();
     for (j, name) in demos.joint_names.iter().enumerate() {
         let feats = features(&scaled, j, k);
         let all: Vec<Vec<f64>> = feats.iter().flatten().cloned().collect();
@@ -371,35 +438,9 @@ fn learn_hmm(
         } else {
             kp.active.clamp(2, k)
         };
-        let hmm_err = |source| LearnError::Hmm {
-            joint: name.clone(),
-            source,
-        };
-        let mut h = initial_model(states, p.codebook_size, &symbols, p, &mut rng);
-        let history = h
-            .train(
-                &symbols,
-                p.baum_welch_max_iter,
-                p.baum_welch_tol,
-                p.emission_floor,
-            )
-            .map_err(hmm_err)?;
-        let ll: Vec<f64> = symbols
-            .iter()
-            .map(|s| h.log_likelihood(s))
-            .collect::<Result<_, _>>()
-            .map_err(hmm_err)?;
-        let state_paths: Vec<Vec<usize>> = symbols
-            .iter()
-            .map(|s| h.viterbi(s))
-            .collect::<Result<_, _>>()
-            .map_err(hmm_err)?;
-        // argmax, the first on ties.
-        let preferred = ll
-            .iter()
-            .enumerate()
-            .fold(0, |best, (n, v)| if *v > ll[best] { n } else { best });
-        joints.push(JointModel {
+        // The seeded draws stay in joint order; the training itself runs per joint in parallel.
+        let h = initial_model(states, p.codebook_size, &symbols, p, &mut rng);
+        untrained.push(Untrained {
             joint: name.clone(),
             states,
             stft_key_points: kp.active,
@@ -407,19 +448,24 @@ fn learn_hmm(
             codebook: cb.codewords.clone(),
             codebook_distortion: distortion,
             symbols,
-            pi: h.pi.clone(),
-            a: (0..states)
-                .map(|r| h.a.row(r).iter().copied().collect())
-                .collect(),
-            b: (0..states)
-                .map(|r| h.b.row(r).iter().copied().collect())
-                .collect(),
-            training_log_likelihood: history,
-            log_likelihood: ll,
-            preferred_demo: preferred + 1,
-            state_paths,
+            hmm: h,
         });
-        progress(name);
+    }
+    let trained: Vec<Result<JointModel, LearnError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = untrained
+            .into_iter()
+            .map(|u| s.spawn(move || train_joint(u, p)))
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    let mut joints = Vec::new();
+    for t in trained {
+        let t = t?;
+        progress(&t.joint);
+        joints.push(t);
     }
     let (mut composed, mut bands, mut medians, sync_demos, outvoted, composed_from) =
         match p.composition {
@@ -440,7 +486,14 @@ fn learn_hmm(
                 let paths: Vec<Vec<Vec<usize>>> =
                     joints.iter().map(|m| m.state_paths.clone()).collect();
                 let states: Vec<usize> = joints.iter().map(|m| m.states).collect();
-                let c = compose(&demos.demos, &demos.joint_names, &paths, &states, p)?;
+                let c = compose(
+                    &demos.demos,
+                    demos.fs,
+                    &demos.joint_names,
+                    &paths,
+                    &states,
+                    p,
+                )?;
                 let from = c.kept.iter().map(|r| r + 1).collect();
                 // Algorithm 1 compares with the delays as demonstrated, not as aligned.
                 let kept = c.kept.iter().map(|&r| demos.demos[r].clone()).collect();
@@ -495,37 +548,64 @@ fn learn_hmm(
         knot_spacing_s: p.knot_spacing_s,
         checks_per_span: p.jerk_checks_per_span,
     };
-    let mut splines = Vec::new();
-    let mut smoothing = Vec::new();
-    for (((x, band), median), name) in composed
-        .iter()
-        .zip(&bands)
-        .zip(&medians)
-        .zip(&demos.joint_names)
-    {
-        let pull = (p.jerk_median_pull > 0.0).then_some(Pull {
-            target: median,
-            weight: p.jerk_median_pull,
-        });
-        let sol = min_jerk_in_band(x, band, pull.as_ref(), demos.fs, &jp).map_err(|source| {
-            LearnError::Smoothing {
-                joint: name.clone(),
-                source,
-            }
-        })?;
-        let mut sorted = band.clone();
-        sorted.sort_by(f64::total_cmp);
-        smoothing.push(SmoothingReport {
-            joint: name.clone(),
-            band_median_deg: sorted[sorted.len() / 2].to_degrees(),
-            band_max_deg: sorted[sorted.len() - 1].to_degrees(),
-            composed_jerk_integral: sampled_jerk_integral(x, demos.fs),
-            solution: sol.clone(),
-        });
-        splines.push(sol.spline);
-    }
+    // One quadratic program per joint, solved and sampled in parallel.
     let n = composed[0].len();
-    let trajectory = Trajectory::from_splines(demos.joint_names.clone(), demos.fs, &splines, n);
+    type Solved = (SmoothingReport, [Vec<f64>; 3]);
+    let solved: Vec<Result<Solved, LearnError>> = std::thread::scope(|s| {
+        let handles: Vec<_> = composed
+            .iter()
+            .zip(&bands)
+            .zip(&medians)
+            .zip(&demos.joint_names)
+            .map(|(((x, band), median), name)| {
+                let jp = &jp;
+                s.spawn(move || {
+                    let pull = (p.jerk_median_pull > 0.0).then_some(Pull {
+                        target: median,
+                        weight: p.jerk_median_pull,
+                    });
+                    let solution = min_jerk_in_band(x, band, pull.as_ref(), demos.fs, jp).map_err(
+                        |source| LearnError::Smoothing {
+                            joint: name.clone(),
+                            source,
+                        },
+                    )?;
+                    let mut sorted = band.clone();
+                    sorted.sort_by(f64::total_cmp);
+                    let samples = crate::trajectory::sample_spline(&solution.spline, demos.fs, n);
+                    Ok((
+                        SmoothingReport {
+                            joint: name.clone(),
+                            band_median_deg: sorted[sorted.len() / 2].to_degrees(),
+                            band_max_deg: sorted[sorted.len() - 1].to_degrees(),
+                            composed_jerk_integral: sampled_jerk_integral(x, demos.fs),
+                            solution,
+                        },
+                        samples,
+                    ))
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+            .collect()
+    });
+    let mut trajectory = Trajectory {
+        joint_names: demos.joint_names.clone(),
+        fs: demos.fs,
+        position: Vec::new(),
+        velocity: Vec::new(),
+        acceleration: Vec::new(),
+    };
+    let mut smoothing = Vec::new();
+    for r in solved {
+        let (report, [q, v, a]) = r?;
+        smoothing.push(report);
+        trajectory.position.push(q);
+        trajectory.velocity.push(v);
+        trajectory.acceleration.push(a);
+    }
     Ok(Learned {
         method: Method::Hmm,
         trajectory,
@@ -983,6 +1063,23 @@ mod tests {
         let a = learn(&d, Method::Hmm, &p, &mut |_| {}).unwrap();
         let b = learn(&d, Method::Hmm, &LearnParams { seed: 9, ..p }, &mut |_| {}).unwrap();
         assert_ne!(hmm_report(&a).joints[0].b, hmm_report(&b).joints[0].b);
+    }
+
+    /// What the node publishes in LearnedTrajectory.method is one of the message's constants.
+    #[test]
+    fn every_method_has_its_message_constant() {
+        use agree_msgs::agree_msgs::msg::LearnedTrajectory as L;
+        let constants = [
+            L::METHOD_HMM,
+            L::METHOD_TEP,
+            L::METHOD_POLY,
+            L::METHOD_PROMP,
+            L::METHOD_DMP,
+            L::METHOD_GMR,
+        ];
+        for m in Method::ALL {
+            assert!(constants.contains(&m.name()), "{m}");
+        }
     }
 
     #[test]

@@ -38,6 +38,14 @@ pub struct Settling {
     pub lead_out_s: f64,
 }
 
+/// A spline's position, velocity and acceleration at n samples at fs (exact derivatives).
+pub fn sample_spline(s: &BSpline, fs: f64, n: usize) -> [Vec<f64>; 3] {
+    let sample = |s: &BSpline| -> Vec<f64> { (0..n).map(|i| s.eval(i as f64 / fs)).collect() };
+    let d1 = s.derivative();
+    let d2 = d1.derivative();
+    [sample(s), sample(&d1), sample(&d2)]
+}
+
 impl Trajectory {
     /// Samples per joint.
     pub fn len(&self) -> usize {
@@ -76,16 +84,20 @@ impl Trajectory {
 
     /// Samples of splines (one per joint) and of their exact derivatives, n samples at fs.
     pub fn from_splines(joint_names: Vec<String>, fs: f64, splines: &[BSpline], n: usize) -> Self {
-        let sample = |s: &BSpline| -> Vec<f64> { (0..n).map(|i| s.eval(i as f64 / fs)).collect() };
-        let d1: Vec<BSpline> = splines.iter().map(BSpline::derivative).collect();
-        let d2: Vec<BSpline> = d1.iter().map(BSpline::derivative).collect();
-        Trajectory {
+        let mut t = Trajectory {
             joint_names,
             fs,
-            position: splines.iter().map(sample).collect(),
-            velocity: d1.iter().map(sample).collect(),
-            acceleration: d2.iter().map(sample).collect(),
+            position: Vec::new(),
+            velocity: Vec::new(),
+            acceleration: Vec::new(),
+        };
+        for s in splines {
+            let [q, v, a] = sample_spline(s, fs, n);
+            t.position.push(q);
+            t.velocity.push(v);
+            t.acceleration.push(a);
         }
+        t
     }
 
     /// Largest |velocity| and |acceleration| over the joints at sample i.
