@@ -61,6 +61,64 @@ impl BSpline {
         d[p]
     }
 
+    /// Position, velocity and acceleration at the n times i / fs (clamped to the range), span by
+    /// span from each span's Taylor polynomial: a polynomial piece is exactly its Taylor series,
+    /// so this equals de Boor's values to rounding, at a tenth of the cost for a 1 kHz sampling.
+    pub fn sample(&self, fs: f64, n: usize) -> [Vec<f64>; 3] {
+        let p = self.degree;
+        let mut out = [
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        ];
+        if self.coef.is_empty() {
+            out.iter_mut().for_each(|v| v.resize(n, 0.0));
+            return out;
+        }
+        let (lo, hi) = (self.knots[p], self.knots[self.coef.len()]);
+        // The current span's start and its derivatives there, divided by k!.
+        let mut current: Option<(usize, f64, Vec<f64>)> = None;
+        for i in 0..n {
+            let x = (i as f64 / fs).clamp(lo, hi);
+            let span = self.span(x);
+            if current.as_ref().is_none_or(|c| c.0 != span) {
+                let start = self.knots[span];
+                let (first, ders) = self.basis_derivatives(start, p);
+                let mut factorial = 1.0;
+                let taylor = (0..=p)
+                    .map(|k| {
+                        if k > 0 {
+                            factorial *= k as f64;
+                        }
+                        let d: f64 = ders[k]
+                            .iter()
+                            .enumerate()
+                            .map(|(r, b)| b * self.coef[first + r])
+                            .sum();
+                        d / factorial
+                    })
+                    .collect();
+                current = Some((span, start, taylor));
+            }
+            let (_, start, c) = current.as_ref().expect("set above");
+            let h = x - start;
+            let (mut q, mut v, mut a) = (0.0, 0.0, 0.0);
+            for k in (0..=p).rev() {
+                q = q * h + c[k];
+                if k >= 1 {
+                    v = v * h + k as f64 * c[k];
+                }
+                if k >= 2 {
+                    a = a * h + (k * (k - 1)) as f64 * c[k];
+                }
+            }
+            out[0].push(q);
+            out[1].push(v);
+            out[2].push(a);
+        }
+        out
+    }
+
     /// The derivative, a B-spline of one degree less on the inner knots.
     pub fn derivative(&self) -> BSpline {
         let p = self.degree;
@@ -186,6 +244,29 @@ impl BSpline {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn sampling_span_by_span_equals_de_boor() {
+        let mut s = BSpline::clamped_uniform(5, 13, 1.7);
+        for (i, c) in s.coef.iter_mut().enumerate() {
+            *c = (i as f64 * 0.7).sin() + 0.1 * i as f64;
+        }
+        let (d1, fs) = (s.derivative(), 250.0);
+        let d2 = d1.derivative();
+        let n = (1.7 * fs) as usize + 1;
+        let [q, v, a] = s.sample(fs, n);
+        for i in 0..n {
+            let t = i as f64 / fs;
+            assert!((q[i] - s.eval(t)).abs() < 1e-12, "q at {t}");
+            assert!((v[i] - d1.eval(t)).abs() < 1e-9, "v at {t}");
+            assert!(
+                (a[i] - d2.eval(t)).abs() < 1e-6,
+                "a at {t}: {} {}",
+                a[i],
+                d2.eval(t)
+            );
+        }
+    }
 
     #[test]
     fn basis_derivatives_agree_with_the_derivative_spline() {

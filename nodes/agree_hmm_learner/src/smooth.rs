@@ -266,8 +266,9 @@ pub fn min_jerk_in_band(
         .filter(|(t, c, w)| (s.eval(*t) - c).abs() >= 0.99 * w)
         .count();
     let (mut max_deviation, mut max_deviation_band) = (0.0f64, 0.0);
-    for (i, (yi, wi)) in y.iter().zip(half_width).enumerate() {
-        let dev = (s.eval(i as f64 / fs) - yi).abs();
+    let [q, _, _] = s.sample(fs, y.len());
+    for ((yi, wi), qi) in y.iter().zip(half_width).zip(&q) {
+        let dev = (qi - yi).abs();
         if dev > max_deviation {
             (max_deviation, max_deviation_band) = (dev, *wi);
         }

@@ -40,10 +40,7 @@ pub struct Settling {
 
 /// A spline's position, velocity and acceleration at n samples at fs (exact derivatives).
 pub fn sample_spline(s: &BSpline, fs: f64, n: usize) -> [Vec<f64>; 3] {
-    let sample = |s: &BSpline| -> Vec<f64> { (0..n).map(|i| s.eval(i as f64 / fs)).collect() };
-    let d1 = s.derivative();
-    let d2 = d1.derivative();
-    [sample(s), sample(&d1), sample(&d2)]
+    s.sample(fs, n)
 }
 
 impl Trajectory {
