@@ -1,11 +1,13 @@
 //! Learning by demonstration for AGREE (seed 001) with the TeP and polynomial-regression (seed 002)
-//! baselines, and the metrics that compare them.
+//! baselines, ProMP, DMP and GMR as the LbD libraries fit them, and the metrics that compare them.
 //!
-//! The library modules are pure (no DDS): [`learn::learn`] runs one method on [`input::Demos`]; [`evaluate::evaluate`] scores the result
-//! against the demonstrations. The building blocks are tested on their own: [`metrics`], [`filter`],
-//! [`poly`], [`lbg`], [`hmm`], [`stft`], [`sync`] (Algorithm 1) and [`smooth`] (jerk minimization).
-//! [`run::run`] learns and scores; [`report`] writes what the command leaves on disk, [`plot`] the
-//! plots; [`node`] and [`load`] are the ROS and file adapters.
+//! The library modules are pure (no DDS): [`learn::learn`] runs one method on [`input::Demos`]
+//! ([`hmm_method`] is seed 001's pipeline, [`compose`] its composition from every repetition,
+//! [`primitives`] the libraries' methods); [`evaluate::evaluate`] scores the result against the
+//! demonstrations ([`dtw`] for the timing-free fidelity). The building blocks are tested on their
+//! own: [`metrics`], [`filter`], [`poly`], [`lbg`], [`hmm`], [`stft`], [`sync`] (Algorithm 1) and
+//! [`smooth`] (jerk minimization). [`run::run`] learns and scores; [`report`] writes what the
+//! command leaves on disk, [`plot`] the plots; [`node`] and [`load`] are the ROS and file adapters.
 
 pub mod benchmark;
 pub mod bspline;
@@ -15,6 +17,7 @@ pub mod dtw;
 pub mod evaluate;
 pub mod filter;
 pub mod hmm;
+pub mod hmm_method;
 pub mod input;
 pub mod lbg;
 pub mod learn;
