@@ -93,14 +93,12 @@ impl Warp {
 
 /// What the composition produced: per joint the composed samples, the band half-width the jerk
 /// minimization keeps to (the aligned repetitions' spread), and the time-normalized
-/// repetitions' per-sample median (its pull target), all at the repetitions' rate; the aligned
-/// repetitions themselves (`aligned[r][j]`, r over `kept`, at most `COMPOSE_RATE_HZ`).
+/// repetitions' per-sample median (its pull target), all at the repetitions' rate.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Composed {
     pub composed: Vec<Vec<f64>>,
     pub band: Vec<Vec<f64>>,
     pub median: Vec<Vec<f64>>,
-    pub aligned: Vec<Vec<Vec<f64>>>,
     /// Indices of the repetitions composed; the others are in `outvoted`.
     pub kept: Vec<usize>,
     pub outvoted: Vec<Outvote>,
@@ -171,7 +169,6 @@ pub fn compose(
         composed: fine(composed),
         band: fine(band),
         median: fine(median),
-        aligned,
         kept,
         outvoted,
     })

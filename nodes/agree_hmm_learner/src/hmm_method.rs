@@ -399,7 +399,7 @@ pub(crate) fn learn_hmm(
                     )?;
                     let mut sorted = band.clone();
                     sorted.sort_by(f64::total_cmp);
-                    let samples = crate::trajectory::sample_spline(&solution.spline, demos.fs, n);
+                    let samples = solution.spline.sample(demos.fs, n);
                     Ok((
                         SmoothingReport {
                             joint: name.clone(),

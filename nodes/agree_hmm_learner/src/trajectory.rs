@@ -1,7 +1,6 @@
 //! A ready-to-play joint trajectory: positions, velocities and accelerations at a fixed rate, from
 //! rest to rest.
 
-use crate::bspline::BSpline;
 use agree_model::spline::{differentiate_at_rate as differentiate, Quintic};
 use serde::Serialize;
 
@@ -38,11 +37,6 @@ pub struct Settling {
     pub lead_out_s: f64,
 }
 
-/// A spline's position, velocity and acceleration at n samples at fs (exact derivatives).
-pub fn sample_spline(s: &BSpline, fs: f64, n: usize) -> [Vec<f64>; 3] {
-    s.sample(fs, n)
-}
-
 impl Trajectory {
     /// Samples per joint.
     pub fn len(&self) -> usize {
@@ -77,24 +71,6 @@ impl Trajectory {
             velocity,
             acceleration,
         }
-    }
-
-    /// Samples of splines (one per joint) and of their exact derivatives, n samples at fs.
-    pub fn from_splines(joint_names: Vec<String>, fs: f64, splines: &[BSpline], n: usize) -> Self {
-        let mut t = Trajectory {
-            joint_names,
-            fs,
-            position: Vec::new(),
-            velocity: Vec::new(),
-            acceleration: Vec::new(),
-        };
-        for s in splines {
-            let [q, v, a] = sample_spline(s, fs, n);
-            t.position.push(q);
-            t.velocity.push(v);
-            t.acceleration.push(a);
-        }
-        t
     }
 
     /// Largest |velocity| and |acceleration| over the joints at sample i.
