@@ -7,10 +7,10 @@
 //! at once aborted with the control_msgs error code and the reason, before anything moves. A goal
 //! that arrives while another motion plays is rejected (accepted = false).
 
-use crate::cycle::Ending;
 use crate::goal::{result_of, Goal, GoalEnd, Tolerances};
 use crate::job::Job;
 use crate::node::Work;
+pub use crate::playback::GoalEvent;
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::control_msgs::action::{
     FollowJointTrajectoryFeedback, FollowJointTrajectoryGoal, FollowJointTrajectoryResult,
@@ -47,21 +47,6 @@ pub struct Progress {
     pub desired_qd: Vec<f64>,
     pub actual_q: Vec<f64>,
     pub actual_qd: Vec<f64>,
-}
-
-/// From the execution thread to the goal's adapter.
-#[derive(Debug)]
-pub enum GoalEvent {
-    /// Validated and moving.
-    Started,
-    /// Refused before anything moved, and why.
-    Refused(String),
-    /// Over: how, in words, and the goal tolerance the arm stayed outside of, if any.
-    Done {
-        ending: Ending,
-        reason: String,
-        outside_goal: Option<String>,
-    },
 }
 
 /// What ties a goal's job to its adapter.

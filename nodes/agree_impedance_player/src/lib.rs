@@ -22,6 +22,7 @@ pub mod modes;
 pub mod monitor;
 #[cfg(feature = "node")]
 pub mod node;
+pub mod playback;
 pub mod player;
 #[cfg(test)]
 mod testing;

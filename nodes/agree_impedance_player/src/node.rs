@@ -1,16 +1,16 @@
 //! The DDS side of agree_impedance_player. Trajectories arrive on `/agree/learned_trajectory` and
-//! `/agree/planned_trajectory` (or from `trajectory_file`); each is validated against the device
-//! and the latest `/agree/patient_profile`, then played at `rate_hz` from a steady clock on its own
-//! thread: impedance mode, setpoints on `/agree/impedance_command`, hold at the end or on an
-//! abort, and an ExerciseOutcome on `/agree/exercise_outcome`. FollowJointTrajectory goals
-//! ([`crate::follow`]) are jobs of the same thread.
+//! `/agree/planned_trajectory` (or from `trajectory_file`), FollowJointTrajectory goals through
+//! [`crate::follow`]; each is offered to the core ([`crate::playback`]), which decides everything
+//! about it, on a thread of its own cycling at `rate_hz` on a steady clock. This adapter feeds
+//! the core what the subscriptions last saw and publishes its effects: mode requests,
+//! `/agree/impedance_command`, `/agree/exercise_outcome`, the goal's events.
 
 use crate::config::PlayerParams;
-use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
-use crate::follow::{GoalEvent, GoalLink, Progress};
-use crate::goal::outside_goal;
-use crate::job::{begin, command, measured, refuse, start_refusal, Job, Prepared, Run};
-use agree_model::ArmModel;
+use crate::cycle::Device;
+use crate::follow::{GoalLink, Progress};
+use crate::job::{command, measured, Job};
+use crate::playback::{Effect, Inputs, Offer, Playback};
+use crate::player::Measured;
 use agree_msgs::agree_msgs::msg::{
     ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
     PatientProfile,
@@ -26,9 +26,6 @@ use agree_runtime::{on_each, spawn_worker, Clock, NodeConfig, PeriodicLoop, RosN
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc, Mutex};
 use std::time::{Duration, Instant};
-
-/// Joint states older than this are not a view of the arm (the execution's own limit).
-const STALE_STATE: Duration = Duration::from_millis((STALE_STATE_S * 1e3) as u64);
 
 /// What the subscriptions last saw.
 #[derive(Default)]
@@ -56,288 +53,107 @@ impl From<Job> for Work {
     }
 }
 
-/// How a job went: its outcome (also published), and the execution's ending unless it was
-/// refused before anything moved.
-pub struct Played {
-    pub outcome: ExerciseOutcome,
-    pub ending: Option<Ending>,
-}
-
 struct Io {
     mode: Publisher<ModeCommand>,
     command: Publisher<ImpedanceCommand>,
     outcome: Publisher<ExerciseOutcome>,
     clock: Clock,
     name: String,
+    names: Vec<String>,
 }
 
-/// Plays one job to its end.
-fn play(
-    p: &PlayerParams,
-    model: &ArmModel,
-    work: &Work,
-    latest: &Arc<Mutex<Latest>>,
-    io: &Io,
-    shutdown: &Shutdown,
-    last: bool,
-) -> Played {
-    let job = &work.job;
-    let names = &model.joint_names;
-    let header = |io: &Io| Header {
-        stamp: io.clock.now(),
-        frame_id: String::new(),
-    };
-    let finish = |mut o: ExerciseOutcome| {
-        o.header = header(io);
-        if let Err(e) = io.outcome.publish(o.clone()) {
-            tracing::error!("exercise outcome: publish failed: {e:?}");
+impl Io {
+    fn header(&self) -> Header {
+        Header {
+            stamp: self.clock.now(),
+            frame_id: String::new(),
         }
-        o
-    };
-    let reject = |mut o: ExerciseOutcome, why: String| {
-        tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
-        if let Some(g) = &work.goal {
-            g.send(GoalEvent::Refused(why.clone()));
-        }
-        refuse(&mut o, &why);
-        Played {
-            outcome: finish(o),
-            ending: None,
-        }
-    };
-    let fresh_state = |within: Duration| {
-        let l = latest.lock().expect("not poisoned");
-        l.joints
-            .as_ref()
-            .filter(|(at, _, _)| at.elapsed() < within)
-            .and_then(|(_, _, js)| measured(js, names))
-    };
-    let profile = latest.lock().expect("not poisoned").profile.clone();
-    let now = fresh_state(Duration::from_millis(200));
-    let (out, prepared) = begin(
-        p,
-        model,
-        &job.trajectory,
-        &job.exercise,
-        job.target_id,
-        profile.as_ref(),
-        now.as_ref(),
-    );
-    let prepared = match prepared {
-        Ok(prepared) => prepared,
-        Err(why) => return reject(out, why),
-    };
-    if prepared.slowed_by > 1.0 {
-        tracing::info!(
-            "{}: too fast, slowed down by {:.2}x",
-            job.origin,
-            prepared.slowed_by
-        );
     }
-    let Prepared {
-        mut exec,
-        mode,
-        start_q,
-        final_q,
-        ..
-    } = prepared;
-    if let Some(g) = &work.goal {
-        exec.set_path_tolerance(g.tolerances.path.clone());
-    }
-    let set_mode = |mode: u8| {
-        let msg = ModeCommand {
-            header: header(io),
-            mode,
-            requested_by: io.name.clone(),
-        };
-        if let Err(e) = io.mode.publish(msg) {
-            tracing::error!("mode: publish failed: {e:?}");
-        }
-    };
-    tracing::info!(
-        "{}: playing {:.2} s ({:.2} s soft start) in {:?}",
-        job.origin,
-        exec.duration(),
-        exec.trajectory_start,
-        mode
-    );
-    if let Some(lowered) = exec.damping.describe(&model.drive) {
-        tracing::info!("{}: {lowered}", job.origin);
-    }
-    // Preparing took time: the arm must still be where the soft start begins, and at rest.
-    let status_seen = latest.lock().expect("not poisoned").status.is_some();
-    if let Some(why) = start_refusal(
-        names,
-        &start_q,
-        fresh_state(STALE_STATE).as_ref(),
-        status_seen,
-    ) {
-        return reject(out, why);
-    }
-    set_mode(ModeCommand::MODE_IMPEDANCE);
-    if let Some(g) = &work.goal {
-        g.send(GoalEvent::Started);
-    }
-    let cancel = || {
-        work.goal
-            .as_ref()
-            .is_some_and(|g| g.cancel.load(Ordering::SeqCst))
-    };
-    let mut run = Run::new(exec, final_q.clone(), out);
-    let mut clock = PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz));
-    let start = Instant::now();
-    let mut last_woke: Option<Instant> = None;
-    let ending = loop {
-        let woke = clock.wait();
-        let since_last_cycle_s = last_woke.map(|l| (woke - l).as_secs_f64());
-        last_woke = Some(woke);
-        let t = start.elapsed().as_secs_f64();
-        let decision = {
-            let l = latest.lock().expect("not poisoned");
-            let m = l.joints.as_ref().and_then(|(_, _, js)| measured(js, names));
-            let cycle = Cycle {
-                t,
-                since_last_cycle_s,
-                measured: m.as_ref(),
-                state_age_s: l
-                    .joints
-                    .as_ref()
-                    .map(|(at, _, _)| at.elapsed().as_secs_f64()),
-                state_delay_s: l.joints.as_ref().map(|(_, delay, _)| *delay),
-                device: l.status.as_ref().map(|s| Device {
-                    mode: s.mode,
-                    requested_by: &s.mode_requested_by,
-                    message: &s.message,
-                }),
-                shutdown: shutdown.is_requested(),
-                cancel: cancel(),
-            };
-            let d = run.decide(model, &cycle);
-            if let (Some(g), Decision::Send(s), Some(m)) = (&work.goal, &d, &m) {
-                *g.progress.lock().expect("not poisoned") = Progress {
-                    t,
-                    desired_q: s.q.clone(),
-                    desired_qd: s.qd.clone(),
-                    actual_q: m.q.clone(),
-                    actual_qd: m.qd.clone(),
-                };
-            }
-            d
-        };
-        match decision {
-            Decision::Send(s) => {
-                if let Err(e) = io.command.publish(command(names, s, header(io))) {
-                    tracing::error!("impedance command: publish failed: {e:?}");
+
+    /// Carries out the core's effects; the goal's link (if the job serves one) hears its events
+    /// and sees the progress. The outcome published, if one was.
+    fn apply(
+        &self,
+        effects: Vec<Effect>,
+        goal: Option<&GoalLink>,
+        m: Option<&Measured>,
+    ) -> Option<ExerciseOutcome> {
+        let mut outcome = None;
+        for e in effects {
+            match e {
+                Effect::Mode(mode) => {
+                    let msg = ModeCommand {
+                        header: self.header(),
+                        mode,
+                        requested_by: self.name.clone(),
+                    };
+                    if let Err(e) = self.mode.publish(msg) {
+                        tracing::error!("mode: publish failed: {e:?}");
+                    }
+                }
+                Effect::Setpoint { t, setpoint } => {
+                    if let (Some(g), Some(m)) = (goal, m) {
+                        *g.progress.lock().expect("not poisoned") = Progress {
+                            t,
+                            desired_q: setpoint.q.clone(),
+                            desired_qd: setpoint.qd.clone(),
+                            actual_q: m.q.clone(),
+                            actual_qd: m.qd.clone(),
+                        };
+                    }
+                    let cmd = command(&self.names, setpoint, self.header());
+                    if let Err(e) = self.command.publish(cmd) {
+                        tracing::error!("impedance command: publish failed: {e:?}");
+                    }
+                }
+                Effect::Goal(event) => {
+                    if let Some(g) = goal {
+                        g.send(event);
+                    }
+                }
+                Effect::Outcome(mut o) => {
+                    o.header = self.header();
+                    if let Err(e) = self.outcome.publish(o.clone()) {
+                        tracing::error!("exercise outcome: publish failed: {e:?}");
+                    }
+                    outcome = Some(o);
                 }
             }
-            Decision::End(e) => break e,
         }
-    };
-    // The one place the arm is held: whatever ended the execution, except an e-stop, where the
-    // device has stopped the motors already and only the operator releases it.
-    if !matches!(ending, Ending::Estop { .. }) {
-        set_mode(ModeCommand::MODE_HOLD);
-        // The process lets go after this job: a request still queued in the writer would be
-        // lost with it, so the device must be seen holding first.
-        if last || shutdown.is_requested() {
-            let sent = latest.lock().expect("not poisoned").statuses;
-            confirm_hold(latest, &io.name, sent, &|| set_mode(ModeCommand::MODE_HOLD));
-        }
-    }
-    let out = run.finish(&ending, start.elapsed().as_secs_f64());
-    let (result, reason) = (out.result, out.reason.clone());
-    let rms_deg: Vec<String> = out
-        .rms_tracking_error
-        .iter()
-        .map(|e| format!("{:.2}", e.to_degrees()))
-        .collect();
-    tracing::info!(
-        "{}: {} in {:.2} s; RMS tracking error [{}] deg, peak interaction torque {:.2} N m, \
-         late cycles {} of {}: {reason}",
-        job.origin,
-        ExerciseOutcome::result_name(result),
-        start.elapsed().as_secs_f64(),
-        rms_deg.join(", "),
-        out.peak_interaction_torque,
-        clock.late_cycles,
-        clock.cycles,
-    );
-    if let Some(ps) = clock.run_period_stats() {
-        tracing::info!(
-            "setpoint period over the exercise: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} \
-             periods, {} late)",
-            ps.p50 * 1e3,
-            ps.p99 * 1e3,
-            ps.max * 1e3,
-            ps.count,
-            clock.late_cycles
-        );
-    }
-    if let Some(g) = &work.goal {
-        let outside_goal = match ending {
-            Ending::Completed => settle_into_goal(g, &final_q, names, latest),
-            _ => None,
-        };
-        g.send(GoalEvent::Done {
-            ending: ending.clone(),
-            reason,
-            outside_goal,
-        });
-    }
-    Played {
-        outcome: finish(out),
-        ending: Some(ending),
+        outcome
     }
 }
 
-/// Within the goal's tolerances at the end, waiting at most its goal time for the arm to get
-/// there (the device holds it meanwhile): which one it stayed outside of, if any.
-fn settle_into_goal(
-    goal: &GoalLink,
-    final_q: &[f64],
+/// What the core needs from the subscriptions, read under their lock; `origin` is the worker's
+/// steady clock's zero.
+fn with_inputs<R>(
+    latest: &Mutex<Latest>,
     names: &[String],
-    latest: &Arc<Mutex<Latest>>,
-) -> Option<String> {
-    let deadline = Instant::now() + Duration::from_secs_f64(goal.tolerances.goal_time);
-    loop {
-        let m = {
-            let l = latest.lock().expect("not poisoned");
-            l.joints.as_ref().and_then(|(_, _, js)| measured(js, names))
-        };
-        let outside = match &m {
-            None => Some("no joint states at the end".to_string()),
-            Some(m) => outside_goal(&goal.tolerances, names, final_q, &m.q, &m.qd),
-        };
-        if outside.is_none() || Instant::now() >= deadline {
-            return outside;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
-/// Waits (at most 1 s) for a status received after the `sent`-th one that shows the device
-/// holding at this node's request, sending the request again every 200 ms meanwhile.
-fn confirm_hold(latest: &Mutex<Latest>, name: &str, sent: u64, resend: &dyn Fn()) {
-    let t0 = Instant::now();
-    let mut resent = t0;
-    while t0.elapsed() < Duration::from_secs(1) {
-        {
-            let l = latest.lock().expect("not poisoned");
-            if l.statuses > sent
-                && l.status
-                    .as_ref()
-                    .is_some_and(|s| s.mode == ExoStatus::MODE_HOLD && s.mode_requested_by == name)
-            {
-                return;
-            }
-        }
-        if resent.elapsed() >= Duration::from_millis(200) {
-            resend();
-            resent = Instant::now();
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    tracing::warn!("the device did not report holding for this node within 1 s of the request");
+    origin: Instant,
+    shutdown: bool,
+    cancel: bool,
+    f: impl FnOnce(&Latest, &Inputs) -> R,
+) -> R {
+    let l = latest.lock().expect("not poisoned");
+    let m = l.joints.as_ref().and_then(|(_, _, js)| measured(js, names));
+    let inputs = Inputs {
+        now_s: origin.elapsed().as_secs_f64(),
+        measured: m.as_ref(),
+        state_age_s: l
+            .joints
+            .as_ref()
+            .map(|(at, _, _)| at.elapsed().as_secs_f64()),
+        state_delay_s: l.joints.as_ref().map(|(_, delay, _)| *delay),
+        device: l.status.as_ref().map(|s| Device {
+            mode: s.mode,
+            requested_by: &s.mode_requested_by,
+            message: &s.message,
+        }),
+        statuses: l.statuses,
+        shutdown,
+        cancel,
+    };
+    f(&l, &inputs)
 }
 
 /// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its
@@ -355,6 +171,7 @@ pub async fn run_node(
         outcome: node.publisher(EXERCISE_OUTCOME)?,
         clock: node.clock(),
         name: node.fully_qualified_name(),
+        names: model.joint_names.clone(),
     };
     let shutdown = node.shutdown();
     let latest = Arc::new(Mutex::new(Latest::default()));
@@ -478,6 +295,7 @@ pub async fn run_node(
         None
     };
     let worker_busy = busy.clone();
+    let goal_joints = model.joint_names.clone();
     let joints = model.joint_names.clone();
     let goal_clock = node.clock();
     let worker_shutdown = shutdown.clone();
@@ -485,48 +303,71 @@ pub async fn run_node(
         if p.realtime {
             agree_runtime::realtime::enter("setpoint", p.realtime_priority);
         }
-        let mut last = None;
-        while !worker_shutdown.is_requested() {
-            let Ok(work) = rx.recv_timeout(Duration::from_millis(100)) else {
-                continue;
-            };
-            if !node_mode {
-                // One-shot: wait for the device's state and status, and the profile when
-                // one is required (up to 30 s).
-                let t0 = Instant::now();
-                let ready = |l: &Latest| {
-                    l.joints.is_some()
-                        && l.status.is_some()
-                        && (l.profile.is_some() || !p.require_profile)
+        let mut playback = Playback::new(&io.name, 1.0 / p.rate_hz);
+        let origin = Instant::now();
+        let (mut goal, mut clock, mut last) = (None::<GoalLink>, None::<PeriodicLoop>, None);
+        loop {
+            if playback.is_idle() {
+                if let Some(c) = clock.take() {
+                    log_periods(&c);
+                }
+                worker_busy.store(false, Ordering::SeqCst);
+                if worker_shutdown.is_requested() || (!node_mode && last.is_some()) {
+                    break;
+                }
+                let Ok(work) = rx.recv_timeout(Duration::from_millis(100)) else {
+                    continue;
                 };
-                while !ready(&latest.lock().expect("not poisoned"))
-                    && t0.elapsed() < Duration::from_secs(30)
-                    && !worker_shutdown.is_requested()
-                {
-                    std::thread::sleep(Duration::from_millis(20));
+                if !node_mode {
+                    wait_until_ready(&latest, p.require_profile, &worker_shutdown);
                 }
+                worker_busy.store(true, Ordering::SeqCst);
+                // Gains, thresholds, modes and the soft start as they are now.
+                let now = live.as_ref().map(|l| l.borrow().clone());
+                let p = now.as_ref().unwrap_or(&p);
+                let Work { job, goal: link } = work;
+                let offer = Offer {
+                    job,
+                    goal: link.as_ref().map(|g| g.tolerances.clone()),
+                    last: !node_mode,
+                };
+                let shut = worker_shutdown.is_requested();
+                let effects = with_inputs(&latest, &joints, origin, shut, false, |l, inputs| {
+                    playback.offer(p, &model, offer, l.profile.as_ref(), inputs)
+                });
+                last = io.apply(effects, link.as_ref(), None).or(last);
+                goal = link;
+                clock = Some(PeriodicLoop::new(Duration::from_secs_f64(1.0 / p.rate_hz)));
+                continue;
             }
-            worker_busy.store(true, Ordering::SeqCst);
-            let now = live.as_ref().map(|l| l.borrow().clone());
-            let p = now.as_ref().unwrap_or(&p);
-            last = Some(play(p, &model, &work, &latest, &io, &worker_shutdown, !node_mode).outcome);
-            if !node_mode {
-                break;
+            if let Some(c) = clock.as_mut() {
+                c.wait();
             }
-            // What arrived during the execution (or before an abort) is not played after
-            // it: the sender gets the outcome and sends again.
-            while let Ok(j) = rx.try_recv() {
-                tracing::warn!("{}: arrived during an execution: not played", j.job.origin);
-                if let Some(g) = &j.goal {
-                    g.send(GoalEvent::Refused("another motion was playing".into()));
-                }
+            // What arrives during an execution is not played after it: the core refuses it.
+            while let Ok(w) = rx.try_recv() {
+                let offer = Offer {
+                    job: w.job,
+                    goal: w.goal.as_ref().map(|g| g.tolerances.clone()),
+                    last: false,
+                };
+                let effects = with_inputs(&latest, &joints, origin, false, false, |l, inputs| {
+                    playback.offer(&p, &model, offer, l.profile.as_ref(), inputs)
+                });
+                io.apply(effects, w.goal.as_ref(), None);
             }
-            worker_busy.store(false, Ordering::SeqCst);
+            let cancel = goal
+                .as_ref()
+                .is_some_and(|g| g.cancel.load(Ordering::SeqCst));
+            let shut = worker_shutdown.is_requested();
+            let (effects, m) = with_inputs(&latest, &joints, origin, shut, cancel, |_, inputs| {
+                (playback.cycle(&model, inputs), inputs.measured.cloned())
+            });
+            last = io.apply(effects, goal.as_ref(), m.as_ref()).or(last);
         }
         last
     })?;
     if let Some(goals) = goals {
-        crate::follow::serve(goals, tx, busy, joints, goal_clock, shutdown.clone()).await;
+        crate::follow::serve(goals, tx, busy, goal_joints, goal_clock, shutdown.clone()).await;
         shutdown.wait().await;
         // Let a motion in progress end with a hold and its outcome.
         let _ = tokio::time::timeout(Duration::from_secs(2), worker).await;
@@ -539,5 +380,35 @@ pub async fn run_node(
             Ok(r.ok().and_then(|r| r.ok()).flatten())
         }
         r = &mut worker => Ok(r?),
+    }
+}
+
+/// A one-shot player starts when the device's state and status (and the profile, when one is
+/// required) have arrived, or after 30 s: the core then says what is missing.
+fn wait_until_ready(latest: &Mutex<Latest>, require_profile: bool, shutdown: &Shutdown) {
+    let t0 = Instant::now();
+    let ready = |l: &Latest| {
+        l.joints.is_some() && l.status.is_some() && (l.profile.is_some() || !require_profile)
+    };
+    while !ready(&latest.lock().expect("not poisoned"))
+        && t0.elapsed() < Duration::from_secs(30)
+        && !shutdown.is_requested()
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn log_periods(clock: &PeriodicLoop) {
+    if let Some(ps) = clock.run_period_stats() {
+        tracing::info!(
+            "setpoint period over the exercise: p50 {:.3} ms, p99 {:.3} ms, max {:.3} ms ({} \
+             periods, {} late of {} cycles)",
+            ps.p50 * 1e3,
+            ps.p99 * 1e3,
+            ps.max * 1e3,
+            ps.count,
+            clock.late_cycles,
+            clock.cycles,
+        );
     }
 }

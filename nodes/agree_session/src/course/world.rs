@@ -9,9 +9,9 @@ use crate::session_log::{comparison_rows, CommandCheck, SessionLog};
 use agree_exo_sim::sim::Simulation;
 use agree_hmm_learner::online::{demos_of, learn_set, learned_message, write_outputs};
 use agree_hmm_learner::report::Comparison;
-use agree_impedance_player::cycle::{Cycle, Decision, Device, Ending};
-use agree_impedance_player::job::Job;
-use agree_impedance_player::job::{begin, command, refuse, start_refusal, Run};
+use agree_impedance_player::cycle::Device;
+use agree_impedance_player::job::{command, Job};
+use agree_impedance_player::playback::{Effect, Inputs, Offer, Playback};
 use agree_impedance_player::player::Measured;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
@@ -70,8 +70,8 @@ struct World<'a> {
     /// The device's status as last published (on every change, as the node does).
     status: ExoStatus,
     status_revision: u64,
-    /// The player's execution and the cycle it started at.
-    running: Option<(Run, u64)>,
+    /// The player's jobs.
+    playback: Playback,
     to_device: Vec<ToDevice>,
     /// The conductor's actions not yet taken.
     actions: std::collections::VecDeque<Action>,
@@ -95,10 +95,11 @@ pub fn run_session(
         script.comparison_wait_s = 0.0;
     }
     let timeout_s = script.timeout_s;
+    let dt = sim.dt();
     let mut w = World {
         nodes,
         epoch_ns,
-        dt: sim.dt(),
+        dt,
         model: nodes.models.player.clone(),
         status: sim.device.status(),
         status_revision: sim.device.revision,
@@ -108,7 +109,7 @@ pub fn run_session(
         sched,
         profile: None,
         target: None,
-        running: None,
+        playback: Playback::new(PLAYER, dt),
         to_device: vec![ToDevice::Mode(ModeCommand::MODE_TRANSPARENT, RECORDER)],
         actions: Default::default(),
         finished: false,
@@ -166,16 +167,16 @@ pub fn run_session(
                 w.to_device
                     .push(ToDevice::Mode(ModeCommand::MODE_HOLD, RECORDER));
                 w.tell_conductor(Input::Demonstrations(set.clone()), now);
-                comparison_svg = w.learn(&set, learner_dir, &m, k, now)?;
+                comparison_svg = w.learn(&set, learner_dir, &m, now)?;
             }
         }
-        w.play(&m, k, now)?;
+        w.play(&m, now)?;
         if now >= next_tick {
             next_tick += CONDUCTOR_TICK_S;
             let actions = w.conductor.tick(now);
             w.actions.extend(actions);
         }
-        w.act(&m, k, now)?;
+        w.act(&m, now)?;
         k += 1;
     }
     w.conductor.close(w.check.clone(), now);
@@ -209,13 +210,13 @@ impl World<'_> {
     }
 
     /// The conductor's actions, in order, with whatever they lead to.
-    fn act(&mut self, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
+    fn act(&mut self, m: &Measured, now: f64) -> anyhow::Result<()> {
         while let Some(a) = self.actions.pop_front() {
             match a {
                 Action::Approve(mut plan) => {
                     plan.header.stamp = self.stamp(now);
                     match Job::planned(&plan, self.target.as_ref()) {
-                        Ok(job) => self.start(job, m, k, now)?,
+                        Ok(job) => self.start(job, m, now)?,
                         Err(e) => tracing::warn!("{e}"),
                     }
                 }
@@ -243,7 +244,6 @@ impl World<'_> {
         set: &DemonstrationSet,
         dir: Option<&Path>,
         m: &Measured,
-        k: u64,
         now: f64,
     ) -> anyhow::Result<Option<PathBuf>> {
         let (p, model) = (&self.nodes.learner, &self.nodes.models.learner);
@@ -261,7 +261,7 @@ impl World<'_> {
         o.computation_time_s = f64::NAN;
         let msg = learned_message(&set.exercise, &o, self.header(now));
         match Job::learned(&msg) {
-            Ok(job) => self.start(job, m, k, now)?,
+            Ok(job) => self.start(job, m, now)?,
             Err(e) => tracing::warn!("{e}"),
         }
         self.tell_conductor(Input::Learned(msg), now);
@@ -275,78 +275,52 @@ impl World<'_> {
         Ok(Some(dir.join("comparison.svg")))
     }
 
-    /// The player takes a job when idle, as its node: checked and prepared, or refused.
-    fn start(&mut self, job: Job, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
-        if self.running.is_some() {
-            tracing::warn!("{}: arrived during an execution: dropped", job.origin);
-            return Ok(());
-        }
-        let (mut out, prepared) = begin(
+    /// A job offered to the player, as its node does.
+    fn start(&mut self, job: Job, m: &Measured, now: f64) -> anyhow::Result<()> {
+        let offer = Offer {
+            job,
+            goal: None,
+            last: false,
+        };
+        let inputs = inputs(&self.status, self.status_revision, m, now);
+        let effects = self.playback.offer(
             &self.nodes.player,
             &self.model,
-            &job.trajectory,
-            &job.exercise,
-            job.target_id,
+            offer,
             self.profile.as_ref(),
-            Some(m),
+            &inputs,
         );
-        let refusal = match &prepared {
-            Ok(p) => start_refusal(&self.model.joint_names, &p.start_q, Some(m), true),
-            Err(why) => Some(why.clone()),
-        };
-        match (prepared, refusal) {
-            (Ok(p), None) => {
-                self.to_device
-                    .push(ToDevice::Mode(ModeCommand::MODE_IMPEDANCE, PLAYER));
-                self.running = Some((Run::new(p.exec, p.final_q, out), k));
-                // The first setpoint goes out in this cycle, after the mode request.
-                self.play(m, k, now)
-            }
-            (_, Some(why)) | (Err(why), _) => {
-                tracing::warn!("{}: rejected, nothing moved: {why}", job.origin);
-                refuse(&mut out, &why);
-                self.outcome(out, now)
-            }
-        }
+        self.apply(effects, now)?;
+        // A prepared job starts in this cycle, after the offer.
+        self.play(m, now)
     }
 
-    /// One cycle of the player's execution, if one is running.
-    fn play(&mut self, m: &Measured, k: u64, now: f64) -> anyhow::Result<()> {
-        let Some((run, k0)) = self.running.as_mut() else {
+    /// One cycle of the player.
+    fn play(&mut self, m: &Measured, now: f64) -> anyhow::Result<()> {
+        if self.playback.is_idle() {
             return Ok(());
-        };
-        let status = &self.status;
-        let cycle = Cycle {
-            t: (k - *k0) as f64 * self.dt,
-            since_last_cycle_s: (k > *k0).then_some(self.dt),
-            measured: Some(m),
-            state_age_s: Some(0.0),
-            state_delay_s: Some(0.0),
-            device: Some(Device {
-                mode: status.mode,
-                requested_by: &status.mode_requested_by,
-                message: &status.message,
-            }),
-            shutdown: false,
-            cancel: false,
-        };
-        match run.decide(&self.model, &cycle) {
-            Decision::Send(s) => {
-                let cmd = command(&self.model.joint_names, s, self.header(now));
-                self.check.check(&cmd, self.profile.as_ref());
-                self.to_device.push(ToDevice::Command(cmd));
-                Ok(())
-            }
-            Decision::End(ending) => {
-                if !matches!(ending, Ending::Estop { .. }) {
-                    self.to_device
-                        .push(ToDevice::Mode(ModeCommand::MODE_HOLD, PLAYER));
+        }
+        let inputs = inputs(&self.status, self.status_revision, m, now);
+        let effects = self.playback.cycle(&self.model, &inputs);
+        self.apply(effects, now)
+    }
+
+    /// The player's effects, as its node carries them out.
+    fn apply(&mut self, effects: Vec<Effect>, now: f64) -> anyhow::Result<()> {
+        for e in effects {
+            match e {
+                Effect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, PLAYER)),
+                Effect::Setpoint { setpoint, .. } => {
+                    let cmd = command(&self.model.joint_names, setpoint, self.header(now));
+                    self.check.check(&cmd, self.profile.as_ref());
+                    self.to_device.push(ToDevice::Command(cmd));
                 }
-                let (run, k0) = self.running.take().expect("running");
-                let out = run.finish(&ending, (k + 1 - k0) as f64 * self.dt);
-                self.outcome(out, now)
+                Effect::Outcome(o) => self.outcome(o, now)?,
+                // No FollowJointTrajectory goals in a course.
+                Effect::Goal(_) => {}
             }
         }
+        Ok(())
     }
 
     /// An outcome on /agree/exercise_outcome: to the session, then to the scheduler, whose
@@ -360,5 +334,23 @@ impl World<'_> {
             Event::Progressed(_) | Event::Reassessed { .. } => self.announce(now),
         }
         Ok(())
+    }
+}
+
+/// What the player's node would see: the states of this step, the status as published.
+fn inputs<'a>(status: &'a ExoStatus, statuses: u64, m: &'a Measured, now: f64) -> Inputs<'a> {
+    Inputs {
+        now_s: now,
+        measured: Some(m),
+        state_age_s: Some(0.0),
+        state_delay_s: Some(0.0),
+        device: Some(Device {
+            mode: status.mode,
+            requested_by: &status.mode_requested_by,
+            message: &status.message,
+        }),
+        statuses,
+        shutdown: false,
+        cancel: false,
     }
 }
