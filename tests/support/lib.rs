@@ -1,5 +1,5 @@
-//! Helpers for the system tests in `tests/`: find the suite's binaries, run nodes as separate
-//! processes on a test's own DDS domain, and clean them up whatever happens.
+//! Helpers for the system tests in `tests/system/`: find the suite's binaries, run nodes as
+//! separate processes on a test's own DDS domain, and clean them up whatever happens.
 //!
 //! Run these tests through `scripts/netns-run` (the README's test command does) so DDS traffic
 //! cannot leave the machine; outside it they still only use loopback (the suite's default).
@@ -35,6 +35,26 @@ pub fn bin(name: &str) -> PathBuf {
 /// Are we inside the isolated network namespace of `scripts/netns-run`?
 pub fn in_netns() -> bool {
     std::env::var("AGREE_IN_NETNS").as_deref() == Ok("1")
+}
+
+/// The first domain [`domain`] hands out; the ones below are left to a person's own nodes.
+const FIRST_DOMAIN: u16 = 20;
+/// The last domain whose ports fit (7400 + 250 x domain + 249 <= 65535).
+const LAST_DOMAIN: u16 = 232;
+
+/// A DDS domain of this test's own: a different one at every call. The system tests are
+/// threads of one binary and run side by side, so no two share a domain, its ports, or its
+/// discovery traffic.
+pub fn domain() -> u16 {
+    use std::sync::atomic::{AtomicU16, Ordering};
+    static NEXT: AtomicU16 = AtomicU16::new(FIRST_DOMAIN);
+    let d = NEXT.fetch_add(1, Ordering::Relaxed);
+    assert!(
+        d <= LAST_DOMAIN,
+        "more than {} DDS domains asked for: a test takes one per rig, not per step",
+        LAST_DOMAIN - FIRST_DOMAIN + 1
+    );
+    d
 }
 
 /// A command for a suite binary on a given DDS domain, localhost only.
@@ -304,7 +324,7 @@ pub fn project_root() -> &'static Path {
 }
 
 /// The case study's policy, as `agree_rl_scheduler train --profile config/patient_case_study.yaml`
-/// writes it with the default parameters: trained once for all the test binaries of a build
+/// writes it with the default parameters: trained once for every test and test run of a build
 /// (20 s of CPU each time otherwise). It is kept in `target/<profile>/test_policies/`, named by a
 /// hash of the scheduler's binary (its embedded defaults) and the profile file, so a rebuilt
 /// scheduler or an edited profile trains afresh.
@@ -326,7 +346,7 @@ pub fn case_study_policy() -> &'static Path {
         if dir.join("policy.json").exists() {
             return dir;
         }
-        // Trained beside it and renamed: a test binary never sees half a policy.
+        // Trained beside it and renamed: a test process never sees half a policy.
         let partial = dir.with_extension(format!("partial{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&partial);
         let mut train = Command::new(&scheduler);
@@ -336,7 +356,7 @@ pub fn case_study_policy() -> &'static Path {
             .current_dir(project_root());
         run(train, Duration::from_secs(300)).expect_success();
         if std::fs::rename(&partial, &dir).is_err() {
-            // Another test binary trained it meanwhile: the same policy (training is
+            // Another test process trained it meanwhile: the same policy (training is
             // deterministic).
             let _ = std::fs::remove_dir_all(&partial);
         }

@@ -10,7 +10,7 @@ use agree_msgs::agree_msgs::msg::{
     AssessmentPrompt, ExerciseTarget, ImpedanceCommand, PatientProfile,
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
-use agree_system_tests::{bin, decode_all, node_command, project_root, run, Proc};
+use agree_system_tests::{bin, decode_all, domain, node_command, project_root, run, Proc};
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
@@ -111,10 +111,11 @@ fn quick_session_file(dir: &Path) -> PathBuf {
 
 #[test]
 fn a_session_begun_with_the_assessment_plays_inside_the_measured_profile() {
+    let domain = domain();
     let out = tmp("session");
     std::fs::create_dir_all(&out).unwrap();
     let params = quick_session_file(&out);
-    let mut c = node_command("agree_launch", 104);
+    let mut c = node_command("agree_launch", domain);
     c.current_dir(project_root())
         .arg(format!("output:={}", out.display()))
         .arg(format!("params_file:={}", params.display()))

@@ -10,7 +10,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
 use agree_msgs::testgen::{Gen, Random};
 use agree_runtime::topics::{JOINT_STATES, LEARNED_TRAJECTORY, STATUS};
-use agree_system_tests::{node_command, project_root, python_with, run, skip, spawn_hz};
+use agree_system_tests::{domain, node_command, project_root, python_with, run, skip, spawn_hz};
 use std::process::Command;
 use std::time::Duration;
 
@@ -128,6 +128,7 @@ fn suite_bags_open_in_rosbags_and_mcap_ros2() {
 
 #[test]
 fn a_rosbags_bag_reads_back_and_plays() {
+    let domain = domain();
     let Some(py) = python() else { return };
     let dir = tmp("theirs");
     let out = Command::new(&py)
@@ -141,7 +142,7 @@ fn a_rosbags_bag_reads_back_and_plays() {
         String::from_utf8_lossy(&out.stderr)
     );
 
-    let mut info = node_command("agree_bag", 81);
+    let mut info = node_command("agree_bag", domain);
     info.args(["info", dir.to_str().unwrap()]);
     let info = run(info, Duration::from_secs(30));
     info.expect_success();
@@ -164,8 +165,8 @@ fn a_rosbags_bag_reads_back_and_plays() {
     assert_eq!(last.header.frame_id, "rosbags");
 
     // Played onto DDS at 3x: a subscriber gets every message.
-    let hz = spawn_hz(82, "/joint_states", 300, 40);
-    let mut play = node_command("agree_bag", 82);
+    let hz = spawn_hz(domain, "/joint_states", 300, 40);
+    let mut play = node_command("agree_bag", domain);
     play.args([
         "play",
         dir.to_str().unwrap(),

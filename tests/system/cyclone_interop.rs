@@ -3,7 +3,9 @@
 //! names. JointState both ways at 1 kHz, and the CDR bytes of one message compared directly.
 //! Skips with a printed reason where Python or the package is missing (`.ci/run` installs it).
 
-use agree_system_tests::{project_root, python_with, skip, spawn_exo_for_cycles, spawn_hz, Proc};
+use agree_system_tests::{
+    domain, project_root, python_with, skip, spawn_exo_for_cycles, spawn_hz, Proc,
+};
 use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
@@ -22,14 +24,14 @@ fn peer() -> Option<(PathBuf, PathBuf)> {
 
 #[test]
 fn rust_publisher_to_cyclone_subscriber() {
+    let domain = domain();
     let Some((py, script)) = peer() else { return };
-    const DOMAIN: u16 = 21;
     let mut sub = Command::new(&py);
     sub.arg(&script)
-        .args(["sub", "--domain", &DOMAIN.to_string()]);
+        .args(["sub", "--domain", &domain.to_string()]);
     sub.args(["--count", &COUNT.to_string(), "--timeout", "60"]);
     let sub = Proc::spawn("cyclone sub", sub);
-    let exo = spawn_exo_for_cycles(DOMAIN, COUNT, &["-p", "frame_id:=rust"]);
+    let exo = spawn_exo_for_cycles(domain, COUNT, &["-p", "frame_id:=rust"]);
 
     let exo_out = exo.wait(Duration::from_secs(60));
     let sub_out = sub.wait(Duration::from_secs(70));
@@ -44,13 +46,13 @@ fn rust_publisher_to_cyclone_subscriber() {
 
 #[test]
 fn cyclone_publisher_to_rust_subscriber() {
+    let domain = domain();
     let Some((py, script)) = peer() else { return };
-    const DOMAIN: u16 = 22;
-    let hz = spawn_hz(DOMAIN, "/joint_states", COUNT, 60);
+    let hz = spawn_hz(domain, "/joint_states", COUNT, 60);
     let mut publisher = Command::new(&py);
     publisher
         .arg(&script)
-        .args(["pub", "--domain", &DOMAIN.to_string()]);
+        .args(["pub", "--domain", &domain.to_string()]);
     publisher.args([
         "--count",
         &COUNT.to_string(),
@@ -121,16 +123,16 @@ fn cdr_bytes_equal_cyclone_serialization() {
 /// `--enclave` argument or `/`, secured or not): ROS 2's graph tools read it from there.
 #[test]
 fn participants_announce_their_enclave_as_rmw_does() {
+    let domain = domain();
     let Some((py, script)) = peer() else { return };
-    const DOMAIN: u16 = 23;
     let mut watch = Command::new(&py);
     watch
         .arg(&script)
-        .args(["participants", "--domain", &DOMAIN.to_string()])
+        .args(["participants", "--domain", &domain.to_string()])
         .args(["--seconds", "5"]);
     let watch = Proc::spawn("cyclone participants", watch);
-    let hz = spawn_hz(DOMAIN, "/joint_states", 3000, 30);
-    let exo = spawn_exo_for_cycles(DOMAIN, 3000, &["--enclave", "/agree/exo_sim"]);
+    let hz = spawn_hz(domain, "/joint_states", 3000, 30);
+    let exo = spawn_exo_for_cycles(domain, 3000, &["--enclave", "/agree/exo_sim"]);
     let seen = watch.wait(Duration::from_secs(30));
     exo.wait(Duration::from_secs(30)).expect_success();
     hz.wait(Duration::from_secs(30)).expect_success();

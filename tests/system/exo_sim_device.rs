@@ -6,7 +6,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_system_tests::{node_command, Proc};
+use agree_system_tests::{domain, node_command, Proc};
 use futures::StreamExt;
 use ros2_client::{Publisher, Subscription};
 use std::time::{Duration, Instant};
@@ -106,7 +106,8 @@ fn hold_command(q: &[f64]) -> ImpedanceCommand {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estop_latches_and_releases_into_hold() {
-    let op = Operator::start(71).await;
+    let domain = domain();
+    let op = Operator::start(domain).await;
     op.set_mode(ModeCommand::MODE_TRANSPARENT);
     op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT)
         .await;
@@ -147,7 +148,8 @@ async fn estop_latches_and_releases_into_hold() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn watchdog_holds_when_commands_stop() {
-    let op = Operator::start(72).await;
+    let domain = domain();
+    let op = Operator::start(domain).await;
     let q = op.joint_state().await.position;
     op.set_mode(ModeCommand::MODE_IMPEDANCE);
     // Stream setpoints at 1 kHz for a second, then stop.
@@ -183,7 +185,8 @@ async fn watchdog_holds_when_commands_stop() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn nan_and_out_of_range_commands_are_rejected_and_not_applied() {
-    let op = Operator::start(73).await;
+    let domain = domain();
+    let op = Operator::start(domain).await;
     let q = op.joint_state().await.position;
     op.set_mode(ModeCommand::MODE_IMPEDANCE);
     let good = hold_command(&q);
@@ -225,13 +228,15 @@ async fn nan_and_out_of_range_commands_are_rejected_and_not_applied() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_demonstration_request_moves_the_arm_in_transparent_mode() {
+    // One domain: the request comes from this node, to the simulator of the operator below.
+    let domain = domain();
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_operator"]).unwrap();
-    config.dds.domain_id = 74;
+    config.dds.domain_id = domain;
     let mut node = RosNode::new(&config).unwrap();
     let request = node
         .publisher(agree_runtime::topics::SIM_DEMONSTRATE)
         .unwrap();
-    let op = Operator::start(74).await;
+    let op = Operator::start(domain).await;
     op.set_mode(ModeCommand::MODE_TRANSPARENT);
     op.wait_status("transparent", |s| s.mode == ExoStatus::MODE_TRANSPARENT)
         .await;

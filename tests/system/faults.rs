@@ -16,13 +16,11 @@
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_system_tests::{
-    assert_inside_device_limits, node_command, outcome, player_once, reach_csv, recorded, recorder,
-    Proc, ProcOutput,
+    assert_inside_device_limits, domain, node_command, outcome, player_once, reach_csv, recorded,
+    recorder, Proc, ProcOutput,
 };
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
-
-const DOMAIN: u16 = 111;
 
 /// Held by the CPU hog and by the timed datagram burst, so the one never loads the other (the
 /// two tests of this file run in parallel otherwise).
@@ -46,15 +44,17 @@ fn stamp_ns(t: &Time) -> i64 {
     t.sec as i64 * 1_000_000_000 + t.nanosec as i64
 }
 
-/// Plays `file` and, 3.5 s into it, stops the simulator or the player for `pause`. Returns the
-/// player's output, when the stop began and when the player had exited (ns since the epoch).
+/// Plays `file` on `domain` and, 3.5 s into it, stops the simulator or the player for `pause`.
+/// Returns the player's output, when the stop began and when the player had exited (ns since the
+/// epoch).
 fn play_with_pause(
+    domain: u16,
     file: &Path,
     sim: &Proc,
     victim_is_sim: bool,
     pause: Duration,
 ) -> (ProcOutput, i64, i64) {
-    let player = Proc::spawn("agree_impedance_player", player_once(DOMAIN, file));
+    let player = Proc::spawn("agree_impedance_player", player_once(domain, file));
     // Past the 1 s soft start, well before the end of the 6 s reach.
     std::thread::sleep(Duration::from_millis(3500));
     let stopped_at = now_ns();
@@ -141,17 +141,18 @@ impl Rig {
 
 #[test]
 fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
-    let mut rig = Rig::start(DOMAIN, "run", 6.0);
+    let domain = domain();
+    let mut rig = Rig::start(domain, "run", 6.0);
     let file = rig.file.clone();
 
     let (player_stop, player_stopped_at, player_ended_at) =
-        play_with_pause(&file, &rig.sim, false, Duration::from_millis(200));
+        play_with_pause(domain, &file, &rig.sim, false, Duration::from_millis(200));
     let (sim_stop, sim_stopped_at, sim_stop_ended_at) =
-        play_with_pause(&file, &rig.sim, true, Duration::from_millis(200));
+        play_with_pause(domain, &file, &rig.sim, true, Duration::from_millis(200));
     std::thread::sleep(Duration::from_millis(500));
 
     // The simulator killed mid-exercise, then started again; then an exercise on the new one.
-    let player = Proc::spawn_watched("agree_impedance_player", player_once(DOMAIN, &file));
+    let player = Proc::spawn_watched("agree_impedance_player", player_once(domain, &file));
     if player
         .wait_for_line(&[": playing "], 1, Duration::from_secs(30))
         .is_none()
@@ -165,16 +166,16 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
     rig.sim.signal(libc::SIGKILL);
     let sim_killed = player.wait(Duration::from_secs(30));
     let restarted_at = now_ns();
-    rig.sim = Proc::spawn("agree_exo_sim", sim_command(DOMAIN));
+    rig.sim = Proc::spawn("agree_exo_sim", sim_command(domain));
     std::thread::sleep(Duration::from_millis(1500));
-    let after_restart = Proc::spawn("agree_impedance_player", player_once(DOMAIN, &file))
+    let after_restart = Proc::spawn("agree_impedance_player", player_once(domain, &file))
         .wait(Duration::from_secs(30));
 
     // A CPU hog on every core for a whole exercise.
     let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
     let hog_from = now_ns();
     let hog = Hog::start(20);
-    let hogged = Proc::spawn("agree_impedance_player", player_once(DOMAIN, &file))
+    let hogged = Proc::spawn("agree_impedance_player", player_once(domain, &file))
         .wait(Duration::from_secs(40));
     drop(hog);
     drop(timed);
@@ -306,8 +307,6 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
     );
 }
 
-const LOSSY_DOMAIN: u16 = 112;
-
 /// Dropping the DDS datagrams of one domain inside this network namespace (nftables; `tc netem`
 /// is not available on these kernels). Removed when dropped.
 struct Loss {
@@ -378,26 +377,27 @@ impl Drop for Loss {
 /// abort, and no command ever leaves the device's limits.
 #[test]
 fn datagram_loss_is_a_named_fault_never_the_patients() {
-    if let Err(why) = Loss::start(LOSSY_DOMAIN, 2).map(drop) {
+    let domain = domain();
+    if let Err(why) = Loss::start(domain, 2).map(drop) {
         agree_system_tests::skip("datagram_loss_is_a_named_fault_never_the_patients", &why);
         return;
     }
-    let rig = Rig::start(LOSSY_DOMAIN, "loss", 4.0);
+    let rig = Rig::start(domain, "loss", 4.0);
     let file = rig.file.clone();
     let mut outcomes = Vec::new();
     for one_in in [10, 3] {
-        let loss = Loss::start(LOSSY_DOMAIN, one_in).unwrap();
-        let o = Proc::spawn("agree_impedance_player", player_once(LOSSY_DOMAIN, &file))
+        let loss = Loss::start(domain, one_in).unwrap();
+        let o = Proc::spawn("agree_impedance_player", player_once(domain, &file))
             .wait(Duration::from_secs(40));
         drop(loss);
         outcomes.push((format!("1 in {one_in} dropped"), outcome(&o)));
         std::thread::sleep(Duration::from_millis(500));
     }
     let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
-    let player = Proc::spawn("agree_impedance_player", player_once(LOSSY_DOMAIN, &file));
+    let player = Proc::spawn("agree_impedance_player", player_once(domain, &file));
     std::thread::sleep(Duration::from_millis(3000));
     let burst_at = now_ns();
-    let burst = Loss::start(LOSSY_DOMAIN, 1).unwrap();
+    let burst = Loss::start(domain, 1).unwrap();
     std::thread::sleep(Duration::from_millis(300));
     drop(burst);
     let burst_end = now_ns();

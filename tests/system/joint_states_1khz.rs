@@ -3,15 +3,14 @@
 //! (The rate is the debug-build simulator's loop on a shared VM: what the DDS path must show is
 //! that nothing is lost; the loop's own speed is a benchmark's, `benches/dds_latency.rs`.)
 
-use agree_system_tests::{spawn_exo_for_cycles, spawn_hz};
+use agree_system_tests::{domain, spawn_exo_for_cycles, spawn_hz};
 use std::time::Duration;
-
-const DOMAIN: u16 = 11;
 
 #[test]
 fn ten_thousand_of_ten_thousand_at_1khz() {
-    let hz = spawn_hz(DOMAIN, "/joint_states", 10_000, 60);
-    let exo = spawn_exo_for_cycles(DOMAIN, 10_000, &[]);
+    let domain = domain();
+    let hz = spawn_hz(domain, "/joint_states", 10_000, 60);
+    let exo = spawn_exo_for_cycles(domain, 10_000, &[]);
 
     let hz_out = hz.wait(Duration::from_secs(90));
     let exo_out = exo.wait(Duration::from_secs(30));

@@ -2,7 +2,7 @@
 //! stops the launch with a non-zero exit; SIGINT is forwarded and every child reaped; respawn; a
 //! killed launcher takes its nodes with it.
 
-use agree_system_tests::{node_command, Proc};
+use agree_system_tests::{domain, node_command, Proc};
 use std::time::Duration;
 
 fn write_launch(name: &str, text: &str) -> std::path::PathBuf {
@@ -15,7 +15,8 @@ fn write_launch(name: &str, text: &str) -> std::path::PathBuf {
 
 #[test]
 fn joint_state_demo_completes() {
-    let mut c = node_command("agree_launch", 51);
+    let domain = domain();
+    let mut c = node_command("agree_launch", domain);
     c.arg(agree_system_tests::project_root().join("launch_scripts/joint_state_demo.launch.yaml"));
     c.arg("duration:=2");
     let out = Proc::spawn("agree_launch", c).wait(Duration::from_secs(60));
@@ -39,12 +40,13 @@ fn joint_state_demo_completes() {
 
 #[test]
 fn a_dying_node_stops_the_launch_with_failure() {
+    let domain = domain();
     let f = write_launch(
         "dies.launch.yaml",
         "launch:\n- node: {pkg: agree_exo_sim, exec: agree_exo_sim, name: healthy}\n\
          - node:\n    exec: agree_exo_sim\n    name: broken\n    param:\n    - {name: rate_hz, value: -1.0}\n",
     );
-    let mut c = node_command("agree_launch", 52);
+    let mut c = node_command("agree_launch", domain);
     c.arg(&f);
     let out = Proc::spawn("agree_launch", c).wait(Duration::from_secs(60));
     assert!(!out.status.success() && !out.timed_out, "{out:?}");
@@ -69,11 +71,12 @@ fn a_dying_node_stops_the_launch_with_failure() {
 
 #[test]
 fn sigint_is_forwarded_and_children_reaped() {
+    let domain = domain();
     let f = write_launch(
         "run.launch.yaml",
         "launch:\n- node: {exec: agree_exo_sim, name: exo_a}\n- node: {exec: agree_exo_sim, name: exo_b}\n",
     );
-    let mut c = node_command("agree_launch", 53);
+    let mut c = node_command("agree_launch", domain);
     c.arg(&f);
     let p = Proc::spawn("agree_launch", c);
     std::thread::sleep(Duration::from_millis(1500));
@@ -102,11 +105,12 @@ fn sigint_is_forwarded_and_children_reaped() {
 
 #[test]
 fn respawn_restarts_a_node() {
+    let domain = domain();
     let f = write_launch(
         "respawn.launch.yaml",
         "launch:\n- node:\n    exec: agree_exo_sim\n    name: short\n    respawn: true\n    respawn_delay: 0.2\n    param:\n    - {name: max_cycles, value: 50}\n",
     );
-    let mut c = node_command("agree_launch", 54);
+    let mut c = node_command("agree_launch", domain);
     c.arg(&f);
     let p = Proc::spawn("agree_launch", c);
     std::thread::sleep(Duration::from_millis(3000));
@@ -122,11 +126,12 @@ fn respawn_restarts_a_node() {
 
 #[test]
 fn a_killed_launcher_takes_its_nodes_with_it() {
+    let domain = domain();
     let f = write_launch(
         "orphans.launch.yaml",
         "launch:\n- node: {exec: agree_exo_sim, name: exo_c}\n",
     );
-    let mut c = node_command("agree_launch", 55);
+    let mut c = node_command("agree_launch", domain);
     c.arg(&f);
     let p = Proc::spawn_watched("agree_launch", c);
     let line = p

@@ -3,7 +3,7 @@
 
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::LearnedTrajectory;
-use agree_system_tests::{bin, node_command, project_root, run, Proc};
+use agree_system_tests::{bin, domain, node_command, project_root, run, Proc};
 use serde_json::Value;
 use std::path::PathBuf;
 use std::process::Command;
@@ -333,7 +333,7 @@ fn bad_input_is_refused_with_a_clear_message() {
 /// comes back as a LearnedTrajectory with its method and metrics.
 #[test]
 fn the_node_learns_what_it_receives_over_dds() {
-    let domain = 95;
+    let domain = domain();
     let bag = tmp("node_bag");
     let mut rec = node_command("agree_recorder", domain);
     rec.args([

@@ -8,12 +8,11 @@
 //! interface would show a non-loopback locator here.
 
 use agree_runtime::DdsConfig;
-use agree_system_tests::{in_netns, skip};
+use agree_system_tests::{domain, in_netns, skip};
 use std::net::{Ipv4Addr, UdpSocket};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
-const DOMAIN: u16 = 13;
 const PID_DEFAULT_UNICAST_LOCATOR: u16 = 0x0031;
 const PID_METATRAFFIC_UNICAST_LOCATOR: u16 = 0x0032;
 const PID_METATRAFFIC_MULTICAST_LOCATOR: u16 = 0x0033;
@@ -174,6 +173,7 @@ impl Drop for ExtraInterface {
 
 #[test]
 fn default_participant_advertises_only_loopback() {
+    let domain = domain();
     // Only add an interface inside the private namespace; never on the host.
     let extra = if in_netns() {
         ExtraInterface::add()
@@ -187,7 +187,7 @@ fn default_participant_advertises_only_loopback() {
         );
     }
 
-    let base = 7400 + 250 * DOMAIN + 10;
+    let base = 7400 + 250 * domain + 10;
     let sniffer = UdpSocket::bind((Ipv4Addr::LOCALHOST, base)).expect("bind SPDP port of pid 0");
     sniffer
         .set_read_timeout(Some(Duration::from_millis(200)))
@@ -195,7 +195,7 @@ fn default_participant_advertises_only_loopback() {
 
     // The participant every node builds, with no discovery variables set.
     let config =
-        DdsConfig::from_vars(|k| (k == "ROS_DOMAIN_ID").then(|| DOMAIN.to_string()), None).unwrap();
+        DdsConfig::from_vars(|k| (k == "ROS_DOMAIN_ID").then(|| domain.to_string()), None).unwrap();
     let participant = config.participant_builder().build().expect("participant");
     assert_ne!(
         participant.participant_id(),

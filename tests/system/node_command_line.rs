@@ -1,12 +1,13 @@
 //! ROS command-line handling of a real node binary: bad input fails fast with a message naming
 //! what was wrong; remaps and namespaces move topics on the DDS graph.
 
-use agree_system_tests::{node_command, run, spawn_hz, Proc};
+use agree_system_tests::{domain, node_command, run, spawn_hz, Proc};
 use std::io::Write;
 use std::time::Duration;
 
-fn exo_fails_with(args: &[&str], needles: &[&str]) {
-    let mut c = node_command("agree_exo_sim", 31);
+/// `agree_exo_sim` on `domain` with `args` fails before it opens DDS, naming each of `needles`.
+fn exo_fails_with(domain: u16, args: &[&str], needles: &[&str]) {
+    let mut c = node_command("agree_exo_sim", domain);
     c.args(args);
     let out = run(c, Duration::from_secs(20));
     assert!(
@@ -24,7 +25,9 @@ fn exo_fails_with(args: &[&str], needles: &[&str]) {
 
 #[test]
 fn unknown_parameter_is_named() {
+    let domain = domain();
     exo_fails_with(
+        domain,
         &["--ros-args", "-p", "rate_hzz:=10.0"],
         &["rate_hzz", "command line"],
     );
@@ -32,11 +35,14 @@ fn unknown_parameter_is_named() {
 
 #[test]
 fn ill_typed_and_out_of_range_parameters_are_named() {
+    let domain = domain();
     exo_fails_with(
+        domain,
         &["--ros-args", "-p", "rate_hz:=fast"],
         &["rate_hz", "invalid type"],
     );
     exo_fails_with(
+        domain,
         &["--ros-args", "-p", "rate_hz:=0.0"],
         &["rate_hz", "out of range"],
     );
@@ -44,7 +50,9 @@ fn ill_typed_and_out_of_range_parameters_are_named() {
 
 #[test]
 fn missing_and_malformed_params_files_are_named() {
+    let domain = domain();
     exo_fails_with(
+        domain,
         &["--ros-args", "--params-file", "/nonexistent/exo.yaml"],
         &["/nonexistent/exo.yaml"],
     );
@@ -56,6 +64,7 @@ fn missing_and_malformed_params_files_are_named() {
         .write_all(b"agree_exo_sim:\n  rate_hz: [1\n")
         .unwrap();
     exo_fails_with(
+        domain,
         &["--ros-args", "--params-file", bad.to_str().unwrap()],
         &["bad.yaml"],
     );
@@ -66,6 +75,7 @@ fn missing_and_malformed_params_files_are_named() {
     )
     .unwrap();
     exo_fails_with(
+        domain,
         &["--ros-args", "--params-file", typo.to_str().unwrap()],
         &["controller.max_stifness", "typo.yaml"],
     );
@@ -74,9 +84,14 @@ fn missing_and_malformed_params_files_are_named() {
 
 #[test]
 fn bad_ros_arguments_and_environment_are_named() {
-    exo_fails_with(&["--ros-args", "-r", "__ns:=left"], &["__ns", "absolute"]);
-    exo_fails_with(&["--ros-args", "--bogus"], &["--bogus"]);
-    let mut c = node_command("agree_exo_sim", 31);
+    let domain = domain();
+    exo_fails_with(
+        domain,
+        &["--ros-args", "-r", "__ns:=left"],
+        &["__ns", "absolute"],
+    );
+    exo_fails_with(domain, &["--ros-args", "--bogus"], &["--bogus"]);
+    let mut c = node_command("agree_exo_sim", domain);
     c.env("ROS_DOMAIN_ID", "999");
     let out = run(c, Duration::from_secs(20));
     assert!(
@@ -87,6 +102,7 @@ fn bad_ros_arguments_and_environment_are_named() {
 
 #[test]
 fn params_file_wildcard_and_node_keys_apply() {
+    let domain = domain();
     let dir = std::env::temp_dir().join(format!("agree_params_ok_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("exo.yaml");
@@ -97,9 +113,8 @@ fn params_file_wildcard_and_node_keys_apply() {
     )
     .unwrap();
     // Remapped node name and namespace, and a topic remap, seen from another process.
-    const DOMAIN: u16 = 32;
-    let hz = spawn_hz(DOMAIN, "/left/js", 200, 40);
-    let mut exo = node_command("agree_exo_sim", DOMAIN);
+    let hz = spawn_hz(domain, "/left/js", 200, 40);
+    let mut exo = node_command("agree_exo_sim", domain);
     exo.args(["--ros-args", "--params-file", f.to_str().unwrap()]);
     exo.args([
         "-r",

@@ -5,8 +5,8 @@
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ImpedanceCommand};
 use agree_system_tests::{
-    assert_inside_device_limits, bin, node_command, outcome, player_once, project_root, reach_csv,
-    recorded, recorder, run, Proc,
+    assert_inside_device_limits, bin, domain, node_command, outcome, player_once, project_root,
+    reach_csv, recorded, recorder, run, Proc,
 };
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -64,7 +64,7 @@ where
 
 #[test]
 fn a_learned_trajectory_is_tracked_within_a_degree_and_ends_at_its_final_point() {
-    let domain = 97;
+    let domain = domain();
     let dir = tmp("learned");
     let file = learned(&dir);
     let sim = exo(domain, &[]);
@@ -83,7 +83,7 @@ fn a_learned_trajectory_is_tracked_within_a_degree_and_ends_at_its_final_point()
 
 #[test]
 fn out_of_range_is_refused_before_any_motion_and_too_fast_is_slowed_down() {
-    let domain = 98;
+    let domain = domain();
     let dir = tmp("refuse");
     let sim = exo(domain, &[]);
     // The elbow to 140 deg: past the device's 125 deg.
@@ -113,7 +113,7 @@ fn out_of_range_is_refused_before_any_motion_and_too_fast_is_slowed_down() {
 
 #[test]
 fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_limits() {
-    let domain = 99;
+    let domain = domain();
     let dir = tmp("kill");
     let bag = dir.join("bag");
     let rec = recorder(
@@ -167,7 +167,7 @@ fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_lim
 
 #[test]
 fn a_resisting_patient_aborts_to_hold_and_the_outcome_says_so() {
-    let domain = 100;
+    let domain = domain();
     let dir = tmp("resist");
     let file = learned(&dir);
     let sim = exo(domain, &["-p", "patient.voluntary_effort:=-1.0"]);
@@ -202,7 +202,7 @@ async fn an_estop_during_playback_stops_the_device_and_the_outcome_says_so() {
     use agree_msgs::std_msgs::msg::Bool;
     use agree_runtime::topics::{ESTOP, STATUS};
     use futures::StreamExt;
-    let domain = 101;
+    let domain = domain();
     let dir = tmp("estop");
     let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
     let mut config =
@@ -251,7 +251,7 @@ async fn the_node_plays_a_planned_trajectory_and_reports_for_its_target() {
     use agree_runtime::topics::{
         EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
     };
-    let domain = 102;
+    let domain = domain();
     let mut config =
         agree_runtime::NodeConfig::<agree_runtime::NoParams>::from_args(&INFO, ["test_scheduler"])
             .unwrap();

@@ -5,7 +5,7 @@
 use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::DemonstrationSet;
 use agree_msgs::sensor_msgs::msg::JointState;
-use agree_system_tests::{node_command, run, spawn_exo_for_cycles, Proc};
+use agree_system_tests::{domain, node_command, run, spawn_exo_for_cycles, Proc};
 use std::time::{Duration, Instant};
 
 fn tmp(name: &str) -> std::path::PathBuf {
@@ -23,9 +23,10 @@ fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
 
 #[test]
 fn records_60_000_of_60_000_at_1khz() {
+    let domain = domain();
     let bag = tmp("60s");
-    let rec = recorder(91, &bag, &[]);
-    let exo = spawn_exo_for_cycles(91, 60_000, &[]);
+    let rec = recorder(domain, &bag, &[]);
+    let exo = spawn_exo_for_cycles(domain, 60_000, &[]);
     exo.wait(Duration::from_secs(120)).expect_success();
     std::thread::sleep(Duration::from_millis(500));
     rec.signal(libc::SIGINT);
@@ -65,9 +66,10 @@ fn records_60_000_of_60_000_at_1khz() {
 
 #[test]
 fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
+    let domain = domain();
     let bag = tmp("kill");
-    let rec = recorder(92, &bag, &[]);
-    let exo = spawn_exo_for_cycles(92, 8_000, &[]);
+    let rec = recorder(domain, &bag, &[]);
+    let exo = spawn_exo_for_cycles(domain, 8_000, &[]);
     std::thread::sleep(Duration::from_millis(5_000));
     let killed_at = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64;
     let start = Instant::now();
@@ -79,7 +81,7 @@ fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
         BagReader::open(&bag).is_err(),
         "a killed recorder leaves no summary"
     );
-    let mut c = node_command("agree_bag", 92);
+    let mut c = node_command("agree_bag", domain);
     c.args(["recover", bag.to_str().unwrap()]);
     let out = run(c, Duration::from_secs(30));
     out.expect_success();
@@ -122,13 +124,14 @@ fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
 
 #[test]
 fn teaching_session_segments_the_therapists_repetitions() {
+    let domain = domain();
     let bag = tmp("session");
-    let mut exo = node_command("agree_exo_sim", 93);
+    let mut exo = node_command("agree_exo_sim", domain);
     exo.args(["--ros-args", "-p", "max_cycles:=40000"]);
     // Watched: its therapist's log says whether it demonstrated, if the recorder did not cut.
     let exo = Proc::spawn_watched("agree_exo_sim", exo);
     let rec = recorder(
-        93,
+        domain,
         &bag,
         &[
             "-p",
@@ -189,12 +192,13 @@ async fn explicit_markers_cut_repetitions() {
         name: "test_marker",
         defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
     };
+    let domain = domain();
     let bag = tmp("markers");
-    let mut exo = node_command("agree_exo_sim", 94);
+    let mut exo = node_command("agree_exo_sim", domain);
     exo.args(["--ros-args", "-p", "max_cycles:=20000"]);
     let _exo = Proc::spawn("agree_exo_sim", exo);
     let rec = recorder(
-        94,
+        domain,
         &bag,
         &[
             "-p",
@@ -206,7 +210,7 @@ async fn explicit_markers_cut_repetitions() {
         ],
     );
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_marker"]).unwrap();
-    config.dds.domain_id = 94;
+    config.dds.domain_id = domain;
     let mut node = RosNode::new(&config).unwrap();
     let marker = node
         .publisher(agree_runtime::topics::RECORDER_MARKER)

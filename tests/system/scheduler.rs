@@ -8,7 +8,7 @@ use agree_runtime::topics::{
     EXERCISE_OUTCOME, EXERCISE_TARGET, PATIENT_PROFILE, PLANNED_TRAJECTORY,
 };
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_system_tests::{bin, node_command, project_root, run, Proc};
+use agree_system_tests::{bin, domain, node_command, project_root, run, Proc};
 use futures::StreamExt;
 use ros2_client::Subscription;
 use serde_json::Value;
@@ -225,7 +225,7 @@ fn start_node(domain: u16, state: &Path) -> Proc {
 /// ladder.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_node_schedules_progresses_and_resumes_over_dds() {
-    let domain = 96;
+    let domain = domain();
     let state = tmp("state");
     trained_policy();
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_player"]).unwrap();

@@ -2,9 +2,7 @@
 //! ignoring participants without an identity (a RustDDS one, and Cyclone DDS as an independent
 //! implementation), with forged permissions, or without the permission; and Enforce refusing a
 //! bad enclave with the file's name. The secured therapy session is in `two_hosts.rs`.
-//! Built only with `--features security` (scripts/test).
-
-#![cfg(feature = "security")]
+//! Built only with `--features security` (scripts/test): `main.rs` declares this module under it.
 
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
@@ -13,7 +11,7 @@ use agree_runtime::security::{Enclave, Security, Strategy};
 use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
 use agree_security::{Keystore, Period};
-use agree_system_tests::{node_command, run, secured, session_keystore, Proc};
+use agree_system_tests::{domain, node_command, run, secured, session_keystore, Proc};
 use futures::StreamExt;
 use ros2_client::Subscription;
 use std::path::{Path, PathBuf};
@@ -134,10 +132,10 @@ fn command_to(q: &[f64]) -> ImpedanceCommand {
 /// it also reads) and alone releases it.
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_secured_device_obeys_only_its_permitted_peers() {
-    const DOMAIN: u16 = 141;
+    let domain = domain();
     let tmp = tempfile::tempdir().unwrap();
-    let ks = session_keystore(tmp.path(), DOMAIN);
-    let mut sim = node_command("agree_exo_sim", DOMAIN);
+    let ks = session_keystore(tmp.path(), domain);
+    let mut sim = node_command("agree_exo_sim", domain);
     secured(&mut sim, &ks, "/agree/exo_sim");
     // Secure discovery's decisions on remote participants, to see why one is refused.
     sim.env(
@@ -156,7 +154,7 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
         "the simulator did not come up secured"
     );
 
-    let mut operator = peer(DOMAIN, "operator", Some((&ks, "/agree/operator")));
+    let mut operator = peer(domain, "operator", Some((&ks, "/agree/operator")));
     let joints: Subscription<JointState> = operator.subscription(JOINT_STATES).unwrap();
     let status = operator.subscription(STATUS).unwrap();
     let first = next(&joints, Duration::from_secs(20))
@@ -180,7 +178,7 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
     assert!(refused.contains("ot allowed"), "{refused}");
 
     // A participant without an identity: it hears nothing and what it sends is dropped.
-    let mut stranger = peer(DOMAIN, "stranger", None);
+    let mut stranger = peer(domain, "stranger", None);
     let stranger_joints: Subscription<JointState> = stranger.subscription(JOINT_STATES).unwrap();
     let mode = stranger.publisher(MODE).unwrap();
     let command = stranger.publisher(IMPEDANCE_COMMAND).unwrap();
@@ -225,9 +223,9 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
 
     // A valid identity with forged permissions: its own checks pass, the device's do not.
     let mut forger = peer_in(
-        DOMAIN,
+        domain,
         "forger",
-        Some(("/agree/forger", forged_enclave(tmp.path(), &ks, DOMAIN))),
+        Some(("/agree/forger", forged_enclave(tmp.path(), &ks, domain))),
     );
     let forged_mode = forger
         .publisher(MODE)
@@ -295,7 +293,7 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
     for f in ["cert.pem", "key.pem"] {
         std::fs::rename(stale.join(f), expired_dir.join(f)).unwrap();
     }
-    let mut expired = peer_in(DOMAIN, "expired", Some(("/agree/expired", expired_dir)));
+    let mut expired = peer_in(domain, "expired", Some(("/agree/expired", expired_dir)));
     let expired_joints: Subscription<JointState> = expired.subscription(JOINT_STATES).unwrap();
     let expired_mode = expired.publisher(MODE).unwrap();
     for _ in 0..30 {
@@ -382,13 +380,15 @@ async fn repeat_until(
 /// `ROS_SECURITY_STRATEGY=Enforce`: the device refuses to start, naming the file at fault.
 #[test]
 fn enforce_refuses_a_bad_enclave_naming_the_file() {
-    const DOMAIN: u16 = 142;
+    let domain = domain();
+    // A domain the keystore has no rule for (below: the node refuses to start on it).
+    let other = agree_system_tests::domain();
     let tmp = tempfile::tempdir().unwrap();
-    let ks = session_keystore(tmp.path(), DOMAIN);
+    let ks = session_keystore(tmp.path(), domain);
     let store = Keystore::open(&ks).unwrap();
     let dir = store.enclave_dir("/agree/exo_sim").unwrap();
     let refusal = |what: &str| -> String {
-        let mut c = node_command("agree_exo_sim", DOMAIN);
+        let mut c = node_command("agree_exo_sim", domain);
         secured(&mut c, &ks, "/agree/exo_sim");
         let out = run(c, Duration::from_secs(30));
         assert!(!out.status.success(), "{what}: the node started");
@@ -445,13 +445,11 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
     std::fs::write(dir.join("permissions.p7s"), &signed).unwrap();
 
     // A keystore made for another domain.
-    let mut c = node_command("agree_exo_sim", DOMAIN + 3);
+    let mut c = node_command("agree_exo_sim", other);
     secured(&mut c, &ks, "/agree/exo_sim");
     let out = run(c, Duration::from_secs(30));
     let want = format!(
-        "governance.p7s: has no domain_rule for domain {}: make the keystore with ROS_DOMAIN_ID={}",
-        DOMAIN + 3,
-        DOMAIN + 3
+        "governance.p7s: has no domain_rule for domain {other}: make the keystore with ROS_DOMAIN_ID={other}"
     );
     assert!(
         !out.status.success() && out.stderr.contains(&want),
@@ -464,7 +462,7 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
     with_file("key.pem", "missing", &refusal("missing key"));
 
     // No such enclave.
-    let mut c = node_command("agree_exo_sim", DOMAIN);
+    let mut c = node_command("agree_exo_sim", domain);
     secured(&mut c, &ks, "/agree/nobody");
     let out = run(c, Duration::from_secs(30));
     assert!(
@@ -474,7 +472,7 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
     );
 
     // Permissive runs unsecured, and says so.
-    let mut c = node_command("agree_exo_sim", DOMAIN);
+    let mut c = node_command("agree_exo_sim", domain);
     secured(&mut c, &ks, "/agree/exo_sim");
     c.env("ROS_SECURITY_STRATEGY", "Permissive")
         .args(["-p", "max_cycles:=200"]);
@@ -494,6 +492,8 @@ fn enforce_refuses_a_bad_enclave_naming_the_file() {
 /// hears nothing of it.
 #[test]
 fn an_unauthenticated_cyclone_peer_hears_nothing_and_moves_nothing() {
+    // The unsecured control and the secured device, one after the other, each on its own.
+    let domains = [(domain(), false), (domain(), true)];
     let py = match agree_system_tests::python_with("cyclonedds") {
         Ok(py) => py,
         Err(reason) => {
@@ -502,7 +502,7 @@ fn an_unauthenticated_cyclone_peer_hears_nothing_and_moves_nothing() {
         }
     };
     let tmp = tempfile::tempdir().unwrap();
-    for (domain, secure) in [(146u16, false), (145, true)] {
+    for (domain, secure) in domains {
         let mut sim = node_command("agree_exo_sim", domain);
         if secure {
             let ks = session_keystore(tmp.path(), domain);

@@ -17,7 +17,9 @@ use agree_msgs::agree_msgs::msg::{
     PatientProfile,
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
-use agree_system_tests::{bin, decode_all, node_command, project_root, python_with, skip, Proc};
+use agree_system_tests::{
+    bin, decode_all, domain, node_command, project_root, python_with, skip, Proc,
+};
 use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
@@ -151,10 +153,12 @@ fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
 
 #[test]
 fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
+    // One domain: the late joiner joins this session.
+    let domain = domain();
     let _turn = take_turn();
     let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let mut c = node_command("agree_launch", 103);
+    let mut c = node_command("agree_launch", domain);
     c.current_dir(project_root())
         .arg(format!("output:={}", out.display()))
         .arg("scheduled_exercises:=2");
@@ -167,7 +171,7 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
         Duration::from_secs(170),
     )
     .expect("the player plays the first scheduled exercise");
-    let late_joiner = spawn_late_joiner(103);
+    let late_joiner = spawn_late_joiner(domain);
     let stopped_at = stop_the_player_during(&run, 3);
     // Longer than the session's own timeout (170 s), so a stuck session reports itself.
     let run = run.wait(Duration::from_secs(200));
@@ -532,26 +536,26 @@ fn the_course_agrees_with_the_live_session(live: &serde_json::Value, out: &std::
 /// check fired, so a single e-stop sample would have reached nobody.
 #[test]
 fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_it() {
+    let domain = domain();
     let _turn = take_turn();
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()
         .build()
         .expect("a tokio runtime")
-        .block_on(estop_until_the_device_shows_it());
+        .block_on(estop_until_the_device_shows_it(domain));
 }
 
-async fn estop_until_the_device_shows_it() {
+async fn estop_until_the_device_shows_it(domain: u16) {
     use agree_runtime::topics::{IMPEDANCE_COMMAND, PATIENT_PROFILE, STATUS};
     use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
     use futures::StreamExt;
-    const DOMAIN: u16 = 105;
     const INFO: NodeInfo = NodeInfo {
         name: "player_stand_in",
         defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
     };
     let tmp = tempfile::tempdir().unwrap();
-    let mut session = node_command("agree_session", DOMAIN);
+    let mut session = node_command("agree_session", domain);
     session.args([
         "--ros-args".to_string(),
         "-p".into(),
@@ -564,7 +568,7 @@ async fn estop_until_the_device_shows_it() {
 
     // A stand-in for a faulty player: a profile, then a command far outside it.
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["player_stand_in"]).unwrap();
-    config.dds.domain_id = DOMAIN;
+    config.dds.domain_id = domain;
     let mut peer = RosNode::new(&config).unwrap();
     let profile = peer.publisher(PATIENT_PROFILE).unwrap();
     let command = peer.publisher(IMPEDANCE_COMMAND).unwrap();
@@ -608,7 +612,7 @@ async fn estop_until_the_device_shows_it() {
     );
 
     // The device comes up now, in its startup hold, and must end in e-stop.
-    let mut sim = node_command("agree_exo_sim", DOMAIN);
+    let mut sim = node_command("agree_exo_sim", domain);
     sim.args(["--ros-args", "-p", "rate_hz:=200.0"]);
     let _sim = Proc::spawn("agree_exo_sim", sim);
     let mut statuses = Box::pin(status.async_stream());

@@ -5,10 +5,9 @@ use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::rosgraph_msgs::msg::Clock;
 use agree_runtime::topics::CLOCK;
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_system_tests::{spawn_exo_for_cycles, spawn_hz};
+use agree_system_tests::{domain, spawn_exo_for_cycles, spawn_hz};
 use std::time::Duration;
 
-const DOMAIN: u16 = 61;
 const INFO: NodeInfo = NodeInfo {
     name: "test_clock",
     defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
@@ -16,13 +15,14 @@ const INFO: NodeInfo = NodeInfo {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn node_follows_clock_topic() {
+    let domain = domain();
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_clock"]).unwrap();
-    config.dds.domain_id = DOMAIN;
+    config.dds.domain_id = domain;
     let mut node = RosNode::new(&config).unwrap();
     let clock_pub = node.publisher(CLOCK).unwrap();
 
-    let hz = spawn_hz(DOMAIN, "/joint_states", 300, 40);
-    let exo = spawn_exo_for_cycles(DOMAIN, 300, &["-p", "use_sim_time:=true"]);
+    let hz = spawn_hz(domain, "/joint_states", 300, 40);
+    let exo = spawn_exo_for_cycles(domain, 300, &["-p", "use_sim_time:=true"]);
 
     // Publish simulation time 1000.5 s, ticking, until the nodes are done.
     let ticker = tokio::spawn(async move {

@@ -10,7 +10,7 @@
 //! share two cores.
 
 use agree_system_tests::hosts::{Host, TwoHosts};
-use agree_system_tests::{node_command, project_root, skip, Proc};
+use agree_system_tests::{domain, node_command, project_root, skip, Proc};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -289,17 +289,17 @@ fn check_stream(s: &serde_json::Value, clinic_link: (u64, u64), secured: &str, m
 
 /// The unsecured control of the secured session's wire check: the device host alone, its
 /// stream read on the clinic host and its joint names in plaintext on both hosts' wires. (The
-/// unsecured session itself runs on one host in `tests/session.rs`; a second session across the
-/// hosts cost CI 70 s.)
+/// unsecured session itself runs on one host in `tests/system/session.rs`; a second session
+/// across the hosts cost CI 70 s.)
 #[test]
 fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
-    const DOMAIN: u16 = 150;
-    let Some((_turn, hosts)) = take_hosts(DOMAIN, "the stream across two hosts") else {
+    let domain = domain();
+    let Some((_turn, hosts)) = take_hosts(domain, "the stream across two hosts") else {
         return;
     };
     let tmp = tempfile::tempdir().unwrap();
     let wire = Wire::capture(&hosts, tmp.path());
-    let device = launch(&hosts.device, DOMAIN, &["clinic:=false".into()], None, 0);
+    let device = launch(&hosts.device, domain, &["clinic:=false".into()], None, 0);
     device
         .wait_for_line(
             &["agree_exo_sim", " up (domain"],
@@ -307,7 +307,7 @@ fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
             Duration::from_secs(60),
         )
         .unwrap_or_else(|| panic!("the simulator is not up:\n{}", device.output_so_far()));
-    let stream = read_stream(&hosts, DOMAIN, None);
+    let stream = read_stream(&hosts, domain, None);
     device.signal(libc::SIGINT);
     device.wait(Duration::from_secs(30)).expect_success();
     // 8 s of 1 kHz joint states: about 1.5 MB.
@@ -325,10 +325,10 @@ fn the_unsecured_stream_crosses_two_hosts_in_plaintext() {
 #[cfg(feature = "security")]
 #[test]
 fn the_secured_session_completes_across_two_hosts_and_hides_its_data() {
-    const DOMAIN: u16 = 152;
+    let domain = domain();
     let tmp = tempfile::tempdir().unwrap();
-    let ks = agree_system_tests::session_keystore(tmp.path(), DOMAIN);
-    let Some(c) = session_across(DOMAIN, Some(&ks)) else {
+    let ks = agree_system_tests::session_keystore(tmp.path(), domain);
+    let Some(c) = session_across(domain, Some(&ks)) else {
         return;
     };
     check(&c, "secured, enclave /agree/");
