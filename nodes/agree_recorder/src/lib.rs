@@ -6,4 +6,5 @@ pub mod assessing;
 pub mod config;
 #[cfg(feature = "node")]
 pub mod node;
+pub mod session;
 pub mod teaching;

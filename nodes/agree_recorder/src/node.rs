@@ -3,9 +3,10 @@
 //! losses from sequence gaps, closes chunks on time, and runs the active assessment (then) the
 //! teaching session.
 
-use crate::assessing::{LiveAssessment, Measured};
+use crate::assessing::Measured;
 use crate::config::RecorderParams;
-use crate::teaching::{Taught, Teaching};
+use crate::session::{Effect, Session};
+use crate::teaching::Taught;
 use agree_bag::{BagVersion, BagWriter, TopicId, WriterOptions};
 use agree_msgs::agree_msgs::msg::{
     AssessmentPrompt, DemonstrationRequest, DemonstrationSet, ExoStatus, ModeCommand,
@@ -15,16 +16,14 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_msgs::testgen::Random;
 use agree_msgs::{RosMessage, TypeVisitor};
-use agree_runtime::confirm::{self, Repeat};
 use agree_runtime::topics::{
     contract, ASSESSMENT_PROMPT, DEMONSTRATIONS, MODE, PATIENT_PROFILE, RECORDER_MARKER,
     SIM_ASSESS, SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::{on_each, spawn_worker, NodeConfig, QosSpec, RosNode, Shutdown};
-use futures::StreamExt;
 use ros2_client::Publisher;
 use std::collections::HashMap;
-use std::sync::{mpsc, Arc};
+use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 /// One received sample.
@@ -42,8 +41,9 @@ enum Event {
     /// An explicit repetition marker (`start` / `stop`) at a receive time, ns.
     Marker(String, u64),
     Prompt(AssessmentPrompt),
-    /// The assessment's protocol did not end in time: measure what arrived.
-    AssessmentTimeout,
+    Status(ExoStatus),
+    /// The device can hear this node's requests.
+    Start,
     Finish,
 }
 
@@ -108,17 +108,19 @@ struct Recording {
     received: Vec<u64>,
     lost: Vec<u64>,
     last_seq: HashMap<(usize, String), i64>,
-    session: Option<Teaching>,
-    /// The active assessment, before the teaching session.
-    assessment: Option<LiveAssessment>,
-    /// Told once the assessment is measured (the teaching session may begin).
-    assessed: Option<tokio::sync::oneshot::Sender<()>>,
+    /// The assessment, the teaching session and their requests.
+    session: Session,
+    /// The node's steady clock's zero, for the session's time.
+    origin: Instant,
     profile_pub: Publisher<PatientProfile>,
     profile_out: std::path::PathBuf,
     js_index: Option<usize>,
     participant: agree_runtime::rustdds::DomainParticipant,
     demo_pub: Publisher<DemonstrationSet>,
-    mode_pub: Arc<Publisher<ModeCommand>>,
+    mode_pub: Publisher<ModeCommand>,
+    request_pub: Publisher<DemonstrationRequest>,
+    assess_pub: Publisher<Bool>,
+    model: agree_model::ArmModel,
     name: String,
     p: RecorderParams,
 }
@@ -147,99 +149,86 @@ impl Recording {
                 self.lost[s.topic] += (s.seq - prev - 1) as u64;
             }
         }
-        if Some(s.topic) != self.js_index {
-            return Ok(());
-        }
-        let assessing = self.assessment.as_ref().is_some_and(|a| !a.done());
-        if self.session.is_none() && !assessing {
+        if Some(s.topic) != self.js_index || !self.session.wants_joint_states() {
             return Ok(());
         }
         let Ok(js) = agree_msgs::decode::<JointState>(&s.data) else {
             return Ok(());
         };
         let stamp = js.header.stamp.to_secs_f64();
-        if let Some(a) = self.assessment.as_mut().filter(|_| assessing) {
-            if let Err(e) = a.on_joint_state(stamp, &js.name, &js.position) {
-                tracing::warn!("assessment: {e}");
+        let effects =
+            self.session
+                .on_joint_state(stamp, &js.name, &js.position, &js.velocity, self.now());
+        self.apply(effects, s.log_ns)
+    }
+
+    fn now(&self) -> f64 {
+        self.origin.elapsed().as_secs_f64()
+    }
+
+    /// One event for the session core (every event is also a tick of its clock).
+    fn on_event(&mut self, e: Event) -> anyhow::Result<()> {
+        let now = self.now();
+        let effects = match e {
+            Event::Sample(s) => return self.on_sample(s),
+            Event::Marker(m, at) => {
+                let e = self.session.on_marker(&m, at, now);
+                return self.apply(e, at);
             }
-            return Ok(());
-        }
-        let Some(session) = self.session.as_mut() else {
-            return Ok(());
+            Event::Prompt(m) => self.session.on_prompt(&m, now),
+            Event::Status(s) => self.session.on_status(&s, now),
+            Event::Start => self.session.start(now),
+            Event::Finish => vec![],
         };
-        if let Some(r) = session.on_joint_state(stamp, &js.name, &js.position, &js.velocity) {
-            tracing::info!(
-                "repetition {} recorded: {:.2} s, {} samples",
-                r.rep,
-                r.duration_s,
-                r.samples
-            );
-            self.complete_if_done(s.log_ns)?;
+        self.apply(effects, now_ns())
+    }
+
+    /// Carries out the core's effects; `now_ns` stamps a DemonstrationSet.
+    fn apply(&mut self, effects: Vec<Effect>, now_ns: u64) -> anyhow::Result<()> {
+        let mut taught = None;
+        for e in effects {
+            match e {
+                Effect::Mode(mode) => {
+                    let msg = ModeCommand {
+                        mode,
+                        requested_by: self.name.clone(),
+                        ..Default::default()
+                    };
+                    if let Err(e) = self.mode_pub.publish(msg) {
+                        tracing::error!("mode: publish failed: {e:?}");
+                    }
+                }
+                Effect::AskAssessment => {
+                    let _ = self.assess_pub.publish(Bool { data: true });
+                }
+                Effect::AskDemonstration => {
+                    let _ = self.request_pub.publish(DemonstrationRequest {
+                        exercise: self.p.session.exercise.clone(),
+                        repetitions: self.p.session.repetitions,
+                        ..Default::default()
+                    });
+                }
+                Effect::Profile(m) => self.publish_profile(&m)?,
+                Effect::Taught(t) => taught = Some(self.publish_set(t, now_ns)?),
+            }
+        }
+        // The learner waits for the set and the arm for its hold: both go out before the bag
+        // write (encoding and compressing 1.4 MB took 0.28 s of the learning latency).
+        if let Some(msg) = taught {
+            let id = self.writer.add_topic(
+                &format!("/{}", DEMONSTRATIONS.name),
+                DemonstrationSet::ROS_TYPE,
+                DemonstrationSet::SCHEMA,
+                vec![DEMONSTRATIONS.qos],
+            )?;
+            self.writer
+                .write(id, now_ns, now_ns, &agree_msgs::encode(&msg)?)?;
         }
         Ok(())
     }
 
-    fn on_marker(&mut self, marker: &str, at: u64) -> anyhow::Result<()> {
-        let Some(session) = self.session.as_mut() else {
-            return Ok(());
-        };
-        match session.on_marker(marker, at) {
-            Ok(Some(r)) => {
-                tracing::info!(
-                    "repetition {} recorded by marker: {:.2} s",
-                    r.rep,
-                    r.duration_s
-                );
-                self.complete_if_done(at)?;
-            }
-            Ok(None) => {}
-            Err(e) => tracing::warn!("{e}"),
-        }
-        Ok(())
-    }
-
-    fn on_prompt(&mut self, p: &AssessmentPrompt) -> anyhow::Result<()> {
-        let Some(a) = self.assessment.as_mut() else {
-            return Ok(());
-        };
-        if p.event == AssessmentPrompt::START {
-            tracing::info!(
-                "assessment trial {} of {}: {}",
-                p.trial + 1,
-                p.trial_count,
-                p.text
-            );
-        }
-        match a.on_prompt(p) {
-            Ok(Some(m)) => self.assessed(m),
-            Ok(None) => Ok(()),
-            Err(e) => {
-                tracing::warn!("assessment prompt refused: {e}");
-                Ok(())
-            }
-        }
-    }
-
-    fn on_assessment_timeout(&mut self) -> anyhow::Result<()> {
-        let Some(a) = self.assessment.as_mut().filter(|a| !a.done()) else {
-            return Ok(());
-        };
-        tracing::error!(
-            "the assessment's protocol did not end within {} s: measuring what arrived",
-            self.p.assessment.timeout_s
-        );
-        match a.measure_now() {
-            Ok(m) => self.assessed(m),
-            Err(e) => {
-                tracing::error!("assessment: {e}: no profile");
-                self.begin_teaching();
-                Ok(())
-            }
-        }
-    }
-
-    /// The measured profile: written, published (latched), then the teaching session.
-    fn assessed(&mut self, m: Measured) -> anyhow::Result<()> {
+    /// The measured profile: logged, written, published (latched).
+    fn publish_profile(&mut self, m: &Measured) -> anyhow::Result<()> {
         let f = &m.profile;
         for (name, r) in &f.joints {
             tracing::info!(
@@ -265,8 +254,7 @@ impl Recording {
                 self.profile_out.display()
             );
         }
-        let model = agree_model::ArmModel::new(&self.p.model, &self.p.human)?;
-        let mut msg = f.to_msg(&model.joint_names, model.limb_length());
+        let mut msg = f.to_msg(&self.model.joint_names, self.model.limb_length());
         msg.header = Header {
             stamp: agree_msgs::builtin_interfaces::msg::Time::now_system(),
             frame_id: String::new(),
@@ -278,64 +266,30 @@ impl Recording {
             ),
             Err(e) => tracing::error!("publishing the PatientProfile failed: {e:?}"),
         }
-        self.begin_teaching();
         Ok(())
     }
 
-    fn begin_teaching(&mut self) {
-        if self.p.session.enabled && self.session.is_none() {
-            self.session = Some(Teaching::new(&self.p.session));
-        }
-        if let Some(tx) = self.assessed.take() {
-            let _ = tx.send(());
-        }
-    }
-
-    /// With all repetitions in: publish the DemonstrationSet, write it into the bag, hold.
-    fn complete_if_done(&mut self, now_ns: u64) -> anyhow::Result<()> {
-        let Some(Taught {
-            set,
-            starts_ns: starts,
-        }) = self.session.as_mut().and_then(Teaching::take_complete)
-        else {
-            return Ok(());
-        };
+    /// The DemonstrationSet published; returned for the bag.
+    fn publish_set(&mut self, taught: Taught, now_ns: u64) -> anyhow::Result<DemonstrationSet> {
+        let Taught { set, starts_ns } = taught;
         let source = format!("{} teaching session", self.name);
         let msg = agree_data::message::to_message(
             &set,
             &self.p.session.exercise,
             &source,
             now_ns as i64,
-            &starts,
+            &starts_ns,
         );
-        // The learner waits for the set and the arm for its hold: both go out before the bag
-        // write (encoding and compressing 1.4 MB took 0.28 s of the learning latency).
-        let topic = format!("/{}", DEMONSTRATIONS.name);
         if let Err(e) = self.demo_pub.publish(msg.clone()) {
             tracing::error!("publishing the DemonstrationSet failed: {e:?}");
         }
-        let hold = ModeCommand {
-            mode: ModeCommand::MODE_HOLD,
-            requested_by: self.name.clone(),
-            ..Default::default()
-        };
-        let _ = self.mode_pub.publish(hold);
         tracing::info!(
-            "{} repetitions of {}: DemonstrationSet published on {topic}",
+            "{} repetitions of {}: DemonstrationSet published on /{}",
             set.repetitions.len(),
-            self.p.session.exercise
+            self.p.session.exercise,
+            DEMONSTRATIONS.name
         );
-        let id = self.writer.add_topic(
-            &topic,
-            DemonstrationSet::ROS_TYPE,
-            DemonstrationSet::SCHEMA,
-            vec![DEMONSTRATIONS.qos],
-        )?;
-        self.writer
-            .write(id, now_ns, now_ns, &agree_msgs::encode(&msg)?)?;
-        // Teaching is over: what the arm does next (exercises) is recorded, not segmented.
-        self.session = None;
-        Ok(())
+        Ok(msg)
     }
 
     fn finish(mut self) -> anyhow::Result<()> {
@@ -517,8 +471,7 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         topics.push((t.clone(), ros_type, schema, qos));
     }
     tracing::info!("recording {} topic(s) into {}", topics.len(), out.display());
-    // Shared: the writer thread holds the arm after teaching, the start asks for transparency.
-    let mode_pub: Arc<Publisher<ModeCommand>> = Arc::new(node.publisher(MODE)?);
+    let mode_pub: Publisher<ModeCommand> = node.publisher(MODE)?;
     let demo_pub: Publisher<DemonstrationSet> = node.publisher(DEMONSTRATIONS)?;
     let request_pub: Publisher<DemonstrationRequest> = node.publisher(SIM_DEMONSTRATE)?;
     let assess_pub: Publisher<Bool> = node.publisher(SIM_ASSESS)?;
@@ -531,6 +484,15 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
             tx.send(Event::Prompt(m)).is_ok()
         });
     }
+    let asks = p.session.enabled || p.assessment.enabled;
+    if asks {
+        let statuses = node.subscription(STATUS)?;
+        let tx = tx.clone();
+        let topic = node.resolve(STATUS.name)?;
+        on_each(statuses, &topic, shutdown.clone(), move |m, _| {
+            tx.send(Event::Status(m)).is_ok()
+        });
+    }
     if p.session.enabled {
         let markers = node.subscription(RECORDER_MARKER)?;
         let tx = tx.clone();
@@ -538,31 +500,20 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
             markers,
             "/agree/recorder/marker",
             shutdown.clone(),
-            move |m, _| {
-                let now = agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64;
-                tx.send(Event::Marker(m.data, now)).is_ok()
-            },
+            move |m, _| tx.send(Event::Marker(m.data, now_ns())).is_ok(),
         );
     }
     let participant = node.context().domain_participant();
     let js_index = topics.iter().position(|(t, _, _, _)| t == "/joint_states");
-    let (assessed_tx, assessed_rx) = tokio::sync::oneshot::channel();
-    let assessment = if p.assessment.enabled {
-        let model = agree_model::ArmModel::new(&p.model, &p.human)?;
-        Some(LiveAssessment::new(model, p.assessment.clone()))
-    } else {
-        None
-    };
+    let model = agree_model::ArmModel::new(&p.model, &p.human)?;
     let profile_out = p.assessment.profile_out.clone().unwrap_or_else(|| {
         // Beside the bag.
         out.parent()
             .map_or_else(|| "profile.yaml".into(), |d| d.join("profile.yaml"))
     });
     let mut rec = Recording {
-        // After the assessment, when there is one.
-        session: (p.session.enabled && !p.assessment.enabled).then(|| Teaching::new(&p.session)),
-        assessment,
-        assessed: Some(assessed_tx),
+        session: Session::new(&p, model.clone()),
+        origin: Instant::now(),
         profile_pub,
         profile_out,
         ids: HashMap::new(),
@@ -574,35 +525,38 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
         js_index,
         participant,
         demo_pub,
-        mode_pub: mode_pub.clone(),
+        mode_pub,
+        request_pub,
+        assess_pub,
+        model,
         name: config.name.clone(),
         p: p.clone(),
     };
     let flush_every = Duration::from_secs_f64(p.storage.flush_interval_s);
     let writer = spawn_worker("bag_writer", move || -> anyhow::Result<()> {
+        let mut last_write = Instant::now();
         loop {
-            match rx.recv_timeout(flush_every) {
-                Ok(Event::Sample(s)) => rec.on_sample(s)?,
-                Ok(Event::Marker(m, at)) => rec.on_marker(&m, at)?,
-                Ok(Event::Prompt(m)) => rec.on_prompt(&m)?,
-                Ok(Event::AssessmentTimeout) => rec.on_assessment_timeout()?,
-                // Nothing arrived for a flush interval: close the chunk anyway.
-                Err(mpsc::RecvTimeoutError::Timeout) => rec.writer.flush()?,
+            match rx.recv_timeout(TICK.min(flush_every)) {
                 Ok(Event::Finish) | Err(mpsc::RecvTimeoutError::Disconnected) => break,
+                Ok(e) => {
+                    last_write = Instant::now();
+                    rec.on_event(e)?;
+                }
+                // Nothing arrived for a flush interval: close the chunk anyway.
+                Err(mpsc::RecvTimeoutError::Timeout) if last_write.elapsed() >= flush_every => {
+                    rec.writer.flush()?;
+                    last_write = Instant::now();
+                }
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
             }
+            let effects = rec.session.tick(rec.now());
+            rec.apply(effects, now_ns())?;
         }
         rec.finish()
     })?;
-    if p.session.enabled || p.assessment.enabled {
-        let started = Starting {
-            p: &p,
-            mode: &mode_pub,
-            request: &request_pub,
-            assess: &assess_pub,
-            events: &tx,
-        };
+    if asks {
         tokio::select! {
-            r = started.run(&mut node, assessed_rx) => r?,
+            _ = device_listening(&node) => { let _ = tx.send(Event::Start); }
             _ = shutdown.wait() => {}
         }
     }
@@ -612,133 +566,36 @@ pub async fn run(config: NodeConfig<RecorderParams>) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// What starting an assessment or a teaching session needs.
-struct Starting<'a> {
-    p: &'a RecorderParams,
-    mode: &'a Publisher<ModeCommand>,
-    request: &'a Publisher<DemonstrationRequest>,
-    assess: &'a Publisher<Bool>,
-    events: &'a mpsc::Sender<Event>,
+/// The session's clock resolution: its resends, settling and deadlines.
+const TICK: Duration = Duration::from_millis(20);
+
+fn now_ns() -> u64 {
+    agree_msgs::builtin_interfaces::msg::Time::now_system().to_nanos() as u64
 }
 
-impl Starting<'_> {
-    /// Put the device in transparent mode; assess the patient (asking the simulator's virtual
-    /// patient) until the profile is measured; then ask the simulator's therapist to
-    /// demonstrate. Each request is confirmed by the device's status (its mode, then its
-    /// message): it is sent again (every 500 ms, for at most 20 s) until confirmed, because a
-    /// one-shot sample can be lost. Secured, those sent while a new match's keys are still
-    /// being exchanged are (about the first second); unsecured, one sent before its own writer
-    /// has matched the device's reader is: on a loaded machine the demonstration request went
-    /// unheard, and the recorder cut the arm's sagging in transparent mode as a 10.6 s
-    /// "repetition".
-    async fn run(
-        &self,
-        node: &mut RosNode,
-        assessed: tokio::sync::oneshot::Receiver<()>,
-    ) -> anyhow::Result<()> {
-        let p = self.p;
-        let status = node.subscription(STATUS)?;
-        let mode_topic = format!("/{}", MODE.name);
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while node
-            .context()
-            .domain_participant()
-            .discovered_readers()
-            .iter()
-            .all(|r| r.subscription_topic_data.topic_name() != &format!("rt{mode_topic}"))
-        {
-            if Instant::now() > deadline {
-                tracing::warn!("no subscriber on {mode_topic} after 10 s: is the device running?");
-                break;
-            }
-            tokio::time::sleep(Duration::from_millis(50)).await;
-        }
-        let transparent = || {
-            let _ = self.mode.publish(ModeCommand {
-                mode: ModeCommand::MODE_TRANSPARENT,
-                requested_by: "agree_recorder".into(),
-                ..Default::default()
-            });
-        };
-        let mut statuses = Box::pin(status.async_stream());
-        // The device's latched status first: then its answer to the request cannot be missed.
-        let _ = tokio::time::timeout(Duration::from_secs(5), statuses.next()).await;
-        let sent = until_confirmed("transparent mode", transparent, &mut statuses, |st| {
-            st.mode == ExoStatus::MODE_TRANSPARENT
-        })
-        .await;
-        tracing::info!("device in transparent mode ({sent} request(s))");
-        if p.assessment.enabled {
-            if p.assessment.ask_simulator {
-                // Let the arm settle in transparent mode before the patient moves.
-                tokio::time::sleep(Duration::from_millis(300)).await;
-                let ask = || {
-                    let _ = self.assess.publish(Bool { data: true });
-                };
-                let sent = until_confirmed("the patient's assessment", ask, &mut statuses, |st| {
-                    st.message.starts_with("virtual patient assessing")
-                })
-                .await;
-                tracing::info!("the simulator's patient is assessing ({sent} request(s))");
-            }
-            tracing::info!(
-                "assessment: waiting for the protocol's prompts (at most {} s)",
-                p.assessment.timeout_s
+/// Until a reader of the device's mode requests is discovered (at most 10 s): a request sent
+/// before its writer has matched that reader is lost (on a loaded machine the demonstration
+/// request went unheard, and the recorder cut the arm's sagging in transparent mode as a
+/// 10.6 s "repetition").
+async fn device_listening(node: &RosNode) {
+    let mode_topic = format!("rt/{}", MODE.name);
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while node
+        .context()
+        .domain_participant()
+        .discovered_readers()
+        .iter()
+        .all(|r| r.subscription_topic_data.topic_name() != &mode_topic)
+    {
+        if Instant::now() > deadline {
+            tracing::warn!(
+                "no subscriber on /{} after 10 s: is the device running?",
+                MODE.name
             );
-            let wait = Duration::from_secs_f64(p.assessment.timeout_s);
-            let mut assessed = assessed;
-            if tokio::time::timeout(wait, &mut assessed).await.is_err() {
-                let _ = self.events.send(Event::AssessmentTimeout);
-                let _ = assessed.await;
-            }
+            return;
         }
-        if !p.session.enabled {
-            return Ok(());
-        }
-        tracing::info!(
-            "teaching session: waiting for {} repetitions of {}",
-            p.session.repetitions,
-            p.session.exercise
-        );
-        if p.session.ask_simulator {
-            let ask = || {
-                let _ = self.request.publish(DemonstrationRequest {
-                    exercise: p.session.exercise.clone(),
-                    repetitions: p.session.repetitions,
-                    ..Default::default()
-                });
-            };
-            // Let the arm settle in transparent mode before the therapist takes it.
-            tokio::time::sleep(Duration::from_millis(300)).await;
-            // The simulator refuses a second request while its therapist demonstrates.
-            let sent = until_confirmed("the therapist's demonstration", ask, &mut statuses, |st| {
-                st.message.starts_with("virtual therapist demonstrating")
-            })
-            .await;
-            tracing::info!("the simulator's therapist is demonstrating ({sent} request(s))");
-        }
-        Ok(())
+        tokio::time::sleep(Duration::from_millis(50)).await;
     }
-}
-
-/// Every 500 ms, for at most 20 s; not confirmed in time is logged, and the session goes on
-/// (its own timeout ends it).
-async fn until_confirmed<M>(
-    what: &str,
-    send: impl Fn(),
-    samples: &mut (impl futures::Stream<Item = ros2_client::ReadResult<(M, ros2_client::MessageInfo)>>
-              + Unpin),
-    confirms: impl Fn(&M) -> bool,
-) -> u32 {
-    let repeat = Repeat {
-        every: Duration::from_millis(500),
-        at_most: 40,
-    };
-    let sent = confirm::until_confirmed(send, samples, |(m, _)| confirms(m), repeat).await;
-    sent.unwrap_or_else(|| {
-        tracing::warn!("{what}: not confirmed after 40 requests in 20 s");
-        40
-    })
 }
 
 #[cfg(test)]

@@ -15,18 +15,14 @@ use agree_impedance_player::playback::{Effect, Inputs, Offer, Playback};
 use agree_impedance_player::player::Measured;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
-    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, ModeCommand,
-    PatientProfile,
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, PatientProfile,
 };
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::std_msgs::msg::Header;
-use agree_recorder::teaching::Teaching;
+use agree_recorder::session::{Effect as RecorderEffect, Session as Recorder};
 use agree_rl_scheduler::schedule::{Event, Scheduler};
 use std::path::{Path, PathBuf};
 
-/// The recorder asks for the demonstration this long after it asked for transparent mode (its
-/// node waits for the device's confirmation, then 300 ms).
-const DEMONSTRATE_AFTER_S: f64 = 0.3;
 /// The session node's loop wakes at least this often.
 const CONDUCTOR_TICK_S: f64 = 0.05;
 /// After the script's own timeout the conductor has finished; this bounds the loop regardless.
@@ -110,20 +106,38 @@ pub fn run_session(
         profile: None,
         target: None,
         playback: Playback::new(PLAYER, dt),
-        to_device: vec![ToDevice::Mode(ModeCommand::MODE_TRANSPARENT, RECORDER)],
+        to_device: vec![],
         actions: Default::default(),
         finished: false,
     };
     w.announce(0.0);
-    let mut teaching = Some(Teaching::new(&nodes.recorder.session));
-    let mut demonstrating = false;
+    // The course assesses its patients before the session (course::assessment): the recorder
+    // teaches only.
+    let mut recorder_params = nodes.recorder.clone();
+    recorder_params.assessment.enabled = false;
+    let mut recorder = Recorder::new(&recorder_params, w.model.clone());
+    let mut heard = recorder.start(0.0);
+    heard.extend(recorder.on_status(&w.status, 0.0));
     let mut comparison_svg = None;
     let mut last_q = w.sim.plant.q;
+    // The arm as last measured (at rest before the first step).
+    let mut m = Measured {
+        q: last_q.to_vec(),
+        qd: vec![0.0; last_q.len()],
+        tau: vec![0.0; last_q.len()],
+    };
     let mut next_tick = 0.0;
     let mut k: u64 = 0;
     let mut now = 0.0;
     while !w.finished && now < timeout_s + OVERRUN_S {
         now = k as f64 * w.dt;
+        // The recorder's requests due now reach the device and the simulator before the step.
+        heard.extend(recorder.tick(now));
+        for e in std::mem::take(&mut heard) {
+            if let Some(svg) = w.recorder_effect(e, &m, now, learner_dir)? {
+                comparison_svg = Some(svg);
+            }
+        }
         for input in std::mem::take(&mut w.to_device) {
             // A refusal is the device's to report: its status says it.
             let _ = match input {
@@ -131,43 +145,25 @@ pub fn run_session(
                 ToDevice::Command(c) => w.sim.device.command(&c, now),
             };
         }
-        if !demonstrating && now >= DEMONSTRATE_AFTER_S {
-            w.sim
-                .start_demonstration(
-                    &nodes.recorder.session.exercise,
-                    nodes.recorder.session.repetitions as usize,
-                )
-                .map_err(anyhow::Error::msg)?;
-            demonstrating = true;
-        }
         let s = w.sim.step();
         w.sim.take_events();
         if w.sim.device.revision != w.status_revision {
             w.status = w.sim.device.status();
             w.status_revision = w.sim.device.revision;
+            heard.extend(recorder.on_status(&w.status, now));
         }
         last_q = s.position;
-        let m = Measured {
+        m = Measured {
             q: s.position.to_vec(),
             qd: s.velocity.to_vec(),
             tau: s.effort.to_vec(),
         };
-        if let Some(t) = teaching.as_mut() {
-            let stamp_s = (epoch_ns as f64 * 1e-9) + s.time;
-            t.on_joint_state(stamp_s, &w.model.joint_names, &s.position, &s.velocity);
-            if let Some(taught) = t.take_complete() {
-                teaching = None;
-                let set = agree_data::message::to_message(
-                    &taught.set,
-                    &nodes.recorder.session.exercise,
-                    "/agree_recorder teaching session",
-                    w.stamp(now).to_nanos(),
-                    &taught.starts_ns,
-                );
-                w.to_device
-                    .push(ToDevice::Mode(ModeCommand::MODE_HOLD, RECORDER));
-                w.tell_conductor(Input::Demonstrations(set.clone()), now);
-                comparison_svg = w.learn(&set, learner_dir, &m, now)?;
+        let stamp_s = (epoch_ns as f64 * 1e-9) + s.time;
+        let names = &w.model.joint_names;
+        heard.extend(recorder.on_joint_state(stamp_s, names, &s.position, &s.velocity, now));
+        for e in std::mem::take(&mut heard) {
+            if let Some(svg) = w.recorder_effect(e, &m, now, learner_dir)? {
+                comparison_svg = Some(svg);
             }
         }
         w.play(&m, now)?;
@@ -224,6 +220,42 @@ impl World<'_> {
             }
         }
         Ok(())
+    }
+
+    /// What the recorder's node would do, in the cycle it decides it: mode requests reach the
+    /// device at its next step, the demonstration request too, and the set goes to the session
+    /// and the learner (whose comparison plot, if written, is returned).
+    fn recorder_effect(
+        &mut self,
+        e: RecorderEffect,
+        m: &Measured,
+        now: f64,
+        learner_dir: Option<&Path>,
+    ) -> anyhow::Result<Option<PathBuf>> {
+        let session = &self.nodes.recorder.session;
+        match e {
+            RecorderEffect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, RECORDER)),
+            RecorderEffect::AskDemonstration => {
+                let reps = session.repetitions as usize;
+                if let Err(e) = self.sim.start_demonstration(&session.exercise, reps) {
+                    tracing::warn!("the demonstration request was refused: {e}");
+                }
+            }
+            // Not asked for: the course assesses its patients before the session.
+            RecorderEffect::AskAssessment | RecorderEffect::Profile(_) => {}
+            RecorderEffect::Taught(taught) => {
+                let set = agree_data::message::to_message(
+                    &taught.set,
+                    &session.exercise,
+                    "/agree_recorder teaching session",
+                    self.stamp(now).to_nanos(),
+                    &taught.starts_ns,
+                );
+                self.tell_conductor(Input::Demonstrations(set.clone()), now);
+                return self.learn(&set, learner_dir, m, now);
+            }
+        }
+        Ok(None)
     }
 
     /// What the scheduler publishes after a change, to the player and the session.
