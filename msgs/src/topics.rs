@@ -1,5 +1,5 @@
 //! The suite's topic contract: name, message type and QoS of every topic, in one place.
-//! Keep the README's topic table in step with this file.
+//! Keep the topic table of msgs/README.md (checked by tests/readme_topics.rs) in step with this file.
 //!
 //! Names are relative, as ROS 2 drivers name them, so `-r __ns:=/left` moves a whole device to
 //! `/left/joint_states`; in the root namespace they are the table's `/joint_states` etc. They are
