@@ -289,6 +289,9 @@ fn gen_type(out: &mut String, item: &Item, schema: &str) {
             writeln!(out, "    pub const {}: {ty} = {lit};", c.name).unwrap();
         }
         writeln!(out, "}}").unwrap();
+        if spec.package == "agree_msgs" {
+            gen_codes(out, spec);
+        }
     }
     writeln!(
         out,
@@ -333,4 +336,124 @@ fn gen_random(out: &mut String, spec: &MsgSpec) {
         .unwrap();
     }
     writeln!(out, "        }}\n    }}\n}}").unwrap();
+}
+
+/// The `uint8` constants of a message that name the values of one field, grouped by the prefix
+/// before their first `_` (`RESULT_COMPLETED`, ...: `ExerciseOutcomeResult`); constants without
+/// one belong to the message's only `uint8` field (`AssessmentPrompt`'s `START`, ...: its
+/// `event`). One enum per group, with `TryFrom<u8>` (an unknown code is an error carrying it),
+/// `u8::from`, the constant's name and every variant, so a core that matches on it exhaustively
+/// is told by the compiler when a `.msg` gains a code.
+fn gen_codes(out: &mut String, spec: &MsgSpec) {
+    let u8_fields: Vec<&str> = spec
+        .fields
+        .iter()
+        .filter(|f| {
+            matches!(f.base, BaseType::Primitive(Primitive::Uint8))
+                && matches!(f.arity, Arity::Single)
+        })
+        .map(|f| f.name.as_str())
+        .collect();
+    let mut groups: BTreeMap<String, Vec<(String, String, u8)>> = BTreeMap::new();
+    for c in spec.constants.iter().filter(|c| c.ty == Primitive::Uint8) {
+        let (group, variant) = match c.name.split_once('_') {
+            Some((prefix, rest)) => (camel(prefix), camel(rest)),
+            None => match u8_fields.as_slice() {
+                [only] => (camel(only), camel(&c.name)),
+                _ => continue,
+            },
+        };
+        let value: u8 = c.value.parse().unwrap_or_else(|_| {
+            panic!(
+                "{}: constant {}: `{}` is not a u8",
+                spec.name, c.name, c.value
+            )
+        });
+        groups
+            .entry(group)
+            .or_default()
+            .push((variant, c.name.clone(), value));
+    }
+    for (group, codes) in groups.iter().filter(|(_, c)| c.len() >= 2) {
+        let mut values: Vec<u8> = codes.iter().map(|c| c.2).collect();
+        values.sort_unstable();
+        values.dedup();
+        if values.len() != codes.len() {
+            continue;
+        }
+        let ty = format!("{}{group}", spec.name);
+        let msg = &spec.name;
+        writeln!(
+            out,
+            "/// The `{msg}` codes {}, as a type.\n#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]\npub enum {ty} {{",
+            codes.iter().map(|c| format!("`{}`", c.1)).collect::<Vec<_>>().join(", ")
+        )
+        .unwrap();
+        for (variant, name, _) in codes {
+            writeln!(out, "    /// `{msg}::{name}`.\n    {variant},").unwrap();
+        }
+        writeln!(out, "}}").unwrap();
+        let all: Vec<String> = codes.iter().map(|c| format!("{ty}::{}", c.0)).collect();
+        let names: Vec<String> = codes
+            .iter()
+            .map(|c| format!("            {ty}::{} => {:?},", c.0, c.1))
+            .collect();
+        let to: Vec<String> = codes
+            .iter()
+            .map(|c| format!("            {ty}::{} => {msg}::{},", c.0, c.1))
+            .collect();
+        let from: Vec<String> = codes
+            .iter()
+            .map(|c| format!("            {msg}::{} => Ok({ty}::{}),", c.1, c.0))
+            .collect();
+        writeln!(
+            out,
+            "impl {ty} {{
+    /// Every code, in the `.msg` file's order.
+    pub const ALL: [{ty}; {n}] = [{all}];
+
+    /// The constant's name in the `.msg` file.
+    pub fn constant(self) -> &'static str {{
+        match self {{
+{names}
+        }}
+    }}
+}}
+impl From<{ty}> for u8 {{
+    fn from(c: {ty}) -> u8 {{
+        match c {{
+{to}
+        }}
+    }}
+}}
+impl TryFrom<u8> for {ty} {{
+    type Error = crate::UnknownCode;
+    fn try_from(v: u8) -> Result<{ty}, crate::UnknownCode> {{
+        match v {{
+{from}
+            other => Err(crate::UnknownCode {{ of: {what:?}, value: other }}),
+        }}
+    }}
+}}",
+            n = codes.len(),
+            all = all.join(", "),
+            names = names.join("\n"),
+            to = to.join("\n"),
+            from = from.join("\n"),
+            what = format!("{msg} {}", group.to_lowercase()),
+        )
+        .unwrap();
+    }
+}
+
+/// `ABORTED_TRACKING` -> `AbortedTracking`.
+fn camel(s: &str) -> String {
+    s.split('_')
+        .filter(|w| !w.is_empty())
+        .map(|w| {
+            let mut c = w.chars();
+            let first = c.next().unwrap().to_ascii_uppercase();
+            first.to_string() + &c.as_str().to_ascii_lowercase()
+        })
+        .collect()
 }

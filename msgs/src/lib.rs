@@ -62,6 +62,16 @@ pub fn type_info(ros_type: &str) -> Option<&'static TypeInfo> {
 
 include!(concat!(env!("OUT_DIR"), "/generated.rs"));
 
+/// A code from the wire that its message's `.msg` file does not define (a newer or a foreign
+/// sender): the message is refused, with the value named.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("unknown {of} code {value}")]
+pub struct UnknownCode {
+    /// The message and field group (`ExerciseOutcome result`).
+    pub of: &'static str,
+    pub value: u8,
+}
+
 /// The joint names of AGREE in device order, as used in every message, trajectory and CSV header.
 /// Order and sign conventions are those of the HuG-MP demonstrations.
 pub const JOINT_NAMES: [&str; 4] = [

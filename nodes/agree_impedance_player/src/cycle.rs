@@ -19,7 +19,7 @@
 use crate::link::{Late, LATE_STATE_S, LINK_MEMORY_S};
 use crate::monitor::{Abort, AbortKind};
 use crate::player::{Execution, Measured, PathViolation, Setpoint, Step};
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus};
+use agree_msgs::agree_msgs::msg::{ExerciseOutcomeResult, ExoStatusMode};
 
 /// Joint states older than this are not a view of the arm.
 pub const STALE_STATE_S: f64 = 0.1;
@@ -32,8 +32,7 @@ pub const DEVICE_WATCHDOG_S: f64 = 0.05;
 /// The device's latest status.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Device<'a> {
-    /// `ExoStatus::MODE_*`.
-    pub mode: u8,
+    pub mode: ExoStatusMode,
     /// Who asked for that mode (the device's `mode_requested_by`: "watchdog", a node's name).
     pub requested_by: &'a str,
     /// Its own words (why it left a mode, a fault), possibly empty.
@@ -75,11 +74,11 @@ pub enum Fault {
     NoStatus,
     /// The device never reported impedance mode within [`MODE_GRACE_S`] of the request.
     DeviceNotInImpedance {
-        mode: u8,
+        mode: ExoStatusMode,
         requested_by: String,
     },
     DeviceLeftImpedance {
-        mode: u8,
+        mode: ExoStatusMode,
         requested_by: String,
         message: String,
     },
@@ -120,29 +119,19 @@ pub enum Decision {
     End(Ending),
 }
 
-fn mode_name(mode: u8) -> String {
-    match mode {
-        ExoStatus::MODE_TRANSPARENT => "transparent".into(),
-        ExoStatus::MODE_IMPEDANCE => "impedance".into(),
-        ExoStatus::MODE_HOLD => "hold".into(),
-        ExoStatus::MODE_ESTOP => "e-stop".into(),
-        other => format!("mode {other}"),
-    }
-}
-
 impl Ending {
     /// The outcome's `RESULT_*` code.
-    pub fn result(&self) -> u8 {
+    pub fn result(&self) -> ExerciseOutcomeResult {
         match self {
-            Ending::Completed => ExerciseOutcome::RESULT_COMPLETED,
-            Ending::Estop { .. } => ExerciseOutcome::RESULT_ESTOP,
-            Ending::Fault(_) => ExerciseOutcome::RESULT_FAULT,
+            Ending::Completed => ExerciseOutcomeResult::Completed,
+            Ending::Estop { .. } => ExerciseOutcomeResult::Estop,
+            Ending::Fault(_) => ExerciseOutcomeResult::Fault,
             Ending::Aborted(a) => match a.kind {
-                AbortKind::Tracking => ExerciseOutcome::RESULT_ABORTED_TRACKING,
-                AbortKind::Torque => ExerciseOutcome::RESULT_ABORTED_TORQUE,
+                AbortKind::Tracking => ExerciseOutcomeResult::AbortedTracking,
+                AbortKind::Torque => ExerciseOutcomeResult::AbortedTorque,
             },
             Ending::Shutdown | Ending::Cancelled { .. } | Ending::PathTolerance(_) => {
-                ExerciseOutcome::RESULT_CANCELLED
+                ExerciseOutcomeResult::Cancelled
             }
         }
     }
@@ -182,7 +171,7 @@ impl Ending {
                      stayed in {} (requested by {requested_by}); the mode request or its status \
                      was lost",
                     MODE_GRACE_S * 1e3,
-                    mode_name(*mode)
+                    mode.name()
                 ),
                 Fault::DeviceLeftImpedance {
                     mode,
@@ -191,7 +180,7 @@ impl Ending {
                 } => format!(
                     "fault: the device left impedance mode for {} (requested by \
                      {requested_by}){}",
-                    mode_name(*mode),
+                    mode.name(),
                     device_says(message)
                 ),
                 Fault::SetpointGuard { reason } => format!("fault: setpoint guard: {reason}"),
@@ -230,7 +219,7 @@ impl Execution {
     /// already stopped) and reports [`Ending::result`] and [`Ending::reason`].
     pub fn decide(&mut self, c: &Cycle) -> Decision {
         self.link.observe(c.t, c.state_delay_s);
-        if let Some(d) = c.device.filter(|d| d.mode == ExoStatus::MODE_ESTOP) {
+        if let Some(d) = c.device.filter(|d| d.mode == ExoStatusMode::Estop) {
             return Decision::End(Ending::Estop {
                 message: d.message.to_string(),
             });
@@ -250,7 +239,7 @@ impl Execution {
             })
             .or_else(|| match c.device {
                 None => Some(Fault::NoStatus),
-                Some(d) if d.mode == ExoStatus::MODE_IMPEDANCE => {
+                Some(d) if d.mode == ExoStatusMode::Impedance => {
                     self.device_followed = true;
                     None
                 }
@@ -311,7 +300,7 @@ mod tests {
     }
 
     const IMPEDANCE: Device = Device {
-        mode: ExoStatus::MODE_IMPEDANCE,
+        mode: ExoStatusMode::Impedance,
         requested_by: "agree_impedance_player",
         message: "",
     };
@@ -349,22 +338,22 @@ mod tests {
         let (_, q0) = execution();
         let m = still(q0.len(), &q0);
         let estop = Device {
-            mode: ExoStatus::MODE_ESTOP,
+            mode: ExoStatusMode::Estop,
             requested_by: "/agree/estop",
             message: "e-stop requested on /agree/estop",
         };
         let hold = Device {
-            mode: ExoStatus::MODE_HOLD,
+            mode: ExoStatusMode::Hold,
             requested_by: "watchdog",
             message: "no impedance command for 50 ms: holding",
         };
-        let cases: Vec<(Cycle, u8, &str)> = vec![
+        let cases: Vec<(Cycle, ExerciseOutcomeResult, &str)> = vec![
             (
                 Cycle {
                     device: Some(estop),
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_ESTOP,
+                ExerciseOutcomeResult::Estop,
                 "e-stop: the device says \"e-stop requested on /agree/estop\"",
             ),
             (
@@ -373,7 +362,7 @@ mod tests {
                     measured: None,
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: no /joint_states from the device",
             ),
             (
@@ -381,7 +370,7 @@ mod tests {
                     state_age_s: Some(0.25),
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: no /joint_states for 250 ms (more than 100 ms): the device or the \
                  network stopped delivering them",
             ),
@@ -390,7 +379,7 @@ mod tests {
                     measured: None,
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: /joint_states lack a joint of the trajectory",
             ),
             (
@@ -398,7 +387,7 @@ mod tests {
                     device: None,
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: no /agree/status from the device",
             ),
             (
@@ -406,20 +395,20 @@ mod tests {
                     device: Some(hold),
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: the device left impedance mode for hold (requested by watchdog): the \
                  device says \"no impedance command for 50 ms: holding\"",
             ),
             (
                 Cycle {
                     device: Some(Device {
-                        mode: ExoStatus::MODE_TRANSPARENT,
+                        mode: ExoStatusMode::Transparent,
                         requested_by: "agree_recorder",
                         message: "",
                     }),
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: the device left impedance mode for transparent (requested by \
                  agree_recorder) (the device gave no message)",
             ),
@@ -428,7 +417,7 @@ mod tests {
                     since_last_cycle_s: Some(0.2),
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_FAULT,
+                ExerciseOutcomeResult::Fault,
                 "fault: the player did not run for 200 ms (the device's watchdog holds after 50 \
                  ms): not resuming mid-trajectory",
             ),
@@ -437,7 +426,7 @@ mod tests {
                     shutdown: true,
                     ..ok(1.0, &m)
                 },
-                ExerciseOutcome::RESULT_CANCELLED,
+                ExerciseOutcomeResult::Cancelled,
                 "cancelled: the player was asked to shut down",
             ),
         ];
@@ -459,7 +448,7 @@ mod tests {
         let (_, q0) = execution();
         let m = still(q0.len(), &q0);
         let estop = Device {
-            mode: ExoStatus::MODE_ESTOP,
+            mode: ExoStatusMode::Estop,
             requested_by: "/agree/estop",
             message: "",
         };
@@ -479,7 +468,7 @@ mod tests {
         // Without it, the player's own stall comes first: the state it sees is stale because
         // it did not run.
         let hold = Device {
-            mode: ExoStatus::MODE_HOLD,
+            mode: ExoStatusMode::Hold,
             requested_by: "watchdog",
             message: "",
         };
@@ -497,7 +486,7 @@ mod tests {
         };
         // Then a stale state is a fault before the device's mode and the shutdown.
         let hold = Device {
-            mode: ExoStatus::MODE_HOLD,
+            mode: ExoStatusMode::Hold,
             requested_by: "startup",
             message: "",
         };
@@ -546,7 +535,7 @@ mod tests {
         };
         assert_eq!(
             ending.result(),
-            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            ExerciseOutcomeResult::AbortedTracking,
             "{ending:?}"
         );
         assert!(!ending.reason().is_empty());
@@ -565,7 +554,7 @@ mod tests {
             assert!(t < 60.0, "never ended");
         };
         assert_eq!(ending, Ending::Completed);
-        assert_eq!(ending.result(), ExerciseOutcome::RESULT_COMPLETED);
+        assert_eq!(ending.result(), ExerciseOutcomeResult::Completed);
     }
 
     /// The arm does not follow; joint states take `delay(t)` s to arrive. The ending and when.
@@ -590,7 +579,7 @@ mod tests {
     fn an_abort_while_joint_states_arrive_late_is_the_links_fault() {
         // 1 ms at first, then 60 ms from 0.5 s on: the arm lags late setpoints.
         let (ending, _) = stuck_with_delay(|t| if t < 0.5 { 0.001 } else { 0.061 });
-        assert_eq!(ending.result(), ExerciseOutcome::RESULT_FAULT, "{ending:?}");
+        assert_eq!(ending.result(), ExerciseOutcomeResult::Fault, "{ending:?}");
         let reason = ending.reason();
         assert!(
             reason.starts_with(
@@ -604,7 +593,7 @@ mod tests {
         let (ending, aborted_at) = stuck_with_delay(|_| 0.061);
         assert_eq!(
             ending.result(),
-            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            ExerciseOutcomeResult::AbortedTracking,
             "{ending:?}"
         );
         // Late once, more than a second before the abort: the patient's abort too.
@@ -619,7 +608,7 @@ mod tests {
         });
         assert_eq!(
             ending.result(),
-            ExerciseOutcome::RESULT_ABORTED_TRACKING,
+            ExerciseOutcomeResult::AbortedTracking,
             "{ending:?}"
         );
     }
@@ -655,7 +644,7 @@ mod tests {
         let cancel_at = e.trajectory_start + 1.5; // the reach's fastest part
         let (sent, ending) = follow(e, &q0, 0.0, cancel_at);
         assert_eq!(ending, Ending::Cancelled { gradual: true });
-        assert_eq!(ending.result(), ExerciseOutcome::RESULT_CANCELLED);
+        assert_eq!(ending.result(), ExerciseOutcomeResult::Cancelled);
         let at_cancel = sent.iter().find(|s| s.t >= cancel_at).unwrap();
         assert!(
             at_cancel.qd.iter().any(|v| v.abs() > 0.1),

@@ -261,7 +261,7 @@ pub fn record_ending(
     summary: &Summary,
     duration_s: f64,
 ) {
-    out.result = ending.result();
+    out.result = ending.result().into();
     out.reason = ending.reason();
     out.duration = RosDuration::from_secs_f64(duration_s);
     out.rms_tracking_error = summary.rms_tracking_error.clone();

@@ -12,8 +12,8 @@ use crate::job::{command, measured, Job};
 use crate::playback::{Effect, Inputs, Offer, Playback};
 use crate::player::Measured;
 use agree_msgs::agree_msgs::msg::{
-    ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand,
-    PatientProfile,
+    ExerciseOutcome, ExerciseTarget, ExoStatus, ExoStatusMode, ImpedanceCommand, LearnedTrajectory,
+    ModeCommand, PatientProfile,
 };
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
@@ -84,7 +84,7 @@ impl Io {
                 Effect::Mode(mode) => {
                     let msg = ModeCommand {
                         header: self.header(),
-                        mode,
+                        mode: mode.into(),
                         requested_by: self.name.clone(),
                     };
                     if let Err(e) = self.mode.publish(msg) {
@@ -144,10 +144,13 @@ fn with_inputs<R>(
             .as_ref()
             .map(|(at, _, _)| at.elapsed().as_secs_f64()),
         state_delay_s: l.joints.as_ref().map(|(_, delay, _)| *delay),
-        device: l.status.as_ref().map(|s| Device {
-            mode: s.mode,
-            requested_by: &s.mode_requested_by,
-            message: &s.message,
+        // A status with a mode this build does not know never gets here (see the subscription).
+        device: l.status.as_ref().and_then(|s| {
+            Some(Device {
+                mode: ExoStatusMode::try_from(s.mode).ok()?,
+                requested_by: &s.mode_requested_by,
+                message: &s.message,
+            })
         }),
         statuses: l.statuses,
         shutdown,
@@ -195,7 +198,11 @@ pub async fn run_node(
         node.subscription(STATUS)?,
         node.resolve(STATUS.name)?,
         shutdown.clone(),
-        move |m, _| {
+        move |m: ExoStatus, _| {
+            if let Err(e) = ExoStatusMode::try_from(m.mode) {
+                tracing::warn!("/agree/status refused: {e}");
+                return true;
+            }
             let mut l = l.lock().expect("not poisoned");
             l.status = Some(m);
             l.statuses += 1;

@@ -14,7 +14,9 @@ use crate::goal::{outside_goal, Tolerances};
 use crate::job::{begin, refuse, start_refusal, Job, Prepared, Run};
 use crate::player::{Measured, Setpoint};
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExoStatus, ModeCommand, PatientProfile};
+use agree_msgs::agree_msgs::msg::{
+    ExerciseOutcome, ExoStatusMode, ModeCommandMode, PatientProfile,
+};
 
 /// A job is planned from joint states at most this old, s.
 pub const PREPARE_STATE_S: f64 = 0.2;
@@ -77,8 +79,8 @@ pub enum GoalEvent {
 /// What the driver does, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Effect {
-    /// Ask the device for `ModeCommand::MODE_*`.
-    Mode(u8),
+    /// Ask the device for this mode.
+    Mode(ModeCommandMode),
     /// Send this setpoint (as an impedance command), `t` s into the execution.
     Setpoint { t: f64, setpoint: Setpoint },
     /// Publish this outcome (the driver stamps it).
@@ -230,7 +232,7 @@ impl Playback {
                 if let Some(why) = why {
                     return refusal(*out, &offer, why);
                 }
-                effects.push(Effect::Mode(ModeCommand::MODE_IMPEDANCE));
+                effects.push(Effect::Mode(ModeCommandMode::Impedance));
                 if offer.goal.is_some() {
                     effects.push(Effect::Goal(GoalEvent::Started));
                 }
@@ -307,7 +309,7 @@ impl Playback {
         // The one place the arm is held.
         let held = !matches!(ending, Ending::Estop { .. });
         if held {
-            effects.push(Effect::Mode(ModeCommand::MODE_HOLD));
+            effects.push(Effect::Mode(ModeCommandMode::Hold));
         }
         let out = run.finish(&ending, t + self.period_s);
         log_outcome(&offer.origin, &out, t + self.period_s);
@@ -357,7 +359,7 @@ impl Playback {
             let holding = inputs.statuses > sent
                 && inputs
                     .device
-                    .is_some_and(|d| d.mode == ExoStatus::MODE_HOLD && d.requested_by == self.name);
+                    .is_some_and(|d| d.mode == ExoStatusMode::Hold && d.requested_by == self.name);
             if holding {
                 confirm = None;
             } else if inputs.now_s - since >= HOLD_CONFIRM_S {
@@ -367,7 +369,7 @@ impl Playback {
                 );
                 confirm = None;
             } else if inputs.now_s - resent >= HOLD_RESEND_S {
-                effects.push(Effect::Mode(ModeCommand::MODE_HOLD));
+                effects.push(Effect::Mode(ModeCommandMode::Hold));
                 confirm = Some((sent, since, inputs.now_s));
             }
         }
@@ -460,7 +462,7 @@ mod tests {
     /// was last asked for (by the player), counting its statuses.
     struct Device {
         m: Measured,
-        mode: u8,
+        mode: ExoStatusMode,
         by: String,
         statuses: u64,
         now: f64,
@@ -474,7 +476,7 @@ mod tests {
                     qd: vec![0.0; 4],
                     tau: vec![0.0; 4],
                 },
-                mode: ExoStatus::MODE_HOLD,
+                mode: ExoStatusMode::Hold,
                 by: "startup".into(),
                 statuses: 1,
                 now: 0.0,
@@ -504,7 +506,7 @@ mod tests {
             for e in effects {
                 match e {
                     Effect::Mode(mode) => {
-                        self.mode = mode;
+                        self.mode = mode.into();
                         self.by = NAME.into();
                         if confirm {
                             self.statuses += 1;
@@ -531,7 +533,7 @@ mod tests {
                 .count();
             holds += effects
                 .iter()
-                .filter(|e| **e == Effect::Mode(ModeCommand::MODE_HOLD))
+                .filter(|e| **e == Effect::Mode(ModeCommandMode::Hold))
                 .count();
             rest.extend(d.take(effects, confirm));
             d.now += DT;
@@ -569,7 +571,7 @@ mod tests {
             "prepared, not started: {e:?}"
         );
         let first = pb.cycle(&m, &d.inputs());
-        assert_eq!(first[0], Effect::Mode(ModeCommand::MODE_IMPEDANCE));
+        assert_eq!(first[0], Effect::Mode(ModeCommandMode::Impedance));
         assert!(
             matches!(first[1], Effect::Setpoint { t: 0.0, .. }),
             "{first:?}"
@@ -585,7 +587,7 @@ mod tests {
         );
         // The soft start and stop around 1 s of motion, one setpoint a cycle.
         assert!((1500..6000).contains(&setpoints), "{setpoints} setpoints");
-        assert_eq!((holds, d.mode), (1, ExoStatus::MODE_HOLD));
+        assert_eq!((holds, d.mode), (1, ExoStatusMode::Hold));
         assert!(o.final_hand_error < 0.01, "{}", o.final_hand_error);
     }
 
@@ -670,7 +672,7 @@ mod tests {
             d.take(e, true);
             d.now += DT;
         }
-        d.mode = ExoStatus::MODE_ESTOP;
+        d.mode = ExoStatusMode::Estop;
         d.by = "operator".into();
         let (rest, _, holds) = run(&mut pb, &mut d, true);
         assert_eq!(outcome(&rest).result, ExerciseOutcome::RESULT_ESTOP);
@@ -686,7 +688,7 @@ mod tests {
         // A device whose statuses stop: the hold is asked for every 0.2 s, for 1 s.
         for _ in 0..10_000 {
             let e = pb.cycle(&m, &d.inputs());
-            let ended = e.contains(&Effect::Mode(ModeCommand::MODE_HOLD));
+            let ended = e.contains(&Effect::Mode(ModeCommandMode::Hold));
             d.take(e, false);
             d.now += DT;
             if ended {

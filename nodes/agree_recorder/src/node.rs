@@ -190,7 +190,7 @@ impl Recording {
             match e {
                 Effect::Mode(mode) => {
                     let msg = ModeCommand {
-                        mode,
+                        mode: mode.into(),
                         requested_by: self.name.clone(),
                         ..Default::default()
                     };

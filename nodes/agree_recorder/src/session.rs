@@ -14,7 +14,7 @@ use crate::assessing::{LiveAssessment, Measured};
 use crate::config::RecorderParams;
 use crate::teaching::{Recorded, Taught, Teaching};
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ExoStatus, ModeCommand};
+use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ExoStatus, ExoStatusMode, ModeCommandMode};
 
 /// The device's latched status is waited for this long before the first request, s.
 pub const FIRST_STATUS_S: f64 = 5.0;
@@ -28,8 +28,8 @@ pub const MAX_SENDS: u32 = 40;
 /// What the driver does, in order.
 #[derive(Debug, Clone)]
 pub enum Effect {
-    /// Ask the device for `ModeCommand::MODE_*`.
-    Mode(u8),
+    /// Ask the device for this mode.
+    Mode(ModeCommandMode),
     /// Ask the simulator's virtual patient to perform the assessment.
     AskAssessment,
     /// Ask the simulator's virtual therapist for the session's demonstrations.
@@ -58,7 +58,7 @@ impl Ask {
 
     fn effect(self) -> Effect {
         match self {
-            Ask::Transparent => Effect::Mode(ModeCommand::MODE_TRANSPARENT),
+            Ask::Transparent => Effect::Mode(ModeCommandMode::Transparent),
             Ask::Assessment => Effect::AskAssessment,
             Ask::Demonstration => Effect::AskDemonstration,
         }
@@ -66,7 +66,7 @@ impl Ask {
 
     fn confirmed_by(self, s: &ExoStatus) -> bool {
         match self {
-            Ask::Transparent => s.mode == ExoStatus::MODE_TRANSPARENT,
+            Ask::Transparent => s.mode == u8::from(ExoStatusMode::Transparent),
             Ask::Assessment => s.message.starts_with("virtual patient assessing"),
             Ask::Demonstration => s.message.starts_with("virtual therapist demonstrating"),
         }
@@ -372,7 +372,7 @@ impl Session {
         // Teaching is over: what the arm does next (exercises) is recorded, not segmented.
         self.data = Data::Recording;
         // The arm is held first: the set goes to the learner, which takes a while.
-        let mut effects = vec![Effect::Mode(ModeCommand::MODE_HOLD), Effect::Taught(taught)];
+        let mut effects = vec![Effect::Mode(ModeCommandMode::Hold), Effect::Taught(taught)];
         effects.extend(self.tick(now));
         effects
     }
@@ -411,9 +411,9 @@ mod tests {
         effects
             .iter()
             .map(|e| match e {
-                Effect::Mode(ModeCommand::MODE_TRANSPARENT) => TRANSPARENT.into(),
-                Effect::Mode(ModeCommand::MODE_HOLD) => HOLD.into(),
-                Effect::Mode(m) => format!("mode {m}"),
+                Effect::Mode(ModeCommandMode::Transparent) => TRANSPARENT.into(),
+                Effect::Mode(ModeCommandMode::Hold) => HOLD.into(),
+                Effect::Mode(m) => format!("{m:?}"),
                 Effect::AskAssessment => "assess".into(),
                 Effect::AskDemonstration => "demonstrate".into(),
                 Effect::Profile(_) => "profile".into(),

@@ -11,7 +11,7 @@
 //!   re-assessed (§3.3). A re-assessment (a new profile) starts a new stage at the easiest level.
 
 use crate::profile::Profile;
-use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use agree_msgs::agree_msgs::msg::{ExerciseOutcomePatient, ExerciseOutcomeResult};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use thiserror::Error;
@@ -29,10 +29,15 @@ pub enum Verdict {
 
 /// Eq. 11 / Eq. 12 from one outcome; `tolerance` is the largest final hand error that counts as
 /// having reached the target, m.
-pub fn verdict(result: u8, behaviour: u8, final_hand_error: f64, tolerance: f64) -> Verdict {
+pub fn verdict(
+    result: ExerciseOutcomeResult,
+    behaviour: ExerciseOutcomePatient,
+    final_hand_error: f64,
+    tolerance: f64,
+) -> Verdict {
     match result {
-        ExerciseOutcome::RESULT_COMPLETED => {
-            let resisted = behaviour == ExerciseOutcome::PATIENT_RESISTED;
+        ExerciseOutcomeResult::Completed => {
+            let resisted = behaviour == ExerciseOutcomePatient::Resisted;
             // NaN (not measured) does not count as reached.
             let reached = final_hand_error.is_finite() && final_hand_error <= tolerance;
             if resisted || !reached {
@@ -41,13 +46,13 @@ pub fn verdict(result: u8, behaviour: u8, final_hand_error: f64, tolerance: f64)
                 Verdict::Up
             }
         }
-        ExerciseOutcome::RESULT_ABORTED_TRACKING
-        | ExerciseOutcome::RESULT_ABORTED_TORQUE
-        | ExerciseOutcome::RESULT_ESTOP => Verdict::Down,
+        ExerciseOutcomeResult::AbortedTracking
+        | ExerciseOutcomeResult::AbortedTorque
+        | ExerciseOutcomeResult::Estop => Verdict::Down,
         // A fault of the device or the link is not the patient's failure.
-        ExerciseOutcome::RESULT_FAULT => Verdict::Stay,
-        // Rejected (nothing moved), cancelled, or a result this version does not know.
-        _ => Verdict::Stay,
+        ExerciseOutcomeResult::Fault => Verdict::Stay,
+        // Nothing moved, or the operator or a shutdown stopped it.
+        ExerciseOutcomeResult::Rejected | ExerciseOutcomeResult::Cancelled => Verdict::Stay,
     }
 }
 
@@ -125,8 +130,8 @@ impl PatientState {
         &mut self,
         time_s: f64,
         target_id: u32,
-        result: u8,
-        behaviour: u8,
+        result: ExerciseOutcomeResult,
+        behaviour: ExerciseOutcomePatient,
         final_hand_error: f64,
         tolerance: f64,
         reason: &str,
@@ -149,8 +154,8 @@ impl PatientState {
             target_id,
             level_before: before,
             level_after: self.level,
-            result,
-            patient_behaviour: behaviour,
+            result: result.into(),
+            patient_behaviour: behaviour.into(),
             verdict: v,
             reason: reason.to_string(),
         });
@@ -234,7 +239,8 @@ impl PatientState {
 mod tests {
     use super::*;
     use crate::testing::case_study;
-    use ExerciseOutcome as O;
+    use ExerciseOutcomePatient as P;
+    use ExerciseOutcomeResult as R;
 
     const TOL: f64 = 0.03;
 
@@ -243,57 +249,28 @@ mod tests {
     }
 
     fn ok(s: &mut PatientState) -> Applied {
-        s.apply(
-            0.0,
-            0,
-            O::RESULT_COMPLETED,
-            O::PATIENT_FOLLOWED,
-            0.01,
-            TOL,
-            "",
-        )
+        s.apply(0.0, 0, R::Completed, P::Followed, 0.01, TOL, "")
     }
 
     fn resisted(s: &mut PatientState) -> Applied {
-        s.apply(
-            0.0,
-            0,
-            O::RESULT_COMPLETED,
-            O::PATIENT_RESISTED,
-            0.01,
-            TOL,
-            "",
-        )
+        s.apply(0.0, 0, R::Completed, P::Resisted, 0.01, TOL, "")
     }
 
     #[test]
     fn verdicts_of_every_result() {
         let v = |r, b, e| verdict(r, b, e, TOL);
-        assert_eq!(v(O::RESULT_COMPLETED, O::PATIENT_PASSIVE, 0.0), Verdict::Up);
-        assert_eq!(
-            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, TOL),
-            Verdict::Up
-        );
-        assert_eq!(
-            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, TOL + 1e-6),
-            Verdict::Down
-        );
-        assert_eq!(
-            v(O::RESULT_COMPLETED, O::PATIENT_FOLLOWED, f64::NAN),
-            Verdict::Down
-        );
-        assert_eq!(
-            v(O::RESULT_COMPLETED, O::PATIENT_RESISTED, 0.0),
-            Verdict::Down
-        );
-        assert_eq!(v(O::RESULT_ABORTED_TRACKING, 0, 0.0), Verdict::Down);
-        assert_eq!(v(O::RESULT_ABORTED_TORQUE, 0, 0.0), Verdict::Down);
+        assert_eq!(v(R::Completed, P::Passive, 0.0), Verdict::Up);
+        assert_eq!(v(R::Completed, P::Followed, TOL), Verdict::Up);
+        assert_eq!(v(R::Completed, P::Followed, TOL + 1e-6), Verdict::Down);
+        assert_eq!(v(R::Completed, P::Followed, f64::NAN), Verdict::Down);
+        assert_eq!(v(R::Completed, P::Resisted, 0.0), Verdict::Down);
+        assert_eq!(v(R::AbortedTracking, P::Passive, 0.0), Verdict::Down);
+        assert_eq!(v(R::AbortedTorque, P::Passive, 0.0), Verdict::Down);
         // However the patient behaved before it, a fault does not move them.
-        assert_eq!(v(O::RESULT_FAULT, O::PATIENT_RESISTED, 0.5), Verdict::Stay);
-        assert_eq!(v(O::RESULT_ESTOP, 0, 0.0), Verdict::Down);
-        assert_eq!(v(O::RESULT_REJECTED, 0, 0.0), Verdict::Stay);
-        assert_eq!(v(O::RESULT_CANCELLED, 0, 0.0), Verdict::Stay);
-        assert_eq!(v(200, 0, 0.0), Verdict::Stay);
+        assert_eq!(v(R::Fault, P::Resisted, 0.5), Verdict::Stay);
+        assert_eq!(v(R::Estop, P::Passive, 0.0), Verdict::Down);
+        assert_eq!(v(R::Rejected, P::Passive, 0.0), Verdict::Stay);
+        assert_eq!(v(R::Cancelled, P::Passive, 0.0), Verdict::Stay);
     }
 
     #[test]

@@ -11,7 +11,9 @@ use crate::profile::Profile;
 use crate::profile::ProfileError;
 use crate::progress::{Applied, PatientState, StateError};
 use agree_model::ArmModel;
-use agree_msgs::agree_msgs::msg::{ExerciseOutcome, ExerciseTarget, PatientProfile};
+use agree_msgs::agree_msgs::msg::{
+    ExerciseOutcome, ExerciseOutcomePatient, ExerciseOutcomeResult, ExerciseTarget, PatientProfile,
+};
 use agree_msgs::builtin_interfaces::msg::Duration as RosDuration;
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::geometry_msgs::msg::Point;
@@ -221,11 +223,21 @@ impl Scheduler {
                 )));
             }
         }
+        // Decoded here: an unknown code (a newer player) moves no one, and says so.
+        let codes = ExerciseOutcomeResult::try_from(msg.result)
+            .and_then(|r| ExerciseOutcomePatient::try_from(msg.patient_behaviour).map(|b| (r, b)));
+        let (result, behaviour) = match codes {
+            Ok(c) => c,
+            Err(e) => {
+                tracing::warn!("outcome for target {} refused: {e}", msg.target_id);
+                return Ok(Event::Ignored(format!("{e}: the outcome is refused")));
+            }
+        };
         let applied = self.state.apply(
             time_s,
             msg.target_id,
-            msg.result,
-            msg.patient_behaviour,
+            result,
+            behaviour,
             msg.final_hand_error,
             self.params.success_tolerance_m,
             &msg.reason,
@@ -526,6 +538,18 @@ mod tests {
             nanosec: 0,
         };
         assert!(matches!(s.on_outcome(&o, 1.0).unwrap(), Event::Ignored(_)));
+        // A code this build does not know (a newer player) is refused by its value.
+        let mut newer = o.clone();
+        newer.header.stamp.sec = 101;
+        newer.result = 200;
+        match s.on_outcome(&newer, 1.0).unwrap() {
+            Event::Ignored(why) => assert_eq!(
+                why,
+                "unknown ExerciseOutcome result code 200: the outcome is refused"
+            ),
+            _ => panic!("an unknown result moved the ladder"),
+        }
+        assert_eq!(s.state.history.len(), 0);
         o.header.stamp = Time {
             sec: 101,
             nanosec: 0,

@@ -15,7 +15,8 @@ use agree_impedance_player::playback::{Effect, Inputs, Offer, Playback};
 use agree_impedance_player::player::Measured;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
-    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ImpedanceCommand, PatientProfile,
+    DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ExoStatusMode, ImpedanceCommand,
+    PatientProfile,
 };
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::std_msgs::msg::Header;
@@ -234,7 +235,9 @@ impl World<'_> {
     ) -> anyhow::Result<Option<PathBuf>> {
         let session = &self.nodes.recorder.session;
         match e {
-            RecorderEffect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, RECORDER)),
+            RecorderEffect::Mode(mode) => {
+                self.to_device.push(ToDevice::Mode(mode.into(), RECORDER))
+            }
             RecorderEffect::AskDemonstration => {
                 let reps = session.repetitions as usize;
                 if let Err(e) = self.sim.start_demonstration(&session.exercise, reps) {
@@ -341,7 +344,7 @@ impl World<'_> {
     fn apply(&mut self, effects: Vec<Effect>, now: f64) -> anyhow::Result<()> {
         for e in effects {
             match e {
-                Effect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, PLAYER)),
+                Effect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode.into(), PLAYER)),
                 Effect::Setpoint { setpoint, .. } => {
                     let cmd = command(&self.model.joint_names, setpoint, self.header(now));
                     self.check.check(&cmd, self.profile.as_ref());
@@ -376,11 +379,14 @@ fn inputs<'a>(status: &'a ExoStatus, statuses: u64, m: &'a Measured, now: f64) -
         measured: Some(m),
         state_age_s: Some(0.0),
         state_delay_s: Some(0.0),
-        device: Some(Device {
-            mode: status.mode,
-            requested_by: &status.mode_requested_by,
-            message: &status.message,
-        }),
+        // The simulated device reports only modes it knows.
+        device: ExoStatusMode::try_from(status.mode)
+            .ok()
+            .map(|mode| Device {
+                mode,
+                requested_by: &status.mode_requested_by,
+                message: &status.message,
+            }),
         statuses,
         shutdown: false,
         cancel: false,
