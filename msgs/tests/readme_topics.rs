@@ -197,29 +197,29 @@ fn table_qos_words_say_the_contract_qos() {
             .map(|(n, _, _)| n.as_str())
             .collect()
     };
-    let latched_rows = said("latched");
-    let transient_local = are(|q| q.transient_local);
-    for n in transient_local.difference(&latched_rows) {
-        problems.push(format!(
-            "topic {n} is transient local in the contract but its README row does not say `latched`"
-        ));
-    }
-    for n in latched_rows.difference(&transient_local) {
-        problems.push(format!(
-            "topic {n}'s README row says `latched` but it is not transient local in the contract"
-        ));
-    }
-    let best_effort_rows = said("best effort");
-    let best_effort = are(|q| !q.reliable);
-    for n in best_effort.difference(&best_effort_rows) {
-        problems.push(format!(
-            "topic {n} is best effort in the contract but its README row does not say `best effort`"
-        ));
-    }
-    for n in best_effort_rows.difference(&best_effort) {
-        problems.push(format!(
-            "topic {n}'s README row says `best effort` but it is reliable in the contract"
-        ));
+    // (the word, which contract topics it means, what they are, what the others are)
+    type Check = (&'static str, fn(&QosSpec) -> bool, &'static str, &'static str);
+    let checks: [Check; 2] = [
+        (
+            "latched",
+            |q| q.transient_local,
+            "transient local",
+            "not transient local",
+        ),
+        ("best effort", |q| !q.reliable, "best effort", "reliable"),
+    ];
+    for (word, has, is, is_not) in checks {
+        let (rows_saying, having) = (said(word), are(has));
+        for n in having.difference(&rows_saying) {
+            problems.push(format!(
+                "topic {n} is {is} in the contract but its README row does not say `{word}`"
+            ));
+        }
+        for n in rows_saying.difference(&having) {
+            problems.push(format!(
+                "topic {n}'s README row says `{word}` but it is {is_not} in the contract"
+            ));
+        }
     }
     // Then every row's words in full: reliability, durability and history depth.
     for (name, _, qos) in &contract {

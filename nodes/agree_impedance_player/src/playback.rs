@@ -560,12 +560,19 @@ mod tests {
         Offer { job: j, goal, last }
     }
 
-    #[test]
-    fn a_job_is_played_to_its_end_then_held() {
+    /// A player offered the test job (with a goal's tolerances, or as the process's last) on
+    /// an ideal device at rest: the model, the player, the device, and what the offer returned.
+    fn offered(goal: Option<Tolerances>, last: bool) -> (ArmModel, Playback, Device, Vec<Effect>) {
         let (m, p) = (ArmModel::from_defaults(), params());
         let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        let e = pb.offer(&p, &m, offer(job(&m), None, false), None, &d.inputs());
+        let d = Device::new();
+        let e = pb.offer(&p, &m, offer(job(&m), goal, last), None, &d.inputs());
+        (m, pb, d, e)
+    }
+
+    #[test]
+    fn a_job_is_played_to_its_end_then_held() {
+        let (m, mut pb, mut d, e) = offered(None, false);
         assert!(
             e.is_empty() && !pb.is_idle(),
             "prepared, not started: {e:?}"
@@ -593,10 +600,8 @@ mod tests {
 
     #[test]
     fn an_offer_during_an_execution_is_not_played() {
-        let (m, p) = (ArmModel::from_defaults(), params());
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(&p, &m, offer(job(&m), None, false), None, &d.inputs());
+        let (m, mut pb, mut d, _) = offered(None, false);
+        let p = params();
         let e = pb.cycle(&m, &d.inputs());
         d.take(e, true);
         assert!(pb
@@ -621,16 +626,7 @@ mod tests {
 
     #[test]
     fn an_arm_that_moved_while_the_job_was_prepared_is_not_moved() {
-        let (m, p) = (ArmModel::from_defaults(), params());
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(
-            &p,
-            &m,
-            offer(job(&m), Some(tolerances()), false),
-            None,
-            &d.inputs(),
-        );
+        let (m, mut pb, mut d, _) = offered(Some(tolerances()), false);
         d.m.q[1] += 0.1;
         let e = pb.cycle(&m, &d.inputs());
         assert!(pb.is_idle());
@@ -663,10 +659,7 @@ mod tests {
 
     #[test]
     fn an_estop_ends_the_job_without_a_hold_request() {
-        let (m, p) = (ArmModel::from_defaults(), params());
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(&p, &m, offer(job(&m), None, true), None, &d.inputs());
+        let (m, mut pb, mut d, _) = offered(None, true);
         for _ in 0..100 {
             let e = pb.cycle(&m, &d.inputs());
             d.take(e, true);
@@ -681,10 +674,7 @@ mod tests {
 
     #[test]
     fn a_last_job_waits_for_the_hold_asking_again() {
-        let (m, p) = (ArmModel::from_defaults(), params());
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(&p, &m, offer(job(&m), None, true), None, &d.inputs());
+        let (m, mut pb, mut d, _) = offered(None, true);
         // A device whose statuses stop: the hold is asked for every 0.2 s, for 1 s.
         for _ in 0..10_000 {
             let e = pb.cycle(&m, &d.inputs());
@@ -705,9 +695,7 @@ mod tests {
             d.now - t_end
         );
         // A device that confirms: the outcome follows the next status.
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(&p, &m, offer(job(&m), None, true), None, &d.inputs());
+        let (_, mut pb, mut d, _) = offered(None, true);
         let (rest, _, holds) = run(&mut pb, &mut d, true);
         assert_eq!(
             (outcome(&rest).result, holds),
@@ -726,16 +714,7 @@ mod tests {
 
     #[test]
     fn a_goal_hears_started_then_done_before_the_outcome() {
-        let (m, p) = (ArmModel::from_defaults(), params());
-        let mut pb = Playback::new(NAME, DT);
-        let mut d = Device::new();
-        pb.offer(
-            &p,
-            &m,
-            offer(job(&m), Some(tolerances()), false),
-            None,
-            &d.inputs(),
-        );
+        let (_, mut pb, mut d, _) = offered(Some(tolerances()), false);
         let (rest, _, _) = run(&mut pb, &mut d, true);
         assert_eq!(rest[0], Effect::Goal(GoalEvent::Started));
         assert!(
