@@ -198,7 +198,12 @@ fn table_qos_words_say_the_contract_qos() {
             .collect()
     };
     // (the word, which contract topics it means, what they are, what the others are)
-    type Check = (&'static str, fn(&QosSpec) -> bool, &'static str, &'static str);
+    type Check = (
+        &'static str,
+        fn(&QosSpec) -> bool,
+        &'static str,
+        &'static str,
+    );
     let checks: [Check; 2] = [
         (
             "latched",

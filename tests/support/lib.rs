@@ -544,3 +544,20 @@ pub fn outcome(o: &ProcOutput) -> serde_json::Value {
         .unwrap_or_else(|| panic!("no outcome:\n{}\n{}", o.stdout, o.stderr));
     serde_json::from_str(line).unwrap_or_else(|e| panic!("{line}: {e}"))
 }
+
+/// An impedance command holding the arm at `q` (device joint order) with these gains.
+pub fn impedance_command(
+    q: &[f64],
+    stiffness: [f64; 4],
+    damping: [f64; 4],
+) -> agree_msgs::agree_msgs::msg::ImpedanceCommand {
+    agree_msgs::agree_msgs::msg::ImpedanceCommand {
+        joint_names: agree_msgs::JOINT_NAMES.map(String::from).to_vec(),
+        position: q.to_vec(),
+        velocity: vec![0.0; 4],
+        stiffness: stiffness.to_vec(),
+        damping: damping.to_vec(),
+        feedforward_torque: vec![0.0; 4],
+        ..Default::default()
+    }
+}

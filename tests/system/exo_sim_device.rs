@@ -6,7 +6,7 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
-use agree_system_tests::{domain, node_command, Proc};
+use agree_system_tests::{domain, impedance_command, node_command, Proc};
 use futures::StreamExt;
 use ros2_client::{Publisher, Subscription};
 use std::time::{Duration, Instant};
@@ -89,21 +89,6 @@ impl Operator {
     }
 }
 
-fn hold_command(q: &[f64]) -> ImpedanceCommand {
-    ImpedanceCommand {
-        joint_names: agree_msgs::JOINT_NAMES
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        position: q.to_vec(),
-        velocity: vec![0.0; 4],
-        stiffness: vec![100.0, 100.0, 50.0, 50.0],
-        damping: vec![5.0, 5.0, 2.5, 2.5],
-        feedforward_torque: vec![0.0; 4],
-        ..Default::default()
-    }
-}
-
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn estop_latches_and_releases_into_hold() {
     let domain = domain();
@@ -153,7 +138,7 @@ async fn watchdog_holds_when_commands_stop() {
     let q = op.joint_state().await.position;
     op.set_mode(ModeCommand::MODE_IMPEDANCE);
     // Stream setpoints at 1 kHz for a second, then stop.
-    let cmd = hold_command(&q);
+    let cmd = impedance_command(&q, [100.0, 100.0, 50.0, 50.0], [5.0, 5.0, 2.5, 2.5]);
     let mut tick = tokio::time::interval(Duration::from_millis(1));
     let mut seen_impedance = false;
     let mut s = Box::pin(op.status.async_stream());
@@ -189,7 +174,7 @@ async fn nan_and_out_of_range_commands_are_rejected_and_not_applied() {
     let op = Operator::start(domain).await;
     let q = op.joint_state().await.position;
     op.set_mode(ModeCommand::MODE_IMPEDANCE);
-    let good = hold_command(&q);
+    let good = impedance_command(&q, [100.0, 100.0, 50.0, 50.0], [5.0, 5.0, 2.5, 2.5]);
     let mut nan = good.clone();
     nan.position[1] = f64::NAN;
     let mut far = good.clone();

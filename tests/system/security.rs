@@ -4,14 +4,16 @@
 //! bad enclave with the file's name. The secured therapy session is in `two_hosts.rs`.
 //! Built only with `--features security` (scripts/test): `main.rs` declares this module under it.
 
-use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
+use agree_msgs::agree_msgs::msg::{ExoStatus, ModeCommand};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Bool;
 use agree_runtime::security::{Enclave, Security, Strategy};
 use agree_runtime::topics::{ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, STATUS};
 use agree_runtime::{NoParams, NodeConfig, NodeInfo, RosNode};
 use agree_security::{Keystore, Period};
-use agree_system_tests::{domain, node_command, run, secured, session_keystore, Proc};
+use agree_system_tests::{
+    domain, impedance_command, node_command, run, secured, session_keystore, Proc,
+};
 use futures::StreamExt;
 use ros2_client::Subscription;
 use std::path::{Path, PathBuf};
@@ -111,21 +113,6 @@ async fn status_where(
     }
 }
 
-fn command_to(q: &[f64]) -> ImpedanceCommand {
-    ImpedanceCommand {
-        joint_names: agree_msgs::JOINT_NAMES
-            .iter()
-            .map(|s| s.to_string())
-            .collect(),
-        position: q.to_vec(),
-        velocity: vec![0.0; 4],
-        stiffness: vec![40.0; 4],
-        damping: vec![2.0; 4],
-        feedforward_torque: vec![0.0; 4],
-        ..Default::default()
-    }
-}
-
 /// The secured device streams to an authenticated, permitted reader; a participant without an
 /// identity hears nothing and moves nothing, nor does one with a valid identity and forged
 /// permissions; the operator's identity may not command the arm, raises the e-stop (on a topic
@@ -189,7 +176,11 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
             requested_by: "stranger".into(),
             ..Default::default()
         });
-        let _ = command.publish(command_to(&[0.6, 0.3, 0.2, 1.2]));
+        let _ = command.publish(impedance_command(
+            &[0.6, 0.3, 0.2, 1.2],
+            [40.0; 4],
+            [2.0; 4],
+        ));
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     assert!(
@@ -238,7 +229,11 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
             requested_by: "forger".into(),
             ..Default::default()
         });
-        let _ = forged_command.publish(command_to(&[0.6, 0.3, 0.2, 1.2]));
+        let _ = forged_command.publish(impedance_command(
+            &[0.6, 0.3, 0.2, 1.2],
+            [40.0; 4],
+            [2.0; 4],
+        ));
         tokio::time::sleep(Duration::from_millis(100)).await;
     }
     assert!(

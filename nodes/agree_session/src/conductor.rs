@@ -569,6 +569,11 @@ mod tests {
         }
     }
 
+    /// Why the session ended early (a test's conductor must have failed).
+    fn failure(c: &Conductor) -> &str {
+        c.log.failure.as_deref().expect("the session failed")
+    }
+
     #[test]
     fn the_script_runs_teaching_learning_learned_then_scheduled_exercises() {
         let mut c = Conductor::new(script(2), T0);
@@ -696,12 +701,7 @@ mod tests {
             c.on_input(Input::Demonstrations(demos(3)), 15.0),
             vec![Action::Finish]
         );
-        assert!(c
-            .log
-            .failure
-            .as_deref()
-            .unwrap()
-            .contains("3 demonstrations"));
+        assert!(failure(&c).contains("3 demonstrations"), "{}", failure(&c));
         let mut c = Conductor::new(script(1), T0);
         c.on_input(Input::Demonstrations(demos(5)), 21.0);
         assert!(c.tick(100.0).is_empty());
@@ -771,12 +771,11 @@ mod tests {
             c.tick(c.script.assessment_timeout_s + 1.0),
             vec![Action::Finish]
         );
-        assert!(c
-            .log
-            .failure
-            .as_deref()
-            .unwrap()
-            .starts_with("no measured profile within"));
+        assert!(
+            failure(&c).starts_with("no measured profile within"),
+            "{}",
+            failure(&c)
+        );
     }
 
     #[test]
@@ -800,12 +799,11 @@ mod tests {
         // No outcome: the session ends when it is overdue, naming the target.
         assert!(c.tick(60.0).is_empty());
         assert_eq!(c.tick(63.2), vec![Action::Finish]);
-        assert!(c
-            .log
-            .failure
-            .as_deref()
-            .unwrap()
-            .contains("no outcome for target 9"));
+        assert!(
+            failure(&c).contains("no outcome for target 9"),
+            "{}",
+            failure(&c)
+        );
     }
 
     #[test]
@@ -816,7 +814,7 @@ mod tests {
         let rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
         c.on_input(Input::Outcome(rejected), 21.4);
         c.on_input(Input::ComparisonReady, 22.0);
-        assert!(c.log.failure.as_deref().unwrap().contains("rejected"));
+        assert!(failure(&c).contains("rejected"), "{}", failure(&c));
     }
 
     #[test]

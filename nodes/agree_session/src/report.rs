@@ -7,16 +7,9 @@ use agree_msgs::agree_msgs::msg::ExerciseOutcome;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-#[derive(Debug, thiserror::Error)]
-pub enum ReportError {
-    #[error("{path}: {source}")]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
-    #[error("{0}")]
-    Plot(String),
-}
+/// A report that could not be written: a file (named) or a plot. The learner's reports fail the
+/// same two ways.
+pub use agree_hmm_learner::report::ReportError;
 
 /// Where the report's parts came from, for links.
 #[derive(Debug, Clone, Default)]
