@@ -1,15 +1,11 @@
 //! The active assessment end to end. Offline: `agree_exo_sim simulate --assessment` writes the
 //! virtual patient's assessment as a bag, and `agree_recorder assess` measures it into a
-//! profile. Live: the therapy session begun with the assessment (`assessment:=true`) builds its
-//! ladder from the measured profile, every impedance command stays inside it, and measuring
-//! the session's own bag again offline gives the same profile.
+//! profile. Live: the recorder runs the assessment with the simulator's virtual patient over
+//! DDS, and its bag measured again offline gives the same profile.
 
 use agree_bag::BagReader;
 use agree_data::profile::ProfileFile;
-use agree_msgs::agree_msgs::msg::{
-    AssessmentPrompt, ExerciseTarget, ImpedanceCommand, PatientProfile,
-};
-use agree_msgs::trajectory_msgs::msg::JointTrajectory;
+use agree_msgs::agree_msgs::msg::{AssessmentPrompt, PatientProfile};
 use agree_system_tests::{bin, decode_all, domain, node_command, project_root, run, Proc};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -91,143 +87,105 @@ fn a_simulated_assessment_bag_is_measured_into_a_profile() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The session's parameter file with a quicker virtual patient: the protocol takes about 100 s
-/// instead of 220 s. Its fast movements stay as fast as the default patient's (a quarter of the
-/// range in 0.6 s instead of 0.4 in 1 s).
-fn quick_session_file(dir: &Path) -> PathBuf {
-    let text = std::fs::read_to_string(project_root().join("config/therapy_session.yaml")).unwrap();
-    let marker = "    patient:\n";
-    assert!(text.contains(marker));
-    let quick = text.replacen(
-        marker,
-        "    patient:\n      assessment: {far_move_s: 1.0, hold_s: 0.3, fast_move_s: 0.6, \
-         fast_share: 0.25, rest_s: 0.3}\n",
-        1,
-    );
-    let path = dir.join("quick_session.yaml");
-    std::fs::write(&path, quick).unwrap();
-    path
-}
-
+/// The recorder asks the simulator's virtual patient for the assessment over DDS, cuts the
+/// trials by the prompts as they arrive and publishes the measured profile; measuring its bag
+/// again offline gives the same profile. A quicker patient than the default (one repetition per
+/// joint and direction: 16 trials in about 40 s instead of 48 in 220 s). What a session does
+/// with the measured profile (the ladder and every command inside it) is the course's test
+/// (`a_course_that_starts_with_the_assessment_plans_from_the_measured_profile`).
 #[test]
-fn a_session_begun_with_the_assessment_plays_inside_the_measured_profile() {
+fn the_recorder_measures_the_simulated_patient_live_as_offline() {
     let domain = domain();
-    let out = tmp("session");
+    let out = tmp("live");
     std::fs::create_dir_all(&out).unwrap();
-    let params = quick_session_file(&out);
-    let mut c = node_command("agree_launch", domain);
-    c.current_dir(project_root())
-        .arg(format!("output:={}", out.display()))
-        .arg(format!("params_file:={}", params.display()))
+    let mut sim = node_command("agree_exo_sim", domain);
+    sim.arg("--ros-args");
+    for (name, value) in [
+        ("repetitions", "1"),
+        ("far_move_s", "1.0"),
+        ("hold_s", "0.3"),
+        ("fast_move_s", "0.6"),
+        ("fast_share", "0.25"),
+        ("rest_s", "0.3"),
+    ] {
+        sim.args(["-p", &format!("patient.assessment.{name}:={value}")]);
+    }
+    let _sim = Proc::spawn("agree_exo_sim", sim);
+    let bag = out.join("bag");
+    let yaml = out.join("profile.yaml");
+    let mut rec = node_command("agree_recorder", domain);
+    rec.args(["--ros-args", "-p"])
+        .arg(format!("output:={}", bag.display()))
         .args([
-            "assessment:=true",
-            "patient:=p104",
-            "scheduled_exercises:=2",
-            "repetitions:=3",
-        ]);
-    let run = Proc::spawn_watched("agree_launch", c).wait(Duration::from_secs(420));
-    run.expect_success();
-    assert!(
-        run.stdout.contains("therapy session completed"),
-        "{}",
-        run.stdout
+            "-p",
+            "topics:=['/joint_states', '/agree/assessment/prompt', '/agree/patient_profile']",
+            "-p",
+            "assessment.enabled:=true",
+            "-p",
+            "assessment.ask_simulator:=true",
+            "-p",
+            "assessment.patient_id:=p104",
+            "-p",
+        ])
+        .arg(format!("assessment.profile_out:={}", yaml.display()));
+    let rec = Proc::spawn_watched("agree_recorder", rec);
+    let published = rec.wait_for_line(
+        &["assessment: PatientProfile published"],
+        1,
+        Duration::from_secs(180),
     );
+    assert!(published.is_some(), "{}", rec.output_so_far());
+    // The latched profile reaches the bag, then the recorder stops and closes it.
+    std::thread::sleep(Duration::from_millis(500));
+    rec.signal(libc::SIGINT);
+    let done = rec.wait(Duration::from_secs(20));
+    done.expect_success();
 
-    // The measured profile, as the recorder wrote it.
-    let measured = profile(&out.join("profile.yaml"));
+    let measured = profile(&yaml);
     assert_eq!(measured.patient_id, "p104");
     assert_eq!(measured.joints.len(), 4, "{:?}", measured.assessment_gaps);
-    let bag = BagReader::open(&out.join("bag")).unwrap();
-    let prompts = decode_all::<AssessmentPrompt>(&bag, "/agree/assessment/prompt");
-    assert_eq!(prompts.len(), 48 * 2 + 1);
+    // One repetition per range end: measured, and said to be unchecked by others (16 ends).
+    assert_eq!(
+        measured.assessment_gaps.len(),
+        16,
+        "{:?}",
+        measured.assessment_gaps
+    );
+    assert!(measured
+        .assessment_gaps
+        .iter()
+        .all(|g| g.contains("from 1 ") && g.contains("fewer than the 3 that outvote a bad one")));
+    let reader = BagReader::open(&bag).unwrap();
+    let prompts = decode_all::<AssessmentPrompt>(&reader, "/agree/assessment/prompt");
+    assert_eq!(
+        prompts.len(),
+        16 * 2 + 1,
+        "a start and an end per trial, then finished"
+    );
     assert_eq!(prompts.last().unwrap().1.event, AssessmentPrompt::FINISHED);
-
-    // Every profile on the topic is the measured one: the case study never came into force.
-    let profiles = decode_all::<PatientProfile>(&bag, "/agree/patient_profile");
-    let names = &profiles[0].1.joint_names;
-    let range = |j: usize| {
-        let r = &measured.joints[&names[j]];
-        (r.min_deg.to_radians(), r.max_deg.to_radians())
-    };
-    assert!(profiles.len() >= 2, "the recorder's and the scheduler's");
-    for (_, p) in &profiles {
-        assert_eq!(&p.joint_names, names);
-        for j in 0..names.len() {
-            let (lo, hi) = range(j);
-            assert!((p.min_position[j] - lo).abs() < 1e-9 && (p.max_position[j] - hi).abs() < 1e-9);
-        }
-        assert_eq!(p.patient_id, "p104");
+    // What went out on the topic is the file, joint for joint.
+    let profiles = decode_all::<PatientProfile>(&reader, "/agree/patient_profile");
+    let p = &profiles.last().expect("the recorder's profile, recorded").1;
+    assert_eq!(p.patient_id, "p104");
+    for (j, name) in p.joint_names.iter().enumerate() {
+        let r = &measured.joints[name];
+        assert!(
+            (p.min_position[j] - r.min_deg.to_radians()).abs() < 1e-9,
+            "{name}"
+        );
+        assert!(
+            (p.max_position[j] - r.max_deg.to_radians()).abs() < 1e-9,
+            "{name}"
+        );
     }
-    let first_profile = profiles[0].0;
-
-    // The ladder is built from it: every target and plan came after it, every plan inside it.
-    let targets = decode_all::<ExerciseTarget>(&bag, "/agree/exercise_target");
-    assert!(
-        !targets.is_empty()
-            && targets
-                .iter()
-                .all(|(t, x)| *t > first_profile && x.patient_id == "p104")
-    );
-    let plans = decode_all::<JointTrajectory>(&bag, "/agree/planned_trajectory");
-    for (_, plan) in &plans {
-        for point in &plan.points {
-            for (j, q) in point.positions.iter().enumerate() {
-                let (lo, hi) = range(j);
-                assert!(
-                    *q >= lo - 1e-9 && *q <= hi + 1e-9,
-                    "a plan at {:.2} deg",
-                    q.to_degrees()
-                );
-            }
-        }
-    }
-    // Every impedance command inside it: the session's own check, and this test's.
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("report/session.json")).unwrap())
-            .unwrap();
-    let checked = &summary["commands"];
-    assert_eq!(
-        (checked["outside"].as_u64(), checked["unchecked"].as_u64()),
-        (Some(0), Some(0)),
-        "{checked}"
-    );
-    let commands = decode_all::<ImpedanceCommand>(&bag, "/agree/impedance_command");
-    assert!(commands.len() > 5000, "{} commands", commands.len());
-    assert!(commands.iter().all(|(t, _)| *t > first_profile));
-    for (_, cmd) in &commands {
-        for (j, q) in cmd.position.iter().enumerate() {
-            let (lo, hi) = range(j);
-            assert!(
-                *q >= lo && *q <= hi,
-                "a command at {:.2} deg",
-                q.to_degrees()
-            );
-        }
-    }
-    assert!(summary["failure"].is_null(), "{summary}");
-    assert_eq!(
-        summary["exercises"].as_array().map(Vec::len),
-        Some(3),
-        "the learned one and two"
-    );
-    // The report shows the measured profile beside the one the patient had before.
-    let md = std::fs::read_to_string(out.join("report/report.md")).unwrap();
-    assert!(
-        md.contains("## Patient profile")
-            && md.contains("The session began with the active assessment")
-            && md.contains("| joint | measured | before: `")
-            && md.contains("patient_case_study.yaml` |"),
-        "{md}"
-    );
-
-    // The session's own bag, measured again offline: the same profile.
+    // The bag measured again offline: the same profile.
     let again = out.join("again.yaml");
     let mut c = Command::new(bin("agree_recorder"));
     c.args(["assess", "--patient-id", "p104", "--input"])
-        .arg(out.join("bag"))
+        .arg(&bag)
         .arg("--out")
         .arg(&again);
-    agree_system_tests::run(c, Duration::from_secs(120)).expect_success();
+    run(c, Duration::from_secs(120)).expect_success();
     assert_eq!(profile(&again), measured);
     let _ = std::fs::remove_dir_all(&out);
 }
