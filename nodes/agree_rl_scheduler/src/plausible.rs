@@ -179,21 +179,29 @@ mod tests {
     use crate::testing::{model, params};
 
     /// The property: whatever the plausible profile, every reachable target gets a plan that
-    /// passes every check. A handful here (about 5 s of training each); `agree_rl_scheduler
-    /// bench-profiles N` runs the same over hundreds.
+    /// passes every check. Three here, trained side by side (5-25 s of training each in the
+    /// test build); `agree_rl_scheduler bench-profiles N` runs the same over hundreds.
     #[test]
     fn every_reachable_target_of_a_plausible_profile_is_planned() {
         let (m, p) = (model(), params());
-        // The series' first profiles and the two ends of V_m.
-        let mut profiles: Vec<Profile> = (0..3).map(|i| profile(&m, 1, i)).collect();
+        // The series' first profile and the two ends of V_m.
+        let mut profiles: Vec<Profile> = vec![profile(&m, 1, 0)];
         for (k, v_m) in [(3, HAND_SPEED.0), (4, HAND_SPEED.1)] {
             profiles.push(Profile {
                 max_hand_speed: v_m,
                 ..profile(&m, 1, k)
             });
         }
-        for profile in &profiles {
-            let o = train_and_plan(&p, &m, profile);
+        let outcomes: Vec<_> = std::thread::scope(|s| {
+            let runs: Vec<_> = profiles
+                .iter()
+                .map(|profile| s.spawn(|| train_and_plan(&p, &m, profile)))
+                .collect();
+            runs.into_iter()
+                .map(|r| r.join().expect("trains"))
+                .collect()
+        });
+        for o in outcomes {
             assert!(o.targets > 0, "{}: an empty ladder", o.patient_id);
             assert!(o.complete(), "{o}: {:?}; {:?}", o.misses, o.attempts);
             // Unreachable targets carry a reason; a reference plan's failure is not a miss.
