@@ -13,26 +13,38 @@ use agree_msgs::agree_msgs::msg::{
 };
 use agree_msgs::trajectory_msgs::msg::JointTrajectory;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+/// Where the session is, with what only that phase needs.
+#[derive(Debug, Clone, PartialEq)]
 pub enum Phase {
     Assessment,
     Teaching,
     Learning,
-    LearnedExercise,
-    Scheduled,
-    Closing,
+    /// The player plays the learned trajectory, since `started_s`.
+    LearnedExercise {
+        started_s: f64,
+    },
+    /// The scheduler's exercises, one at a time: the next is approved after `rest_until_s`,
+    /// and `in_flight` waits for its outcome.
+    Scheduled {
+        rest_until_s: f64,
+        in_flight: Option<InFlight>,
+    },
+    /// Waiting, since `since_s`, for the ladder's last move and the learner's comparison.
+    Closing {
+        since_s: f64,
+    },
     Done,
 }
 
 impl Phase {
-    pub fn name(self) -> &'static str {
+    pub fn name(&self) -> &'static str {
         match self {
             Phase::Assessment => "assessment (the patient's range and speed, in transparent mode)",
             Phase::Teaching => "teaching (demonstrations in transparent mode)",
             Phase::Learning => "learning",
-            Phase::LearnedExercise => "learned exercise",
-            Phase::Scheduled => "scheduled exercises",
-            Phase::Closing => "closing",
+            Phase::LearnedExercise { .. } => "learned exercise",
+            Phase::Scheduled { .. } => "scheduled exercises",
+            Phase::Closing { .. } => "closing",
             Phase::Done => "done",
         }
     }
@@ -59,8 +71,8 @@ pub enum Action {
 }
 
 /// A scheduled exercise on its way: approved, waiting for its outcome.
-#[derive(Debug, Clone)]
-struct InFlight {
+#[derive(Debug, Clone, PartialEq)]
+pub struct InFlight {
     target: ExerciseTarget,
     approved_s: f64,
     /// The plan's own duration, s: the outcome is due after it (and the player's soft start).
@@ -78,16 +90,11 @@ pub struct Conductor {
     /// both carry the same stamp).
     target: Option<ExerciseTarget>,
     plan: Option<JointTrajectory>,
-    in_flight: Option<InFlight>,
-    learned_started_s: Option<f64>,
-    rest_until_s: f64,
-    scheduled_done: u32,
     /// Stamp of the last plan approved: the same plan delivered again is not played twice.
     last_approved_ns: Option<i64>,
     /// Stamp of the last scheduled exercise's target: the first later target is where its
     /// outcome moved the patient.
     last_played_target_ns: Option<i64>,
-    closing_since_s: f64,
     comparison_ready: bool,
     /// The scheduler's latest plan in this session was empty: its ladder has no target.
     empty_ladder: bool,
@@ -114,13 +121,8 @@ impl Conductor {
             },
             target: None,
             plan: None,
-            in_flight: None,
-            learned_started_s: None,
-            rest_until_s: 0.0,
-            scheduled_done: 0,
             last_approved_ns: None,
             last_played_target_ns: None,
-            closing_since_s: 0.0,
             comparison_ready: false,
             empty_ladder: false,
             pending: Vec::new(),
@@ -128,7 +130,7 @@ impl Conductor {
     }
 
     fn enter(&mut self, phase: Phase, now_s: f64) {
-        if phase == self.phase {
+        if std::mem::discriminant(&phase) == std::mem::discriminant(&self.phase) {
             return;
         }
         self.log.phases.push(PhaseRecord {
@@ -142,14 +144,19 @@ impl Conductor {
             now_s - self.phase_start_s,
             phase.name()
         );
-        self.phase = phase;
-        self.phase_start_s = now_s;
         if phase == Phase::Teaching {
             self.teaching_start_s = now_s;
         }
-        if phase == Phase::Closing {
-            self.closing_since_s = now_s;
-        }
+        self.phase = phase;
+        self.phase_start_s = now_s;
+    }
+
+    /// The scheduled exercises done so far: the ones in the log.
+    fn scheduled_done(&self) -> u32 {
+        let scheduled = self.log.exercises.iter();
+        scheduled
+            .filter(|e| e.kind == ExerciseKind::Scheduled)
+            .count() as u32
     }
 
     fn finish(&mut self, now_s: f64, failure: Option<String>) -> Vec<Action> {
@@ -186,18 +193,22 @@ impl Conductor {
     }
 
     fn after_learned_exercise(&mut self, now_s: f64) {
-        self.rest_until_s = now_s + self.script.rest_between_s;
         if self.script.scheduled_exercises == 0 {
-            self.enter(Phase::Closing, now_s);
+            self.enter(Phase::Closing { since_s: now_s }, now_s);
         } else {
-            self.enter(Phase::Scheduled, now_s);
+            let rest_until_s = now_s + self.script.rest_between_s;
+            let next = Phase::Scheduled {
+                rest_until_s,
+                in_flight: None,
+            };
+            self.enter(next, now_s);
         }
     }
 
     pub fn on_input(&mut self, input: Input, now_s: f64) -> Vec<Action> {
-        let before = self.phase;
+        let before = std::mem::discriminant(&self.phase);
         let mut actions = self.handle(input, now_s);
-        if self.phase != before && !self.pending.is_empty() {
+        if std::mem::discriminant(&self.phase) != before && !self.pending.is_empty() {
             for i in std::mem::take(&mut self.pending) {
                 actions.extend(self.on_input(i, now_s));
             }
@@ -250,8 +261,7 @@ impl Conductor {
                 self.log.set_learned(&m);
                 if self.script.play_learned {
                     // The player plays every fresh learned trajectory on its own.
-                    self.learned_started_s = Some(now_s);
-                    self.enter(Phase::LearnedExercise, now_s);
+                    self.enter(Phase::LearnedExercise { started_s: now_s }, now_s);
                 } else {
                     self.after_learned_exercise(now_s);
                 }
@@ -315,11 +325,11 @@ impl Conductor {
     }
 
     fn on_outcome(&mut self, o: ExerciseOutcome, now_s: f64) -> Vec<Action> {
-        match self.phase {
-            Phase::LearnedExercise
+        match &mut self.phase {
+            Phase::LearnedExercise { started_s }
                 if self.log.learned.as_ref().map(|l| &l.exercise) == Some(&o.exercise) =>
             {
-                let started = self.learned_started_s.unwrap_or(now_s);
+                let started = *started_s;
                 self.log.exercises.push(ExerciseRecord::new(
                     ExerciseKind::Learned,
                     None,
@@ -337,14 +347,18 @@ impl Conductor {
                 self.pending.push(Input::Outcome(o));
                 return Vec::new();
             }
-            Phase::Scheduled => {
-                let Some(f) = &self.in_flight else {
+            Phase::Scheduled {
+                rest_until_s,
+                in_flight,
+            } => {
+                let Some(f) = in_flight else {
                     return Vec::new();
                 };
                 if o.exercise != f.target.exercise || o.target_id != f.target.target_id {
                     return Vec::new();
                 }
-                let f = self.in_flight.take().expect("checked");
+                let f = in_flight.take().expect("checked");
+                *rest_until_s = now_s + self.script.rest_between_s;
                 self.log.exercises.push(ExerciseRecord::new(
                     ExerciseKind::Scheduled,
                     Some(TargetRecord::from_msg(&f.target)),
@@ -355,10 +369,8 @@ impl Conductor {
                 self.last_played_target_ns = Some(f.target.header.stamp.to_nanos());
                 // The scheduler's answer may have come first (another topic).
                 self.note_level_after();
-                self.scheduled_done += 1;
-                self.rest_until_s = now_s + self.script.rest_between_s;
-                if self.scheduled_done >= self.script.scheduled_exercises {
-                    self.enter(Phase::Closing, now_s);
+                if self.scheduled_done() >= self.script.scheduled_exercises {
+                    self.enter(Phase::Closing { since_s: now_s }, now_s);
                 }
             }
             _ => {}
@@ -384,12 +396,15 @@ impl Conductor {
                 "timed out after {:.0} s in {} ({} of {} scheduled exercises done)",
                 self.script.timeout_s,
                 self.phase.name(),
-                self.scheduled_done,
+                self.scheduled_done(),
                 self.script.scheduled_exercises
             );
             return self.finish(now_s, Some(why));
         }
-        if let Some(f) = &self.in_flight {
+        if let Phase::Scheduled {
+            in_flight: Some(f), ..
+        } = &self.phase
+        {
             let due = f.approved_s + f.duration_s + self.script.exercise_timeout_s;
             if now_s > due {
                 let why = format!(
@@ -401,16 +416,28 @@ impl Conductor {
                 return self.finish(now_s, Some(why));
             }
         }
-        if self.phase == Phase::Scheduled && self.in_flight.is_none() && self.empty_ladder {
+        let idle = matches!(
+            self.phase,
+            Phase::Scheduled {
+                in_flight: None,
+                ..
+            }
+        );
+        if idle && self.empty_ladder {
             let why = format!(
                 "the scheduler planned no target for this patient's profile: its ladder is empty \
                  ({} of {} scheduled exercises done; its log names each target it left off and why)",
-                self.scheduled_done, self.script.scheduled_exercises
+                self.scheduled_done(),
+                self.script.scheduled_exercises
             );
             return self.finish(now_s, Some(why));
         }
-        match self.phase {
-            Phase::Scheduled if self.in_flight.is_none() && now_s >= self.rest_until_s => {
+        let done = self.scheduled_done();
+        match &mut self.phase {
+            Phase::Scheduled {
+                rest_until_s,
+                in_flight: in_flight @ None,
+            } if now_s >= *rest_until_s => {
                 let (Some(t), Some(p)) = (&self.target, &self.plan) else {
                     return Vec::new();
                 };
@@ -425,25 +452,25 @@ impl Conductor {
                     .map_or(0.0, |p| p.time_from_start.to_secs_f64());
                 tracing::info!(
                     "session: exercise {} of {}: target {} (level {} of {})",
-                    self.scheduled_done + 1,
+                    done + 1,
                     self.script.scheduled_exercises,
                     t.target_id,
                     t.level,
                     t.level_count
                 );
-                self.in_flight = Some(InFlight {
+                *in_flight = Some(InFlight {
                     target: t.clone(),
                     approved_s: now_s,
                     duration_s,
                 });
                 vec![Action::Approve(plan)]
             }
-            Phase::Closing => {
+            Phase::Closing { since_s } => {
                 let level_known =
                     self.log.exercises.last().is_none_or(|e| {
                         e.kind != ExerciseKind::Scheduled || e.level_after.is_some()
                     });
-                let waited = now_s - self.closing_since_s;
+                let waited = now_s - *since_s;
                 let comparison = self.comparison_ready || waited >= self.script.comparison_wait_s;
                 if (level_known || waited >= self.script.closing_wait_s) && comparison {
                     // No wait: none was expected (a course without the comparison).
@@ -587,12 +614,12 @@ mod tests {
         assert_eq!(c.phase, Phase::Learning);
         assert_eq!(c.log.last_demo_end_s(), Some(20.0));
         c.on_input(Input::Learned(learned(21.3)), 21.3);
-        assert_eq!(c.phase, Phase::LearnedExercise);
+        assert!(matches!(c.phase, Phase::LearnedExercise { .. }));
         // The scheduler's outcome of its own exercise is not the learned one's.
         c.on_input(Input::Outcome(outcome("reach_target", 7, 0)), 25.0);
-        assert_eq!(c.phase, Phase::LearnedExercise);
+        assert!(matches!(c.phase, Phase::LearnedExercise { .. }));
         c.on_input(Input::Outcome(outcome("reach_table", 0, 0)), 27.0);
-        assert_eq!(c.phase, Phase::Scheduled);
+        assert!(matches!(c.phase, Phase::Scheduled { .. }));
         // The patient rests first.
         assert!(c.tick(27.5).is_empty());
         let a = c.tick(28.0);
@@ -617,7 +644,7 @@ mod tests {
             )),
             35.0,
         );
-        assert_eq!(c.phase, Phase::Closing);
+        assert!(matches!(c.phase, Phase::Closing { .. }));
         c.on_input(Input::Target(target(35.1, 7, 0)), 35.1);
         c.on_input(Input::Planned(plan(35.1)), 35.1);
         assert!(c.tick(35.2).is_empty(), "waiting for the comparison");
@@ -646,7 +673,7 @@ mod tests {
         c.on_input(Input::Learned(learned(21.3)), 21.6);
         assert_eq!(c.phase, Phase::Teaching);
         c.on_input(Input::Demonstrations(demos(5)), 21.7);
-        assert_eq!(c.phase, Phase::Scheduled);
+        assert!(matches!(c.phase, Phase::Scheduled { .. }));
         assert_eq!(c.log.exercises.len(), 1);
         assert_eq!(c.log.exercises[0].result, ExerciseOutcome::RESULT_REJECTED);
     }
@@ -689,7 +716,7 @@ mod tests {
         c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
         c.on_input(Input::Planned(plan(2.0)), 2.0);
         teach(&mut c);
-        assert_eq!(c.phase, Phase::Scheduled);
+        assert!(matches!(c.phase, Phase::Scheduled { .. }));
         let a = c.tick(21.7 + c.script.rest_between_s + 0.1);
         assert!(matches!(a[..], [Action::Approve(_)]), "{a:?}");
     }
@@ -828,7 +855,7 @@ mod tests {
         );
         c.on_input(Input::Demonstrations(demos(5)), 21.0);
         c.on_input(Input::Learned(learned(21.3)), 21.3);
-        assert_eq!(c.phase, Phase::Closing);
+        assert!(matches!(c.phase, Phase::Closing { .. }));
         assert!(c.tick(26.0).is_empty());
         assert_eq!(c.tick(26.4), vec![Action::Finish]);
         assert!(c.log.failure.is_none());

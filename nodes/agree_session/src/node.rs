@@ -178,7 +178,9 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
                 c.log.comparison.is_empty()
                     && matches!(
                         c.phase,
-                        Phase::LearnedExercise | Phase::Scheduled | Phase::Closing
+                        Phase::LearnedExercise { .. }
+                            | Phase::Scheduled { .. }
+                            | Phase::Closing { .. }
                     )
             });
             if let Some(learner_output) = learner_output {
