@@ -213,7 +213,22 @@ mod tests {
 
     #[test]
     fn the_assessment_measures_what_the_virtual_patient_reaches() {
-        for (name, p) in patients() {
+        // Each patient's two simulations of the protocol on a thread of its own.
+        std::thread::scope(|s| {
+            let runs: Vec<_> = patients()
+                .into_iter()
+                .map(|(name, p)| s.spawn(move || measures_what_it_reaches(name, &p)))
+                .collect();
+            for r in runs {
+                if let Err(panic) = r.join() {
+                    std::panic::resume_unwind(panic);
+                }
+            }
+        });
+    }
+
+    fn measures_what_it_reaches(name: &str, p: &ExoSimParams) {
+        {
             let model = ArmModel::new(&p.model, &p.human).unwrap();
             // Measured as a recorder does: the trials cut out of the joint states by the prompts
             // (a protocol that did not finish would be among the gaps).
