@@ -228,58 +228,56 @@ mod tests {
     }
 
     fn measures_what_it_reaches(name: &str, p: &ExoSimParams) {
-        {
-            let model = ArmModel::new(&p.model, &p.human).unwrap();
-            // Measured as a recorder does: the trials cut out of the joint states by the prompts
-            // (a protocol that did not finish would be among the gaps).
-            let collected = collect_assessment(&p).unwrap();
-            assert!(collected.gaps.is_empty(), "{:?}", collected.gaps);
-            let trials = DOF * 2 * 2 * p.patient.assessment.repetitions;
-            assert_eq!(collected.trials.len(), trials);
-            let a = assess(&collected.trials, &p.model.joint_names, &|q, qd| {
-                model.hand_speed(q, qd)
-            });
-            // The same run (same seed) in the arm's true state, for V_m's reference.
-            let run = simulate_assessment(&p).unwrap();
-            assert_eq!(run.trials.len(), trials);
-            assert!(a.gaps.is_empty(), "{name}: {:?}", a.gaps);
-            let reference = reachable_range(&p).unwrap();
-            for j in 0..DOF {
-                for end in [End::Min, End::Max] {
-                    let measured = a.edge(j, end).unwrap().value.to_degrees();
-                    let reached = reference[j][end as usize].to_degrees();
-                    println!("{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg");
-                    assert!(
-                        (measured - reached).abs() < 3.0,
-                        "{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg"
-                    );
-                }
+        let model = ArmModel::new(&p.model, &p.human).unwrap();
+        // Measured as a recorder does: the trials cut out of the joint states by the prompts
+        // (a protocol that did not finish would be among the gaps).
+        let collected = collect_assessment(p).unwrap();
+        assert!(collected.gaps.is_empty(), "{:?}", collected.gaps);
+        let trials = DOF * 2 * 2 * p.patient.assessment.repetitions;
+        assert_eq!(collected.trials.len(), trials);
+        let a = assess(&collected.trials, &p.model.joint_names, &|q, qd| {
+            model.hand_speed(q, qd)
+        });
+        // The same run (same seed) in the arm's true state, for V_m's reference.
+        let run = simulate_assessment(p).unwrap();
+        assert_eq!(run.trials.len(), trials);
+        assert!(a.gaps.is_empty(), "{name}: {:?}", a.gaps);
+        let reference = reachable_range(p).unwrap();
+        for j in 0..DOF {
+            for end in [End::Min, End::Max] {
+                let measured = a.edge(j, end).unwrap().value.to_degrees();
+                let reached = reference[j][end as usize].to_degrees();
+                println!(
+                    "{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg"
+                );
+                assert!(
+                    (measured - reached).abs() < 3.0,
+                    "{name}: joint {j} {end:?}: measured {measured:.2}, reaches {reached:.2} deg"
+                );
             }
-            // V_m in the arm's true state: per movement the median fast peak, the fastest.
-            let mut vm: f64 = 0.0;
-            for j in 0..DOF {
-                for end in [End::Min, End::Max] {
-                    let mut peaks: Vec<f64> = run
-                        .trials
-                        .iter()
-                        .zip(&run.true_peak_hand_speed)
-                        .filter(|(t, _)| {
-                            t.joint == j && t.toward == end && t.effort == Effort::Fast
-                        })
-                        .map(|(_, v)| *v)
-                        .collect();
-                    peaks.sort_by(f64::total_cmp);
-                    vm = vm.max(peaks[peaks.len() / 2]);
-                }
-            }
-            let s = a.speed.unwrap();
-            println!("{name}: V_m measured {:.4} m/s, true {vm:.4} m/s", s.peak);
-            assert!(
-                (s.peak - vm).abs() < 0.1 * vm,
-                "{name}: V_m {} against {vm}",
-                s.peak
-            );
         }
+        // V_m in the arm's true state: per movement the median fast peak, the fastest.
+        let mut vm: f64 = 0.0;
+        for j in 0..DOF {
+            for end in [End::Min, End::Max] {
+                let mut peaks: Vec<f64> = run
+                    .trials
+                    .iter()
+                    .zip(&run.true_peak_hand_speed)
+                    .filter(|(t, _)| t.joint == j && t.toward == end && t.effort == Effort::Fast)
+                    .map(|(_, v)| *v)
+                    .collect();
+                peaks.sort_by(f64::total_cmp);
+                vm = vm.max(peaks[peaks.len() / 2]);
+            }
+        }
+        let s = a.speed.unwrap();
+        println!("{name}: V_m measured {:.4} m/s, true {vm:.4} m/s", s.peak);
+        assert!(
+            (s.peak - vm).abs() < 0.1 * vm,
+            "{name}: V_m {} against {vm}",
+            s.peak
+        );
     }
 
     #[test]
