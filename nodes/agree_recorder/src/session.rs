@@ -76,8 +76,10 @@ impl Ask {
 /// Where the requests stand.
 #[derive(Debug, Clone, PartialEq)]
 enum Requests {
-    /// Not started by the driver yet.
-    NotStarted,
+    /// Not started by the driver yet; whether the device's status has arrived meanwhile.
+    NotStarted {
+        status_seen: bool,
+    },
     /// Started at this time, waiting for the device's first status.
     FirstStatus {
         since: f64,
@@ -128,7 +130,7 @@ impl Session {
         Session {
             p: p.clone(),
             requests: if p.session.enabled || p.assessment.enabled {
-                Requests::NotStarted
+                Requests::NotStarted { status_seen: false }
             } else {
                 Requests::Done
             },
@@ -144,15 +146,24 @@ impl Session {
 
     /// The driver may send requests now (the device can hear them).
     pub fn start(&mut self, now: f64) -> Vec<Effect> {
-        if self.requests == Requests::NotStarted {
-            self.requests = Requests::FirstStatus { since: now };
+        match self.requests {
+            // The latched status came before the device could hear us: ask at once.
+            Requests::NotStarted { status_seen: true } => self.confirm(Ask::Transparent, now),
+            Requests::NotStarted { status_seen: false } => {
+                self.requests = Requests::FirstStatus { since: now };
+                self.tick(now)
+            }
+            _ => self.tick(now),
         }
-        self.tick(now)
     }
 
     /// The device's status, as it arrives.
     pub fn on_status(&mut self, s: &ExoStatus, now: f64) -> Vec<Effect> {
         match self.requests {
+            Requests::NotStarted { .. } => {
+                self.requests = Requests::NotStarted { status_seen: true };
+                vec![]
+            }
             // The latched status: only an answer to a request sent after it counts.
             Requests::FirstStatus { .. } => self.confirm(Ask::Transparent, now),
             Requests::Confirming { ask, sent, .. } if ask.confirmed_by(s) => {
@@ -459,6 +470,20 @@ mod tests {
         );
         assert!(s.on_status(&demonstrating, 2.05).is_empty());
         assert!(ticks(&mut s, 2.05, 30.0).is_empty(), "nothing more to ask");
+    }
+
+    #[test]
+    fn a_status_before_the_start_is_the_first_one() {
+        let mut s = session(false);
+        assert!(s
+            .on_status(&status(ExoStatus::MODE_HOLD, ""), 0.0)
+            .is_empty());
+        assert!(s.tick(0.5).is_empty(), "not started");
+        assert_eq!(
+            names(&s.start(1.0)),
+            [TRANSPARENT],
+            "asked at the start, not 5 s later"
+        );
     }
 
     #[test]
