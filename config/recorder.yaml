@@ -6,23 +6,23 @@
     # Topics to record (absolute names).
     topics: [/joint_states, /agree/status]
     storage:
-      flush_interval_s: 1.0     # chunks are closed at least this often: a SIGKILL loses at most this
-      max_file_size_mb: 0.0     # split files beyond this size (0 = never)
-      max_file_duration_s: 0.0  # split files beyond this duration (0 = never)
+      flush_interval_s: 1.0     # chunks are closed at least this often: a SIGKILL loses at most this (range 0.01..60)
+      max_file_size_mb: 0.0     # split files beyond this size (0 = never) (range 0..1000000)
+      max_file_duration_s: 0.0  # split files beyond this duration (0 = never) (range 0..10000000)
       humble: false             # metadata version 8 (Humble) instead of 9 (Jazzy)
     # Transparent-mode teaching session: put the device in transparent mode, cut the therapist's
     # repetitions out of /joint_states, and publish them as a DemonstrationSet.
     session:
       enabled: false
       exercise: reach_table
-      repetitions: 5
+      repetitions: 5  # (range 1..100)
       # How a repetition is cut out of the stream (also `agree_hmm_learner learn` on a JointState bag).
       segment:
         start_speed: 0.15       # rad/s (norm over the joints): a repetition starts above this...
         stop_speed: 0.06        # ...and ends below this (hysteresis)
         start_hold_s: 0.03      # speed must stay above start_speed this long to start
         still_s: 0.6            # and below stop_speed this long to end (longer than a pause at a via posture)
-        min_duration_s: 0.6     # shorter movements are not repetitions
+        min_duration_s: 0.6     # shorter movements are not repetitions (range 0..60)
         pre_roll_s: 0.1         # samples kept from before the detected start
         return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate
@@ -35,7 +35,7 @@
       ask_simulator: false      # ask agree_exo_sim's virtual patient to perform it
       patient_id: patient
       profile_out: ""           # empty = profile.yaml beside the bag
-      timeout_s: 600.0          # longest wait for the protocol's end
+      timeout_s: 600.0          # longest wait for the protocol's end (range 1..3600)
       # The limiting posture (the lattice's centre) as a signed share of the measured edge per
       # joint: -0.8 is 0.8 x the min edge. The case study's proportions: 80 % of the forward
       # raise and of elbow flexion (where seed 000's Eq. 5 rewards fully), a sixth of the
@@ -45,4 +45,4 @@
         shoulder_flexion: -0.8
         shoulder_rotation: 0.0
         elbow_flexion: 0.8
-      healthy_hand_speed: 0.6   # m/s, V_a: not measured (seed 000's healthy average)
+      healthy_hand_speed: 0.6   # m/s, V_a: not measured (seed 000's healthy average) (range 0.01..5)

@@ -137,20 +137,7 @@ impl NodeParams for PlayerParams {
         let model =
             ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
         let n = model.joint_names.len();
-        agree_runtime::check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
-        agree_runtime::check_range("realtime_priority", self.realtime_priority, 1, 99)?;
-        agree_runtime::check_range(
-            "motion.transition_share",
-            self.motion.transition_share,
-            0.05,
-            1.0,
-        )?;
-        agree_runtime::check_range(
-            "motion.soft_start_min_s",
-            self.motion.soft_start_min_s,
-            0.1,
-            30.0,
-        )?;
+        // Ranges: declared in config/impedance_player.yaml, checked before this (NodeInfo).
         for (name, g) in [
             ("gains.passive_assisted", &self.gains.passive_assisted),
             ("gains.active_assisted", &self.gains.active_assisted),
@@ -184,8 +171,6 @@ impl NodeParams for PlayerParams {
         {
             return Err(invalid("monitor", "thresholds must be > 0"));
         }
-        agree_runtime::check_range("monitor.tracking_hold_s", m.tracking_hold_s, 0.0, 10.0)?;
-        agree_runtime::check_range("monitor.torque_hold_s", m.torque_hold_s, 0.0, 10.0)?;
         Ok(model)
     }
 }

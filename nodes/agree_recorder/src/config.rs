@@ -93,47 +93,16 @@ impl NodeParams for RecorderParams {
                 &format!("`{t}` must be an absolute name"),
             ));
         }
-        check_range(
-            "storage.flush_interval_s",
-            self.storage.flush_interval_s,
-            0.01,
-            60.0,
-        )?;
-        check_range(
-            "storage.max_file_size_mb",
-            self.storage.max_file_size_mb,
-            0.0,
-            1e6,
-        )?;
-        check_range(
-            "storage.max_file_duration_s",
-            self.storage.max_file_duration_s,
-            0.0,
-            1e7,
-        )?;
-        let s = &self.session;
-        check_range("session.repetitions", s.repetitions, 1, 100)?;
-        let g = &s.segment;
+        // The fixed ranges are declared in config/recorder.yaml and checked before this
+        // (NodeInfo); what is left relates one parameter to another.
+        let g = &self.session.segment;
         check_range(
             "session.segment.stop_speed",
             g.stop_speed,
             1e-4,
             g.start_speed,
         )?;
-        check_range(
-            "session.segment.min_duration_s",
-            g.min_duration_s,
-            0.0,
-            60.0,
-        )?;
         let a = &self.assessment;
-        check_range("assessment.timeout_s", a.timeout_s, 1.0, 3600.0)?;
-        check_range(
-            "assessment.healthy_hand_speed",
-            a.healthy_hand_speed,
-            0.01,
-            5.0,
-        )?;
         for (joint, share) in &a.limiting_share {
             if !self.model.joint_names.contains(joint) {
                 return Err(invalid(
@@ -162,7 +131,8 @@ impl NodeParams for RecorderParams {
                 "use letters, digits, _ and - (it names the patient's state file)",
             ));
         }
-        if (s.enabled || a.enabled) && !self.topics.iter().any(|t| t == "/joint_states") {
+        if (self.session.enabled || a.enabled) && !self.topics.iter().any(|t| t == "/joint_states")
+        {
             return Err(invalid(
                 "topics",
                 "a teaching session or an assessment needs /joint_states among the topics",
@@ -196,5 +166,29 @@ mod tests {
         );
         let e = with("    assessment:\n      patient_id: \"a b\"\n").unwrap_err();
         assert!(e.to_string().contains("assessment.patient_id"), "{e}");
+    }
+
+    #[test]
+    fn the_ranges_of_config_recorder_yaml_are_enforced_naming_the_file() {
+        for (yaml, name) in [
+            (
+                "    storage:\n      flush_interval_s: 0.0\n",
+                "storage.flush_interval_s",
+            ),
+            (
+                "    session:\n      repetitions: 0\n",
+                "session.repetitions",
+            ),
+            (
+                "    assessment:\n      timeout_s: 7200.0\n",
+                "assessment.timeout_s",
+            ),
+        ] {
+            let e = with(yaml).unwrap_err().to_string();
+            assert!(
+                e.contains(name) && e.contains("t.yaml") && e.contains("outside its range"),
+                "{e}"
+            );
+        }
     }
 }

@@ -62,6 +62,7 @@ impl NodeInfo {
             set.set_from_command_line(k, v)?;
         }
         let use_sim_time = set.take_bool(USE_SIM_TIME)?.unwrap_or(false);
+        set.check_ranges(&self.docs())?;
         let params: P = set.resolve()?;
         let built = params.validate()?;
         Ok(ResolvedArgs {
@@ -73,6 +74,15 @@ impl NodeInfo {
             use_sim_time,
             param_set: set,
         })
+    }
+
+    /// What the node's default files say of each parameter: its description and range.
+    pub fn docs(&self) -> std::collections::BTreeMap<String, crate::param_server::ParamDoc> {
+        let mut docs = std::collections::BTreeMap::new();
+        for (_, text) in self.defaults {
+            docs.extend(crate::param_server::docs_from_yaml(text));
+        }
+        docs
     }
 
     /// The node's parameters without a command line: its defaults, then each YAML parameter
@@ -96,6 +106,7 @@ impl NodeInfo {
             set.add_yaml(yaml, Origin::File(origin.to_string()), &fqn)?;
         }
         set.take_bool(USE_SIM_TIME)?;
+        set.check_ranges(&self.docs())?;
         let params: P = set.resolve()?;
         let built = params.validate()?;
         Ok((params, built))

@@ -7,7 +7,7 @@
 
 use crate::actions::Wire;
 use crate::node::{NodeConfig, RosNode, RuntimeError};
-use crate::param_server::{docs_from_yaml, LiveParams, RuntimeParam};
+use crate::param_server::{LiveParams, RuntimeParam};
 use crate::params::NodeParams;
 use crate::qos::{DdsQos, QosSpec};
 use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent};
@@ -97,10 +97,7 @@ impl RosNode {
     where
         P: NodeParams + Clone + Send + Sync + 'static,
     {
-        let mut docs = std::collections::BTreeMap::new();
-        for (_, text) in config.info.defaults {
-            docs.extend(docs_from_yaml(text));
-        }
+        let docs = config.info.docs();
         let live = Arc::new(Mutex::new(
             LiveParams::new(
                 config.param_set.clone(),

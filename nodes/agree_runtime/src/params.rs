@@ -216,6 +216,32 @@ impl ParamSet {
         self.values.keys().map(String::as_str)
     }
 
+    /// Every value inside the range its documentation declares (`(range a..b)` in a config
+    /// file's comment): a number, or each number of a list. The one check of a declared range,
+    /// at start-up; the parameter services check a set against the same documentation.
+    pub fn check_ranges(
+        &self,
+        docs: &BTreeMap<String, crate::param_server::ParamDoc>,
+    ) -> Result<(), ParamError> {
+        for (name, doc) in docs {
+            let (Some((lo, hi)), Some((value, _))) = (doc.range, self.values.get(name)) else {
+                continue;
+            };
+            let numbers: Vec<f64> = match value {
+                Value::Sequence(items) => items.iter().filter_map(Value::as_f64).collect(),
+                v => v.as_f64().into_iter().collect(),
+            };
+            if let Some(v) = numbers.iter().find(|v| !(lo..=hi).contains(*v)) {
+                return Err(ParamError::Invalid {
+                    name: name.clone(),
+                    origin: self.origin_of(name),
+                    message: format!("{v} is outside its range {lo}..{hi}"),
+                });
+            }
+        }
+        Ok(())
+    }
+
     fn origin_of(&self, name: &str) -> String {
         // The exact parameter, else the first one under it (a nested group).
         self.values
@@ -508,6 +534,42 @@ mod tests {
         assert!(s.resolve::<P>().is_ok());
         s.set_from_command_line(USE_SIM_TIME, "1.5").unwrap();
         assert!(s.take_bool(USE_SIM_TIME).is_err());
+    }
+
+    #[test]
+    fn a_declared_range_is_checked_for_a_number_and_each_of_a_list() {
+        const DOCS: &str =
+            "n:\n  ros__parameters:\n    rate_hz: 100.0   # Hz (range 10..500)\n    \
+                            gains: [1.0, 2.0]   # per joint (range 0..5)\n";
+        let docs = crate::param_server::docs_from_yaml(DOCS);
+        let set = |file: &str| {
+            let mut s = ParamSet::new();
+            s.add_yaml(DOCS, Origin::Defaults("n.yaml".into()), "/n")
+                .unwrap();
+            s.add_yaml(file, Origin::File("mine.yaml".into()), "/n")
+                .unwrap();
+            s
+        };
+        assert!(set("n:\n  ros__parameters:\n    rate_hz: 500.0\n")
+            .check_ranges(&docs)
+            .is_ok());
+        let e = set("n:\n  ros__parameters:\n    gains: [1.0, 7.5]\n")
+            .check_ranges(&docs)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("gains")
+                && e.contains("mine.yaml")
+                && e.contains("7.5 is outside its range 0..5"),
+            "{e}"
+        );
+        let e = set("n:\n  ros__parameters:\n    rate_hz: 5.0\n")
+            .check_ranges(&docs)
+            .unwrap_err();
+        assert!(
+            e.to_string().contains("5 is outside its range 10..500"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -2,7 +2,7 @@
 //! `config/agree_model.yaml`).
 
 use agree_model::{ArmModel, HumanParams, ModelParams};
-use agree_runtime::{check_range, NodeInfo, NodeParams, ParamError};
+use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use serde::Deserialize;
 
 pub const NODE_INFO: NodeInfo = NodeInfo {
@@ -40,8 +40,8 @@ impl NodeParams for StateParams {
         };
         let model =
             ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
-        check_range("publish_frequency", self.publish_frequency, 1.0, 1000.0)?;
-        check_range("hand_path_s", self.hand_path_s, 0.0, 120.0)?;
+        // publish_frequency and hand_path_s: their ranges are declared in
+        // config/state_publisher.yaml and checked before this (NodeInfo).
         let n = model.joint_names.len();
         if self.max_effort.len() != n || self.max_effort.iter().any(|e| e.is_nan() || *e <= 0.0) {
             return Err(invalid(
