@@ -4,34 +4,34 @@
 # HuG-MP signs (see config/agree_model.yaml). The arm and human model itself is agree_model.yaml.
 /**:
   ros__parameters:
-    rate_hz: 1000.0              # control loop and /joint_states rate
-    status_rate_hz: 10.0         # /agree/status rate (also sent at once on every change)
+    rate_hz: 1000.0              # control loop and /joint_states rate (range 100..5000)
+    status_rate_hz: 10.0         # /agree/status rate (also sent at once on every change) (range 0.1..1000)
     realtime: false              # control loop on SCHED_FIFO, memory locked (where allowed; else a warning)
-    realtime_priority: 80        # SCHED_FIFO priority, 1-99
+    realtime_priority: 80        # SCHED_FIFO priority, 1-99 (range 1..99)
     frame_id: agree_base
     seed: 1                      # every random choice of the simulation (sensor noise, human variability)
     max_cycles: 0                # stop after this many control cycles (0 = run until SIGINT/SIGTERM)
     wait_for_subscribers: 0      # start the clock when this many /joint_states readers matched
-    wait_timeout_s: 30.0
+    wait_timeout_s: 30.0  # (range 0..3600)
     initial_position_deg: [-18.0, -8.0, -13.0, 35.0]   # HuG-MP mean rest posture
     initial_mode: hold           # transparent | impedance | hold
-    physics_substeps: 4          # RK4 steps of the arm dynamics per control period
+    physics_substeps: 4          # RK4 steps of the arm dynamics per control period (range 1..100)
 
     joints:
       stop_min_deg: [-100.0, -100.0, -75.0, 0.0]      # mechanical hard stops
       stop_max_deg: [10.0, 10.0, 45.0, 128.0]
-      soft_margin_deg: 3.0                             # software limits lie this far inside
+      soft_margin_deg: 3.0                             # software limits lie this far inside (range 0..30)
       max_velocity: [3.5, 3.5, 3.5, 3.5]              # rad/s: above it the device faults to hold
       max_torque: [40.0, 40.0, 20.0, 20.0]            # N m, actuator saturation
       coulomb_friction: [0.4, 0.4, 0.2, 0.2]          # N m (the viscous part is the model's: agree_model.yaml)
-      coulomb_velocity: 0.002                          # rad/s, smoothing of the Coulomb term (~stiction)
+      coulomb_velocity: 0.002                          # rad/s, smoothing of the Coulomb term (~stiction) (range 0.0001..1)
       stop_stiffness: 2000.0                           # N m/rad, hard-stop contact
       stop_damping: 20.0                               # N m s/rad
 
     sensors:
       encoder_counts_per_rev: 2048   # at the joint; rates from them as model.drive (agree_model.yaml) says
-      torque_noise: 0.02             # N m, standard deviation of the torque sensors
-      torque_resolution: 0.005       # N m
+      torque_noise: 0.02             # N m, standard deviation of the torque sensors (range 0..10)
+      torque_resolution: 0.005       # N m (range 0..10)
 
     controller:
       max_stiffness: [300.0, 300.0, 150.0, 150.0]    # N m/rad: a command above it is rejected
@@ -40,9 +40,9 @@
       hold_damping: [6.0, 6.0, 3.0, 3.0]
       wall_stiffness: 150.0          # N m/rad, software-limit wall
       wall_damping: 5.0
-      command_timeout_s: 0.05        # impedance command watchdog: missing longer -> hold
-      friction_compensation: 0.9     # share of the joint friction compensated in transparent mode
-      friction_velocity: 0.05        # rad/s: compensation fades in over this speed (no chatter from noise)
+      command_timeout_s: 0.05        # impedance command watchdog: missing longer -> hold (range 0.002..1)
+      friction_compensation: 0.9     # share of the joint friction compensated in transparent mode (range 0..1)
+      friction_velocity: 0.05        # rad/s: compensation fades in over this speed (no chatter from noise) (range 0.0001..10)
       estop_behaviour: damped        # damped (brake by damping) | off (motors off)
       estop_damping: [4.0, 4.0, 2.0, 2.0]
 
@@ -50,8 +50,8 @@
     therapist:
       stiffness: [60.0, 60.0, 30.0, 30.0]   # N m/rad, how firmly the hand leads the arm
       damping: [3.0, 3.0, 1.5, 1.5]         # N m s/rad
-      feedforward: 0.9                       # share of the arm's inertia the therapist anticipates
-      duration_std: 0.10            # relative spread of a repetition's duration (HuG-MP: CV 0.10)
+      feedforward: 0.9                       # share of the arm's inertia the therapist anticipates (range 0..1.5)
+      duration_std: 0.10            # relative spread of a repetition's duration (HuG-MP: CV 0.10) (range 0..0.5)
       amplitude_std: 0.06           # relative spread of each via posture's distance from rest
       pause_max_s: 0.15             # pause at each via posture, uniform in [0, max]
       # Still time between repetitions. The recorder ends a repetition after 0.6 s below its stop
@@ -62,7 +62,7 @@
       start_spread_s: 0.06          # further random start offset per joint
       tremor_torque: 0.04           # N m, physiological tremor amplitude
       tremor_hz: 9.0
-      correction_probability: 0.5   # chance of a small corrective sub-movement at the end
+      correction_probability: 0.5   # chance of a small corrective sub-movement at the end (range 0..1)
       correction_deg: 3.0
       exercises:
         reach_table:     {kind: via, via_deg: [-40.0, -60.0, -35.0, 60.0], segment_s: 1.7}
@@ -76,32 +76,32 @@
       comfortable_min_deg: [-80.0, -85.0, -50.0, 5.0]   # range without resistance
       comfortable_max_deg: [0.0, 0.0, 30.0, 120.0]
       resistance_stiffness: 4.0      # N m/rad at the edge of the range, growing exponentially past it
-      resistance_width_deg: 6.0      # e-folding width of that growth
+      resistance_width_deg: 6.0      # e-folding width of that growth (range 0.1..90)
       spasticity_damping: [0.4, 0.4, 0.2, 0.3]   # N m s/rad, added above the velocity threshold
       spasticity_velocity: 0.8       # rad/s
       voluntary_effort: 0.0          # > 0 helps toward the reference, < 0 resists (share of command stiffness)
-      fatigue_time_constant_s: 900.0 # voluntary effort decays with this time constant over the session
+      fatigue_time_constant_s: 900.0 # voluntary effort decays with this time constant over the session (range 1..1e7)
       # Over a course of therapy: the patient above is day 0; day `session` has recovered part of
       # the way toward `recovered_*` and varies from day to day (seeded by `seed` and the day).
       course:
-        session: 0                   # sessions before this one (0 = the patient exactly as above)
+        session: 0                   # sessions before this one (0 = the patient exactly as above) (range 0..10000)
         recovered_min_deg: [-110.0, -115.0, -65.0, 0.0]   # the range recovery tends to
         recovered_max_deg: [5.0, 5.0, 45.0, 130.0]
-        range_recovery: 0.05         # share of the gap to the recovered range closed per session
-        resistance_recovery: 0.03    # share of resistance stiffness and spasticity lost per session
-        day_range_std_deg: 1.5       # day-to-day spread of each range edge (from day 1 on)
-        day_effort_std: 0.02         # day-to-day spread of the voluntary effort (from day 1 on)
+        range_recovery: 0.05         # share of the gap to the recovered range closed per session (range 0..1)
+        resistance_recovery: 0.03    # share of resistance stiffness and spasticity lost per session (range 0..1)
+        day_range_std_deg: 1.5       # day-to-day spread of each range edge (from day 1 on) (range 0..20)
+        day_effort_std: 0.02         # day-to-day spread of the voluntary effort (from day 1 on) (range 0..1)
       # An active assessment (agree_exo_sim simulate --assessment): for each joint and direction,
       # from the rest posture and back, `repetitions` movements as far as comfortable (to the
       # comfortable edge of the day, missed by reach_std_deg) and as many as fast as comfortable.
       assessment:
         strength_nm: [10.0, 10.0, 6.0, 6.0]   # the most voluntary torque per joint
-        stiffness: 40.0              # N m/rad: the patient's muscles about the movement they intend
-        damping: 4.0                 # N m s/rad
-        repetitions: 3               # per joint and direction, far and then fast
-        far_move_s: 2.0              # each way of a movement as far as comfortable
-        hold_s: 1.0                  # held at its end
-        fast_move_s: 1.0             # each way of a movement as fast as comfortable
-        fast_share: 0.4              # ... which goes this share of the way to the edge
-        rest_s: 1.0                  # between repetitions
-        reach_std_deg: 1.0           # how far a repetition misses the edge, one standard deviation
+        stiffness: 40.0              # N m/rad: the patient's muscles about the movement they intend (range 0.1..1000)
+        damping: 4.0                 # N m s/rad (range 0..100)
+        repetitions: 3               # per joint and direction, far and then fast (range 1..20)
+        far_move_s: 2.0              # each way of a movement as far as comfortable (range 0.2..30)
+        hold_s: 1.0                  # held at its end (range 0..30)
+        fast_move_s: 1.0             # each way of a movement as fast as comfortable (range 0.1..30)
+        fast_share: 0.4              # ... which goes this share of the way to the edge (range 0.05..1)
+        rest_s: 1.0                  # between repetitions (range 0..30)
+        reach_std_deg: 1.0           # how far a repetition misses the edge, one standard deviation (range 0..20)

@@ -44,7 +44,7 @@ fn ill_typed_and_out_of_range_parameters_are_named() {
     exo_fails_with(
         domain,
         &["--ros-args", "-p", "rate_hz:=0.0"],
-        &["rate_hz", "out of range"],
+        &["rate_hz", "command line", "outside its range 100..5000"],
     );
 }
 

@@ -230,10 +230,6 @@ impl NodeParams for ExoSimParams {
 
     fn validate(&self) -> Result<(), ParamError> {
         let n = self.model.joint_names.len();
-        check_range("rate_hz", self.rate_hz, 100.0, 5000.0)?;
-        check_range("status_rate_hz", self.status_rate_hz, 0.1, 1000.0)?;
-        check_range("realtime_priority", self.realtime_priority, 1, 99)?;
-        check_range("wait_timeout_s", self.wait_timeout_s, 0.0, 3600.0)?;
         per_joint("initial_position_deg", &self.initial_position_deg, n)?;
         let j = &self.joints;
         for (name, v) in [
@@ -336,15 +332,6 @@ impl NodeParams for ExoSimParams {
                 ));
             }
         }
-        check_range("physics_substeps", self.physics_substeps, 1, 100)?;
-        check_range(
-            "controller.friction_velocity",
-            self.controller.friction_velocity,
-            1e-4,
-            10.0,
-        )?;
-        check_range("joints.soft_margin_deg", j.soft_margin_deg, 0.0, 30.0)?;
-        check_range("joints.coulomb_velocity", j.coulomb_velocity, 1e-4, 1.0)?;
         check_range(
             "sensors.encoder_counts_per_rev",
             self.sensors.encoder_counts_per_rev,
@@ -357,43 +344,6 @@ impl NodeParams for ExoSimParams {
             self.model.drive.velocity_cutoff_hz,
             1.0,
             self.rate_hz / 4.0,
-        )?;
-        check_range("sensors.torque_noise", self.sensors.torque_noise, 0.0, 10.0)?;
-        check_range(
-            "sensors.torque_resolution",
-            self.sensors.torque_resolution,
-            0.0,
-            10.0,
-        )?;
-        check_range(
-            "controller.command_timeout_s",
-            self.controller.command_timeout_s,
-            0.002,
-            1.0,
-        )?;
-        check_range(
-            "controller.friction_compensation",
-            self.controller.friction_compensation,
-            0.0,
-            1.0,
-        )?;
-        check_range(
-            "therapist.feedforward",
-            self.therapist.feedforward,
-            0.0,
-            1.5,
-        )?;
-        check_range(
-            "therapist.duration_std",
-            self.therapist.duration_std,
-            0.0,
-            0.5,
-        )?;
-        check_range(
-            "therapist.correction_probability",
-            self.therapist.correction_probability,
-            0.0,
-            1.0,
         )?;
         // Every exercise the files hold, the five of seed 001 and any a user's file adds.
         if self.therapist.exercises.is_empty() {
@@ -413,48 +363,9 @@ impl NodeParams for ExoSimParams {
             }
             check_range(&field("segment_s"), e.segment_s, 0.2, 30.0)?;
         }
-        check_range(
-            "patient.fatigue_time_constant_s",
-            self.patient.fatigue_time_constant_s,
-            1.0,
-            1e7,
-        )?;
-        check_range(
-            "patient.resistance_width_deg",
-            self.patient.resistance_width_deg,
-            0.1,
-            90.0,
-        )?;
+        // The fixed ranges are declared in config/exo_sim.yaml and checked before this
+        // (NodeInfo); what is left depends on other parameters or on a name in the file.
         let c = &self.patient.course;
-        check_range("patient.course.session", c.session, 0, 10_000)?;
-        check_range("patient.course.range_recovery", c.range_recovery, 0.0, 1.0)?;
-        check_range(
-            "patient.course.resistance_recovery",
-            c.resistance_recovery,
-            0.0,
-            1.0,
-        )?;
-        check_range(
-            "patient.course.day_range_std_deg",
-            c.day_range_std_deg,
-            0.0,
-            20.0,
-        )?;
-        check_range("patient.course.day_effort_std", c.day_effort_std, 0.0, 1.0)?;
-        let a = &self.patient.assessment;
-        check_range("patient.assessment.repetitions", a.repetitions, 1, 20)?;
-        for (name, v, lo, hi) in [
-            ("stiffness", a.stiffness, 0.1, 1000.0),
-            ("damping", a.damping, 0.0, 100.0),
-            ("far_move_s", a.far_move_s, 0.2, 30.0),
-            ("hold_s", a.hold_s, 0.0, 30.0),
-            ("fast_move_s", a.fast_move_s, 0.1, 30.0),
-            ("fast_share", a.fast_share, 0.05, 1.0),
-            ("rest_s", a.rest_s, 0.0, 30.0),
-            ("reach_std_deg", a.reach_std_deg, 0.0, 20.0),
-        ] {
-            check_range(&format!("patient.assessment.{name}"), v, lo, hi)?;
-        }
         if let Some(k) = (0..n).find(|&k| c.recovered_min_deg[k] >= c.recovered_max_deg[k]) {
             return Err(invalid(
                 "patient.course.recovered_min_deg",

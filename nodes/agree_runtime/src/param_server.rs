@@ -91,7 +91,8 @@ pub fn docs_from_yaml(text: &str) -> BTreeMap<String, ParamDoc> {
 }
 
 fn parse_range(text: &str) -> Option<(f64, f64)> {
-    let rest = &text[text.find("range ")? + "range ".len()..];
+    // `(range a..b)`, not the first "range" in the words ("the recovered range closed ...").
+    let rest = &text[text.find("(range ")? + "(range ".len()..];
     let end = rest.find(|c: char| c == ')' || c == ',' || c == ';' || c.is_whitespace())?;
     let (a, b) = rest[..end].split_once("..")?;
     Some((a.parse().ok()?, b.parse().ok()?))
