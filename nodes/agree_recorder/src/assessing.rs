@@ -172,8 +172,4 @@ impl LiveAssessment {
         let id = self.params.patient_id.clone();
         measure(&self.rec.collect(), &self.model, &id, &self.params).map_err(|e| e.to_string())
     }
-
-    pub fn done(&self) -> bool {
-        self.done
-    }
 }
