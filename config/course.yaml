@@ -6,17 +6,17 @@
 # --profile FILE or --case-study gives the first profile instead of the assessment.
 therapy_course:
   ros__parameters:
-    patients: 10                 # virtual patients, run in parallel on every core (--patients)
-    sessions: 20                 # sessions per patient, one a day (--sessions)
-    seed: 1                      # patient i (from 0) is simulated with seed + i: the first is the live session's (--seed)
+    patients: 10                 # virtual patients, run in parallel on every core (--patients) (range 1..1000)
+    sessions: 20                 # sessions per patient, one a day (--sessions) (range 1..365)
+    seed: 1                      # patient i (from 0) is simulated with seed + i: the first is the live session's (--seed) (range 0..18446744073709551615)
     exercise: reach_table        # what the virtual therapist demonstrates at each session
-    scheduled_exercises: 8       # exercises from the ladder per session, as the launch file's default (--scheduled-exercises)
-    repetitions: 5               # demonstrations by the therapist per session, as the launch file's default
+    scheduled_exercises: 8       # exercises from the ladder per session, as the launch file's default (--scheduled-exercises) (range 0..100)
+    repetitions: 5               # demonstrations by the therapist per session, as the launch file's default (range 1..50)
     compare_methods: false       # also learn tep and poly every session for the report's comparison (--compare)
-    first_day_unix_s: 1799053200 # the simulated clock of the first session: 2027-01-04 09:00 UTC; one day apart
+    first_day_unix_s: 1799053200 # the simulated clock of the first session: 2027-01-04 09:00 UTC; one day apart (range 0..1099511627776)
     policy_dir: ~                # a trained policy (agree_rl_scheduler train --out DIR) for every patient and stage; ~ = train
                                  # one per assessed range, as the live scheduler does (--policy-dir)
-    physics_substeps: 1          # RK4 substeps of the arm per 1 ms (MuJoCo's integration; the live simulator's is 4, 0 keeps it): the
+    physics_substeps: 1          # RK4 substeps of the arm per 1 ms (range 0..100; MuJoCo's integration; the live simulator's is 4, 0 keeps it): the
                                  # first session agrees with the live one either way (--physics-substeps)
     assessment: true             # each patient's first profile is measured by the assessment protocol, as the
                                  # launch argument assessment:=true does; false: --profile FILE or the case study

@@ -19,14 +19,20 @@
       soft_start_min_s: 1.0       # from the arm's posture to the first point, at least this long, s (range 0.1..30)
       transition_share: 0.3       # share of the limits the soft start and a final stop may use (range 0.05..1)
     # Impedance per mode, N m/rad and N m s/rad (the simulator rejects more than 300/30 on the
-    # shoulder, 150/15 on rotation and elbow).
+    # shoulder, 150/15 on rotation and elbow): the stiffness (range 0..300).
     gains:
-      passive_assisted: {stiffness: [250.0, 250.0, 120.0, 120.0], damping: [12.0, 12.0, 6.0, 6.0]}
-      active_assisted:  {stiffness: [80.0, 80.0, 40.0, 40.0],     damping: [5.0, 5.0, 2.5, 2.5]}
-      active_resistive: {stiffness: [20.0, 20.0, 10.0, 10.0],     damping: [10.0, 10.0, 5.0, 5.0]}
+      passive_assisted:
+        stiffness: [250.0, 250.0, 120.0, 120.0]
+        damping: [12.0, 12.0, 6.0, 6.0]          # N m s/rad (range 0..30)
+      active_assisted:
+        stiffness: [80.0, 80.0, 40.0, 40.0]
+        damping: [5.0, 5.0, 2.5, 2.5]            # N m s/rad (range 0..30)
+      active_resistive:
+        stiffness: [20.0, 20.0, 10.0, 10.0]
+        damping: [10.0, 10.0, 5.0, 5.0]          # N m s/rad (range 0..30)
     monitor:
-      max_tracking_error_deg: [8.0, 8.0, 8.0, 8.0]   # per joint, deg
+      max_tracking_error_deg: [8.0, 8.0, 8.0, 8.0]   # per joint, deg (range 0.1..90)
       tracking_hold_s: 0.3         # s above the tracking threshold before an abort (range 0..10)
-      max_interaction_torque: [6.0, 6.0, 3.0, 3.0]   # N m
+      max_interaction_torque: [6.0, 6.0, 3.0, 3.0]   # N m (range 0.1..200)
       torque_hold_s: 0.3           # s above the torque threshold before an abort (range 0..10)
-      behaviour_work_j: 0.5       # net work of the patient that counts as following or resisting
+      behaviour_work_j: 0.5        # net work of the patient that counts as following or resisting (range 0..100)

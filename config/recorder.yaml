@@ -18,13 +18,13 @@
       repetitions: 5  # (range 1..100)
       # How a repetition is cut out of the stream (also `agree_hmm_learner learn` on a JointState bag).
       segment:
-        start_speed: 0.15       # rad/s (norm over the joints): a repetition starts above this...
-        stop_speed: 0.06        # ...and ends below this (hysteresis)
-        start_hold_s: 0.03      # speed must stay above start_speed this long to start
-        still_s: 0.6            # and below stop_speed this long to end (longer than a pause at a via posture)
+        start_speed: 0.15       # rad/s (norm over the joints): a repetition starts above this (range 0.001..10)
+        stop_speed: 0.06        # rad/s: it ends below this (hysteresis) (range 0.0001..10)
+        start_hold_s: 0.03      # speed must stay above start_speed this long to start (range 0..10)
+        still_s: 0.6            # below stop_speed this long to end (longer than a pause at a via posture) (range 0..10)
         min_duration_s: 0.6     # shorter movements are not repetitions (range 0..60)
-        pre_roll_s: 0.1         # samples kept from before the detected start
-        return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere)
+        pre_roll_s: 0.1         # samples kept from before the detected start (range 0..10)
+        return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere) (range 0..180)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate
     # Active assessment (seed 000: the patient's range and speed measured): put the device in
     # transparent mode, cut the trials out of /joint_states by the prompts on
@@ -40,7 +40,7 @@
       # joint: -0.8 is 0.8 x the min edge. The case study's proportions: 80 % of the forward
       # raise and of elbow flexion (where seed 000's Eq. 5 rewards fully), a sixth of the
       # sideways raise, neutral rotation.
-      limiting_share:
+      limiting_share:           # (range -1..1)
         shoulder_abduction: -0.17
         shoulder_flexion: -0.8
         shoulder_rotation: 0.0

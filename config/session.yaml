@@ -9,19 +9,19 @@
     # The learner's output_dir: its comparison of hmm, tep and poly for the report.
     learner_output_dir: ""
     # The script.
-    demonstrations: 5            # repetitions the therapist demonstrates (the recorder's session.repetitions)
+    demonstrations: 5            # repetitions the therapist demonstrates (the recorder's session.repetitions) (range 1..50)
     play_learned: true           # play the learned exercise once before the scheduled ones
-    scheduled_exercises: 4       # exercises from the scheduler's ladder after the learned one
-    rest_between_s: 1.0          # the patient rests this long between exercises (>= 0.2 s)
+    scheduled_exercises: 4       # exercises from the scheduler's ladder after the learned one (range 0..100)
+    rest_between_s: 1.0          # the patient rests this long between exercises, s (range 0.2..600)
     # Waits. A session that runs out of time writes its report anyway and exits non-zero.
-    timeout_s: 170.0             # the whole session (raise it for many scheduled exercises)
-    exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration
-    closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level
-    comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files
+    timeout_s: 170.0             # the whole session (raise it for many scheduled exercises) (range 1..86400)
+    exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration (range 0..3600)
+    closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level (range 0..600)
+    comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files (range 0..3600)
     # The active assessment first (the launch argument assessment:=true): the session waits for
     # the recorder's measured PatientProfile, then teaching begins; timeout_s counts from then.
     assessment: false
-    assessment_timeout_s: 600.0
+    assessment_timeout_s: 600.0  # (range 0..86400)
     assessment_profile: ""       # the measured profile's YAML (the recorder's), for the report
     previous_profile: ""         # the profile the patient had before, shown beside the measured one
     # Safety: every impedance command is checked against the patient's range; on the first one

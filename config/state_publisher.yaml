@@ -5,4 +5,4 @@
     hand_path_s: 10.0             # the hand's path marker shows this much of the past, s (range 0..120)
     # The actuators' saturation, N m per joint: the URDF's effort limits (config/exo_sim.yaml's
     # joints.max_torque for the simulator).
-    max_effort: [40.0, 40.0, 20.0, 20.0]
+    max_effort: [40.0, 40.0, 20.0, 20.0]  # (range 0.1..200)

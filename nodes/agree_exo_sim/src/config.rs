@@ -332,12 +332,6 @@ impl NodeParams for ExoSimParams {
                 ));
             }
         }
-        check_range(
-            "sensors.encoder_counts_per_rev",
-            self.sensors.encoder_counts_per_rev,
-            16,
-            1 << 30,
-        )?;
         // The drive's velocity estimate is the model's (the player plans its damping on it).
         check_range(
             "model.drive.velocity_cutoff_hz",
@@ -379,6 +373,13 @@ impl NodeParams for ExoSimParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
 
     #[test]
     fn embedded_defaults_are_complete_and_valid() {
@@ -435,7 +436,7 @@ mod tests {
         for (arg, needle) in [
             ("initial_position_deg:=[0.0]", "initial_position_deg"),
             (
-                "initial_position_deg:=[-18.0, -8.0, -13.0, 200.0]",
+                "initial_position_deg:=[-18.0, -8.0, -13.0, 150.0]",
                 "software limits",
             ),
             (

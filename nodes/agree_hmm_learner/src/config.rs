@@ -63,6 +63,13 @@ pub(crate) fn default_learn_params() -> LearnParams {
 mod tests {
     use super::*;
 
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
+
     /// A few of seed 001's values, read from the file.
     #[test]
     fn the_config_file_holds_the_defaults() {

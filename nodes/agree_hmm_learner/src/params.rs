@@ -101,7 +101,7 @@ pub struct LearnParams {
 #[derive(Debug, thiserror::Error, PartialEq)]
 #[error("learner.{field}: {message}")]
 pub struct ParamsError {
-    pub field: &'static str,
+    pub field: String,
     pub message: String,
 }
 
@@ -116,110 +116,32 @@ impl LearnParams {
         }
     }
 
-    /// Values the algorithms cannot work with, named by their parameter.
+    /// Values the algorithms cannot work with, named by their parameter: outside the ranges
+    /// `config/hmm_learner.yaml` declares (checked here too, for a library caller's own
+    /// struct), or breaking a rule a range cannot say.
     pub fn check(&self) -> Result<(), ParamsError> {
-        let bad = |field: &'static str, message: String| Err(ParamsError { field, message });
-        if self.subintervals < 2 {
-            return bad(
-                "subintervals",
-                format!("{} must be at least 2", self.subintervals),
-            );
-        }
-        if self.codebook_size == 0 || !self.codebook_size.is_power_of_two() {
+        let bad = |field: &str, message: String| {
+            Err(ParamsError {
+                field: field.to_string(),
+                message,
+            })
+        };
+        crate::config::NODE_INFO
+            .check_ranges_of("learner", self, "the learning parameters")
+            .or_else(|e| match e {
+                agree_runtime::ParamError::Invalid { name, message, .. } => {
+                    bad(name.trim_start_matches("learner."), message)
+                }
+                other => bad("", other.to_string()),
+            })?;
+        if !self.codebook_size.is_power_of_two() {
             return bad(
                 "codebook_size",
                 format!("{} must be a power of two", self.codebook_size),
             );
         }
-        for (field, v) in [
-            ("lbg_eps", self.lbg_eps),
-            ("stft_energy_floor", self.stft_energy_floor),
-            ("onset_fraction", self.onset_fraction),
-            ("submovement_prominence", self.submovement_prominence),
-        ] {
-            if !(v > 0.0 && v < 1.0) {
-                return bad(field, format!("{v} must be in (0, 1)"));
-            }
-        }
-        for (field, v) in [
-            ("knot_spacing_s", self.knot_spacing_s),
-            ("tep_cutoff_hz", self.tep_cutoff_hz),
-            ("settle_max_s", self.settle_max_s),
-            ("settle_acceleration", self.settle_acceleration),
-            ("settle_jerk", self.settle_jerk),
-            ("max_duration_ratio", self.max_duration_ratio),
-            ("max_posture_deviation_deg", self.max_posture_deviation_deg),
-            ("outvote_posture_deg", self.outvote_posture_deg),
-            ("outvote_duration_share", self.outvote_duration_share),
-            ("outvote_shape_deg", self.outvote_shape_deg),
-            ("outvote_gap_ratio", self.outvote_gap_ratio),
-            ("outvote_shape_ratio", self.outvote_shape_ratio),
-        ] {
-            if !(v > 0.0 && v.is_finite()) {
-                return bad(field, format!("{v} must be positive"));
-            }
-        }
-        for (field, v) in [
-            ("emission_floor", self.emission_floor),
-            ("init_noise", self.init_noise),
-            ("baum_welch_tol", self.baum_welch_tol),
-            ("poly_min_reduction", self.poly_min_reduction),
-            ("jerk_band_std", self.jerk_band_std),
-            ("jerk_band_floor_deg", self.jerk_band_floor_deg),
-            ("jerk_median_pull", self.jerk_median_pull),
-            ("min_duration_ratio", self.min_duration_ratio),
-            ("alignment_strength", self.alignment_strength),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return bad(field, format!("{v} must be zero or positive"));
-            }
-        }
-        if self.alignment_strength > 1.0 {
-            return bad(
-                "alignment_strength",
-                format!("{} must be in [0, 1]", self.alignment_strength),
-            );
-        }
-        if self.stft_window_subintervals == 0 || self.stft_hop_subintervals == 0 {
-            return bad(
-                "stft_window_subintervals",
-                "window and hop must be at least one subinterval".into(),
-            );
-        }
-        if self.jerk_checks_per_span == 0 {
-            return bad(
-                "jerk_checks_per_span",
-                "the band needs at least one check point per knot span".into(),
-            );
-        }
-        if self.bakis_delta == 0 {
-            return bad(
-                "bakis_delta",
-                "0 would forbid leaving the first state".into(),
-            );
-        }
-        if self.tep_order == 0 || !self.tep_order.is_multiple_of(2) {
-            return bad(
-                "tep_order",
-                format!("{} must be even and positive", self.tep_order),
-            );
-        }
-        for (field, v, min) in [
-            ("promp_weights", self.promp_weights, 2),
-            ("dmp_weights", self.dmp_weights, 2),
-            ("gmr_components", self.gmr_components, 1),
-            (
-                "gmr_samples_per_repetition",
-                self.gmr_samples_per_repetition,
-                2,
-            ),
-        ] {
-            if v < min {
-                return bad(field, format!("{v} must be at least {min}"));
-            }
-        }
-        if self.tep_demo == 0 {
-            return bad("tep_demo", "demonstrations are numbered from 1".into());
+        if !self.tep_order.is_multiple_of(2) {
+            return bad("tep_order", format!("{} must be even", self.tep_order));
         }
         if self.states == 1 {
             return bad(

@@ -179,23 +179,50 @@ impl NodeParams for PlayerParams {
 mod tests {
     use super::*;
 
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
+
     #[test]
     fn every_documented_range_is_the_one_validation_enforces() {
+        // The player's own file: at the model's bounds other rules of the model bind too.
         let mut docs = std::collections::BTreeMap::new();
-        for (_, text) in NODE_INFO.defaults {
+        for (_, text) in NODE_INFO
+            .defaults
+            .iter()
+            .filter(|(f, _)| f.contains("player"))
+        {
             docs.extend(agree_runtime::param_server::docs_from_yaml(text));
         }
-        let ranged: Vec<_> = docs
-            .iter()
-            .filter_map(|(n, d)| d.range.map(|r| (n, r)))
+        // Each number or list of numbers a range of the file governs (a group's range: those
+        // under it without a range of their own), a list set to the value on every element.
+        let all = NODE_INFO.docs();
+        let set = NODE_INFO.resolve::<PlayerParams>(["p"]).unwrap().param_set;
+        let ranged: Vec<_> = set
+            .numeric_names()
+            .filter(|n| {
+                docs.keys()
+                    .any(|d| *n == d.as_str() || n.starts_with(&format!("{d}.")))
+            })
+            .filter_map(|n| {
+                let len = set.get(n).and_then(|v| v.as_sequence()).map(|s| s.len());
+                agree_runtime::param_server::range_of(&all, n).map(|r| (n.to_string(), len, r))
+            })
             .collect();
-        assert!(ranged.len() >= 6, "{ranged:?}");
-        for (name, (lo, hi)) in ranged {
+        assert!(ranged.len() >= 12, "{ranged:?}");
+        for (name, len, (lo, hi)) in ranged {
             let at = |v: f64| {
                 let v = if name == "realtime_priority" {
                     format!("{}", v as i64)
                 } else {
                     format!("{v:?}")
+                };
+                let v = match len {
+                    Some(k) => format!("[{}]", vec![v; k].join(", ")),
+                    None => v,
                 };
                 NODE_INFO.resolve::<PlayerParams>([
                     "p",

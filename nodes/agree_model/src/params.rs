@@ -208,46 +208,21 @@ impl ArmModel {
                     format!("joint {i}: min must be below max"),
                 ));
             }
-            if l.max_velocity[i] <= 0.0 || l.max_acceleration[i] <= 0.0 {
-                return Err(invalid(
-                    "model.limits.max_velocity",
-                    format!("joint {i}: speed and acceleration limits must be > 0"),
-                ));
-            }
         }
-        if !(l.trajectory_share > 0.05 && l.trajectory_share <= 1.0) {
-            return Err(invalid(
-                "model.limits.trajectory_share",
-                format!("{} must be in (0.05, 1]", l.trajectory_share),
-            ));
-        }
-        if model.viscous_friction.iter().any(|b| *b < 0.0) {
-            return Err(invalid("model.viscous_friction", "values must be >= 0"));
-        }
+        // The ranges of the scalars are declared in config/agree_model.yaml and checked by each
+        // node's start-up; what is left relates values or is not a range.
         let dr = &model.drive;
-        if !(dr.control_rate_hz >= 100.0 && dr.control_rate_hz <= 100_000.0) {
-            return Err(invalid(
-                "model.drive.control_rate_hz",
-                format!("{} must be in 100..100000 Hz", dr.control_rate_hz),
-            ));
-        }
         if !(dr.velocity_cutoff_hz > 0.0 && dr.velocity_cutoff_hz < 0.25 * dr.control_rate_hz) {
             return Err(invalid(
                 "model.drive.velocity_cutoff_hz",
                 format!(
-                    "{} must be above 0 and below a quarter of control_rate_hz",
+                    "{} must be below a quarter of control_rate_hz",
                     dr.velocity_cutoff_hz
                 ),
             ));
         }
         if model.dh.sign.iter().any(|s| s.abs() != 1.0) {
             return Err(invalid("model.dh.sign", "each sign is 1.0 or -1.0"));
-        }
-        if !(human.height_m > 0.5 && human.height_m < 2.5) {
-            return Err(invalid("human.height_m", "expected 0.5 to 2.5 m"));
-        }
-        if !(human.mass_kg > 10.0 && human.mass_kg < 250.0) {
-            return Err(invalid("human.mass_kg", "expected 10 to 250 kg"));
         }
         let lu = human.upper_arm.length * human.height_m;
         let lf_seg = human.forearm_hand.length * human.height_m;
@@ -444,11 +419,18 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("elbow_flexion"));
-        let mut human = g.human.clone();
-        human.height_m = 0.0;
-        assert!(ArmModel::new(&g.model, &human)
-            .unwrap_err()
-            .to_string()
-            .contains("height_m"));
+        // What is left here relates values (the ranges are the config file's, checked by
+        // every node's start-up).
+        let mut model = g.model.clone();
+        model.limits.min_deg[3] = model.limits.max_deg[3];
+        let e = ArmModel::new(&model, &g.human).unwrap_err().to_string();
+        assert!(
+            e.contains("model.limits.min_deg") && e.contains("joint 3"),
+            "{e}"
+        );
+        let mut model = g.model.clone();
+        model.drive.velocity_cutoff_hz = model.drive.control_rate_hz / 4.0;
+        let e = ArmModel::new(&model, &g.human).unwrap_err().to_string();
+        assert!(e.contains("a quarter of control_rate_hz"), "{e}");
     }
 }

@@ -103,7 +103,7 @@ impl NodeParams for RecorderParams {
             g.start_speed,
         )?;
         let a = &self.assessment;
-        for (joint, share) in &a.limiting_share {
+        for joint in a.limiting_share.keys() {
             if !self.model.joint_names.contains(joint) {
                 return Err(invalid(
                     "assessment.limiting_share",
@@ -113,12 +113,6 @@ impl NodeParams for RecorderParams {
                     ),
                 ));
             }
-            check_range(
-                &format!("assessment.limiting_share.{joint}"),
-                *share,
-                -1.0,
-                1.0,
-            )?;
         }
         if a.patient_id.is_empty()
             || !a
@@ -145,6 +139,13 @@ impl NodeParams for RecorderParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
 
     fn with(yaml: &str) -> Result<RecorderParams, ParamError> {
         let file = format!("agree_recorder:\n  ros__parameters:\n{yaml}");

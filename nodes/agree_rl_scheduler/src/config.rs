@@ -67,51 +67,23 @@ impl NodeParams for SchedulerParams {
     }
 }
 
-/// The checks of every scheduler parameter group, also used by the commands; the arm model
-/// they built.
+/// The checks of the scheduler's parameters that relate one to another (their ranges are
+/// declared in config/rl_scheduler.yaml and checked before this), also used by the commands;
+/// the arm model they built.
 pub fn check(p: &SchedulerParams) -> Result<ArmModel, ParamError> {
-    let positive = |name: &str, v: f64| {
-        if v.is_finite() && v > 0.0 {
-            Ok(())
-        } else {
-            Err(invalid(name, format!("{v}: must be > 0")))
-        }
-    };
-    positive("lattice.step_m", p.lattice.step_m)?;
-    if p.lattice.limit_margin_deg.is_nan() || p.lattice.limit_margin_deg < 0.0 {
-        return Err(invalid("lattice.limit_margin_deg", "must be >= 0"));
-    }
-    positive("success_tolerance_m", p.success_tolerance_m)?;
     let model = ArmModel::new(&p.model, &p.human).map_err(|e| invalid("model", e.to_string()))?;
     p.env
         .check(&model.limits)
         .map_err(|(name, message)| invalid(&name, message))?;
     let a = &p.train.agent;
-    if !(a.gamma > 0.0 && a.gamma < 1.0) {
-        return Err(invalid(
-            "train.agent.gamma",
-            format!("{}: must be in (0, 1)", a.gamma),
-        ));
-    }
-    if !(a.tau > 0.0 && a.tau <= 1.0) {
-        return Err(invalid(
-            "train.agent.tau",
-            format!("{}: must be in (0, 1]", a.tau),
-        ));
-    }
-    positive("train.agent.actor_lr", a.actor_lr)?;
-    positive("train.agent.critic_lr", a.critic_lr)?;
-    if a.batch == 0 || a.buffer < a.batch {
+    if a.buffer < a.batch {
         return Err(invalid(
             "train.agent.batch",
-            "must be > 0 and at most train.agent.buffer",
+            format!("{}: at most train.agent.buffer ({})", a.batch, a.buffer),
         ));
     }
-    if a.hidden.is_empty() || a.hidden.contains(&0) {
-        return Err(invalid(
-            "train.agent.hidden",
-            format!("{:?}: widths > 0", a.hidden),
-        ));
+    if a.hidden.is_empty() {
+        return Err(invalid("train.agent.hidden", "name at least one layer"));
     }
     Ok(model)
 }
@@ -119,6 +91,13 @@ pub fn check(p: &SchedulerParams) -> Result<ArmModel, ParamError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
 
     /// The defaults live in config/rl_scheduler.yaml only; a few of seed 000's values.
     #[test]

@@ -52,46 +52,16 @@ pub struct EnvParams {
 }
 
 impl EnvParams {
-    /// Checks the values (also those read back from a policy file) against the device.
+    /// Checks the values (also those read back from a policy file): inside the ranges
+    /// `config/rl_scheduler.yaml` declares for `env`, and within what the device allows.
     pub fn check(&self, device: &agree_model::JointLimits) -> Result<(), (String, String)> {
         let bad = |f: &str, m: String| Err((format!("env.{f}"), m));
-        for (f, v) in [
-            ("dt", self.dt),
-            ("max_hand_accel", self.max_hand_accel),
-            ("max_joint_speed", self.max_joint_speed),
-            ("max_joint_accel", self.max_joint_accel),
-            ("capture_radius", self.capture_radius),
-            ("capture_speed", self.capture_speed),
-            ("max_swivel_rate", self.max_swivel_rate),
-        ] {
-            if !(v.is_finite() && v > 0.0) {
-                return bad(f, format!("{v}: must be > 0"));
-            }
-        }
-        if !(self.limit_margin_deg >= 0.0 && self.start_jitter_deg >= 0.0) {
-            return bad("limit_margin_deg", "margins and jitter must be >= 0".into());
-        }
-        if !(self.speed_fraction > 0.0 && self.speed_fraction <= 1.0) {
-            return bad(
-                "speed_fraction",
-                format!(
-                    "{}: must be in (0, 1]: V_m is a hard limit",
-                    self.speed_fraction
-                ),
-            );
-        }
-        if self.capture_radius > 0.05 {
-            return bad(
-                "capture_radius",
-                format!(
-                    "{} m: at most 0.05 m (the final approach is not learned)",
-                    self.capture_radius
-                ),
-            );
-        }
-        if self.max_steps == 0 {
-            return bad("max_steps", "must be > 0".into());
-        }
+        crate::config::NODE_INFO
+            .check_ranges_of("env", self, "the reaching task's parameters")
+            .map_err(|e| match e {
+                agree_runtime::ParamError::Invalid { name, message, .. } => (name, message),
+                other => ("env".to_string(), other.to_string()),
+            })?;
         let slowest = device
             .trajectory_velocity()
             .iter()

@@ -120,7 +120,8 @@ fn run_main() -> anyhow::Result<()> {
             if let Some(n) = episodes {
                 p.train.episodes = n;
             }
-            // The arm the edited parameters describe, checked again with them.
+            // The edited parameters, checked again: the flags against the declared ranges.
+            NODE_INFO.check_ranges_of("train", &p.train, "the train command's flags")?;
             let model = config::check(&p)?;
             run_train(&p, &model, &profile, &out)
         }

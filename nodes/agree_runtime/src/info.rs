@@ -76,6 +76,38 @@ impl NodeInfo {
         })
     }
 
+    /// `value`, this node's parameter group `prefix` (empty: all of them) held by a program
+    /// rather than read as parameters (`origin` says what it is), inside the ranges the node's
+    /// files declare: the ranges' one declaration, for values that skip start-up.
+    pub fn check_ranges_of<T: serde::Serialize>(
+        &self,
+        prefix: &str,
+        value: &T,
+        origin: &str,
+    ) -> Result<(), ParamError> {
+        ParamSet::of(prefix, value, Origin::Given(origin.to_string())).check_ranges(&self.docs())
+    }
+
+    /// The numeric parameters (numbers and lists of numbers) of the node's default files that
+    /// declare no `(range a..b)`: each node's tests hold this to what a range cannot describe
+    /// (a seed, a table of inline maps).
+    pub fn numbers_without_range(&self) -> Vec<String> {
+        let docs = self.docs();
+        let mut set = ParamSet::new();
+        for (file, yaml) in self.defaults {
+            // The defaults are the node's own embedded files, parsed by its tests already.
+            let _ = set.add_yaml(
+                yaml,
+                Origin::Defaults(file.to_string()),
+                &format!("/{}", self.name),
+            );
+        }
+        set.numeric_names()
+            .filter(|name| crate::param_server::range_of(&docs, name).is_none())
+            .map(str::to_string)
+            .collect()
+    }
+
     /// What the node's default files say of each parameter: its description and range.
     pub fn docs(&self) -> std::collections::BTreeMap<String, crate::param_server::ParamDoc> {
         let mut docs = std::collections::BTreeMap::new();

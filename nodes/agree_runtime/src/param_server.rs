@@ -22,6 +22,18 @@ pub struct ParamDoc {
     pub range: Option<(f64, f64)>,
 }
 
+/// The range declared for a parameter: its own, else its nearest group's (a group's range
+/// bounds every number under it, e.g. an inline map of fractions).
+pub fn range_of(docs: &BTreeMap<String, ParamDoc>, name: &str) -> Option<(f64, f64)> {
+    let mut n = name;
+    loop {
+        if let Some(r) = docs.get(n).and_then(|d| d.range) {
+            return Some(r);
+        }
+        n = &n[..n.rfind('.')?];
+    }
+}
+
 /// The comments of a ROS 2 parameter file, by dotted parameter name: the full-line comments just
 /// above a key, then the one after its value. A group's doc applies to the names under it.
 pub fn docs_from_yaml(text: &str) -> BTreeMap<String, ParamDoc> {
@@ -419,18 +431,19 @@ impl<P: NodeParams + Clone> LiveParams<P> {
             (r.check)(&value)?;
             return Ok((set.clone(), Some((name.clone(), value))));
         }
-        if let (Some((from, to)), Some(v)) = (self.doc(name).and_then(|d| d.range), value.as_f64())
+        let range = range_of(&self.docs, name);
+        if let Some(((from, to), v)) =
+            range.and_then(|r| Some((r, crate::params::outside(&value, r)?)))
         {
-            if !(from..=to).contains(&v) {
-                let kind = if now == ParameterType::PARAMETER_INTEGER {
+            let kind = match now {
+                ParameterType::PARAMETER_INTEGER | ParameterType::PARAMETER_INTEGER_ARRAY => {
                     "integer"
-                } else {
-                    "floating point"
-                };
-                return Err(format!(
-                    "Parameter {{{name}}} doesn't comply with {kind} range: {v} is outside {from}..{to}."
-                ));
-            }
+                }
+                _ => "floating point",
+            };
+            return Err(format!(
+                "Parameter {{{name}}} doesn't comply with {kind} range: {v} is outside {from}..{to}."
+            ));
         }
         let mut next = set.clone();
         next.set_value(name, value, Origin::Service);

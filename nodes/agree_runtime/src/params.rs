@@ -8,6 +8,7 @@
 //! parameter and where its value came from.
 
 use serde::de::DeserializeOwned;
+use serde::Serialize;
 use serde_yaml_ng::{Mapping, Value};
 use std::collections::BTreeMap;
 use std::fmt;
@@ -49,6 +50,9 @@ pub enum Origin {
     CommandLine,
     /// A set_parameters request at run time.
     Service,
+    /// Values a program holds rather than reads as parameters (a command-line flag, a policy
+    /// file read back, a library caller's struct), described in words.
+    Given(String),
 }
 
 impl fmt::Display for Origin {
@@ -58,6 +62,7 @@ impl fmt::Display for Origin {
             Origin::File(path) => write!(f, "{path}"),
             Origin::CommandLine => write!(f, "the command line (-p)"),
             Origin::Service => write!(f, "a set_parameters request"),
+            Origin::Given(what) => write!(f, "{what}"),
         }
     }
 }
@@ -212,30 +217,55 @@ impl ParamSet {
         self.values.get(name).map(|(v, _)| v)
     }
 
+    /// The parameters whose value is a number or a non-empty list of numbers.
+    pub fn numeric_names(&self) -> impl Iterator<Item = &str> {
+        self.values
+            .iter()
+            .filter(|(_, (v, _))| match v {
+                Value::Sequence(items) => !items.is_empty() && items.iter().all(Value::is_number),
+                v => v.is_number(),
+            })
+            .map(|(k, _)| k.as_str())
+    }
+
     pub fn names(&self) -> impl Iterator<Item = &str> {
         self.values.keys().map(String::as_str)
     }
 
+    /// The values of a parameter struct, or of one group of it (`prefix`, e.g. `learner`), as
+    /// a set: values that did not come from parameter files (a command-line flag, a policy file
+    /// read back, a library caller's own struct) are then checked against the same declared
+    /// ranges as a node's start-up checks.
+    pub fn of<T: Serialize>(prefix: &str, value: &T, origin: Origin) -> ParamSet {
+        let mut flat = Vec::new();
+        // Parameter structs hold numbers, strings, lists and maps: YAML represents them all.
+        let value = serde_yaml_ng::to_value(value).unwrap_or(Value::Null);
+        flatten(prefix, value, &mut flat);
+        ParamSet {
+            values: flat
+                .into_iter()
+                .map(|(name, v)| (name, (v, origin.clone())))
+                .collect(),
+        }
+    }
+
     /// Every value inside the range its documentation declares (`(range a..b)` in a config
-    /// file's comment): a number, or each number of a list. The one check of a declared range,
-    /// at start-up; the parameter services check a set against the same documentation.
+    /// file's comment): a number, or each number of a list. The one check of a declared range:
+    /// at start-up, on a set (the parameter services) and on values given otherwise
+    /// ([`ParamSet::of`]).
     pub fn check_ranges(
         &self,
         docs: &BTreeMap<String, crate::param_server::ParamDoc>,
     ) -> Result<(), ParamError> {
-        for (name, doc) in docs {
-            let (Some((lo, hi)), Some((value, _))) = (doc.range, self.values.get(name)) else {
+        for (name, (value, _)) in &self.values {
+            let Some(range) = crate::param_server::range_of(docs, name) else {
                 continue;
             };
-            let numbers: Vec<f64> = match value {
-                Value::Sequence(items) => items.iter().filter_map(Value::as_f64).collect(),
-                v => v.as_f64().into_iter().collect(),
-            };
-            if let Some(v) = numbers.iter().find(|v| !(lo..=hi).contains(*v)) {
+            if let Some(v) = outside(value, range) {
                 return Err(ParamError::Invalid {
                     name: name.clone(),
                     origin: self.origin_of(name),
-                    message: format!("{v} is outside its range {lo}..{hi}"),
+                    message: format!("{v} is outside its range {}..{}", range.0, range.1),
                 });
             }
         }
@@ -279,6 +309,16 @@ impl ParamSet {
             }
         })
     }
+}
+
+/// The first number of `value` (a number, or a list of them) outside `lo..=hi`; NaN is outside
+/// every range.
+pub fn outside(value: &Value, (lo, hi): (f64, f64)) -> Option<f64> {
+    let numbers: Vec<f64> = match value {
+        Value::Sequence(items) => items.iter().filter_map(Value::as_f64).collect(),
+        v => v.as_f64().into_iter().collect(),
+    };
+    numbers.into_iter().find(|v| !(lo..=hi).contains(v))
 }
 
 fn insert_dotted(root: &mut Mapping, name: &str, value: Value) -> Result<(), String> {
@@ -568,6 +608,44 @@ mod tests {
             .unwrap_err();
         assert!(
             e.to_string().contains("5 is outside its range 10..500"),
+            "{e}"
+        );
+    }
+
+    /// A group's range bounds each number under it; a number's own range comes first. A
+    /// struct held by a program is checked against the same declaration.
+    #[test]
+    fn a_group_range_bounds_its_members_and_a_struct_is_checked_too() {
+        const DOCS: &str = "n:\n  ros__parameters:\n    arm: {length: 0.2, mass: 0.03}  # shares \
+                            (range 0..1)\n    limits:\n      speed: 3.0  # (range 0.1..20)\n";
+        let docs = crate::param_server::docs_from_yaml(DOCS);
+        let mut s = ParamSet::new();
+        s.add_yaml(DOCS, Origin::Defaults("n.yaml".into()), "/n")
+            .unwrap();
+        assert!(s.check_ranges(&docs).is_ok());
+        s.set_from_command_line("arm.mass", "1.5").unwrap();
+        let e = s.check_ranges(&docs).unwrap_err().to_string();
+        assert!(
+            e.contains("arm.mass") && e.contains("1.5 is outside its range 0..1"),
+            "{e}"
+        );
+
+        #[derive(serde::Serialize)]
+        struct Limits {
+            speed: f64,
+        }
+        let given = |speed| {
+            ParamSet::of(
+                "limits",
+                &Limits { speed },
+                Origin::Given("a policy file".into()),
+            )
+            .check_ranges(&docs)
+        };
+        assert!(given(3.0).is_ok());
+        let e = given(25.0).unwrap_err().to_string();
+        assert!(
+            e.contains("limits.speed") && e.contains("a policy file") && e.contains("25"),
             "{e}"
         );
     }

@@ -93,37 +93,8 @@ fn invalid(name: &str, message: String) -> ParamError {
 impl NodeParams for SessionParams {
     type Built = ();
 
+    /// The script's ranges are declared in config/session.yaml and checked before this.
     fn validate(&self) -> Result<(), ParamError> {
-        let s = self.script();
-        if s.demonstrations == 0 {
-            return Err(invalid("demonstrations", "must be at least 1".into()));
-        }
-        // The player labels a plan with the latest target: the target must reach it first.
-        if !(s.rest_between_s.is_finite() && s.rest_between_s >= 0.2) {
-            return Err(invalid(
-                "rest_between_s",
-                format!(
-                    "{}: must be >= 0.2 (the player must see the target before its plan)",
-                    s.rest_between_s
-                ),
-            ));
-        }
-        for (name, v) in [
-            ("exercise_timeout_s", s.exercise_timeout_s),
-            ("closing_wait_s", s.closing_wait_s),
-            ("comparison_wait_s", s.comparison_wait_s),
-            ("assessment_timeout_s", s.assessment_timeout_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(invalid(name, format!("{v}: must be >= 0")));
-            }
-        }
-        if !(s.timeout_s.is_finite() && s.timeout_s > 0.0) {
-            return Err(invalid(
-                "timeout_s",
-                format!("{}: must be > 0", s.timeout_s),
-            ));
-        }
         agree_model::ArmModel::new(&self.model, &self.human)
             .map_err(|e| invalid("model", e.to_string()))?;
         Ok(())
@@ -133,6 +104,13 @@ impl NodeParams for SessionParams {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
 
     #[test]
     fn the_config_file_holds_the_script_defaults() {

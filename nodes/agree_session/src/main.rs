@@ -4,7 +4,7 @@
 
 use agree_runtime::NodeConfig;
 use agree_session::config::{SessionParams, NODE_INFO};
-use agree_session::course::{course_command, CourseParams};
+use agree_session::course::{course_command, CourseParams, NODE_INFO as COURSE_INFO};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -95,7 +95,7 @@ fn run() -> anyhow::Result<()> {
             p.compare_methods |= compare;
             p.policy_dir = policy_dir.or(p.policy_dir);
             p.assessment &= !case_study;
-            agree_runtime::NodeParams::validate(&p)?;
+            COURSE_INFO.check_ranges_of("", &p, "the course command's flags")?;
             course_command(&p, profile.as_deref(), &out)
         }
     }

@@ -57,6 +57,13 @@ impl NodeParams for StateParams {
 mod tests {
     use super::*;
 
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
+
     #[test]
     fn the_urdf_efforts_are_the_simulators_saturation() {
         let c = NODE_INFO.resolve::<StateParams>(["s"]).unwrap();

@@ -14,7 +14,6 @@ use agree_rl_scheduler::nn::Mlp;
 use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::{ScheduleError, Scheduler};
-use agree_runtime::params::check_range;
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use anyhow::Context;
 use assessment::{assess_virtual_patient, scheduler_profile, AssessmentRecord};
@@ -22,7 +21,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use nodes::Nodes;
 use rayon::prelude::*;
 use report::{PatientCourse, SessionSummary};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -37,7 +36,7 @@ pub const NODE_INFO: NodeInfo = NodeInfo {
 };
 
 /// `config/course.yaml`; the command line overrides each.
-#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct CourseParams {
     pub patients: usize,
@@ -60,16 +59,13 @@ pub struct CourseParams {
     pub assessment: bool,
 }
 
+/// Its ranges are declared in config/course.yaml; the command's flags are checked against
+/// them too (`main.rs`).
 impl NodeParams for CourseParams {
     type Built = ();
 
     fn validate(&self) -> Result<(), ParamError> {
-        check_range("patients", self.patients, 1, 1000)?;
-        check_range("sessions", self.sessions, 1, 365)?;
-        check_range("scheduled_exercises", self.scheduled_exercises, 0, 100)?;
-        check_range("repetitions", self.repetitions, 1, 50)?;
-        check_range("physics_substeps", self.physics_substeps, 0, 100)?;
-        check_range("first_day_unix_s", self.first_day_unix_s, 0, 1 << 40)
+        Ok(())
     }
 }
 
@@ -407,6 +403,13 @@ pub fn course_command(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Every number of the node's config files declares its range there (`(range a..b)`),
+    /// checked at start-up and on a set; left out only what a range cannot describe.
+    #[test]
+    fn every_number_declares_its_range() {
+        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
+    }
 
     /// Every file under `dir`, by path relative to it, with its bytes.
     fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
