@@ -42,6 +42,12 @@ impl ExoStatusMode {
     }
 }
 
+impl ModeCommandMode {
+    pub fn name(self) -> &'static str {
+        ExoStatusMode::from(self).name()
+    }
+}
+
 impl From<ModeCommandMode> for ExoStatusMode {
     /// The mode a request asks for is the mode the device then reports.
     fn from(m: ModeCommandMode) -> ExoStatusMode {

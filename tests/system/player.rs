@@ -184,7 +184,7 @@ fn a_resisting_patient_aborts_to_hold_and_the_outcome_says_so() {
     // The device was put in hold by the player.
     assert!(
         s.stderr
-            .contains("mode 2 requested by /agree_impedance_player"),
+            .contains("mode hold requested by /agree_impedance_player"),
         "{}",
         s.stderr
     );

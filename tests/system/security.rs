@@ -197,7 +197,7 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
         !log.contains("stranger"),
         "the device heard the stranger:\n{log}"
     );
-    assert!(!log.contains("mode 2 requested"), "{log}");
+    assert!(!log.contains("mode hold requested"), "{log}");
     let late = next(&joints, Duration::from_secs(5))
         .await
         .expect("the stream goes on");
@@ -245,7 +245,7 @@ async fn the_secured_device_obeys_only_its_permitted_peers() {
         !log.contains("forger"),
         "the device heard the forger:\n{log}"
     );
-    assert!(!log.contains("mode 2 requested"), "{log}");
+    assert!(!log.contains("mode hold requested"), "{log}");
     assert!(
         log.contains("Could not verify signature on remote permissions document")
             && log.contains("Rejecting the remote"),

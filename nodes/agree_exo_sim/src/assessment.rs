@@ -283,12 +283,12 @@ mod tests {
     #[test]
     fn leaving_transparent_mode_abandons_the_assessment_and_its_prompt_says_why() {
         use crate::sim::{SimEvent, Simulation};
-        use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommand};
+        use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommandMode};
         let p = NODE_INFO.resolve::<ExoSimParams>(["t"]).unwrap().params;
         let mut sim = Simulation::new(&p).unwrap();
         let q = sim.plant.q;
         sim.device
-            .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.0)
+            .request_mode(ModeCommandMode::Transparent, "test", &q, 0.0)
             .unwrap();
         let plan = sim.start_assessment().unwrap().clone();
         let mut events = Vec::new();
@@ -297,7 +297,7 @@ mod tests {
             if k == 2000 {
                 let (q, t) = (sim.plant.q, sim.time());
                 sim.device
-                    .request_mode(ModeCommand::MODE_HOLD, "operator", &q, t)
+                    .request_mode(ModeCommandMode::Hold, "operator", &q, t)
                     .unwrap();
             }
             events.extend(sim.take_events());

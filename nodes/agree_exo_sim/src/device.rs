@@ -5,37 +5,10 @@
 use crate::config::{ControllerParams, EstopBehaviour, ExoSimParams};
 use crate::plant::PlantParams;
 use agree_model::{ArmModel, DOF};
-use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
+use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommandMode};
 
-/// Device mode; the numbers are ModeCommand/ExoStatus MODE_* constants.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Mode {
-    Transparent,
-    Impedance,
-    Hold,
-    Estop,
-}
-
-impl Mode {
-    pub fn from_msg(mode: u8) -> Option<Mode> {
-        Some(match mode {
-            ModeCommand::MODE_TRANSPARENT => Mode::Transparent,
-            ModeCommand::MODE_IMPEDANCE => Mode::Impedance,
-            ModeCommand::MODE_HOLD => Mode::Hold,
-            ModeCommand::MODE_ESTOP => Mode::Estop,
-            _ => return None,
-        })
-    }
-
-    pub fn to_msg(self) -> u8 {
-        match self {
-            Mode::Transparent => ExoStatus::MODE_TRANSPARENT,
-            Mode::Impedance => ExoStatus::MODE_IMPEDANCE,
-            Mode::Hold => ExoStatus::MODE_HOLD,
-            Mode::Estop => ExoStatus::MODE_ESTOP,
-        }
-    }
-}
+/// Device mode: the mode the device reports on /agree/status.
+pub use agree_msgs::agree_msgs::msg::ExoStatusMode as Mode;
 
 /// A validated impedance setpoint (rad, rad/s, N m/rad, N m s/rad, N m).
 #[derive(Debug, Clone, PartialEq)]
@@ -234,13 +207,22 @@ impl Device {
         self.revision += 1;
     }
 
+    /// A ModeCommand whose mode this build does not know: refused, and shown in the status.
+    pub fn refuse_mode(&mut self, unknown: &agree_msgs::UnknownCode, by: &str) -> String {
+        let m = format!("mode {} from {by} is not a known mode", unknown.value);
+        self.note(0, m.clone());
+        m
+    }
+
     /// A ModeCommand. Refused (with the reason) while the e-stop is latched.
-    pub fn request_mode(&mut self, mode: u8, by: &str, q: &[f64], now: f64) -> Result<(), String> {
-        let Some(mode) = Mode::from_msg(mode) else {
-            let m = format!("mode {mode} from {by} is not a known mode");
-            self.note(0, m.clone());
-            return Err(m);
-        };
+    pub fn request_mode(
+        &mut self,
+        mode: ModeCommandMode,
+        by: &str,
+        q: &[f64],
+        now: f64,
+    ) -> Result<(), String> {
+        let mode = Mode::from(mode);
         if mode == Mode::Estop {
             self.set_estop(true, by, q, now);
             return Ok(());
@@ -395,7 +377,7 @@ impl Device {
     pub fn status(&self) -> ExoStatus {
         ExoStatus {
             joint_names: self.limits.joint_names.clone(),
-            mode: self.mode.to_msg(),
+            mode: u8::from(self.mode),
             mode_requested_by: self.mode_requested_by.clone(),
             faults: self.faults,
             fault_history: self.fault_history,

@@ -8,7 +8,7 @@ use agree_data::assess::{Effort, Trial};
 use agree_data::prompted::{Collected, PromptedRecording};
 use agree_data::{DemoSet, Repetition};
 use agree_model::DOF;
-use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommand};
+use agree_msgs::agree_msgs::msg::{AssessmentPrompt, ModeCommandMode};
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::Header;
@@ -371,7 +371,7 @@ pub fn bench(p: &ExoSimParams, seconds: f64) -> Result<BenchReport, String> {
 fn start_transparent(sim: &mut Simulation, by: &str) -> Result<(), String> {
     let q0 = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_TRANSPARENT, by, &q0, 0.0)
+        .request_mode(ModeCommandMode::Transparent, by, &q0, 0.0)
 }
 
 fn bench_steps(p: &ExoSimParams, seconds: f64) -> Result<StepRate, String> {

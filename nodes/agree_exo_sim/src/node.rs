@@ -6,7 +6,9 @@
 use crate::assessment::{prompt, AssessmentPlan};
 use crate::config::ExoSimParams;
 use crate::sim::{SimEvent, Simulation};
-use agree_msgs::agree_msgs::msg::{DemonstrationRequest, ImpedanceCommand, ModeCommand};
+use agree_msgs::agree_msgs::msg::{
+    DemonstrationRequest, ImpedanceCommand, ModeCommand, ModeCommandMode,
+};
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
 use agree_runtime::topics::{
@@ -178,8 +180,13 @@ fn apply(sim: &mut Simulation, input: Input, q: &[f64], now: f64) -> Option<Asse
             } else {
                 m.requested_by.as_str()
             };
-            match sim.device.request_mode(m.mode, by, q, now) {
-                Ok(()) => tracing::info!("mode {} requested by {by}", m.mode),
+            // An unknown code is refused here, at the boundary, and shown in the status.
+            let result = match ModeCommandMode::try_from(m.mode) {
+                Ok(mode) => sim.device.request_mode(mode, by, q, now).map(|()| mode),
+                Err(e) => Err(sim.device.refuse_mode(&e, by)),
+            };
+            match result {
+                Ok(mode) => tracing::info!("mode {} requested by {by}", mode.name()),
                 Err(e) => tracing::warn!("{e}"),
             }
         }

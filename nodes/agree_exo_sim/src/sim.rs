@@ -357,7 +357,7 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::config::{ExoSimParams, NODE_INFO};
-    use agree_msgs::agree_msgs::msg::ModeCommand;
+    use agree_msgs::agree_msgs::msg::ModeCommandMode;
 
     #[test]
     fn the_therapist_lets_go_when_the_device_takes_over() {
@@ -374,7 +374,7 @@ mod tests {
         assert!(sim.demonstrating());
         let q = sim.plant.q;
         sim.device
-            .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, sim.time)
+            .request_mode(ModeCommandMode::Transparent, "test", &q, sim.time)
             .unwrap();
         for _ in 0..3000 {
             sim.step();
@@ -382,7 +382,7 @@ mod tests {
         assert!(sim.demonstrating());
         let q = sim.plant.q;
         sim.device
-            .request_mode(ModeCommand::MODE_HOLD, "test", &q, sim.time)
+            .request_mode(ModeCommandMode::Hold, "test", &q, sim.time)
             .unwrap();
         sim.step();
         assert!(!sim.demonstrating());
@@ -421,7 +421,7 @@ mod tests {
         let mut sim = Simulation::new(&p).unwrap();
         let q = sim.plant.q;
         sim.device
-            .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q, 0.0)
+            .request_mode(ModeCommandMode::Impedance, "test", &q, 0.0)
             .unwrap();
         let mut target = q_deg.map(f64::to_radians);
         target[0] += 1.5f64.to_radians();

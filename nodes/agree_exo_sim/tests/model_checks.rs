@@ -2,7 +2,7 @@
 
 use agree_exo_sim::config::{ExoSimParams, NODE_INFO};
 use agree_exo_sim::sim::Simulation;
-use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommand};
+use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommandMode};
 
 fn params(extra: &[&str]) -> ExoSimParams {
     let mut argv = vec!["agree_exo_sim", "--ros-args"];
@@ -43,7 +43,7 @@ fn transparent_mode_holds_the_arm_against_gravity() {
     let mut sim = Simulation::new(&p).unwrap();
     let q0 = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q0, 0.0)
+        .request_mode(ModeCommandMode::Transparent, "test", &q0, 0.0)
         .unwrap();
     for _ in 0..10_000 {
         sim.step();
@@ -96,7 +96,7 @@ fn impedance_mode_tracks_a_setpoint_and_the_watchdog_holds() {
     let mut sim = Simulation::new(&p).unwrap();
     let q0 = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+        .request_mode(ModeCommandMode::Impedance, "test", &q0, 0.0)
         .unwrap();
     let target = vec![q0[0] - 0.2, q0[1] - 0.3, q0[2], q0[3] + 0.3];
     for _ in 0..1500 {
@@ -129,7 +129,7 @@ fn bad_commands_are_rejected_and_never_applied() {
     let mut sim = Simulation::new(&p).unwrap();
     let q0 = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+        .request_mode(ModeCommandMode::Impedance, "test", &q0, 0.0)
         .unwrap();
     let good = command(&sim, q0.to_vec());
     sim.device.command(&good, 0.0).unwrap();
@@ -167,18 +167,18 @@ fn estop_latches_until_released() {
     let mut sim = Simulation::new(&p).unwrap();
     let q = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_ESTOP, "test", &q, 0.0)
+        .request_mode(ModeCommandMode::Estop, "test", &q, 0.0)
         .unwrap();
     assert_eq!(sim.device.status().mode, ExoStatus::MODE_ESTOP);
     assert!(sim
         .device
-        .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q, 0.1)
+        .request_mode(ModeCommandMode::Impedance, "test", &q, 0.1)
         .is_err());
     assert_eq!(sim.device.status().mode, ExoStatus::MODE_ESTOP);
     sim.device.set_estop(false, "test", &q, 0.2);
     assert_eq!(sim.device.status().mode, ExoStatus::MODE_HOLD);
     sim.device
-        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.3)
+        .request_mode(ModeCommandMode::Transparent, "test", &q, 0.3)
         .unwrap();
     // Damped e-stop: the joints brake, torque opposes motion only.
     sim.plant.qd = [0.5, -0.5, 0.2, 0.3];
@@ -195,7 +195,7 @@ fn software_limits_and_torque_saturation() {
     let mut sim = Simulation::new(&p).unwrap();
     let q = sim.plant.q;
     sim.device
-        .request_mode(ModeCommand::MODE_TRANSPARENT, "test", &q, 0.0)
+        .request_mode(ModeCommandMode::Transparent, "test", &q, 0.0)
         .unwrap();
     let mut beyond = q;
     beyond[3] = 127f64.to_radians(); // past the elbow's software limit (125 deg)
@@ -286,7 +286,7 @@ fn virtual_patient_resists_or_helps_in_impedance_mode() {
         let mut sim = Simulation::new(&p).unwrap();
         let q0 = sim.plant.q;
         sim.device
-            .request_mode(ModeCommand::MODE_IMPEDANCE, "test", &q0, 0.0)
+            .request_mode(ModeCommandMode::Impedance, "test", &q0, 0.0)
             .unwrap();
         let target = vec![q0[0], q0[1] - 0.5, q0[2], q0[3] + 0.5];
         let mut c = command(&sim, target.clone());

@@ -8,7 +8,7 @@ use super::CourseParams;
 use crate::plot::{chart, err, legend_and_save};
 use crate::report::ReportError;
 use crate::session_log::ExerciseKind;
-use agree_msgs::agree_msgs::msg::ExerciseOutcome;
+use agree_msgs::agree_msgs::msg::ExerciseOutcomeResult;
 use plotters::prelude::*;
 use serde::Serialize;
 use std::fmt::Write;
@@ -30,6 +30,9 @@ pub struct SessionSummary {
     pub aborted: usize,
     /// Faults of the device, the network or a process: never the patient's.
     pub faults: usize,
+    /// Stopped by an e-stop or a cancel (the course has neither today): not the patient's either.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub stopped: usize,
     pub rejected: usize,
     /// Impedance commands the session checked against the patient's range, those outside it,
     /// and those it could not check.
@@ -44,6 +47,37 @@ pub struct SessionSummary {
     pub simulated_s: f64,
 }
 
+/// How the scheduled exercises of a session ended, every code in one bucket.
+#[derive(Default)]
+struct Ends {
+    completed: usize,
+    aborted: usize,
+    faults: usize,
+    stopped: usize,
+    rejected: usize,
+}
+
+impl Ends {
+    fn of(results: impl Iterator<Item = u8>) -> Ends {
+        let mut ends = Ends::default();
+        for r in results {
+            match ExerciseOutcomeResult::try_from(r) {
+                Ok(ExerciseOutcomeResult::Completed) => ends.completed += 1,
+                Ok(
+                    ExerciseOutcomeResult::AbortedTracking | ExerciseOutcomeResult::AbortedTorque,
+                ) => ends.aborted += 1,
+                Ok(ExerciseOutcomeResult::Rejected) => ends.rejected += 1,
+                // A code this build does not know is no more the patient's than a fault.
+                Ok(ExerciseOutcomeResult::Fault) | Err(_) => ends.faults += 1,
+                Ok(ExerciseOutcomeResult::Estop | ExerciseOutcomeResult::Cancelled) => {
+                    ends.stopped += 1
+                }
+            }
+        }
+        ends
+    }
+}
+
 impl SessionSummary {
     pub fn of(session: u32, run: &SessionRun) -> SessionSummary {
         let scheduled: Vec<_> = run
@@ -52,7 +86,7 @@ impl SessionSummary {
             .iter()
             .filter(|e| e.kind == ExerciseKind::Scheduled)
             .collect();
-        let count = |f: &dyn Fn(u8) -> bool| scheduled.iter().filter(|e| f(e.result)).count();
+        let ends = Ends::of(scheduled.iter().map(|e| e.result));
         let rms: Vec<f64> = run
             .log
             .exercises
@@ -66,13 +100,11 @@ impl SessionSummary {
             level_count: run.level_count,
             stage_complete: run.stage_complete,
             scheduled: scheduled.len(),
-            completed: count(&|r| r == ExerciseOutcome::RESULT_COMPLETED),
-            aborted: count(&|r| {
-                r == ExerciseOutcome::RESULT_ABORTED_TRACKING
-                    || r == ExerciseOutcome::RESULT_ABORTED_TORQUE
-            }),
-            faults: count(&|r| r == ExerciseOutcome::RESULT_FAULT),
-            rejected: count(&|r| r == ExerciseOutcome::RESULT_REJECTED),
+            completed: ends.completed,
+            aborted: ends.aborted,
+            faults: ends.faults,
+            stopped: ends.stopped,
+            rejected: ends.rejected,
             commands: run.log.commands.commands,
             commands_outside: run.log.commands.outside,
             commands_unchecked: run.log.commands.unchecked,
@@ -114,6 +146,19 @@ struct CourseFile<'a> {
     /// The policy every patient planned with; None: one trained per assessed range.
     policy_dir: Option<String>,
     course: &'a [PatientCourse],
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// Faults, and the stopped exercises beside them when there were any.
+fn not_the_patients(faults: usize, stopped: usize) -> String {
+    if stopped == 0 {
+        faults.to_string()
+    } else {
+        format!("{faults} + {stopped} stopped")
+    }
 }
 
 fn rate(n: usize, of: usize) -> String {
@@ -212,7 +257,7 @@ fn markdown(
             last.map_or(0, |x| x.level_count),
             rate(sum(|x| x.completed), scheduled),
             rate(sum(|x| x.aborted), scheduled),
-            sum(|x| x.faults),
+            not_the_patients(sum(|x| x.faults), sum(|x| x.stopped)),
             sum(|x| x.rejected),
             if reassessed.is_empty() {
                 "never".to_string()
@@ -251,7 +296,7 @@ fn markdown(
                 x.completed,
                 x.scheduled,
                 x.aborted,
-                x.faults,
+                not_the_patients(x.faults, x.stopped),
                 x.rms_tracking_deg,
                 x.commands_outside,
                 x.commands - x.commands_unchecked,
@@ -398,4 +443,25 @@ fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<
             .legend(move |(x, y)| PathElement::new([(x, y), (x + 16, y)], color));
     }
     legend_and_save(&mut chart, &root, path, SeriesLabelPosition::MiddleRight)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every code lands in one bucket; only a completed or aborted exercise is the patient's.
+    #[test]
+    fn every_ending_is_counted_once() {
+        let all = ExerciseOutcomeResult::ALL.iter().map(|r| u8::from(*r));
+        let ends = Ends::of(all.chain([200]));
+        assert_eq!(
+            (ends.completed, ends.aborted, ends.rejected),
+            (1, 2, 1),
+            "completed, the two aborts, rejected"
+        );
+        assert_eq!(ends.faults, 2, "a fault and the unknown code 200");
+        assert_eq!(ends.stopped, 2, "e-stop and cancel");
+        assert_eq!(not_the_patients(2, 0), "2");
+        assert_eq!(not_the_patients(2, 1), "2 + 1 stopped");
+    }
 }

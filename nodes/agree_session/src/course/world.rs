@@ -16,7 +16,7 @@ use agree_impedance_player::player::Measured;
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
     DemonstrationSet, ExerciseOutcome, ExerciseTarget, ExoStatus, ExoStatusMode, ImpedanceCommand,
-    PatientProfile,
+    ModeCommandMode, PatientProfile,
 };
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::std_msgs::msg::Header;
@@ -47,7 +47,7 @@ pub struct SessionRun {
 
 /// What the device is told, applied before its next step.
 enum ToDevice {
-    Mode(u8, &'static str),
+    Mode(ModeCommandMode, &'static str),
     Command(ImpedanceCommand),
 }
 
@@ -235,9 +235,7 @@ impl World<'_> {
     ) -> anyhow::Result<Option<PathBuf>> {
         let session = &self.nodes.recorder.session;
         match e {
-            RecorderEffect::Mode(mode) => {
-                self.to_device.push(ToDevice::Mode(mode.into(), RECORDER))
-            }
+            RecorderEffect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, RECORDER)),
             RecorderEffect::AskDemonstration => {
                 let reps = session.repetitions as usize;
                 if let Err(e) = self.sim.start_demonstration(&session.exercise, reps) {
@@ -344,7 +342,7 @@ impl World<'_> {
     fn apply(&mut self, effects: Vec<Effect>, now: f64) -> anyhow::Result<()> {
         for e in effects {
             match e {
-                Effect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode.into(), PLAYER)),
+                Effect::Mode(mode) => self.to_device.push(ToDevice::Mode(mode, PLAYER)),
                 Effect::Setpoint { setpoint, .. } => {
                     let cmd = command(&self.model.joint_names, setpoint, self.header(now));
                     self.check.check(&cmd, self.profile.as_ref());
