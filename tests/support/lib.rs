@@ -42,19 +42,34 @@ const FIRST_DOMAIN: u16 = 20;
 /// The last domain whose ports fit (7400 + 250 x domain + 249 <= 65535).
 const LAST_DOMAIN: u16 = 232;
 
-/// A DDS domain of this test's own: a different one at every call. The system tests are
-/// threads of one binary and run side by side, so no two share a domain, its ports, or its
-/// discovery traffic.
+/// Domains each test process may take under cargo-nextest (the most a test asks for is 4).
+const DOMAINS_PER_NEXTEST_SLOT: u16 = 16;
+
+/// A DDS domain of this test's own: a different one at every call, so no two tests running side
+/// by side share a domain, its ports, or its discovery traffic. Under `cargo test` the tests are
+/// threads of one binary and take the domains in turn. Under cargo-nextest each test is a
+/// process of its own, numbered by a slot (`NEXTEST_TEST_GLOBAL_SLOT`) that no test running
+/// beside it holds: the slot picks the process's block of domains.
 pub fn domain() -> u16 {
     use std::sync::atomic::{AtomicU16, Ordering};
-    static NEXT: AtomicU16 = AtomicU16::new(FIRST_DOMAIN);
-    let d = NEXT.fetch_add(1, Ordering::Relaxed);
+    static TAKEN: AtomicU16 = AtomicU16::new(0);
+    let k = TAKEN.fetch_add(1, Ordering::Relaxed);
+    let slot = std::env::var("NEXTEST_TEST_GLOBAL_SLOT")
+        .ok()
+        .and_then(|s| s.parse::<u16>().ok());
+    let (first, count) = match slot {
+        None => (FIRST_DOMAIN, LAST_DOMAIN - FIRST_DOMAIN + 1),
+        Some(slot) => (
+            FIRST_DOMAIN + slot * DOMAINS_PER_NEXTEST_SLOT,
+            DOMAINS_PER_NEXTEST_SLOT,
+        ),
+    };
     assert!(
-        d <= LAST_DOMAIN,
-        "more than {} DDS domains asked for: a test takes one per rig, not per step",
-        LAST_DOMAIN - FIRST_DOMAIN + 1
+        k < count && first + k <= LAST_DOMAIN,
+        "more than {count} DDS domains asked for (slot {slot:?}): a test takes one per rig, \
+         not per step"
     );
-    d
+    first + k
 }
 
 /// A command for a suite binary on a given DDS domain, localhost only.
