@@ -358,6 +358,10 @@ fn the_node_learns_what_it_receives_over_dds() {
             .unwrap(),
         "--topics",
         "/agree/demonstrations",
+        // The set comes at the bag's end, 25 s in: the learner's input, not the bag's timing,
+        // is what this test is about.
+        "--rate",
+        "20",
     ]);
     run(play, Duration::from_secs(60)).expect_success();
     // Learning takes well under a second; the rest is discovery and the recorder's flush.

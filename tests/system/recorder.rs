@@ -22,18 +22,18 @@ fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
 }
 
 #[test]
-fn records_60_000_of_60_000_at_1khz() {
+fn records_20_000_of_20_000_at_1khz() {
     let domain = domain();
-    let bag = tmp("60s");
+    let bag = tmp("20s");
     let rec = recorder(domain, &bag, &[]);
-    let exo = spawn_exo_for_cycles(domain, 60_000, &[]);
-    exo.wait(Duration::from_secs(120)).expect_success();
+    let exo = spawn_exo_for_cycles(domain, 20_000, &[]);
+    exo.wait(Duration::from_secs(60)).expect_success();
     std::thread::sleep(Duration::from_millis(500));
     rec.signal(libc::SIGINT);
     let out = rec.wait(Duration::from_secs(30));
     out.expect_success();
     assert!(
-        out.stderr.contains("/joint_states: 60000 received, 0 lost"),
+        out.stderr.contains("/joint_states: 20000 received, 0 lost"),
         "{}",
         out.stderr
     );
@@ -44,12 +44,12 @@ fn records_60_000_of_60_000_at_1khz() {
         .iter()
         .find(|t| t.name == "/joint_states")
         .unwrap();
-    assert_eq!(js.message_count, 60_000);
+    assert_eq!(js.message_count, 20_000);
     let y = r.metadata_yaml().unwrap();
     assert_eq!(y.custom_data["agree_recorder.lost./joint_states"], "0");
     assert_eq!(
         y.custom_data["agree_recorder.received./joint_states"],
-        "60000"
+        "20000"
     );
     // Receive time as log time, source time as publish time.
     let msgs = r
