@@ -2,7 +2,10 @@
 //! al. 2012 and 2015, reference code siva82kb/smoothness). Signals are uniformly sampled at `fs` Hz.
 
 use rustfft::num_complex::Complex;
-use rustfft::FftPlanner;
+// The scalar planner: the default one's SIMD kernels (AVX, SSE, NEON) were 28 % of this crate's
+// generated code, 35 of its 84 s of compile time, paid twice (the library and its tests), for
+// FFTs 1.2-1.5x faster that take under a millisecond here (32768 points: 0.65 ms against 0.78).
+use rustfft::FftPlannerScalar;
 
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum MetricError {
@@ -42,8 +45,8 @@ fn check(metric: &'static str, x: &[f64], fs: f64, min: usize) -> Result<(), Met
 /// always gets the same plan, hence the same result.
 pub fn plan_forward(n: usize) -> std::sync::Arc<dyn rustfft::Fft<f64>> {
     thread_local! {
-        static PLANNER: std::cell::RefCell<FftPlanner<f64>> =
-            std::cell::RefCell::new(FftPlanner::new());
+        static PLANNER: std::cell::RefCell<FftPlannerScalar<f64>> =
+            std::cell::RefCell::new(FftPlannerScalar::new());
     }
     PLANNER.with(|p| p.borrow_mut().plan_fft_forward(n))
 }
