@@ -152,14 +152,32 @@ fn dds_err(e: impl std::fmt::Debug) -> RuntimeError {
 
 impl RosNode {
     pub fn new<P: NodeParams>(config: &NodeConfig<P>) -> Result<RosNode, RuntimeError> {
+        RosNode::start(
+            &config.dds,
+            &config.namespace,
+            &config.name,
+            &config.args.remaps,
+            config.use_sim_time,
+        )
+    }
+
+    /// Not generic, so that its tasks (the graph spinner, the /clock reader) are compiled once,
+    /// here, and not again into every node's binary (the spinner alone was 6 % of the player's).
+    fn start(
+        dds: &DdsConfig,
+        namespace: &str,
+        name: &str,
+        remaps: &[crate::args::Remap],
+        use_sim_time: bool,
+    ) -> Result<RosNode, RuntimeError> {
         // Signals first, so a stop request during start-up is still a clean shutdown.
         let shutdown = Shutdown::new();
         shutdown.install_signal_handlers()?;
-        if let Security::Unsecured { warning } = &config.dds.security {
+        if let Security::Unsecured { warning } = &dds.security {
             tracing::warn!("DDS-Security: {warning}");
         }
-        let context = config.dds.context().map_err(dds_err)?;
-        let node_name = NodeName::new(&config.namespace, &config.name).map_err(dds_err)?;
+        let context = dds.context().map_err(dds_err)?;
+        let node_name = NodeName::new(namespace, name).map_err(dds_err)?;
         let options = NodeOptions::new()
             .enable_rosout(false)
             .start_parameter_services(false);
@@ -170,20 +188,20 @@ impl RosNode {
                 tracing::warn!("ROS graph spinner stopped: {e:?}");
             }
         });
-        let clock = if config.use_sim_time {
+        let clock = if use_sim_time {
             Clock::sim()
         } else {
             Clock::system()
         };
         let mut me = RosNode {
             node,
-            name: config.name.clone(),
-            namespace: config.namespace.clone(),
-            remaps: config.args.remaps.clone(),
+            name: name.to_string(),
+            namespace: namespace.to_string(),
+            remaps: remaps.to_vec(),
             clock,
             shutdown,
-            secured: config.dds.security.enclave().is_some(),
-            rpc: config.dds.rpc,
+            secured: dds.security.enclave().is_some(),
+            rpc: dds.rpc,
             _context: context,
         };
         if me.clock.is_sim() {
@@ -194,15 +212,15 @@ impl RosNode {
                 true
             });
         }
-        let secured = match config.dds.security.enclave() {
+        let secured = match dds.security.enclave() {
             Some(e) => format!("secured, enclave {}", e.name),
             None => "unsecured".to_string(),
         };
         tracing::info!(
             "node {} up (domain {}, discovery {:?}, {} time, {secured})",
             me.fully_qualified_name(),
-            config.dds.domain_id,
-            config.dds.range,
+            dds.domain_id,
+            dds.range,
             if me.clock.is_sim() { "sim" } else { "system" }
         );
         Ok(me)
