@@ -10,7 +10,10 @@ use crate::node::{NodeConfig, RosNode, RuntimeError};
 use crate::param_server::{LiveParams, RuntimeParam};
 use crate::params::NodeParams;
 use crate::qos::{DdsQos, QosSpec};
-use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent};
+use agree_msgs::rcl_interfaces::msg::{
+    ListParametersResult, Parameter, ParameterDescriptor, ParameterEvent, ParameterValue,
+    SetParametersResult,
+};
 use agree_msgs::rcl_interfaces::srv::*;
 use agree_msgs::RosMessage;
 use ros2_client::{Name, ServiceTypeName};
@@ -97,25 +100,29 @@ impl RosNode {
     where
         P: NodeParams + Clone + Send + Sync + 'static,
     {
-        let docs = config.info.docs();
-        let live = Arc::new(Mutex::new(
-            LiveParams::new(
-                config.param_set.clone(),
-                docs,
-                dynamic,
-                config.params.clone(),
-            )
-            .with_fixed(
-                crate::params::USE_SIM_TIME,
-                serde_yaml_ng::Value::Bool(config.use_sim_time),
-            )
-            .with_runtime("log_level", log_level(config.args.log_level.as_deref())),
-        ));
+        let live = LiveParams::new(
+            config.param_set.clone(),
+            config.info.docs(),
+            dynamic,
+            config.params.clone(),
+        )
+        .with_fixed(
+            crate::params::USE_SIM_TIME,
+            serde_yaml_ng::Value::Bool(config.use_sim_time),
+        )
+        .with_runtime("log_level", log_level(config.args.log_level.as_deref()));
         let (tx, rx) = watch::channel(config.params.clone());
+        self.serve_parameter_services(Arc::new(Mutex::new(Live { live, tx })))?;
+        Ok(rx)
+    }
+
+    /// The six services and the events over any node's parameters. Not generic, so compiled
+    /// once, here: generic over the node's struct, they were a fifth of the player's binary.
+    fn serve_parameter_services(&mut self, live: Shared) -> Result<(), RuntimeError> {
         let events = self.publisher_on::<ParameterEvent>("/parameter_events", PARAMETERS_QOS)?;
         let clock = self.clock();
         let node = self.fully_qualified_name();
-        let lock = |l: &Arc<Mutex<LiveParams<P>>>| l.clone();
+        let lock = |l: &Shared| l.clone();
         let l = lock(&live);
         self.serve(
             "~/list_parameters",
@@ -157,25 +164,22 @@ impl RosNode {
             },
         )?;
         // A change takes effect (the receiver) and is announced on /parameter_events.
-        let announce = {
-            let (tx, events, clock, node) = (tx.clone(), events, clock.clone(), node.clone());
-            move |live: &LiveParams<P>, changed: Vec<Parameter>| {
-                if changed.is_empty() {
-                    return;
-                }
-                for p in &changed {
-                    tracing::info!("parameter {} set by a set_parameters request", p.name);
-                }
-                tx.send_replace(live.current().clone());
-                let e = ParameterEvent {
-                    stamp: clock.now(),
-                    node: node.clone(),
-                    changed_parameters: changed,
-                    ..Default::default()
-                };
-                if let Err(e) = events.publish(e) {
-                    tracing::warn!("/parameter_events: publish failed: {e:?}");
-                }
+        let announce = move |live: &dyn Served, changed: Vec<Parameter>| {
+            if changed.is_empty() {
+                return;
+            }
+            for p in &changed {
+                tracing::info!("parameter {} set by a set_parameters request", p.name);
+            }
+            live.take_effect();
+            let e = ParameterEvent {
+                stamp: clock.now(),
+                node: node.clone(),
+                changed_parameters: changed,
+                ..Default::default()
+            };
+            if let Err(e) = events.publish(e) {
+                tracing::warn!("/parameter_events: publish failed: {e:?}");
             }
         };
         let announce = Arc::new(announce);
@@ -188,7 +192,7 @@ impl RosNode {
             move |r: SetParametersRequest| {
                 let mut live = l.lock().expect("not poisoned");
                 let (results, changed) = live.set(&r.parameters);
-                a(&live, changed);
+                a(&*live, changed);
                 SetParametersResponse { results }
             },
         )?;
@@ -206,10 +210,55 @@ impl RosNode {
                 } else {
                     Vec::new()
                 };
-                a(&live, changed);
+                a(&*live, changed);
                 SetParametersAtomicallyResponse { result }
             },
         )?;
-        Ok(rx)
+        Ok(())
+    }
+}
+
+/// What the services ask of a node's live parameters, whatever the node's struct.
+trait Served: Send {
+    fn list(&self, prefixes: &[String], depth: u64) -> ListParametersResult;
+    fn get(&self, names: &[String]) -> Vec<ParameterValue>;
+    fn types(&self, names: &[String]) -> Vec<u8>;
+    fn describe(&self, names: &[String]) -> Vec<ParameterDescriptor>;
+    /// Each parameter on its own; the results, and those that took effect.
+    fn set(&mut self, params: &[Parameter]) -> (Vec<SetParametersResult>, Vec<Parameter>);
+    fn set_atomically(&mut self, params: &[Parameter]) -> SetParametersResult;
+    /// Hands the parameters now in effect to the node (its receiver).
+    fn take_effect(&self);
+}
+
+type Shared = Arc<Mutex<dyn Served>>;
+
+/// A node's live parameters and the sender of its receiver.
+struct Live<P> {
+    live: LiveParams<P>,
+    tx: watch::Sender<P>,
+}
+
+impl<P: NodeParams + Clone + Send + Sync + 'static> Served for Live<P> {
+    fn list(&self, prefixes: &[String], depth: u64) -> ListParametersResult {
+        self.live.list(prefixes, depth)
+    }
+    fn get(&self, names: &[String]) -> Vec<ParameterValue> {
+        self.live.get(names)
+    }
+    fn types(&self, names: &[String]) -> Vec<u8> {
+        self.live.types(names)
+    }
+    fn describe(&self, names: &[String]) -> Vec<ParameterDescriptor> {
+        self.live.describe(names)
+    }
+    fn set(&mut self, params: &[Parameter]) -> (Vec<SetParametersResult>, Vec<Parameter>) {
+        self.live.set(params)
+    }
+    fn set_atomically(&mut self, params: &[Parameter]) -> SetParametersResult {
+        self.live.set_atomically(params)
+    }
+    fn take_effect(&self) {
+        self.tx.send_replace(self.live.current().clone());
     }
 }
