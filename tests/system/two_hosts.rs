@@ -188,9 +188,6 @@ fn session_across(domain: u16, keystore: Option<&Path>) -> Option<Crossed> {
             format!("output:={}", out.display()),
             format!("state_dir:={}", state.display()),
             "scheduled_exercises:=1".into(),
-            // Three demonstrations (the learner needs two): what crosses the hosts is the same
-            // as with five, 15 s sooner.
-            "repetitions:=3".into(),
             // A second 1 kHz reader on the clinic's two cores, for pictures nobody looks at
             // here: the session test covers the state publisher.
             "visualize:=false".into(),
