@@ -8,10 +8,7 @@ use std::collections::BTreeMap;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_exo_sim",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/exo_sim.yaml",
             include_str!("../../../config/exo_sim.yaml"),
@@ -197,30 +194,22 @@ pub struct ExoSimParams {
     pub human: HumanParams,
 }
 
-fn invalid(name: &str, message: impl Into<String>) -> ParamError {
-    ParamError::Invalid {
-        name: name.to_string(),
-        origin: "validation".into(),
-        message: message.into(),
-    }
-}
-
 fn per_joint(name: &str, v: &[f64], n: usize) -> Result<(), ParamError> {
     if v.len() != n {
-        return Err(invalid(
+        return Err(ParamError::invalid(
             name,
             format!("has {} values for {n} joints", v.len()),
         ));
     }
     if v.iter().any(|x| !x.is_finite()) {
-        return Err(invalid(name, "values must be finite"));
+        return Err(ParamError::invalid(name, "values must be finite"));
     }
     Ok(())
 }
 
 fn non_negative(name: &str, v: &[f64]) -> Result<(), ParamError> {
     if v.iter().any(|x| *x < 0.0) {
-        return Err(invalid(name, "values must be >= 0"));
+        return Err(ParamError::invalid(name, "values must be >= 0"));
     }
     Ok(())
 }
@@ -295,7 +284,7 @@ impl NodeParams for ExoSimParams {
         for k in 0..n {
             let margin = 2.0 * j.soft_margin_deg;
             if j.stop_max_deg[k] - j.stop_min_deg[k] <= margin {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     "joints.stop_min_deg",
                     format!("joint {k}: the range must be wider than twice soft_margin_deg"),
                 ));
@@ -307,7 +296,7 @@ impl NodeParams for ExoSimParams {
             // Planners and the player read the device limits from the model: they must be the
             // limits this simulated controller enforces.
             if (lo - l.min_deg[k]).abs() > 1e-9 || (hi - l.max_deg[k]).abs() > 1e-9 {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     "joints.stop_min_deg",
                     format!(
                         "joint {k}: software limits [{lo}, {hi}] deg (stops -+ soft_margin_deg) differ \
@@ -317,13 +306,13 @@ impl NodeParams for ExoSimParams {
                 ));
             }
             if (j.max_velocity[k] - l.max_velocity[k]).abs() > 1e-9 {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     "joints.max_velocity",
                     format!("joint {k}: differs from model.limits.max_velocity"),
                 ));
             }
             if !(lo..=hi).contains(&self.initial_position_deg[k]) {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     "initial_position_deg",
                     format!(
                         "joint {k}: {} deg is outside the software limits [{lo}, {hi}]",
@@ -341,12 +330,15 @@ impl NodeParams for ExoSimParams {
         )?;
         // Every exercise the files hold, the five of seed 001 and any a user's file adds.
         if self.therapist.exercises.is_empty() {
-            return Err(invalid("therapist.exercises", "name at least one exercise"));
+            return Err(ParamError::invalid(
+                "therapist.exercises",
+                "name at least one exercise",
+            ));
         }
         for (name, e) in &self.therapist.exercises {
             let field = |f: &str| format!("therapist.exercises.{name}.{f}");
             if e.via_deg.is_empty() || e.via_deg.len() % n != 0 {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     &field("via_deg"),
                     format!("needs a multiple of {n} values"),
                 ));
@@ -361,7 +353,7 @@ impl NodeParams for ExoSimParams {
         // (NodeInfo); what is left depends on other parameters or on a name in the file.
         let c = &self.patient.course;
         if let Some(k) = (0..n).find(|&k| c.recovered_min_deg[k] >= c.recovered_max_deg[k]) {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "patient.course.recovered_min_deg",
                 format!("joint {k}: min must be below max"),
             ));
@@ -374,12 +366,7 @@ impl NodeParams for ExoSimParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     #[test]
     fn embedded_defaults_are_complete_and_valid() {

@@ -11,10 +11,7 @@ use std::path::PathBuf;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_hmm_learner",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/hmm_learner.yaml",
             include_str!("../../../config/hmm_learner.yaml"),
@@ -38,15 +35,11 @@ impl NodeParams for LearnerNodeParams {
     type Built = ArmModel;
 
     fn validate(&self) -> Result<ArmModel, ParamError> {
-        let invalid = |name: &str, message: String| ParamError::Invalid {
-            name: name.to_string(),
-            origin: "the merged parameters".to_string(),
-            message,
-        };
         self.learner
             .check()
-            .map_err(|e| invalid(&format!("learner.{}", e.field), e.message))?;
-        ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))
+            .map_err(|e| ParamError::invalid(&format!("learner.{}", e.field), e.message))?;
+        ArmModel::new(&self.model, &self.human)
+            .map_err(|e| ParamError::invalid("model", e.to_string()))
     }
 }
 
@@ -63,12 +56,7 @@ pub(crate) fn default_learn_params() -> LearnParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     /// A few of seed 001's values, read from the file.
     #[test]

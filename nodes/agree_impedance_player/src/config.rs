@@ -12,10 +12,7 @@ use std::path::PathBuf;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_impedance_player",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/impedance_player.yaml",
             include_str!("../../../config/impedance_player.yaml"),
@@ -122,20 +119,12 @@ impl PlayerParams {
     }
 }
 
-fn invalid(name: &str, message: impl Into<String>) -> ParamError {
-    ParamError::Invalid {
-        name: name.to_string(),
-        origin: "the merged parameters".to_string(),
-        message: message.into(),
-    }
-}
-
 impl NodeParams for PlayerParams {
     type Built = ArmModel;
 
     fn validate(&self) -> Result<ArmModel, ParamError> {
-        let model =
-            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        let model = ArmModel::new(&self.model, &self.human)
+            .map_err(|e| ParamError::invalid("model", e.to_string()))?;
         let n = model.joint_names.len();
         // Ranges: declared in config/impedance_player.yaml, checked before this (NodeInfo).
         for (name, g) in [
@@ -144,7 +133,7 @@ impl NodeParams for PlayerParams {
             ("gains.active_resistive", &self.gains.active_resistive),
         ] {
             if g.stiffness.len() != n || g.damping.len() != n {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     name,
                     format!("stiffness and damping need {n} values"),
                 ));
@@ -154,12 +143,15 @@ impl NodeParams for PlayerParams {
                 .chain(&g.damping)
                 .any(|x| !(x.is_finite() && *x >= 0.0))
             {
-                return Err(invalid(name, "stiffness and damping must be >= 0"));
+                return Err(ParamError::invalid(
+                    name,
+                    "stiffness and damping must be >= 0",
+                ));
             }
         }
         let m = &self.monitor;
         if m.max_tracking_error_deg.len() != n || m.max_interaction_torque.len() != n {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "monitor",
                 format!("per-joint thresholds need {n} values"),
             ));
@@ -169,7 +161,7 @@ impl NodeParams for PlayerParams {
             .chain(&m.max_interaction_torque)
             .any(|x| !(x.is_finite() && *x > 0.0))
         {
-            return Err(invalid("monitor", "thresholds must be > 0"));
+            return Err(ParamError::invalid("monitor", "thresholds must be > 0"));
         }
         Ok(model)
     }
@@ -179,12 +171,7 @@ impl NodeParams for PlayerParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     #[test]
     fn every_documented_range_is_the_one_validation_enforces() {

@@ -11,6 +11,8 @@ use std::collections::BTreeMap;
 /// The documented defaults, for nodes to embed.
 pub const DEFAULTS_YAML: &str = include_str!("../../../config/agree_model.yaml");
 pub const DEFAULTS_FILE: &str = "config/agree_model.yaml";
+/// The file and its text, as a node lists its defaults (`NodeInfo::defaults`).
+pub const DEFAULTS: (&str, &str) = (DEFAULTS_FILE, DEFAULTS_YAML);
 
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]

@@ -10,10 +10,7 @@ use std::path::PathBuf;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_recorder",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/recorder.yaml",
             include_str!("../../../config/recorder.yaml"),
@@ -79,18 +76,13 @@ impl NodeParams for RecorderParams {
     type Built = ();
 
     fn validate(&self) -> Result<(), ParamError> {
-        let invalid = |name: &str, m: &str| ParamError::Invalid {
-            name: name.into(),
-            origin: "validation".into(),
-            message: m.into(),
-        };
         if self.topics.is_empty() {
-            return Err(invalid("topics", "name at least one topic"));
+            return Err(ParamError::invalid("topics", "name at least one topic"));
         }
         if let Some(t) = self.topics.iter().find(|t| !t.starts_with('/')) {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "topics",
-                &format!("`{t}` must be an absolute name"),
+                format!("`{t}` must be an absolute name"),
             ));
         }
         // The fixed ranges are declared in config/recorder.yaml and checked before this
@@ -105,9 +97,9 @@ impl NodeParams for RecorderParams {
         let a = &self.assessment;
         for joint in a.limiting_share.keys() {
             if !self.model.joint_names.contains(joint) {
-                return Err(invalid(
+                return Err(ParamError::invalid(
                     "assessment.limiting_share",
-                    &format!(
+                    format!(
                         "{joint:?} is not a joint of the model {:?}",
                         self.model.joint_names
                     ),
@@ -120,14 +112,14 @@ impl NodeParams for RecorderParams {
                 .chars()
                 .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
         {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "assessment.patient_id",
                 "use letters, digits, _ and - (it names the patient's state file)",
             ));
         }
         if (self.session.enabled || a.enabled) && !self.topics.iter().any(|t| t == "/joint_states")
         {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "topics",
                 "a teaching session or an assessment needs /joint_states among the topics",
             ));
@@ -140,12 +132,7 @@ impl NodeParams for RecorderParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     fn with(yaml: &str) -> Result<RecorderParams, ParamError> {
         let file = format!("agree_recorder:\n  ros__parameters:\n{yaml}");

@@ -12,10 +12,7 @@ use std::path::PathBuf;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_rl_scheduler",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/rl_scheduler.yaml",
             include_str!("../../../config/rl_scheduler.yaml"),
@@ -51,14 +48,6 @@ pub struct SchedulerParams {
     pub human: HumanParams,
 }
 
-fn invalid(name: &str, message: impl Into<String>) -> ParamError {
-    ParamError::Invalid {
-        name: name.to_string(),
-        origin: "the merged parameters".to_string(),
-        message: message.into(),
-    }
-}
-
 impl NodeParams for SchedulerParams {
     type Built = ArmModel;
 
@@ -71,19 +60,23 @@ impl NodeParams for SchedulerParams {
 /// declared in config/rl_scheduler.yaml and checked before this), also used by the commands;
 /// the arm model they built.
 pub fn check(p: &SchedulerParams) -> Result<ArmModel, ParamError> {
-    let model = ArmModel::new(&p.model, &p.human).map_err(|e| invalid("model", e.to_string()))?;
+    let model = ArmModel::new(&p.model, &p.human)
+        .map_err(|e| ParamError::invalid("model", e.to_string()))?;
     p.env
         .check(&model.limits)
-        .map_err(|(name, message)| invalid(&name, message))?;
+        .map_err(|(name, message)| ParamError::invalid(&name, message))?;
     let a = &p.train.agent;
     if a.buffer < a.batch {
-        return Err(invalid(
+        return Err(ParamError::invalid(
             "train.agent.batch",
             format!("{}: at most train.agent.buffer ({})", a.batch, a.buffer),
         ));
     }
     if a.hidden.is_empty() {
-        return Err(invalid("train.agent.hidden", "name at least one layer"));
+        return Err(ParamError::invalid(
+            "train.agent.hidden",
+            "name at least one layer",
+        ));
     }
     Ok(model)
 }
@@ -92,12 +85,7 @@ pub fn check(p: &SchedulerParams) -> Result<ArmModel, ParamError> {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     /// The defaults live in config/rl_scheduler.yaml only; a few of seed 000's values.
     #[test]

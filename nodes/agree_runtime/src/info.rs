@@ -144,3 +144,17 @@ impl NodeInfo {
         Ok((params, built))
     }
 }
+
+/// The test each node crate holds on its config files, in its tests module:
+/// `agree_runtime::every_number_declares_its_range!(NODE_INFO);`. Every number of the node's
+/// config files declares its range there (`(range a..b)`), checked at start-up and on a set; left
+/// out only what a range cannot describe.
+#[macro_export]
+macro_rules! every_number_declares_its_range {
+    ($info:expr) => {
+        #[test]
+        fn every_number_declares_its_range() {
+            assert_eq!($info.numbers_without_range(), Vec::<String>::new());
+        }
+    };
+}

@@ -42,6 +42,18 @@ pub enum ParamError {
     },
 }
 
+impl ParamError {
+    /// A value of the merged set that a node's `validate()` refuses (a rule between parameters,
+    /// which no single range states): which parameter, and why.
+    pub fn invalid(name: &str, message: impl Into<String>) -> Self {
+        ParamError::Invalid {
+            name: name.to_string(),
+            origin: "the merged parameters".to_string(),
+            message: message.into(),
+        }
+    }
+}
+
 /// Where a parameter value came from, for error messages.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum Origin {

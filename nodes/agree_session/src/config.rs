@@ -7,10 +7,7 @@ use std::path::PathBuf;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "therapy_session",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/session.yaml",
             include_str!("../../../config/session.yaml"),
@@ -82,21 +79,13 @@ pub struct Script {
     pub assessment_timeout_s: f64,
 }
 
-fn invalid(name: &str, message: String) -> ParamError {
-    ParamError::Invalid {
-        name: name.to_string(),
-        origin: "the merged parameters".to_string(),
-        message,
-    }
-}
-
 impl NodeParams for SessionParams {
     type Built = ();
 
     /// The script's ranges are declared in config/session.yaml and checked before this.
     fn validate(&self) -> Result<(), ParamError> {
         agree_model::ArmModel::new(&self.model, &self.human)
-            .map_err(|e| invalid("model", e.to_string()))?;
+            .map_err(|e| ParamError::invalid("model", e.to_string()))?;
         Ok(())
     }
 }
@@ -105,12 +94,7 @@ impl NodeParams for SessionParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     #[test]
     fn the_config_file_holds_the_script_defaults() {

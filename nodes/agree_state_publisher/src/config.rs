@@ -8,10 +8,7 @@ use serde::Deserialize;
 pub const NODE_INFO: NodeInfo = NodeInfo {
     name: "agree_state_publisher",
     defaults: &[
-        (
-            agree_model::params::DEFAULTS_FILE,
-            agree_model::params::DEFAULTS_YAML,
-        ),
+        agree_model::params::DEFAULTS,
         (
             "config/state_publisher.yaml",
             include_str!("../../../config/state_publisher.yaml"),
@@ -33,18 +30,13 @@ impl NodeParams for StateParams {
     type Built = ArmModel;
 
     fn validate(&self) -> Result<ArmModel, ParamError> {
-        let invalid = |name: &str, message: String| ParamError::Invalid {
-            name: name.into(),
-            origin: "the merged parameters".into(),
-            message,
-        };
-        let model =
-            ArmModel::new(&self.model, &self.human).map_err(|e| invalid("model", e.to_string()))?;
+        let model = ArmModel::new(&self.model, &self.human)
+            .map_err(|e| ParamError::invalid("model", e.to_string()))?;
         // publish_frequency and hand_path_s: their ranges are declared in
         // config/state_publisher.yaml and checked before this (NodeInfo).
         let n = model.joint_names.len();
         if self.max_effort.len() != n || self.max_effort.iter().any(|e| e.is_nan() || *e <= 0.0) {
-            return Err(invalid(
+            return Err(ParamError::invalid(
                 "max_effort",
                 format!("{n} values > 0 expected, got {:?}", self.max_effort),
             ));
@@ -57,12 +49,7 @@ impl NodeParams for StateParams {
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     #[test]
     fn the_urdf_efforts_are_the_simulators_saturation() {

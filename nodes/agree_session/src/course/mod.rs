@@ -404,12 +404,7 @@ pub fn course_command(
 mod tests {
     use super::*;
 
-    /// Every number of the node's config files declares its range there (`(range a..b)`),
-    /// checked at start-up and on a set; left out only what a range cannot describe.
-    #[test]
-    fn every_number_declares_its_range() {
-        assert_eq!(NODE_INFO.numbers_without_range(), Vec::<String>::new());
-    }
+    agree_runtime::every_number_declares_its_range!(NODE_INFO);
 
     /// Every file under `dir`, by path relative to it, with its bytes.
     fn files(dir: &Path) -> Vec<(PathBuf, Vec<u8>)> {
