@@ -5,6 +5,8 @@
 //! cannot leave the machine; outside it they still only use loopback (the suite's default).
 
 pub mod hosts;
+mod scratch;
+pub use scratch::{scratch, scratch_dir, Scratch};
 
 use std::io::{BufRead, Read};
 use std::path::{Path, PathBuf};

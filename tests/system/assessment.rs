@@ -7,15 +7,9 @@ use agree_bag::BagReader;
 use agree_data::profile::ProfileFile;
 use agree_msgs::agree_msgs::msg::{AssessmentPrompt, PatientProfile};
 use agree_system_tests::{bin, decode_all, domain, node_command, project_root, run, Proc};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_assess_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn assess(bag: &Path, out: &Path) -> agree_system_tests::ProcOutput {
     let mut c = Command::new(bin("agree_recorder"));
@@ -34,7 +28,7 @@ fn profile(path: &Path) -> ProfileFile {
 
 #[test]
 fn a_simulated_assessment_bag_is_measured_into_a_profile() {
-    let dir = tmp("offline");
+    let dir = agree_system_tests::scratch("offline");
     std::fs::create_dir_all(&dir).unwrap();
     let bag = dir.join("bag");
     let mut c = Command::new(bin("agree_exo_sim"));
@@ -96,7 +90,7 @@ fn a_simulated_assessment_bag_is_measured_into_a_profile() {
 #[test]
 fn the_recorder_measures_the_simulated_patient_live_as_offline() {
     let domain = domain();
-    let out = tmp("live");
+    let out = agree_system_tests::scratch("live");
     std::fs::create_dir_all(&out).unwrap();
     let mut sim = node_command("agree_exo_sim", domain);
     sim.arg("--ros-args");

@@ -24,16 +24,10 @@ fn python() -> Option<std::path::PathBuf> {
     }
 }
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_bagpy_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 #[test]
 fn suite_bags_open_in_rosbags_and_mcap_ros2() {
     let Some(py) = python() else { return };
-    let dir = tmp("ours");
+    let dir = agree_system_tests::scratch("ours");
     let mut w = BagWriter::create(
         &dir,
         WriterOptions {
@@ -130,7 +124,7 @@ fn suite_bags_open_in_rosbags_and_mcap_ros2() {
 fn a_rosbags_bag_reads_back_and_plays() {
     let domain = domain();
     let Some(py) = python() else { return };
-    let dir = tmp("theirs");
+    let dir = agree_system_tests::scratch("theirs");
     let out = Command::new(&py)
         .arg(project_root().join("tests/python/check_bag.py"))
         .args(["write", dir.to_str().unwrap(), "300"])

@@ -26,13 +26,6 @@ use std::time::{Duration, SystemTime, UNIX_EPOCH};
 /// two tests of this file run in parallel otherwise).
 static TIMED: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_faults_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 fn now_ns() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -72,6 +65,20 @@ struct Rig {
     sim: Proc,
     bag: PathBuf,
     file: PathBuf,
+    _dir: agree_system_tests::Scratch,
+}
+
+/// The bag a stopped rig recorded, in the scratch directory it keeps while the test reads it.
+struct Recorded {
+    bag: PathBuf,
+    _dir: agree_system_tests::Scratch,
+}
+
+impl std::ops::Deref for Recorded {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.bag
+    }
 }
 
 /// Busy loops on every core, each ended by `timeout` after `seconds` at the latest.
@@ -111,7 +118,7 @@ fn sim_command(domain: u16) -> std::process::Command {
 
 impl Rig {
     fn start(domain: u16, name: &str, reach_s: f64) -> Rig {
-        let dir = tmp(name);
+        let dir = agree_system_tests::scratch_dir(name);
         let bag = dir.join("bag");
         let rec = recorder(
             domain,
@@ -126,16 +133,20 @@ impl Rig {
             sim,
             bag,
             file,
+            _dir: dir,
         }
     }
 
     /// Stops both; the bag is complete when this returns.
-    fn stop(self) -> PathBuf {
+    fn stop(self) -> Recorded {
         self.rec.signal(libc::SIGINT);
         self.sim.signal(libc::SIGINT);
         self.rec.wait(Duration::from_secs(20)).expect_success();
         self.sim.wait(Duration::from_secs(10));
-        self.bag
+        Recorded {
+            bag: self.bag,
+            _dir: self._dir,
+        }
     }
 }
 

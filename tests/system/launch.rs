@@ -5,11 +5,9 @@
 use agree_system_tests::{domain, node_command, Proc};
 use std::time::Duration;
 
-fn write_launch(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("agree_launch_t_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
+fn write_launch(name: &str, text: &str) -> agree_system_tests::Scratch {
+    let p = agree_system_tests::scratch(name);
+    std::fs::write(&*p, text).unwrap();
     p
 }
 

@@ -5,15 +5,8 @@ use agree_bag::{BagReader, Filter};
 use agree_msgs::agree_msgs::msg::LearnedTrajectory;
 use agree_system_tests::{bin, domain, node_command, project_root, run, Proc};
 use serde_json::Value;
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::Duration;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_learn_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn learn(args: &[&str]) -> agree_system_tests::ProcOutput {
     let mut c = Command::new(bin("agree_hmm_learner"));
@@ -28,7 +21,7 @@ fn json(path: &std::path::Path) -> Value {
 
 #[test]
 fn learns_real_demonstrations_with_every_method() {
-    let out = tmp("all");
+    let out = agree_system_tests::scratch("all");
     let o = learn(&[
         "--input",
         "bags/hugmp_S01_motion27.csv",
@@ -159,7 +152,7 @@ fn learns_real_demonstrations_with_every_method() {
         );
     }
     // Same seed, same result.
-    let again = tmp("again");
+    let again = agree_system_tests::scratch("again");
     learn(&[
         "--input",
         "bags/hugmp_S01_motion27.csv",
@@ -179,7 +172,7 @@ fn learns_real_demonstrations_with_every_method() {
 
 #[test]
 fn learns_from_a_demonstration_bag_and_from_raw_joint_states() {
-    let set = tmp("set");
+    let set = agree_system_tests::scratch("set");
     let o = learn(&[
         "--input",
         "bags/sim_reach_table",
@@ -188,7 +181,7 @@ fn learns_from_a_demonstration_bag_and_from_raw_joint_states() {
     ]);
     o.expect_success();
     assert!(o.stdout.contains("(/agree/demonstrations)"), "{}", o.stdout);
-    let raw = tmp("raw");
+    let raw = agree_system_tests::scratch("raw");
     let o = learn(&[
         "--input",
         "bags/sim_reach_table",
@@ -214,7 +207,7 @@ fn learns_from_a_demonstration_bag_and_from_raw_joint_states() {
 /// the HMM result is smoother than TeP's.
 #[test]
 fn a_set_with_a_dead_and_a_truncated_repetition_still_learns() {
-    let dir = tmp("dead");
+    let dir = agree_system_tests::scratch("dead");
     std::fs::create_dir_all(&dir).unwrap();
     let text = std::fs::read_to_string(project_root().join("bags/hugmp_S01_motion27.csv")).unwrap();
     let mut lines = text.lines();
@@ -284,7 +277,7 @@ fn a_set_with_a_dead_and_a_truncated_repetition_still_learns() {
 
 #[test]
 fn bad_input_is_refused_with_a_clear_message() {
-    let dir = tmp("bad");
+    let dir = agree_system_tests::scratch("bad");
     std::fs::create_dir_all(&dir).unwrap();
     let one = dir.join("one.csv");
     std::fs::write(
@@ -334,7 +327,7 @@ fn bad_input_is_refused_with_a_clear_message() {
 #[test]
 fn the_node_learns_what_it_receives_over_dds() {
     let domain = domain();
-    let bag = tmp("node_bag");
+    let bag = agree_system_tests::scratch("node_bag");
     let mut rec = node_command("agree_recorder", domain);
     rec.args([
         "--ros-args",

@@ -56,8 +56,7 @@ fn missing_and_malformed_params_files_are_named() {
         &["--ros-args", "--params-file", "/nonexistent/exo.yaml"],
         &["/nonexistent/exo.yaml"],
     );
-    let dir = std::env::temp_dir().join(format!("agree_params_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = agree_system_tests::scratch_dir("params");
     let bad = dir.join("bad.yaml");
     std::fs::File::create(&bad)
         .unwrap()
@@ -103,8 +102,7 @@ fn bad_ros_arguments_and_environment_are_named() {
 #[test]
 fn params_file_wildcard_and_node_keys_apply() {
     let domain = domain();
-    let dir = std::env::temp_dir().join(format!("agree_params_ok_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = agree_system_tests::scratch_dir("params");
     let f = dir.join("exo.yaml");
     std::fs::write(
         &f,

@@ -12,13 +12,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_player_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
 /// The HMM trajectory learned from the repository's simulated demonstrations.
 fn learned(dir: &Path) -> PathBuf {
     let mut c = Command::new(bin("agree_hmm_learner"));
@@ -65,7 +58,7 @@ where
 #[test]
 fn a_learned_trajectory_is_tracked_within_a_degree_and_ends_at_its_final_point() {
     let domain = domain();
-    let dir = tmp("learned");
+    let dir = agree_system_tests::scratch_dir("learned");
     let file = learned(&dir);
     let sim = exo(domain, &[]);
     let o = player(domain, &file, &[]);
@@ -84,7 +77,7 @@ fn a_learned_trajectory_is_tracked_within_a_degree_and_ends_at_its_final_point()
 #[test]
 fn out_of_range_is_refused_before_any_motion_and_too_fast_is_slowed_down() {
     let domain = domain();
-    let dir = tmp("refuse");
+    let dir = agree_system_tests::scratch_dir("refuse");
     let sim = exo(domain, &[]);
     // The elbow to 140 deg: past the device's 125 deg.
     let far = reach_csv(&dir.join("far.csv"), [-30.0, -40.0, 0.0, 140.0], 3.0);
@@ -114,7 +107,7 @@ fn out_of_range_is_refused_before_any_motion_and_too_fast_is_slowed_down() {
 #[test]
 fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_limits() {
     let domain = domain();
-    let dir = tmp("kill");
+    let dir = agree_system_tests::scratch_dir("kill");
     let bag = dir.join("bag");
     let rec = recorder(
         domain,
@@ -168,7 +161,7 @@ fn a_killed_player_leaves_the_device_holding_and_never_sent_a_command_out_of_lim
 #[test]
 fn a_resisting_patient_aborts_to_hold_and_the_outcome_says_so() {
     let domain = domain();
-    let dir = tmp("resist");
+    let dir = agree_system_tests::scratch_dir("resist");
     let file = learned(&dir);
     let sim = exo(domain, &["-p", "patient.voluntary_effort:=-1.0"]);
     let o = player(domain, &file, &[]);
@@ -203,7 +196,7 @@ async fn an_estop_during_playback_stops_the_device_and_the_outcome_says_so() {
     use agree_runtime::topics::{ESTOP, STATUS};
     use futures::StreamExt;
     let domain = domain();
-    let dir = tmp("estop");
+    let dir = agree_system_tests::scratch_dir("estop");
     let file = reach_csv(&dir.join("slow.csv"), [-40.0, -60.0, -30.0, 70.0], 6.0);
     let mut config =
         agree_runtime::NodeConfig::<agree_runtime::NoParams>::from_args(&INFO, ["test_operator"])

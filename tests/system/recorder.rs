@@ -8,12 +8,6 @@ use agree_msgs::sensor_msgs::msg::JointState;
 use agree_system_tests::{domain, node_command, run, spawn_exo_for_cycles, Proc};
 use std::time::{Duration, Instant};
 
-fn tmp(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_rec_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
 fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
     let mut c = node_command("agree_recorder", domain);
     c.args(["--ros-args", "-p", &format!("output:={}", out.display())]);
@@ -24,7 +18,7 @@ fn recorder(domain: u16, out: &std::path::Path, extra: &[&str]) -> Proc {
 #[test]
 fn records_20_000_of_20_000_at_1khz() {
     let domain = domain();
-    let bag = tmp("20s");
+    let bag = agree_system_tests::scratch("20s");
     let rec = recorder(domain, &bag, &[]);
     let exo = spawn_exo_for_cycles(domain, 20_000, &[]);
     exo.wait(Duration::from_secs(60)).expect_success();
@@ -67,7 +61,7 @@ fn records_20_000_of_20_000_at_1khz() {
 #[test]
 fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
     let domain = domain();
-    let bag = tmp("kill");
+    let bag = agree_system_tests::scratch("kill");
     let rec = recorder(domain, &bag, &[]);
     let exo = spawn_exo_for_cycles(domain, 8_000, &[]);
     std::thread::sleep(Duration::from_millis(5_000));
@@ -125,7 +119,7 @@ fn sigkill_then_recover_keeps_all_but_the_last_chunk_interval() {
 #[test]
 fn teaching_session_segments_the_therapists_repetitions() {
     let domain = domain();
-    let bag = tmp("session");
+    let bag = agree_system_tests::scratch("session");
     let mut exo = node_command("agree_exo_sim", domain);
     exo.args(["--ros-args", "-p", "max_cycles:=40000"]);
     // Watched: its therapist's log says whether it demonstrated, if the recorder did not cut.
@@ -193,7 +187,7 @@ async fn explicit_markers_cut_repetitions() {
         defaults: &[("inline", "/**:\n  ros__parameters: {}\n")],
     };
     let domain = domain();
-    let bag = tmp("markers");
+    let bag = agree_system_tests::scratch("markers");
     let mut exo = node_command("agree_exo_sim", domain);
     exo.args(["--ros-args", "-p", "max_cycles:=20000"]);
     let _exo = Proc::spawn("agree_exo_sim", exo);

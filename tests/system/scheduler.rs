@@ -12,15 +12,9 @@ use agree_system_tests::{bin, domain, node_command, project_root, run, Proc};
 use futures::StreamExt;
 use ros2_client::Subscription;
 use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 use std::time::Duration;
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("agree_sched_{}_{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
 
 fn scheduler(args: &[&str]) -> agree_system_tests::ProcOutput {
     let mut c = Command::new(bin("agree_rl_scheduler"));
@@ -67,7 +61,7 @@ fn train_then_plan_reaches_every_target_safely() {
     assert_eq!(t["reached"], t["targets"]);
     assert_eq!(json(&policy.join("policy.json"))["version"], 1);
 
-    let out = tmp("plan");
+    let out = agree_system_tests::scratch("plan");
     let o = scheduler(&[
         "plan",
         "--profile",
@@ -141,7 +135,7 @@ fn train_then_plan_reaches_every_target_safely() {
 
 #[test]
 fn bad_input_is_refused_with_a_clear_message() {
-    let dir = tmp("bad");
+    let dir = agree_system_tests::scratch("bad");
     std::fs::create_dir_all(&dir).unwrap();
     let bad = dir.join("bad.yaml");
     let text = std::fs::read_to_string(project_root().join(CASE)).unwrap();
@@ -226,7 +220,7 @@ fn start_node(domain: u16, state: &Path) -> Proc {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn the_node_schedules_progresses_and_resumes_over_dds() {
     let domain = domain();
-    let state = tmp("state");
+    let state = agree_system_tests::scratch("state");
     trained_policy();
     let mut config = NodeConfig::<NoParams>::from_args(&INFO, ["test_player"]).unwrap();
     config.dds.domain_id = domain;

@@ -156,8 +156,7 @@ fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     // One domain: the late joiner joins this session.
     let domain = domain();
     let _turn = take_turn();
-    let out = std::env::temp_dir().join(format!("agree_session_{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&out);
+    let out = agree_system_tests::scratch("session");
     let mut c = node_command("agree_launch", domain);
     c.current_dir(project_root())
         .arg(format!("output:={}", out.display()))
