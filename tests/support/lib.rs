@@ -47,6 +47,16 @@ const LAST_DOMAIN: u16 = 232;
 /// Domains each test process may take under cargo-nextest (the most a test asks for is 4).
 const DOMAINS_PER_NEXTEST_SLOT: u16 = 16;
 
+/// One at a time: the tests that time their own nodes on these 2 cores (the whole sessions, the
+/// faults held to a 50 ms watchdog). Under cargo-nextest each test is a process of its own and
+/// the same tests form the test group `timed` (.config/nextest.toml); under `cargo test` they
+/// are threads of one binary and take turns on this lock. A test that failed holding it
+/// poisons it; the next still runs.
+pub fn timed_turn() -> std::sync::MutexGuard<'static, ()> {
+    static TIMED: Mutex<()> = Mutex::new(());
+    TIMED.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// A DDS domain of this test's own: a different one at every call, so no two tests running side
 /// by side share a domain, its ports, or its discovery traffic. Under `cargo test` the tests are
 /// threads of one binary and take the domains in turn. Under cargo-nextest each test is a

@@ -22,10 +22,6 @@ use agree_system_tests::{
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
-/// Held by the CPU hog and by the timed datagram burst, so the one never loads the other (the
-/// two tests of this file run in parallel otherwise).
-static TIMED: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
 fn now_ns() -> i64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
@@ -183,7 +179,7 @@ fn faults_end_in_hold_are_named_and_no_setpoint_jumps() {
         .wait(Duration::from_secs(30));
 
     // A CPU hog on every core for a whole exercise.
-    let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
+    let timed = agree_system_tests::timed_turn();
     let hog_from = now_ns();
     let hog = Hog::start(20);
     let hogged = Proc::spawn("agree_impedance_player", player_once(domain, &file))
@@ -404,7 +400,7 @@ fn datagram_loss_is_a_named_fault_never_the_patients() {
         outcomes.push((format!("1 in {one_in} dropped"), outcome(&o)));
         std::thread::sleep(Duration::from_millis(500));
     }
-    let timed = TIMED.lock().unwrap_or_else(|e| e.into_inner());
+    let timed = agree_system_tests::timed_turn();
     let player = Proc::spawn("agree_impedance_player", player_once(domain, &file));
     std::thread::sleep(Duration::from_millis(3000));
     let burst_at = now_ns();

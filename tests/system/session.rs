@@ -24,17 +24,6 @@ use std::collections::BTreeMap;
 use std::process::Command;
 use std::time::Duration;
 
-/// The two tests of this file take turns. The session's 1 s from the last demonstration to the
-/// learned trajectory is its own latency on this machine's 2 cores; the other test's simulator,
-/// session node and DDS traffic running beside it took a core from it (CI: 1.09 s, learning
-/// 0.35 s instead of about 0.2 s).
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
-
-fn take_turn() -> std::sync::MutexGuard<'static, ()> {
-    // A test that failed holding it poisons it; the other still runs.
-    ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner())
-}
-
 /// The stamp of the last impedance command sent at or before `t_ns`.
 fn commands_before(bag: &BagReader, t_ns: i64) -> i64 {
     decode_all::<ImpedanceCommand>(bag, "/agree/impedance_command")
@@ -155,7 +144,10 @@ fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
 fn a_shortened_therapy_session_runs_end_to_end_through_a_fault() {
     // One domain: the late joiner joins this session.
     let domain = domain();
-    let _turn = take_turn();
+    // The two tests of this file take turns with the other timed tests. The session's 1 s from
+    // the last demonstration to the learned trajectory is its own latency on 2 cores; a test
+    // beside it took a core from it (CI: 1.09 s, learning 0.35 s instead of about 0.2 s).
+    let _turn = agree_system_tests::timed_turn();
     let out = agree_system_tests::scratch("session");
     let mut c = node_command("agree_launch", domain);
     c.current_dir(project_root())
@@ -536,7 +528,7 @@ fn the_course_agrees_with_the_live_session(live: &serde_json::Value, out: &std::
 #[test]
 fn a_command_outside_the_patients_range_e_stops_the_device_until_it_shows_it() {
     let domain = domain();
-    let _turn = take_turn();
+    let _turn = agree_system_tests::timed_turn();
     tokio::runtime::Builder::new_multi_thread()
         .worker_threads(2)
         .enable_all()

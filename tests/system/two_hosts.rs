@@ -14,10 +14,7 @@ use agree_system_tests::{domain, node_command, project_root, skip, Proc};
 use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
-use std::sync::Mutex;
 use std::time::Duration;
-
-static ONE_SESSION_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 /// The suite's nodes of one host, started by the therapy session's launch file, at `nice`.
 fn launch(host: &Host, domain: u16, args: &[String], keystore: Option<&Path>, nice: i32) -> Proc {
@@ -87,9 +84,8 @@ impl Wire {
 
 /// The two hosts, for one test at a time (None: skipped, with the reason printed).
 fn take_hosts(domain: u16, what: &str) -> Option<(std::sync::MutexGuard<'static, ()>, TwoHosts)> {
-    let turn = ONE_SESSION_AT_A_TIME
-        .lock()
-        .unwrap_or_else(|e| e.into_inner());
+    // The two hosts are one pair of namespaces; and the device host's loops run on SCHED_FIFO.
+    let turn = agree_system_tests::timed_turn();
     match TwoHosts::new(domain) {
         Ok(h) => Some((turn, h)),
         Err(why) => {
