@@ -20,7 +20,7 @@
       segment:
         start_speed: 0.15       # rad/s (norm over the joints): a repetition starts above this (range 0.001..10)
         stop_speed: 0.06        # rad/s: it ends below this (hysteresis) (range 0.0001..10)
-        start_hold_s: 0.03      # speed must stay above start_speed this long to start (range 0..10)
+        start_hold_s: 0.03      # speed must stay above start_speed this long to start, and above stop_speed this long to resume a repetition that is settling (a resting arm's encoder tick is shorter) (range 0..10)
         still_s: 0.6            # below stop_speed this long to end (longer than a pause at a via posture) (range 0..10)
         min_duration_s: 0.6     # shorter movements are not repetitions (range 0..60)
         pre_roll_s: 0.1         # samples kept from before the detected start (range 0..10)

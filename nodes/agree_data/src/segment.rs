@@ -35,8 +35,10 @@ enum State {
     /// Above the start speed since this time.
     Arming(f64),
     Moving,
-    /// Below the stop speed since this time.
-    Settling(f64),
+    /// Below the stop speed since this time; back above it since the second, if it is now: a
+    /// return shorter than the start hold is not movement (an encoder tick of a resting arm
+    /// shows as a 20 ms speed pulse).
+    Settling(f64, Option<f64>),
 }
 
 /// Streaming segmenter. Feed samples in time order; finished repetitions come out.
@@ -73,7 +75,7 @@ impl Segmenter {
     }
 
     pub fn recording(&self) -> bool {
-        matches!(self.state, State::Moving | State::Settling(_))
+        matches!(self.state, State::Moving | State::Settling(..))
     }
 
     fn begin(&mut self, t: f64) {
@@ -152,9 +154,18 @@ impl Segmenter {
                 self.state = State::Idle;
             }
             State::Arming(since) if t - since >= self.p.start_hold_s => self.begin(since),
-            State::Moving if speed < self.p.stop_speed => self.state = State::Settling(t),
-            State::Settling(_) if speed >= self.p.stop_speed => self.state = State::Moving,
-            State::Settling(since) if t - since >= self.p.still_s && self.returned(q) => {
+            State::Moving if speed < self.p.stop_speed => self.state = State::Settling(t, None),
+            State::Settling(_, Some(above))
+                if speed >= self.p.stop_speed && t - above >= self.p.start_hold_s =>
+            {
+                self.state = State::Moving
+            }
+            State::Settling(_, Some(_)) if speed >= self.p.stop_speed => {}
+            State::Settling(since, None) if speed >= self.p.stop_speed => {
+                self.state = State::Settling(since, Some(t))
+            }
+            State::Settling(since, Some(_)) => self.state = State::Settling(since, None),
+            State::Settling(since, None) if t - since >= self.p.still_s && self.returned(q) => {
                 return self.end(since)
             }
             _ => {}
@@ -248,6 +259,31 @@ mod tests {
             "{}",
             reps[0].duration()
         );
+    }
+
+    /// A resting arm's encoder ticks (a 19 ms speed pulse above the stop speed every 0.3 s,
+    /// less than `still_s` apart) neither keep a repetition going nor start one; a real
+    /// movement after them still does. Seen in the recorder's teaching test: the virtual
+    /// therapist's two repetitions came out as one, the pause between them (1.5 s) full of ticks.
+    #[test]
+    fn encoder_ticks_at_rest_do_not_keep_a_repetition_going() {
+        let mut s = Segmenter::new(params());
+        let mut reps = feed(&mut s, &[(1.5, 1.0)], 0.0);
+        assert!(reps.is_empty(), "still moving at the end of the movement");
+        let t0 = 1.5;
+        for i in 1..=3000 {
+            let t = t0 + i as f64 * 0.001;
+            let v = if i % 300 < 19 { 0.17 } else { 0.0 };
+            reps.extend(s.push(t, &[1.0, 0.0], &[v, 0.0]));
+        }
+        assert_eq!(reps.len(), 1, "the repetition did not end in 3 s of ticks");
+        assert!(
+            (reps[0].duration() - 1.5).abs() < 0.4,
+            "{}",
+            reps[0].duration()
+        );
+        let more = feed(&mut s, &[(1.2, 0.8)], 0.5);
+        assert_eq!(more.len(), 1, "the next movement is a repetition again");
     }
 
     #[test]
