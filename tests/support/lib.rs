@@ -421,6 +421,23 @@ pub fn python_with(module: &str) -> Result<PathBuf, String> {
     ))
 }
 
+/// The answers of tests/python/param_client.py (rclcpp's parameter services through Cyclone
+/// DDS, speaking rmw_cyclonedds' request header) to `steps` on `node`, with the
+/// /parameter_events it saw: `{"answers": [...], "events": [...]}`.
+pub fn cyclone_parameter_steps(
+    py: &Path,
+    domain: u16,
+    node: &str,
+    steps: &serde_json::Value,
+) -> serde_json::Value {
+    let mut c = Command::new(py);
+    c.arg(project_root().join("tests/python/param_client.py"))
+        .args(["--domain", &domain.to_string()])
+        .args(["--node", node])
+        .args(["--script", &steps.to_string()]);
+    run(c, Duration::from_secs(60)).expect_success().json()
+}
+
 /// Print why a test is skipped, so a skip is never silent.
 pub fn skip(test: &str, reason: &str) {
     eprintln!("SKIPPED {test}: {reason}");

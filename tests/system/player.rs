@@ -477,14 +477,8 @@ fn parameters_from_an_independent_client(domain: u16) -> Option<Vec<f64>> {
         {"set": {"log_level": "debug"}},
         {"set": {"log_level": "loud"}},
     ]);
-    let mut c = std::process::Command::new(py);
-    c.arg(agree_system_tests::project_root().join("tests/python/param_client.py"))
-        .args(["--domain", &domain.to_string()])
-        .args(["--node", "/agree_impedance_player"])
-        .args(["--script", &steps.to_string()]);
-    let r = agree_system_tests::run(c, Duration::from_secs(60))
-        .expect_success()
-        .json();
+    let r =
+        agree_system_tests::cyclone_parameter_steps(&py, domain, "/agree_impedance_player", &steps);
     println!("{test}: {r}");
     let a = &r["answers"];
     let d = &a[0];
