@@ -10,6 +10,7 @@ use crate::agree_msgs::msg::{
     ExoStatus, ImpedanceCommand, LearnedTrajectory, ModeCommand, PatientProfile,
 };
 use crate::qos::QosSpec;
+use crate::rcl_interfaces::msg::Log;
 use crate::rosgraph_msgs::msg::Clock;
 use crate::sensor_msgs::msg::JointState;
 use crate::std_msgs::msg::{Bool, String as StringMsg};
@@ -108,6 +109,17 @@ pub const CLOCK: TopicSpec<Clock> = TopicSpec::new(
         depth: Some(1),
     },
 );
+/// Every node's log lines, as rcl publishes them (rcl_qos_profile_rosout_default: reliable,
+/// transient local, keep last 1000; its 10 s lifespan is not set: RustDDS does not expire
+/// samples, so a late reader gets up to the last 1000 lines however old). Absolute, as in ROS 2.
+pub const ROSOUT: TopicSpec<Log> = TopicSpec::new(
+    "/rosout",
+    QosSpec {
+        reliable: true,
+        transient_local: true,
+        depth: Some(1000),
+    },
+);
 
 /// The contract as data: (absolute name in the root namespace, ROS type, QoS) of every topic.
 pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
@@ -142,5 +154,6 @@ pub fn contract() -> Vec<(String, &'static str, QosSpec)> {
         row(TF_STATIC),
         row(MARKERS),
         row(CLOCK),
+        row(ROSOUT),
     ]
 }

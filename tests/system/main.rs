@@ -22,6 +22,7 @@ mod loopback_locators;
 mod node_command_line;
 mod player;
 mod recorder;
+mod rosout;
 mod rpc_formats;
 mod scheduler;
 // DDS-Security (SROS2): built only with `--features security` (scripts/test).

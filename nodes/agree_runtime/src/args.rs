@@ -50,6 +50,9 @@ pub struct RosArgs {
     pub enclave: Option<String>,
     /// `--discovery-range`: overrides the environment's discovery range.
     pub discovery_range: Option<String>,
+    /// `--disable-rosout-logs` (the last of it and `--enable-rosout-logs` wins): no log line
+    /// goes to `/rosout`.
+    pub disable_rosout_logs: bool,
     /// The arguments that are not ROS arguments, program name first.
     pub user_args: Vec<String>,
 }
@@ -120,10 +123,10 @@ impl RosArgs {
                         .ok_or_else(|| ArgsError::BadLogLevel(v.clone()))?;
                     out.log_level = Some(level.to_string());
                 }
+                "--enable-rosout-logs" => out.disable_rosout_logs = false,
+                "--disable-rosout-logs" => out.disable_rosout_logs = true,
                 // Accepted for compatibility; they change nothing here.
-                "--enable-rosout-logs"
-                | "--disable-rosout-logs"
-                | "--enable-stdout-logs"
+                "--enable-stdout-logs"
                 | "--disable-stdout-logs"
                 | "--enable-external-lib-logs"
                 | "--disable-external-lib-logs" => {}
@@ -185,6 +188,19 @@ mod tests {
             ["prog", "simulate", "--reps", "5", "--out", "x"]
         );
         assert_eq!(a.params, [("a".to_string(), "1".to_string())]);
+    }
+
+    /// rcl's flags: rosout on by default, the last of the two flags wins.
+    #[test]
+    fn rosout_logs_are_on_unless_disabled() {
+        assert!(!parse("prog").unwrap().disable_rosout_logs);
+        assert!(
+            parse("prog --ros-args --disable-rosout-logs")
+                .unwrap()
+                .disable_rosout_logs
+        );
+        let a = parse("prog --ros-args --disable-rosout-logs --enable-rosout-logs").unwrap();
+        assert!(!a.disable_rosout_logs);
     }
 
     #[test]

@@ -15,6 +15,7 @@ pub mod names;
 pub mod param_server;
 pub mod params;
 pub mod realtime;
+pub mod rosout;
 pub mod security;
 pub mod topics;
 

@@ -117,6 +117,7 @@ pub fn init(node_name: &str, level: Option<&str>) -> LogGuard {
     if tracing_subscriber::registry()
         .with(filter)
         .with(layer)
+        .with(crate::rosout::Tap)
         .try_init()
         .is_ok()
     {

@@ -10,7 +10,7 @@ use crate::params::{NodeParams, ParamError, ParamSet};
 use crate::qos::{DdsQos, QosSpec};
 use crate::security::{self, Security, SecurityError};
 use crate::shutdown::Shutdown;
-use crate::topics::{TopicSpec, CLOCK};
+use crate::topics::{TopicSpec, CLOCK, ROSOUT};
 use agree_msgs::RosMessage;
 use futures::StreamExt;
 use ros2_client::{MessageTypeName, Name, NodeName, NodeOptions, Publisher, Subscription};
@@ -158,6 +158,7 @@ impl RosNode {
             &config.name,
             &config.args.remaps,
             config.use_sim_time,
+            !config.args.disable_rosout_logs,
         )
     }
 
@@ -169,6 +170,7 @@ impl RosNode {
         name: &str,
         remaps: &[crate::args::Remap],
         use_sim_time: bool,
+        rosout: bool,
     ) -> Result<RosNode, RuntimeError> {
         // Signals first, so a stop request during start-up is still a clean shutdown.
         let shutdown = Shutdown::new();
@@ -204,6 +206,9 @@ impl RosNode {
             rpc: dds.rpc,
             _context: context,
         };
+        if rosout {
+            me.publish_rosout()?;
+        }
         if me.clock.is_sim() {
             let sub = me.subscription(CLOCK)?;
             let clock = me.clock.clone();
@@ -224,6 +229,28 @@ impl RosNode {
             if me.clock.is_sim() { "sim" } else { "system" }
         );
         Ok(me)
+    }
+
+    /// The node's log lines from now on to `/rosout`, by a thread of their own, as rcl does
+    /// unless `--disable-rosout-logs` (`crate::rosout`).
+    fn publish_rosout(&mut self) -> Result<(), RuntimeError> {
+        let logger = crate::rosout::logger_name(&self.namespace, &self.name);
+        let Some(records) = crate::rosout::take_records(&logger) else {
+            return Ok(());
+        };
+        let publisher = self.publisher(ROSOUT)?;
+        std::thread::Builder::new()
+            .name("rosout".into())
+            .spawn(move || {
+                for record in records {
+                    if let Err(e) = publisher.publish(record) {
+                        // Not an `agree` target: this line does not go to /rosout itself.
+                        tracing::warn!(target: "rosout", "a log line not published: {e:?}");
+                    }
+                }
+            })
+            .map_err(|e| RuntimeError::Dds(format!("the rosout thread: {e}")))?;
+        Ok(())
     }
 
     pub fn fully_qualified_name(&self) -> String {
