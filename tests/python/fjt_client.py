@@ -11,8 +11,10 @@ Runs, against the player driving the simulator:
   1. a goal past the patient's range (the elbow to --beyond-elbow-deg): its result;
   2. a valid 3 s reach with path and goal tolerances, and a second goal sent while it plays:
      feedback, the second goal's acceptance, the result, where the arm ends;
-  3. a 3 s reach cancelled 1.2 s into it (after its 1 s soft start): the cancel's response, the result, the device's mode
-     and the arm's speed afterwards.
+  3. a 3 s reach cancelled 1.5 s into it: the cancel's response, the result, the device's mode
+     and the arm's speed afterwards;
+  4. a goal shaped as MoveIt sends it (the arm's posture at 0 s, the target at 2 s) and a
+     one-point goal at 2 s: their results and how long each took.
 Prints one JSON line. Run it only inside scripts/netns-run.
 """
 import argparse
@@ -146,14 +148,16 @@ class Client:
             time.sleep(0.01)
         raise RuntimeError("no /joint_states")
 
-    def goal(self, to_deg, seconds, path_tol=0.0, goal_tol=0.0):
+    def goal(self, to_deg, seconds, path_tol=0.0, goal_tol=0.0, points=31, goal_time_s=1):
+        """A goal as MoveIt sends one: the arm's posture at 0 s, then a minimum-jerk path to
+        `to_deg` at `seconds` (`points` of them; 1 = the target alone, at `seconds`)."""
         q0, _ = self.arm()
         to = [math.radians(d) for d in to_deg]
         P = self.t.get("trajectory_msgs/JointTrajectoryPoint")
         D = self.t.get("builtin_interfaces/Duration")
+        n = points - 1
         points = []
-        for k in range(31):
-            u = k / 30
+        for u in [1.0] if n == 0 else [k / n for k in range(n + 1)]:
             s = 10 * u**3 - 15 * u**4 + 6 * u**5
             ns = int(seconds * u * 1e9)
             points.append(P(positions=[a + (b - a) * s for a, b in zip(q0, to)], velocities=[],
@@ -171,7 +175,7 @@ class Client:
             multi_dof_trajectory=MJT(header=empty_header, joint_names=[], points=[]),
             path_tolerance=tol(path_tol), component_path_tolerance=[],
             goal_tolerance=tol(goal_tol), component_goal_tolerance=[],
-            goal_time_tolerance=D(sec=1, nanosec=0)), to
+            goal_time_tolerance=D(sec=goal_time_s, nanosec=0)), to
 
     def send(self, goal):
         gid = self.UUID(uuid=list(os.urandom(16)))
@@ -238,7 +242,7 @@ def run(c: Client, beyond_elbow_deg: float) -> dict:
     # 3. Cancelled mid-motion: a gradual stop, then hold.
     back, _ = c.goal(here, 3.0)
     gid, accepted = c.send(back)
-    time.sleep(2.2)  # 1 s soft start, then near the reach's top speed
+    time.sleep(1.5)  # the reach's top speed: it starts at once, from the arm's posture
     _, moving = c.arm()
     info = c.GoalInfo(goal_id=gid, stamp=c.Time(sec=0, nanosec=0))
     seq = c.cancel.send(goal_info=info)
@@ -253,6 +257,24 @@ def run(c: Client, beyond_elbow_deg: float) -> dict:
         speed_when_cancelled=round(max(abs(v) for v in moving), 3),
         speed_after=round(max(abs(v) for v in qd_after), 4),
         device_mode_after=c.device_mode())
+    # 4. As joint_trajectory_controller plays them: MoveIt's shape (the posture at 0 s, the
+    # target at 2 s) and the target alone at 2 s both arrive at 2 s, with the default goal
+    # tolerances and goal_time_tolerance 0 (wait until met).
+    q0, _ = c.arm()
+    here = [math.degrees(x) for x in q0]
+    for name, points, to in [("moveit_shaped", 2, [here[0] + 8, here[1], here[2], here[3] + 12]),
+                             ("one_point", 1, here)]:
+        g, target = c.goal(to, 2.0, points=points, goal_time_s=0)
+        q_start, _ = c.arm()
+        t0 = time.monotonic()
+        gid, accepted = c.send(g)
+        r = c.result(gid, 40.0)
+        elapsed = time.monotonic() - t0
+        q_end, _ = c.arm()
+        out[name] = dict(
+            accepted=accepted, **(r or {}), seconds=round(elapsed, 2),
+            moved_deg=round(max(abs(math.degrees(a - b)) for a, b in zip(q_end, q_start)), 2),
+            final_error_deg=round(max(abs(math.degrees(a - b)) for a, b in zip(q_end, target)), 3))
     return out
 
 

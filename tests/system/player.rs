@@ -418,7 +418,7 @@ fn follow_joint_trajectory_from_an_independent_client(domain: u16) {
         reach["second_goal_accepted"], false,
         "one goal at a time: {reach}"
     );
-    // Feedback at about 50 Hz over a soft start and a 3 s reach, in the device's joint order.
+    // Feedback at about 50 Hz over a 3 s reach, in the device's joint order.
     assert!(reach["feedback"].as_u64().unwrap() > 100, "{reach}");
     let hz = reach["feedback_hz"].as_f64().unwrap();
     assert!((40.0..=60.0).contains(&hz), "{reach}");
@@ -450,6 +450,21 @@ fn follow_joint_trajectory_from_an_independent_client(domain: u16) {
         agree_msgs::agree_msgs::msg::ExoStatus::MODE_HOLD as i64,
         "{cancel}"
     );
+    // As joint_trajectory_controller: both arrive at their point's time (2 s), plus the
+    // player's settling at the end (it holds the final point until the arm is there), not
+    // after a soft start of 1 s (3 s and more before) nor early (the one point in 1 s before).
+    for shape in ["moveit_shaped", "one_point"] {
+        let g = &r[shape];
+        assert_eq!(g["status"], SUCCEEDED, "{shape}: {g}");
+        let s = g["seconds"].as_f64().unwrap();
+        assert!((1.95..2.9).contains(&s), "{shape} took {s} s: {g}");
+        // No goal tolerance given: the impedance-held arm ends near, not at, the point.
+        assert!(g["final_error_deg"].as_f64().unwrap() < 1.5, "{shape}: {g}");
+        assert!(
+            g["moved_deg"].as_f64().unwrap() > 8.0,
+            "{shape} did not move: {g}"
+        );
+    }
 }
 
 /// rclcpp's parameter services on the running player, through Cyclone DDS

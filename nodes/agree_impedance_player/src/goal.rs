@@ -142,8 +142,8 @@ impl Goal {
             }
             if stamp > now_ns {
                 return Err(GoalError::invalid(
-                    "trajectory.header.stamp: a start in the future is not supported (0 = now); \
-                     the player starts every motion with a soft start from the arm's posture"
+                    "trajectory.header.stamp: a start in the future is not supported (0 = now): \
+                     the player starts every goal from the arm's posture when it arrives"
                         .into(),
                 ));
             }

@@ -8,7 +8,7 @@ use crate::cycle::{Cycle, Decision, Ending};
 use crate::limits::SafetyLimits;
 use crate::modes::AssistanceMode;
 use crate::monitor::{Behaviour, Summary};
-use crate::player::{Execution, Measured, Setpoint};
+use crate::player::{Execution, Measured, MotionParams, Setpoint};
 use crate::trajectory::{Trajectory, TrajectoryError};
 use crate::validate::validate;
 use agree_model::ArmModel;
@@ -92,6 +92,22 @@ pub fn measured(js: &JointState, names: &[String]) -> Option<Measured> {
     })
 }
 
+/// How a motion begins from the arm's posture.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Start {
+    /// The scheduler's and an operator's trajectories: a soft start of at least
+    /// `motion.soft_start_min_s` to the first point, and a too-fast trajectory slowed down
+    /// (`retime`).
+    Soft,
+    /// A FollowJointTrajectory goal, as joint_trajectory_controller plays it: a first point
+    /// later than 0 s is reached from the arm's posture in that point's time (validated as part
+    /// of the trajectory), one at 0 s at the arm's posture starts at once, and a goal too fast
+    /// for the limits is refused, not slowed. Kept for the patient: a first point at 0 s away
+    /// from the arm is still reached by a soft start (the controller would jump to it), sized
+    /// by its distance.
+    Goal,
+}
+
 /// Check `trajectory` against the device and the patient and plan it from the arm's posture
 /// `now`; the error is the reason to report, nothing having moved.
 pub fn prepare(
@@ -101,6 +117,7 @@ pub fn prepare(
     exercise: &str,
     profile: Option<&PatientProfile>,
     now: Option<&Measured>,
+    start: Start,
 ) -> Result<Prepared, String> {
     let device = SafetyLimits::device(model);
     let limits = match (profile, p.require_profile) {
@@ -109,14 +126,31 @@ pub fn prepare(
         (None, false) => device,
     };
     let now = now.ok_or("no recent /joint_states with the device's joints")?;
-    let validated = validate(trajectory, &limits, model, p.retime).map_err(|r| r.to_string())?;
+    let from_posture = match start {
+        Start::Goal if trajectory.t.first().is_some_and(|t| *t > 0.0) => {
+            trajectory.from_posture(&model.joint_names, &now.q)
+        }
+        _ => None,
+    };
+    let trajectory = from_posture.as_ref().unwrap_or(trajectory);
+    let (retime, motion) = match start {
+        Start::Soft => (p.retime, p.motion.clone()),
+        Start::Goal => (
+            false,
+            MotionParams {
+                soft_start_min_s: 0.0,
+                ..p.motion.clone()
+            },
+        ),
+    };
+    let validated = validate(trajectory, &limits, model, retime).map_err(|r| r.to_string())?;
     let mode = p.mode_for(exercise);
     let exec = Execution::prepare(
         &validated,
         &now.q,
         &limits,
         model,
-        &p.motion,
+        &motion,
         mode,
         p.gains.of(mode),
         p.monitor(),
@@ -136,15 +170,23 @@ pub fn prepare(
 pub fn begin(
     p: &PlayerParams,
     model: &ArmModel,
-    trajectory: &Trajectory,
-    exercise: &str,
-    target_id: Option<u32>,
+    job: &Job,
     profile: Option<&PatientProfile>,
     now: Option<&Measured>,
+    start: Start,
 ) -> (ExerciseOutcome, Result<Prepared, String>) {
     let patient = profile.map_or("", |p| p.patient_id.as_str());
-    let out = outcome_base(patient, exercise, target_id, &model.joint_names);
-    (out, prepare(p, model, trajectory, exercise, profile, now))
+    let out = outcome_base(patient, &job.exercise, job.target_id, &model.joint_names);
+    let prepared = prepare(
+        p,
+        model,
+        &job.trajectory,
+        &job.exercise,
+        profile,
+        now,
+        start,
+    );
+    (out, prepared)
 }
 
 /// Why the job must not start: the arm moved away from the posture it was planned from, or
@@ -277,6 +319,73 @@ pub fn record_ending(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn without_profile() -> PlayerParams {
+        let mut p = crate::config::NODE_INFO
+            .params_with::<PlayerParams>(&[])
+            .expect("config/impedance_player.yaml resolves (tested)");
+        p.require_profile = false;
+        p
+    }
+
+    /// A goal as MoveIt shapes it (the arm's posture at 0 s) starts at once and a goal's one
+    /// point at 2 s is reached at 2 s, as joint_trajectory_controller plays them; the same
+    /// trajectories from the scheduler or an operator keep their soft start. A goal too fast for
+    /// the limits is refused in words, not slowed down.
+    #[test]
+    fn a_goal_is_timed_as_joint_trajectory_controller_times_it() {
+        let m = ArmModel::from_defaults();
+        let p = without_profile();
+        let (from, to) = ([-0.3, -0.3, 0.0, 0.6], [-0.5, -0.7, 0.2, 1.0]);
+        let here = Measured {
+            q: from.to_vec(),
+            qd: vec![0.0; 4],
+            tau: vec![0.0; 4],
+        };
+        let moveit = crate::testing::reach(&m, from, to, 2.0);
+        let goal = prepare(&p, &m, &moveit, "x", None, Some(&here), Start::Goal).unwrap();
+        assert!(
+            goal.exec.trajectory_start <= 0.05,
+            "{}",
+            goal.exec.trajectory_start
+        );
+        let soft = prepare(&p, &m, &moveit, "x", None, Some(&here), Start::Soft).unwrap();
+        assert!(soft.exec.trajectory_start >= p.motion.soft_start_min_s);
+        // The same motion after the lead (the points' spline ends in a short gradual stop).
+        let after = |e: &Execution| e.duration() - e.trajectory_start;
+        assert!((after(&goal.exec) - after(&soft.exec)).abs() < 1e-9);
+        assert!(goal.exec.duration() < 2.3, "{}", goal.exec.duration());
+
+        let one = Trajectory {
+            joint_names: m.joint_names.clone(),
+            t: vec![2.0],
+            q: vec![to.to_vec()],
+            qd: None,
+        };
+        let goal = prepare(&p, &m, &one, "x", None, Some(&here), Start::Goal).unwrap();
+        assert!(
+            (2.0..2.3).contains(&goal.exec.duration()),
+            "{}",
+            goal.exec.duration()
+        );
+        assert!(goal
+            .final_q
+            .iter()
+            .zip(to)
+            .all(|(a, b)| (a - b).abs() < 1e-9));
+
+        let fast = Trajectory {
+            t: vec![0.1],
+            ..one.clone()
+        };
+        let why = prepare(&p, &m, &fast, "x", None, Some(&here), Start::Goal)
+            .err()
+            .expect("too fast");
+        assert!(
+            why.contains("velocity") || why.contains("acceleration"),
+            "{why}"
+        );
+    }
 
     fn names() -> Vec<String> {
         ["a", "b"].map(String::from).to_vec()

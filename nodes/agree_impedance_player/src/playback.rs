@@ -11,7 +11,7 @@
 use crate::config::PlayerParams;
 use crate::cycle::{Cycle, Decision, Device, Ending, STALE_STATE_S};
 use crate::goal::{outside_goal, Tolerances};
-use crate::job::{begin, refuse, start_refusal, Job, Prepared, Run};
+use crate::job::{begin, refuse, start_refusal, Job, Prepared, Run, Start};
 use crate::player::{Measured, Setpoint};
 use agree_model::ArmModel;
 use agree_msgs::agree_msgs::msg::{
@@ -24,6 +24,20 @@ pub const PREPARE_STATE_S: f64 = 0.2;
 pub const HOLD_RESEND_S: f64 = 0.2;
 /// ... for at most this long, s.
 pub const HOLD_CONFIRM_S: f64 = 1.0;
+/// A goal with `goal_time_tolerance` 0 waits this long at most for its goal tolerances.
+pub const GOAL_WAIT_MAX_S: f64 = 30.0;
+
+/// How long after its last point a completed goal may still come within its goal tolerances:
+/// `goal_time_tolerance`, as joint_trajectory_controller reads it; 0 waits until they are met,
+/// which the controller does without end, here for `GOAL_WAIT_MAX_S` at most (the arm holding
+/// at the final point meanwhile), so that a client always hears an end.
+pub fn goal_wait_s(goal_time_tolerance: f64) -> f64 {
+    if goal_time_tolerance > 0.0 {
+        goal_time_tolerance
+    } else {
+        GOAL_WAIT_MAX_S
+    }
+}
 
 /// What the driver knows at a cycle, or when a job is offered.
 #[derive(Debug, Clone, Copy)]
@@ -168,11 +182,14 @@ impl Playback {
         let (out, prepared) = begin(
             p,
             model,
-            &job.trajectory,
-            &job.exercise,
-            job.target_id,
+            job,
             profile,
             inputs.measured_within(PREPARE_STATE_S),
+            if offer.goal.is_some() {
+                Start::Goal
+            } else {
+                Start::Soft
+            },
         );
         let info = OfferInfo {
             origin: job.origin.clone(),
@@ -320,7 +337,7 @@ impl Playback {
         ));
         let settle = match (&offer.goal, &ending) {
             (Some(tol), Ending::Completed) => {
-                let until = inputs.now_s + tol.goal_time;
+                let until = inputs.now_s + goal_wait_s(tol.goal_time);
                 Some((tol.clone(), final_q, until))
             }
             _ => None,

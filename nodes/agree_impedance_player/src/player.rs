@@ -117,6 +117,8 @@ fn stop_from(
 const SETTLE_ERROR: f64 = 0.005;
 const SETTLE_SPEED: f64 = 0.02;
 const SETTLE_MAX_S: f64 = 1.0;
+/// The shortest lead from the arm's posture to the first point, s.
+const SHORTEST_LEAD_S: f64 = 0.02;
 
 impl Execution {
     /// Prepares the motion from the arm's posture `q_now`: the soft start is sized to stay well
@@ -158,7 +160,9 @@ impl Execution {
         };
         // Rest to rest a quintic peaks at 1.875 D/T in speed and 5.77 D/T^2 in acceleration.
         let share = motion.transition_share;
-        let mut duration = motion.soft_start_min_s;
+        // Never shorter than a few cycles: a goal whose first point is the arm's posture (no
+        // shortest soft start) still begins on a spline, not with a step.
+        let mut duration = motion.soft_start_min_s.max(SHORTEST_LEAD_S);
         for i in 0..names.len() {
             let d = (first.q[i] - q_now[i]).abs();
             duration = duration

@@ -36,6 +36,36 @@ impl Trajectory {
         self.t.last().copied().unwrap_or(0.0) - self.t.first().copied().unwrap_or(0.0)
     }
 
+    /// This trajectory from the arm's posture `q` (named `names`, the device's order) at 0 s, as
+    /// joint_trajectory_controller plays a trajectory whose first point is later than 0 s: the
+    /// arm moves from where it is to the first point in that point's time. The posture is put in
+    /// this trajectory's joint order, at rest; `None` when `names` lacks one of its joints (the
+    /// validation then names the joint).
+    pub fn from_posture(&self, names: &[String], q: &[f64]) -> Option<Trajectory> {
+        let start: Option<Vec<f64>> = self
+            .joint_names
+            .iter()
+            .map(|j| {
+                names
+                    .iter()
+                    .position(|n| n == j)
+                    .and_then(|k| q.get(k).copied())
+            })
+            .collect();
+        let mut t = self.clone();
+        t.t.insert(0, 0.0);
+        t.q.insert(0, start?);
+        let rest = vec![0.0; self.joint_names.len()];
+        match &mut t.qd {
+            Some(qd) => qd.insert(0, rest),
+            // A lone point is where the goal ends, at rest (joint_trajectory_controller refuses
+            // a last point in motion): from rest to rest, not through it and beyond.
+            None if self.t.len() == 1 => t.qd = Some(vec![rest.clone(), rest]),
+            None => {}
+        }
+        Some(t)
+    }
+
     /// The spline that is validated and played through these points (times must increase).
     pub fn spline(&self) -> Spline {
         Spline::from_points(&self.t, &self.q, self.qd.as_deref())
