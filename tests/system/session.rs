@@ -83,9 +83,10 @@ fn spawn_late_joiner(domain: u16) -> Option<Proc> {
     let mut c = Command::new(python);
     c.arg(project_root().join("tests/python/cyclone_peer.py"))
         .args(["latched", "--domain", &domain.to_string(), "--seconds", "5"]);
+    // Latched: transient local, keep last 1 (not /rosout's history of 1000 lines).
     let latched = agree_runtime::topics::contract()
         .into_iter()
-        .filter(|(_, _, qos)| qos.transient_local);
+        .filter(|(_, _, qos)| qos.transient_local && qos.depth == Some(1));
     for (name, ros_type, _) in latched {
         // ROS 2's DDS names: "rt" + topic; "pkg/msg/Type" -> the peer's "pkg/Type".
         c.arg("--topic")
@@ -110,7 +111,7 @@ fn assert_latched_topics_deliver_their_last_sample(joiner: Proc) {
     let topics = got.as_object().expect("one JSON object");
     let latched = agree_runtime::topics::contract()
         .iter()
-        .filter(|(_, _, qos)| qos.transient_local)
+        .filter(|(_, _, qos)| qos.transient_local && qos.depth == Some(1))
         .count();
     assert_eq!(topics.len(), latched + 1, "{got}");
     for (topic, g) in topics {
