@@ -18,6 +18,9 @@ ports as peers. Run it only inside scripts/netns-run (a private network namespac
       the types are built from the suite's .msg files)
   cyclone_peer.py participants --domain D --seconds S
       (the USER_DATA of every other participant, where rmw says `enclave=<name>;`)
+  cyclone_peer.py discovery --domain D --seconds S --gid-bytes 16|24
+      (the nodes announced on ros_discovery_info, read as rmw_dds_common lays it out with
+      Gids of that length: 16 since Iron, 24 in Humble)
 
 Each mode prints exactly one JSON line on stdout.
 """
@@ -151,6 +154,33 @@ def latched(dp, topics, seconds: float) -> dict:
     return got
 
 
+def discovery(dp, seconds: float, gid_bytes: int) -> dict:
+    """The nodes on ros_discovery_info, as a graph tool with that Gid layout reads them."""
+    import pathlib
+    from rosmsg import Types
+    msgs = pathlib.Path(__file__).resolve().parents[2] / "msgs"
+    types = Types([msgs, msgs / "interfaces"], gid_bytes=gid_bytes)
+    qos = Qos(Policy.Reliability.Reliable(max_blocking_time=duration(seconds=1)),
+              Policy.Durability.TransientLocal, Policy.History.KeepLast(1),
+              Policy.DataRepresentation(use_cdrv0_representation=True))
+    t = types.get("rmw_dds_common/ParticipantEntitiesInfo")
+    reader = DataReader(dp, Topic(dp, "ros_discovery_info", t, qos=qos), qos=qos)
+    nodes, gids, errors = set(), set(), 0
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        try:
+            for m in reader.take(N=100):
+                if not dataclasses.is_dataclass(m):
+                    continue
+                gids.add(len(m.gid.data))
+                for n in m.node_entities_info_seq:
+                    nodes.add(f"{n.node_namespace.rstrip('/')}/{n.node_name}")
+        except Exception:  # a sample that does not decode in this layout
+            errors += 1
+        time.sleep(0.1)
+    return {"nodes": sorted(nodes), "gid_lengths": sorted(gids), "undecodable": errors}
+
+
 def participants(dp, seconds: float) -> dict:
     """The USER_DATA of every participant but this one, as text."""
     from cyclonedds.builtin import BuiltinDataReader, BuiltinTopicDcpsParticipant
@@ -196,7 +226,10 @@ def main() -> int:
     lt.add_argument("--topic", action="append", default=[], help="DDS topic=pkg/Type")
     pa = sp.add_parser("participants")
     pa.add_argument("--seconds", type=float, default=3.0)
-    for x in (s, p, i, lt, pa):
+    di = sp.add_parser("discovery")
+    di.add_argument("--seconds", type=float, default=3.0)
+    di.add_argument("--gid-bytes", type=int, choices=(16, 24), default=16)
+    for x in (s, p, i, lt, pa, di):
         x.add_argument("--domain", type=int, default=0)
         x.add_argument("--count", type=int, default=100)
     args = ap.parse_args()
@@ -210,6 +243,9 @@ def main() -> int:
     dp = DomainParticipant(args.domain)
     if args.mode == "intrude":
         print(json.dumps(intrude(dp, qos, args.seconds)), flush=True)
+        return 0
+    if args.mode == "discovery":
+        print(json.dumps(discovery(dp, args.seconds, args.gid_bytes)), flush=True)
         return 0
     if args.mode == "participants":
         print(json.dumps(participants(dp, args.seconds)), flush=True)

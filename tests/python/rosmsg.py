@@ -21,8 +21,8 @@ PRIMITIVES = {
     "string": str, "wstring": str,
 }
 
-# rmw_dds_common's discovery message (Iron and later: a 16-byte Gid), which the suite does not
-# define in `.msg` files.
+# rmw_dds_common's discovery message, which the suite does not define in `.msg` files (the Gid's
+# length is the Types' own: 16 bytes since Iron, 24 in Humble).
 INLINE = {
     "rmw_dds_common/Gid": "uint8[16] data",
     "rmw_dds_common/NodeEntitiesInfo":
@@ -35,9 +35,11 @@ INLINE = {
 class Types:
     """`pkg/Name` -> Cyclone type, looked up in `roots` (directories holding `<pkg>/msg/`)."""
 
-    def __init__(self, roots):
+    def __init__(self, roots, gid_bytes=16):
+        """`gid_bytes`: rmw_dds_common's Gid length, 16 (Iron and later) or 24 (Humble)."""
         self.roots = [pathlib.Path(r) for r in roots]
         self.built = {}
+        self.gid_bytes = gid_bytes
 
     def get(self, full: str):
         if full not in self.built:
@@ -45,6 +47,8 @@ class Types:
         return self.built[full]
 
     def _text(self, pkg: str, name: str) -> str:
+        if f"{pkg}/{name}" == "rmw_dds_common/Gid":
+            return f"uint8[{self.gid_bytes}] data"
         if f"{pkg}/{name}" in INLINE:
             return INLINE[f"{pkg}/{name}"]
         for root in self.roots:

@@ -144,3 +144,47 @@ fn participants_announce_their_enclave_as_rmw_does() {
         "{s}"
     );
 }
+
+/// The nodes on `ros_discovery_info`, as a Cyclone graph tool with `gid_bytes`-long Gids reads
+/// them while `node` runs (started with `distro` as `ROS_DISTRO`, none when `None`).
+fn discovered(domain: u16, distro: Option<&str>, gid_bytes: u8) -> Option<serde_json::Value> {
+    let (py, script) = peer()?;
+    let mut c = agree_system_tests::node_command("agree_impedance_player", domain);
+    c.env_remove("ROS_DISTRO");
+    if let Some(d) = distro {
+        c.env("ROS_DISTRO", d);
+    }
+    let node = Proc::spawn_watched("agree_impedance_player", c);
+    node.wait_for_line(&[" up (domain"], 1, Duration::from_secs(30))
+        .unwrap_or_else(|| panic!("the player is not up:\n{}", node.output_so_far()));
+    let mut watch = Command::new(&py);
+    watch
+        .arg(&script)
+        .args(["discovery", "--domain", &domain.to_string()])
+        .args(["--seconds", "3", "--gid-bytes", &gid_bytes.to_string()]);
+    let seen = agree_system_tests::run(watch, Duration::from_secs(30))
+        .expect_success()
+        .json();
+    drop(node);
+    Some(seen)
+}
+
+/// Humble's graph tools read `ros_discovery_info` with 24-byte Gids (rmw_dds_common's Humble
+/// layout), Iron's and later with 16-byte ones: `ROS_DISTRO=humble` gives them the nodes in
+/// theirs (vendor/ros2-client/AGREE_PATCHES.md, 3). No Humble wheels exist here; the Cyclone
+/// DDS peer reads the topic in each layout.
+#[test]
+fn ros_distro_humble_announces_nodes_in_humbles_gid_layout() {
+    let player = serde_json::json!(["/agree_impedance_player"]);
+    let Some(humble) = discovered(domain(), Some("humble"), 24) else {
+        return;
+    };
+    assert_eq!(humble["nodes"], player, "{humble}");
+    assert_eq!(humble["gid_lengths"], serde_json::json!([24]), "{humble}");
+    let jazzy = discovered(domain(), None, 16).unwrap();
+    assert_eq!(jazzy["nodes"], player, "{jazzy}");
+    assert_eq!(jazzy["gid_lengths"], serde_json::json!([16]), "{jazzy}");
+    // Read in the other layout, the Jazzy node's announcement gives no node.
+    let mixed = discovered(domain(), None, 24).unwrap();
+    assert_ne!(mixed["nodes"], player, "{mixed}");
+}

@@ -64,6 +64,9 @@ pub struct DdsConfig {
     /// participant's USER_DATA as `enclave=<name>;` like rmw does, whether secured or not.
     pub enclave: String,
     pub rpc: RpcPeers,
+    /// `ROS_DISTRO=humble`: Gids on `ros_discovery_info` in Humble's 24-byte layout, so Humble's
+    /// `ros2 node list` sees the nodes (vendor/ros2-client/AGREE_PATCHES.md, 3). Process-wide.
+    pub humble_gids: bool,
 }
 
 /// Highest domain id whose RTPS ports (7400 + 250 * id + ...) fit in 16 bits.
@@ -116,12 +119,14 @@ impl DdsConfig {
             Some("rmw_fastrtps_cpp") | Some("rmw_fastrtps_dynamic_cpp") => RpcPeers::FastRtps,
             Some(other) => return Err(EnvError::BadRmw(other.to_string())),
         };
+        let humble_gids = var("ROS_DISTRO").is_some_and(|d| d.trim() == "humble");
         Ok(DdsConfig {
             domain_id,
             range,
             security: Security::Off,
             enclave: "/".to_string(),
             rpc,
+            humble_gids,
         })
     }
 
@@ -150,6 +155,7 @@ impl DdsConfig {
 
     /// A ros2-client context on a participant built from this configuration.
     pub fn context(&self) -> ros2_client::CreateResult<ros2_client::Context> {
+        ros2_client::gid::set_humble_layout(self.humble_gids);
         let participant = self.participant_builder().build()?;
         ros2_client::Context::from_domain_participant(participant)
     }
@@ -178,8 +184,19 @@ mod tests {
                 security: Security::Off,
                 enclave: "/".to_string(),
                 rpc: RpcPeers::Cyclone,
+                humble_gids: false,
             }
         );
+    }
+
+    /// Humble's environment (ROS_DISTRO=humble) chooses Humble's Gid layout; any other
+    /// distribution, or none, Iron's.
+    #[test]
+    fn ros_distro_humble_chooses_the_24_byte_gid() {
+        let humble = |v: &str| cfg(&[("ROS_DISTRO", v)], None).unwrap().humble_gids;
+        assert!(humble("humble"));
+        assert!(!humble("jazzy") && !humble("kilted") && !humble(""));
+        assert!(!cfg(&[], None).unwrap().humble_gids);
     }
 
     #[test]
