@@ -24,7 +24,7 @@
         still_s: 0.6            # below stop_speed this long to end (longer than a pause at a via posture) (range 0..10)
         min_duration_s: 0.6     # shorter movements are not repetitions (range 0..60)
         pre_roll_s: 0.1         # samples kept from before the detected start (range 0..10)
-        return_deg: 0.0         # end only back within this of the start posture, every joint (0 = anywhere) (range 0..180)
+        return_deg: 10.0        # end only back within this of the start posture, every joint (0 = anywhere): a stall at a via posture (0.67 s still, seen at the simulator's elbow stop) cannot cut a repetition in two (range 0..180)
       ask_simulator: false      # also ask agree_exo_sim's virtual therapist to demonstrate
     # Active assessment (seed 000: the patient's range and speed measured): put the device in
     # transparent mode, cut the trials out of /joint_states by the prompts on
