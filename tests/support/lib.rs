@@ -128,6 +128,16 @@ impl Proc {
         p
     }
 
+    /// As [`Proc::spawn_watched`], once the node has said it is up (its runtime's `node ... up
+    /// (domain ...)` line), for at most 30 s; a node that does not come up fails the test with
+    /// what it printed.
+    pub fn spawn_up(name: &str, cmd: Command) -> Proc {
+        let p = Proc::spawn_watched(name, cmd);
+        p.wait_for_line(&[" up (domain"], 1, Duration::from_secs(30))
+            .unwrap_or_else(|| panic!("{name} is not up in 30 s:\n{}", p.output_so_far()));
+        p
+    }
+
     /// The `nth` (from 1) line of stdout or stderr containing every one of `parts`, waiting up
     /// to `timeout` (only for [`Proc::spawn_watched`]).
     pub fn wait_for_line(&self, parts: &[&str], nth: usize, timeout: Duration) -> Option<String> {

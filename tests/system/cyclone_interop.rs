@@ -154,9 +154,7 @@ fn discovered(domain: u16, distro: Option<&str>, gid_bytes: u8) -> Option<serde_
     if let Some(d) = distro {
         c.env("ROS_DISTRO", d);
     }
-    let node = Proc::spawn_watched("agree_impedance_player", c);
-    node.wait_for_line(&[" up (domain"], 1, Duration::from_secs(30))
-        .unwrap_or_else(|| panic!("the player is not up:\n{}", node.output_so_far()));
+    let node = Proc::spawn_up("agree_impedance_player", c);
     let mut watch = Command::new(&py);
     watch
         .arg(&script)

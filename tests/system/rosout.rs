@@ -17,10 +17,7 @@ const INFO: NodeInfo = NodeInfo {
 fn player(domain: u16, extra: &[&str]) -> Proc {
     let mut c = node_command("agree_impedance_player", domain);
     c.arg("--ros-args").args(extra);
-    let p = Proc::spawn_watched("agree_impedance_player", c);
-    p.wait_for_line(&[" up (domain"], 1, Duration::from_secs(30))
-        .unwrap_or_else(|| panic!("the player is not up:\n{}", p.output_so_far()));
-    p
+    Proc::spawn_up("agree_impedance_player", c)
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

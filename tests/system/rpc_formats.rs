@@ -98,7 +98,7 @@ impl Rig {
     fn new(domain: u16) -> Rig {
         let mut c = node_command("agree_impedance_player", domain);
         c.args(["--ros-args", "-p", "rate_hz:=500.0"]);
-        let player = Proc::spawn_watched("agree_impedance_player", c);
+        let player = Proc::spawn_up("agree_impedance_player", c);
         let config =
             DdsConfig::from_vars(|k| (k == "ROS_DOMAIN_ID").then(|| domain.to_string()), None)
                 .unwrap();
@@ -134,13 +134,6 @@ impl Rig {
             .unwrap()
             .create_simple_datareader_no_key::<Raw, RawAdapter>(&rr, None)
             .unwrap();
-        player
-            .wait_for_line(
-                &["agree_impedance_player", " up (domain"],
-                1,
-                Duration::from_secs(30),
-            )
-            .unwrap_or_else(|| panic!("the player is not up:\n{}", player.output_so_far()));
         Rig {
             player,
             _participant: participant,
@@ -331,14 +324,7 @@ fn stock_rclpy_and_a_cyclone_client_set_parameters_on_one_node() {
     let mut c = node_command("agree_impedance_player", domain);
     c.env_remove("RMW_IMPLEMENTATION")
         .args(["--ros-args", "-p", "rate_hz:=500.0"]);
-    let player = Proc::spawn_watched("agree_impedance_player", c);
-    player
-        .wait_for_line(
-            &["agree_impedance_player", " up (domain"],
-            1,
-            Duration::from_secs(30),
-        )
-        .unwrap_or_else(|| panic!("the player is not up:\n{}", player.output_so_far()));
+    let player = Proc::spawn_up("agree_impedance_player", c);
     let stiffness = "gains.passive_assisted.stiffness";
 
     match &rclpy {

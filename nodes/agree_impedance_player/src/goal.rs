@@ -37,6 +37,23 @@ pub struct Tolerances {
     pub goal_time: f64,
 }
 
+/// A goal with `goal_time_tolerance` 0 waits this long at most for its goal tolerances, s.
+pub const GOAL_WAIT_MAX_S: f64 = 30.0;
+
+impl Tolerances {
+    /// How long after its last point a completed goal may still come within its goal
+    /// tolerances: `goal_time_tolerance`, as joint_trajectory_controller reads it; 0 waits until
+    /// they are met, which the controller does without end, here for `GOAL_WAIT_MAX_S` at most
+    /// (the arm holding at the final point meanwhile), so that a client always hears an end.
+    pub fn settle_s(&self) -> f64 {
+        if self.goal_time > 0.0 {
+            self.goal_time
+        } else {
+            GOAL_WAIT_MAX_S
+        }
+    }
+}
+
 /// A goal ready for the validation of every trajectory.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Goal {

@@ -24,20 +24,6 @@ pub const PREPARE_STATE_S: f64 = 0.2;
 pub const HOLD_RESEND_S: f64 = 0.2;
 /// ... for at most this long, s.
 pub const HOLD_CONFIRM_S: f64 = 1.0;
-/// A goal with `goal_time_tolerance` 0 waits this long at most for its goal tolerances.
-pub const GOAL_WAIT_MAX_S: f64 = 30.0;
-
-/// How long after its last point a completed goal may still come within its goal tolerances:
-/// `goal_time_tolerance`, as joint_trajectory_controller reads it; 0 waits until they are met,
-/// which the controller does without end, here for `GOAL_WAIT_MAX_S` at most (the arm holding
-/// at the final point meanwhile), so that a client always hears an end.
-pub fn goal_wait_s(goal_time_tolerance: f64) -> f64 {
-    if goal_time_tolerance > 0.0 {
-        goal_time_tolerance
-    } else {
-        GOAL_WAIT_MAX_S
-    }
-}
 
 /// What the driver knows at a cycle, or when a job is offered.
 #[derive(Debug, Clone, Copy)]
@@ -337,7 +323,7 @@ impl Playback {
         ));
         let settle = match (&offer.goal, &ending) {
             (Some(tol), Ending::Completed) => {
-                let until = inputs.now_s + goal_wait_s(tol.goal_time);
+                let until = inputs.now_s + tol.settle_s();
                 Some((tol.clone(), final_q, until))
             }
             _ => None,

@@ -242,10 +242,20 @@ impl RosNode {
         std::thread::Builder::new()
             .name("rosout".into())
             .spawn(move || {
+                let mut dropped = 0;
                 for record in records {
+                    // Not `agree` targets: these lines do not go to /rosout themselves.
                     if let Err(e) = publisher.publish(record) {
-                        // Not an `agree` target: this line does not go to /rosout itself.
                         tracing::warn!(target: "rosout", "a log line not published: {e:?}");
+                    }
+                    let now = crate::rosout::dropped();
+                    if now > dropped {
+                        tracing::warn!(
+                            target: "rosout",
+                            "{} log line(s) not sent to /rosout (its queue was full), {now} in all",
+                            now - dropped
+                        );
+                        dropped = now;
                     }
                 }
             })

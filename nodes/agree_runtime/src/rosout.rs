@@ -25,6 +25,8 @@ const QUEUED: usize = 1000;
 
 struct Sink {
     tx: SyncSender<Log>,
+    /// The node's logger name (`logger_name`), the `name` of every record.
+    logger: String,
     dropped: AtomicU64,
 }
 
@@ -34,18 +36,17 @@ static SINK: OnceLock<Sink> = OnceLock::new();
 /// later calls get `None`. `logger` is the node's logger name (`logger_name`).
 pub fn take_records(logger: &str) -> Option<Receiver<Log>> {
     let (tx, rx) = sync_channel(QUEUED);
-    let _ = LOGGER.set(logger.to_string());
     SINK.set(Sink {
         tx,
+        logger: logger.to_string(),
         dropped: AtomicU64::new(0),
     })
     .ok()?;
     Some(rx)
 }
 
-static LOGGER: OnceLock<String> = OnceLock::new();
-
-/// How many lines found the queue full (not sent to `/rosout`).
+/// How many lines found the queue full so far (on the console only, not on `/rosout`): the
+/// publisher reports a rise, so that no line is lost unsaid.
 pub fn dropped() -> u64 {
     SINK.get().map_or(0, |s| s.dropped.load(Ordering::Relaxed))
 }
@@ -135,8 +136,7 @@ impl<S: Subscriber> Layer<S> for Tap {
         if !event.metadata().target().starts_with("agree") {
             return;
         }
-        let logger = LOGGER.get().map(String::as_str).unwrap_or("agree");
-        let record = record_of(event, logger, Time::now_system());
+        let record = record_of(event, &sink.logger, Time::now_system());
         if let Err(TrySendError::Full(_)) = sink.tx.try_send(record) {
             sink.dropped.fetch_add(1, Ordering::Relaxed);
         }
