@@ -31,7 +31,9 @@
     # The reaching task the agent learns and plans in.
     env:
       dt: 0.05                  # s, control period of the planner (20 Hz) (range 0.005..0.5)
-      max_steps: 80             # longest reach, steps (4 s) (range 1..10000)
+      max_steps: 80             # longest reach, steps (4 s), unless reach_time_slack asks for more (range 1..10000)
+      stretch_below_speed: 0.4  # m/s: a slower speed cap lengthens the step to dt x this / cap (range 0..5)
+      reach_time_slack: 2.0     # a reach may take this many times its shortest at the speed cap (range 0..10)
       speed_fraction: 0.9       # fastest hand speed asked, as a share of V_m (range 0.05..1)
       max_hand_accel: 1.5       # m/s^2: gradual start, no jolt (range 0.01..20)
       max_swivel_rate: 0.8      # rad/s along the arm's redundant direction (range 0.01..10)

@@ -28,8 +28,23 @@ use serde::{Deserialize, Serialize};
 pub struct EnvParams {
     /// Control period, s.
     pub dt: f64,
-    /// Longest episode, steps.
+    /// Longest episode, steps, unless [`reach_time_slack`](Self::reach_time_slack) asks for
+    /// more.
     pub max_steps: usize,
+    /// An episode lasts at least this many times the shortest rest-to-rest reach to its target
+    /// at the patient's speed cap (0: `max_steps` only). A slow patient's far targets need
+    /// longer than `max_steps`: at V_m 0.13 m/s a 0.45 m reach takes 3.8 s at the cap, and
+    /// training never ended, missing them in every episode. Absent from policy files written
+    /// before it, which were trained with `max_steps` only.
+    #[serde(default)]
+    pub reach_time_slack: f64,
+    /// m/s. For a speed cap below this, each step lasts `dt` x this / cap ([`ReachEnv::dt`]),
+    /// so that a slow patient's reach takes the steps it takes at this speed (0: always `dt`).
+    /// At `dt` a reach at 0.12 m/s took over 100 steps, the capture's value reached the start
+    /// discounted to a tenth (gamma^steps), and a training learnt no arrival in 1500 episodes.
+    /// Absent from policy files written before it.
+    #[serde(default)]
+    pub stretch_below_speed: f64,
     /// Fastest hand speed the agent may ask for, as a fraction of V_m.
     pub speed_fraction: f64,
     /// m/s^2.
@@ -111,6 +126,8 @@ pub struct EnvState {
     pub target: Vector3<f64>,
     pub start_distance: f64,
     pub steps: usize,
+    /// The episode ends after this many steps ([`ReachEnv::step_budget`]).
+    pub max_steps: usize,
 }
 
 /// Result of one step.
@@ -141,8 +158,10 @@ impl ReachEnv<'_> {
     pub fn reset(&self, start: &[f64], target: Vector3<f64>) -> EnvState {
         let q = start.to_vec();
         let hand = self.model.hand_position(&q);
+        let start_distance = (target - hand).norm();
         EnvState {
-            start_distance: (target - hand).norm(),
+            start_distance,
+            max_steps: self.step_budget(start_distance),
             joint_rates: vec![0.0; q.len()],
             q,
             hand,
@@ -150,6 +169,33 @@ impl ReachEnv<'_> {
             target,
             steps: 0,
         }
+    }
+
+    /// The control period, s: `dt`, longer for a speed cap below `stretch_below_speed`.
+    pub fn dt(&self) -> f64 {
+        let (p, cap) = (self.params, self.hand_speed_cap());
+        if cap < p.stretch_below_speed {
+            p.dt * p.stretch_below_speed / cap
+        } else {
+            p.dt
+        }
+    }
+
+    /// Steps an episode over `distance` may take: `max_steps`, or `reach_time_slack` times the
+    /// shortest rest-to-rest reach at the speed cap under the hand's acceleration bound, if
+    /// longer.
+    pub fn step_budget(&self, distance: f64) -> usize {
+        let p = self.params;
+        let (cap, accel) = (self.hand_speed_cap(), p.max_hand_accel);
+        // Accelerate to the cap, cruise, brake; or, short of the cap, accelerate half way.
+        let shortest = if distance * accel >= cap * cap {
+            distance / cap + cap / accel
+        } else {
+            2.0 * (distance / accel).sqrt()
+        };
+        let needed = (p.reach_time_slack * shortest / self.dt()).ceil();
+        // The range check bounds the slack, so `needed` is finite and small.
+        p.max_steps.max(needed as usize)
     }
 
     /// The agent's view: error to the target (coarse and fine), hand velocity, posture in range,
@@ -185,7 +231,7 @@ impl ReachEnv<'_> {
         }
         let ask = ask * v_cap;
         let mut dv = ask - s.hand_velocity;
-        let dv_max = p.max_hand_accel * p.dt;
+        let dv_max = p.max_hand_accel * self.dt();
         if dv.norm() > dv_max {
             dv *= dv_max / dv.norm();
         }
@@ -219,7 +265,7 @@ impl ReachEnv<'_> {
                 break;
             }
         }
-        let (dt, margin) = (p.dt, p.limit_margin_deg.to_radians());
+        let (dt, margin) = (self.dt(), p.limit_margin_deg.to_radians());
         let step_to = |k: f64| -> Vec<f64> {
             (0..4)
                 .map(|i| s.q[i] + 0.5 * (s.joint_rates[i] + k * rates[i]) * dt)
@@ -249,7 +295,7 @@ impl ReachEnv<'_> {
             q_next[i] = q_next[i].clamp(lo, hi);
         }
         let hand = self.model.hand_position(&q_next);
-        s.hand_velocity = (hand - s.hand) / p.dt;
+        s.hand_velocity = (hand - s.hand) / dt;
         s.joint_rates = rates;
         s.q = q_next;
         s.hand = hand;
@@ -268,7 +314,7 @@ impl ReachEnv<'_> {
             reward: r,
             learning_reward,
             captured,
-            truncated: !captured && s.steps >= p.max_steps,
+            truncated: !captured && s.steps >= s.max_steps,
         }
     }
 
@@ -278,7 +324,7 @@ impl ReachEnv<'_> {
     fn shield(&self, s: &EnvState, i: usize, qd: f64) -> (f64, bool) {
         let p = self.params;
         let margin = p.limit_margin_deg.to_radians();
-        let (a_max, dt) = (p.max_joint_accel, p.dt);
+        let (a_max, dt) = (p.max_joint_accel, self.dt());
         // The band the joint may move in; a start inside the margin is not snapped out of it.
         let lo = (self.profile.min[i] + margin).min(s.q[i]);
         let hi = (self.profile.max[i] - margin).max(s.q[i]);
@@ -404,6 +450,37 @@ mod tests {
         );
         // Six steps of 50 ms toward 0.05 m/s, from rest under the acceleration bound.
         assert!(moved.norm() > 0.6 * 0.05 * 0.3, "{}", moved.norm());
+    }
+
+    /// The case study keeps `dt` and `max_steps` (its figures unchanged). A slow patient's
+    /// steps are longer, so a far reach takes the steps it takes at `stretch_below_speed`; with
+    /// the stretch off, the far reach gets twice its shortest time at the cap instead.
+    #[test]
+    fn a_slow_patients_reach_takes_the_steps_of_a_faster_one() {
+        let (m, mut p, mut params) = (model(), case_study(), crate::testing::params().env);
+        assert_eq!((params.max_steps, params.dt), (80, 0.05));
+        let env = case_env(&m, &p, &params);
+        assert_eq!((env.dt(), env.step_budget(0.45)), (0.05, 80));
+        p.max_hand_speed = 0.133;
+        let cap = 0.9 * 0.133;
+        let slow = case_env(&m, &p, &params);
+        assert!(
+            (slow.dt() - 0.05 * 0.4 / cap).abs() < 1e-12,
+            "{}",
+            slow.dt()
+        );
+        assert_eq!(slow.step_budget(0.45), 80);
+        params.stretch_below_speed = 0.0;
+        let unstretched = case_env(&m, &p, &params);
+        let shortest = 0.45 / cap + cap / params.max_hand_accel;
+        assert!((3.8..3.9).contains(&shortest), "{shortest}");
+        assert_eq!(
+            unstretched.step_budget(0.45),
+            (2.0 * shortest / 0.05).ceil() as usize
+        );
+        assert_eq!(unstretched.step_budget(0.1), 80);
+        let s = unstretched.reset(&p.start_posture, m.hand_position(&p.limiting_posture));
+        assert_eq!(s.max_steps, unstretched.step_budget(s.start_distance));
     }
 
     #[test]

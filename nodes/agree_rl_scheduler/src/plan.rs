@@ -116,14 +116,14 @@ pub fn plan(env: &ReachEnv, actor: &Mlp, target: &Target) -> Result<Plan, PlanEr
             point(
                 env,
                 &goal,
-                k as f64 * p.dt,
+                k as f64 * env.dt(),
                 &qs[k],
                 &qds[k],
                 s.start_distance,
             )
         })
         .collect();
-    let t0 = (n - 1) as f64 * p.dt;
+    let t0 = (n - 1) as f64 * env.dt();
     for (t, q, qd) in approach {
         points.push(point(env, &goal, t0 + t, &q, &qd, s.start_distance));
     }
@@ -301,10 +301,10 @@ fn final_approach(
     let p = env.params;
     let v_cap = env.hand_speed_cap();
     let n = q0.len();
-    let first = (0.3 / p.dt).ceil() as usize;
-    let last = (3.0 / p.dt).ceil() as usize;
+    let first = (0.3 / env.dt()).ceil() as usize;
+    let last = (3.0 / env.dt()).ceil() as usize;
     for steps in first..=last {
-        let duration = steps as f64 * p.dt;
+        let duration = steps as f64 * env.dt();
         let eval = |t: f64| -> (Vec<f64>, Vec<f64>, Vec<f64>) {
             let mut out = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
             for i in 0..n {
@@ -328,7 +328,7 @@ fn final_approach(
             return Some(
                 (1..=steps)
                     .map(|j| {
-                        let t = j as f64 * p.dt;
+                        let t = j as f64 * env.dt();
                         let (q, mut qd, _) = eval(t);
                         if j == steps {
                             // The quintic's end rate is zero up to rounding: make it exactly so,

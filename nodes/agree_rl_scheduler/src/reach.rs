@@ -58,7 +58,7 @@ pub fn reference_plan(env: &ReachEnv, target: &Target) -> Result<Vec<PlannedPoin
     let start_distance = (goal - env.model.hand_position(q0)).norm();
     let mut last_breach = String::new();
     for _ in 0..30 {
-        let steps = (duration / p.dt).ceil().max(1.0) as usize;
+        let steps = (duration / env.dt()).ceil().max(1.0) as usize;
         let points = sample(env, &goal, q0, q1, steps, start_distance);
         let dense = check(&played(&points), &envelope, env.model);
         let end = points.last().expect("at least the start");
@@ -74,13 +74,13 @@ pub fn reference_plan(env: &ReachEnv, target: &Target) -> Result<Vec<PlannedPoin
         last_breach = format!(
             "at {:.3} s of {:.2} s: {}",
             breach.t,
-            steps as f64 * p.dt,
+            steps as f64 * env.dt(),
             breach.violation.describe(&env.model.joint_names)
         );
         if !breach.violation.retimable() {
             return Err(unreachable(last_breach));
         }
-        let longer = steps as f64 * p.dt * dense.slowdown.max(1.0) * 1.02 + p.dt;
+        let longer = steps as f64 * env.dt() * dense.slowdown.max(1.0) * 1.02 + env.dt();
         if longer > MAX_DURATION_S {
             break;
         }
@@ -100,7 +100,7 @@ fn sample(
     steps: usize,
     start_distance: f64,
 ) -> Vec<PlannedPoint> {
-    let dt = env.params.dt;
+    let dt = env.dt();
     let h = steps as f64 * dt;
     let quintics: Vec<Quintic> = q0
         .iter()
