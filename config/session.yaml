@@ -19,7 +19,7 @@
     scheduled_exercises: 4       # exercises from the scheduler's ladder after the learned one (range 0..100)
     rest_between_s: 1.0          # the patient rests this long between exercises, s (range 0.2..600)
     # Waits. A session that runs out of time writes its report anyway and exits non-zero.
-    timeout_s: 170.0             # the whole session (raise it for many scheduled exercises) (range 1..86400)
+    timeout_s: 170.0             # the whole session beyond the approved plans' durations (range 1..86400)
     exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration (range 0..3600)
     closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level (range 0..600)
     comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files (range 0..3600)

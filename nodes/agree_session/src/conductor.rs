@@ -85,6 +85,9 @@ pub struct Conductor {
     phase_start_s: f64,
     /// When teaching began: `timeout_s` counts from it.
     teaching_start_s: f64,
+    /// The approved plans' durations so far, s: the session's time beyond `timeout_s` (each
+    /// exercise has its own timeout), so a slow patient's longer exercises are not cut off.
+    approved_play_s: f64,
     pub log: SessionLog,
     /// The latest target and plan from the scheduler (a plan is played only with its target:
     /// both carry the same stamp).
@@ -114,6 +117,7 @@ impl Conductor {
             },
             script,
             teaching_start_s: 0.0,
+            approved_play_s: 0.0,
             phase_start_s: 0.0,
             log: SessionLog {
                 started_unix_ns,
@@ -390,11 +394,14 @@ impl Conductor {
             );
             return self.finish(now_s, Some(why));
         }
-        if self.phase != Phase::Assessment && now_s > self.teaching_start_s + self.script.timeout_s
-        {
+        let deadline_s = self.teaching_start_s + self.script.timeout_s + self.approved_play_s;
+        if self.phase != Phase::Assessment && now_s > deadline_s {
             let why = format!(
-                "timed out after {:.0} s in {} ({} of {} scheduled exercises done)",
+                "timed out after {:.0} s ({:.0} s and the approved plans' {:.0} s) in {} ({} of \
+                 {} scheduled exercises done)",
+                now_s - self.teaching_start_s,
                 self.script.timeout_s,
+                self.approved_play_s,
                 self.phase.name(),
                 self.scheduled_done(),
                 self.script.scheduled_exercises
@@ -463,6 +470,7 @@ impl Conductor {
                     approved_s: now_s,
                     duration_s,
                 });
+                self.approved_play_s += duration_s;
                 vec![Action::Approve(plan)]
             }
             Phase::Closing { since_s } => {
@@ -828,6 +836,36 @@ mod tests {
         assert_eq!(c.tick(63.2), vec![Action::Finish]);
         assert!(
             failure(&c).contains("no outcome for target 9"),
+            "{}",
+            failure(&c)
+        );
+    }
+
+    /// A slow patient's long exercises are not cut off by the session's timeout: it counts
+    /// beyond the approved plans' durations, and a stuck session still ends, saying so.
+    #[test]
+    fn the_session_timeout_leaves_the_approved_plans_their_time() {
+        let mut sc = script(3);
+        sc.exercise_timeout_s = 1000.0;
+        let timeout = sc.timeout_s;
+        let mut c = Conductor::new(sc, T0);
+        let mut long = plan(2.0);
+        long.points[0].time_from_start = agree_msgs::builtin_interfaces::msg::Duration {
+            sec: 40,
+            nanosec: 0,
+        };
+        c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
+        c.on_input(Input::Planned(long), 2.0);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        c.on_input(Input::Outcome(outcome("reach_table", 0, 0)), 27.0);
+        assert!(matches!(c.tick(28.0)[..], [Action::Approve(_)]));
+        assert!(c.tick(timeout + 39.0).is_empty(), "{:?}", c.log.failure);
+        assert_eq!(c.tick(timeout + 41.0), vec![Action::Finish]);
+        assert!(
+            failure(&c).contains(&format!(
+                "({timeout:.0} s and the approved plans' 40 s) in scheduled exercises (0 of 3"
+            )),
             "{}",
             failure(&c)
         );
