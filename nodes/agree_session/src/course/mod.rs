@@ -588,6 +588,17 @@ mod tests {
         assert_eq!(day2.target_ids.first(), day1.target_ids.last());
         assert!(day1.rms_tracking_deg > 0.0 && day1.rms_tracking_deg < 0.5);
         assert_eq!(runs[0].trainings, 1);
+        // The learned exercise's ending, per session, and counted in the report.
+        for day in [day1, day2] {
+            let learned = day.learned.as_deref().unwrap_or_default();
+            assert!(learned.starts_with("completed: "), "{learned}");
+        }
+        let md = std::fs::read_to_string(root.join("a/course.md")).unwrap();
+        let row = md
+            .lines()
+            .find(|l| l.starts_with("| case_study_01 | "))
+            .unwrap_or_else(|| panic!("no patient row:\n{md}"));
+        assert!(row.contains("| 2 of 2 |"), "{row}");
         let _ = std::fs::remove_dir_all(&root);
     }
 

@@ -36,6 +36,10 @@ pub struct SessionSummary {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub stopped: usize,
     pub rejected: usize,
+    /// How the learned exercise ended: its result and the player's words ("rejected: point
+    /// 1424 (t = 5.195 s): ..."); None when none was offered.
+    #[serde(default)]
+    pub learned: Option<String>,
     /// Impedance commands the session checked against the patient's range, those outside it,
     /// and those it could not check.
     pub commands: u64,
@@ -109,6 +113,20 @@ impl SessionSummary {
             faults: ends.faults,
             stopped: ends.stopped,
             rejected: ends.rejected,
+            learned: run
+                .log
+                .exercises
+                .iter()
+                .find(|e| e.kind == ExerciseKind::Learned)
+                .map(|e| {
+                    let result = ExerciseOutcomeResult::try_from(e.result)
+                        .map_or("unknown result", ExerciseOutcomeResult::name);
+                    if e.reason.starts_with(result) {
+                        e.reason.clone()
+                    } else {
+                        format!("{result}: {}", e.reason)
+                    }
+                }),
             commands: run.log.commands.commands,
             commands_outside: run.log.commands.outside,
             commands_unchecked: run.log.commands.unchecked,
@@ -122,6 +140,26 @@ impl SessionSummary {
             simulated_s: run.steps as f64 * 1e-3,
         }
     }
+}
+
+/// In how many sessions the learned exercise completed, and the first other ending in words
+/// (a learned trajectory the player refused names the point and the joint).
+fn learned_completed(p: &PatientCourse) -> String {
+    let played: Vec<&str> = p
+        .sessions
+        .iter()
+        .filter_map(|x| x.learned.as_deref())
+        .collect();
+    let completed = played.iter().filter(|r| r.starts_with("completed")).count();
+    let first_other = p
+        .sessions
+        .iter()
+        .find_map(|x| {
+            let r = x.learned.as_deref()?;
+            (!r.starts_with("completed")).then(|| format!("; session {}: {r}", x.session))
+        })
+        .unwrap_or_default();
+    format!("{completed} of {}{first_other}", played.len())
 }
 
 /// JSON writes NaN as null.
@@ -317,8 +355,9 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
         "![level over sessions](levels.svg)\n\n![success and abort rates](rates.svg)\n\n\
          ## Patients\n\n\
          | patient | seed | final stage | final level | completed | aborted | faults (not the \
-         patient's) | rejected | re-assessed after session | stages completed at session |\n\
-         |---|---|---|---|---|---|---|---|---|---|"
+         patient's) | rejected | learned exercise completed | re-assessed after session | \
+         stages completed at session |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|"
     );
     for p in patients {
         let sum = |f: fn(&SessionSummary) -> usize| p.sessions.iter().map(f).sum::<usize>();
@@ -327,7 +366,7 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
         let reassessed: Vec<String> = p.reassessed_after.iter().map(|d| d.to_string()).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} of {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} of {} | {} | {} | {} | {} | {} | {} | {} |",
             p.patient_id,
             p.seed,
             last.map_or(0, |x| x.stage),
@@ -337,6 +376,7 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
             rate(sum(|x| x.aborted), scheduled),
             not_the_patients(sum(|x| x.faults), sum(|x| x.stopped)),
             sum(|x| x.rejected),
+            learned_completed(p),
             if reassessed.is_empty() {
                 "never".to_string()
             } else {
