@@ -50,6 +50,9 @@ pub enum Problem {
     Limit {
         violation: Violation,
         joint_names: Vec<String>,
+        /// How far past its range the trajectory goes at its farthest, rad, when it leaves the
+        /// range anywhere: the first violation is where it crosses, barely past the bound.
+        farthest_past_range: Option<f64>,
     },
     /// Not even a tenth of the mode's damping is stable at this posture on the device's drive
     /// (`agree_model::drive`): the arm would oscillate.
@@ -98,7 +101,18 @@ impl fmt::Display for Problem {
             Problem::Limit {
                 violation,
                 joint_names,
-            } => write!(f, "{}", violation.describe(joint_names)),
+                farthest_past_range,
+            } => {
+                write!(f, "{}", violation.describe(joint_names))?;
+                match farthest_past_range {
+                    Some(past) => write!(
+                        f,
+                        "; at its farthest {:.2} deg past the range",
+                        past.to_degrees()
+                    ),
+                    None => Ok(()),
+                }
+            }
             Problem::Unrenderable {
                 q,
                 joint_names,
@@ -235,6 +249,7 @@ pub fn check_spline(
         problem: Problem::Limit {
             violation: b.violation,
             joint_names: limits.joint_names.clone(),
+            farthest_past_range: (c.min_margin < 0.0).then_some(-c.min_margin),
         },
     });
     (first, c.slowdown)
@@ -336,6 +351,12 @@ mod tests {
             "{e}"
         );
         assert!(e.point > 100 && e.point < 300, "{e}");
+        // Where it crosses the bound it is barely past: how far it goes is said too.
+        assert!(
+            e.to_string()
+                .ends_with("; at its farthest 11.46 deg past the range"),
+            "{e}"
+        );
         let mut tr = reach(&m, FROM, TO, 3.0);
         tr.t[57] = tr.t[56];
         assert_eq!(validate(&tr, &limits, &m, true).unwrap_err().point, 57);
