@@ -22,6 +22,7 @@
     timeout_s: 170.0             # the whole session beyond the approved plans' durations (range 1..86400)
     exercise_timeout_s: 30.0     # an approved exercise's outcome is due this long after its plan's duration (range 0..3600)
     closing_wait_s: 3.0          # after the last exercise: for the scheduler's next level (range 0..600)
+    health_wait_s: 1.5           # after the last exercise, at least: every node's next /diagnostics report (range 0..60)
     comparison_wait_s: 30.0      # after the last exercise: for the learner's comparison files (range 0..3600)
     # The active assessment first (the launch argument assessment:=true): the session waits for
     # the recorder's measured PatientProfile, then teaching begins; timeout_s counts from then.

@@ -480,7 +480,8 @@ impl Conductor {
                     });
                 let waited = now_s - *since_s;
                 let comparison = self.comparison_ready || waited >= self.script.comparison_wait_s;
-                if (level_known || waited >= self.script.closing_wait_s) && comparison {
+                let reported = waited >= self.script.health_wait_s;
+                if (level_known || waited >= self.script.closing_wait_s) && comparison && reported {
                     // No wait: none was expected (a course without the comparison).
                     if !self.comparison_ready && self.script.comparison_wait_s > 0.0 {
                         tracing::warn!("session: the learner's comparison did not arrive");
@@ -656,8 +657,9 @@ mod tests {
         c.on_input(Input::Target(target(35.1, 7, 0)), 35.1);
         c.on_input(Input::Planned(plan(35.1)), 35.1);
         assert!(c.tick(35.2).is_empty(), "waiting for the comparison");
+        // The comparison in, and the nodes' last reports (health_wait_s after the outcome).
         assert_eq!(
-            c.on_input(Input::ComparisonReady, 36.0),
+            c.on_input(Input::ComparisonReady, 36.6),
             vec![Action::Finish]
         );
         assert_eq!(c.phase, Phase::Done);
@@ -878,8 +880,30 @@ mod tests {
         c.on_input(Input::Learned(learned(21.3)), 21.3);
         let rejected = outcome("reach_table", 0, ExerciseOutcome::RESULT_REJECTED);
         c.on_input(Input::Outcome(rejected), 21.4);
-        c.on_input(Input::ComparisonReady, 22.0);
+        c.on_input(Input::ComparisonReady, 23.0);
         assert!(failure(&c).contains("rejected"), "{}", failure(&c));
+    }
+
+    #[test]
+    fn after_the_last_exercise_every_node_reports_once_more() {
+        let mut c = Conductor::new(script(1), T0);
+        c.on_input(Input::Target(target(2.0, 7, 0)), 2.0);
+        c.on_input(Input::Planned(plan(2.0)), 2.0);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        c.on_input(Input::Learned(learned(21.3)), 21.3);
+        c.on_input(Input::ComparisonReady, 21.4);
+        c.on_input(Input::Outcome(outcome("reach_table", 0, 0)), 27.0);
+        assert!(matches!(c.tick(28.0)[..], [Action::Approve(_)]));
+        c.on_input(Input::Target(target(31.0, 9, 1)), 31.0);
+        c.on_input(Input::Outcome(outcome("reach_target", 7, 0)), 31.1);
+        // The level is known and the comparison in: only the health wait is left.
+        assert!(matches!(c.phase, Phase::Closing { .. }));
+        assert!(c.tick(31.1 + c.script.health_wait_s - 0.01).is_empty());
+        assert_eq!(
+            c.tick(31.1 + c.script.health_wait_s + 0.01),
+            vec![Action::Finish]
+        );
+        assert!(c.log.failure.is_none());
     }
 
     #[test]

@@ -31,6 +31,7 @@ pub struct SessionParams {
     pub rest_between_s: f64,
     pub timeout_s: f64,
     pub closing_wait_s: f64,
+    pub health_wait_s: f64,
     pub comparison_wait_s: f64,
     pub exercise_timeout_s: f64,
     /// The session begins with the active assessment: it waits for the measured profile.
@@ -56,6 +57,7 @@ impl SessionParams {
             rest_between_s: self.rest_between_s,
             timeout_s: self.timeout_s,
             closing_wait_s: self.closing_wait_s,
+            health_wait_s: self.health_wait_s,
             comparison_wait_s: self.comparison_wait_s,
             exercise_timeout_s: self.exercise_timeout_s,
             assessment: self.assessment,
@@ -73,6 +75,9 @@ pub struct Script {
     pub rest_between_s: f64,
     pub timeout_s: f64,
     pub closing_wait_s: f64,
+    /// After the last exercise, at least this long: every node's next /diagnostics report
+    /// (once a second) arrives, so a fault in the last exercise is in the health section.
+    pub health_wait_s: f64,
     pub comparison_wait_s: f64,
     pub exercise_timeout_s: f64,
     /// Begin with the assessment; its wait is its own, and `timeout_s` counts from its end.
