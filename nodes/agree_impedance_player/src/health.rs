@@ -13,10 +13,16 @@ pub const CHECKS: [&str; 3] = ["setpoint loop", "device", "lifecycle"];
 /// The idle loop waits this long for work between wakes, s.
 pub const IDLE_WAKE_S: f64 = 0.1;
 
-/// The setpoint loop: its longest gap beyond its period (`period_s` playing, the idle wait
-/// otherwise).
+/// The setpoint loop: its longest gap beyond its period (`period_s` playing throughout the
+/// window, the idle wait when it was idle at any time in it: an exercise that began in the
+/// window began after an idle wait, which is no stall; every session's report listed one WARN
+/// per exercise start before).
 pub fn setpoint_loop(w: &LoopWindow, playing: bool, period_s: f64, d: &DiagnosticsConfig) -> Check {
-    let expected = if playing { period_s } else { IDLE_WAKE_S };
+    let expected = if playing && !w.idle {
+        period_s
+    } else {
+        IDLE_WAKE_S
+    };
     loop_check(
         "the setpoint loop",
         w,
@@ -83,11 +89,28 @@ mod tests {
         lost_error_ratio: 0.1,
     };
 
+    /// A window in which an exercise began holds the idle wait before it: judged as idle.
+    #[test]
+    fn the_idle_wait_before_an_exercise_is_no_stall() {
+        let started = LoopWindow {
+            wakes: 600,
+            max_gap_s: 0.1,
+            idle: true,
+        };
+        assert_eq!(setpoint_loop(&started, true, 0.001, &D).level, Level::Ok);
+        let playing = LoopWindow {
+            idle: false,
+            ..started
+        };
+        assert_eq!(setpoint_loop(&playing, true, 0.001, &D).level, Level::Warn);
+    }
+
     #[test]
     fn an_idle_loop_frozen_200_ms_is_a_warning_and_a_playing_one_frozen_60_ms_too() {
         let w = |gap| LoopWindow {
             wakes: 5,
             max_gap_s: gap,
+            idle: false,
         };
         assert_eq!(setpoint_loop(&w(0.101), false, 0.001, &D).level, Level::Ok);
         // SIGSTOP 200 ms on top of the idle wait.

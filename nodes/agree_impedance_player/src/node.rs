@@ -359,6 +359,7 @@ pub async fn run_node(
                 if worker_shutdown.is_requested() || (!node_mode && last.is_some()) {
                     break;
                 }
+                worker_watch.idle();
                 let work =
                     match rx.recv_timeout(Duration::from_secs_f64(crate::health::IDLE_WAKE_S)) {
                         Ok(Input::Work(work)) => *work,

@@ -50,6 +50,7 @@ mod tests {
         let w = |gap| LoopWindow {
             wakes: 50,
             max_gap_s: gap,
+            idle: false,
         };
         assert_eq!(bag_writer(&w(0.021), 0.02, &t).level, Level::Ok);
         assert_eq!(bag_writer(&w(0.5), 0.02, &t).level, Level::Warn);

@@ -4,7 +4,7 @@
 //! publishes what this builds once a second.
 
 use agree_msgs::diagnostic_msgs::msg::{DiagnosticStatus, KeyValue};
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::time::Instant;
 
 /// diagnostic_msgs' levels.
@@ -65,6 +65,7 @@ pub struct LoopWatch {
     last_ns: AtomicU64,
     max_gap_ns: AtomicU64,
     wakes: AtomicU64,
+    idle: AtomicBool,
 }
 
 impl Default for LoopWatch {
@@ -74,6 +75,7 @@ impl Default for LoopWatch {
             last_ns: AtomicU64::new(0),
             max_gap_ns: AtomicU64::new(0),
             wakes: AtomicU64::new(0),
+            idle: AtomicBool::new(false),
         }
     }
 }
@@ -84,6 +86,9 @@ pub struct LoopWindow {
     pub wakes: u64,
     /// The longest time between two wakes, or since the last wake, s.
     pub max_gap_s: f64,
+    /// The loop waited idle at some time in the window ([`LoopWatch::idle`]): its longest gap
+    /// may be an idle wait.
+    pub idle: bool,
 }
 
 impl LoopWatch {
@@ -96,6 +101,12 @@ impl LoopWatch {
                 .fetch_max(now.saturating_sub(last), Ordering::AcqRel);
         }
         self.wakes.fetch_add(1, Ordering::AcqRel);
+    }
+
+    /// The loop is about to wait idle (call before each idle wait): the window it falls in is
+    /// judged as an idle loop's, whatever the loop does at the report.
+    pub fn idle(&self) {
+        self.idle.store(true, Ordering::Release);
     }
 
     /// The window since the previous take, and a new one from now.
@@ -111,6 +122,7 @@ impl LoopWatch {
         LoopWindow {
             wakes: self.wakes.swap(0, Ordering::AcqRel),
             max_gap_s: gap as f64 * 1e-9,
+            idle: self.idle.swap(false, Ordering::AcqRel),
         }
     }
 }
@@ -169,6 +181,7 @@ mod tests {
             &LoopWindow {
                 wakes: 10,
                 max_gap_s: 0.1,
+                idle: false,
             },
             &T,
         );
@@ -181,6 +194,7 @@ mod tests {
             &LoopWindow {
                 wakes: 8,
                 max_gap_s: 0.301,
+                idle: false,
             },
             &T,
         );
@@ -201,6 +215,7 @@ mod tests {
             &LoopWindow {
                 wakes: 0,
                 max_gap_s: 2.0,
+                idle: false,
             },
             &T,
         );
