@@ -4,8 +4,8 @@
 //! which `.ci/run` installs). One after another, 20 such readers join the running secured
 //! simulator, the last 10 beside a busy loop on each core. Every reader that matches the
 //! simulator's `/joint_states` must receive samples within 2 s of the match; three in four must
-//! match within 1 s of starting (vendor/rustdds/AGREE_PATCHES.md, patch 14), and at most two
-//! may not match within 10 s (not yet 20 of 20: see the test's end). Each run prints when the
+//! match within 1 s of starting (vendor/rustdds/AGREE_PATCHES.md, patch 14), and every one
+//! within 10 s (patch 17). Each run prints when the
 //! reader discovered and authenticated the simulator's participant, so an unmatched one shows
 //! which step of the join did not happen. Skips with its reason without g++ or Fast DDS. Built
 //! only with `--features security`.
@@ -154,13 +154,10 @@ fn secured_fastdds_readers_get_the_devices_joint_states_within_2_s_of_matching()
         );
     }
     assert!(failed.is_empty(), "{}", failed.join("\n"));
-    // Not yet 20 of 20: about one reader in 50 (with patch 14) is not matched within 10 s; the
-    // cause is not found (the issue-36 note: once traced, the two sides' keys differed). CI at
-    // 3b7cb39 lost two in a row (runs 16 and 17, beside the busy loop), where 140 loaded joins
-    // here all matched; at one in 50, two of 20 happen in 6 runs in 100, three in 7 in 1000.
-    // More than two in 20 is a regression.
+    // rustdds patch 17: before it, one join in about 60-150 never matched (a DH secret with a
+    // leading zero byte, one handshake in 256, hashed shifted by a byte).
     assert!(
-        unmatched.len() <= runs / 10,
+        unmatched.is_empty(),
         "secured Fast DDS readers not matched within 10 s: runs {unmatched:?}"
     );
     // rustdds patch 14: without it 7 of 20 matched within 1 s and 1 not within 10 s (11 after
