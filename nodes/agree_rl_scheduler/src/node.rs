@@ -184,10 +184,11 @@ pub async fn run_node(config: NodeConfig<SchedulerParams>) -> anyhow::Result<()>
                     Event::Ignored(why) => tracing::info!("ignored: {why}"),
                     Event::Progressed(a) => {
                         tracing::info!(
-                            "{:?}: level {} -> {}{}",
+                            "{:?}: level {} -> {}, {}{}",
                             a.verdict,
                             a.level_before,
                             a.level,
+                            a.why.words(),
                             if a.stage_complete {
                                 " (stage complete: re-assess the patient)"
                             } else {

@@ -27,33 +27,131 @@ pub enum Verdict {
     Stay,
 }
 
-/// Eq. 11 / Eq. 12 from one outcome; `tolerance` is the largest final hand error that counts as
-/// having reached the target, m.
+/// Why the ladder moved (or did not) on one outcome: the cause of each verdict, for the words a
+/// report and the log give it and for counting failures by their kind.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Why {
+    /// Up: completed without resisting, the hand within the tolerance (m).
+    Reached {
+        error_m: f64,
+        tolerance_m: f64,
+    },
+    /// Down: the patient worked against the motion.
+    Resisted,
+    /// Down: completed, the hand ended farther than the tolerance from the target (NaN: not
+    /// measured).
+    ShortOfTarget {
+        error_m: f64,
+        tolerance_m: f64,
+    },
+    /// Down: the player held the arm (tracking or torque above its threshold too long).
+    AbortedTracking,
+    AbortedTorque,
+    /// Down: the e-stop was pressed during the exercise.
+    Estop,
+    /// Stay: the device or the link failed, not the patient.
+    Fault,
+    /// Stay: the trajectory was rejected; nothing moved.
+    Rejected,
+    /// Stay: the operator or a shutdown stopped it.
+    Cancelled,
+}
+
+impl Why {
+    pub fn verdict(self) -> Verdict {
+        match self {
+            Why::Reached { .. } => Verdict::Up,
+            Why::Resisted
+            | Why::ShortOfTarget { .. }
+            | Why::AbortedTracking
+            | Why::AbortedTorque
+            | Why::Estop => Verdict::Down,
+            Why::Fault | Why::Rejected | Why::Cancelled => Verdict::Stay,
+        }
+    }
+
+    /// What happened, in words.
+    pub fn words(self) -> String {
+        let cm = |m: f64| m * 100.0;
+        match self {
+            Why::Reached {
+                error_m,
+                tolerance_m,
+            } => format!(
+                "reached the target: the hand ended {:.1} cm from it (tolerance {:.1} cm)",
+                cm(error_m),
+                cm(tolerance_m)
+            ),
+            Why::Resisted => "the patient resisted the motion".into(),
+            Why::ShortOfTarget {
+                error_m,
+                tolerance_m,
+            } if error_m.is_finite() => format!(
+                "short of the target: the hand ended {:.1} cm from it (tolerance {:.1} cm)",
+                cm(error_m),
+                cm(tolerance_m)
+            ),
+            Why::ShortOfTarget { .. } => {
+                "the hand's final distance from the target was not measured".into()
+            }
+            Why::AbortedTracking => "aborted: the arm did not follow the trajectory".into(),
+            Why::AbortedTorque => "aborted: the interaction torque stayed too high".into(),
+            Why::Estop => "the e-stop was pressed".into(),
+            Why::Fault => {
+                "a fault of the device or the link, not counted against the patient".into()
+            }
+            Why::Rejected => "the trajectory was rejected: nothing moved".into(),
+            Why::Cancelled => "stopped by the operator or a shutdown".into(),
+        }
+    }
+}
+
+/// Eq. 11 / Eq. 12 from one outcome, with its cause; `tolerance` is the largest final hand
+/// error that counts as having reached the target, m.
+pub fn judge(
+    result: ExerciseOutcomeResult,
+    behaviour: ExerciseOutcomePatient,
+    final_hand_error: f64,
+    tolerance: f64,
+) -> Why {
+    match result {
+        ExerciseOutcomeResult::Completed => {
+            // NaN (not measured) does not count as reached.
+            let reached = final_hand_error.is_finite() && final_hand_error <= tolerance;
+            if behaviour == ExerciseOutcomePatient::Resisted {
+                Why::Resisted
+            } else if !reached {
+                Why::ShortOfTarget {
+                    error_m: final_hand_error,
+                    tolerance_m: tolerance,
+                }
+            } else {
+                Why::Reached {
+                    error_m: final_hand_error,
+                    tolerance_m: tolerance,
+                }
+            }
+        }
+        ExerciseOutcomeResult::AbortedTracking => Why::AbortedTracking,
+        ExerciseOutcomeResult::AbortedTorque => Why::AbortedTorque,
+        ExerciseOutcomeResult::Estop => Why::Estop,
+        // A fault of the device or the link is not the patient's failure.
+        ExerciseOutcomeResult::Fault => Why::Fault,
+        // Nothing moved, or the operator or a shutdown stopped it.
+        ExerciseOutcomeResult::Rejected => Why::Rejected,
+        ExerciseOutcomeResult::Cancelled => Why::Cancelled,
+    }
+}
+
+/// The verdict alone (Eq. 11 / Eq. 12).
 pub fn verdict(
     result: ExerciseOutcomeResult,
     behaviour: ExerciseOutcomePatient,
     final_hand_error: f64,
     tolerance: f64,
 ) -> Verdict {
-    match result {
-        ExerciseOutcomeResult::Completed => {
-            let resisted = behaviour == ExerciseOutcomePatient::Resisted;
-            // NaN (not measured) does not count as reached.
-            let reached = final_hand_error.is_finite() && final_hand_error <= tolerance;
-            if resisted || !reached {
-                Verdict::Down
-            } else {
-                Verdict::Up
-            }
-        }
-        ExerciseOutcomeResult::AbortedTracking
-        | ExerciseOutcomeResult::AbortedTorque
-        | ExerciseOutcomeResult::Estop => Verdict::Down,
-        // A fault of the device or the link is not the patient's failure.
-        ExerciseOutcomeResult::Fault => Verdict::Stay,
-        // Nothing moved, or the operator or a shutdown stopped it.
-        ExerciseOutcomeResult::Rejected | ExerciseOutcomeResult::Cancelled => Verdict::Stay,
-    }
+    judge(result, behaviour, final_hand_error, tolerance).verdict()
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -67,7 +165,11 @@ pub struct HistoryEntry {
     pub result: u8,
     pub patient_behaviour: u8,
     pub verdict: Verdict,
+    /// The player's words.
     pub reason: String,
+    /// Why the ladder moved so (`Why::words`); empty in files written before it was kept.
+    #[serde(default)]
+    pub why: String,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -102,6 +204,7 @@ pub enum StateError {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Applied {
     pub verdict: Verdict,
+    pub why: Why,
     pub level_before: usize,
     pub level: usize,
     pub stage_complete: bool,
@@ -136,7 +239,8 @@ impl PatientState {
         tolerance: f64,
         reason: &str,
     ) -> Applied {
-        let v = verdict(result, behaviour, final_hand_error, tolerance);
+        let why = judge(result, behaviour, final_hand_error, tolerance);
+        let v = why.verdict();
         let before = self.level;
         let top = self.level_count.saturating_sub(1);
         match v {
@@ -158,9 +262,11 @@ impl PatientState {
             patient_behaviour: behaviour.into(),
             verdict: v,
             reason: reason.to_string(),
+            why: why.words(),
         });
         Applied {
             verdict: v,
+            why,
             level_before: before,
             level: self.level,
             stage_complete: self.stage_complete,
@@ -271,6 +377,31 @@ mod tests {
         assert_eq!(v(R::Estop, P::Passive, 0.0), Verdict::Down);
         assert_eq!(v(R::Rejected, P::Passive, 0.0), Verdict::Stay);
         assert_eq!(v(R::Cancelled, P::Passive, 0.0), Verdict::Stay);
+    }
+
+    #[test]
+    fn every_verdict_says_why_in_words() {
+        let w = |r, b, e| judge(r, b, e, TOL).words();
+        assert_eq!(
+            w(R::Completed, P::Followed, 0.012),
+            "reached the target: the hand ended 1.2 cm from it (tolerance 3.0 cm)"
+        );
+        assert_eq!(
+            w(R::Completed, P::Passive, 0.045),
+            "short of the target: the hand ended 4.5 cm from it (tolerance 3.0 cm)"
+        );
+        // Resisting is the cause even when the hand also ended short.
+        assert_eq!(
+            w(R::Completed, P::Resisted, 0.2),
+            "the patient resisted the motion"
+        );
+        assert!(w(R::Completed, P::Passive, f64::NAN).contains("not measured"));
+        assert!(w(R::AbortedTorque, P::Passive, 0.0).contains("torque"));
+        assert!(w(R::Fault, P::Resisted, 0.5).contains("not counted against the patient"));
+        let mut s = state(3);
+        let a = resisted(&mut s);
+        assert_eq!(a.why, Why::Resisted);
+        assert_eq!(s.history[0].why, "the patient resisted the motion");
     }
 
     #[test]

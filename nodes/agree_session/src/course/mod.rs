@@ -585,6 +585,30 @@ mod tests {
             (None, None)
         );
         assert_eq!((day1.scheduled, day1.completed, day1.level), (3, 3, 3));
+        assert_eq!((day1.ladder_up, day1.ladder_down), (3, 0));
+        // The report counts the scheduler's own verdicts: those its state file keeps, each with
+        // its cause in words.
+        let state = agree_rl_scheduler::progress::PatientState::load(
+            &root.join("a/case_study_01/scheduler"),
+            "case_study_01",
+        )
+        .unwrap()
+        .unwrap();
+        let counted = |v| state.history.iter().filter(|h| h.verdict == v).count();
+        use agree_rl_scheduler::progress::Verdict;
+        assert_eq!(
+            (counted(Verdict::Up), counted(Verdict::Down)),
+            (
+                day1.ladder_up + day2.ladder_up,
+                day1.ladder_down + day2.ladder_down
+            )
+        );
+        assert!(
+            state.history.iter().all(|h| h.verdict != Verdict::Up
+                || h.why.starts_with("reached the target: the hand ended")),
+            "{:?}",
+            state.history
+        );
         assert_eq!(day2.target_ids.first(), day1.target_ids.last());
         assert!(day1.rms_tracking_deg > 0.0 && day1.rms_tracking_deg < 0.5);
         assert_eq!(runs[0].trainings, 1);
@@ -599,6 +623,7 @@ mod tests {
             .find(|l| l.starts_with("| case_study_01 | "))
             .unwrap_or_else(|| panic!("no patient row:\n{md}"));
         assert!(row.contains("| 2 of 2 |"), "{row}");
+        assert!(row.contains(": resisted "), "the failures' causes: {row}");
         let _ = std::fs::remove_dir_all(&root);
     }
 

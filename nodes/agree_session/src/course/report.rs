@@ -10,6 +10,7 @@ use crate::plot::{chart, err, legend_and_save};
 use crate::report::ReportError;
 use crate::session_log::ExerciseKind;
 use agree_msgs::agree_msgs::msg::ExerciseOutcomeResult;
+use agree_rl_scheduler::progress::{Verdict, Why};
 use plotters::prelude::*;
 use serde::{Deserialize, Deserializer, Serialize};
 use std::collections::BTreeMap;
@@ -36,6 +37,17 @@ pub struct SessionSummary {
     #[serde(default, skip_serializing_if = "is_zero")]
     pub stopped: usize,
     pub rejected: usize,
+    /// The scheduler's verdicts on the session's outcomes (its own judgement, `Why`): up, the
+    /// patient reached the target; down, they failed it: resisted, short of the target, or
+    /// aborted / e-stopped (counted in `aborted` / `stopped` too).
+    #[serde(default)]
+    pub ladder_up: usize,
+    #[serde(default)]
+    pub ladder_down: usize,
+    #[serde(default)]
+    pub down_resisted: usize,
+    #[serde(default)]
+    pub down_short: usize,
     /// How the learned exercise ended: its result and the player's words ("rejected: point
     /// 1424 (t = 5.195 s): ..."); None when none was offered.
     #[serde(default)]
@@ -113,6 +125,10 @@ impl SessionSummary {
             faults: ends.faults,
             stopped: ends.stopped,
             rejected: ends.rejected,
+            ladder_up: judged(run, |w| w.verdict() == Verdict::Up),
+            ladder_down: judged(run, |w| w.verdict() == Verdict::Down),
+            down_resisted: judged(run, |w| w == Why::Resisted),
+            down_short: judged(run, |w| matches!(w, Why::ShortOfTarget { .. })),
             learned: run
                 .log
                 .exercises
@@ -140,6 +156,20 @@ impl SessionSummary {
             simulated_s: run.steps as f64 * 1e-3,
         }
     }
+}
+
+fn judged(run: &SessionRun, f: impl Fn(Why) -> bool) -> usize {
+    run.judged.iter().filter(|w| f(**w)).count()
+}
+
+/// The ladder's failures and their causes ("72 %: resisted 116, short of the target 0,
+/// aborted or e-stopped 0"), of the outcomes it judged.
+fn failed(down: usize, resisted: usize, short: usize, judged: usize) -> String {
+    format!(
+        "{}: resisted {resisted}, short of the target {short}, aborted or e-stopped {}",
+        rate(down, judged),
+        down - resisted - short
+    )
 }
 
 /// In how many sessions the learned exercise completed, and the first other ending in words
@@ -354,19 +384,21 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
         s,
         "![level over sessions](levels.svg)\n\n![success and abort rates](rates.svg)\n\n\
          ## Patients\n\n\
-         | patient | seed | final stage | final level | completed | aborted | faults (not the \
-         patient's) | rejected | learned exercise completed | re-assessed after session | \
-         stages completed at session |\n\
-         |---|---|---|---|---|---|---|---|---|---|---|"
+         | patient | seed | final stage | final level | completed | aborted | reached the target \
+         (ladder up) | failed (ladder down) | faults (not the patient's) | rejected | learned \
+         exercise completed | re-assessed after session | stages completed at session |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for p in patients {
         let sum = |f: fn(&SessionSummary) -> usize| p.sessions.iter().map(f).sum::<usize>();
         let scheduled = sum(|x| x.scheduled);
+        // Faults, rejections and cancels leave the ladder where it is: judged, not counted.
+        let judged = sum(|x| x.ladder_up + x.ladder_down);
         let last = p.sessions.last();
         let reassessed: Vec<String> = p.reassessed_after.iter().map(|d| d.to_string()).collect();
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} of {} | {} | {} | {} | {} | {} | {} | {} |",
+            "| {} | {} | {} | {} of {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
             p.patient_id,
             p.seed,
             last.map_or(0, |x| x.stage),
@@ -374,6 +406,13 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
             last.map_or(0, |x| x.level_count),
             rate(sum(|x| x.completed), scheduled),
             rate(sum(|x| x.aborted), scheduled),
+            rate(sum(|x| x.ladder_up), judged),
+            failed(
+                sum(|x| x.ladder_down),
+                sum(|x| x.down_resisted),
+                sum(|x| x.down_short),
+                judged
+            ),
             not_the_patients(sum(|x| x.faults), sum(|x| x.stopped)),
             sum(|x| x.rejected),
             learned_completed(p),
@@ -391,14 +430,14 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
         s,
         "\n## Sessions\n\n\
          | patient | session | stage | level at the end | completed / scheduled | aborted | \
-         faults | RMS tracking (deg) | impedance commands outside the range (of checked) | \
-         outcome |\n|---|---|---|---|---|---|---|---|---|---|"
+         ladder up / down | faults | RMS tracking (deg) | impedance commands outside the range \
+         (of checked) | outcome |\n|---|---|---|---|---|---|---|---|---|---|---|"
     );
     for p in patients {
         for x in &p.sessions {
             let _ = writeln!(
                 s,
-                "| {} | {} | {} | {} of {}{} | {} / {} | {} | {} | {:.2} | {} ({}{}) | {} |",
+                "| {} | {} | {} | {} of {}{} | {} / {} | {} | {} / {} | {} | {:.2} | {} ({}{}) | {} |",
                 p.patient_id,
                 x.session,
                 x.stage,
@@ -412,6 +451,8 @@ fn markdown(h: &CourseHeader, patients: &[PatientCourse]) -> String {
                 x.completed,
                 x.scheduled,
                 x.aborted,
+                x.ladder_up,
+                x.ladder_down,
                 not_the_patients(x.faults, x.stopped),
                 x.rms_tracking_deg,
                 x.commands_outside,
@@ -583,13 +624,14 @@ fn levels_plot(path: &Path, patients: &[PatientCourse]) -> Result<(), String> {
     legend_and_save(&mut chart, &root, path, SeriesLabelPosition::UpperLeft)
 }
 
-/// Over all patients, the share of each session's scheduled exercises completed and aborted.
+/// Over all patients, the share of each session's scheduled exercises completed, aborted and
+/// failed (the scheduler's verdict down).
 fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<(), String> {
     let root = SVGBackend::new(path, (900, 320)).into_drawing_area();
     let mut chart = chart(
         &root,
         path,
-        "scheduled exercises completed and aborted, all patients",
+        "scheduled exercises completed, aborted and failed (the ladder down), all patients",
         (0.5..f64::from(sessions) + 0.5, "session"),
         (0.0..100.0, "% of scheduled exercises"),
     )?;
@@ -611,6 +653,11 @@ fn rates_plot(path: &Path, patients: &[PatientCourse], sessions: u32) -> Result<
     for (name, color, points) in [
         ("completed", GREEN, share(|x| x.completed)),
         ("aborted", RED, share(|x| x.aborted)),
+        (
+            "failed (ladder down)",
+            RGBColor(230, 159, 0),
+            share(|x| x.ladder_down),
+        ),
     ] {
         chart
             .draw_series(LineSeries::new(points, color.stroke_width(2)))

@@ -21,6 +21,7 @@ use agree_msgs::agree_msgs::msg::{
 use agree_msgs::builtin_interfaces::msg::Time;
 use agree_msgs::std_msgs::msg::Header;
 use agree_recorder::session::{Effect as RecorderEffect, Session as Recorder};
+use agree_rl_scheduler::progress::Why;
 use agree_rl_scheduler::schedule::{Event, Scheduler};
 use std::path::{Path, PathBuf};
 
@@ -43,6 +44,8 @@ pub struct SessionRun {
     pub level: usize,
     pub level_count: usize,
     pub stage_complete: bool,
+    /// Why the ladder moved on each outcome the scheduler applied, in order (its own judgement).
+    pub judged: Vec<Why>,
 }
 
 /// What the device is told, applied before its next step.
@@ -73,6 +76,7 @@ struct World<'a> {
     /// The conductor's actions not yet taken.
     actions: std::collections::VecDeque<Action>,
     finished: bool,
+    judged: Vec<Why>,
 }
 
 /// One session with the patient's scheduler (kept from session to session, as a scheduler node
@@ -110,6 +114,7 @@ pub fn run_session(
         to_device: vec![],
         actions: Default::default(),
         finished: false,
+        judged: Vec::new(),
     };
     w.announce(0.0);
     // The course assesses its patients before the session (course::assessment): the recorder
@@ -186,6 +191,7 @@ pub fn run_session(
         log: w.conductor.log,
         comparison_svg,
         steps: k,
+        judged: w.judged,
     })
 }
 
@@ -364,7 +370,11 @@ impl World<'_> {
         let time_s = o.header.stamp.to_nanos() as f64 * 1e-9;
         match self.sched.on_outcome(&o, time_s)? {
             Event::Ignored(why) => tracing::debug!("scheduler ignored: {why}"),
-            Event::Progressed(_) | Event::Reassessed { .. } => self.announce(now),
+            Event::Progressed(applied) => {
+                self.judged.push(applied.why);
+                self.announce(now)
+            }
+            Event::Reassessed { .. } => self.announce(now),
         }
         Ok(())
     }
