@@ -8,7 +8,8 @@
      - /agree/mode: the player, and the recorder, which puts the device in transparent mode for
        the assessment and the therapist's teaching, and back in hold after; no one else.
      - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
-       assessment measured) and the operator (a re-assessment).
+       assessment measured) and the operator (a re-assessment); the simulator reads it (its
+       virtual therapist demonstrates within it).
      - Every ROS 2 node writes /rosout, /diagnostics and /parameter_events, may read /clock, and serves
        rclcpp's parameter services and rcl's ~/get_type_description.
      - The managed device, recorder and player serve rclcpp_lifecycle's services and write
@@ -38,6 +39,7 @@
             <topic>/agree/estop_release</topic>
             <topic>/agree/sim/demonstrate</topic>
             <topic>/agree/sim/assess</topic>
+            <topic>/agree/patient_profile</topic>
           </topics>
           <!-- rclcpp's parameter services, rcl's type descriptions, rclcpp_lifecycle's services -->
           <services reply="ALLOW">

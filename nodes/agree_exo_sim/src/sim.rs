@@ -9,6 +9,7 @@ use crate::plant::{Plant, PlantParams};
 use crate::sensors::{quantize, TorqueSensor, VelocityEstimator};
 use crate::therapist::Demonstration;
 use agree_model::{ArmModel, DOF};
+use agree_msgs::agree_msgs::msg::PatientProfile;
 use rand::rngs::StdRng;
 use rand::SeedableRng;
 
@@ -83,6 +84,9 @@ pub struct Simulation {
     events: Vec<SimEvent>,
     human_torque: [f64; DOF],
     assessing: Option<Assessing>,
+    /// The patient's range as last assessed (the profile in force, rad, in the model's joint
+    /// order): the therapist keeps inside it as well as inside what the patient tolerates today.
+    assessed: Option<(Vec<f64>, Vec<f64>)>,
 }
 
 fn to_rad(v: &[f64]) -> Vec<f64> {
@@ -141,7 +145,41 @@ impl Simulation {
             events: Vec::new(),
             human_torque: [0.0; DOF],
             assessing: None,
+            assessed: None,
         })
+    }
+
+    /// The profile in force (/agree/patient_profile): a therapist teaches an exercise within the
+    /// range the patient was assessed to have, which the player validates the learned exercise
+    /// against, even on a day the patient tolerates more (the range recovers between
+    /// assessments). Matched by joint name; a profile without one of the model's joints, or
+    /// with a bad range, is refused and the previous one kept.
+    pub fn set_assessed_range(&mut self, profile: &PatientProfile) -> Result<(), String> {
+        let n = profile.joint_names.len();
+        if profile.min_position.len() != n || profile.max_position.len() != n {
+            return Err(format!(
+                "{n} joint_names but {} min_position and {} max_position",
+                profile.min_position.len(),
+                profile.max_position.len()
+            ));
+        }
+        let mut lo = Vec::with_capacity(DOF);
+        let mut hi = Vec::with_capacity(DOF);
+        for joint in &self.model.joint_names {
+            let k = profile
+                .joint_names
+                .iter()
+                .position(|j| j == joint)
+                .ok_or_else(|| format!("joint_names lack {joint}"))?;
+            let (a, b) = (profile.min_position[k], profile.max_position[k]);
+            if !(a.is_finite() && b.is_finite() && a < b) {
+                return Err(format!("{joint}: range {a}..{b} rad is not a range"));
+            }
+            lo.push(a);
+            hi.push(b);
+        }
+        self.assessed = Some((lo, hi));
+        Ok(())
     }
 
     pub fn dt(&self) -> f64 {
@@ -170,10 +208,19 @@ impl Simulation {
         }
         let today = crate::patient::on_session(&self.params.patient, self.params.seed);
         let rad = |v: &[f64]| v.iter().map(|d| d.to_radians()).collect::<Vec<f64>>();
-        let (lo, hi) = (
+        let (mut lo, mut hi) = (
             rad(&today.comfortable_min_deg),
             rad(&today.comfortable_max_deg),
         );
+        if let Some((a_lo, a_hi)) = &self.assessed {
+            for j in 0..lo.len() {
+                // Where the two do not overlap, today's range alone (the patient's safety).
+                let (l, h) = (lo[j].max(a_lo[j]), hi[j].min(a_hi[j]));
+                if l < h {
+                    (lo[j], hi[j]) = (l, h);
+                }
+            }
+        }
         let d = Demonstration::plan(
             &self.params.therapist,
             exercise,
@@ -364,7 +411,7 @@ impl Simulation {
 mod tests {
     use super::*;
     use crate::config::{ExoSimParams, NODE_INFO};
-    use agree_msgs::agree_msgs::msg::ModeCommandMode;
+    use agree_msgs::agree_msgs::msg::{ModeCommandMode, PatientProfile};
 
     /// A patient whose external rotation ends at -20 deg (reach_table's posture asks -35): the
     /// therapist leads the arm to 2 deg inside the range, not into its resistance.
@@ -393,6 +440,55 @@ mod tests {
         // The therapist's hand is a spring: it reaches about where it leads, a little beyond.
         assert!(
             (-19.0..-16.0).contains(&lowest),
+            "lowest rotation {lowest} deg"
+        );
+    }
+
+    /// A patient who tolerates more today than at their assessment: the therapist keeps to the
+    /// assessed range, which the learned exercise is validated against.
+    #[test]
+    fn the_therapist_demonstrates_within_the_assessed_range() {
+        let mut p = NODE_INFO
+            .resolve::<ExoSimParams>(["agree_exo_sim"])
+            .unwrap()
+            .params;
+        p.patient.comfortable_min_deg[2] = -30.0;
+        p.patient.course.recovered_min_deg[2] = -40.0;
+        let mut sim = Simulation::new(&p).unwrap();
+        let names = sim.model.joint_names.clone();
+        let profile = |min_rotation_deg: f64| PatientProfile {
+            joint_names: names.iter().rev().cloned().collect(),
+            min_position: [-1.5, min_rotation_deg.to_radians(), -1.5, -1.5].to_vec(),
+            max_position: vec![2.5; 4],
+            ..Default::default()
+        };
+        // In the message's order, not the model's: matched by name (rotation is 3rd of 4).
+        sim.set_assessed_range(&profile(-22.0)).unwrap();
+        let mut bad = profile(-22.0);
+        bad.joint_names[0] = "wrist".into();
+        let e = sim.set_assessed_range(&bad).unwrap_err();
+        assert!(e.contains("lack elbow_flexion"), "{e}");
+        bad = profile(150.0);
+        assert!(sim
+            .set_assessed_range(&bad)
+            .unwrap_err()
+            .contains("not a range"));
+        let q = sim.plant.q;
+        sim.device
+            .request_mode(ModeCommandMode::Transparent, "test", &q, sim.time)
+            .unwrap();
+        sim.start_demonstration("reach_table", 2).unwrap();
+        let mut lowest = f64::MAX;
+        for _ in 0..30_000 {
+            lowest = lowest.min(sim.step().position[2].to_degrees());
+            if !sim.demonstrating() {
+                break;
+            }
+        }
+        assert!(!sim.demonstrating());
+        // 2 deg inside the assessed -22, not today's -30.
+        assert!(
+            (-21.0..-18.0).contains(&lowest),
             "lowest rotation {lowest} deg"
         );
     }

@@ -268,6 +268,10 @@ impl World<'_> {
     /// What the scheduler publishes after a change, to the player and the session.
     fn announce(&mut self, now: f64) {
         let a = self.sched.announce(self.header(now));
+        // The simulator reads /agree/patient_profile too: its therapist teaches within it.
+        if let Err(e) = self.sim.set_assessed_range(&a.profile) {
+            tracing::warn!("patient profile not used by the therapist: {e}");
+        }
         self.profile = Some(a.profile.clone());
         self.tell_conductor(Input::Profile(a.profile), now);
         if let Some(t) = a.target {
