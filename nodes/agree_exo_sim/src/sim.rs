@@ -424,6 +424,16 @@ mod tests {
         p.patient.comfortable_min_deg[2] = -20.0;
         p.patient.course.recovered_min_deg[2] = -30.0;
         let mut sim = Simulation::new(&p).unwrap();
+        let lowest = lowest_rotation_of_a_demonstration(&mut sim);
+        // The therapist's hand is a spring: it reaches about where it leads, a little beyond.
+        assert!(
+            (-19.0..-16.0).contains(&lowest),
+            "lowest rotation {lowest} deg"
+        );
+    }
+
+    /// Two repetitions of reach_table in transparent mode: the lowest shoulder rotation, deg.
+    fn lowest_rotation_of_a_demonstration(sim: &mut Simulation) -> f64 {
         let q = sim.plant.q;
         sim.device
             .request_mode(ModeCommandMode::Transparent, "test", &q, sim.time)
@@ -437,11 +447,7 @@ mod tests {
             }
         }
         assert!(!sim.demonstrating());
-        // The therapist's hand is a spring: it reaches about where it leads, a little beyond.
-        assert!(
-            (-19.0..-16.0).contains(&lowest),
-            "lowest rotation {lowest} deg"
-        );
+        lowest
     }
 
     /// A patient who tolerates more today than at their assessment: the therapist keeps to the
@@ -473,19 +479,7 @@ mod tests {
             .set_assessed_range(&bad)
             .unwrap_err()
             .contains("not a range"));
-        let q = sim.plant.q;
-        sim.device
-            .request_mode(ModeCommandMode::Transparent, "test", &q, sim.time)
-            .unwrap();
-        sim.start_demonstration("reach_table", 2).unwrap();
-        let mut lowest = f64::MAX;
-        for _ in 0..30_000 {
-            lowest = lowest.min(sim.step().position[2].to_degrees());
-            if !sim.demonstrating() {
-                break;
-            }
-        }
-        assert!(!sim.demonstrating());
+        let lowest = lowest_rotation_of_a_demonstration(&mut sim);
         // 2 deg inside the assessed -22, not today's -30.
         assert!(
             (-21.0..-18.0).contains(&lowest),
