@@ -40,3 +40,4 @@ mod session;
 mod sim_time;
 mod two_hosts;
 mod type_hashes;
+mod view;

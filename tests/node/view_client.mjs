@@ -1,0 +1,75 @@
+// Foxglove's own client code against the suite's live view (tests/system/view.rs): connects with
+// @foxglove/ws-protocol's FoxgloveClient, lists the channels, subscribes to the ones named, and
+// decodes every message with @foxglove/rosmsg2-serialization from the channel's ros2msg schema.
+// Prints one JSON line: the channels, and per subscribed topic the count, the rate over the
+// window and the first message decoded.
+//   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC...
+// CommonJS packages: their default export holds the names.
+import wsProtocol from "@foxglove/ws-protocol";
+import rosmsg from "@foxglove/rosmsg";
+import serialization from "@foxglove/rosmsg2-serialization";
+import WebSocket from "ws";
+
+const { FoxgloveClient } = wsProtocol;
+const { parse } = rosmsg;
+const { MessageReader } = serialization;
+
+const [url, secondsArg, ...topics] = process.argv.slice(2);
+const seconds = Number(secondsArg);
+// The SDK's server speaks foxglove.sdk.v1; the client library's own name beside it.
+const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
+const client = new FoxgloveClient({ ws });
+const channels = [];
+const subs = new Map(); // subscription id -> {topic, reader, count, first, firstAt, lastAt}
+const result = { subprotocol: null, server: null, channels, topics: {}, errors: [] };
+let subscribedAt = null;
+
+client.on("error", (e) => result.errors.push(String(e?.message ?? e)));
+client.on("open", () => (result.subprotocol = ws.protocol));
+client.on("serverInfo", (info) => (result.server = info.name));
+client.on("advertise", (advertised) => {
+  for (const ch of advertised) {
+    channels.push({ topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName, schemaEncoding: ch.schemaEncoding });
+    if (!topics.includes(ch.topic)) continue;
+    let reader = null;
+    try {
+      reader = new MessageReader(parse(ch.schema, { ros2: true }));
+    } catch (e) {
+      result.errors.push(`${ch.topic}: schema: ${e.message}`);
+    }
+    const id = client.subscribe(ch.id);
+    subscribedAt ??= Date.now();
+    subs.set(id, { topic: ch.topic, reader, count: 0, first: null, firstAt: null, lastAt: null });
+  }
+});
+client.on("message", ({ subscriptionId, data }) => {
+  const s = subs.get(subscriptionId);
+  if (!s) return;
+  const now = Date.now();
+  s.count += 1;
+  s.firstAt ??= now;
+  s.lastAt = now;
+  if (s.first === null && s.reader) {
+    try {
+      const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
+      s.first = s.reader.readMessage(bytes);
+    } catch (e) {
+      result.errors.push(`${s.topic}: decode: ${e.message}`);
+      s.first = {};
+    }
+  }
+});
+
+setTimeout(() => {
+  const window = subscribedAt ? (Date.now() - subscribedAt) / 1000 : 0;
+  for (const s of subs.values()) {
+    result.topics[s.topic] = {
+      count: s.count,
+      rate_hz: window > 0 ? s.count / window : 0,
+      first: s.first,
+    };
+  }
+  console.log(JSON.stringify(result, (_k, v) => (typeof v === "bigint" ? Number(v) : v)));
+  client.close();
+  process.exit(0);
+}, seconds * 1000);
