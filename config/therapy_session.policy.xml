@@ -10,6 +10,7 @@
      - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
        assessment measured) and the operator (a re-assessment); the simulator reads it (its
        virtual therapist demonstrates within it).
+     - The live view (agree_view) only reads: the topics it shows, nothing it could command.
      - Every ROS 2 node writes /rosout, /diagnostics and /parameter_events, may read /clock, and serves
        rclcpp's parameter services and rcl's ~/get_type_description.
      - The managed device, recorder and player serve rclcpp_lifecycle's services and write
@@ -279,6 +280,44 @@
       </profiles>
     </enclave>
     <!-- approves each planned exercise and watches every command -->
+    <!-- The live view (agree_view): reads what it shows, publishes nothing of the session's. -->
+    <enclave path="/agree/view">
+      <profiles>
+        <profile ns="/" node="agree_view">
+          <topics publish="ALLOW">
+            <topic>/rosout</topic>
+            <topic>/diagnostics</topic>
+            <topic>/parameter_events</topic>
+          </topics>
+          <topics subscribe="ALLOW">
+            <topic>/clock</topic>
+            <topic>/joint_states</topic>
+            <topic>/tf</topic>
+            <topic>/tf_static</topic>
+            <topic>/robot_description</topic>
+            <topic>/agree/markers</topic>
+            <topic>/agree/status</topic>
+            <topic>/agree/patient_profile</topic>
+            <topic>/agree/exercise_target</topic>
+            <topic>/agree/planned_trajectory</topic>
+            <topic>/agree/exercise_outcome</topic>
+            <topic>/diagnostics</topic>
+            <topic>/rosout</topic>
+          </topics>
+          <!-- rclcpp's parameter services, rcl's type descriptions -->
+          <services reply="ALLOW">
+            <service>~/describe_parameters</service>
+            <service>~/get_parameter_types</service>
+            <service>~/get_parameters</service>
+            <service>~/list_parameters</service>
+            <service>~/set_parameters</service>
+            <service>~/set_parameters_atomically</service>
+            <service>~/get_type_description</service>
+          </services>
+        </profile>
+      </profiles>
+    </enclave>
+
     <enclave path="/agree/session">
       <profiles>
         <profile ns="/" node="therapy_session">

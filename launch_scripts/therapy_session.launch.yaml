@@ -7,7 +7,8 @@
 # 4. The player plays the learned exercise, then each target the session approves, on the
 #    simulator's virtual patient; each outcome moves the patient up or down the ladder.
 # 5. The recorder keeps every topic in one bag; the session writes the report and ends the launch.
-#    The state publisher gives the arm's URDF, TF and the exercise's markers for RViz and Foxglove.
+#    The state publisher gives the arm's URDF, TF and the exercise's markers for RViz and Foxglove;
+#    with `view:=true` the live view serves them to Foxglove on ws://localhost:8765.
 # With `assessment:=true` the session begins with the active assessment: the simulator's virtual
 # patient moves each joint as far, then as fast, as comfortable, guided by prompts; the recorder
 # measures the profile (profile.yaml, published on /agree/patient_profile) and the scheduler's
@@ -37,6 +38,9 @@ launch:
 - arg: {name: device, default: "true", description: "start the device's nodes here: the simulator and the impedance player"}
 - arg: {name: clinic, default: "true", description: "start the clinic's nodes here: recorder, learner, scheduler, state publisher and session"}
 - arg: {name: visualize, default: "$(var clinic)", description: "start the state publisher (URDF, TF, markers for RViz and Foxglove); it reads the 1 kHz joint states"}
+- arg: {name: view, default: "false", description: "start the live view: the session in Foxglove on ws://view_host:view_port, no ROS installation needed where it is shown"}
+- arg: {name: view_host, default: 127.0.0.1, description: "the live view's address: localhost unless set (another is served with a warning)"}
+- arg: {name: view_port, default: "8765", description: "the live view's port (Foxglove's default)"}
 - arg: {name: realtime, default: "false", description: "true: the simulator's control loop and the player's setpoint loop on SCHED_FIFO with memory locked (where allowed; else a warning), as on a device host"}
 - set_env: {name: ROS_SECURITY_ENABLE, value: "$(var secure)"}
 - set_env: {name: ROS_SECURITY_KEYSTORE, value: "$(var keystore)"}
@@ -126,6 +130,16 @@ launch:
     if: "$(var visualize)"
     name: agree_state_publisher
     args: "--ros-args --log-level $(var log_level) --enclave /agree/state_publisher"
+
+- node:
+    pkg: agree_view
+    exec: agree_view
+    if: "$(var view)"
+    name: agree_view
+    param:
+    - {name: host, value: "$(var view_host)"}
+    - {name: port, value: "$(var view_port)"}
+    args: "--ros-args --log-level $(var log_level) --enclave /agree/view"
 
 - node:
     pkg: agree_session

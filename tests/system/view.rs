@@ -3,8 +3,8 @@
 //! `.ci/run` with `npm ci`). With the simulator and the state publisher running, the view lists
 //! the session's topics with their ROS 2 schemas, sends /joint_states at its throttled rate,
 //! decodable to the joints' names, and /tf, /tf_static and the URDF; latched topics reach a
-//! client that subscribes after they were published. Skips with its reason without Node.js or
-//! the npm packages.
+//! client that subscribes after they were published; and the therapy session's launch file starts
+//! it with `view:=true`. Skips with its reason without Node.js or the npm packages.
 
 use agree_system_tests::{domain, node_command, project_root, Proc};
 use std::process::Command;
@@ -25,6 +25,17 @@ fn client() -> Result<Command, String> {
     Ok(c)
 }
 
+/// The view's address from its log line ("Foxglove view on ws://HOST:PORT ...").
+fn address(view: &Proc) -> String {
+    let line = view
+        .wait_for_line(&["Foxglove view on ws://"], 1, Duration::from_secs(20))
+        .unwrap_or_else(|| panic!("no view address in 20 s:\n{}", view.output_so_far()));
+    line.split_whitespace()
+        .find(|w| w.starts_with("ws://"))
+        .expect("the address")
+        .to_string()
+}
+
 #[test]
 fn foxglove_clients_see_the_session_live() {
     let test = "foxglove_clients_see_the_session_live";
@@ -42,17 +53,11 @@ fn foxglove_clients_see_the_session_live() {
     // Any free port: tests run side by side.
     view.args(["--ros-args", "-p", "port:=0"]);
     let view = Proc::spawn_up("agree_view", view);
-    let line = view
-        .wait_for_line(&["Foxglove view on ws://"], 1, Duration::from_secs(10))
-        .unwrap_or_else(|| panic!("no view address in 10 s:\n{}", view.output_so_far()));
-    let url = line
-        .split_whitespace()
-        .find(|w| w.starts_with("ws://"))
-        .expect("the address");
+    let url = address(&view);
     // The latched topics were published before this client subscribes.
     std::thread::sleep(Duration::from_secs(1));
     node_js.args([
-        url,
+        url.as_str(),
         "4",
         "/joint_states",
         "/tf",
@@ -112,4 +117,41 @@ fn foxglove_clients_see_the_session_live() {
         .map(Vec::len)
         .unwrap_or(0);
     assert!(statics > 0, "/tf_static: {}", topics["/tf_static"]);
+}
+
+/// `agree_launch view:=true`: the session's launch file starts the view beside the device (its
+/// clinic's nodes left out here), and a client reads the device's state through it.
+#[test]
+fn the_session_launch_starts_the_view_with_view_true() {
+    let test = "the_session_launch_starts_the_view_with_view_true";
+    let mut node_js = match client() {
+        Ok(c) => c,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let domain = domain();
+    let mut c = node_command("agree_launch", domain);
+    c.args(["view:=true", "view_port:=0", "clinic:=false"]);
+    let launch = Proc::spawn_watched("agree_launch", c);
+    let url = address(&launch);
+    node_js.args([url.as_str(), "2", "/joint_states", "/agree/status"]);
+    let r = agree_system_tests::run(node_js, Duration::from_secs(30))
+        .expect_success()
+        .json();
+    launch.signal(libc::SIGINT);
+    let out = launch.wait(Duration::from_secs(30));
+    println!("{test}: {r}");
+    let topics = &r["topics"];
+    let rate = topics["/joint_states"]["rate_hz"].as_f64().unwrap_or(0.0);
+    assert!((40.0..=52.0).contains(&rate), "/joint_states at {rate} Hz");
+    // The device's latched status, to a client that came after it.
+    assert!(
+        topics["/agree/status"]["count"].as_u64().unwrap_or(0) >= 1,
+        "{r}"
+    );
+    assert!(
+        out.stderr
+            .contains("process has finished cleanly [agree_view]"),
+        "{}",
+        out.stderr
+    );
 }
