@@ -10,7 +10,7 @@
      - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
        assessment measured) and the operator (a re-assessment); the simulator reads it (its
        virtual therapist demonstrates within it).
-     - The live view (agree_view) only reads: the topics it shows, nothing it could command.
+     - The live view (agree_view) reads the topics it shows and may raise the e-stop, nothing else.
      - Every ROS 2 node writes /rosout, /diagnostics and /parameter_events, may read /clock, and serves
        rclcpp's parameter services and rcl's ~/get_type_description.
      - The managed device, recorder and player serve rclcpp_lifecycle's services and write
@@ -280,11 +280,14 @@
       </profiles>
     </enclave>
     <!-- approves each planned exercise and watches every command -->
-    <!-- The live view (agree_view): reads what it shows, publishes nothing of the session's. -->
+    <!-- The live view (agree_view): reads what it shows; of the session's topics it may publish
+         only the e-stop. -->
     <enclave path="/agree/view">
       <profiles>
         <profile ns="/" node="agree_view">
           <topics publish="ALLOW">
+            <!-- The e-stop, as every node may raise it (a Foxglove service of the view). -->
+            <topic>/agree/estop</topic>
             <topic>/rosout</topic>
             <topic>/diagnostics</topic>
             <topic>/parameter_events</topic>

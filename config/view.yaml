@@ -9,3 +9,6 @@
     # Messages kept per client while its WebSocket is not read; beyond, the oldest are dropped and
     # the loops never wait for a view.
     message_backlog: 1024         # (range 1..1000000)
+    # The e-stop as a Foxglove service (/agree/estop, std_srvs/srv/Trigger): a call publishes true
+    # on /agree/estop, as any node of the session may. Releasing it stays the operator's.
+    estop_service: true

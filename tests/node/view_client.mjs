@@ -1,9 +1,10 @@
 // Foxglove's own client code against the suite's live view (tests/system/view.rs): connects with
 // @foxglove/ws-protocol's FoxgloveClient, lists the channels, subscribes to the ones named, and
 // decodes every message with @foxglove/rosmsg2-serialization from the channel's ros2msg schema.
-// Prints one JSON line: the channels, and per subscribed topic the count, the rate over the
-// window and the first message decoded.
-//   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC...
+// Prints one JSON line: the channels, the services, and per subscribed topic the count, the rate
+// over the window and the first and last messages decoded; `call:NAME` calls that service (an
+// empty request) a second after connecting and records its decoded response.
+//   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC... [call:SERVICE]
 // CommonJS packages: their default export holds the names.
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
@@ -12,21 +13,55 @@ import WebSocket from "ws";
 
 const { FoxgloveClient } = wsProtocol;
 const { parse } = rosmsg;
-const { MessageReader } = serialization;
+const { MessageReader, MessageWriter } = serialization;
 
-const [url, secondsArg, ...topics] = process.argv.slice(2);
+const [url, secondsArg, ...names] = process.argv.slice(2);
+const topics = names.filter((n) => !n.startsWith("call:"));
+const calls = names.filter((n) => n.startsWith("call:")).map((n) => n.slice(5));
 const seconds = Number(secondsArg);
 // The SDK's server speaks foxglove.sdk.v1; the client library's own name beside it.
 const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPROTOCOL]);
 const client = new FoxgloveClient({ ws });
 const channels = [];
 const subs = new Map(); // subscription id -> {topic, reader, count, first, firstAt, lastAt}
-const result = { subprotocol: null, server: null, channels, topics: {}, errors: [] };
+const result = { subprotocol: null, server: null, channels, services: [], calls: {}, topics: {}, errors: [] };
+const pending = new Map(); // call id -> {name, reader}
 let subscribedAt = null;
 
 client.on("error", (e) => result.errors.push(String(e?.message ?? e)));
 client.on("open", () => (result.subprotocol = ws.protocol));
 client.on("serverInfo", (info) => (result.server = info.name));
+client.on("advertiseServices", (services) => {
+  for (const sv of services) {
+    result.services.push({ name: sv.name, type: sv.type });
+    if (!calls.includes(sv.name)) continue;
+    const req = sv.request ?? {};
+    const res = sv.response ?? {};
+    // The spec's request/response objects, or its older requestSchema/responseSchema.
+    const writer = new MessageWriter(parse(req.schema ?? sv.requestSchema ?? "", { ros2: true }));
+    const reader = new MessageReader(parse(res.schema ?? sv.responseSchema ?? "", { ros2: true }));
+    setTimeout(() => {
+      const callId = pending.size + 1;
+      pending.set(callId, { name: sv.name, reader });
+      const bytes = writer.writeMessage({});
+      const data = new DataView(bytes.buffer, bytes.byteOffset, bytes.byteLength);
+      client.sendServiceCallRequest({ serviceId: sv.id, callId, encoding: "cdr", data });
+    }, 1000);
+  }
+});
+client.on("serviceCallResponse", ({ callId, data }) => {
+  const p = pending.get(callId);
+  if (!p) return;
+  try {
+    result.calls[p.name] = p.reader.readMessage(new Uint8Array(data.buffer, data.byteOffset, data.byteLength));
+  } catch (e) {
+    result.errors.push(`${p.name}: response: ${e.message}`);
+  }
+});
+client.on("serviceCallFailure", ({ callId, message }) => {
+  const p = pending.get(callId);
+  result.calls[p?.name ?? callId] = { failure: message };
+});
 client.on("advertise", (advertised) => {
   for (const ch of advertised) {
     channels.push({ topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName, schemaEncoding: ch.schemaEncoding });
@@ -39,7 +74,7 @@ client.on("advertise", (advertised) => {
     }
     const id = client.subscribe(ch.id);
     subscribedAt ??= Date.now();
-    subs.set(id, { topic: ch.topic, reader, count: 0, first: null, firstAt: null, lastAt: null });
+    subs.set(id, { topic: ch.topic, reader, count: 0, first: null, last: null, firstAt: null, lastAt: null });
   }
 });
 client.on("message", ({ subscriptionId, data }) => {
@@ -49,13 +84,14 @@ client.on("message", ({ subscriptionId, data }) => {
   s.count += 1;
   s.firstAt ??= now;
   s.lastAt = now;
-  if (s.first === null && s.reader) {
+  if (s.reader) {
     try {
       const bytes = new Uint8Array(data.buffer, data.byteOffset, data.byteLength);
-      s.first = s.reader.readMessage(bytes);
+      s.last = s.reader.readMessage(bytes);
+      s.first ??= s.last;
     } catch (e) {
-      result.errors.push(`${s.topic}: decode: ${e.message}`);
-      s.first = {};
+      if (s.first === null) result.errors.push(`${s.topic}: decode: ${e.message}`);
+      s.first ??= {};
     }
   }
 });
@@ -67,6 +103,8 @@ setTimeout(() => {
       count: s.count,
       rate_hz: window > 0 ? s.count / window : 0,
       first: s.first,
+      // The URDF's text once is enough.
+      last: s.topic === "/robot_description" ? null : s.last,
     };
   }
   console.log(JSON.stringify(result, (_k, v) => (typeof v === "bigint" ? Number(v) : v)));

@@ -3,8 +3,8 @@
 //! `.ci/run` with `npm ci`). With the simulator and the state publisher running, the view lists
 //! the session's topics with their ROS 2 schemas, sends /joint_states at its throttled rate,
 //! decodable to the joints' names, and /tf, /tf_static and the URDF; latched topics reach a
-//! client that subscribes after they were published; and the therapy session's launch file starts
-//! it with `view:=true`. Skips with its reason without Node.js or the npm packages.
+//! client that subscribes after they were published; the view's e-stop service puts the device in
+//! ESTOP; and the therapy session's launch file starts it with `view:=true`. Skips with its reason without Node.js or the npm packages.
 
 use agree_system_tests::{domain, node_command, project_root, Proc};
 use std::process::Command;
@@ -63,6 +63,8 @@ fn foxglove_clients_see_the_session_live() {
         "/tf",
         "/tf_static",
         "/robot_description",
+        "/agree/status",
+        "call:/agree/estop",
     ]);
     let out = agree_system_tests::run(node_js, Duration::from_secs(30));
     let r = out.expect_success().json();
@@ -117,6 +119,19 @@ fn foxglove_clients_see_the_session_live() {
         .map(Vec::len)
         .unwrap_or(0);
     assert!(statics > 0, "/tf_static: {}", topics["/tf_static"]);
+    // The e-stop as a Foxglove service: the device in ESTOP, engaged by /agree/estop.
+    assert_eq!(
+        r["calls"]["/agree/estop"]["success"], true,
+        "{}",
+        r["calls"]
+    );
+    let status = &topics["/agree/status"]["last"];
+    assert_eq!(
+        status["mode"],
+        agree_msgs::agree_msgs::msg::ExoStatus::MODE_ESTOP,
+        "{status}"
+    );
+    assert_eq!(status["message"], "e-stop engaged by /agree/estop");
 }
 
 /// `agree_launch view:=true`: the session's launch file starts the view beside the device (its

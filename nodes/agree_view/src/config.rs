@@ -18,6 +18,7 @@ pub struct ViewParams {
     pub port: u32,
     pub joint_states_hz: f64,
     pub message_backlog: u32,
+    pub estop_service: bool,
 }
 
 /// Where the view listens, checked.

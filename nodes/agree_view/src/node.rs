@@ -3,17 +3,22 @@
 //! `ros2msg` schema (what Foxglove decodes ROS 2 data with). /joint_states is throttled
 //! ([`Throttle`]); a client that stops reading loses its oldest messages, the loops nothing. A
 //! latched topic's last sample (the URDF, /tf_static, the status, the profile) goes to each client
-//! as it subscribes, as a transient-local reader would get it.
+//! as it subscribes, as a transient-local reader would get it. The e-stop is a Foxglove service
+//! (`/agree/estop`, std_srvs/srv/Trigger) that publishes `true` on /agree/estop, as any node of
+//! the session may; releasing it stays the operator's.
 
 use crate::config::ViewParams;
 use crate::throttle::Throttle;
+use agree_msgs::std_msgs::msg::Bool;
+use agree_msgs::std_srvs::srv::{TriggerRequest, TriggerResponse};
 use agree_msgs::RosMessage;
 use agree_runtime::topics::TopicSpec;
 use agree_runtime::topics::{
-    DIAGNOSTICS, EXERCISE_OUTCOME, EXERCISE_TARGET, JOINT_STATES, MARKERS, PATIENT_PROFILE,
+    DIAGNOSTICS, ESTOP, EXERCISE_OUTCOME, EXERCISE_TARGET, JOINT_STATES, MARKERS, PATIENT_PROFILE,
     PLANNED_TRAJECTORY, ROBOT_DESCRIPTION, ROSOUT, STATUS, TF, TF_STATIC,
 };
 use agree_runtime::{NodeConfig, RosNode};
+use foxglove::websocket::service::{Request, Service, ServiceSchema};
 use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, ChannelId, RawChannel, Schema, WebSocketServer};
 use std::collections::HashMap;
@@ -52,9 +57,19 @@ pub async fn run(config: NodeConfig<ViewParams>) -> anyhow::Result<()> {
         );
     }
     let latched = Arc::new(Latched::default());
+    let services = if p.estop_service {
+        vec![estop_service(
+            node.publisher(ESTOP)?,
+            node.resolve(ESTOP.name)?,
+        )]
+    } else {
+        Vec::new()
+    };
     let server = WebSocketServer::new()
         .name("agree_view")
         .listener(latched.clone())
+        .services(services)
+        .supported_encodings(["cdr"])
         .bind(&bind.host, bind.port)
         .message_backlog_size(p.message_backlog as usize)
         .start()
@@ -89,6 +104,50 @@ pub async fn run(config: NodeConfig<ViewParams>) -> anyhow::Result<()> {
     // Clients are told the server is going away, and their connections closed.
     server.stop().wait().await;
     Ok(())
+}
+
+/// `/agree/estop` as a Foxglove service: `true` on the topic, the outcome in a Trigger response.
+/// Any call raises it, whatever its payload: a malformed request to stop the arm still stops it.
+fn estop_service(estop: agree_runtime::ros2_client::Publisher<Bool>, topic: String) -> Service {
+    let schema = ServiceSchema::new("std_srvs/srv/Trigger")
+        .with_request(
+            "cdr",
+            Schema::new(
+                TriggerRequest::ROS_TYPE,
+                "ros2msg",
+                TriggerRequest::SCHEMA.as_bytes(),
+            ),
+        )
+        .with_response(
+            "cdr",
+            Schema::new(
+                TriggerResponse::ROS_TYPE,
+                "ros2msg",
+                TriggerResponse::SCHEMA.as_bytes(),
+            ),
+        );
+    Service::builder(topic.clone(), schema).handler_fn(move |request: Request| {
+        let response = match estop.publish(Bool { data: true }) {
+            Ok(()) => {
+                tracing::warn!(
+                    "e-stop raised from the live view (client {:?}): true on {topic}",
+                    request.client_id()
+                );
+                TriggerResponse {
+                    success: true,
+                    message: format!("e-stop raised: true published on {topic}"),
+                }
+            }
+            Err(e) => {
+                tracing::error!("e-stop from the live view not published on {topic}: {e:?}");
+                TriggerResponse {
+                    success: false,
+                    message: format!("the e-stop could not be published on {topic}: {e:?}"),
+                }
+            }
+        };
+        agree_msgs::encode(&response).map_err(|e| e.to_string())
+    })
 }
 
 struct View<'a, C> {
