@@ -8,8 +8,7 @@
      - /agree/mode: the player, and the recorder, which puts the device in transparent mode for
        the assessment and the therapist's teaching, and back in hold after; no one else.
      - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
-       assessment measured) and the operator (a re-assessment); the simulator reads it (its
-       virtual therapist demonstrates within it).
+       assessment measured) and the operator (a re-assessment).
      - The live view (agree_view) reads the topics it shows and may raise the e-stop, nothing else.
      - Every ROS 2 node writes /rosout, /diagnostics and /parameter_events, may read /clock, and serves
        rclcpp's parameter services and rcl's ~/get_type_description.
@@ -40,7 +39,6 @@
             <topic>/agree/estop_release</topic>
             <topic>/agree/sim/demonstrate</topic>
             <topic>/agree/sim/assess</topic>
-            <topic>/agree/patient_profile</topic>
           </topics>
           <!-- rclcpp's parameter services, rcl's type descriptions, rclcpp_lifecycle's services -->
           <services reply="ALLOW">

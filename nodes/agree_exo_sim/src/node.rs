@@ -8,7 +8,7 @@ use crate::config::ExoSimParams;
 use crate::health::Snapshot;
 use crate::sim::{SimEvent, Simulation};
 use agree_msgs::agree_msgs::msg::{
-    DemonstrationRequest, ImpedanceCommand, ModeCommand, ModeCommandMode, PatientProfile,
+    DemonstrationRequest, ImpedanceCommand, ModeCommand, ModeCommandMode,
 };
 use agree_msgs::sensor_msgs::msg::JointState;
 use agree_msgs::std_msgs::msg::{Bool, Header};
@@ -16,8 +16,8 @@ use agree_runtime::diagnostics::{Check, Level};
 use agree_runtime::lifecycle::{Outcome, State};
 use agree_runtime::lifecycle_node::{Hook, HookFuture, Managed};
 use agree_runtime::topics::{
-    ASSESSMENT_PROMPT, ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE,
-    PATIENT_PROFILE, SIM_ASSESS, SIM_DEMONSTRATE, STATUS,
+    ASSESSMENT_PROMPT, ESTOP, ESTOP_RELEASE, IMPEDANCE_COMMAND, JOINT_STATES, MODE, SIM_ASSESS,
+    SIM_DEMONSTRATE, STATUS,
 };
 use agree_runtime::NodeParams;
 use agree_runtime::{spawn_worker, NodeConfig, PeriodicLoop, RosNode};
@@ -32,8 +32,6 @@ enum Input {
     Estop(bool),
     EstopRelease(bool),
     Demonstrate(DemonstrationRequest),
-    /// The profile in force: the virtual therapist demonstrates within it.
-    Profile(PatientProfile),
     Assess(bool),
     /// A lifecycle transition's hook, run between two cycles; its outcome goes to `done` (the
     /// core decides what it means, [`crate::managed`]).
@@ -62,7 +60,6 @@ pub async fn run(config: NodeConfig<ExoSimParams>) -> anyhow::Result<()> {
     node.forward(ESTOP_RELEASE, &tx, |b: Bool| Input::EstopRelease(b.data))?;
     node.forward(SIM_DEMONSTRATE, &tx, Input::Demonstrate)?;
     node.forward(SIM_ASSESS, &tx, |b: Bool| Input::Assess(b.data))?;
-    node.forward(PATIENT_PROFILE, &tx, Input::Profile)?;
     let managed = node.lifecycle(hook(tx.clone()))?;
     drop(tx);
     // The control thread's latest status, for /diagnostics.
@@ -316,13 +313,6 @@ fn apply(
                 tracing::warn!("demonstration request refused: {e}");
             }
         }
-        Input::Profile(profile) => match sim.set_assessed_range(&profile) {
-            Ok(()) => tracing::info!(
-                "the virtual therapist demonstrates within {}'s assessed range",
-                profile.patient_id
-            ),
-            Err(e) => tracing::warn!("patient profile not used by the therapist: {e}"),
-        },
         Input::Assess(true) => match sim.start_assessment() {
             Ok(plan) => return Some(plan.clone()),
             // A repeated request while the patient assesses (it is sent until confirmed).

@@ -149,7 +149,8 @@ impl Simulation {
         })
     }
 
-    /// The profile in force (/agree/patient_profile): a therapist teaches an exercise within the
+    /// The profile in force (in a course, the scheduler's announced profile; the node does not
+    /// read /agree/patient_profile yet, see the README): a therapist teaches an exercise within the
     /// range the patient was assessed to have, which the player validates the learned exercise
     /// against, even on a day the patient tolerates more (the range recovers between
     /// assessments). Matched by joint name; a profile without one of the model's joints, or

@@ -268,7 +268,7 @@ impl World<'_> {
     /// What the scheduler publishes after a change, to the player and the session.
     fn announce(&mut self, now: f64) {
         let a = self.sched.announce(self.header(now));
-        // The simulator reads /agree/patient_profile too: its therapist teaches within it.
+        // The simulator's therapist teaches within the profile in force.
         if let Err(e) = self.sim.set_assessed_range(&a.profile) {
             tracing::warn!("patient profile not used by the therapist: {e}");
         }
