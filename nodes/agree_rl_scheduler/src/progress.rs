@@ -28,9 +28,9 @@ pub enum Verdict {
 }
 
 /// Why the ladder moved (or did not) on one outcome: the cause of each verdict, for the words a
-/// report and the log give it and for counting failures by their kind.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
+/// report and the log give it and for counting failures by their kind (the history keeps its
+/// words).
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Why {
     /// Up: completed without resisting, the hand within the tolerance (m).
     Reached {
@@ -142,16 +142,6 @@ pub fn judge(
         ExerciseOutcomeResult::Rejected => Why::Rejected,
         ExerciseOutcomeResult::Cancelled => Why::Cancelled,
     }
-}
-
-/// The verdict alone (Eq. 11 / Eq. 12).
-pub fn verdict(
-    result: ExerciseOutcomeResult,
-    behaviour: ExerciseOutcomePatient,
-    final_hand_error: f64,
-    tolerance: f64,
-) -> Verdict {
-    judge(result, behaviour, final_hand_error, tolerance).verdict()
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -364,7 +354,7 @@ mod tests {
 
     #[test]
     fn verdicts_of_every_result() {
-        let v = |r, b, e| verdict(r, b, e, TOL);
+        let v = |r, b, e| judge(r, b, e, TOL).verdict();
         assert_eq!(v(R::Completed, P::Passive, 0.0), Verdict::Up);
         assert_eq!(v(R::Completed, P::Followed, TOL), Verdict::Up);
         assert_eq!(v(R::Completed, P::Followed, TOL + 1e-6), Verdict::Down);
