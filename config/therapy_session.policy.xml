@@ -9,7 +9,8 @@
        the assessment and the therapist's teaching, and back in hold after; no one else.
      - /agree/patient_profile: the scheduler (the profile in force), the recorder (the one its
        assessment measured) and the operator (a re-assessment).
-     - The live view (agree_view) reads the topics it shows and may raise the e-stop, nothing else.
+     - The live view (agree_view) reads the topics it shows and every node's parameters, may raise
+       the e-stop and set the player's parameters, nothing else.
      - Every ROS 2 node writes /rosout, /diagnostics and /parameter_events, may read /clock, and serves
        rclcpp's parameter services and rcl's ~/get_type_description.
      - The managed device, recorder and player serve rclcpp_lifecycle's services and write
@@ -304,7 +305,28 @@
             <topic>/agree/exercise_outcome</topic>
             <topic>/diagnostics</topic>
             <topic>/rosout</topic>
+            <!-- what changed, for the parameter panel -->
+            <topic>/parameter_events</topic>
           </topics>
+          <!-- Foxglove's parameter panel reads every node's parameters and sets only the
+               player's, the one node with parameters that may change during a session. -->
+          <services request="ALLOW">
+            <service>/agree_exo_sim/list_parameters</service>
+            <service>/agree_exo_sim/get_parameters</service>
+            <service>/agree_recorder/list_parameters</service>
+            <service>/agree_recorder/get_parameters</service>
+            <service>/agree_hmm_learner/list_parameters</service>
+            <service>/agree_hmm_learner/get_parameters</service>
+            <service>/agree_rl_scheduler/list_parameters</service>
+            <service>/agree_rl_scheduler/get_parameters</service>
+            <service>/agree_impedance_player/list_parameters</service>
+            <service>/agree_impedance_player/get_parameters</service>
+            <service>/agree_state_publisher/list_parameters</service>
+            <service>/agree_state_publisher/get_parameters</service>
+            <service>/therapy_session/list_parameters</service>
+            <service>/therapy_session/get_parameters</service>
+            <service>/agree_impedance_player/set_parameters</service>
+          </services>
           <!-- rclcpp's parameter services, rcl's type descriptions -->
           <services reply="ALLOW">
             <service>~/describe_parameters</service>

@@ -3,8 +3,12 @@
 // decodes every message with @foxglove/rosmsg2-serialization from the channel's ros2msg schema.
 // Prints one JSON line: the channels, the services, and per subscribed topic the count, the rate
 // over the window and the first and last messages decoded; `call:NAME` calls that service (an
-// empty request) a second after connecting and records its decoded response.
-//   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC... [call:SERVICE]
+// empty request) a second after connecting and records its decoded response. The parameter
+// panel's requests, a second after connecting: `params:` gets every parameter, `params:NAME,...`
+// the named ones; `set:NAME=JSON[@TYPE]` sets one (TYPE the protocol's hint, float64) half a
+// second later. The server's answers are under `parameters` and `sets`, its status messages
+// (where a refusal's reason comes) under `statuses`.
+//   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC... [call:SERVICE] [params:...] [set:...]
 // CommonJS packages: their default export holds the names.
 import wsProtocol from "@foxglove/ws-protocol";
 import rosmsg from "@foxglove/rosmsg";
@@ -16,7 +20,14 @@ const { parse } = rosmsg;
 const { MessageReader, MessageWriter } = serialization;
 
 const [url, secondsArg, ...names] = process.argv.slice(2);
-const topics = names.filter((n) => !n.startsWith("call:"));
+const special = (n) => ["call:", "params:", "set:"].some((p) => n.startsWith(p));
+const topics = names.filter((n) => !special(n));
+const gets = names.filter((n) => n.startsWith("params:")).map((n) => n.slice(7));
+const sets = names.filter((n) => n.startsWith("set:")).map((n) => {
+  const [name, rest] = n.slice(4).split("=");
+  const [json, type] = rest.split("@");
+  return { name, value: JSON.parse(json), ...(type ? { type } : {}) };
+});
 const calls = names.filter((n) => n.startsWith("call:")).map((n) => n.slice(5));
 const seconds = Number(secondsArg);
 // The SDK's server speaks foxglove.sdk.v1; the client library's own name beside it.
@@ -24,13 +35,26 @@ const ws = new WebSocket(url, ["foxglove.sdk.v1", FoxgloveClient.SUPPORTED_SUBPR
 const client = new FoxgloveClient({ ws });
 const channels = [];
 const subs = new Map(); // subscription id -> {topic, reader, count, first, firstAt, lastAt}
-const result = { subprotocol: null, server: null, channels, services: [], calls: {}, topics: {}, errors: [] };
+const result = {
+  subprotocol: null, server: null, capabilities: [], channels, services: [], calls: {}, topics: {},
+  parameters: {}, sets: {}, statuses: [], errors: [],
+};
 const pending = new Map(); // call id -> {name, reader}
 let subscribedAt = null;
 
 client.on("error", (e) => result.errors.push(String(e?.message ?? e)));
 client.on("open", () => (result.subprotocol = ws.protocol));
-client.on("serverInfo", (info) => (result.server = info.name));
+client.on("serverInfo", (info) => {
+  result.server = info.name;
+  result.capabilities = info.capabilities;
+  gets.forEach((g, i) => setTimeout(() => client.getParameters(g ? g.split(",") : [], `get:${g}`), 1000 + 10 * i));
+  sets.forEach((p, i) => setTimeout(() => client.setParameters([p], `set:${p.name}`), 1500 + 500 * i));
+});
+client.on("status", ({ level, message }) => result.statuses.push({ level, message }));
+client.on("parameterValues", ({ parameters, id }) => {
+  if (id?.startsWith("get:")) result.parameters[id.slice(4) || "*"] = parameters;
+  else if (id?.startsWith("set:")) result.sets[id.slice(4)] = parameters;
+});
 client.on("advertiseServices", (services) => {
   for (const sv of services) {
     result.services.push({ name: sv.name, type: sv.type });

@@ -12,6 +12,11 @@ use std::time::Duration;
 
 /// Node.js with the client packages, or why not.
 fn client() -> Result<Command, String> {
+    script("view_client.mjs")
+}
+
+/// Node.js running `name` of tests/node, or why not.
+fn script(name: &str) -> Result<Command, String> {
     let dir = project_root().join("tests/node");
     if !dir.join("node_modules/@foxglove/ws-protocol").exists() {
         return Err("no Foxglove client packages (npm ci --prefix tests/node)".into());
@@ -21,7 +26,7 @@ fn client() -> Result<Command, String> {
         _ => return Err("no Node.js (node) on PATH".into()),
     }
     let mut c = Command::new("node");
-    c.arg(dir.join("view_client.mjs"));
+    c.arg(dir.join(name));
     Ok(c)
 }
 
@@ -148,7 +153,19 @@ fn the_session_launch_starts_the_view_with_view_true() {
     c.args(["view:=true", "view_port:=0", "clinic:=false"]);
     let launch = Proc::spawn_watched("agree_launch", c);
     let url = address(&launch);
-    node_js.args([url.as_str(), "2", "/joint_states", "/agree/status"]);
+    let hold = "/agree_impedance_player.monitor.tracking_hold_s";
+    node_js.args([
+        url.as_str(),
+        "5",
+        "/joint_states",
+        "/agree/status",
+        &format!("params:{hold},/agree_exo_sim.use_sim_time"),
+        "params:",
+        // Outside its declared range (0..10 s), then within it.
+        &format!("set:{hold}=25@float64"),
+        &format!("set:{hold}=0.5@float64"),
+        "set:/agree_exo_sim.use_sim_time=true",
+    ]);
     let r = agree_system_tests::run(node_js, Duration::from_secs(30))
         .expect_success()
         .json();
@@ -162,6 +179,187 @@ fn the_session_launch_starts_the_view_with_view_true() {
     assert!(
         topics["/agree/status"]["count"].as_u64().unwrap_or(0) >= 1,
         "{r}"
+    );
+    // Foxglove's parameter panel: read through the nodes' own services...
+    assert!(
+        r["capabilities"]
+            .as_array()
+            .is_some_and(|c| c.contains(&serde_json::json!("parameters"))),
+        "{r}"
+    );
+    let read = &r["parameters"][format!("{hold},/agree_exo_sim.use_sim_time")];
+    assert_eq!(
+        read,
+        &serde_json::json!([
+            {"name": hold, "value": 0.3, "type": "float64"},
+            {"name": "/agree_exo_sim.use_sim_time", "value": false},
+        ]),
+        "{r}"
+    );
+    let all = r["parameters"]["*"].as_array().map(Vec::len).unwrap_or(0);
+    assert!(all > 20, "every parameter of the device's nodes: {all}");
+    // ...and set through them: a value out of range refused with the player's own reason, one
+    // within taken, a parameter fixed at start-up refused by the simulator.
+    let statuses = r["statuses"].to_string();
+    assert!(
+        statuses.contains(&format!("{hold}: not set")) && statuses.contains("10"),
+        "{statuses}"
+    );
+    assert!(
+        statuses.contains("/agree_exo_sim.use_sim_time: not set"),
+        "{statuses}"
+    );
+    assert_eq!(r["sets"][hold][0]["value"], 0.5, "{r}");
+    assert_eq!(r["sets"]["/agree_exo_sim.use_sim_time"][0]["value"], false);
+    assert!(
+        out.stderr
+            .contains("process has finished cleanly [agree_view]"),
+        "{}",
+        out.stderr
+    );
+}
+
+/// Bad clients (tests/node/view_abuse.mjs) are answered or dropped, and the device does not
+/// notice: one that subscribes to everything and stops reading, one that sends malformed and
+/// unknown messages, and one beyond the cap on clients, refused with the reason.
+#[test]
+fn bad_clients_are_answered_or_dropped_and_capped() {
+    let test = "bad_clients_are_answered_or_dropped_and_capped";
+    let mut abuse = match script("view_abuse.mjs") {
+        Ok(c) => c,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let domain = domain();
+    let mut sim = Proc::spawn_up("agree_exo_sim", node_command("agree_exo_sim", domain));
+    let mut view = node_command("agree_view", domain);
+    // A small backlog: the stalled client's queue overflows within the run.
+    view.args(["--ros-args", "-p", "port:=0", "-p", "max_clients:=3"]);
+    view.args(["-p", "message_backlog:=64"]);
+    let mut view = Proc::spawn_up("agree_view", view);
+    let url = address(&view);
+    abuse.args([url.as_str(), "5", "2"]);
+    let r = agree_system_tests::run(abuse, Duration::from_secs(30))
+        .expect_success()
+        .json();
+    println!("{test}: {r}");
+    let rude = &r["rude"];
+    // Still connected, and served /joint_states at the throttled rate after the abuse.
+    assert_eq!(rude["open"], true, "{r}");
+    let rate = rude["rate_hz"].as_f64().unwrap_or(0.0);
+    assert!(
+        (40.0..=52.0).contains(&rate),
+        "/joint_states at {rate} Hz: {r}"
+    );
+    // Each bad message answered in words (an unknown unsubscription is dropped).
+    let told = rude["told"].to_string();
+    for what in [
+        "Invalid message: key must be",
+        "no_such_op",
+        "987654",
+        "opcode 255",
+    ] {
+        assert!(told.contains(what), "no answer naming {what}: {told}");
+    }
+    assert_eq!(
+        rude["failures"],
+        serde_json::json!(["Unknown service"]),
+        "{r}"
+    );
+    // The cap: stalled, rude and one more connected; the next refused in words.
+    let extra = r["extra"].as_array().expect("extra clients");
+    assert_eq!(extra[0]["connected"], true, "{r}");
+    assert_eq!(extra[1]["connected"], false, "{r}");
+    assert_eq!(extra[1]["status"], 503, "{r}");
+    let body = extra[1]["body"].as_str().unwrap_or_default();
+    assert!(body.contains("at most 3 clients"), "{body}");
+    assert!(
+        view.is_running(),
+        "the view died:\n{}",
+        view.output_so_far()
+    );
+    assert!(
+        view.output_so_far()
+            .contains("refused, 3 clients already connected"),
+        "{}",
+        view.output_so_far()
+    );
+    // The device kept its loop: not one watchdog trip, no fault.
+    assert!(sim.is_running(), "{}", sim.output_so_far());
+}
+
+/// With SROS2 enforced the view runs in its enclave (`/agree/view`) and offers what the policy
+/// grants it (config/therapy_session.policy.xml): it reads the topics and every node's
+/// parameters, sets the player's (the player still judges the value) but not the simulator's,
+/// and raises the e-stop.
+#[cfg(feature = "security")]
+#[test]
+fn a_secured_view_offers_what_its_enclave_allows() {
+    let test = "a_secured_view_offers_what_its_enclave_allows";
+    let mut node_js = match client() {
+        Ok(c) => c,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let domain = domain();
+    let tmp = agree_system_tests::scratch_dir("secured_view");
+    let ks = agree_system_tests::session_keystore(&tmp, domain);
+    let mut c = node_command("agree_launch", domain);
+    c.current_dir(project_root());
+    c.args([
+        "view:=true",
+        "view_port:=0",
+        "clinic:=false",
+        "secure:=true",
+    ]);
+    c.arg(format!("keystore:={}", ks.display()));
+    let launch = Proc::spawn_watched("agree_launch", c);
+    let url = address(&launch);
+    let hold = "/agree_impedance_player.monitor.tracking_hold_s";
+    let friction = "/agree_exo_sim.controller.friction_compensation";
+    node_js.args([
+        url.as_str(),
+        "8",
+        "/joint_states",
+        "/agree/status",
+        &format!("params:{hold},{friction}"),
+        &format!("set:{hold}=25@float64"),
+        &format!("set:{friction}=0.5@float64"),
+        "call:/agree/estop",
+    ]);
+    let r = agree_system_tests::run(node_js, Duration::from_secs(30))
+        .expect_success()
+        .json();
+    launch.signal(libc::SIGINT);
+    let out = launch.wait(Duration::from_secs(30));
+    println!(
+        "{test}: {}",
+        r.to_string().replace(&r["channels"].to_string(), "[..]")
+    );
+    let rate = r["topics"]["/joint_states"]["rate_hz"]
+        .as_f64()
+        .unwrap_or(0.0);
+    assert!((40.0..=52.0).contains(&rate), "/joint_states at {rate} Hz");
+    let read = r["parameters"][format!("{hold},{friction}")]
+        .as_array()
+        .map(Vec::len);
+    assert_eq!(read, Some(2), "{r}");
+    let statuses = r["statuses"].to_string();
+    // The player's own reason; the simulator's parameters are not the view's to set.
+    assert!(statuses.contains("outside 0..10"), "{statuses}");
+    assert!(
+        statuses.contains("/agree_exo_sim's parameters may not be set from here"),
+        "{statuses}"
+    );
+    assert_eq!(r["sets"][friction][0]["value"], 0.9, "unchanged: {r}");
+    assert_eq!(
+        r["calls"]["/agree/estop"]["success"], true,
+        "{}",
+        r["calls"]
+    );
+    let status = &r["topics"]["/agree/status"]["last"];
+    assert_eq!(
+        status["mode"],
+        agree_msgs::agree_msgs::msg::ExoStatus::MODE_ESTOP,
+        "{status}"
     );
     assert!(
         out.stderr

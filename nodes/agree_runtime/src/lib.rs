@@ -38,6 +38,8 @@ pub mod lifecycle_node;
 #[cfg(feature = "dds")]
 pub mod node;
 #[cfg(feature = "dds")]
+pub mod param_client;
+#[cfg(feature = "dds")]
 pub mod param_services;
 #[cfg(feature = "dds")]
 pub mod qos;

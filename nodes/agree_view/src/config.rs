@@ -19,6 +19,8 @@ pub struct ViewParams {
     pub joint_states_hz: f64,
     pub message_backlog: u32,
     pub estop_service: bool,
+    pub parameter_nodes: Vec<String>,
+    pub max_clients: u32,
 }
 
 /// Where the view listens, checked.
@@ -44,6 +46,16 @@ impl NodeParams for ViewParams {
         // The range (0..65535) is declared in config/view.yaml and checked before this.
         let port = u16::try_from(self.port)
             .map_err(|_| ParamError::invalid("port", format!("{} is no port", self.port)))?;
+        if let Some(bad) = self
+            .parameter_nodes
+            .iter()
+            .find(|n| !n.starts_with('/') || n.len() < 2 || n.contains(['.', ' ']))
+        {
+            return Err(ParamError::invalid(
+                "parameter_nodes",
+                format!("{bad:?} is no fully qualified node name (/name or /namespace/name)"),
+            ));
+        }
         Ok(Bind {
             host: host.to_string(),
             port,
@@ -95,5 +107,18 @@ mod tests {
             ..c.params.clone()
         };
         assert!(bad.validate().unwrap_err().to_string().contains("host"));
+        assert!(c
+            .params
+            .parameter_nodes
+            .contains(&"/agree_impedance_player".into()));
+        let relative = ViewParams {
+            parameter_nodes: vec!["agree_exo_sim".into()],
+            ..c.params.clone()
+        };
+        let e = relative.validate().unwrap_err().to_string();
+        assert!(
+            e.contains("parameter_nodes") && e.contains("agree_exo_sim"),
+            "{e}"
+        );
     }
 }
