@@ -88,7 +88,14 @@ client.on("serviceCallFailure", ({ callId, message }) => {
 });
 client.on("advertise", (advertised) => {
   for (const ch of advertised) {
-    channels.push({ topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName, schemaEncoding: ch.schemaEncoding });
+    // The top-level fields of its type, as the panels' message paths name them.
+    let fields = [];
+    try {
+      fields = parse(ch.schema, { ros2: true })[0].definitions.filter((d) => !d.isConstant).map((d) => d.name);
+    } catch (e) {
+      result.errors.push(`${ch.topic}: schema: ${e.message}`);
+    }
+    channels.push({ topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName, schemaEncoding: ch.schemaEncoding, fields });
     if (!topics.includes(ch.topic)) continue;
     let reader = null;
     try {

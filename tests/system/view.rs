@@ -102,6 +102,32 @@ fn foxglove_clients_see_the_session_live() {
             "{topic}"
         );
     }
+    // The layout (config/foxglove_layout.json) names only channels, fields and services the
+    // view offers.
+    let (paths, services) = layout_references();
+    for (topic, field) in &paths {
+        let c = channels
+            .iter()
+            .find(|c| c["topic"] == topic.as_str())
+            .unwrap_or_else(|| panic!("the layout's {topic} is no channel"));
+        if let Some(field) = field {
+            let fields = c["fields"].as_array().expect("fields");
+            assert!(
+                fields.contains(&serde_json::json!(field)),
+                "the layout's {topic}.{field}: {} has {fields:?}",
+                c["schemaName"]
+            );
+        }
+    }
+    for service in &services {
+        assert!(
+            r["services"].as_array().is_some_and(|s| s
+                .iter()
+                .any(|s| s["name"] == service.as_str())),
+            "the layout's service {service}: {}",
+            r["services"]
+        );
+    }
     let topics = &r["topics"];
     // 1 kHz from the device, 50 Hz to the view (config/view.yaml).
     let rate = topics["/joint_states"]["rate_hz"].as_f64().unwrap_or(0.0);
@@ -137,6 +163,53 @@ fn foxglove_clients_see_the_session_live() {
         "{status}"
     );
     assert_eq!(status["message"], "e-stop engaged by /agree/estop");
+}
+
+/// What config/foxglove_layout.json refers to: (topic, its first field) of every message path,
+/// topic and 3D topic, and every service; each panel of its tree has a config.
+fn layout_references() -> (Vec<(String, Option<String>)>, Vec<String>) {
+    let text = std::fs::read_to_string(project_root().join("config/foxglove_layout.json"))
+        .expect("config/foxglove_layout.json");
+    let layout: serde_json::Value = serde_json::from_str(&text).expect("the layout is JSON");
+    let configs = layout["configById"].as_object().expect("configById");
+    fn panels(node: &serde_json::Value, out: &mut Vec<String>) {
+        match node {
+            serde_json::Value::String(id) => out.push(id.clone()),
+            n => ["first", "second"].iter().for_each(|k| panels(&n[k], out)),
+        }
+    }
+    let mut ids = Vec::new();
+    panels(&layout["layout"], &mut ids);
+    assert_eq!(ids.len(), configs.len(), "panels in the tree: {ids:?}");
+    // "/agree/exercise_target.level" -> ("/agree/exercise_target", "level")
+    let split = |path: &str| match path.split_once('.') {
+        Some((topic, rest)) => {
+            let field = rest.split(['[', '.', '{']).next().unwrap_or_default();
+            (topic.to_string(), Some(field.to_string()))
+        }
+        None => (path.to_string(), None),
+    };
+    let (mut paths, mut services) = (Vec::new(), Vec::new());
+    for id in &ids {
+        let c = &configs[id];
+        for p in c["paths"].as_array().into_iter().flatten() {
+            paths.push(split(p["value"].as_str().expect("a path's value")));
+        }
+        if let Some(t) = c["topicPath"].as_str() {
+            paths.push(split(t));
+        }
+        for t in c["topics"].as_object().into_iter().flat_map(|t| t.keys()) {
+            paths.push((t.clone(), None));
+        }
+        if let Some(t) = c["topicToRender"].as_str() {
+            paths.push((t.to_string(), None));
+        }
+        if let Some(s) = c["serviceName"].as_str() {
+            services.push(s.to_string());
+        }
+    }
+    assert!(paths.len() > 10 && !services.is_empty(), "{paths:?}");
+    (paths, services)
 }
 
 /// `agree_launch view:=true`: the session's launch file starts the view beside the device (its
