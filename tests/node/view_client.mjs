@@ -8,6 +8,7 @@
 // the named ones; `set:NAME=JSON[@TYPE]` sets one (TYPE the protocol's hint, float64) half a
 // second later. The server's answers are under `parameters` and `sets`, its status messages
 // (where a refusal's reason comes) under `statuses`.
+// A topic `*` subscribes to every channel.
 //   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC... [call:SERVICE] [params:...] [set:...]
 // CommonJS packages: their default export holds the names.
 import wsProtocol from "@foxglove/ws-protocol";
@@ -96,7 +97,7 @@ client.on("advertise", (advertised) => {
       result.errors.push(`${ch.topic}: schema: ${e.message}`);
     }
     channels.push({ topic: ch.topic, encoding: ch.encoding, schemaName: ch.schemaName, schemaEncoding: ch.schemaEncoding, fields });
-    if (!topics.includes(ch.topic)) continue;
+    if (!topics.includes(ch.topic) && !topics.includes("*")) continue;
     let reader = null;
     try {
       reader = new MessageReader(parse(ch.schema, { ros2: true }));
