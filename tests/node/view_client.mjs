@@ -1,13 +1,14 @@
 // Foxglove's own client code against the suite's live view (tests/system/view.rs): connects with
 // @foxglove/ws-protocol's FoxgloveClient, lists the channels, subscribes to the ones named, and
 // decodes every message with @foxglove/rosmsg2-serialization from the channel's ros2msg schema.
-// Prints one JSON line: the channels, the services, and per subscribed topic the count, the rate
+// Prints one JSON line, after SECONDS or when the server closes the connection: the channels, the services, and per subscribed topic the count, the rate
 // over the window and the first and last messages decoded; `call:NAME` calls that service (an
 // empty request) a second after connecting and records its decoded response. The parameter
 // panel's requests, a second after connecting: `params:` gets every parameter, `params:NAME,...`
 // the named ones; `set:NAME=JSON[@TYPE]` sets one (TYPE the protocol's hint, float64) half a
 // second later. The server's answers are under `parameters` and `sets`, its status messages
-// (where a refusal's reason comes) under `statuses`.
+// (where a refusal's reason comes) under `statuses`; `paramsat:S` sends them S seconds after
+// connecting instead of 1.
 // A topic `*` subscribes to every channel.
 //   node view_client.mjs ws://127.0.0.1:8765 SECONDS TOPIC... [call:SERVICE] [params:...] [set:...]
 // CommonJS packages: their default export holds the names.
@@ -21,7 +22,9 @@ const { parse } = rosmsg;
 const { MessageReader, MessageWriter } = serialization;
 
 const [url, secondsArg, ...names] = process.argv.slice(2);
-const special = (n) => ["call:", "params:", "set:"].some((p) => n.startsWith(p));
+const special = (n) => ["call:", "params:", "set:", "paramsat:"].some((p) => n.startsWith(p));
+// When the parameter requests go, in seconds after connecting (`paramsat:S`; 1 by default).
+const paramsAt = 1000 * Number(names.find((n) => n.startsWith("paramsat:"))?.slice(9) ?? 1);
 const topics = names.filter((n) => !special(n));
 const gets = names.filter((n) => n.startsWith("params:")).map((n) => n.slice(7));
 const sets = names.filter((n) => n.startsWith("set:")).map((n) => {
@@ -48,8 +51,8 @@ client.on("open", () => (result.subprotocol = ws.protocol));
 client.on("serverInfo", (info) => {
   result.server = info.name;
   result.capabilities = info.capabilities;
-  gets.forEach((g, i) => setTimeout(() => client.getParameters(g ? g.split(",") : [], `get:${g}`), 1000 + 10 * i));
-  sets.forEach((p, i) => setTimeout(() => client.setParameters([p], `set:${p.name}`), 1500 + 500 * i));
+  gets.forEach((g, i) => setTimeout(() => client.getParameters(g ? g.split(",") : [], `get:${g}`), paramsAt + 10 * i));
+  sets.forEach((p, i) => setTimeout(() => client.setParameters([p], `set:${p.name}`), paramsAt + 500 + 500 * i));
 });
 client.on("status", ({ level, message }) => result.statuses.push({ level, message }));
 client.on("parameterValues", ({ parameters, id }) => {
@@ -128,7 +131,11 @@ client.on("message", ({ subscriptionId, data }) => {
   }
 });
 
-setTimeout(() => {
+// At the end of the window, or when the server closes the connection (the session ended).
+let finished = false;
+function finish() {
+  if (finished) return;
+  finished = true;
   const window = subscribedAt ? (Date.now() - subscribedAt) / 1000 : 0;
   for (const s of subs.values()) {
     result.topics[s.topic] = {
@@ -139,7 +146,10 @@ setTimeout(() => {
       last: s.topic === "/robot_description" ? null : s.last,
     };
   }
-  console.log(JSON.stringify(result, (_k, v) => (typeof v === "bigint" ? Number(v) : v)));
   client.close();
-  process.exit(0);
-}, seconds * 1000);
+  // Exit once written: a pipe's write is asynchronous, and exit cuts a long line short.
+  const line = JSON.stringify(result, (_k, v) => (typeof v === "bigint" ? Number(v) : v));
+  process.stdout.write(`${line}\n`, () => process.exit(0));
+}
+client.on("close", finish);
+setTimeout(finish, seconds * 1000);
