@@ -1,8 +1,9 @@
 // Foxglove's own client code against the suite's live view (tests/system/view.rs): connects with
 // @foxglove/ws-protocol's FoxgloveClient, lists the channels, subscribes to the ones named, and
 // decodes every message with @foxglove/rosmsg2-serialization from the channel's ros2msg schema.
-// Prints one JSON line, after SECONDS or when the server closes the connection: the channels, the services, and per subscribed topic the count, the rate
-// over the window and the first and last messages decoded; `call:NAME` calls that service (an
+// Prints one JSON line, after SECONDS or when the server closes the connection: the channels,
+// the services, and per subscribed topic the count, the rate from its first message to its last
+// and the first and last messages decoded; `call:NAME` calls that service (an
 // empty request) a second after connecting and records its decoded response. The parameter
 // panel's requests, a second after connecting: `params:` gets every parameter, `params:NAME,...`
 // the named ones; `set:NAME=JSON[@TYPE]` sets one (TYPE the protocol's hint, float64) half a
@@ -44,7 +45,6 @@ const result = {
   parameters: {}, sets: {}, statuses: [], errors: [],
 };
 const pending = new Map(); // call id -> {name, reader}
-let subscribedAt = null;
 
 client.on("error", (e) => result.errors.push(String(e?.message ?? e)));
 client.on("open", () => (result.subprotocol = ws.protocol));
@@ -108,7 +108,6 @@ client.on("advertise", (advertised) => {
       result.errors.push(`${ch.topic}: schema: ${e.message}`);
     }
     const id = client.subscribe(ch.id);
-    subscribedAt ??= Date.now();
     subs.set(id, { topic: ch.topic, reader, count: 0, first: null, last: null, firstAt: null, lastAt: null });
   }
 });
@@ -136,11 +135,13 @@ let finished = false;
 function finish() {
   if (finished) return;
   finished = true;
-  const window = subscribedAt ? (Date.now() - subscribedAt) / 1000 : 0;
   for (const s of subs.values()) {
+    // From its first message to its last: a secured match, or a stream that starts later in
+    // the session, is not counted as a slow rate.
+    const span = s.count > 1 ? (s.lastAt - s.firstAt) / 1000 : 0;
     result.topics[s.topic] = {
       count: s.count,
-      rate_hz: window > 0 ? s.count / window : 0,
+      rate_hz: span > 0 ? (s.count - 1) / span : 0,
       first: s.first,
       // The URDF's text once is enough.
       last: s.topic === "/robot_description" ? null : s.last,

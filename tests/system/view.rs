@@ -284,9 +284,9 @@ fn a_session_launched_with_view_true_is_watched_live() {
     );
     let topics = &r["topics"];
     let count = |t: &str| topics[t]["count"].as_u64().unwrap_or(0);
-    // 1 kHz from the device, 50 Hz to the view, over the session (its last seconds without).
+    // 1 kHz from the device, 50 Hz to the view, over the session.
     let rate = topics["/joint_states"]["rate_hz"].as_f64().unwrap_or(0.0);
-    assert!((30.0..=52.0).contains(&rate), "/joint_states at {rate} Hz");
+    assert!((40.0..=52.0).contains(&rate), "/joint_states at {rate} Hz");
     assert_eq!(
         topics["/joint_states"]["first"]["name"],
         serde_json::json!(agree_msgs::JOINT_NAMES)
@@ -350,6 +350,74 @@ fn a_session_launched_with_view_true_is_watched_live() {
     );
     assert_eq!(r["sets"][hold][0]["value"], 0.5, "{r}");
     assert_eq!(r["sets"]["/agree_exo_sim.use_sim_time"][0]["value"], false);
+}
+
+/// Bad clients (tests/node/view_abuse.mjs) are answered or dropped, and the device does not
+/// notice: one that subscribes to everything and stops reading, one that sends malformed and
+/// unknown messages, and one beyond the cap on clients, refused with the reason.
+#[test]
+fn bad_clients_are_answered_or_dropped_and_capped() {
+    let test = "bad_clients_are_answered_or_dropped_and_capped";
+    let mut abuse = match script("view_abuse.mjs") {
+        Ok(c) => c,
+        Err(why) => return agree_system_tests::skip(test, &why),
+    };
+    let domain = domain();
+    let mut sim = Proc::spawn_up("agree_exo_sim", node_command("agree_exo_sim", domain));
+    let mut view = node_command("agree_view", domain);
+    // A small backlog: the stalled client's queue overflows within the run.
+    view.args(["--ros-args", "-p", "port:=0", "-p", "max_clients:=3"]);
+    view.args(["-p", "message_backlog:=64"]);
+    let mut view = Proc::spawn_up("agree_view", view);
+    let url = address(&view);
+    abuse.args([url.as_str(), "5", "2"]);
+    let r = agree_system_tests::run(abuse, Duration::from_secs(30))
+        .expect_success()
+        .json();
+    println!("{test}: {r}");
+    let rude = &r["rude"];
+    // Still connected, and served /joint_states at the throttled rate after the abuse.
+    assert_eq!(rude["open"], true, "{r}");
+    let rate = rude["rate_hz"].as_f64().unwrap_or(0.0);
+    assert!(
+        (40.0..=52.0).contains(&rate),
+        "/joint_states at {rate} Hz: {r}"
+    );
+    // Each bad message answered in words (an unknown unsubscription is dropped).
+    let told = rude["told"].to_string();
+    for what in [
+        "Invalid message: key must be",
+        "no_such_op",
+        "987654",
+        "opcode 255",
+    ] {
+        assert!(told.contains(what), "no answer naming {what}: {told}");
+    }
+    assert_eq!(
+        rude["failures"],
+        serde_json::json!(["Unknown service"]),
+        "{r}"
+    );
+    // The cap: stalled, rude and one more connected; the next refused in words.
+    let extra = r["extra"].as_array().expect("extra clients");
+    assert_eq!(extra[0]["connected"], true, "{r}");
+    assert_eq!(extra[1]["connected"], false, "{r}");
+    assert_eq!(extra[1]["status"], 503, "{r}");
+    let body = extra[1]["body"].as_str().unwrap_or_default();
+    assert!(body.contains("at most 3 clients"), "{body}");
+    assert!(
+        view.is_running(),
+        "the view died:\n{}",
+        view.output_so_far()
+    );
+    assert!(
+        view.output_so_far()
+            .contains("refused, 3 clients already connected"),
+        "{}",
+        view.output_so_far()
+    );
+    // The device kept its loop: not one watchdog trip, no fault.
+    assert!(sim.is_running(), "{}", sim.output_so_far());
 }
 
 /// With SROS2 enforced the view runs in its enclave (`/agree/view`) and offers what the policy
