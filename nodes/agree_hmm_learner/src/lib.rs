@@ -25,6 +25,10 @@ pub mod load;
 pub mod metrics;
 #[cfg(feature = "node")]
 pub mod node;
+
+/// The learner's own check on /diagnostics, beside the common ones: its task (waiting, running,
+/// done, or `failed` with the reason a set was not learned), which the session reads too.
+pub const CHECK: &str = "learner";
 pub mod online;
 pub mod params;
 pub mod plot;

@@ -11,8 +11,7 @@ use agree_runtime::health_node::TaskCell;
 use agree_runtime::topics::{DEMONSTRATIONS, LEARNED_TRAJECTORY};
 use agree_runtime::{spawn_worker, NodeConfig, RosNode};
 
-/// The learner's own check on /diagnostics, beside the common ones.
-pub const CHECK: &str = "learner";
+pub use crate::CHECK;
 use std::sync::mpsc;
 
 /// The threads that compare every method once the learned trajectory is published, at the

@@ -60,6 +60,26 @@ pub enum Input {
     Profile(PatientProfile),
     /// The learner's comparison arrived (rows are in the log already).
     ComparisonReady,
+    /// The learner reports on /diagnostics that it could not learn (its task `failed`), in a
+    /// report made at `at_s` (session time).
+    LearnerFailed {
+        message: String,
+        at_s: f64,
+    },
+}
+
+/// A learner's report is about this session's demonstrations only if made this long after they
+/// were sent: one made before the learner had them still shows its previous task.
+pub const LEARNER_REPORT_LAG_S: f64 = 0.5;
+
+/// Whether a /diagnostics status is the learner's task check (`NODE: learner`) in its `failed`
+/// state: the learner could not learn the last set it was sent.
+pub fn learner_failed(s: &agree_msgs::diagnostic_msgs::msg::DiagnosticStatus) -> bool {
+    let check = format!(": {}", agree_hmm_learner::CHECK);
+    s.name.ends_with(&check)
+        && s.values
+            .iter()
+            .any(|v| v.key == "state" && v.value == "failed")
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -268,6 +288,19 @@ impl Conductor {
                     self.enter(Phase::LearnedExercise { started_s: now_s }, now_s);
                 } else {
                     self.after_learned_exercise(now_s);
+                }
+            }
+            Input::LearnerFailed { message, at_s } => {
+                if self.phase == Phase::Learning
+                    && at_s >= self.phase_start_s + LEARNER_REPORT_LAG_S
+                {
+                    // No learned exercise will come: waiting out the timeout says less.
+                    return self.finish(
+                        now_s,
+                        Some(format!(
+                            "the learner did not learn the demonstrations: {message}"
+                        )),
+                    );
                 }
             }
             Input::Target(t) => {
@@ -608,6 +641,46 @@ mod tests {
     /// Why the session ended early (a test's conductor must have failed).
     fn failure(c: &Conductor) -> &str {
         c.log.failure.as_deref().expect("the session failed")
+    }
+
+    #[test]
+    fn the_learners_failed_task_is_told_from_its_other_reports() {
+        use agree_runtime::health::{task, Task};
+        let node = "/agree_hmm_learner";
+        let check = agree_hmm_learner::CHECK;
+        let failed = task(&Task::Failed("reach_table: not learned".into()), 3.0);
+        assert!(learner_failed(&failed.status(node, check)));
+        for other in [Task::Done("learned".into()), Task::Waiting("a set".into())] {
+            assert!(!learner_failed(&task(&other, 3.0).status(node, check)));
+        }
+        // Another node's failed task is not the learner's.
+        assert!(!learner_failed(
+            &failed.status("/therapy_session", "session")
+        ));
+    }
+
+    #[test]
+    fn a_learner_that_cannot_learn_ends_the_session_with_its_reason() {
+        let failed = |at_s: f64| Input::LearnerFailed {
+            message: "reach_table: 2 demonstrations not learned: no majority".into(),
+            at_s,
+        };
+        let mut c = Conductor::new(script(1), T0);
+        // While teaching, and in a report made before the learner had this set: not this one.
+        c.on_input(failed(10.0), 10.0);
+        assert_eq!(c.phase, Phase::Teaching);
+        c.on_input(Input::Demonstrations(demos(5)), 21.0);
+        assert_eq!(c.phase, Phase::Learning);
+        assert!(c.on_input(failed(21.2), 21.6).is_empty());
+        assert_eq!(c.phase, Phase::Learning);
+        assert_eq!(c.on_input(failed(22.0), 22.1), vec![Action::Finish]);
+        assert_eq!(c.phase, Phase::Done);
+        let why = failure(&c);
+        assert!(
+            why.starts_with("the learner did not learn the demonstrations: reach_table: 2"),
+            "{why}"
+        );
+        assert_eq!(c.log.ended_s, 22.1);
     }
 
     #[test]

@@ -142,14 +142,24 @@ pub async fn run_node(config: NodeConfig<SessionParams>) -> anyhow::Result<()> {
             true
         })?;
     }
+    let learner_tx = tx.clone();
     drop(tx);
     let started_ns = clock.now().to_nanos();
-    // Every node's /diagnostics, for the report's list of warnings and errors.
+    // Every node's /diagnostics, for the report's list of warnings and errors, and the
+    // learner's word that it could not learn the demonstrations.
     let health: Arc<Mutex<HealthLog>> = Arc::default();
     {
         let health = health.clone();
         node.each(DIAGNOSTICS, move |m: DiagnosticArray, _| {
             let at_s = rel(m.header.stamp.to_nanos(), started_ns);
+            for s in m
+                .status
+                .iter()
+                .filter(|s| crate::conductor::learner_failed(s))
+            {
+                let message = s.message.clone();
+                let _ = learner_tx.send(Input::LearnerFailed { message, at_s });
+            }
             health
                 .lock()
                 .expect("not poisoned")
