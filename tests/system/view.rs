@@ -154,18 +154,34 @@ fn foxglove_clients_see_the_session_live() {
         .unwrap_or(0);
     assert!(statics > 0, "/tf_static: {}", topics["/tf_static"]);
     // The e-stop as a Foxglove service: the device in ESTOP, engaged by /agree/estop.
+    assert_the_estop_call_stopped_the_device(&r);
+}
+
+/// The view's e-stop service answered success, and the device's last status is ESTOP, engaged
+/// by /agree/estop.
+fn assert_the_estop_call_stopped_the_device(r: &serde_json::Value) {
     assert_eq!(
         r["calls"]["/agree/estop"]["success"], true,
         "{}",
         r["calls"]
     );
-    let status = &topics["/agree/status"]["last"];
+    let status = &r["topics"]["/agree/status"]["last"];
     assert_eq!(
         status["mode"],
         agree_msgs::agree_msgs::msg::ExoStatus::MODE_ESTOP,
         "{status}"
     );
     assert_eq!(status["message"], "e-stop engaged by /agree/estop");
+}
+
+/// `agree_launch view:=true` on any free port with `args`, and the view's address.
+fn launch_with_view(domain: u16, args: &[&str]) -> (Proc, String) {
+    let mut c = node_command("agree_launch", domain);
+    c.current_dir(project_root());
+    c.args(["view:=true", "view_port:=0"]).args(args);
+    let launch = Proc::spawn_watched("agree_launch", c);
+    let url = address(&launch);
+    (launch, url)
 }
 
 /// What config/foxglove_layout.json refers to: (topic, its first field) of every message path,
@@ -230,17 +246,11 @@ fn a_session_launched_with_view_true_is_watched_live() {
     let _turn = agree_system_tests::timed_turn();
     let domain = domain();
     let out = agree_system_tests::scratch("session");
-    let mut c = node_command("agree_launch", domain);
-    c.current_dir(project_root());
-    c.args([
-        "view:=true",
-        "view_port:=0",
-        "repetitions:=3",
-        "scheduled_exercises:=1",
-    ]);
-    c.arg(format!("output:={}", out.display()));
-    let launch = Proc::spawn_watched("agree_launch", c);
-    let url = address(&launch);
+    let output = format!("output:={}", out.display());
+    let (launch, url) = launch_with_view(
+        domain,
+        &["repetitions:=3", "scheduled_exercises:=1", output.as_str()],
+    );
     let hold = "/agree_impedance_player.monitor.tracking_hold_s";
     node_js.args([
         url.as_str(),
@@ -435,17 +445,11 @@ fn a_secured_view_offers_what_its_enclave_allows() {
     let domain = domain();
     let tmp = agree_system_tests::scratch_dir("secured_view");
     let ks = agree_system_tests::session_keystore(&tmp, domain);
-    let mut c = node_command("agree_launch", domain);
-    c.current_dir(project_root());
-    c.args([
-        "view:=true",
-        "view_port:=0",
-        "clinic:=false",
-        "secure:=true",
-    ]);
-    c.arg(format!("keystore:={}", ks.display()));
-    let launch = Proc::spawn_watched("agree_launch", c);
-    let url = address(&launch);
+    let keystore = format!("keystore:={}", ks.display());
+    let (launch, url) = launch_with_view(
+        domain,
+        &["clinic:=false", "secure:=true", keystore.as_str()],
+    );
     let hold = "/agree_impedance_player.monitor.tracking_hold_s";
     let friction = "/agree_exo_sim.controller.friction_compensation";
     node_js.args([
@@ -483,17 +487,7 @@ fn a_secured_view_offers_what_its_enclave_allows() {
         "{statuses}"
     );
     assert_eq!(r["sets"][friction][0]["value"], 0.9, "unchanged: {r}");
-    assert_eq!(
-        r["calls"]["/agree/estop"]["success"], true,
-        "{}",
-        r["calls"]
-    );
-    let status = &r["topics"]["/agree/status"]["last"];
-    assert_eq!(
-        status["mode"],
-        agree_msgs::agree_msgs::msg::ExoStatus::MODE_ESTOP,
-        "{status}"
-    );
+    assert_the_estop_call_stopped_the_device(&r);
     assert!(
         out.stderr
             .contains("process has finished cleanly [agree_view]"),

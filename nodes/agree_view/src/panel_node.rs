@@ -131,9 +131,8 @@ impl Panel {
         };
         let mut out = Vec::new();
         for (node, params) in wanted {
-            for (name, value) in self.values(me, client, &node, params).await {
-                out.extend(panel(&panel_name(&node, &name), &value));
-            }
+            let values = self.values(me, client, &node, params).await;
+            out.extend(in_panel(&node, values));
         }
         out
     }
@@ -191,9 +190,8 @@ impl Panel {
                 }
                 Err(e) => client.send_error(format!("{node}: not set: {e}")),
             }
-            for (name, value) in self.values(me, client, &node, params).await {
-                out.extend(panel(&panel_name(&node, &name), &value));
-            }
+            let values = self.values(me, client, &node, params).await;
+            out.extend(in_panel(&node, values));
         }
         out
     }
@@ -278,6 +276,16 @@ impl Panel {
 
 fn node_of(name: &str) -> Option<&str> {
     split_name(name).map(|(n, _)| n)
+}
+
+/// `node`'s parameters as the panel names them (unset ones left out).
+fn in_panel(
+    node: &str,
+    values: Vec<(String, ParameterValue)>,
+) -> impl Iterator<Item = PanelParameter> + '_ {
+    values
+        .into_iter()
+        .filter_map(move |(name, value)| panel(&panel_name(node, &name), &value))
 }
 
 /// The protocol's parameter from the panel JSON ([`to_panel`]), `None` for an unset value.
