@@ -91,6 +91,8 @@ pub fn domain() -> u16 {
 pub fn node_command(name: &str, domain: u16) -> Command {
     let mut c = Command::new(bin(name));
     c.env("ROS_DOMAIN_ID", domain.to_string())
+        // A launch whose bring-up times out prints the silent node's stacks (agree_launch).
+        .env("AGREE_STACKS_ON_HANG", "1")
         .env_remove("ROS_AUTOMATIC_DISCOVERY_RANGE")
         .env_remove("ROS_LOCALHOST_ONLY")
         .stdin(Stdio::null());

@@ -113,6 +113,8 @@ fn an_installed_prefix_resolves_through_ament_and_runs_the_session_alone() {
             .env("HOME", &run_dir)
             .env("AMENT_PREFIX_PATH", &prefix)
             .env("ROS_DOMAIN_ID", domain().to_string())
+            // A bring-up that times out prints the silent node's stacks (gdb is in /usr/bin).
+            .env("AGREE_STACKS_ON_HANG", "1")
             .current_dir(&run_dir)
             .args(["agree_session", "therapy_session.launch.yaml"])
             .args(["scheduled_exercises:=0", "output:=session"]);

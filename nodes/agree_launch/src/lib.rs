@@ -8,6 +8,7 @@ pub mod bringup;
 pub mod launch_file;
 #[cfg(feature = "dds")]
 pub mod manager;
+pub mod stacks;
 pub mod supervisor;
 
 /// The launch file `agree_launch` runs when given none: the suite's main command.

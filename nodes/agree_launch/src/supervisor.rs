@@ -354,6 +354,7 @@ pub async fn run(desc: LaunchDescription, own_dir: Option<PathBuf>) -> anyhow::R
                     ),
                     other => other,
                 };
+                let unanswered = matches!(answer, Answer::Unreachable(_));
                 next = bringup.answered(answer);
                 if let Some(m) = &manager {
                     m.show(bringup.progress(&next));
@@ -365,6 +366,12 @@ pub async fn run(desc: LaunchDescription, own_dir: Option<PathBuf>) -> anyhow::R
                     )),
                     Next::Stop(f) => {
                         log(&f.to_string());
+                        // A node still running that did not answer: what its threads do.
+                        if let (Some(pid), true) = (procs[i].pid, unanswered) {
+                            if let Some(stacks) = crate::stacks::of(pid) {
+                                log(&format!("{}'s threads, not answering:\n{stacks}", f.node));
+                            }
+                        }
                         failed = true;
                         shutting_down = true;
                         signal_all(&procs, libc::SIGINT);
