@@ -13,6 +13,13 @@ pub struct Repeat {
     pub at_most: u32,
 }
 
+/// How an e-stop is sent until the device's status shows it: every 100 ms, for at most 5 s
+/// (the session's and the live view's alike).
+pub const ESTOP_REPEAT: Repeat = Repeat {
+    every: Duration::from_millis(100),
+    at_most: 50,
+};
+
 /// Send with `send`, then again every `repeat.every`, until a sample of `samples` satisfies
 /// `confirms`: the number of sends, or None after `repeat.at_most` sends without it. Samples
 /// already waiting in `samples` are dropped first, so only an answer to this request counts.

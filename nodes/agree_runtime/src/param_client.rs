@@ -3,13 +3,10 @@
 
 use crate::client::ServiceClient;
 use crate::node::{RosNode, RuntimeError};
-use crate::qos::QosSpec;
+use crate::param_services::PARAMETERS_QOS;
 use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterValue, SetParametersResult};
 use agree_msgs::rcl_interfaces::srv::*;
 use std::time::Duration;
-
-/// rmw_qos_profile_parameters, as the servers use it.
-const PARAMETERS_QOS: QosSpec = QosSpec::reliable_stream(1000);
 
 pub struct ParamClient {
     node: String,

@@ -49,7 +49,7 @@ async fn reply_when_matched<Req: RosMessage, Resp: RosMessage>(
 }
 
 /// rmw_qos_profile_parameters: reliable, volatile, keep last 1000 (services and events alike).
-const PARAMETERS_QOS: QosSpec = QosSpec::reliable_stream(1000);
+pub const PARAMETERS_QOS: QosSpec = QosSpec::reliable_stream(1000);
 
 /// `log_level`, which every node serves: the level of its log from now on (rcl's names).
 fn log_level(start: Option<&str>) -> RuntimeParam {

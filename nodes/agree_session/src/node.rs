@@ -13,7 +13,7 @@ use agree_hmm_learner::report::Comparison;
 use agree_msgs::agree_msgs::msg::{ExoStatus, PatientProfile};
 use agree_msgs::diagnostic_msgs::msg::DiagnosticArray;
 use agree_msgs::std_msgs::msg::Bool;
-use agree_runtime::confirm::{until_confirmed, Repeat};
+use agree_runtime::confirm::{until_confirmed, ESTOP_REPEAT};
 use agree_runtime::health_node::TaskCell;
 use agree_runtime::ros2_client::{MessageInfo, Publisher, Subscription};
 use agree_runtime::topics::{
@@ -52,12 +52,6 @@ fn read_comparison(
         Err(e) => Some((path, Err(e.to_string()))),
     }
 }
-
-/// An e-stop is sent until the device's status shows it: every 100 ms, for at most 5 s.
-const ESTOP_REPEAT: Repeat = Repeat {
-    every: Duration::from_millis(100),
-    at_most: 50,
-};
 
 /// Raise the e-stop for each reason that arrives, until the device shows it (a single sample
 /// would be lost if the device's reader had not matched yet, e.g. a device just restarted).

@@ -15,7 +15,7 @@ use agree_msgs::rcl_interfaces::msg::ParameterEvent;
 use agree_msgs::std_msgs::msg::Bool;
 use agree_msgs::std_srvs::srv::{TriggerRequest, TriggerResponse};
 use agree_msgs::RosMessage;
-use agree_runtime::confirm::{until_confirmed, Repeat};
+use agree_runtime::confirm::{until_confirmed, ESTOP_REPEAT};
 use agree_runtime::ros2_client::Publisher;
 use agree_runtime::topics::TopicSpec;
 use agree_runtime::topics::{
@@ -28,7 +28,7 @@ use foxglove::websocket::{ChannelView, Client, ServerListener};
 use foxglove::{ChannelBuilder, ChannelId, RawChannel, Schema, WebSocketServer};
 use std::collections::HashMap;
 use std::sync::{Arc, Mutex};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use tokio::sync::broadcast::error::RecvError;
 
 /// A latched channel and its last sample, CDR.
@@ -161,12 +161,6 @@ pub async fn run(config: NodeConfig<ViewParams>) -> anyhow::Result<()> {
     server.stop().wait().await;
     Ok(())
 }
-
-/// How often the e-stop is published until the device shows it, as the session does: 5 s.
-const ESTOP_REPEAT: Repeat = Repeat {
-    every: Duration::from_millis(100),
-    at_most: 50,
-};
 
 /// `/agree/estop` as a Foxglove service: `true` on the topic until the device's status shows
 /// ESTOP (a sample written before the writer matched the device's reader is lost, and a secured

@@ -7,7 +7,7 @@
 use crate::panel::{by_node, from_panel, panel_name, split_name, to_panel};
 use agree_msgs::rcl_interfaces::msg::{Parameter, ParameterEvent, ParameterValue};
 use agree_runtime::param_client::ParamClient;
-use agree_runtime::{QosSpec, RosNode};
+use agree_runtime::RosNode;
 use foxglove::websocket::{
     AnyClient, GetParametersResponder, Parameter as PanelParameter, ParameterHandler,
     SetParametersResponder,
@@ -314,4 +314,4 @@ pub fn changed(e: &ParameterEvent, nodes: &[String]) -> Vec<PanelParameter> {
 }
 
 /// /parameter_events as rclcpp publishes it.
-pub const EVENTS_QOS: QosSpec = QosSpec::reliable_stream(1000);
+pub use agree_runtime::param_services::PARAMETERS_QOS as EVENTS_QOS;
