@@ -50,12 +50,13 @@ pub struct AgentParams {
     pub ou_theta: f64,
 }
 
-/// A transition ring buffer, flat: s, a, r, s', done.
+/// A transition ring buffer, flat: s, a, r, s', done; in the networks' precision, which is
+/// what a batch is fed in.
 pub struct Replay {
     s_dim: usize,
     a_dim: usize,
     capacity: usize,
-    data: Vec<f64>,
+    data: Vec<f32>,
     len: usize,
     next: usize,
 }
@@ -87,10 +88,14 @@ impl Replay {
     pub fn push(&mut self, s: &[f64], a: &[f64], r: f64, s2: &[f64], done: bool) {
         let w = self.width();
         let row = &mut self.data[self.next * w..(self.next + 1) * w];
-        row[..self.s_dim].copy_from_slice(s);
-        row[self.s_dim..self.s_dim + self.a_dim].copy_from_slice(a);
-        row[self.s_dim + self.a_dim] = r;
-        row[self.s_dim + self.a_dim + 1..w - 1].copy_from_slice(s2);
+        let put = |to: &mut [f32], from: &[f64]| {
+            assert_eq!(to.len(), from.len(), "a transition of the buffer's sizes");
+            to.iter_mut().zip(from).for_each(|(t, f)| *t = *f as f32);
+        };
+        put(&mut row[..self.s_dim], s);
+        put(&mut row[self.s_dim..self.s_dim + self.a_dim], a);
+        row[self.s_dim + self.a_dim] = r as f32;
+        put(&mut row[self.s_dim + self.a_dim + 1..w - 1], s2);
         row[w - 1] = if done { 1.0 } else { 0.0 };
         self.next = (self.next + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
@@ -120,11 +125,11 @@ impl Replay {
 }
 
 pub struct Batch {
-    pub s: DMatrix<f64>,
-    pub a: DMatrix<f64>,
-    pub r: DMatrix<f64>,
-    pub s2: DMatrix<f64>,
-    pub done: DMatrix<f64>,
+    pub s: DMatrix<f32>,
+    pub a: DMatrix<f32>,
+    pub r: DMatrix<f32>,
+    pub s2: DMatrix<f32>,
+    pub done: DMatrix<f32>,
 }
 
 /// Exploration noise: independent Gaussian (TD3) or Ornstein-Uhlenbeck (DDPG, dt = 1).
@@ -248,7 +253,7 @@ impl Agent {
                 for (x, scale) in column.iter_mut().zip(&self.noise_scale) {
                     let (sigma, clip) = (p.target_noise * scale, p.target_noise_clip * scale);
                     let e: f64 = rng.sample(StandardNormal);
-                    *x = (*x + (sigma * e).clamp(-clip, clip)).clamp(-1.0, 1.0);
+                    *x = (*x + (sigma * e).clamp(-clip, clip) as f32).clamp(-1.0, 1.0);
                 }
             }
         }
@@ -257,18 +262,19 @@ impl Agent {
             .critic_targets
             .iter()
             .map(|c| c.forward(&sa2))
-            .reduce(|x, y| x.zip_map(&y, f64::min))
+            .reduce(|x, y| x.zip_map(&y, f32::min))
             .expect("at least one critic");
-        let y = DMatrix::from_fn(1, n, |_, j| b.r[j] + p.gamma * (1.0 - b.done[j]) * q2[j]);
+        let gamma = p.gamma as f32;
+        let y = DMatrix::from_fn(1, n, |_, j| b.r[j] + gamma * (1.0 - b.done[j]) * q2[j]);
         let sa = stack(&b.s, &b.a);
         let mut stats = UpdateStats::default();
         for (critic, opt) in self.critics.iter_mut().zip(&mut self.critic_opts) {
             let cache = critic.forward_cached(&sa);
             let q = cache.output();
             let err = q - &y;
-            stats.critic_loss += err.map(|e| e * e).mean();
-            stats.mean_q = q.mean();
-            let (g, _) = critic.backward(&cache, &(err * (2.0 / n as f64)));
+            stats.critic_loss += f64::from(err.map(|e| e * e).mean());
+            stats.mean_q = f64::from(q.mean());
+            let (g, _) = critic.backward(&cache, &(err * (2.0 / n as f32)));
             opt.step(critic, &g);
         }
         self.updates += 1;
@@ -283,7 +289,7 @@ impl Agent {
             let a = actor_cache.output();
             let critic = &self.critics[0];
             let cache = critic.forward_cached(&stack(&b.s, a));
-            let (_, d_in) = critic.backward(&cache, &DMatrix::repeat(1, n, -1.0 / n as f64));
+            let (_, d_in) = critic.backward(&cache, &DMatrix::repeat(1, n, -1.0 / n as f32));
             let s_dim = b.s.nrows();
             let da = d_in.rows(s_dim, a.nrows()).into_owned();
             let (g, _) = self.actor.backward(&actor_cache, &da);
@@ -297,16 +303,21 @@ impl Agent {
     }
 }
 
-/// A policy's action for one state.
+/// A policy's action for one state (the network's precision in, f64 out).
 pub fn act(actor: &Mlp, s: &[f64]) -> Vec<f64> {
     actor
-        .forward(&DMatrix::from_column_slice(s.len(), 1, s))
-        .as_slice()
-        .to_vec()
+        .forward(&DMatrix::from_iterator(
+            s.len(),
+            1,
+            s.iter().map(|&x| x as f32),
+        ))
+        .iter()
+        .map(|&x| f64::from(x))
+        .collect()
 }
 
 /// [s; a] as one input matrix.
-fn stack(s: &DMatrix<f64>, a: &DMatrix<f64>) -> DMatrix<f64> {
+fn stack(s: &DMatrix<f32>, a: &DMatrix<f32>) -> DMatrix<f32> {
     let mut m = DMatrix::zeros(s.nrows() + a.nrows(), s.ncols());
     m.rows_mut(0, s.nrows()).copy_from(s);
     m.rows_mut(s.nrows(), a.nrows()).copy_from(a);

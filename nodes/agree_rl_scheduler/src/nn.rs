@@ -1,10 +1,104 @@
 //! Small multilayer perceptrons on nalgebra: ReLU hidden layers, a linear or tanh output,
 //! backpropagation to the weights and to the input (the actor's update needs dQ/da), and Adam.
 //! A batch is a matrix with one sample per column.
+//!
+//! The scalar is a type parameter: training runs in `f32` (the default), which halves the
+//! products' and Adam's time (eight lanes per AVX register instead of four; the products were
+//! 31 % of a cohort course's CPU, Adam 7 %), and the tests check backpropagation in `f64`, where
+//! finite differences resolve it. Every plan is still checked in f64 on the spline the player
+//! plays, so the policy's precision is never what validates a motion.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, RealField};
 use rand::Rng;
 use serde::{Deserialize, Serialize};
+
+/// A network's scalar: a float with its matrixmultiply kernel.
+pub trait Real: RealField + Copy {
+    fn of(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+    /// matrixmultiply's `sgemm` or `dgemm`, same arguments.
+    ///
+    /// # Safety
+    /// As matrixmultiply's: the pointers hold `m x k`, `k x n` and `m x n` elements at the
+    /// given strides, and `c` aliases neither operand.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn gemm(
+        m: usize,
+        k: usize,
+        n: usize,
+        alpha: Self,
+        a: *const Self,
+        rsa: isize,
+        csa: isize,
+        b: *const Self,
+        rsb: isize,
+        csb: isize,
+        beta: Self,
+        c: *mut Self,
+        rsc: isize,
+        csc: isize,
+    );
+}
+
+impl Real for f32 {
+    fn of(x: f64) -> f32 {
+        x as f32
+    }
+    fn to_f64(self) -> f64 {
+        f64::from(self)
+    }
+    unsafe fn gemm(
+        m: usize,
+        k: usize,
+        n: usize,
+        alpha: f32,
+        a: *const f32,
+        rsa: isize,
+        csa: isize,
+        b: *const f32,
+        rsb: isize,
+        csb: isize,
+        beta: f32,
+        c: *mut f32,
+        rsc: isize,
+        csc: isize,
+    ) {
+        // SAFETY: the caller's contract is sgemm's.
+        unsafe {
+            matrixmultiply::sgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)
+        }
+    }
+}
+
+impl Real for f64 {
+    fn of(x: f64) -> f64 {
+        x
+    }
+    fn to_f64(self) -> f64 {
+        self
+    }
+    unsafe fn gemm(
+        m: usize,
+        k: usize,
+        n: usize,
+        alpha: f64,
+        a: *const f64,
+        rsa: isize,
+        csa: isize,
+        b: *const f64,
+        rsb: isize,
+        csb: isize,
+        beta: f64,
+        c: *mut f64,
+        rsc: isize,
+        csc: isize,
+    ) {
+        // SAFETY: the caller's contract is dgemm's.
+        unsafe {
+            matrixmultiply::dgemm(m, k, n, alpha, a, rsa, csa, b, rsb, csb, beta, c, rsc, csc)
+        }
+    }
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Output {
@@ -13,40 +107,41 @@ pub enum Output {
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub struct Layer {
-    pub w: DMatrix<f64>,
-    pub b: DVector<f64>,
+pub struct Layer<T: Real = f32> {
+    pub w: DMatrix<T>,
+    pub b: DVector<T>,
 }
 
 #[derive(Debug, Clone, PartialEq)]
-pub struct Mlp {
-    pub layers: Vec<Layer>,
+pub struct Mlp<T: Real = f32> {
+    pub layers: Vec<Layer<T>>,
     pub output: Output,
 }
 
 /// What the forward pass keeps for the backward one: each layer's input and pre-activation.
-pub struct Cache {
-    inputs: Vec<DMatrix<f64>>,
-    pre: Vec<DMatrix<f64>>,
-    out: DMatrix<f64>,
+pub struct Cache<T: Real = f32> {
+    inputs: Vec<DMatrix<T>>,
+    pre: Vec<DMatrix<T>>,
+    out: DMatrix<T>,
 }
 
-impl Cache {
-    pub fn output(&self) -> &DMatrix<f64> {
+impl<T: Real> Cache<T> {
+    pub fn output(&self) -> &DMatrix<T> {
         &self.out
     }
 }
 
 #[derive(Debug, Clone)]
-pub struct Grads {
-    pub w: Vec<DMatrix<f64>>,
-    pub b: Vec<DVector<f64>>,
+pub struct Grads<T: Real = f32> {
+    pub w: Vec<DMatrix<T>>,
+    pub b: Vec<DVector<T>>,
 }
 
-impl Mlp {
+impl<T: Real> Mlp<T> {
     /// Layer sizes from input to output. Hidden layers start uniform in +-1/sqrt(fan_in), the
-    /// last one in +-`last_scale` (Lillicrap et al.: near-zero initial outputs).
-    pub fn new(sizes: &[usize], output: Output, last_scale: f64, rng: &mut impl Rng) -> Mlp {
+    /// last one in +-`last_scale` (Lillicrap et al.: near-zero initial outputs). The draws are
+    /// f64, so a seed gives the same initial network, rounded, in either precision.
+    pub fn new(sizes: &[usize], output: Output, last_scale: f64, rng: &mut impl Rng) -> Mlp<T> {
         let n = sizes.len() - 1;
         let layers = (0..n)
             .map(|k| {
@@ -57,8 +152,8 @@ impl Mlp {
                     1.0 / (fan_in as f64).sqrt()
                 };
                 Layer {
-                    w: DMatrix::from_fn(fan_out, fan_in, |_, _| rng.random_range(-s..s)),
-                    b: DVector::from_fn(fan_out, |_, _| rng.random_range(-s..s)),
+                    w: DMatrix::from_fn(fan_out, fan_in, |_, _| T::of(rng.random_range(-s..s))),
+                    b: DVector::from_fn(fan_out, |_, _| T::of(rng.random_range(-s..s))),
                 }
             })
             .collect();
@@ -73,25 +168,25 @@ impl Mlp {
         self.layers.last().map_or(0, |l| l.w.nrows())
     }
 
-    pub fn forward(&self, x: &DMatrix<f64>) -> DMatrix<f64> {
+    pub fn forward(&self, x: &DMatrix<T>) -> DMatrix<T> {
         self.forward_cached(x).out
     }
 
-    pub fn forward_cached(&self, x: &DMatrix<f64>) -> Cache {
+    pub fn forward_cached(&self, x: &DMatrix<T>) -> Cache<T> {
         let n = self.layers.len();
         let mut inputs = Vec::with_capacity(n);
         let mut pre = Vec::with_capacity(n);
         let mut h = x.clone();
         for (k, layer) in self.layers.iter().enumerate() {
             let mut z = DMatrix::from_fn(layer.b.len(), h.ncols(), |i, _| layer.b[i]);
-            gemm(1.0, (&layer.w, false), (&h, false), 1.0, &mut z);
+            gemm(T::one(), (&layer.w, false), (&h, false), T::one(), &mut z);
             inputs.push(h);
             h = if k + 1 < n {
-                z.map(|v| v.max(0.0))
+                z.map(|v| v.max(T::zero()))
             } else {
                 match self.output {
                     Output::Linear => z.clone(),
-                    Output::Tanh => z.map(f64::tanh),
+                    Output::Tanh => z.map(|v| v.tanh()),
                 }
             };
             pre.push(z);
@@ -105,39 +200,43 @@ impl Mlp {
 
     /// Gradients of a loss whose derivative with respect to the output is `dy`: to every weight
     /// and bias, and to the input.
-    pub fn backward(&self, cache: &Cache, dy: &DMatrix<f64>) -> (Grads, DMatrix<f64>) {
+    pub fn backward(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> (Grads<T>, DMatrix<T>) {
         let n = self.layers.len();
         let mut dz = match self.output {
             Output::Linear => dy.clone(),
-            Output::Tanh => dy.zip_map(&cache.out, |g, y| g * (1.0 - y * y)),
+            Output::Tanh => dy.zip_map(&cache.out, |g, y| g * (T::one() - y * y)),
         };
         let mut gw = vec![DMatrix::zeros(0, 0); n];
         let mut gb = vec![DVector::zeros(0); n];
         for k in (0..n).rev() {
             let (w, input) = (&self.layers[k].w, &cache.inputs[k]);
             gw[k] = DMatrix::zeros(dz.nrows(), input.nrows());
-            gemm(1.0, (&dz, false), (input, true), 0.0, &mut gw[k]);
+            gemm(T::one(), (&dz, false), (input, true), T::zero(), &mut gw[k]);
             gb[k] = dz.column_sum();
             let mut dh = DMatrix::zeros(w.ncols(), dz.ncols());
-            gemm(1.0, (w, true), (&dz, false), 0.0, &mut dh);
+            gemm(T::one(), (w, true), (&dz, false), T::zero(), &mut dh);
             if k == 0 {
                 return (Grads { w: gw, b: gb }, dh);
             }
-            dz = dh.zip_map(&cache.pre[k - 1], |g, z| if z > 0.0 { g } else { 0.0 });
+            dz = dh.zip_map(
+                &cache.pre[k - 1],
+                |g, z| if z > T::zero() { g } else { T::zero() },
+            );
         }
         unreachable!("a network has at least one layer")
     }
 
     /// target <- tau * source + (1 - tau) * target.
-    pub fn soft_update_from(&mut self, source: &Mlp, tau: f64) {
+    pub fn soft_update_from(&mut self, source: &Mlp<T>, tau: f64) {
+        let (tau, keep) = (T::of(tau), T::of(1.0 - tau));
         for (t, s) in self.layers.iter_mut().zip(&source.layers) {
-            t.w.zip_apply(&s.w, |a, b| *a = tau * b + (1.0 - tau) * *a);
-            t.b.zip_apply(&s.b, |a, b| *a = tau * b + (1.0 - tau) * *a);
+            t.w.zip_apply(&s.w, |a, b| *a = tau * b + keep * *a);
+            t.b.zip_apply(&s.b, |a, b| *a = tau * b + keep * *a);
         }
     }
 
     /// All weights and biases, layer by layer (w column-major, then b): the saved form.
-    pub fn parameters(&self) -> Vec<f64> {
+    pub fn parameters(&self) -> Vec<T> {
         let mut out = Vec::new();
         for l in &self.layers {
             out.extend_from_slice(l.w.as_slice());
@@ -154,7 +253,7 @@ impl Mlp {
     }
 
     /// The inverse of [`Mlp::parameters`]; `None` when the count does not fit the sizes.
-    pub fn from_parameters(sizes: &[usize], output: Output, values: &[f64]) -> Option<Mlp> {
+    pub fn from_parameters(sizes: &[usize], output: Output, values: &[T]) -> Option<Mlp<T>> {
         let mut layers = Vec::new();
         let mut at = 0;
         for k in 0..sizes.len().checked_sub(1)? {
@@ -176,15 +275,15 @@ impl Mlp {
 /// a training step goes to matrixmultiply's kernel: nalgebra's `*` falls back to column-by-column
 /// loops when a side has at most 5 rows (the critic's output layer has 1), and a `transpose()`
 /// copies. Here a transpose is only a swap of the strides. `beta` 0 leaves `c` unread.
-fn gemm(
-    alpha: f64,
-    (a, ta): (&DMatrix<f64>, bool),
-    (b, tb): (&DMatrix<f64>, bool),
-    beta: f64,
-    c: &mut DMatrix<f64>,
+fn gemm<T: Real>(
+    alpha: T,
+    (a, ta): (&DMatrix<T>, bool),
+    (b, tb): (&DMatrix<T>, bool),
+    beta: T,
+    c: &mut DMatrix<T>,
 ) {
     // (rows, cols, row stride, column stride) of op(x), x column-major.
-    let view = |x: &DMatrix<f64>, t: bool| {
+    let view = |x: &DMatrix<T>, t: bool| {
         let ld = x.nrows() as isize;
         if t {
             (x.ncols(), x.nrows(), ld, 1)
@@ -204,7 +303,7 @@ fn gemm(
     // SAFETY: the shapes are checked above, so a, b and c hold m x k, k x n and m x n elements
     // at these strides; `c` is borrowed mutably, so it aliases neither operand.
     unsafe {
-        matrixmultiply::dgemm(
+        T::gemm(
             m,
             k,
             n,
@@ -225,18 +324,18 @@ fn gemm(
 
 /// Adam (Kingma & Ba) with the usual betas.
 #[derive(Debug, Clone)]
-pub struct Adam {
+pub struct Adam<T: Real = f32> {
     pub lr: f64,
-    m: Grads,
-    v: Grads,
+    m: Grads<T>,
+    v: Grads<T>,
     t: i32,
 }
 
-impl Adam {
-    pub fn new(net: &Mlp, lr: f64) -> Adam {
+impl<T: Real> Adam<T> {
+    pub fn new(net: &Mlp<T>, lr: f64) -> Adam<T> {
         let zeros = Grads {
-            w: net.layers.iter().map(|l| l.w.map(|_| 0.0)).collect(),
-            b: net.layers.iter().map(|l| l.b.map(|_| 0.0)).collect(),
+            w: net.layers.iter().map(|l| l.w.map(|_| T::zero())).collect(),
+            b: net.layers.iter().map(|l| l.b.map(|_| T::zero())).collect(),
         };
         Adam {
             lr,
@@ -246,23 +345,29 @@ impl Adam {
         }
     }
 
-    pub fn step(&mut self, net: &mut Mlp, g: &Grads) {
+    pub fn step(&mut self, net: &mut Mlp<T>, g: &Grads<T>) {
         const B1: f64 = 0.9;
         const B2: f64 = 0.999;
         const EPS: f64 = 1e-8;
         self.t += 1;
+        // The bias corrections in f64 (0.999^t is 1 - 1e-3 t for small t), folded into one
+        // step size and one epsilon: p -= lr_t m / (sqrt(v) + eps_t), with lr_t = lr sqrt(c2) /
+        // c1 and eps_t = eps sqrt(c2), the same update as m / c1 / (sqrt(v / c2) + eps).
         let c1 = 1.0 - B1.powi(self.t);
         let c2 = 1.0 - B2.powi(self.t);
-        let lr = self.lr;
-        // Slices cut to one length, so the loop has no bounds checks and runs two lanes at a
-        // time (sqrtpd, divpd): the same arithmetic, element by element.
-        let update = |p: &mut [f64], g: &[f64], m: &mut [f64], v: &mut [f64]| {
+        let lr_t = T::of(self.lr * c2.sqrt() / c1);
+        let eps_t = T::of(EPS * c2.sqrt());
+        let (b1, b2) = (T::of(B1), T::of(B2));
+        let (g1, g2) = (T::of(1.0 - B1), T::of(1.0 - B2));
+        // Slices cut to one length, so the loop has no bounds checks and runs several lanes at
+        // a time (sqrtps, divps): the same arithmetic, element by element.
+        let update = |p: &mut [T], g: &[T], m: &mut [T], v: &mut [T]| {
             let n = p.len();
             let (g, m, v) = (&g[..n], &mut m[..n], &mut v[..n]);
             for i in 0..n {
-                m[i] = B1 * m[i] + (1.0 - B1) * g[i];
-                v[i] = B2 * v[i] + (1.0 - B2) * g[i] * g[i];
-                p[i] -= lr * (m[i] / c1) / ((v[i] / c2).sqrt() + EPS);
+                m[i] = b1 * m[i] + g1 * g[i];
+                v[i] = b2 * v[i] + g2 * g[i] * g[i];
+                p[i] -= lr_t * m[i] / (v[i].sqrt() + eps_t);
             }
         };
         for k in 0..net.layers.len() {
@@ -289,7 +394,7 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
 
     /// loss = sum(c .* net(x)): its gradient with respect to the output is c.
-    fn loss(net: &Mlp, x: &DMatrix<f64>, c: &DMatrix<f64>) -> f64 {
+    fn loss(net: &Mlp<f64>, x: &DMatrix<f64>, c: &DMatrix<f64>) -> f64 {
         net.forward(x).component_mul(c).sum()
     }
 
@@ -297,7 +402,7 @@ mod tests {
     fn backpropagation_matches_finite_differences() {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         for output in [Output::Linear, Output::Tanh] {
-            let net = Mlp::new(&[5, 7, 6, 3], output, 0.5, &mut rng);
+            let net = Mlp::<f64>::new(&[5, 7, 6, 3], output, 0.5, &mut rng);
             let x = DMatrix::from_fn(5, 4, |_, _| rng.random_range(-1.0..1.0));
             let c = DMatrix::from_fn(3, 4, |_, _| rng.random_range(-1.0..1.0));
             let cache = net.forward_cached(&x);
@@ -364,33 +469,87 @@ mod tests {
         }
     }
 
+    /// The f32 network training runs in computes what the f64 one does, to f32's rounding:
+    /// forward, and backward to the weights and the input.
     #[test]
-    fn adam_fits_a_small_regression() {
+    fn single_precision_agrees_with_double() {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        for output in [Output::Linear, Output::Tanh] {
+            let wide = Mlp::<f64>::new(&[16, 64, 64, 4], output, 0.5, &mut rng);
+            let narrow = Mlp::<f32>::from_parameters(
+                &wide.sizes(),
+                output,
+                &wide
+                    .parameters()
+                    .iter()
+                    .map(|&v| v as f32)
+                    .collect::<Vec<_>>(),
+            )
+            .unwrap();
+            let x = DMatrix::from_fn(16, 64, |_, _| rng.random_range(-1.0..1.0));
+            let dy = DMatrix::from_fn(4, 64, |_, _| rng.random_range(-1.0..1.0));
+            let (cw, cn) = (
+                wide.forward_cached(&x),
+                narrow.forward_cached(&x.map(|v| v as f32)),
+            );
+            let (gw, dxw) = wide.backward(&cw, &dy);
+            let (gn, dxn) = narrow.backward(&cn, &dy.map(|v| v as f32));
+            let near = |a: &[f64], b: &[f32], what: &str| {
+                let scale = a.iter().fold(1e-3_f64, |m, v| m.max(v.abs()));
+                for (i, (x, y)) in a.iter().zip(b).enumerate() {
+                    assert!(
+                        (x - f64::from(*y)).abs() <= 1e-5 * scale,
+                        "{what}[{i}]: {x} {y}"
+                    );
+                }
+            };
+            near(cw.output().as_slice(), cn.output().as_slice(), "out");
+            near(dxw.as_slice(), dxn.as_slice(), "dx");
+            for k in 0..wide.layers.len() {
+                near(gw.w[k].as_slice(), gn.w[k].as_slice(), "gw");
+                near(gw.b[k].as_slice(), gn.b[k].as_slice(), "gb");
+            }
+        }
+    }
+
+    fn fit_regression<T: Real>() -> (f64, f64) {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let mut net = Mlp::new(&[1, 32, 1], Output::Linear, 0.1, &mut rng);
+        let mut net = Mlp::<T>::new(&[1, 32, 1], Output::Linear, 0.1, &mut rng);
         let mut adam = Adam::new(&net, 1e-2);
-        let x = DMatrix::from_fn(1, 64, |_, j| -1.0 + 2.0 * j as f64 / 63.0);
-        let y = x.map(|v| (2.0 * v).sin());
-        let mse = |net: &Mlp| (net.forward(&x) - &y).map(|e| e * e).mean();
+        let x = DMatrix::from_fn(1, 64, |_, j| T::of(-1.0 + 2.0 * j as f64 / 63.0));
+        let y = x.map(|v| T::of((2.0 * v.to_f64()).sin()));
+        let mse = |net: &Mlp<T>| {
+            (net.forward(&x) - &y)
+                .iter()
+                .map(|e| e.to_f64().powi(2))
+                .sum::<f64>()
+                / 64.0
+        };
         let before = mse(&net);
         for _ in 0..2000 {
             let cache = net.forward_cached(&x);
-            let dy = (&cache.out - &y) * (2.0 / 64.0);
+            let dy = (&cache.out - &y) * T::of(2.0 / 64.0);
             let (g, _) = net.backward(&cache, &dy);
             adam.step(&mut net, &g);
         }
-        let after = mse(&net);
-        assert!(after < 0.01 * before && after < 1e-3, "{before} -> {after}");
+        (before, mse(&net))
+    }
+
+    #[test]
+    fn adam_fits_a_small_regression_in_either_precision() {
+        for (before, after) in [fit_regression::<f64>(), fit_regression::<f32>()] {
+            assert!(after < 0.01 * before && after < 1e-3, "{before} -> {after}");
+        }
     }
 
     #[test]
     fn parameters_round_trip_and_soft_update_interpolates() {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
-        let a = Mlp::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
+        let a = Mlp::<f64>::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
         let back = Mlp::from_parameters(&a.sizes(), Output::Tanh, &a.parameters()).unwrap();
         assert_eq!(back, a);
         assert!(Mlp::from_parameters(&[3, 4, 2], Output::Tanh, &[0.0; 5]).is_none());
-        let b = Mlp::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
+        let b = Mlp::<f64>::new(&[3, 4, 2], Output::Tanh, 0.1, &mut rng);
         let mut t = a.clone();
         t.soft_update_from(&b, 0.25);
         let (pa, pb, pt) = (a.parameters(), b.parameters(), t.parameters());

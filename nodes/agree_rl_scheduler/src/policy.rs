@@ -43,7 +43,8 @@ pub struct PolicyFile {
     pub best_episode: usize,
     pub reached: usize,
     pub targets: usize,
-    pub actor: Vec<f64>,
+    /// The actor's weights as it computes them (f32; a file written in f64 reads rounded).
+    pub actor: Vec<f32>,
 }
 
 pub struct Policy {
