@@ -274,7 +274,7 @@ impl Agent {
             let err = q - &y;
             stats.critic_loss += f64::from(err.map(|e| e * e).mean());
             stats.mean_q = f64::from(q.mean());
-            let (g, _) = critic.backward(&cache, &(err * (2.0 / n as f32)));
+            let g = critic.backward_weights(&cache, &(err * (2.0 / n as f32)));
             opt.step(critic, &g);
         }
         self.updates += 1;

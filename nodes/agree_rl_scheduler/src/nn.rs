@@ -201,6 +201,22 @@ impl<T: Real> Mlp<T> {
     /// Gradients of a loss whose derivative with respect to the output is `dy`: to every weight
     /// and bias, and to the input.
     pub fn backward(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> (Grads<T>, DMatrix<T>) {
+        let (g, dx) = self.backward_to(cache, dy, true);
+        (g, dx.expect("asked for"))
+    }
+
+    /// [`Mlp::backward`] without the input's gradient, one product fewer: a critic's own update
+    /// does not need it.
+    pub fn backward_weights(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> Grads<T> {
+        self.backward_to(cache, dy, false).0
+    }
+
+    fn backward_to(
+        &self,
+        cache: &Cache<T>,
+        dy: &DMatrix<T>,
+        to_input: bool,
+    ) -> (Grads<T>, Option<DMatrix<T>>) {
         let n = self.layers.len();
         let mut dz = match self.output {
             Output::Linear => dy.clone(),
@@ -213,10 +229,13 @@ impl<T: Real> Mlp<T> {
             gw[k] = DMatrix::zeros(dz.nrows(), input.nrows());
             gemm(T::one(), (&dz, false), (input, true), T::zero(), &mut gw[k]);
             gb[k] = dz.column_sum();
+            if k == 0 && !to_input {
+                return (Grads { w: gw, b: gb }, None);
+            }
             let mut dh = DMatrix::zeros(w.ncols(), dz.ncols());
             gemm(T::one(), (w, true), (&dz, false), T::zero(), &mut dh);
             if k == 0 {
-                return (Grads { w: gw, b: gb }, dh);
+                return (Grads { w: gw, b: gb }, Some(dh));
             }
             dz = dh.zip_map(
                 &cache.pre[k - 1],
@@ -407,6 +426,8 @@ mod tests {
             let c = DMatrix::from_fn(3, 4, |_, _| rng.random_range(-1.0..1.0));
             let cache = net.forward_cached(&x);
             let (g, dx) = net.backward(&cache, &c);
+            let only = net.backward_weights(&cache, &c);
+            assert_eq!((&only.w, &only.b), (&g.w, &g.b));
             let h = 1e-6;
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()));
             for k in 0..net.layers.len() {
