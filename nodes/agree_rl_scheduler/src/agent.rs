@@ -289,10 +289,10 @@ impl Agent {
             let a = actor_cache.output();
             let critic = &self.critics[0];
             let cache = critic.forward_cached(&stack(&b.s, a));
-            let (_, d_in) = critic.backward(&cache, &DMatrix::repeat(1, n, -1.0 / n as f32));
+            let d_in = critic.backward_input(&cache, &DMatrix::repeat(1, n, -1.0 / n as f32));
             let s_dim = b.s.nrows();
             let da = d_in.rows(s_dim, a.nrows()).into_owned();
-            let (g, _) = self.actor.backward(&actor_cache, &da);
+            let g = self.actor.backward_weights(&actor_cache, &da);
             self.actor_opt.step(&mut self.actor, &g);
             self.actor_target.soft_update_from(&self.actor, p.tau);
             for (t, c) in self.critic_targets.iter_mut().zip(&self.critics) {

@@ -201,22 +201,33 @@ impl<T: Real> Mlp<T> {
     /// Gradients of a loss whose derivative with respect to the output is `dy`: to every weight
     /// and bias, and to the input.
     pub fn backward(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> (Grads<T>, DMatrix<T>) {
-        let (g, dx) = self.backward_to(cache, dy, true);
-        (g, dx.expect("asked for"))
+        let (g, dx) = self.backward_to(cache, dy, true, true);
+        (g.expect("asked for"), dx.expect("asked for"))
     }
 
-    /// [`Mlp::backward`] without the input's gradient, one product fewer: a critic's own update
-    /// does not need it.
+    /// [`Mlp::backward`] without the input's gradient, one product fewer: a network's own
+    /// update does not need it.
     pub fn backward_weights(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> Grads<T> {
-        self.backward_to(cache, dy, false).0
+        self.backward_to(cache, dy, true, false)
+            .0
+            .expect("asked for")
+    }
+
+    /// [`Mlp::backward`]'s gradient to the input alone, a product fewer per layer: the actor's
+    /// update asks the critic for dQ/da and leaves the critic as it is.
+    pub fn backward_input(&self, cache: &Cache<T>, dy: &DMatrix<T>) -> DMatrix<T> {
+        self.backward_to(cache, dy, false, true)
+            .1
+            .expect("asked for")
     }
 
     fn backward_to(
         &self,
         cache: &Cache<T>,
         dy: &DMatrix<T>,
+        to_weights: bool,
         to_input: bool,
-    ) -> (Grads<T>, Option<DMatrix<T>>) {
+    ) -> (Option<Grads<T>>, Option<DMatrix<T>>) {
         let n = self.layers.len();
         let mut dz = match self.output {
             Output::Linear => dy.clone(),
@@ -226,16 +237,18 @@ impl<T: Real> Mlp<T> {
         let mut gb = vec![DVector::zeros(0); n];
         for k in (0..n).rev() {
             let (w, input) = (&self.layers[k].w, &cache.inputs[k]);
-            gw[k] = DMatrix::zeros(dz.nrows(), input.nrows());
-            gemm(T::one(), (&dz, false), (input, true), T::zero(), &mut gw[k]);
-            gb[k] = dz.column_sum();
+            if to_weights {
+                gw[k] = DMatrix::zeros(dz.nrows(), input.nrows());
+                gemm(T::one(), (&dz, false), (input, true), T::zero(), &mut gw[k]);
+                gb[k] = dz.column_sum();
+            }
             if k == 0 && !to_input {
-                return (Grads { w: gw, b: gb }, None);
+                return (to_weights.then_some(Grads { w: gw, b: gb }), None);
             }
             let mut dh = DMatrix::zeros(w.ncols(), dz.ncols());
             gemm(T::one(), (w, true), (&dz, false), T::zero(), &mut dh);
             if k == 0 {
-                return (Grads { w: gw, b: gb }, Some(dh));
+                return (to_weights.then_some(Grads { w: gw, b: gb }), Some(dh));
             }
             dz = dh.zip_map(
                 &cache.pre[k - 1],
@@ -428,6 +441,7 @@ mod tests {
             let (g, dx) = net.backward(&cache, &c);
             let only = net.backward_weights(&cache, &c);
             assert_eq!((&only.w, &only.b), (&g.w, &g.b));
+            assert_eq!(net.backward_input(&cache, &c), dx);
             let h = 1e-6;
             let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * (1.0 + a.abs().max(b.abs()));
             for k in 0..net.layers.len() {
