@@ -45,7 +45,7 @@ fn main() {
             p.train.algo = algo;
             p.train.seed = seed;
             let t0 = Instant::now();
-            let trained = train(&model, &profile, &ladder, &p.env, &p.train, |_| {});
+            let trained = train(&model, &profile, &ladder, &p.env, &p.train, None, |_| {});
             let train_s = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
             let env = ReachEnv {

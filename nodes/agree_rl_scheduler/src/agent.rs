@@ -229,6 +229,30 @@ impl Agent {
         }
     }
 
+    /// Starts from an earlier training's actor and critics (and their targets), with fresh
+    /// optimizers: the critics already value the neighbourhood the actor plans in.
+    pub fn start_from(&mut self, actor: &Mlp, critics: &[Mlp]) {
+        assert_eq!(
+            actor.sizes(),
+            self.actor.sizes(),
+            "a policy of the agent's sizes"
+        );
+        assert_eq!(critics.len(), self.critics.len(), "one critic per critic");
+        self.actor = actor.clone();
+        self.actor_target = actor.clone();
+        self.actor_opt = Adam::new(actor, self.params.actor_lr);
+        self.critics = critics.to_vec();
+        self.critic_targets = critics.to_vec();
+        self.critic_opts = critics
+            .iter()
+            .map(|c| Adam::new(c, self.params.critic_lr))
+            .collect();
+    }
+
+    pub fn critics(&self) -> &[Mlp] {
+        &self.critics
+    }
+
     /// Scales TD3's target smoothing noise (sigma and clip) per action component: where an
     /// action unit stands for more of the task (a faster patient's hand speed), the same
     /// smoothing in physical units is a smaller share of it.

@@ -187,6 +187,7 @@ fn run_train(
         &ladder,
         &p.env,
         &p.train,
+        None,
         |attempt, e: &EpisodeLog| {
             if e.episode == 1 {
                 recent.clear();

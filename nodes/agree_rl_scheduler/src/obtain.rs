@@ -98,6 +98,7 @@ pub fn obtain_policy(
         return Ok(given);
     }
     let cached = state_dir.join(format!("{}_policy", profile.patient_id));
+    let mut earlier = None;
     if let Ok(policy) = Policy::load(&cached) {
         if policy.file.env == p.env && &policy.file.profile == profile {
             tracing::info!("policy from {} ({})", cached.display(), policy.file.algo);
@@ -112,8 +113,10 @@ pub fn obtain_policy(
             );
             return Ok((policy.actor, policy.file.env));
         }
+        // As the course: the next training starts where the patient's last one ended.
+        earlier = (policy.file.env == p.env).then(|| policy.warm()).flatten();
     }
-    let training = train_policy(p, model, profile)?;
+    let training = train_policy(p, model, profile, earlier.as_ref())?;
     let policy = Policy::from_trained(&training.trained, training.seed, &p.env, profile);
     if let Err(e) = policy.save(&cached) {
         tracing::warn!("policy not kept: {e}");
@@ -122,19 +125,30 @@ pub fn obtain_policy(
 }
 
 /// A policy trained now for `profile` on the arm `model` with `p`'s task and training parameters
-/// (deterministic for `p.train.seed`; [`train_reachable`]: trained again from other seeds while
-/// it misses a reachable target), on a thread of its own at the lowest priority.
+/// (deterministic for `p.train.seed` and `earlier`; [`train_reachable`]: trained again from other
+/// seeds while it misses a reachable target), on a thread of its own at the lowest priority.
+/// `earlier`, the actor and critics of the patient's last training for the same task (before a
+/// re-assessment), is where this one starts: the new ladder is mostly the old one's
+/// neighbourhood, which the actor already plans and the critics already value. Started from the
+/// actor alone (a fresh critic), the actor's first updates undid it: 94 % of the new ladder, then
+/// 0 %, then relearnt as from scratch.
 pub fn train_policy(
     p: &SchedulerParams,
     model: &ArmModel,
     profile: &Profile,
+    earlier: Option<&crate::train::Warm>,
 ) -> anyhow::Result<Training> {
     let ladder = Ladder::build(model, profile, &p.lattice);
     tracing::info!(
-        "training a {} policy for {} ({} targets)",
+        "training a {} policy for {} ({} targets{})",
         p.train.algo,
         profile.patient_id,
-        ladder.targets.len()
+        ladder.targets.len(),
+        if earlier.is_some() {
+            ", from the patient's earlier policy"
+        } else {
+            ""
+        }
     );
     let t0 = std::time::Instant::now();
     // On a thread of its own at the lowest priority: training takes a core for tens of seconds
@@ -148,16 +162,24 @@ pub fn train_policy(
                 if let Err(e) = agree_runtime::realtime::background_current_thread(19) {
                     tracing::warn!("training at normal priority: {e}");
                 }
-                train_reachable(model, profile, &ladder, &p.env, &p.train, |k, e| {
-                    if let Some(r) = e.eval_reached {
-                        tracing::debug!(
-                            "training {}, episode {}: greedy reaches {:.0} %",
-                            k + 1,
-                            e.episode,
-                            100.0 * r
-                        );
-                    }
-                })
+                train_reachable(
+                    model,
+                    profile,
+                    &ladder,
+                    &p.env,
+                    &p.train,
+                    earlier,
+                    |k, e| {
+                        if let Some(r) = e.eval_reached {
+                            tracing::debug!(
+                                "training {}, episode {}: greedy reaches {:.0} %",
+                                k + 1,
+                                e.episode,
+                                100.0 * r
+                            );
+                        }
+                    },
+                )
             })
             .map(|h| h.join())
     });

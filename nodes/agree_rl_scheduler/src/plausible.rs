@@ -140,7 +140,7 @@ pub fn train_and_plan(p: &SchedulerParams, model: &ArmModel, profile: &Profile) 
         .within_device(&model.limits)
         .expect("plausible profiles lie inside the device");
     let ladder = Ladder::build(model, &profile, &p.lattice);
-    let training = train_reachable(model, &profile, &ladder, &p.env, &p.train, |_, _| {});
+    let training = train_reachable(model, &profile, &ladder, &p.env, &p.train, None, |_, _| {});
     let env = ReachEnv {
         model,
         profile: &profile,

@@ -45,6 +45,11 @@ pub struct PolicyFile {
     pub targets: usize,
     /// The actor's weights as it computes them (f32; a file written in f64 reads rounded).
     pub actor: Vec<f32>,
+    /// The critics' weights when the actor was evaluated best: where a re-assessed patient's
+    /// next training starts. Absent in files written before them (that training starts afresh);
+    /// a build before them ignores the field.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub critics: Vec<Vec<f32>>,
 }
 
 pub struct Policy {
@@ -82,6 +87,7 @@ impl Policy {
                 reached: eval.reached,
                 targets: eval.targets,
                 actor: actor.parameters(),
+                critics: Vec::new(),
             },
             actor,
         }
@@ -94,7 +100,7 @@ impl Policy {
         env: &EnvParams,
         profile: &Profile,
     ) -> Policy {
-        Policy::new(
+        let mut policy = Policy::new(
             trained.actor.clone(),
             trained.algo,
             seed,
@@ -104,7 +110,29 @@ impl Policy {
             trained.steps_run,
             trained.best_episode,
             &trained.best,
-        )
+        );
+        policy.file.critics = trained.critics.iter().map(|c| c.parameters()).collect();
+        policy
+    }
+
+    /// The actor and critics to start a next training from; `None` when the file keeps no
+    /// critics or they do not fit the actor's hidden layers.
+    pub fn warm(&self) -> Option<crate::train::Warm> {
+        let sizes = &self.file.sizes;
+        let mut critic_sizes = vec![STATE_DIM + ACTION_DIM];
+        critic_sizes.extend(sizes.get(1..sizes.len().checked_sub(1)?)?);
+        critic_sizes.push(1);
+        let critics: Option<Vec<Mlp>> = self
+            .file
+            .critics
+            .iter()
+            .map(|c| Mlp::from_parameters(&critic_sizes, Output::Linear, c))
+            .collect();
+        let critics = critics.filter(|c| !c.is_empty())?;
+        Some(crate::train::Warm {
+            actor: self.actor.clone(),
+            critics,
+        })
     }
 
     pub fn save(&self, dir: &Path) -> Result<(), PolicyError> {
@@ -212,6 +240,34 @@ mod tests {
         let back = Policy::load(&dir).unwrap();
         assert_eq!(back.file, p.file);
         assert_eq!(back.actor, p.actor);
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// The critics saved with a policy come back as a warm start; a file without them (written
+    /// before they were kept) loads all the same and gives none.
+    #[test]
+    fn critics_round_trip_as_a_warm_start() {
+        let dir = std::env::temp_dir().join(format!("agree_policy_warm_{}", std::process::id()));
+        let mut p = policy();
+        assert!(p.warm().is_none(), "no critics, no warm start");
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let mut critic = || {
+            Mlp::new(
+                &[STATE_DIM + ACTION_DIM, 8, 1],
+                Output::Linear,
+                0.1,
+                &mut rng,
+            )
+        };
+        let critics: Vec<Mlp> = vec![critic(), critic()];
+        p.file.critics = critics.iter().map(|c| c.parameters()).collect();
+        p.save(&dir).unwrap();
+        let back = Policy::load(&dir).unwrap();
+        let warm = back.warm().expect("critics kept");
+        assert_eq!((&warm.actor, &warm.critics), (&p.actor, &critics));
+        // A critic that does not fit the actor's hidden layers gives no warm start.
+        p.file.critics[1].pop();
+        assert!(p.warm().is_none());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -38,7 +38,7 @@ pub fn trained() -> &'static (crate::nn::Mlp, crate::env::EnvParams) {
     TRAINED.get_or_init(|| {
         let (m, p, sp) = (model(), effective_case_study(), params());
         let ladder = crate::lattice::Ladder::build(&m, &p, &sp.lattice);
-        let t = crate::train::train_reachable(&m, &p, &ladder, &sp.env, &sp.train, |_, _| {});
+        let t = crate::train::train_reachable(&m, &p, &ladder, &sp.env, &sp.train, None, |_, _| {});
         assert!(t.complete(), "the fixture policy reaches every target");
         assert!(t.unreachable.is_empty());
         (t.trained.actor, sp.env)

@@ -79,9 +79,18 @@ impl Evaluation {
     }
 }
 
+/// Where a training may start: an earlier one's actor and critics.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Warm {
+    pub actor: Mlp,
+    pub critics: Vec<Mlp>,
+}
+
 pub struct Trained {
     pub algo: Algo,
     pub actor: Mlp,
+    /// The critics as they were when `actor` was evaluated best.
+    pub critics: Vec<Mlp>,
     pub curve: Vec<EpisodeLog>,
     pub best: Evaluation,
     pub best_episode: usize,
@@ -89,12 +98,15 @@ pub struct Trained {
     pub steps_run: usize,
 }
 
+/// `init`, when given, is where the actor and critics start (the patient's earlier training),
+/// else they start untrained; either way the result is the best greedy evaluation's.
 pub fn train(
     model: &ArmModel,
     profile: &Profile,
     ladder: &Ladder,
     env_params: &EnvParams,
     params: &TrainParams,
+    init: Option<&Warm>,
     mut on_episode: impl FnMut(&EpisodeLog),
 ) -> Trained {
     let algo = params.algo;
@@ -106,6 +118,9 @@ pub fn train(
     };
     let mut rng = ChaCha8Rng::seed_from_u64(params.seed);
     let mut agent = Agent::new(algo, &params.agent, STATE_DIM, ACTION_DIM, &mut rng);
+    if let Some(w) = init {
+        agent.start_from(&w.actor, &w.critics);
+    }
     let noise_scale = noise_scale(&env, params);
     agent.set_noise_scale(&noise_scale);
     let mut replay = Replay::new(STATE_DIM, ACTION_DIM, params.agent.buffer);
@@ -117,6 +132,7 @@ pub fn train(
         mean_final_distance: f64::INFINITY,
     };
     let (mut best_actor, mut best_episode) = (agent.actor.clone(), 0);
+    let mut best_critics = agent.critics().to_vec();
     let mut steps_run = 0;
     let mut episodes_run = 0;
     let jitter = env_params.start_jitter_deg.to_radians();
@@ -205,6 +221,7 @@ pub fn train(
             if e.better_than(&best) {
                 best = e;
                 best_actor = agent.actor.clone();
+                best_critics = agent.critics().to_vec();
                 best_episode = episode;
             }
             done = params.stop_when_all_reached && e.reached == e.targets;
@@ -218,6 +235,7 @@ pub fn train(
     Trained {
         algo,
         actor: best_actor,
+        critics: best_critics,
         curve,
         best,
         best_episode,
@@ -260,14 +278,15 @@ impl Training {
 
 /// Trains for the ladder's reachable targets ([`crate::reach`]) until a policy plans every one
 /// of them: a training that misses one (its greedy evaluation says so) is followed by another
-/// from the next seed, up to `params.attempts`; the best is kept. `on_episode` gets the attempt
-/// (from 0) with each episode.
+/// from the next seed, up to `params.attempts`; the best is kept. The first starts from `init`
+/// when given. `on_episode` gets the attempt (from 0) with each episode.
 pub fn train_reachable(
     model: &ArmModel,
     profile: &Profile,
     ladder: &Ladder,
     env_params: &EnvParams,
     params: &TrainParams,
+    init: Option<&Warm>,
     mut on_episode: impl FnMut(usize, &EpisodeLog),
 ) -> Training {
     let env = ReachEnv {
@@ -285,7 +304,10 @@ pub fn train_reachable(
             seed,
             ..params.clone()
         };
-        let trained = train(model, profile, &reachable, env_params, &this, |e| {
+        // Only the first training starts from `init`: should it miss a target, the others
+        // start afresh, so a warm start never leaves a patient worse off than none.
+        let start = if k == 0 { init } else { None };
+        let trained = train(model, profile, &reachable, env_params, &this, start, |e| {
             on_episode(k, e)
         });
         attempts.push(Attempt {
@@ -395,7 +417,7 @@ mod tests {
         sp.train.seed = seed;
         sp.train.algo = algo;
         let ladder = Ladder::build(&m, &p, &sp.lattice);
-        train(&m, &p, &ladder, &sp.env, &sp.train, |_| {})
+        train(&m, &p, &ladder, &sp.env, &sp.train, None, |_| {})
     }
 
     #[test]
@@ -417,7 +439,7 @@ mod tests {
         let mut ladder = Ladder::build(&m, &p, &sp.lattice);
         ladder.targets.clear();
         let mut logged = 0;
-        let t = train(&m, &p, &ladder, &sp.env, &sp.train, |_| logged += 1);
+        let t = train(&m, &p, &ladder, &sp.env, &sp.train, None, |_| logged += 1);
         assert_eq!(
             (t.episodes_run, t.steps_run, t.best_episode, logged),
             (0, 0, 0, 0)

@@ -19,6 +19,7 @@ use agree_rl_scheduler::nn::Mlp;
 use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::{ScheduleError, Scheduler};
+use agree_rl_scheduler::train::Warm;
 use agree_runtime::{NodeInfo, NodeParams, ParamError};
 use anyhow::Context;
 use assessment::{assess_virtual_patient, scheduler_profile, AssessmentRecord};
@@ -117,8 +118,9 @@ pub struct Course {
     pub trainings: usize,
 }
 
-/// One policy per assessed range and task, trained by whichever patient first needs it; the
-/// others wait for it. Training is deterministic, so who trains changes nothing.
+/// One policy per assessed range, task and earlier policy (the one a re-assessed patient's
+/// training starts from), trained by whichever patient first needs it; the others wait for it.
+/// Training is deterministic, so who trains changes nothing.
 #[derive(Default)]
 struct Policies {
     trained: Mutex<HashMap<String, Arc<OnceLock<Trained>>>>,
@@ -126,16 +128,35 @@ struct Policies {
 }
 
 /// A policy, or why none could be trained.
-type Trained = Result<(Mlp, EnvParams), String>;
+type Trained = Result<Kept, String>;
+
+/// A policy, its task, and the critics it was trained with (none for a given one).
+type Kept = (Mlp, EnvParams, Vec<Mlp>);
 
 impl Policies {
-    fn get(&self, nodes: &Nodes, profile: &Profile) -> Result<(Mlp, EnvParams), String> {
+    fn get(
+        &self,
+        nodes: &Nodes,
+        profile: &Profile,
+        earlier: Option<&Kept>,
+    ) -> Result<Kept, String> {
         let anonymous = Profile {
             patient_id: String::new(),
             ..profile.clone()
         };
-        let key = serde_json::to_string(&(&anonymous, &nodes.scheduler.env))
-            .map_err(|e| e.to_string())?;
+        // As the node: only a policy for the same task is a start.
+        let earlier = earlier
+            .filter(|(_, env, critics)| *env == nodes.scheduler.env && !critics.is_empty())
+            .map(|(actor, _, critics)| Warm {
+                actor: actor.clone(),
+                critics: critics.clone(),
+            });
+        let key = serde_json::to_string(&(
+            &anonymous,
+            &nodes.scheduler.env,
+            earlier.as_ref().map(|w| w.actor.parameters()),
+        ))
+        .map_err(|e| e.to_string())?;
         let cell = self
             .trained
             .lock()
@@ -146,14 +167,25 @@ impl Policies {
         cell.get_or_init(|| {
             // The live scheduler's choice: a given policy_dir, else one trained now.
             match given_policy(&nodes.scheduler, profile) {
-                Ok(Some(given)) => return Ok(given),
+                Ok(Some((actor, env))) => return Ok((actor, env, Vec::new())),
                 Ok(None) => {}
                 Err(e) => return Err(format!("{e:#}")),
             }
             self.trainings.fetch_add(1, Ordering::Relaxed);
-            train_policy(&nodes.scheduler, &nodes.models.scheduler, &anonymous)
-                .map(|t| (t.trained.actor, nodes.scheduler.env.clone()))
-                .map_err(|e| format!("{e:#}"))
+            train_policy(
+                &nodes.scheduler,
+                &nodes.models.scheduler,
+                &anonymous,
+                earlier.as_ref(),
+            )
+            .map(|t| {
+                (
+                    t.trained.actor,
+                    nodes.scheduler.env.clone(),
+                    t.trained.critics,
+                )
+            })
+            .map_err(|e| format!("{e:#}"))
         })
         .clone()
     }
@@ -337,16 +369,17 @@ impl Run<'_> {
         };
         // What the node's state directory keeps: the policy last trained (or given) for this
         // patient, which a re-assessment keeps when it plans every target of the new ladder.
-        let mut kept: Option<(Mlp, EnvParams)> = None;
+        let mut kept: Option<Kept> = None;
         let mut source = |p: &Profile| {
             if let Some(k) = &kept {
                 if kept_policy_serves(&nodes.scheduler, &nodes.models.scheduler, p, (&k.0, &k.1)) {
-                    return Ok(k.clone());
+                    return Ok((k.0.clone(), k.1.clone()));
                 }
             }
-            let got = policies.get(nodes, p)?;
-            kept = Some(got.clone());
-            Ok(got)
+            let got = policies.get(nodes, p, kept.as_ref())?;
+            let policy = (got.0.clone(), got.1.clone());
+            kept = Some(got);
+            Ok(policy)
         };
         // One scheduler for the whole course, as a node that keeps running: planning the ladder
         // once per assessment, not once per session.
