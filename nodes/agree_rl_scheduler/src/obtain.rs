@@ -114,7 +114,7 @@ pub fn obtain_policy(
             return Ok((policy.actor, policy.file.env));
         }
         // As the course: the next training starts where the patient's last one ended.
-        earlier = (policy.file.env == p.env).then(|| policy.warm()).flatten();
+        earlier = warm_start(p, &policy.file.env, policy.warm());
     }
     let training = train_policy(p, model, profile, earlier.as_ref())?;
     let policy = Policy::from_trained(&training.trained, training.seed, &p.env, profile);
@@ -122,6 +122,17 @@ pub fn obtain_policy(
         tracing::warn!("policy not kept: {e}");
     }
     Ok((training.trained.actor, p.env.clone()))
+}
+
+/// Where a patient's next training starts: their last one's actor and critics (`warm`), when
+/// it was trained for this task (`env`, the scheduler's `p.env`); else `None`, afresh. The node
+/// and the course both ask here.
+pub fn warm_start(
+    p: &SchedulerParams,
+    env: &EnvParams,
+    warm: Option<crate::train::Warm>,
+) -> Option<crate::train::Warm> {
+    warm.filter(|_| *env == p.env)
 }
 
 /// A policy trained now for `profile` on the arm `model` with `p`'s task and training parameters

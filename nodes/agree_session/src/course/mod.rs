@@ -16,7 +16,7 @@ use crate::report::{write_report, Sources};
 use agree_exo_sim::config::ExoSimParams;
 use agree_rl_scheduler::env::EnvParams;
 use agree_rl_scheduler::nn::Mlp;
-use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy};
+use agree_rl_scheduler::obtain::{given_policy, kept_policy_serves, train_policy, warm_start};
 use agree_rl_scheduler::profile::Profile;
 use agree_rl_scheduler::schedule::{ScheduleError, Scheduler};
 use agree_rl_scheduler::train::Warm;
@@ -144,13 +144,13 @@ impl Policies {
             patient_id: String::new(),
             ..profile.clone()
         };
-        // As the node: only a policy for the same task is a start.
-        let earlier = earlier
-            .filter(|(_, env, critics)| *env == nodes.scheduler.env && !critics.is_empty())
-            .map(|(actor, _, critics)| Warm {
+        let earlier = earlier.and_then(|(actor, env, critics)| {
+            let warm = (!critics.is_empty()).then(|| Warm {
                 actor: actor.clone(),
                 critics: critics.clone(),
             });
+            warm_start(&nodes.scheduler, env, warm)
+        });
         let key = serde_json::to_string(&(
             &anonymous,
             &nodes.scheduler.env,
