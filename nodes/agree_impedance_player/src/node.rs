@@ -150,39 +150,53 @@ impl Io {
     }
 }
 
-/// What the core needs from the subscriptions, read under their lock; `origin` is the worker's
-/// steady clock's zero.
+/// What the core needs from the subscriptions, and the patient's profile; `origin` is the
+/// worker's steady clock's zero. Copied out and the lock released before the core runs:
+/// preparing a job (validation, the damping analysis) takes long, and the subscriptions must
+/// go on storing meanwhile, or the states the job starts from are as old as the preparation.
 fn with_inputs<R>(
     latest: &Mutex<Latest>,
     names: &[String],
     origin: Instant,
     shutdown: bool,
     cancel: bool,
-    f: impl FnOnce(&Latest, &Inputs) -> R,
+    f: impl FnOnce(&Inputs) -> R,
 ) -> R {
-    let l = latest.lock().expect("not poisoned");
-    let m = l.joints.as_ref().and_then(|(_, _, js)| measured(js, names));
+    let (m, state_age_s, state_delay_s, status, statuses) = {
+        let l = latest.lock().expect("not poisoned");
+        (
+            l.joints.as_ref().and_then(|(_, _, js)| measured(js, names)),
+            l.joints
+                .as_ref()
+                .map(|(at, _, _)| at.elapsed().as_secs_f64()),
+            l.joints.as_ref().map(|(_, delay, _)| *delay),
+            l.status.clone(),
+            l.statuses,
+        )
+    };
     let inputs = Inputs {
         now_s: origin.elapsed().as_secs_f64(),
         measured: m.as_ref(),
-        state_age_s: l
-            .joints
-            .as_ref()
-            .map(|(at, _, _)| at.elapsed().as_secs_f64()),
-        state_delay_s: l.joints.as_ref().map(|(_, delay, _)| *delay),
+        state_age_s,
+        state_delay_s,
         // A status with a mode this build does not know never gets here (see the subscription).
-        device: l.status.as_ref().and_then(|s| {
+        device: status.as_ref().and_then(|s| {
             Some(Device {
                 mode: ExoStatusMode::try_from(s.mode).ok()?,
                 requested_by: &s.mode_requested_by,
                 message: &s.message,
             })
         }),
-        statuses: l.statuses,
+        statuses,
         shutdown,
         cancel,
     };
-    f(&l, &inputs)
+    f(&inputs)
+}
+
+/// The patient's profile as last received.
+fn profile(latest: &Mutex<Latest>) -> Option<PatientProfile> {
+    latest.lock().expect("not poisoned").profile.clone()
 }
 
 /// Runs the node; with `one_job`, plays it once (after the first joint state) and returns its
@@ -387,8 +401,9 @@ pub async fn run_node(
                     last: !node_mode,
                 };
                 let shut = worker_shutdown.is_requested();
-                let effects = with_inputs(&latest, &joints, origin, shut, false, |l, inputs| {
-                    playback.offer(p, &model, offer, l.profile.as_ref(), inputs)
+                let profile = profile(&latest);
+                let effects = with_inputs(&latest, &joints, origin, shut, false, |inputs| {
+                    playback.offer(p, &model, offer, profile.as_ref(), inputs)
                 });
                 last = io.apply(effects, link.as_ref(), None).or(last);
                 goal = link;
@@ -416,8 +431,9 @@ pub async fn run_node(
                     goal: w.goal.as_ref().map(|g| g.tolerances.clone()),
                     last: false,
                 };
-                let effects = with_inputs(&latest, &joints, origin, false, false, |l, inputs| {
-                    playback.offer(&p, &model, offer, l.profile.as_ref(), inputs)
+                let profile = profile(&latest);
+                let effects = with_inputs(&latest, &joints, origin, false, false, |inputs| {
+                    playback.offer(&p, &model, offer, profile.as_ref(), inputs)
                 });
                 io.apply(effects, w.goal.as_ref(), None);
             }
@@ -425,7 +441,7 @@ pub async fn run_node(
                 .as_ref()
                 .is_some_and(|g| g.cancel.load(Ordering::SeqCst));
             let shut = worker_shutdown.is_requested();
-            let (effects, m) = with_inputs(&latest, &joints, origin, shut, cancel, |_, inputs| {
+            let (effects, m) = with_inputs(&latest, &joints, origin, shut, cancel, |inputs| {
                 (playback.cycle(&model, inputs), inputs.measured.cloned())
             });
             last = io.apply(effects, goal.as_ref(), m.as_ref()).or(last);
