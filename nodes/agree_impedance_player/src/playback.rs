@@ -20,6 +20,10 @@ use agree_msgs::agree_msgs::msg::{
 
 /// A job is planned from joint states at most this old, s.
 pub const PREPARE_STATE_S: f64 = 0.2;
+/// A prepared job waits this long for joint states fresher than [`STALE_STATE_S`] before it is
+/// refused, s: a gap in the stream (a loaded machine, a network hiccup) delays the start, and
+/// nothing moves before the arm is seen again at the start posture.
+pub const START_WAIT_S: f64 = 1.0;
 /// The device is asked to hold again this often until its status shows it, s ...
 pub const HOLD_RESEND_S: f64 = 0.2;
 /// ... for at most this long, s.
@@ -91,11 +95,13 @@ pub enum Effect {
 
 enum Phase {
     Idle,
-    /// Prepared when offered; starts at the next cycle.
+    /// Prepared when offered; starts at the next cycle with fresh joint states.
     Starting {
         prepared: Box<Prepared>,
         out: Box<ExerciseOutcome>,
         offer: OfferInfo,
+        /// When the first cycle found the joint states stale.
+        stale_since: Option<f64>,
     },
     Playing {
         run: Box<Run>,
@@ -248,6 +254,7 @@ impl Playback {
             prepared: Box::new(prepared),
             out: Box::new(out),
             offer: info,
+            stale_since: None,
         };
         vec![]
     }
@@ -262,16 +269,39 @@ impl Playback {
                 prepared,
                 out,
                 offer,
+                stale_since,
             } => {
                 if self.deactivated {
                     let why = "the player was deactivated (lifecycle) before the motion started";
                     return refusal(*out, &offer, why.into());
                 }
+                let measured = inputs.measured_within(STALE_STATE_S);
+                if measured.is_none() {
+                    let since = stale_since.unwrap_or(inputs.now_s);
+                    if inputs.now_s - since < START_WAIT_S {
+                        self.phase = Phase::Starting {
+                            prepared,
+                            out,
+                            offer,
+                            stale_since: Some(since),
+                        };
+                        return effects;
+                    }
+                    let why = format!(
+                        "no /joint_states fresher than {:.0} ms for {START_WAIT_S:.1} s after the \
+                         motion was prepared ({})",
+                        STALE_STATE_S * 1e3,
+                        inputs
+                            .state_age_s
+                            .map_or("none received".into(), |a| format!("the last {a:.2} s old"))
+                    );
+                    return refusal(*out, &offer, why);
+                }
                 // Preparing took time: the arm must still be where the soft start begins.
                 let why = start_refusal(
                     &model.joint_names,
                     &prepared.start_q,
-                    inputs.measured_within(STALE_STATE_S),
+                    measured,
                     inputs.device.is_some(),
                 );
                 if let Some(why) = why {
@@ -552,6 +582,57 @@ mod tests {
         let o = outcome(&e);
         assert_eq!(o.result, ExerciseOutcome::RESULT_REJECTED);
         assert!(o.reason.contains("shoulder_flexion moved"), "{}", o.reason);
+        assert!(matches!(&e[0], Effect::Goal(GoalEvent::Refused(why)) if *why == o.reason));
+    }
+
+    #[test]
+    fn a_gap_in_the_joint_states_delays_the_start_and_a_long_one_refuses_it() {
+        let (m, mut pb, mut d, _) = offered(None, false);
+        fn stale(d: &Device, age: f64) -> Inputs<'_> {
+            Inputs {
+                state_age_s: Some(age),
+                ..d.inputs()
+            }
+        }
+        // 0.15 s old: nothing is commanded, the job waits.
+        for _ in 0..100 {
+            assert!(pb.cycle(&m, &stale(&d, 0.15)).is_empty());
+            d.now += DT;
+        }
+        assert!(!pb.is_idle());
+        // Fresh again, at the start posture: it starts.
+        let e = pb.cycle(&m, &d.inputs());
+        assert_eq!(e[0], Effect::Mode(ModeCommandMode::Impedance));
+        d.take(e, true);
+        let (rest, _, _) = run(&mut pb, &mut d, true);
+        assert_eq!(outcome(&rest).result, ExerciseOutcome::RESULT_COMPLETED);
+
+        let (m, mut pb, mut d, _) = offered(Some(tolerances()), false);
+        let mut refused = None;
+        for _ in 0..2000 {
+            let e = pb.cycle(&m, &stale(&d, 0.3 + d.now));
+            if !e.is_empty() {
+                refused = Some((d.now, e));
+                break;
+            }
+            d.now += DT;
+        }
+        let (at, e) = refused.expect("refused within 2 s");
+        assert!(
+            (START_WAIT_S - 2.0 * DT..START_WAIT_S + 2.0 * DT).contains(&at),
+            "{at}"
+        );
+        assert!(!e
+            .iter()
+            .any(|e| matches!(e, Effect::Mode(_) | Effect::Setpoint { .. })));
+        let o = outcome(&e);
+        assert_eq!(o.result, ExerciseOutcome::RESULT_REJECTED);
+        assert!(
+            o.reason
+                .contains("no /joint_states fresher than 100 ms for 1.0 s"),
+            "{}",
+            o.reason
+        );
         assert!(matches!(&e[0], Effect::Goal(GoalEvent::Refused(why)) if *why == o.reason));
     }
 
