@@ -47,6 +47,14 @@ fn main() {
     time("gravity_torque", n, |k| {
         black_box(d.gravity_torque(black_box(&st(k).0)));
     });
+    time("mass_times", n, |k| {
+        let (q, qd) = st(k);
+        black_box(d.mass_times(black_box(q), black_box(qd)));
+    });
+    time("rnea at rest", n, |k| {
+        let (q, qd) = st(k);
+        black_box(d.rnea(black_box(q), &[0.0; 4], black_box(qd), false));
+    });
     time("forward", n, |k| {
         let (q, qd) = st(k);
         black_box(d.forward(black_box(q), black_box(qd), &tau));

@@ -1,6 +1,7 @@
 //! Rigid-body dynamics of the chain, `M(q) qdd + C(q, qd) qd + g(q) = tau`, by the recursive
 //! Newton-Euler algorithm for modified DH frames (Craig, Introduction to Robotics, ch. 6).
-//! The mass matrix comes from RNEA with unit accelerations (n calls; n = 4 here).
+//! The mass matrix comes from composite rigid bodies in base coordinates; RNEA without its
+//! velocity terms gives M qdd.
 
 use crate::kinematics::{Chain, JointFrame};
 use crate::params::{invalid, ModelError};
@@ -65,6 +66,9 @@ pub struct Dynamics<const N: usize> {
     gravity: Vector3<f64>,
     /// `(sin, cos)` of each row's alpha: constant, and two of a step's transcendental calls.
     alpha: [(f64, f64); N],
+    /// Each link's first moment m c and inertia about its frame's origin, in its frame: the
+    /// constant start of the composite bodies of [`Dynamics::mass_matrix`].
+    about_origin: [(Vector3<f64>, Matrix3<f64>); N],
 }
 
 /// A vector of one value per joint.
@@ -102,12 +106,18 @@ impl<const N: usize> Dynamics<N> {
             ));
         }
         let alpha = std::array::from_fn(|i| chain.rows[i].alpha.sin_cos());
+        let about_origin = std::array::from_fn(|i| {
+            let Inertial { mass, com, inertia } = links[i];
+            let shift = Matrix3::identity() * com.norm_squared() - com * com.transpose();
+            (com * mass, inertia + shift * mass)
+        });
         Ok(Dynamics {
             chain,
             links,
             armature,
             gravity,
             alpha,
+            about_origin,
         })
     }
 
@@ -183,19 +193,30 @@ impl<const N: usize> Dynamics<N> {
         qdd: &[f64; N],
         with_gravity: bool,
     ) -> JointVector<N> {
-        self.rnea_with(&self.joint_frames(q), qd, qdd, with_gravity)
+        self.newton_euler::<true>(&self.joint_frames(q), qd, qdd, with_gravity)
     }
 
-    /// RNEA on precomputed joint frames.
+    /// `M(q) qdd`, the torques that give `qdd` to the arm at rest without gravity: RNEA without
+    /// its velocity terms (a third of its products), cheaper than forming M.
+    pub fn mass_times(&self, q: &[f64; N], qdd: &[f64; N]) -> JointVector<N> {
+        self.mass_times_trig(&self.joint_trig(q), qdd)
+    }
+
+    /// [`Dynamics::mass_times`] at the posture whose [`Dynamics::joint_trig`] is `trig`.
+    pub fn mass_times_trig(&self, trig: &JointTrig<N>, qdd: &[f64; N]) -> JointVector<N> {
+        self.newton_euler::<false>(&self.frames_of(trig), &[0.0; N], qdd, false)
+    }
+
+    /// RNEA in link frames on precomputed joint frames; `MOVING` false takes `qd` as zero and
+    /// skips the terms it zeroes.
     #[inline]
-    pub fn rnea_with(
+    fn newton_euler<const MOVING: bool>(
         &self,
         frames: &[JointFrame; N],
         qd: &[f64; N],
         qdd: &[f64; N],
         with_gravity: bool,
     ) -> JointVector<N> {
-        let z = Vector3::z();
         let mut w = Vector3::zeros();
         let mut wd = Vector3::zeros();
         // Gravity enters as an upward acceleration of the base.
@@ -212,18 +233,31 @@ impl<const N: usize> Dynamics<N> {
                 rotation: r,
                 origin: p,
             } = &frames[i];
-            let (thd, thdd) = (sign * qd[i], sign * qdd[i]);
-            // R^T v without forming the transpose.
-            let rw = r.tr_mul(&w);
-            let w_new = rw + z * thd;
-            let wd_new = r.tr_mul(&wd) + rw.cross(&(z * thd)) + z * thdd;
-            let vd_new = r.tr_mul(&(wd.cross(p) + w.cross(&w.cross(p)) + vd));
             let link = &self.links[i];
             let c = link.com;
-            let vdc = wd_new.cross(&c) + w_new.cross(&w_new.cross(&c)) + vd_new;
-            forces[i] = vdc * link.mass;
-            moments[i] = link.inertia * wd_new + w_new.cross(&(link.inertia * w_new));
-            (w, wd, vd) = (w_new, wd_new, vd_new);
+            // R^T v without forming the transpose.
+            // Products with z's zeros written out: IEEE arithmetic keeps the compiler from
+            // dropping them (0 times an infinity is not 0).
+            let mut wd_new = r.tr_mul(&wd);
+            wd_new.z += sign * qdd[i];
+            if MOVING {
+                let thd = sign * qd[i];
+                let rw = r.tr_mul(&w);
+                let mut w_new = rw;
+                w_new.z += thd;
+                // rw x (0, 0, thd).
+                let wd_new = wd_new + Vector3::new(rw.y * thd, -rw.x * thd, 0.0);
+                let vd_new = r.tr_mul(&(wd.cross(p) + w.cross(&w.cross(p)) + vd));
+                let vdc = wd_new.cross(&c) + w_new.cross(&w_new.cross(&c)) + vd_new;
+                forces[i] = vdc * link.mass;
+                moments[i] = link.inertia * wd_new + w_new.cross(&(link.inertia * w_new));
+                (w, wd, vd) = (w_new, wd_new, vd_new);
+            } else {
+                let vd_new = r.tr_mul(&(wd.cross(p) + vd));
+                forces[i] = (wd_new.cross(&c) + vd_new) * link.mass;
+                moments[i] = link.inertia * wd_new;
+                (wd, vd) = (wd_new, vd_new);
+            }
         }
         let mut tau = JointVector::<N>::zeros();
         let mut f_next = Vector3::zeros();
@@ -275,52 +309,67 @@ impl<const N: usize> Dynamics<N> {
         self.mass_matrix_with(&self.joint_frames(q))
     }
 
-    /// M(q) by the composite-rigid-body algorithm in base coordinates: column i is the torque
-    /// that a unit acceleration of joint i, the arm at rest, needs at every joint at or before i.
-    /// The bodies beyond joint i move as one, so sums of mass, first moment and inertia about
-    /// the base origin describe them. About a fifth of the work of N unit-acceleration RNEAs.
+    /// M(q) by the composite-rigid-body algorithm in link frames (Featherstone, Rigid Body
+    /// Dynamics Algorithms, ch. 6): the bodies beyond joint i move as one under a unit
+    /// acceleration of joint i, and the force they need, carried down the chain frame by frame,
+    /// gives column i at every joint before it. In its own frame a joint's axis is z, so each
+    /// entry is a moment's z: no rotation into the base, a third fewer products than there.
     #[inline]
     fn mass_matrix_with(&self, frames: &[JointFrame; N]) -> SMatrix<f64, N, N> {
-        let base = self.in_base(frames);
-        let BaseFrames {
-            axis, origin, com, ..
-        } = &base;
-        // Each link's first moment m c, and inertia about the base origin in base axes.
-        let first: [Vector3<f64>; N] = std::array::from_fn(|i| com[i] * self.links[i].mass);
-        let inertia: [Matrix3<f64>; N] = std::array::from_fn(|i| {
-            let (r, link, c) = (&base.rotation[i], &self.links[i], com[i]);
-            r * link.inertia * r.transpose()
-                + (Matrix3::identity() * c.norm_squared() - c * c.transpose()) * link.mass
-        });
         let mut m = SMatrix::<f64, N, N>::zeros();
-        let (mut mass, mut h, mut j_o) = (0.0, Vector3::zeros(), Matrix3::zeros());
+        // The composite of links i..N: mass, first moment and inertia about frame i's origin.
+        let (mut mass, mut h, mut j) = (0.0, Vector3::zeros(), Matrix3::zeros());
         for i in (0..N).rev() {
-            // The composite of links i..N.
+            if i + 1 < N {
+                // From frame i+1 into frame i, the reference point moved from its origin p.
+                let JointFrame {
+                    rotation: r,
+                    origin: p,
+                } = &frames[i + 1];
+                let hr = r * h;
+                let shift = Matrix3::identity() * (mass * p.norm_squared() + 2.0 * hr.dot(p))
+                    - p * (p * mass + hr).transpose()
+                    - hr * p.transpose();
+                j = r * j * r.transpose() + shift;
+                h = hr + p * mass;
+            }
+            let (first, inertia) = &self.about_origin[i];
             mass += self.links[i].mass;
-            h += first[i];
-            j_o += inertia[i];
-            // Unit angular acceleration `a` about the axis through o_i: the force and the moment
-            // about the base origin that the composite needs.
-            let a = axis[i];
-            let force = a.cross(&(h - origin[i] * mass));
-            let moment = j_o * a - h.cross(&a.cross(&origin[i]));
-            for k in 0..=i {
-                let v = axis[k].dot(&(moment - origin[k].cross(&force)));
+            h += first;
+            j += inertia;
+            // A unit angular acceleration about z: the moment and the force it needs.
+            let mut moment: Vector3<f64> = j.column(2).into();
+            // z x h.
+            let mut force = Vector3::new(-h.y, h.x, 0.0);
+            let sign = self.chain.rows[i].sign;
+            m[(i, i)] = moment.z + self.armature[i];
+            for k in (0..i).rev() {
+                let JointFrame {
+                    rotation: r,
+                    origin: p,
+                } = &frames[k + 1];
+                force = r * force;
+                moment = r * moment + p.cross(&force);
+                let v = sign * self.chain.rows[k].sign * moment.z;
                 m[(k, i)] = v;
                 m[(i, k)] = v;
             }
-            m[(i, i)] += self.armature[i];
         }
         m
     }
 
-    /// Gravity torques g(q), by composite bodies as in [`Dynamics::mass_matrix`]: joint k holds
+    /// Gravity torques g(q), by composite bodies in base coordinates: joint k holds
     /// the links k..N, whose weight acts at their common centre of mass. The device compensates
     /// gravity at every 1 kHz cycle; this is a third of the work of an RNEA at rest.
     pub fn gravity_torque(&self, q: &[f64; N]) -> JointVector<N> {
+        self.gravity_torque_trig(&self.joint_trig(q))
+    }
+
+    /// [`Dynamics::gravity_torque`] at the posture whose [`Dynamics::joint_trig`] is `trig`.
+    pub fn gravity_torque_trig(&self, trig: &JointTrig<N>) -> JointVector<N> {
         let BaseFrames {
             axis, origin, com, ..
-        } = self.in_base(&self.joint_frames(q));
+        } = self.in_base(&self.frames_of(trig));
         let mut tau = JointVector::<N>::zeros();
         let (mut mass, mut h) = (0.0, Vector3::zeros());
         for i in (0..N).rev() {
@@ -353,7 +402,7 @@ impl<const N: usize> Dynamics<N> {
     ) -> JointVector<N> {
         let frames = self.frames_of(trig);
         let m = self.mass_matrix_with(&frames);
-        let bias = self.rnea_with(&frames, qd, &[0.0; N], true);
+        let bias = self.newton_euler::<true>(&frames, qd, &[0.0; N], true);
         let rhs = JointVector::<N>::from(*tau) - bias;
         match solve_spd(&m, &rhs) {
             Some(x) => x,
@@ -585,6 +634,13 @@ mod tests {
                 let column = d.rnea(&q, &[0.0; 4], &e, false);
                 assert!((m.column(i) - column).norm() < 1e-12, "q {q:?} column {i}");
             }
+            let qdd = [1.0, -2.0, 0.5, 3.0];
+            let times = d.mass_times(&q, &qdd);
+            let expect = m * JointVector::<4>::from(qdd);
+            assert!(
+                (times - expect).norm() < 1e-12,
+                "q {q:?}: {times} against {expect}"
+            );
         }
     }
 
