@@ -4,6 +4,7 @@
 
 use crate::config::{ControllerParams, EstopBehaviour, ExoSimParams};
 use crate::plant::PlantParams;
+use agree_model::dynamics::JointTrig;
 use agree_model::{ArmModel, DOF};
 use agree_msgs::agree_msgs::msg::{ExoStatus, ImpedanceCommand, ModeCommandMode};
 
@@ -306,6 +307,18 @@ impl Device {
 
     /// One control cycle: measured position and velocity in, motor torques out.
     pub fn update(&mut self, q: &[f64; DOF], qd: &[f64; DOF], now: f64) -> [f64; DOF] {
+        let trig = self.model.dynamics.joint_trig(q);
+        self.update_at(q, &trig, qd, now)
+    }
+
+    /// [`Device::update`] with the [`agree_model::Dynamics::joint_trig`] of `q` given.
+    pub fn update_at(
+        &mut self,
+        q: &[f64; DOF],
+        trig: &JointTrig<DOF>,
+        qd: &[f64; DOF],
+        now: f64,
+    ) -> [f64; DOF] {
         let n = DOF;
         let mut active = 0u32;
         if self.mode == Mode::Impedance && now - self.last_command > self.ctrl.command_timeout_s {
@@ -334,7 +347,7 @@ impl Device {
                 );
             }
         }
-        let gravity = self.model.dynamics.gravity_torque(q);
+        let gravity = self.model.dynamics.gravity_torque_trig(trig);
         let mut tau = [0.0; DOF];
         for j in 0..n {
             tau[j] = match self.mode {

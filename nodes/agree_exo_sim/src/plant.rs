@@ -104,25 +104,45 @@ impl Plant {
         dt: f64,
         substeps: u32,
     ) {
+        let trig = self.model.dynamics.joint_trig(&self.q);
+        self.advance_from(&trig, tau_motor, tau_human, dt, substeps);
+    }
+
+    /// [`Plant::advance`] with the [`agree_model::Dynamics::joint_trig`] of the arm's posture
+    /// `q` given (what the simulator computed for its step already).
+    pub fn advance_from(
+        &mut self,
+        trig: &JointTrig<DOF>,
+        tau_motor: &[f64; DOF],
+        tau_human: &[f64; DOF],
+        dt: f64,
+        substeps: u32,
+    ) {
         let tau = std::array::from_fn(|j| tau_motor[j] + tau_human[j]);
         let h = dt / f64::from(substeps.max(1));
-        for _ in 0..substeps.max(1) {
+        self.step_from(trig, &tau, h);
+        for _ in 1..substeps.max(1) {
             self.step(&tau, h);
         }
     }
 
     /// One RK4 step of `dt` with the joint torques `tau` held over it.
     pub fn step(&mut self, tau: &[f64; DOF], dt: f64) {
+        let trig = self.model.dynamics.joint_trig(&self.q);
+        self.step_from(&trig, tau, dt);
+    }
+
+    /// [`Plant::step`] from the posture whose trig is `trig0`.
+    fn step_from(&mut self, trig0: &JointTrig<DOF>, tau: &[f64; DOF], dt: f64) {
         let add = |a: &[f64; DOF], b: &[f64; DOF], h: f64| -> [f64; DOF] {
             std::array::from_fn(|j| a[j] + h * b[j])
         };
         let (q0, v0) = (self.q, self.qd);
         let d = &self.model.dynamics;
-        // One sine and cosine per joint and step: the stages' postures are a small step from q0.
-        let trig0 = d.joint_trig(&q0);
-        let near = |dq: &[f64; DOF]| d.joint_trig_near(&trig0, &q0, dq);
+        // The stages' postures are a small step from q0: no sine or cosine of their own.
+        let near = |dq: &[f64; DOF]| d.joint_trig_near(trig0, &q0, dq);
         let scale = |v: &[f64; DOF], h: f64| -> [f64; DOF] { std::array::from_fn(|j| h * v[j]) };
-        let a1 = self.accel(&trig0, &q0, &v0, tau);
+        let a1 = self.accel(trig0, &q0, &v0, tau);
         let (dq2, v2) = (scale(&v0, dt / 2.0), add(&v0, &a1, dt / 2.0));
         let q2 = add(&q0, &v0, dt / 2.0);
         let a2 = self.accel(&near(&dq2), &q2, &v2, tau);

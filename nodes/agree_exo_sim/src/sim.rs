@@ -338,7 +338,13 @@ impl Simulation {
         let effort = self
             .human_torque
             .map(|h| self.torque_sensor.measure(h, &mut self.rng));
-        let tau_motor = self.device.update(&position, &velocity, t);
+        // A step's only sines and cosines: the therapist and the physics start from the arm's
+        // posture, and the encoders read it a quantization step away.
+        let d = &self.model.dynamics;
+        let trig = d.joint_trig(&self.plant.q);
+        let read: [f64; DOF] = std::array::from_fn(|j| position[j] - self.plant.q[j]);
+        let trig_read = d.joint_trig_near(&trig, &self.plant.q, &read);
+        let tau_motor = self.device.update_at(&position, &trig_read, &velocity, t);
 
         // A therapist guides only a transparent device: once it takes over (impedance, hold,
         // e-stop), they let go. Before the first transparent step the request may simply have
@@ -369,7 +375,7 @@ impl Simulation {
                     }
                     *current = rep;
                 }
-                let tau = demo.torque(&self.model, td, &q, &qd);
+                let tau = demo.torque(&self.model, td, &q, &trig, &qd);
                 if td >= demo.duration {
                     self.events.push(SimEvent::DemonstrationFinished {
                         exercise: demo.exercise.clone(),
@@ -392,7 +398,8 @@ impl Simulation {
                 self.patient.torque(&q, &qd, reference, self.dt)
             }
         };
-        self.plant.advance(
+        self.plant.advance_from(
+            &trig,
             &tau_motor,
             &self.human_torque,
             self.dt,

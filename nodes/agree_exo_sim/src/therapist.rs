@@ -8,6 +8,7 @@
 //! a feed-forward of the arm's inertia, as a person anticipates the arm they move.
 
 use crate::config::{ExerciseParams, PathKind, TherapistParams};
+use agree_model::dynamics::JointTrig;
 use agree_model::spline::Quintic;
 use agree_model::{ArmModel, DOF};
 use rand::rngs::StdRng;
@@ -72,7 +73,8 @@ pub struct Demonstration {
     /// (start, end) of each repetition, s from the demonstration's start.
     pub repetitions: Vec<(f64, f64)>,
     pub duration: f64,
-    tremor_phase: Vec<f64>,
+    /// (sin, cos) of each joint's tremor phase.
+    tremor_phase: Vec<(f64, f64)>,
     params: TherapistParams,
 }
 
@@ -218,7 +220,7 @@ impl Demonstration {
             repetitions,
             duration: t,
             tremor_phase: (0..n)
-                .map(|_| rng.random::<f64>() * std::f64::consts::TAU)
+                .map(|_| (rng.random::<f64>() * std::f64::consts::TAU).sin_cos())
                 .collect(),
             params: params.clone(),
         })
@@ -241,16 +243,24 @@ impl Demonstration {
     }
 
     /// The therapist's torque on the arm at time t for the true state (q, qd).
-    pub fn torque(&self, model: &ArmModel, t: f64, q: &[f64; DOF], qd: &[f64; DOF]) -> [f64; DOF] {
+    pub fn torque(
+        &self,
+        model: &ArmModel,
+        t: f64,
+        q: &[f64; DOF],
+        trig: &JointTrig<DOF>,
+        qd: &[f64; DOF],
+    ) -> [f64; DOF] {
         let (qr, qdr, qddr) = self.reference(t);
-        // M(q) qdd_ref: inverse dynamics at rest without gravity, cheaper than forming M.
-        let ff = model.dynamics.rnea(q, &[0.0; DOF], &qddr, false);
-        let w = std::f64::consts::TAU * self.params.tremor_hz * t;
+        let ff = model.dynamics.mass_times_trig(trig, &qddr);
+        // sin(w + phase) by the angle-addition formula: one sine and cosine for all joints.
+        let (sw, cw) = (std::f64::consts::TAU * self.params.tremor_hz * t).sin_cos();
         std::array::from_fn(|j| {
+            let (sp, cp) = self.tremor_phase[j];
             ff[j] * self.params.feedforward
                 + self.params.stiffness[j] * (qr[j] - q[j])
                 + self.params.damping[j] * (qdr[j] - qd[j])
-                + self.params.tremor_torque * (w + self.tremor_phase[j]).sin()
+                + self.params.tremor_torque * (sw * cp + cw * sp)
         })
     }
 
