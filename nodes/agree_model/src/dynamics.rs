@@ -91,6 +91,50 @@ struct BaseFrames<const N: usize> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointTrig<const N: usize>(pub [(f64, f64); N]);
 
+/// `T(i-1, i)` of a modified DH joint as its two plane rotations, RotX(alpha) RotZ(theta), and
+/// its origin: rotating a vector takes 8 products and reads 4 numbers, where the matrix takes 9
+/// and 9. What the link-frame algorithms rotate by, several times per link and call.
+#[derive(Debug, Clone, Copy)]
+struct DhFrame {
+    /// sin, cos of alpha and of theta.
+    sa: f64,
+    ca: f64,
+    st: f64,
+    ct: f64,
+    origin: Vector3<f64>,
+}
+
+impl DhFrame {
+    /// `R v`, the vector of frame i in frame i-1's axes.
+    #[inline]
+    fn rotate(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (x, y) = (self.ct * v.x - self.st * v.y, self.st * v.x + self.ct * v.y);
+        Vector3::new(x, self.ca * y - self.sa * v.z, self.sa * y + self.ca * v.z)
+    }
+
+    /// `R^T v`.
+    #[inline]
+    fn rotate_back(&self, v: &Vector3<f64>) -> Vector3<f64> {
+        let (y, z) = (self.ca * v.y + self.sa * v.z, self.ca * v.z - self.sa * v.y);
+        Vector3::new(self.ct * v.x + self.st * y, self.ct * y - self.st * v.x, z)
+    }
+
+    /// `R J R^T` of a symmetric `J`: `R (R J)^T`, column by column.
+    #[inline]
+    fn rotate_symmetric(&self, j: &Matrix3<f64>) -> Matrix3<f64> {
+        let rj = Matrix3::from_columns(&[
+            self.rotate(&j.column(0).into()),
+            self.rotate(&j.column(1).into()),
+            self.rotate(&j.column(2).into()),
+        ]);
+        Matrix3::from_columns(&[
+            self.rotate(&rj.row(0).transpose()),
+            self.rotate(&rj.row(1).transpose()),
+            self.rotate(&rj.row(2).transpose()),
+        ])
+    }
+}
+
 impl<const N: usize> Dynamics<N> {
     /// `chain` must have `N` rows.
     pub fn new(
@@ -185,6 +229,23 @@ impl<const N: usize> Dynamics<N> {
         })
     }
 
+    /// The joint frames as [`DhFrame`]s.
+    #[inline]
+    fn dh_frames(&self, trig: &JointTrig<N>) -> [DhFrame; N] {
+        std::array::from_fn(|i| {
+            let (sa, ca) = self.alpha[i];
+            let (st, ct) = trig.0[i];
+            let row = &self.chain.rows[i];
+            DhFrame {
+                sa,
+                ca,
+                st,
+                ct,
+                origin: Vector3::new(row.a, -sa * row.d, ca * row.d),
+            }
+        })
+    }
+
     /// Inverse dynamics: the joint torques that give `qdd` at (`q`, `qd`); gravity optional.
     pub fn rnea(
         &self,
@@ -193,7 +254,7 @@ impl<const N: usize> Dynamics<N> {
         qdd: &[f64; N],
         with_gravity: bool,
     ) -> JointVector<N> {
-        self.newton_euler::<true>(&self.joint_frames(q), qd, qdd, with_gravity)
+        self.newton_euler::<true>(&self.dh_frames(&self.joint_trig(q)), qd, qdd, with_gravity)
     }
 
     /// `M(q) qdd`, the torques that give `qdd` to the arm at rest without gravity: RNEA without
@@ -204,7 +265,7 @@ impl<const N: usize> Dynamics<N> {
 
     /// [`Dynamics::mass_times`] at the posture whose [`Dynamics::joint_trig`] is `trig`.
     pub fn mass_times_trig(&self, trig: &JointTrig<N>, qdd: &[f64; N]) -> JointVector<N> {
-        self.newton_euler::<false>(&self.frames_of(trig), &[0.0; N], qdd, false)
+        self.newton_euler::<false>(&self.dh_frames(trig), &[0.0; N], qdd, false)
     }
 
     /// RNEA in link frames on precomputed joint frames; `MOVING` false takes `qd` as zero and
@@ -212,7 +273,7 @@ impl<const N: usize> Dynamics<N> {
     #[inline]
     fn newton_euler<const MOVING: bool>(
         &self,
-        frames: &[JointFrame; N],
+        frames: &[DhFrame; N],
         qd: &[f64; N],
         qdd: &[f64; N],
         with_gravity: bool,
@@ -229,31 +290,27 @@ impl<const N: usize> Dynamics<N> {
         let mut moments = [Vector3::zeros(); N];
         for i in 0..N {
             let sign = self.chain.rows[i].sign;
-            let JointFrame {
-                rotation: r,
-                origin: p,
-            } = &frames[i];
+            let (r, p) = (&frames[i], &frames[i].origin);
             let link = &self.links[i];
             let c = link.com;
-            // R^T v without forming the transpose.
             // Products with z's zeros written out: IEEE arithmetic keeps the compiler from
             // dropping them (0 times an infinity is not 0).
-            let mut wd_new = r.tr_mul(&wd);
+            let mut wd_new = r.rotate_back(&wd);
             wd_new.z += sign * qdd[i];
             if MOVING {
                 let thd = sign * qd[i];
-                let rw = r.tr_mul(&w);
+                let rw = r.rotate_back(&w);
                 let mut w_new = rw;
                 w_new.z += thd;
                 // rw x (0, 0, thd).
                 let wd_new = wd_new + Vector3::new(rw.y * thd, -rw.x * thd, 0.0);
-                let vd_new = r.tr_mul(&(wd.cross(p) + w.cross(&w.cross(p)) + vd));
+                let vd_new = r.rotate_back(&(wd.cross(p) + w.cross(&w.cross(p)) + vd));
                 let vdc = wd_new.cross(&c) + w_new.cross(&w_new.cross(&c)) + vd_new;
                 forces[i] = vdc * link.mass;
                 moments[i] = link.inertia * wd_new + w_new.cross(&(link.inertia * w_new));
                 (w, wd, vd) = (w_new, wd_new, vd_new);
             } else {
-                let vd_new = r.tr_mul(&(wd.cross(p) + vd));
+                let vd_new = r.rotate_back(&(wd.cross(p) + vd));
                 forces[i] = (wd_new.cross(&c) + vd_new) * link.mass;
                 moments[i] = link.inertia * wd_new;
                 (wd, vd) = (wd_new, vd_new);
@@ -265,11 +322,8 @@ impl<const N: usize> Dynamics<N> {
         for i in (0..N).rev() {
             // Quantities of link i+1 expressed in frame i come through T(i, i+1).
             let (f_child, n_child, p_next) = if i + 1 < N {
-                let JointFrame {
-                    rotation: r,
-                    origin: p,
-                } = &frames[i + 1];
-                (r * f_next, r * n_next, *p)
+                let r = &frames[i + 1];
+                (r.rotate(&f_next), r.rotate(&n_next), r.origin)
             } else {
                 (Vector3::zeros(), Vector3::zeros(), Vector3::zeros())
             };
@@ -306,7 +360,7 @@ impl<const N: usize> Dynamics<N> {
 
     /// Joint-space mass matrix M(q).
     pub fn mass_matrix(&self, q: &[f64; N]) -> SMatrix<f64, N, N> {
-        self.mass_matrix_with(&self.joint_frames(q))
+        self.mass_matrix_with(&self.dh_frames(&self.joint_trig(q)))
     }
 
     /// M(q) by the composite-rigid-body algorithm in link frames (Featherstone, Rigid Body
@@ -315,22 +369,19 @@ impl<const N: usize> Dynamics<N> {
     /// gives column i at every joint before it. In its own frame a joint's axis is z, so each
     /// entry is a moment's z: no rotation into the base, a third fewer products than there.
     #[inline]
-    fn mass_matrix_with(&self, frames: &[JointFrame; N]) -> SMatrix<f64, N, N> {
+    fn mass_matrix_with(&self, frames: &[DhFrame; N]) -> SMatrix<f64, N, N> {
         let mut m = SMatrix::<f64, N, N>::zeros();
         // The composite of links i..N: mass, first moment and inertia about frame i's origin.
         let (mut mass, mut h, mut j) = (0.0, Vector3::zeros(), Matrix3::zeros());
         for i in (0..N).rev() {
             if i + 1 < N {
                 // From frame i+1 into frame i, the reference point moved from its origin p.
-                let JointFrame {
-                    rotation: r,
-                    origin: p,
-                } = &frames[i + 1];
-                let hr = r * h;
+                let (r, p) = (&frames[i + 1], &frames[i + 1].origin);
+                let hr = r.rotate(&h);
                 let shift = Matrix3::identity() * (mass * p.norm_squared() + 2.0 * hr.dot(p))
                     - p * (p * mass + hr).transpose()
                     - hr * p.transpose();
-                j = r * j * r.transpose() + shift;
+                j = r.rotate_symmetric(&j) + shift;
                 h = hr + p * mass;
             }
             let (first, inertia) = &self.about_origin[i];
@@ -344,12 +395,9 @@ impl<const N: usize> Dynamics<N> {
             let sign = self.chain.rows[i].sign;
             m[(i, i)] = moment.z + self.armature[i];
             for k in (0..i).rev() {
-                let JointFrame {
-                    rotation: r,
-                    origin: p,
-                } = &frames[k + 1];
-                force = r * force;
-                moment = r * moment + p.cross(&force);
+                let r = &frames[k + 1];
+                force = r.rotate(&force);
+                moment = r.rotate(&moment) + r.origin.cross(&force);
                 let v = sign * self.chain.rows[k].sign * moment.z;
                 m[(k, i)] = v;
                 m[(i, k)] = v;
@@ -400,7 +448,7 @@ impl<const N: usize> Dynamics<N> {
         qd: &[f64; N],
         tau: &[f64; N],
     ) -> JointVector<N> {
-        let frames = self.frames_of(trig);
+        let frames = self.dh_frames(trig);
         let m = self.mass_matrix_with(&frames);
         let bias = self.newton_euler::<true>(&frames, qd, &[0.0; N], true);
         let rhs = JointVector::<N>::from(*tau) - bias;
@@ -642,6 +690,32 @@ mod tests {
                 "q {q:?}: {times} against {expect}"
             );
         }
+    }
+
+    #[test]
+    fn a_dh_frame_rotates_as_its_matrix() {
+        let row = DhRow {
+            alpha: -1.1,
+            a: 0.12,
+            d: -0.3,
+            offset: 0.4,
+            sign: -1.0,
+        };
+        let chain = Chain {
+            rows: vec![row],
+            tool: Vector3::zeros(),
+        };
+        let d = Dynamics::new(chain, [Inertial::zero()], [0.0], Vector3::zeros()).unwrap();
+        let q = [0.7];
+        let (dh, matrix) = (d.dh_frames(&d.joint_trig(&q))[0], d.joint_frames(&q)[0]);
+        let (r, v) = (matrix.rotation, Vector3::new(0.3, -1.2, 2.5));
+        assert!((dh.origin - matrix.origin).norm() < 1e-15);
+        assert!((dh.rotate(&v) - r * v).norm() < 1e-15);
+        assert!((dh.rotate_back(&v) - r.transpose() * v).norm() < 1e-15);
+        let j = Matrix3::new(
+            0.02, 0.001, -0.002, 0.001, 0.015, 0.003, -0.002, 0.003, 0.01,
+        );
+        assert!((dh.rotate_symmetric(&j) - r * j * r.transpose()).norm() < 1e-15);
     }
 
     #[test]
