@@ -465,6 +465,23 @@ impl<const N: usize> Dynamics<N> {
         }
     }
 
+    /// The hand's linear velocity, m/s, as [`Chain::hand_velocity`] computes it, on the cached
+    /// sines and cosines of alpha: half its transcendental calls, in the trajectory checks that
+    /// take it at every sample.
+    pub fn hand_velocity(&self, q: &[f64; N], qd: &[f64; N]) -> Vector3<f64> {
+        let frames = self.frames_of(&self.joint_trig(q));
+        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
+        let (mut omega, mut moment) = (Vector3::zeros(), Vector3::zeros());
+        for i in 0..N {
+            o += r * frames[i].origin;
+            r *= frames[i].rotation;
+            let z = r.column(2) * (self.chain.rows[i].sign * qd[i]);
+            omega += z;
+            moment += z.cross(&o);
+        }
+        omega.cross(&(o + r * self.chain.tool)) - moment
+    }
+
     /// Kinetic energy 1/2 qd' M qd (J).
     pub fn kinetic_energy(&self, q: &[f64; N], qd: &[f64; N]) -> f64 {
         let v = JointVector::<N>::from(*qd);
@@ -682,6 +699,12 @@ mod tests {
                 let column = d.rnea(&q, &[0.0; 4], &e, false);
                 assert!((m.column(i) - column).norm() < 1e-12, "q {q:?} column {i}");
             }
+            let qd = [0.7, -1.3, 0.4, 2.0];
+            let v = d.hand_velocity(&q, &qd);
+            assert!(
+                (v - d.chain().hand_velocity(&q, &qd)).norm() < 1e-15,
+                "q {q:?}"
+            );
             let qdd = [1.0, -2.0, 0.5, 3.0];
             let times = d.mass_times(&q, &qdd);
             let expect = m * JointVector::<4>::from(qdd);

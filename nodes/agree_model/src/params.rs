@@ -326,7 +326,10 @@ impl ArmModel {
     }
 
     pub fn hand_speed(&self, q: &[f64], qd: &[f64]) -> f64 {
-        self.dynamics.chain().hand_velocity(q, qd).norm()
+        match (<&[f64; DOF]>::try_from(q), <&[f64; DOF]>::try_from(qd)) {
+            (Ok(q), Ok(qd)) => self.dynamics.hand_velocity(q, qd).norm(),
+            _ => self.dynamics.chain().hand_velocity(q, qd).norm(),
+        }
     }
 }
 
