@@ -209,12 +209,28 @@ impl Spline {
 
     /// The spline at `t`, held at its ends outside [start, end].
     pub fn sample(&self, t: f64) -> Sample {
+        let mut out = Sample {
+            q: Vec::new(),
+            qd: Vec::new(),
+            qdd: Vec::new(),
+        };
+        self.sample_into(t, &mut out);
+        out
+    }
+
+    /// [`Spline::sample`] into `out`, reusing its buffers: a check samples a trajectory every
+    /// few milliseconds, and three allocations per sample showed in the course's profile.
+    pub fn sample_into(&self, t: f64, out: &mut Sample) {
+        out.q.clear();
+        out.qd.clear();
+        out.qdd.clear();
         let Some(last) = self.segments.len().checked_sub(1) else {
-            return self.knots.first().map(|k| k.1.clone()).unwrap_or(Sample {
-                q: Vec::new(),
-                qd: Vec::new(),
-                qdd: Vec::new(),
-            });
+            if let Some((_, k)) = self.knots.first() {
+                out.q.extend_from_slice(&k.q);
+                out.qd.extend_from_slice(&k.qd);
+                out.qdd.extend_from_slice(&k.qdd);
+            }
+            return;
         };
         let t = t.clamp(self.start_time(), self.end_time());
         let k = self
@@ -223,18 +239,12 @@ impl Spline {
             .saturating_sub(1)
             .min(last);
         let seg = &self.segments[k];
-        let mut out = Sample {
-            q: Vec::with_capacity(seg.joints.len()),
-            qd: Vec::with_capacity(seg.joints.len()),
-            qdd: Vec::with_capacity(seg.joints.len()),
-        };
         for p in &seg.joints {
             let [x, v, a] = p.at(t - seg.t0);
             out.q.push(x);
             out.qd.push(v);
             out.qdd.push(a);
         }
-        out
     }
 
     /// This spline after `other`, which must end where this one starts (times are shifted so
@@ -396,9 +406,10 @@ pub fn check(spline: &Spline, envelope: &Envelope, model: &ArmModel) -> Checked 
         min_margin: f64::INFINITY,
     };
     let e = envelope;
+    let mut s = spline.sample(t0);
     for k in 0..=n {
         let t = (t0 + k as f64 / CHECK_RATE_HZ).min(t1);
-        let s = spline.sample(t);
+        spline.sample_into(t, &mut s);
         let mut note = |violation: Violation| {
             out.first.get_or_insert(Breach {
                 t,
