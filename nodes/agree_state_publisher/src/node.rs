@@ -54,7 +54,10 @@ pub async fn run(config: NodeConfig<StateParams>) -> anyhow::Result<()> {
     }
     node.each(JOINT_STATES, move |js, _| {
         counts[0].fetch_add(1, Relaxed);
-        match f.lock().expect("not poisoned").on_joint_state(&js) {
+        // A statement of its own: the lock is released before the publishes, which may wait
+        // for a reliable reader (a guard in a match's head lives to the match's end).
+        let frames = f.lock().expect("not poisoned").on_joint_state(&js);
+        match frames {
             Ok(Some((t, paths))) => {
                 counts[1].fetch_add(1, Relaxed);
                 if let Err(e) = tf.publish(t) {
@@ -84,7 +87,8 @@ pub async fn run(config: NodeConfig<StateParams>) -> anyhow::Result<()> {
     })?;
     let (f, m) = (frames, markers);
     node.each(PLANNED_TRAJECTORY, move |plan, _| {
-        match f.lock().expect("not poisoned").on_plan(&plan) {
+        let path = f.lock().expect("not poisoned").on_plan(&plan);
+        match path {
             Some(path) => {
                 if let Err(e) = m.publish(path) {
                     tracing::warn!("markers: publish failed: {e:?}");
