@@ -258,54 +258,66 @@ impl RosNode {
                 descriptors: l.lock().expect("not poisoned").describe(&r.names),
             },
         )?;
-        // A change takes effect (the receiver) and is announced on /parameter_events.
-        let announce = move |live: &dyn Served, changed: Vec<Parameter>| {
+        // A change takes effect (the receiver) under the lock, so that concurrent sets take
+        // effect in the order they were applied; it is announced on /parameter_events after
+        // the lock is released, as a reliable publish may wait for a reader.
+        let effect = move |live: &dyn Served, changed: Vec<Parameter>| {
             if changed.is_empty() {
-                return;
+                return None;
             }
             for p in &changed {
                 tracing::info!("parameter {} set by a set_parameters request", p.name);
             }
             live.take_effect();
-            let e = ParameterEvent {
+            Some(ParameterEvent {
                 stamp: clock.now(),
                 node: node.clone(),
                 changed_parameters: changed,
                 ..Default::default()
-            };
-            if let Err(e) = events.publish(e) {
-                tracing::warn!("/parameter_events: publish failed: {e:?}");
+            })
+        };
+        let announce = move |event: Option<ParameterEvent>| {
+            if let Some(e) = event {
+                if let Err(e) = events.publish(e) {
+                    tracing::warn!("/parameter_events: publish failed: {e:?}");
+                }
             }
         };
-        let announce = Arc::new(announce);
-        let (l, a) = (lock(&live), announce.clone());
+        let (effect, announce) = (Arc::new(effect), Arc::new(announce));
+        let (l, e, a) = (lock(&live), effect.clone(), announce.clone());
         self.serve(
             "~/set_parameters",
             "rcl_interfaces",
             "SetParameters",
             PARAMETERS_QOS,
             move |r: SetParametersRequest| {
-                let mut live = l.lock().expect("not poisoned");
-                let (results, changed) = live.set(&r.parameters);
-                a(&*live, changed);
+                let (results, event) = {
+                    let mut live = l.lock().expect("not poisoned");
+                    let (results, changed) = live.set(&r.parameters);
+                    (results, e(&*live, changed))
+                };
+                a(event);
                 SetParametersResponse { results }
             },
         )?;
-        let (l, a) = (lock(&live), announce);
+        let (l, e, a) = (lock(&live), effect, announce);
         self.serve(
             "~/set_parameters_atomically",
             "rcl_interfaces",
             "SetParametersAtomically",
             PARAMETERS_QOS,
             move |r: SetParametersAtomicallyRequest| {
-                let mut live = l.lock().expect("not poisoned");
-                let result = live.set_atomically(&r.parameters);
-                let changed = if result.successful {
-                    r.parameters.clone()
-                } else {
-                    Vec::new()
+                let (result, event) = {
+                    let mut live = l.lock().expect("not poisoned");
+                    let result = live.set_atomically(&r.parameters);
+                    let changed = if result.successful {
+                        r.parameters.clone()
+                    } else {
+                        Vec::new()
+                    };
+                    (result, e(&*live, changed))
                 };
-                a(&*live, changed);
+                a(event);
                 SetParametersAtomicallyResponse { result }
             },
         )?;
