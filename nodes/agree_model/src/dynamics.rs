@@ -1,7 +1,7 @@
 //! Rigid-body dynamics of the chain, `M(q) qdd + C(q, qd) qd + g(q) = tau`, by the recursive
 //! Newton-Euler algorithm for modified DH frames (Craig, Introduction to Robotics, ch. 6).
-//! The mass matrix comes from composite rigid bodies in base coordinates; RNEA without its
-//! velocity terms gives M qdd.
+//! The mass matrix comes from composite rigid bodies in link frames, gravity torques from
+//! composite bodies in base coordinates; RNEA without its velocity terms gives M qdd.
 
 use crate::kinematics::{Chain, JointFrame};
 use crate::params::{invalid, ModelError};
@@ -465,21 +465,13 @@ impl<const N: usize> Dynamics<N> {
         }
     }
 
-    /// The hand's linear velocity, m/s, as [`Chain::hand_velocity`] computes it, on the cached
-    /// sines and cosines of alpha: half its transcendental calls, in the trajectory checks that
-    /// take it at every sample.
+    /// The hand's linear velocity, m/s, by [`Chain::hand_velocity_along`] on the joint frames
+    /// from the cached sines and cosines of alpha: half the chain's transcendental calls, in the
+    /// trajectory checks that take it at every sample.
     pub fn hand_velocity(&self, q: &[f64; N], qd: &[f64; N]) -> Vector3<f64> {
         let frames = self.frames_of(&self.joint_trig(q));
-        let (mut r, mut o) = (Matrix3::identity(), Vector3::zeros());
-        let (mut omega, mut moment) = (Vector3::zeros(), Vector3::zeros());
-        for i in 0..N {
-            o += r * frames[i].origin;
-            r *= frames[i].rotation;
-            let z = r.column(2) * (self.chain.rows[i].sign * qd[i]);
-            omega += z;
-            moment += z.cross(&o);
-        }
-        omega.cross(&(o + r * self.chain.tool)) - moment
+        self.chain
+            .hand_velocity_along(Chain::poses_of(frames.into_iter()), qd)
     }
 
     /// Kinetic energy 1/2 qd' M qd (J).

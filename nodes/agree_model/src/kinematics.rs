@@ -93,12 +93,17 @@ impl Chain {
     /// and played trajectory; through `Isometry3` each pose also cost a rotation-to-quaternion
     /// conversion and each call a `Vec`.
     pub fn poses<'a>(&'a self, q: &'a [f64]) -> impl Iterator<Item = JointFrame> + 'a {
+        Chain::poses_of(self.rows.iter().zip(q).map(|(row, &qi)| row.frame(qi)))
+    }
+
+    /// `T(0, i)` composed from each joint's `T(i-1, i)`: what [`Chain::poses`] does with the
+    /// joint frames it computes, for a caller that has them already.
+    pub fn poses_of(frames: impl Iterator<Item = JointFrame>) -> impl Iterator<Item = JointFrame> {
         let base = JointFrame {
             rotation: Matrix3::identity(),
             origin: Vector3::zeros(),
         };
-        self.rows.iter().zip(q).scan(base, |t, (row, &qi)| {
-            let f = row.frame(qi);
+        frames.scan(base, |t, f| {
             *t = JointFrame {
                 origin: t.origin + t.rotation * f.origin,
                 rotation: t.rotation * f.rotation,
@@ -147,9 +152,18 @@ impl Chain {
     /// Hand linear velocity, m/s, by the geometric Jacobian: v = sum_i sign_i qd_i z_i x (p - o_i),
     /// summed in one pass as (sum_i w_i z_i) x p - sum_i w_i z_i x o_i, w_i = sign_i qd_i.
     pub fn hand_velocity(&self, q: &[f64], qd: &[f64]) -> Vector3<f64> {
+        self.hand_velocity_along(self.poses(q), qd)
+    }
+
+    /// [`Chain::hand_velocity`] along the poses `T(0, i)` given.
+    pub fn hand_velocity_along(
+        &self,
+        poses: impl Iterator<Item = JointFrame>,
+        qd: &[f64],
+    ) -> Vector3<f64> {
         let (mut omega, mut moment) = (Vector3::zeros(), Vector3::zeros());
         let mut last = None;
-        for ((f, row), &w) in self.poses(q).zip(&self.rows).zip(qd) {
+        for ((f, row), &w) in poses.zip(&self.rows).zip(qd) {
             let z = f.rotation.column(2) * (row.sign * w);
             omega += z;
             moment += z.cross(&f.origin);

@@ -92,7 +92,7 @@ fn derivative(x: &[f64], span: impl Fn(usize, usize) -> f64) -> Vec<f64> {
 }
 
 /// A point of a spline: positions, velocities, accelerations, one per joint.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Default)]
 pub struct Sample {
     pub q: Vec<f64>,
     pub qd: Vec<f64>,
@@ -209,11 +209,7 @@ impl Spline {
 
     /// The spline at `t`, held at its ends outside [start, end].
     pub fn sample(&self, t: f64) -> Sample {
-        let mut out = Sample {
-            q: Vec::new(),
-            qd: Vec::new(),
-            qdd: Vec::new(),
-        };
+        let mut out = Sample::default();
         self.sample_into(t, &mut out);
         out
     }
@@ -406,7 +402,7 @@ pub fn check(spline: &Spline, envelope: &Envelope, model: &ArmModel) -> Checked 
         min_margin: f64::INFINITY,
     };
     let e = envelope;
-    let mut s = spline.sample(t0);
+    let mut s = Sample::default();
     for k in 0..=n {
         let t = (t0 + k as f64 / CHECK_RATE_HZ).min(t1);
         spline.sample_into(t, &mut s);
